@@ -1,0 +1,158 @@
+//! `armctl`: run, check and reproduce manipulator control scenarios.
+//!
+//! Exit codes: 0 success; 1 other failure (I/O); 2 bad input (scenario or
+//! command line); 3 a run diverged (its data up to that point is written).
+
+use anyhow::Context;
+use armctl::report;
+use armctl::scenario::Scenario;
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "armctl",
+    version,
+    about = "Simulate robot manipulators with friction and their tracking controllers"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one scenario and write trajectory.csv, scenario.toml, summary.json and plots.
+    Run {
+        /// Scenario file (TOML).
+        file: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out/run")]
+        out: PathBuf,
+        /// Skip the figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Validate a scenario file without running it.
+    Check {
+        /// Scenario file (TOML).
+        file: PathBuf,
+    },
+}
+
+/// Errors that map to exit code 2.
+#[derive(Debug)]
+struct BadInput(String);
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for BadInput {}
+
+/// A run that diverged (exit code 3).
+#[derive(Debug)]
+struct Diverged(String);
+impl std::fmt::Display for Diverged {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for Diverged {}
+
+fn load(path: &Path) -> anyhow::Result<Scenario> {
+    Scenario::from_path(path).map_err(|e| {
+        if e.is_bad_input() {
+            anyhow::Error::new(BadInput(e.to_string()))
+        } else {
+            anyhow::Error::new(e)
+        }
+    })
+}
+
+fn progress_bar(total: f64) -> Option<ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let pb = ProgressBar::new((total * 1000.0) as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{spinner} [{bar:40}] {msg} simulated, ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    Some(pb)
+}
+
+fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
+    let scenario = load(file)?;
+    let pb = progress_bar(scenario.spec.duration);
+    let mut progress = |t: f64| {
+        if let Some(pb) = &pb {
+            pb.set_position((t * 1000.0) as u64);
+            pb.set_message(format!("{t:.1} s"));
+        }
+    };
+    let result = scenario
+        .simulate_with_progress(&mut progress)
+        .map_err(anyhow::Error::new)?;
+    if let Some(pb) = &pb {
+        pb.finish_and_clear();
+    }
+    let summary = report::write_run(out, &scenario, &result, !no_plots)
+        .with_context(|| format!("writing results to {}", out.display()))?;
+    let m = &summary.metrics;
+    println!(
+        "{}: {} samples, t_end = {} s, RMS error = ({:.3e}, {:.3e}) rad, peak |tau| = ({:.3}, {:.3}) N m -> {}",
+        file.display(),
+        summary.samples,
+        summary.t_end,
+        m.rms_error[0],
+        m.rms_error[1],
+        m.peak_torque[0],
+        m.peak_torque[1],
+        out.display()
+    );
+    if let Some(reason) = summary.reason {
+        return Err(anyhow::Error::new(Diverged(format!(
+            "the run diverged at t = {} s: {reason}; the data up to that point is in {} (marked incomplete in summary.json)",
+            summary.t_end,
+            out.display()
+        ))));
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run {
+            file,
+            out,
+            no_plots,
+        } => run(&file, &out, no_plots),
+        Command::Check { file } => load(&file).map(|s| {
+            println!(
+                "{}: ok ({} s at {} s control period)",
+                file.display(),
+                s.spec.duration,
+                s.spec.sim.control_period
+            );
+        }),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<BadInput>().is_some() {
+                ExitCode::from(2)
+            } else if e.downcast_ref::<Diverged>().is_some() {
+                ExitCode::from(3)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

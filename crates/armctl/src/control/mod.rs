@@ -1,0 +1,115 @@
+//! Discrete-time controllers.
+//!
+//! A controller runs every `period` seconds and sees only the time, the
+//! measurements the scenario's sensor provides and the reference: never the
+//! plant's true state. Its output torque is held by the simulator until the
+//! next sample (zero-order hold).
+
+mod pd;
+
+pub use pd::{PdController, PdGains, ZeroTorque};
+
+use crate::Vector2;
+
+/// What the sensor delivers at a sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Measured joint positions (rad).
+    pub q: Vector2,
+    /// Measured joint velocities (rad/s), if the sensor provides them.
+    pub v: Option<Vector2>,
+}
+
+/// The reference at a sample, with analytic derivatives.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ReferenceSample {
+    /// Desired position q_d (rad).
+    pub q: Vector2,
+    /// Desired velocity (rad/s).
+    pub v: Vector2,
+    /// Desired acceleration a_d (rad/s^2).
+    pub a: Vector2,
+    /// Desired jerk (rad/s^3).
+    pub jerk: Vector2,
+}
+
+/// A controller's output at one sample: the torque and what it knows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlOutput {
+    /// Commanded joint torque (N m), before actuator saturation.
+    pub tau: Vector2,
+    /// The velocity the controller used, if it estimates one (rad/s).
+    pub velocity_estimate: Option<Vector2>,
+    /// The controller's estimate of the friction torque (N m).
+    pub friction_estimate: Option<Vector2>,
+    /// The prescribed performance bound sigma(t) in force (rad).
+    pub performance_bound: Option<f64>,
+}
+
+impl ControlOutput {
+    /// An output carrying a torque only.
+    pub fn torque(tau: Vector2) -> Self {
+        Self {
+            tau,
+            velocity_estimate: None,
+            friction_estimate: None,
+            performance_bound: None,
+        }
+    }
+}
+
+/// A discrete-time joint-torque controller.
+pub trait Controller: Send {
+    /// Short name of the controller kind.
+    fn name(&self) -> &'static str;
+    /// Sampling period (s).
+    fn period(&self) -> f64;
+    /// One update at time `t` (s). Must not allocate.
+    fn update(
+        &mut self,
+        t: f64,
+        measurement: &Measurement,
+        reference: &ReferenceSample,
+    ) -> ControlOutput;
+    /// Returns to the state right after construction.
+    fn reset(&mut self);
+    /// A copy of the controller with its current state.
+    fn clone_box(&self) -> Box<dyn Controller>;
+}
+
+impl Clone for Box<dyn Controller> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// Velocity from measurements: the sensor's if it has one, else the
+/// backward difference of the measured position (used by the simple
+/// baselines; the paper's controller has its own observer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BackwardDifference {
+    period: f64,
+    last: Option<Vector2>,
+}
+
+impl BackwardDifference {
+    /// For a sampling period (s).
+    pub fn new(period: f64) -> Self {
+        Self { period, last: None }
+    }
+
+    /// The velocity at this sample (rad/s); 0 at the first.
+    pub fn velocity(&mut self, m: &Measurement) -> Vector2 {
+        let diff = match self.last {
+            Some(prev) => (m.q - prev) / self.period,
+            None => Vector2::zeros(),
+        };
+        self.last = Some(m.q);
+        m.v.unwrap_or(diff)
+    }
+
+    /// Forgets the last sample.
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+}

@@ -1,0 +1,308 @@
+//! Joint friction models: none, Coulomb + viscous, static Stribeck and
+//! LuGre (paper Eq. 7-9).
+//!
+//! Every model is written per joint as a function of the joint velocity `v`
+//! (rad/s) and, for LuGre, the bristle deflection `z` (rad), which is part of
+//! the plant state. Torques are in N m.
+
+use crate::error::{require_nonnegative, require_positive, Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// One joint's friction law.
+pub trait Friction {
+    /// Whether the model has internal state (the bristle deflection).
+    fn has_state(&self) -> bool;
+    /// d(bristle_deflection)/dt (rad/s); 0 for static models.
+    fn deflection_rate(&self, velocity: f64, bristle_deflection: f64) -> f64;
+    /// Friction torque opposing the motion (N m).
+    fn torque(&self, velocity: f64, bristle_deflection: f64) -> f64;
+    /// The torque in steady sliding at constant velocity (N m).
+    fn steady_state_torque(&self, velocity: f64) -> f64;
+    /// The bristle deflection in steady sliding at `velocity` (0 if stateless).
+    fn steady_state_deflection(&self, velocity: f64) -> f64;
+}
+
+/// LuGre parameters (paper Table 1, read as in NOTES).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LuGreParameters {
+    /// Coulomb torque tau_fc (N m).
+    pub fc: f64,
+    /// Stiction torque tau_fs (N m).
+    pub fs: f64,
+    /// Bristle stiffness mu0 (N m/rad).
+    pub mu0: f64,
+    /// Bristle damping mu1 (N m s/rad).
+    pub mu1: f64,
+    /// Viscous coefficient mu2 (N m s/rad).
+    pub mu2: f64,
+    /// Stribeck velocity v_s (rad/s).
+    pub vs: f64,
+    /// Friction factor kappa (dimensionless; not given in the paper: 1).
+    pub kappa: f64,
+}
+
+impl Default for LuGreParameters {
+    /// Table 1: fc = 1, fs = 1.5, mu0 = 1e3, mu1 = sqrt(1e5), mu2 = 0.4,
+    /// vs = 0.001; kappa = 1.
+    fn default() -> Self {
+        Self {
+            fc: 1.0,
+            fs: 1.5,
+            mu0: 1e3,
+            mu1: 1e5f64.sqrt(),
+            mu2: 0.4,
+            vs: 1e-3,
+            kappa: 1.0,
+        }
+    }
+}
+
+impl LuGreParameters {
+    /// The classic set of Canudas de Wit et al. (1995): mu0 = 1e5.
+    pub fn canudas_de_wit() -> Self {
+        Self {
+            mu0: 1e5,
+            ..Self::default()
+        }
+    }
+
+    /// Validates: fc, fs, mu0, vs, kappa > 0; mu1, mu2 >= 0; fs >= fc.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        let f = |name: &str| format!("{prefix}{name}");
+        require_positive(&f("fc"), self.fc)?;
+        require_positive(&f("fs"), self.fs)?;
+        require_positive(&f("mu0"), self.mu0)?;
+        require_nonnegative(&f("mu1"), self.mu1)?;
+        require_nonnegative(&f("mu2"), self.mu2)?;
+        require_positive(&f("vs"), self.vs)?;
+        require_positive(&f("kappa"), self.kappa)?;
+        if self.fs < self.fc {
+            return Err(Error::invalid(
+                f("fs"),
+                self.fs,
+                format!("must be >= fc = {}", self.fc),
+            ));
+        }
+        Ok(())
+    }
+
+    /// mu0 h(v) = fc + (fs - fc) exp(-(v/vs)^2) (Eq. 8), the Stribeck curve (N m).
+    #[inline]
+    pub fn stribeck(&self, v: f64) -> f64 {
+        let r = v / self.vs;
+        self.fc + (self.fs - self.fc) * (-r * r).exp()
+    }
+}
+
+/// Coulomb + viscous friction, F = fc sat(v / v_reg) + viscous v.
+///
+/// The Coulomb term is regularised by a linear zone of half-width `v_reg`:
+/// an exact sign function makes the right-hand side discontinuous at v = 0,
+/// where an error-controlled integrator would collapse its step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CoulombViscousParameters {
+    /// Coulomb torque (N m).
+    pub fc: f64,
+    /// Viscous coefficient (N m s/rad).
+    pub viscous: f64,
+    /// Half-width of the linear zone replacing sign(v) (rad/s).
+    pub v_reg: f64,
+}
+
+impl Default for CoulombViscousParameters {
+    /// fc and viscous as in Table 1 (1, 0.4); v_reg = 1e-3 rad/s (the
+    /// Stribeck velocity).
+    fn default() -> Self {
+        Self {
+            fc: 1.0,
+            viscous: 0.4,
+            v_reg: 1e-3,
+        }
+    }
+}
+
+/// Static Stribeck friction, F = sat(v / v_reg) (fc + (fs - fc) exp(-(v/vs)^2)) + viscous v.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StribeckParameters {
+    /// Coulomb torque (N m).
+    pub fc: f64,
+    /// Stiction torque (N m).
+    pub fs: f64,
+    /// Stribeck velocity (rad/s).
+    pub vs: f64,
+    /// Viscous coefficient (N m s/rad).
+    pub viscous: f64,
+    /// Half-width of the linear zone replacing sign(v) (rad/s).
+    pub v_reg: f64,
+}
+
+impl Default for StribeckParameters {
+    /// Table 1's fc, fs, vs, mu2; v_reg = 1e-4 rad/s (below vs).
+    fn default() -> Self {
+        Self {
+            fc: 1.0,
+            fs: 1.5,
+            vs: 1e-3,
+            viscous: 0.4,
+            v_reg: 1e-4,
+        }
+    }
+}
+
+/// A joint's friction model, dispatched statically by `match`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FrictionModel {
+    /// No friction.
+    None,
+    /// Coulomb + viscous.
+    CoulombViscous(CoulombViscousParameters),
+    /// Static Stribeck curve.
+    Stribeck(StribeckParameters),
+    /// LuGre (Eq. 7-9).
+    LuGre(LuGreParameters),
+}
+
+impl FrictionModel {
+    /// Validates the parameters; `prefix` is put before field names in errors.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        let f = |name: &str| format!("{prefix}{name}");
+        match self {
+            FrictionModel::None => Ok(()),
+            FrictionModel::CoulombViscous(p) => {
+                require_nonnegative(&f("fc"), p.fc)?;
+                require_nonnegative(&f("viscous"), p.viscous)?;
+                require_positive(&f("v_reg"), p.v_reg)
+            }
+            FrictionModel::Stribeck(p) => {
+                require_nonnegative(&f("fc"), p.fc)?;
+                require_nonnegative(&f("fs"), p.fs)?;
+                require_positive(&f("vs"), p.vs)?;
+                require_nonnegative(&f("viscous"), p.viscous)?;
+                require_positive(&f("v_reg"), p.v_reg)?;
+                if p.fs < p.fc {
+                    return Err(Error::invalid(
+                        f("fs"),
+                        p.fs,
+                        format!("must be >= fc = {}", p.fc),
+                    ));
+                }
+                Ok(())
+            }
+            FrictionModel::LuGre(p) => p.validate(prefix),
+        }
+    }
+}
+
+#[inline]
+fn sat(x: f64) -> f64 {
+    x.clamp(-1.0, 1.0)
+}
+
+impl Friction for FrictionModel {
+    #[inline]
+    fn has_state(&self) -> bool {
+        matches!(self, FrictionModel::LuGre(_))
+    }
+
+    /// LuGre: dz/dt = v - |v| z / h(v) = v - mu0 |v| z / (mu0 h(v))  (Eq. 7).
+    #[inline]
+    fn deflection_rate(&self, v: f64, z: f64) -> f64 {
+        match self {
+            FrictionModel::LuGre(p) => v - p.mu0 * v.abs() * z / p.stribeck(v),
+            _ => 0.0,
+        }
+    }
+
+    /// LuGre: F = kappa (mu0 z + mu1 dz/dt + mu2 v)  (Eq. 9).
+    #[inline]
+    fn torque(&self, v: f64, z: f64) -> f64 {
+        match self {
+            FrictionModel::None => 0.0,
+            FrictionModel::CoulombViscous(p) => p.fc * sat(v / p.v_reg) + p.viscous * v,
+            FrictionModel::Stribeck(p) => {
+                let r = v / p.vs;
+                sat(v / p.v_reg) * (p.fc + (p.fs - p.fc) * (-r * r).exp()) + p.viscous * v
+            }
+            FrictionModel::LuGre(p) => {
+                let dz = v - p.mu0 * v.abs() * z / p.stribeck(v);
+                p.kappa * (p.mu0 * z + p.mu1 * dz + p.mu2 * v)
+            }
+        }
+    }
+
+    /// LuGre: kappa (sign(v) (fc + (fs - fc) exp(-(v/vs)^2)) + mu2 v).
+    fn steady_state_torque(&self, v: f64) -> f64 {
+        match self {
+            FrictionModel::LuGre(p) => {
+                p.kappa * (crate::shaping::sign(v) * p.stribeck(v) + p.mu2 * v)
+            }
+            other => other.torque(v, 0.0),
+        }
+    }
+
+    fn steady_state_deflection(&self, v: f64) -> f64 {
+        match self {
+            FrictionModel::LuGre(p) => crate::shaping::sign(v) * p.stribeck(v) / p.mu0,
+            _ => 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn lugre_steady_state_is_the_stribeck_curve(v in -3.0f64..3.0) {
+            prop_assume!(v.abs() > 1e-9);
+            let f = FrictionModel::LuGre(LuGreParameters::default());
+            let z = f.steady_state_deflection(v);
+            prop_assert!(f.deflection_rate(v, z).abs() < 1e-12 * (1.0 + v.abs()));
+            let expected = v.signum() * (1.0 + 0.5 * (-(v / 1e-3) * (v / 1e-3)).exp()) + 0.4 * v;
+            prop_assert!((f.torque(v, z) - expected).abs() < 1e-9);
+            prop_assert!((f.steady_state_torque(v) - expected).abs() < 1e-12);
+        }
+
+        #[test]
+        fn static_models_oppose_motion(v in -3.0f64..3.0) {
+            for f in [
+                FrictionModel::CoulombViscous(CoulombViscousParameters::default()),
+                FrictionModel::Stribeck(StribeckParameters::default()),
+            ] {
+                prop_assert!(f.torque(v, 0.0) * v >= 0.0);
+                prop_assert!((f.torque(v, 0.0) + f.torque(-v, 0.0)).abs() < 1e-12);
+            }
+        }
+
+        #[test]
+        fn lugre_deflection_stays_within_the_stribeck_bound(v in -3.0f64..3.0, z in -2e-3f64..2e-3) {
+            // On the boundary |z| = fs/mu0 the flow points inwards (z stays bounded).
+            let p = LuGreParameters::default();
+            let f = FrictionModel::LuGre(p);
+            let zmax = p.fs / p.mu0;
+            prop_assert!(f.deflection_rate(v, zmax) <= 1e-12);
+            prop_assert!(f.deflection_rate(v, -zmax) >= -1e-12);
+            let _ = z;
+        }
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let bad = FrictionModel::LuGre(LuGreParameters {
+            mu0: -1.0,
+            ..Default::default()
+        });
+        let msg = bad.validate("friction.").unwrap_err().to_string();
+        assert!(msg.contains("friction.mu0"), "{msg}");
+        let bad = FrictionModel::LuGre(LuGreParameters {
+            fs: 0.5,
+            ..Default::default()
+        });
+        assert!(bad.validate("").unwrap_err().to_string().contains("fs"));
+    }
+}

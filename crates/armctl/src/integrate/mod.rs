@@ -1,0 +1,458 @@
+//! ODE integration for the continuous-time plant.
+//!
+//! [`DormandPrince`] is an adaptive embedded Runge-Kutta 5(4) method
+//! (Dormand & Prince 1980; coefficients and step-size control as in Hairer,
+//! Norsett & Wanner, *Solving ODEs I*, II.4-5) that stops exactly at the end
+//! of each call, so the sampled-data loop can integrate from one control
+//! sample to the next with the torque held, while the step size is carried
+//! over from sample to sample. Written here rather than taken from a crate
+//! because the crates at hand either cannot stop and resume cheaply or pull
+//! a second nalgebra (see `docs/MODEL.md`).
+
+use crate::error::{Error, Result};
+use nalgebra::SVector;
+
+/// A first-order system y' = f(t, y) of fixed dimension `N`.
+pub trait OdeSystem<const N: usize> {
+    /// The right-hand side f(t, y).
+    fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+}
+
+/// Counters of solver work: deterministic, so they can be snapshotted.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SolverStats {
+    /// Accepted steps.
+    pub accepted: u64,
+    /// Rejected steps.
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_calls: u64,
+}
+
+/// Something that advances an [`OdeSystem`] from `t0` to exactly `t1`.
+pub trait Integrator<const N: usize> {
+    /// Advances `y` from `t0` to `t1` (> t0).
+    fn integrate<S: OdeSystem<N>>(
+        &mut self,
+        system: &S,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+    ) -> Result<()>;
+    /// Forgets the step size (the next call starts afresh).
+    fn reset(&mut self);
+    /// Work done so far.
+    fn stats(&self) -> SolverStats;
+}
+
+// Dormand-Prince 5(4) tableau.
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const B1: f64 = 35.0 / 384.0;
+const B3: f64 = 500.0 / 1113.0;
+const B4: f64 = 125.0 / 192.0;
+const B5: f64 = -2187.0 / 6784.0;
+const B6: f64 = 11.0 / 84.0;
+// Error coefficients: b (5th order) minus b* (4th order).
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+
+/// One Dormand-Prince step from (t, y) with slope `k1 = f(t, y)`.
+/// Returns the 5th-order solution, the error estimate (5th minus 4th order)
+/// and f(t + h, y_new) (first-same-as-last).
+#[inline]
+pub fn dopri_step<const N: usize, S: OdeSystem<N>>(
+    system: &S,
+    t: f64,
+    y: &SVector<f64, N>,
+    k1: &SVector<f64, N>,
+    h: f64,
+) -> (SVector<f64, N>, SVector<f64, N>, SVector<f64, N>) {
+    let k2 = system.rhs(t + C2 * h, &(y + k1 * (h * A21)));
+    let k3 = system.rhs(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h));
+    let k4 = system.rhs(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
+    let k5 = system.rhs(
+        t + C5 * h,
+        &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
+    );
+    let k6 = system.rhs(
+        t + h,
+        &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
+    );
+    let y_new = y + (k1 * B1 + k3 * B3 + k4 * B4 + k5 * B5 + k6 * B6) * h;
+    let k7 = system.rhs(t + h, &y_new);
+    let err = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
+    (y_new, err, k7)
+}
+
+/// Adaptive Dormand-Prince 5(4) with exact stops.
+#[derive(Debug, Clone)]
+pub struct DormandPrince {
+    rtol: f64,
+    atol: f64,
+    max_step: f64,
+    max_steps_per_call: u64,
+    h: Option<f64>,
+    stats: SolverStats,
+}
+
+impl DormandPrince {
+    /// A solver with relative and absolute tolerances (both > 0).
+    pub fn new(rtol: f64, atol: f64) -> Result<Self> {
+        if !(rtol.is_finite() && rtol > 0.0 && rtol < 1.0) {
+            return Err(Error::invalid("rtol", rtol, "must be in (0, 1)"));
+        }
+        if !(atol.is_finite() && atol > 0.0) {
+            return Err(Error::invalid("atol", atol, "must be a finite number > 0"));
+        }
+        if rtol < 1e-14 {
+            return Err(Error::invalid(
+                "rtol",
+                rtol,
+                "must be >= 1e-14 (below double precision)",
+            ));
+        }
+        Ok(Self {
+            rtol,
+            atol,
+            max_step: f64::INFINITY,
+            max_steps_per_call: 1_000_000,
+            h: None,
+            stats: SolverStats::default(),
+        })
+    }
+
+    /// Caps the step size (s).
+    pub fn with_max_step(mut self, max_step: f64) -> Self {
+        self.max_step = max_step;
+        self
+    }
+
+    /// Work done so far.
+    pub fn stats(&self) -> SolverStats {
+        self.stats
+    }
+
+    /// The step size that the next call will try first, if known.
+    pub fn current_step(&self) -> Option<f64> {
+        self.h
+    }
+
+    #[inline]
+    fn error_norm<const N: usize>(
+        &self,
+        y0: &SVector<f64, N>,
+        y1: &SVector<f64, N>,
+        err: &SVector<f64, N>,
+    ) -> f64 {
+        let mut sum = 0.0;
+        for i in 0..N {
+            let sc = self.atol + self.rtol * y0[i].abs().max(y1[i].abs());
+            let r = err[i] / sc;
+            sum += r * r;
+        }
+        (sum / N as f64).sqrt()
+    }
+
+    /// Initial step size (Hairer, Norsett & Wanner, II.4, "Starting step size").
+    fn initial_step<const N: usize, S: OdeSystem<N>>(
+        &mut self,
+        system: &S,
+        t0: f64,
+        y0: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
+    ) -> f64 {
+        let scaled = |v: &SVector<f64, N>| {
+            let mut s = 0.0;
+            for i in 0..N {
+                let r = v[i] / (self.atol + self.rtol * y0[i].abs());
+                s += r * r;
+            }
+            (s / N as f64).sqrt()
+        };
+        let d0 = scaled(y0);
+        let d1 = scaled(f0);
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
+        let f1 = system.rhs(t0 + h0, &(y0 + f0 * h0));
+        self.stats.rhs_calls += 1;
+        let d2 = scaled(&(f1 - f0)) / h0;
+        let h1 = if d1.max(d2) <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / d1.max(d2)).powf(1.0 / 5.0)
+        };
+        (100.0 * h0).min(h1)
+    }
+}
+
+impl<const N: usize> Integrator<N> for DormandPrince {
+    fn integrate<S: OdeSystem<N>>(
+        &mut self,
+        system: &S,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+    ) -> Result<()> {
+        if !(t1 > t0) {
+            return Err(Error::Integration {
+                t: t0,
+                reason: format!("end time {t1} is not after start time {t0}"),
+            });
+        }
+        let mut t = t0;
+        // The torque may have changed at t0 (zero-order hold), so the FSAL
+        // slope of the previous call is not reused.
+        let mut k1 = system.rhs(t, y);
+        self.stats.rhs_calls += 1;
+        if !k1.iter().all(|x| x.is_finite()) {
+            return Err(Error::Integration {
+                t,
+                reason: "non-finite right-hand side".into(),
+            });
+        }
+        let mut h = match self.h {
+            Some(h) => h,
+            None => self.initial_step(system, t, y, &k1),
+        }
+        .min(self.max_step);
+        let mut steps = 0u64;
+        let mut last_rejected = false;
+        loop {
+            let remaining = t1 - t;
+            // Stop exactly at t1; stretch the last step by up to 1 % rather
+            // than leave a sliver.
+            let clamped = h >= remaining * 0.99;
+            let h_try = if clamped { remaining } else { h };
+            let (y_new, err, k7) = dopri_step(system, t, y, &k1, h_try);
+            self.stats.rhs_calls += 6;
+            steps += 1;
+            let en = self.error_norm(y, &y_new, &err);
+            let finite = en.is_finite() && y_new.iter().all(|x| x.is_finite());
+            if finite && en <= 1.0 {
+                self.stats.accepted += 1;
+                let fac_max = if last_rejected { 1.0 } else { 10.0 };
+                let fac = if en == 0.0 {
+                    fac_max
+                } else {
+                    (0.9 * en.powf(-0.2)).clamp(0.2, fac_max)
+                };
+                let proposal = (h_try * fac).min(self.max_step);
+                h = if clamped { proposal.max(h) } else { proposal };
+                last_rejected = false;
+                *y = y_new;
+                k1 = k7;
+                if clamped {
+                    self.h = Some(h);
+                    return Ok(());
+                }
+                t += h_try;
+            } else {
+                self.stats.rejected += 1;
+                let fac = if finite {
+                    (0.9 * en.powf(-0.2)).clamp(0.2, 1.0)
+                } else {
+                    0.1
+                };
+                h = h_try * fac;
+                last_rejected = true;
+            }
+            if h < 1e-14 * t.abs().max(1.0) {
+                self.h = None;
+                return Err(Error::Integration {
+                    t,
+                    reason: format!("step size collapsed to {h:e} s"),
+                });
+            }
+            if steps > self.max_steps_per_call {
+                self.h = None;
+                return Err(Error::Integration {
+                    t,
+                    reason: format!(
+                        "more than {} steps between two samples",
+                        self.max_steps_per_call
+                    ),
+                });
+            }
+        }
+    }
+
+    fn reset(&mut self) {
+        self.h = None;
+        self.stats = SolverStats::default();
+    }
+
+    fn stats(&self) -> SolverStats {
+        self.stats
+    }
+}
+
+/// Integrates with a fixed step `h` (no error control); used to measure the
+/// method's order.
+pub fn integrate_fixed<const N: usize, S: OdeSystem<N>>(
+    system: &S,
+    t0: f64,
+    t1: f64,
+    steps: usize,
+    y: &mut SVector<f64, N>,
+) -> SVector<f64, N> {
+    let h = (t1 - t0) / steps as f64;
+    let mut t = t0;
+    let mut k1 = system.rhs(t, y);
+    let mut last_err = SVector::<f64, N>::zeros();
+    for _ in 0..steps {
+        let (y_new, err, k7) = dopri_step(system, t, y, &k1, h);
+        *y = y_new;
+        k1 = k7;
+        last_err = err;
+        t += h;
+    }
+    last_err
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{SVector, Vector2};
+
+    /// y' = y cos t, y(0) = 1: y = exp(sin t).
+    struct ExpSin;
+    impl OdeSystem<1> for ExpSin {
+        fn rhs(&self, t: f64, y: &SVector<f64, 1>) -> SVector<f64, 1> {
+            SVector::<f64, 1>::new(y[0] * t.cos())
+        }
+    }
+
+    /// Harmonic oscillator x'' = -w^2 x.
+    struct Oscillator(f64);
+    impl OdeSystem<2> for Oscillator {
+        fn rhs(&self, _t: f64, y: &Vector2<f64>) -> Vector2<f64> {
+            Vector2::new(y[1], -self.0 * self.0 * y[0])
+        }
+    }
+
+    #[test]
+    fn fixed_step_converges_with_order_five() {
+        let exact = 3.0f64.sin().exp();
+        let mut errs = Vec::new();
+        for steps in [20, 40, 80] {
+            let mut y = SVector::<f64, 1>::new(1.0);
+            integrate_fixed(&ExpSin, 0.0, 3.0, steps, &mut y);
+            errs.push((y[0] - exact).abs());
+        }
+        for w in errs.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!(
+                (4.6..5.6).contains(&order),
+                "observed order {order}, errors {errs:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn embedded_error_estimate_has_order_five_locally() {
+        // The local error estimate of one step scales like h^5 (4th-order method's local error).
+        let y0 = SVector::<f64, 1>::new(1.0);
+        let k1 = ExpSin.rhs(0.3, &y0);
+        let (_, e1, _) = dopri_step(&ExpSin, 0.3, &y0, &k1, 0.1);
+        let (_, e2, _) = dopri_step(&ExpSin, 0.3, &y0, &k1, 0.05);
+        let order = (e1[0].abs() / e2[0].abs()).log2();
+        assert!((4.5..5.6).contains(&order), "{order}");
+    }
+
+    #[test]
+    fn adaptive_solution_meets_tolerance_and_stops_exactly() {
+        let mut solver = DormandPrince::new(1e-10, 1e-12).unwrap();
+        let mut y = Vector2::new(1.0, 0.0);
+        let w = 3.0;
+        let mut t = 0.0;
+        for k in 1..=1000 {
+            let t1 = k as f64 * 1e-2;
+            solver.integrate(&Oscillator(w), t, t1, &mut y).unwrap();
+            t = t1;
+            assert!((y[0] - (w * t).cos()).abs() < 1e-8, "t = {t}: {}", y[0]);
+        }
+    }
+
+    #[test]
+    fn tighter_tolerance_gives_smaller_error() {
+        let mut prev = f64::INFINITY;
+        for tol in [1e-4, 1e-6, 1e-8, 1e-10] {
+            let mut solver = DormandPrince::new(tol, tol * 1e-2).unwrap();
+            let mut y = SVector::<f64, 1>::new(1.0);
+            solver.integrate(&ExpSin, 0.0, 10.0, &mut y).unwrap();
+            let err = (y[0] - 10.0f64.sin().exp()).abs();
+            assert!(err < prev && err < 100.0 * tol, "tol {tol}: err {err}");
+            prev = err;
+        }
+    }
+
+    #[test]
+    fn step_size_is_kept_across_calls() {
+        // Short calls must not force tiny steps: 1000 calls over 10 s of a
+        // slow oscillator need about one step each, not many.
+        let mut solver = DormandPrince::new(1e-6, 1e-9).unwrap();
+        let mut y = Vector2::new(1.0, 0.0);
+        for k in 0..1000 {
+            solver
+                .integrate(
+                    &Oscillator(1.0),
+                    k as f64 * 1e-2,
+                    (k + 1) as f64 * 1e-2,
+                    &mut y,
+                )
+                .unwrap();
+        }
+        let s = solver.stats();
+        assert!(s.accepted <= 1100, "{s:?}");
+        // One slope per call (the torque may change), six per step, one for the
+        // initial step-size guess.
+        assert_eq!(s.rhs_calls, 1000 + 6 * (s.accepted + s.rejected) + 1);
+    }
+
+    #[test]
+    fn non_finite_system_is_an_error_not_a_hang() {
+        struct Blowup;
+        impl OdeSystem<1> for Blowup {
+            fn rhs(&self, _t: f64, y: &SVector<f64, 1>) -> SVector<f64, 1> {
+                SVector::<f64, 1>::new(y[0] * y[0])
+            }
+        }
+        let mut solver = DormandPrince::new(1e-8, 1e-10).unwrap();
+        let mut y = SVector::<f64, 1>::new(1.0);
+        // y = 1/(1 - t) blows up at t = 1.
+        let err = solver.integrate(&Blowup, 0.0, 2.0, &mut y).unwrap_err();
+        assert!(matches!(err, Error::Integration { .. }), "{err}");
+    }
+
+    #[test]
+    fn rejects_bad_tolerances() {
+        assert!(DormandPrince::new(0.0, 1e-9).is_err());
+        assert!(DormandPrince::new(1e-6, -1.0).is_err());
+        assert!(DormandPrince::new(f64::NAN, 1e-9).is_err());
+    }
+}

@@ -1,0 +1,499 @@
+//! The two-link planar arm (paper Eq. 1, 40-42).
+//!
+//! ```text
+//! M(q) a + C(q, v) v + G(q) + F = tau                                 (Eq. 1)
+//! M = [a + 2c cos q2 + 2d sin q2,  b + c cos q2 + d sin q2;
+//!      b + c cos q2 + d sin q2,    b]                                 (Eq. 40)
+//! C = [(-2c s2 + 2d c2) v2,  (-c s2 + d c2) v2;
+//!      ( c s2 - d c2) v1,     0]                                      (Eq. 41)
+//! G = [c e2 c12 + d e2 s12 + (a - b + e1) e2 c1;
+//!      c e2 c12 + d e2 s12]                                           (Eq. 42)
+//! ```
+//!
+//! Units: rad, rad/s, kg m^2 (a, b, c, d), N m.
+
+use crate::error::{require_finite, require_positive, Error, Result};
+use crate::{Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
+
+/// The lumped parameters (a, b, c, d, e1, e2) of Eq. 40-42.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmParameters {
+    /// kg m^2.
+    pub a: f64,
+    /// kg m^2.
+    pub b: f64,
+    /// kg m^2.
+    pub c: f64,
+    /// kg m^2.
+    pub d: f64,
+    /// kg m^2 (enters gravity only through `(a - b + e1) e2`).
+    pub e1: f64,
+    /// 1/s^2 (g / l1).
+    pub e2: f64,
+}
+
+impl Default for ArmParameters {
+    /// The paper's preset (Section 4, read as in NOTES): a = 6.7, b = 3.4,
+    /// c = 3, d = 0, e1 = -7/12, e2 = 9.8.
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl ArmParameters {
+    /// The `paper` preset: a = 6.7, b = 3.4, c = 3, d = 0, e1 = -7/12, e2 = 9.8.
+    pub fn paper() -> Self {
+        Self {
+            a: 6.7,
+            b: 3.4,
+            c: 3.0,
+            d: 0.0,
+            e1: -7.0 / 12.0,
+            e2: 9.8,
+        }
+    }
+}
+
+/// Physical link parameters: link 1 (mass `m1`, length `l1`, centre of mass
+/// `lc1` from joint 1, inertia `i1` about its centre of mass) and the end
+/// link treated as one body (mass `me`, centre of mass `lce` from joint 2 at
+/// angle offset `de`, inertia `ie` about its centre of mass); gravity `g`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicalParameters {
+    /// kg.
+    pub m1: f64,
+    /// m.
+    pub l1: f64,
+    /// m.
+    pub lc1: f64,
+    /// kg m^2.
+    pub i1: f64,
+    /// kg.
+    pub me: f64,
+    /// m.
+    pub lce: f64,
+    /// kg m^2.
+    pub ie: f64,
+    /// rad.
+    pub de: f64,
+    /// m/s^2.
+    pub g: f64,
+}
+
+impl Default for PhysicalParameters {
+    /// The textbook arm behind the paper's numbers: m1 = 1, l1 = 1,
+    /// lc1 = 1/2, I1 = 1/12, me = 3, lce = 1, Ie = 2/5, de = 0, g = 9.8.
+    fn default() -> Self {
+        Self {
+            m1: 1.0,
+            l1: 1.0,
+            lc1: 0.5,
+            i1: 1.0 / 12.0,
+            me: 3.0,
+            lce: 1.0,
+            ie: 0.4,
+            de: 0.0,
+            g: 9.8,
+        }
+    }
+}
+
+impl PhysicalParameters {
+    /// Validates and converts to the lumped parameters:
+    /// a = I1 + m1 lc1^2 + Ie + me lce^2 + me l1^2, b = Ie + me lce^2,
+    /// c = me l1 lce cos de, d = me l1 lce sin de,
+    /// e1 = m1 l1 lc1 - I1 - m1 lc1^2, e2 = g / l1
+    /// (so that (a - b + e1) e2 = (m1 lc1 + me l1) g, the physical joint-1
+    /// gravity coefficient).
+    pub fn to_lumped(&self) -> Result<ArmParameters> {
+        require_positive("m1", self.m1)?;
+        require_positive("l1", self.l1)?;
+        require_positive("me", self.me)?;
+        require_finite("lc1", self.lc1)?;
+        require_finite("lce", self.lce)?;
+        require_finite("de", self.de)?;
+        require_finite("g", self.g)?;
+        if !(self.i1.is_finite() && self.i1 >= 0.0) {
+            return Err(Error::invalid(
+                "i1",
+                self.i1,
+                "must be a finite number >= 0",
+            ));
+        }
+        if !(self.ie.is_finite() && self.ie >= 0.0) {
+            return Err(Error::invalid(
+                "ie",
+                self.ie,
+                "must be a finite number >= 0",
+            ));
+        }
+        let Self {
+            m1,
+            l1,
+            lc1,
+            i1,
+            me,
+            lce,
+            ie,
+            de,
+            g,
+        } = *self;
+        Ok(ArmParameters {
+            a: i1 + m1 * lc1 * lc1 + ie + me * lce * lce + me * l1 * l1,
+            b: ie + me * lce * lce,
+            c: me * l1 * lce * de.cos(),
+            d: me * l1 * lce * de.sin(),
+            e1: m1 * l1 * lc1 - i1 - m1 * lc1 * lc1,
+            e2: g / l1,
+        })
+    }
+}
+
+/// Rigid-body dynamics of a manipulator, without friction.
+///
+/// The right-hand side is hot: implementors use fixed-size types and are
+/// used through static dispatch.
+pub trait Plant {
+    /// Inertia matrix M(q) (kg m^2).
+    fn mass_matrix(&self, q: &Vector2) -> Matrix2;
+    /// Coriolis/centripetal matrix C(q, v) in the paper's form (Eq. 41).
+    fn coriolis(&self, q: &Vector2, v: &Vector2) -> Matrix2;
+    /// Coriolis/centripetal matrix from the Christoffel symbols, for which
+    /// Mdot - 2C is skew-symmetric.
+    fn coriolis_christoffel(&self, q: &Vector2, v: &Vector2) -> Matrix2;
+    /// Gravity torque G(q) = dU/dq (N m).
+    fn gravity(&self, q: &Vector2) -> Vector2;
+    /// Potential energy U(q) with U = 0 at q = 0 (J).
+    fn potential_energy(&self, q: &Vector2) -> f64;
+
+    /// Kinetic energy v^T M v / 2 (J).
+    fn kinetic_energy(&self, q: &Vector2, v: &Vector2) -> f64 {
+        0.5 * v.dot(&(self.mass_matrix(q) * v))
+    }
+
+    /// Forward dynamics: a = M^-1 (tau - C v - G), where `tau` is the net
+    /// joint torque (actuator minus friction).
+    fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
+        let rhs = tau - self.coriolis(q, v) * v - self.gravity(q);
+        solve2(&self.mass_matrix(q), &rhs)
+    }
+}
+
+/// Solves the 2x2 system `m x = b` by Cramer's rule (m is positive definite).
+#[inline]
+pub fn solve2(m: &Matrix2, b: &Vector2) -> Vector2 {
+    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    Vector2::new(
+        (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) / det,
+        (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) / det,
+    )
+}
+
+/// The two-link arm of Eq. 40-42.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TwoLinkArm {
+    params: ArmParameters,
+}
+
+impl TwoLinkArm {
+    /// Builds the arm, rejecting parameter sets for which M(q) is not
+    /// positive definite for every q. With R = sqrt(c^2 + d^2),
+    /// det M = a b - b^2 - R^2 cos^2(q2 - atan2(d, c)), so M > 0 for all q
+    /// iff b > 0 and a b - b^2 - R^2 > 0.
+    pub fn new(params: ArmParameters) -> Result<Self> {
+        let ArmParameters { a, b, c, d, e1, e2 } = params;
+        for (name, value) in [
+            ("a", a),
+            ("b", b),
+            ("c", c),
+            ("d", d),
+            ("e1", e1),
+            ("e2", e2),
+        ] {
+            require_finite(name, value)?;
+        }
+        require_positive("b", b)?;
+        let min_det = a * b - b * b - (c * c + d * d);
+        if min_det <= 0.0 {
+            return Err(Error::invalid(
+                "a",
+                a,
+                format!(
+                    "M(q) must be positive definite for every q: need a*b - b^2 - c^2 - d^2 > 0, got {min_det}"
+                ),
+            ));
+        }
+        Ok(Self { params })
+    }
+
+    /// The paper's preset.
+    pub fn paper() -> Self {
+        Self::new(ArmParameters::paper()).expect("the paper preset is valid")
+    }
+
+    /// From physical link parameters (see [`PhysicalParameters::to_lumped`]).
+    pub fn from_physical(p: &PhysicalParameters) -> Result<Self> {
+        Self::new(p.to_lumped()?)
+    }
+
+    /// The lumped parameters.
+    pub fn parameters(&self) -> &ArmParameters {
+        &self.params
+    }
+
+    /// The smallest eigenvalue of M(q) over all q (kg m^2): a lower bound
+    /// useful for stiffness and gain estimates.
+    pub fn min_inertia_eigenvalue(&self) -> f64 {
+        // Eigenvalues of M at the worst q2 (cos^2 = 1 in the coupling).
+        let ArmParameters { a, b, c, d, .. } = self.params;
+        let r = (c * c + d * d).sqrt();
+        let m11 = a + 2.0 * r;
+        let m12 = b + r;
+        let tr = m11 + b;
+        let det = m11 * b - m12 * m12;
+        0.5 * (tr - (tr * tr - 4.0 * det).max(0.0).sqrt())
+    }
+
+    /// h(q2) = -c sin q2 + d cos q2 = dM12/dq2, the coefficient of every
+    /// velocity product.
+    #[inline]
+    fn h(&self, q: &Vector2) -> f64 {
+        let (s2, c2) = q[1].sin_cos();
+        -self.params.c * s2 + self.params.d * c2
+    }
+}
+
+impl Plant for TwoLinkArm {
+    #[inline]
+    fn mass_matrix(&self, q: &Vector2) -> Matrix2 {
+        let ArmParameters { a, b, c, d, .. } = self.params;
+        let (s2, c2) = q[1].sin_cos();
+        let m12 = b + c * c2 + d * s2;
+        Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b)
+    }
+
+    #[inline]
+    fn coriolis(&self, q: &Vector2, v: &Vector2) -> Matrix2 {
+        let h = self.h(q);
+        Matrix2::new(2.0 * h * v[1], h * v[1], -h * v[0], 0.0)
+    }
+
+    #[inline]
+    fn coriolis_christoffel(&self, q: &Vector2, v: &Vector2) -> Matrix2 {
+        let h = self.h(q);
+        Matrix2::new(h * v[1], h * (v[0] + v[1]), -h * v[0], 0.0)
+    }
+
+    #[inline]
+    fn gravity(&self, q: &Vector2) -> Vector2 {
+        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let (s12, c12) = (q[0] + q[1]).sin_cos();
+        let c1 = q[0].cos();
+        let g2 = c * e2 * c12 + d * e2 * s12;
+        Vector2::new(g2 + (a - b + e1) * e2 * c1, g2)
+    }
+
+    #[inline]
+    fn potential_energy(&self, q: &Vector2) -> f64 {
+        // U with dU/dq = G (Eq. 42), U(0) = 0.
+        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let (s12, c12) = (q[0] + q[1]).sin_cos();
+        let s1 = q[0].sin();
+        c * e2 * s12 - d * e2 * (c12 - 1.0) + (a - b + e1) * e2 * s1
+    }
+
+    #[inline]
+    fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
+        // Same as the default, with the shared trigonometry computed once.
+        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let (s2, c2) = q[1].sin_cos();
+        let (s12, c12) = (q[0] + q[1]).sin_cos();
+        let c1 = q[0].cos();
+        let h = -c * s2 + d * c2;
+        let m11 = a + 2.0 * c * c2 + 2.0 * d * s2;
+        let m12 = b + c * c2 + d * s2;
+        let g2 = c * e2 * c12 + d * e2 * s12;
+        let g1 = g2 + (a - b + e1) * e2 * c1;
+        let r1 = tau[0] - (2.0 * h * v[0] * v[1] + h * v[1] * v[1]) - g1;
+        let r2 = tau[1] + h * v[0] * v[0] - g2;
+        let det = m11 * b - m12 * m12;
+        Vector2::new((b * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn dmdt(arm: &TwoLinkArm, q: &Vector2, v: &Vector2) -> Matrix2 {
+        // Central difference of M along the motion.
+        let h = 1e-6;
+        (arm.mass_matrix(&(q + v * h)) - arm.mass_matrix(&(q - v * h))) / (2.0 * h)
+    }
+
+    #[test]
+    fn paper_preset_and_physical_path_differ_only_in_e1() {
+        let phys = PhysicalParameters::default().to_lumped().unwrap();
+        let paper = ArmParameters::paper();
+        assert!((phys.a - (6.7 + 1.0 / 30.0)).abs() < 1e-12); // 6.733, printed 6.7
+        assert!((phys.b - paper.b).abs() < 1e-12);
+        assert!((phys.c - paper.c).abs() < 1e-12);
+        assert!((phys.d - paper.d).abs() < 1e-12);
+        assert!((phys.e2 - paper.e2).abs() < 1e-12);
+        assert!((phys.e1 - 1.0 / 6.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn physical_gravity_is_the_gravity_of_the_links() {
+        let p = PhysicalParameters {
+            de: 0.3,
+            ..PhysicalParameters::default()
+        };
+        let arm = TwoLinkArm::from_physical(&p).unwrap();
+        let q = Vector2::new(0.4, -1.1);
+        // Potential energy of the two centres of mass; the end link's centre
+        // sits at angle q1 + q2 - de (the sign convention of Eq. 40's d term).
+        let u = |q: &Vector2| {
+            p.m1 * p.g * p.lc1 * q[0].sin()
+                + p.me * p.g * (p.l1 * q[0].sin() + p.lce * (q[0] + q[1] - p.de).sin())
+        };
+        let h = 1e-6;
+        let g1 = (u(&(q + Vector2::new(h, 0.0))) - u(&(q - Vector2::new(h, 0.0)))) / (2.0 * h);
+        let g2 = (u(&(q + Vector2::new(0.0, h))) - u(&(q - Vector2::new(0.0, h)))) / (2.0 * h);
+        let g = arm.gravity(&q);
+        assert!((g[0] - g1).abs() < 1e-7, "{} vs {}", g[0], g1);
+        assert!((g[1] - g2).abs() < 1e-7, "{} vs {}", g[1], g2);
+    }
+
+    #[test]
+    fn physical_inertia_is_the_inertia_of_the_links() {
+        // Kinetic energy of the two rigid bodies computed from the link
+        // velocities, against v^T M v / 2.
+        let p = PhysicalParameters {
+            de: -0.2,
+            ..PhysicalParameters::default()
+        };
+        let arm = TwoLinkArm::from_physical(&p).unwrap();
+        let q = Vector2::new(0.7, 0.9);
+        let v = Vector2::new(-1.3, 0.4);
+        let w1 = v[0];
+        let w2 = v[0] + v[1];
+        let t1 = 0.5 * (p.i1 + p.m1 * p.lc1 * p.lc1) * w1 * w1;
+        let th = q[0] + q[1] - p.de;
+        let vx = -p.l1 * q[0].sin() * w1 - p.lce * th.sin() * w2;
+        let vy = p.l1 * q[0].cos() * w1 + p.lce * th.cos() * w2;
+        let t2 = 0.5 * p.me * (vx * vx + vy * vy) + 0.5 * p.ie * w2 * w2;
+        assert!((arm.kinetic_energy(&q, &v) - (t1 + t2)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rejects_parameters_with_singular_inertia() {
+        let bad = ArmParameters {
+            c: 4.0,
+            ..ArmParameters::paper()
+        };
+        assert!(TwoLinkArm::new(bad).is_err());
+        assert!(TwoLinkArm::new(ArmParameters {
+            b: -1.0,
+            ..ArmParameters::paper()
+        })
+        .is_err());
+        assert!(TwoLinkArm::new(ArmParameters {
+            a: f64::NAN,
+            ..ArmParameters::paper()
+        })
+        .is_err());
+    }
+
+    #[test]
+    fn min_eigenvalue_bounds_every_configuration() {
+        let arm = TwoLinkArm::paper();
+        let lam = arm.min_inertia_eigenvalue();
+        let mut seen = f64::INFINITY;
+        for k in 0..720 {
+            let q = Vector2::new(0.0, k as f64 * std::f64::consts::PI / 360.0);
+            let m = arm.mass_matrix(&q);
+            seen = seen.min(m.symmetric_eigenvalues().min());
+        }
+        assert!(lam > 0.0 && (seen - lam).abs() < 1e-9, "{lam} vs {seen}");
+    }
+
+    proptest! {
+        #[test]
+        fn mass_matrix_is_symmetric_positive_definite(q1 in -10.0f64..10.0, q2 in -10.0f64..10.0) {
+            let arm = TwoLinkArm::paper();
+            let m = arm.mass_matrix(&Vector2::new(q1, q2));
+            prop_assert_eq!(m[(0, 1)], m[(1, 0)]);
+            prop_assert!(m[(0, 0)] > 0.0);
+            prop_assert!(m.determinant() > 0.0);
+        }
+
+        #[test]
+        fn paper_coriolis_gives_the_christoffel_product(q1 in -4.0f64..4.0, q2 in -4.0f64..4.0,
+                                                        v1 in -5.0f64..5.0, v2 in -5.0f64..5.0) {
+            let arm = TwoLinkArm::paper();
+            let (q, v) = (Vector2::new(q1, q2), Vector2::new(v1, v2));
+            let a = arm.coriolis(&q, &v) * v;
+            let b = arm.coriolis_christoffel(&q, &v) * v;
+            prop_assert!((a - b).norm() < 1e-12 * (1.0 + a.norm()));
+            // And it equals the Christoffel product computed from dM/dq directly:
+            // c_k = sum_ij (dM_kj/dq_i - 0.5 dM_ij/dq_k) v_i v_j.
+            let h = 1e-6;
+            let dm = |i: usize| {
+                let mut e = Vector2::zeros();
+                e[i] = h;
+                (arm.mass_matrix(&(q + e)) - arm.mass_matrix(&(q - e))) / (2.0 * h)
+            };
+            let d = [dm(0), dm(1)];
+            for k in 0..2 {
+                let mut ck = 0.0;
+                for i in 0..2 {
+                    for j in 0..2 {
+                        ck += (d[i][(k, j)] - 0.5 * d[k][(i, j)]) * v[i] * v[j];
+                    }
+                }
+                prop_assert!((ck - a[k]).abs() < 1e-6, "k={} {} vs {}", k, ck, a[k]);
+            }
+        }
+
+        #[test]
+        fn christoffel_form_makes_mdot_minus_2c_skew(q1 in -4.0f64..4.0, q2 in -4.0f64..4.0,
+                                                     v1 in -5.0f64..5.0, v2 in -5.0f64..5.0) {
+            let arm = TwoLinkArm::paper();
+            let (q, v) = (Vector2::new(q1, q2), Vector2::new(v1, v2));
+            let n = dmdt(&arm, &q, &v) - 2.0 * arm.coriolis_christoffel(&q, &v);
+            prop_assert!((n + n.transpose()).norm() < 1e-6);
+        }
+
+        #[test]
+        fn gravity_is_the_gradient_of_potential_energy(q1 in -4.0f64..4.0, q2 in -4.0f64..4.0) {
+            let arm = TwoLinkArm::new(ArmParameters { d: 0.7, ..ArmParameters::paper() }).unwrap();
+            let q = Vector2::new(q1, q2);
+            let h = 1e-6;
+            for i in 0..2 {
+                let mut e = Vector2::zeros();
+                e[i] = h;
+                let num = (arm.potential_energy(&(q + e)) - arm.potential_energy(&(q - e))) / (2.0 * h);
+                prop_assert!((num - arm.gravity(&q)[i]).abs() < 1e-6);
+            }
+        }
+
+        #[test]
+        fn fused_forward_dynamics_equals_the_generic_one(q1 in -4.0f64..4.0, q2 in -4.0f64..4.0,
+                v1 in -5.0f64..5.0, v2 in -5.0f64..5.0, t1 in -50.0f64..50.0, t2 in -50.0f64..50.0) {
+            let arm = TwoLinkArm::new(ArmParameters { d: 0.5, ..ArmParameters::paper() }).unwrap();
+            let (q, v, tau) = (Vector2::new(q1, q2), Vector2::new(v1, v2), Vector2::new(t1, t2));
+            let fused = arm.forward_dynamics(&q, &v, &tau);
+            let rhs = tau - arm.coriolis(&q, &v) * v - arm.gravity(&q);
+            let generic = arm.mass_matrix(&q).lu().solve(&rhs).unwrap();
+            prop_assert!((fused - generic).norm() < 1e-9 * (1.0 + generic.norm()));
+            // M a + C v + G = tau.
+            let back = arm.mass_matrix(&q) * fused + arm.coriolis(&q, &v) * v + arm.gravity(&q);
+            prop_assert!((back - tau).norm() < 1e-9 * (1.0 + tau.norm()));
+        }
+    }
+}

@@ -1,0 +1,605 @@
+//! Scenario files: the TOML format, its validation, and the assembly of a
+//! run's parts. This is the only module that knows about files and fields;
+//! everything below it takes plain validated structs.
+//!
+//! The format is documented in `docs/SCENARIOS.md`.
+
+use crate::control::{Controller, PdController, PdGains, ZeroTorque};
+use crate::error::{Error, Result};
+use crate::friction::{
+    CoulombViscousParameters, FrictionModel, LuGreParameters, StribeckParameters,
+};
+use crate::plant::{ArmParameters, PhysicalParameters, TwoLinkArm};
+use crate::sim::{
+    simulate, ActuatorConfig, ArmWithFriction, Reference, Sensor, SensorConfig, SimResult,
+    SimSettings, SineSum,
+};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Longest simulated time accepted (s).
+pub const MAX_DURATION: f64 = 3600.0;
+/// Most control samples (trace rows) accepted in one run.
+pub const MAX_SAMPLES: f64 = 2.0e6;
+
+/// A scenario file, as written (all defaults filled in after loading).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Free text shown in reports.
+    #[serde(default)]
+    pub description: String,
+    /// Simulated time (s).
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    /// Seed of every random stream of the run (sensor noise).
+    #[serde(default)]
+    pub seed: u64,
+    /// The arm and its initial state.
+    #[serde(default)]
+    pub plant: PlantSection,
+    /// Joint friction (the same model on both joints).
+    #[serde(default)]
+    pub friction: FrictionSection,
+    /// The controller.
+    #[serde(default)]
+    pub controller: ControllerSection,
+    /// Loop and integrator settings.
+    #[serde(default)]
+    pub sim: SimSection,
+    /// What is measured.
+    #[serde(default)]
+    pub sensor: SensorConfig,
+    /// Torque limits.
+    #[serde(default)]
+    pub actuator: ActuatorConfig,
+    /// The reference trajectory.
+    #[serde(default)]
+    pub reference: ReferenceSection,
+}
+
+fn default_duration() -> f64 {
+    20.0
+}
+
+/// Which arm parameters to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantPreset {
+    /// The paper's lumped values (a = 6.7, b = 3.4, c = 3, d = 0, e1 = -7/12, e2 = 9.8).
+    #[default]
+    Paper,
+    /// Physical link parameters from `[plant.physical]`.
+    Physical,
+    /// Lumped parameters from `[plant.lumped]`.
+    Custom,
+}
+
+/// `[plant]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSection {
+    /// "paper", "physical" or "custom".
+    #[serde(default)]
+    pub preset: PlantPreset,
+    /// Initial positions (rad).
+    #[serde(default)]
+    pub q0: [f64; 2],
+    /// Initial velocities (rad/s).
+    #[serde(default)]
+    pub v0: [f64; 2],
+    /// Physical parameters (preset "physical").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub physical: Option<PhysicalParameters>,
+    /// Lumped parameters (preset "custom").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lumped: Option<ArmParameters>,
+}
+
+impl Default for PlantSection {
+    fn default() -> Self {
+        Self {
+            preset: PlantPreset::Paper,
+            q0: [0.0; 2],
+            v0: [0.0; 2],
+            physical: None,
+            lumped: None,
+        }
+    }
+}
+
+/// `[friction]`, selected by `model`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum FrictionSection {
+    /// No friction.
+    None {},
+    /// Coulomb + viscous.
+    CoulombViscous(CoulombViscousParameters),
+    /// Static Stribeck.
+    Stribeck(StribeckParameters),
+    /// LuGre (Eq. 7-9), Table 1 by default.
+    Lugre(LuGreParameters),
+}
+
+impl Default for FrictionSection {
+    fn default() -> Self {
+        FrictionSection::Lugre(LuGreParameters::default())
+    }
+}
+
+impl FrictionSection {
+    /// The library model.
+    pub fn model(&self) -> FrictionModel {
+        match self {
+            FrictionSection::None {} => FrictionModel::None,
+            FrictionSection::CoulombViscous(p) => FrictionModel::CoulombViscous(*p),
+            FrictionSection::Stribeck(p) => FrictionModel::Stribeck(*p),
+            FrictionSection::Lugre(p) => FrictionModel::LuGre(*p),
+        }
+    }
+}
+
+/// `[controller]`, selected by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ControllerSection {
+    /// Zero torque.
+    None {},
+    /// PD with gravity compensation.
+    Pd(PdGains),
+}
+
+impl Default for ControllerSection {
+    fn default() -> Self {
+        ControllerSection::None {}
+    }
+}
+
+/// `[sim]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimSection {
+    /// Control period (s).
+    pub control_period: f64,
+    /// Integrator relative tolerance.
+    pub rtol: f64,
+    /// Integrator absolute tolerance.
+    pub atol: f64,
+    /// Speed above which the run counts as diverged (rad/s).
+    pub max_speed: f64,
+}
+
+impl Default for SimSection {
+    fn default() -> Self {
+        let s = SimSettings::default();
+        Self {
+            control_period: s.control_period,
+            rtol: s.rtol,
+            atol: s.atol,
+            max_speed: s.max_speed,
+        }
+    }
+}
+
+/// `[reference]`, selected by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ReferenceSection {
+    /// The paper's Eq. 43.
+    Paper {},
+    /// A constant set point.
+    Hold {
+        /// Positions (rad).
+        q: [f64; 2],
+    },
+    /// Sums of sines per joint.
+    Sines {
+        /// Joint 1.
+        joint1: SineSum,
+        /// Joint 2.
+        joint2: SineSum,
+    },
+}
+
+impl Default for ReferenceSection {
+    fn default() -> Self {
+        ReferenceSection::Paper {}
+    }
+}
+
+/// A loaded, validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The file's content with every default filled in.
+    pub spec: ScenarioFile,
+    /// Where it came from (for messages).
+    pub source: String,
+}
+
+/// The parts of a run, assembled from a scenario.
+pub struct Assembly {
+    /// The plant under held torque.
+    pub plant: ArmWithFriction,
+    /// Initial state.
+    pub x0: crate::sim::PlantState,
+    /// The controller.
+    pub controller: Box<dyn Controller>,
+    /// The sensor.
+    pub sensor: Sensor,
+    /// The actuator.
+    pub actuator: ActuatorConfig,
+    /// The reference.
+    pub reference: Reference,
+    /// Loop settings.
+    pub settings: SimSettings,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn from_path(path: &Path) -> Result<Self> {
+        let label = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| Error::Scenario {
+            file: label.clone(),
+            message: format!("cannot read the file: {e}"),
+        })?;
+        Self::from_bytes(&bytes, &label)
+    }
+
+    /// Parses and validates raw bytes (which may be anything).
+    pub fn from_bytes(bytes: &[u8], label: &str) -> Result<Self> {
+        let text = std::str::from_utf8(bytes).map_err(|e| Error::Scenario {
+            file: label.into(),
+            message: format!(
+                "not a UTF-8 text file (invalid byte at offset {})",
+                e.valid_up_to()
+            ),
+        })?;
+        Self::from_toml_str(text, label)
+    }
+
+    /// Parses and validates TOML text.
+    pub fn from_toml_str(text: &str, label: &str) -> Result<Self> {
+        let err = |message: String| Error::Scenario {
+            file: label.into(),
+            message,
+        };
+        let has_content = text.lines().any(|l| {
+            let l = l.trim();
+            !l.is_empty() && !l.starts_with('#')
+        });
+        if !has_content {
+            return Err(err(
+                "the file is empty: a scenario needs at least one key (for example `duration = 20.0`)".into(),
+            ));
+        }
+        let mut spec: ScenarioFile =
+            toml::from_str(text).map_err(|e| err(format!("{}", e).trim_end().to_string()))?;
+        // Spell out the defaults that live in optional tables.
+        if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
+            spec.plant.physical = Some(PhysicalParameters::default());
+        }
+        let scenario = Scenario {
+            spec,
+            source: label.into(),
+        };
+        scenario.assemble().map_err(|e| match e {
+            Error::InvalidParameter {
+                field,
+                value,
+                allowed,
+            } => err(format!("invalid value for `{field}`: {value} ({allowed})")),
+            other => err(other.to_string()),
+        })?;
+        Ok(scenario)
+    }
+
+    /// The resolved scenario as TOML, every default spelled out.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.spec).expect("a scenario always serialises")
+    }
+
+    /// The simulation settings.
+    pub fn settings(&self) -> SimSettings {
+        let s = &self.spec.sim;
+        SimSettings {
+            duration: self.spec.duration,
+            control_period: s.control_period,
+            rtol: s.rtol,
+            atol: s.atol,
+            max_speed: s.max_speed,
+        }
+    }
+
+    /// The arm (rigid-body part) of the plant.
+    pub fn arm(&self) -> Result<TwoLinkArm> {
+        let p = &self.spec.plant;
+        match p.preset {
+            PlantPreset::Paper => {
+                if p.physical.is_some() || p.lumped.is_some() {
+                    return Err(Error::invalid(
+                        "plant.preset",
+                        "\"paper\"",
+                        "the paper preset takes no [plant.physical] or [plant.lumped] table; use preset = \"physical\" or \"custom\"",
+                    ));
+                }
+                Ok(TwoLinkArm::paper())
+            }
+            PlantPreset::Physical => {
+                if p.lumped.is_some() {
+                    return Err(Error::invalid(
+                        "plant.lumped",
+                        "table",
+                        "only with preset = \"custom\"",
+                    ));
+                }
+                let phys = p.physical.unwrap_or_default();
+                TwoLinkArm::from_physical(&phys).map_err(|e| prefix_field(e, "plant.physical."))
+            }
+            PlantPreset::Custom => {
+                if p.physical.is_some() {
+                    return Err(Error::invalid(
+                        "plant.physical",
+                        "table",
+                        "only with preset = \"physical\"",
+                    ));
+                }
+                let lumped = p.lumped.ok_or_else(|| {
+                    Error::invalid(
+                        "plant.lumped",
+                        "missing",
+                        "preset = \"custom\" needs [plant.lumped] with a, b, c, d, e1, e2",
+                    )
+                })?;
+                TwoLinkArm::new(lumped).map_err(|e| prefix_field(e, "plant.lumped."))
+            }
+        }
+    }
+
+    /// Builds every part, validating every value.
+    pub fn assemble(&self) -> Result<Assembly> {
+        let s = &self.spec;
+        let d = s.duration;
+        if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION) {
+            return Err(Error::invalid(
+                "duration",
+                d,
+                format!("must be in (0, {MAX_DURATION}] s"),
+            ));
+        }
+        let ts = s.sim.control_period;
+        if !(ts.is_finite() && (1e-6..=0.1).contains(&ts)) {
+            return Err(Error::invalid(
+                "sim.control_period",
+                ts,
+                "must be in [1e-6, 0.1] s",
+            ));
+        }
+        if d / ts > MAX_SAMPLES {
+            return Err(Error::invalid(
+                "sim.control_period",
+                ts,
+                format!("duration / control_period = {:.0} samples exceeds the limit of {MAX_SAMPLES:.0}", d / ts),
+            ));
+        }
+        let k = d / ts;
+        if (k - k.round()).abs() > 1e-6 * k.max(1.0) {
+            return Err(Error::invalid(
+                "duration",
+                d,
+                format!("must be a whole number of control periods ({ts} s)"),
+            ));
+        }
+        if !(s.sim.rtol.is_finite() && (1e-13..=0.1).contains(&s.sim.rtol)) {
+            return Err(Error::invalid(
+                "sim.rtol",
+                s.sim.rtol,
+                "must be in [1e-13, 0.1]",
+            ));
+        }
+        if !(s.sim.atol.is_finite() && s.sim.atol > 0.0 && s.sim.atol <= 1.0) {
+            return Err(Error::invalid("sim.atol", s.sim.atol, "must be in (0, 1]"));
+        }
+        if !(s.sim.max_speed.is_finite() && s.sim.max_speed > 0.0) {
+            return Err(Error::invalid(
+                "sim.max_speed",
+                s.sim.max_speed,
+                "must be a finite number > 0 (rad/s)",
+            ));
+        }
+        for i in 0..2 {
+            let q = s.plant.q0[i];
+            if !(q.is_finite() && q.abs() <= 100.0) {
+                return Err(Error::invalid(
+                    format!("plant.q0[{i}]"),
+                    q,
+                    "must be a finite angle with |q0| <= 100 rad",
+                ));
+            }
+            let v = s.plant.v0[i];
+            if !(v.is_finite() && v.abs() <= s.sim.max_speed) {
+                return Err(Error::invalid(
+                    format!("plant.v0[{i}]"),
+                    v,
+                    format!(
+                        "must be finite with |v0| <= sim.max_speed = {}",
+                        s.sim.max_speed
+                    ),
+                ));
+            }
+        }
+        let arm = self.arm()?;
+        let friction = s.friction.model();
+        friction.validate("friction.")?;
+        s.sensor.validate()?;
+        s.actuator.validate()?;
+        let reference = match &s.reference {
+            ReferenceSection::Paper {} => Reference::Paper,
+            ReferenceSection::Hold { q } => Reference::Hold(*q),
+            ReferenceSection::Sines { joint1, joint2 } => {
+                if joint1.terms.len() + joint2.terms.len() > 1000 {
+                    return Err(Error::invalid(
+                        "reference",
+                        "too many terms",
+                        "at most 1000 sine terms",
+                    ));
+                }
+                Reference::Sines([joint1.clone(), joint2.clone()])
+            }
+        };
+        reference.validate("reference")?;
+        let controller: Box<dyn Controller> = match &s.controller {
+            ControllerSection::None {} => Box::new(ZeroTorque::new(ts)?),
+            ControllerSection::Pd(g) => Box::new(PdController::new(*g, arm, ts)?),
+        };
+        let sensor = Sensor::new(s.sensor, s.seed)?;
+        Ok(Assembly {
+            plant: ArmWithFriction::new(arm, [friction; 2]),
+            x0: ArmWithFriction::<TwoLinkArm>::initial_state(s.plant.q0, s.plant.v0),
+            controller,
+            sensor,
+            actuator: s.actuator,
+            reference,
+            settings: self.settings(),
+        })
+    }
+
+    /// Runs the scenario.
+    pub fn simulate(&self) -> Result<SimResult> {
+        self.simulate_with_progress(&mut |_| {})
+    }
+
+    /// Runs the scenario, reporting the simulated time to `progress`.
+    pub fn simulate_with_progress(&self, progress: &mut dyn FnMut(f64)) -> Result<SimResult> {
+        let mut a = self.assemble()?;
+        simulate(
+            &a.plant,
+            a.x0,
+            a.controller.as_mut(),
+            &mut a.sensor,
+            &a.actuator,
+            &a.reference,
+            &a.settings,
+            progress,
+        )
+    }
+}
+
+fn prefix_field(e: Error, prefix: &str) -> Error {
+    match e {
+        Error::InvalidParameter {
+            field,
+            value,
+            allowed,
+        } => Error::InvalidParameter {
+            field: format!("{prefix}{field}"),
+            value,
+            allowed,
+        },
+        other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str) -> Result<Scenario> {
+        Scenario::from_toml_str(text, "test.toml")
+    }
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let s = load("duration = 1.0").unwrap();
+        assert_eq!(
+            s.spec.friction,
+            FrictionSection::Lugre(LuGreParameters::default())
+        );
+        assert_eq!(s.spec.sim.control_period, 1e-3);
+        assert_eq!(s.spec.reference, ReferenceSection::Paper {});
+        assert_eq!(s.arm().unwrap(), TwoLinkArm::paper());
+    }
+
+    #[test]
+    fn unknown_keys_are_errors_naming_the_key() {
+        for (text, key) in [
+            ("duration = 1.0\ndurration = 2.0", "durration"),
+            ("[friction]\nmodel = \"lugre\"\nmu9 = 1.0", "mu9"),
+            ("[controller]\nkind = \"pd\"\nkq = [1.0, 2.0]", "kq"),
+            ("[controller]\nkind = \"none\"\nkp = [1.0, 2.0]", "kp"),
+            ("[friction]\nmodel = \"none\"\nfc = 1.0", "fc"),
+            ("[sim]\ncontrol_perod = 0.001", "control_perod"),
+            ("[sensor]\nnoise = 0.1", "noise"),
+            ("[plant]\nq00 = [0.0, 0.0]", "q00"),
+        ] {
+            let msg = load(text).unwrap_err().to_string();
+            assert!(
+                msg.contains(key) && msg.starts_with("test.toml"),
+                "{text}: {msg}"
+            );
+        }
+    }
+
+    #[test]
+    fn bad_values_name_field_value_and_range() {
+        for (text, needle) in [
+            ("duration = -1.0", "duration"),
+            ("duration = 1e9", "duration"),
+            ("[sim]\ncontrol_period = 0.0", "sim.control_period"),
+            ("duration = 3000.0\n[sim]\ncontrol_period = 1e-6", "samples"),
+            ("[friction]\nmodel = \"lugre\"\nmu0 = -5.0", "friction.mu0"),
+            ("[friction]\nmodel = \"lugre\"\nfs = 0.5", "friction.fs"),
+            ("[friction]\nmodel = \"dahl\"", "dahl"),
+            ("[plant]\nq0 = [0.5, nan]", "plant.q0[1]"),
+            ("[plant]\npreset = \"custom\"", "plant.lumped"),
+            ("[plant]\npreset = \"custom\"\n[plant.lumped]\na = 1.0\nb = 3.4\nc = 3.0\nd = 0.0\ne1 = 0.0\ne2 = 9.8", "positive definite"),
+            ("[actuator]\ntorque_limit = [0.0, 1.0]", "actuator.torque_limit[0]"),
+            ("[sim]\nrtol = 0.0", "sim.rtol"),
+            ("[controller]\nkind = \"pd\"\nkp = [-1.0, 1.0]", "controller.kp[0]"),
+            ("duration = \"long\"", "duration"),
+        ] {
+            let msg = load(text).unwrap_err().to_string();
+            assert!(msg.contains(needle), "{text}: {msg}");
+        }
+    }
+
+    #[test]
+    fn empty_and_binary_files_are_errors() {
+        assert!(Scenario::from_bytes(b"", "e.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("empty"));
+        assert!(Scenario::from_bytes(b"# only a comment\n", "e.toml").is_err());
+        assert!(Scenario::from_bytes(&[0xff, 0xfe, 0x00, 0x41], "b.toml")
+            .unwrap_err()
+            .to_string()
+            .contains("UTF-8"));
+        assert!(Scenario::from_bytes(&[0x00, 0x01, 0x02], "b.toml").is_err());
+    }
+
+    #[test]
+    fn resolved_scenario_round_trips() {
+        let s = load("duration = 2.0\nseed = 5\n[controller]\nkind = \"pd\"\n[sensor]\nposition_noise = 1e-4").unwrap();
+        let text = s.to_toml();
+        let again = load(&text).unwrap();
+        assert_eq!(s.spec, again.spec);
+        for key in [
+            "control_period",
+            "rtol",
+            "mu0",
+            "kappa",
+            "torque_limit",
+            "kp",
+            "model = \"lugre\"",
+        ] {
+            assert!(text.contains(key), "{key} missing from\n{text}");
+        }
+    }
+
+    #[test]
+    fn physical_preset_spells_out_and_uses_consistent_e1() {
+        let s = load("[plant]\npreset = \"physical\"\n[plant.physical]\nm1 = 1.0\nl1 = 1.0\nlc1 = 0.5\ni1 = 0.0833333333333\nme = 3.0\nlce = 1.0\nie = 0.4\nde = 0.0\ng = 9.8").unwrap();
+        let arm = s.arm().unwrap();
+        assert!((arm.parameters().e1 - 1.0 / 6.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,236 @@
+//! The sampled-data loop: a continuous-time plant, a discrete controller
+//! with zero-order hold, a sensor and an actuator, joined only here.
+
+pub mod reference;
+pub mod sensor;
+mod trace;
+
+pub use reference::{Reference, SineSum, SineTerm};
+pub use sensor::{ActuatorConfig, Sensor, SensorConfig};
+pub use trace::{Trace, TraceRow};
+
+use crate::control::{Controller, ReferenceSample};
+use crate::error::{Error, Result};
+use crate::friction::{Friction, FrictionModel};
+use crate::integrate::{DormandPrince, Integrator, OdeSystem, SolverStats};
+use crate::plant::{Plant, TwoLinkArm};
+use crate::Vector2;
+use nalgebra::SVector;
+
+/// Plant state: `[q1, q2, v1, v2, z1, z2, friction_work, input_work]`:
+/// positions (rad), velocities (rad/s), bristle deflections (rad), and the
+/// work done by friction and by the actuator since t = 0 (J), integrated
+/// alongside so that the energy balance can be checked.
+pub type PlantState = SVector<f64, 8>;
+
+/// The arm with joint friction under a held torque: the ODE the integrator
+/// sees between two control samples.
+#[derive(Debug, Clone)]
+pub struct ArmWithFriction<P: Plant = TwoLinkArm> {
+    /// Rigid-body dynamics.
+    pub arm: P,
+    /// Friction per joint.
+    pub friction: [FrictionModel; 2],
+    /// The held actuator torque (N m).
+    pub tau: Vector2,
+}
+
+impl<P: Plant> ArmWithFriction<P> {
+    /// Unforced arm.
+    pub fn new(arm: P, friction: [FrictionModel; 2]) -> Self {
+        Self {
+            arm,
+            friction,
+            tau: Vector2::zeros(),
+        }
+    }
+
+    /// Friction torque per joint at a state (N m).
+    #[inline]
+    pub fn friction_torque(&self, y: &PlantState) -> Vector2 {
+        Vector2::new(
+            self.friction[0].torque(y[2], y[4]),
+            self.friction[1].torque(y[3], y[5]),
+        )
+    }
+
+    /// Mechanical energy (kinetic + potential) at a state (J).
+    pub fn mechanical_energy(&self, y: &PlantState) -> f64 {
+        let q = Vector2::new(y[0], y[1]);
+        let v = Vector2::new(y[2], y[3]);
+        self.arm.kinetic_energy(&q, &v) + self.arm.potential_energy(&q)
+    }
+
+    /// The initial state at rest-free conditions: bristles undeflected.
+    pub fn initial_state(q0: [f64; 2], v0: [f64; 2]) -> PlantState {
+        let mut y = PlantState::zeros();
+        y[0] = q0[0];
+        y[1] = q0[1];
+        y[2] = v0[0];
+        y[3] = v0[1];
+        y
+    }
+}
+
+impl<P: Plant> OdeSystem<8> for ArmWithFriction<P> {
+    #[inline]
+    fn rhs(&self, _t: f64, y: &PlantState) -> PlantState {
+        let q = Vector2::new(y[0], y[1]);
+        let v = Vector2::new(y[2], y[3]);
+        let f = self.friction_torque(y);
+        let a = self.arm.forward_dynamics(&q, &v, &(self.tau - f));
+        let mut dy = PlantState::zeros();
+        dy[0] = v[0];
+        dy[1] = v[1];
+        dy[2] = a[0];
+        dy[3] = a[1];
+        dy[4] = self.friction[0].deflection_rate(v[0], y[4]);
+        dy[5] = self.friction[1].deflection_rate(v[1], y[5]);
+        dy[6] = f.dot(&v);
+        dy[7] = self.tau.dot(&v);
+        dy
+    }
+}
+
+/// Settings of the loop itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimSettings {
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Control period (s).
+    pub control_period: f64,
+    /// Integrator relative tolerance.
+    pub rtol: f64,
+    /// Integrator absolute tolerance.
+    pub atol: f64,
+    /// A joint speed above this (rad/s) counts as divergence.
+    pub max_speed: f64,
+}
+
+impl Default for SimSettings {
+    /// 20 s, 1 ms, rtol = 1e-6, atol = 1e-8, divergence above 1e3 rad/s.
+    fn default() -> Self {
+        Self {
+            duration: 20.0,
+            control_period: 1e-3,
+            rtol: 1e-6,
+            atol: 1e-8,
+            max_speed: 1e3,
+        }
+    }
+}
+
+impl SimSettings {
+    /// Number of control periods in the run.
+    pub fn samples(&self) -> usize {
+        (self.duration / self.control_period).round() as usize
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunStatus {
+    /// The full duration was simulated.
+    Completed,
+    /// The run stopped early; the trace holds the data up to `t`.
+    Diverged {
+        /// Time of the last good sample (s).
+        t: f64,
+        /// What happened.
+        reason: String,
+    },
+}
+
+/// The result of a simulation: the trace and how it ended.
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    /// One row per control sample.
+    pub trace: Trace,
+    /// Completed or diverged.
+    pub status: RunStatus,
+    /// Integrator work.
+    pub solver: SolverStats,
+}
+
+impl SimResult {
+    /// Whether the whole duration was simulated.
+    pub fn completed(&self) -> bool {
+        self.status == RunStatus::Completed
+    }
+}
+
+/// Runs the sampled-data loop. `progress` is called with the simulated time
+/// now and then (for a progress bar).
+#[allow(clippy::too_many_arguments)]
+pub fn simulate(
+    plant: &ArmWithFriction,
+    x0: PlantState,
+    controller: &mut dyn Controller,
+    sensor: &mut Sensor,
+    actuator: &ActuatorConfig,
+    reference: &Reference,
+    settings: &SimSettings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<SimResult> {
+    let ts = settings.control_period;
+    if (controller.period() - ts).abs() > 1e-12 * ts {
+        return Err(Error::invalid(
+            "sim.control_period",
+            ts,
+            format!("must equal the controller's period {}", controller.period()),
+        ));
+    }
+    let n = settings.samples();
+    let mut solver = DormandPrince::new(settings.rtol, settings.atol)?.with_max_step(ts);
+    let mut system = plant.clone();
+    let mut y = x0;
+    let mut trace = Trace::with_capacity(n + 1);
+    let mut status = RunStatus::Completed;
+    for k in 0..=n {
+        let t = k as f64 * ts;
+        let q = Vector2::new(y[0], y[1]);
+        let v = Vector2::new(y[2], y[3]);
+        if let Some(reason) = divergence(&y, settings.max_speed) {
+            status = RunStatus::Diverged { t, reason };
+            break;
+        }
+        let r: ReferenceSample = reference.sample(t);
+        let m = sensor.measure(&q, &v);
+        let out = controller.update(t, &m, &r);
+        let tau = actuator.apply(&out.tau);
+        system.tau = tau;
+        trace.push(TraceRow::new(t, &y, &r, &m, &out, &tau, &system));
+        if k == n {
+            break;
+        }
+        if k % 1000 == 0 {
+            progress(t);
+        }
+        if let Err(e) = solver.integrate(&system, t, t + ts, &mut y) {
+            status = RunStatus::Diverged {
+                t,
+                reason: e.to_string(),
+            };
+            break;
+        }
+    }
+    progress(trace.last_time());
+    Ok(SimResult {
+        trace,
+        status,
+        solver: solver.stats(),
+    })
+}
+
+fn divergence(y: &PlantState, max_speed: f64) -> Option<String> {
+    if !y.iter().all(|x| x.is_finite()) {
+        return Some("non-finite plant state".into());
+    }
+    let speed = y[2].abs().max(y[3].abs());
+    if speed > max_speed {
+        return Some(format!(
+            "joint speed {speed:.3e} rad/s exceeds sim.max_speed = {max_speed}"
+        ));
+    }
+    None
+}

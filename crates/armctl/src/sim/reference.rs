@@ -1,0 +1,196 @@
+//! Reference trajectories with analytic derivatives up to the jerk.
+
+use crate::control::ReferenceSample;
+use crate::error::{require_finite, Result};
+use crate::Vector2;
+use serde::{Deserialize, Serialize};
+
+/// One term `amplitude * sin(frequency * t + phase)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineTerm {
+    /// rad.
+    pub amplitude: f64,
+    /// rad/s.
+    pub frequency: f64,
+    /// rad.
+    pub phase: f64,
+}
+
+/// `offset + sum_k A_k sin(w_k t + phi_k)` for one joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SineSum {
+    /// Constant offset (rad).
+    #[serde(default)]
+    pub offset: f64,
+    /// The sine terms.
+    #[serde(default)]
+    pub terms: Vec<SineTerm>,
+}
+
+impl SineSum {
+    /// (position, velocity, acceleration, jerk) at t.
+    #[inline]
+    fn eval(&self, t: f64) -> [f64; 4] {
+        let mut out = [self.offset, 0.0, 0.0, 0.0];
+        for term in &self.terms {
+            let w = term.frequency;
+            let (s, c) = (w * t + term.phase).sin_cos();
+            let a = term.amplitude;
+            out[0] += a * s;
+            out[1] += a * w * c;
+            out[2] -= a * w * w * s;
+            out[3] -= a * w * w * w * c;
+        }
+        out
+    }
+
+    fn validate(&self, prefix: &str) -> Result<()> {
+        require_finite(&format!("{prefix}.offset"), self.offset)?;
+        for (k, term) in self.terms.iter().enumerate() {
+            require_finite(&format!("{prefix}.terms[{k}].amplitude"), term.amplitude)?;
+            require_finite(&format!("{prefix}.terms[{k}].frequency"), term.frequency)?;
+            require_finite(&format!("{prefix}.terms[{k}].phase"), term.phase)?;
+        }
+        Ok(())
+    }
+}
+
+/// A reference trajectory for both joints.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reference {
+    /// The paper's Eq. 43:
+    /// qd1 = 0.2 sin(pi t/2) + 0.2 sin(pi t),
+    /// qd2 = -0.2 cos(0.5 t - 0.2) + 0.2 cos(0.7 t).
+    Paper,
+    /// A constant set point (rad).
+    Hold([f64; 2]),
+    /// A sum of sines per joint.
+    Sines([SineSum; 2]),
+}
+
+impl Reference {
+    /// Eq. 43 written as sums of sines (cos x = sin(x + pi/2)).
+    pub fn paper_sines() -> [SineSum; 2] {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let term = |amplitude, frequency, phase| SineTerm {
+            amplitude,
+            frequency,
+            phase,
+        };
+        [
+            SineSum {
+                offset: 0.0,
+                terms: vec![term(0.2, PI / 2.0, 0.0), term(0.2, PI, 0.0)],
+            },
+            SineSum {
+                offset: 0.0,
+                terms: vec![term(-0.2, 0.5, -0.2 + FRAC_PI_2), term(0.2, 0.7, FRAC_PI_2)],
+            },
+        ]
+    }
+
+    /// Validates the numbers (names fields under `prefix`).
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        match self {
+            Reference::Paper => Ok(()),
+            Reference::Hold(q) => {
+                require_finite(&format!("{prefix}.q[0]"), q[0])?;
+                require_finite(&format!("{prefix}.q[1]"), q[1])
+            }
+            Reference::Sines(j) => {
+                j[0].validate(&format!("{prefix}.joint1"))?;
+                j[1].validate(&format!("{prefix}.joint2"))
+            }
+        }
+    }
+
+    /// The reference and its derivatives at t (s).
+    pub fn sample(&self, t: f64) -> ReferenceSample {
+        match self {
+            Reference::Paper => {
+                use std::f64::consts::PI;
+                let (w1, w2) = (PI / 2.0, PI);
+                let (s1, c1) = (w1 * t).sin_cos();
+                let (s2, c2) = (w2 * t).sin_cos();
+                let (w3, w4) = (0.5, 0.7);
+                let (s3, c3) = (w3 * t - 0.2).sin_cos();
+                let (s4, c4) = (w4 * t).sin_cos();
+                ReferenceSample {
+                    q: Vector2::new(0.2 * s1 + 0.2 * s2, -0.2 * c3 + 0.2 * c4),
+                    v: Vector2::new(0.2 * w1 * c1 + 0.2 * w2 * c2, 0.2 * w3 * s3 - 0.2 * w4 * s4),
+                    a: Vector2::new(
+                        -0.2 * w1 * w1 * s1 - 0.2 * w2 * w2 * s2,
+                        0.2 * w3 * w3 * c3 - 0.2 * w4 * w4 * c4,
+                    ),
+                    jerk: Vector2::new(
+                        -0.2 * w1.powi(3) * c1 - 0.2 * w2.powi(3) * c2,
+                        -0.2 * w3.powi(3) * s3 + 0.2 * w4.powi(3) * s4,
+                    ),
+                }
+            }
+            Reference::Hold(q) => ReferenceSample {
+                q: Vector2::from(*q),
+                ..ReferenceSample::default()
+            },
+            Reference::Sines(joints) => {
+                let a = joints[0].eval(t);
+                let b = joints[1].eval(t);
+                ReferenceSample {
+                    q: Vector2::new(a[0], b[0]),
+                    v: Vector2::new(a[1], b[1]),
+                    a: Vector2::new(a[2], b[2]),
+                    jerk: Vector2::new(a[3], b[3]),
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_reference_derivatives_are_consistent() {
+        let r = Reference::Paper;
+        let h = 1e-5;
+        for k in 0..50 {
+            let t = 0.37 * k as f64;
+            let (m, p, c) = (r.sample(t - h), r.sample(t + h), r.sample(t));
+            assert!(((p.q - m.q) / (2.0 * h) - c.v).norm() < 1e-8);
+            assert!(((p.v - m.v) / (2.0 * h) - c.a).norm() < 1e-8);
+            assert!(((p.a - m.a) / (2.0 * h) - c.jerk).norm() < 1e-7);
+        }
+        let s0 = r.sample(0.0);
+        assert!((s0.q[0]).abs() < 1e-15);
+        assert!((s0.q[1] - (-0.2 * (-0.2f64).cos() + 0.2)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn sine_sum_form_of_eq43_equals_the_closed_form() {
+        let sines = Reference::Sines(Reference::paper_sines());
+        for k in 0..100 {
+            let t = 0.213 * k as f64;
+            let (a, b) = (sines.sample(t), Reference::Paper.sample(t));
+            assert!((a.q - b.q).norm() < 1e-14);
+            assert!((a.v - b.v).norm() < 1e-14);
+            assert!((a.a - b.a).norm() < 1e-13);
+            assert!((a.jerk - b.jerk).norm() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn paper_reference_peaks() {
+        // Peak velocity about 0.94 rad/s and jerk about 7 rad/s^3 (NOTES).
+        let (mut vmax, mut jmax) = (0.0f64, 0.0f64);
+        for k in 0..200_000 {
+            let s = Reference::Paper.sample(k as f64 * 1e-4);
+            vmax = vmax.max(s.v.amax());
+            jmax = jmax.max(s.jerk.amax());
+        }
+        assert!((0.9..1.0).contains(&vmax), "{vmax}");
+        assert!((6.5..7.5).contains(&jmax), "{jmax}");
+    }
+}
