@@ -218,7 +218,7 @@ impl<const N: usize> Integrator<N> for DormandPrince {
         t1: f64,
         y: &mut SVector<f64, N>,
     ) -> Result<()> {
-        if !(t1 > t0) {
+        if t1.is_nan() || t0.is_nan() || t1 <= t0 {
             return Err(Error::Integration {
                 t: t0,
                 reason: format!("end time {t1} is not after start time {t0}"),

@@ -155,7 +155,7 @@ impl ActuatorConfig {
     /// Validates (limits > 0, `inf` allowed).
     pub fn validate(&self) -> Result<()> {
         for (i, l) in self.torque_limit.iter().enumerate() {
-            if !(*l > 0.0) {
+            if l.is_nan() || *l <= 0.0 {
                 return Err(Error::invalid(
                     format!("actuator.torque_limit[{i}]"),
                     l,

@@ -1,1 +1,7 @@
+//! Integration tests of the armctl library: one test binary, one link step.
 
+mod convergence;
+mod energy;
+mod lugre;
+mod scenario_input;
+mod simulation;

@@ -1,0 +1,157 @@
+//! The `armctl` binary: exit codes, files written, messages.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn armctl() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_armctl"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("armctl-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write(dir: &std::path::Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+#[test]
+fn malformed_scenarios_exit_2_naming_the_field() {
+    let dir = tmp("bad");
+    let cases: &[(&str, &[u8], &str)] = &[
+        (
+            "typo.toml",
+            b"duration = 1.0\n[friction]\nmodel = \"lugre\"\nmu00 = 1.0\n",
+            "mu00",
+        ),
+        (
+            "range.toml",
+            b"duration = 1.0\n[friction]\nmodel = \"lugre\"\nmu0 = -1.0\n",
+            "friction.mu0",
+        ),
+        ("empty.toml", b"", "empty"),
+        ("binary.toml", &[0xff, 0x00, 0xfe, 0x12], "UTF-8"),
+        ("long.toml", b"duration = 1e7\n", "duration"),
+    ];
+    for (name, bytes, needle) in cases {
+        let f = write(&dir, name, bytes);
+        for sub in ["check", "run"] {
+            let out = armctl().arg(sub).arg(&f).arg("--help").output().unwrap();
+            assert!(out.status.success(), "--help works");
+            let mut cmd = armctl();
+            cmd.arg(sub).arg(&f);
+            if sub == "run" {
+                cmd.arg("--out").arg(dir.join("out")).arg("--no-plots");
+            }
+            let out = cmd.output().unwrap();
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{sub} {name}: {stderr}");
+            assert!(
+                stderr.contains(needle) && stderr.contains(name),
+                "{sub} {name}: {stderr}"
+            );
+            assert!(!stderr.contains("panicked"), "{stderr}");
+        }
+    }
+    let out = armctl()
+        .arg("check")
+        .arg(dir.join("missing.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn run_writes_every_file() {
+    let dir = tmp("run");
+    let f = write(
+        &dir,
+        "s.toml",
+        b"duration = 0.2\n[controller]\nkind = \"pd\"\n",
+    );
+    let out_dir = dir.join("out");
+    let out = armctl()
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for name in [
+        "trajectory.csv",
+        "scenario.toml",
+        "summary.json",
+        "trajectory.svg",
+        "trajectory.png",
+    ] {
+        assert!(out_dir.join(name).exists(), "{name}");
+    }
+    let csv = std::fs::read_to_string(out_dir.join("trajectory.csv")).unwrap();
+    assert!(csv.starts_with("t,q1,q2,v1,v2,"));
+    assert_eq!(csv.lines().count(), 1 + 201);
+    // The resolved scenario reproduces the run exactly.
+    let again = dir.join("again");
+    let out = armctl()
+        .arg("run")
+        .arg(out_dir.join("scenario.toml"))
+        .arg("--out")
+        .arg(&again)
+        .arg("--no-plots")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert_eq!(
+        csv,
+        std::fs::read_to_string(again.join("trajectory.csv")).unwrap()
+    );
+    assert!(!again.join("trajectory.svg").exists());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["completed"], true);
+}
+
+#[test]
+fn divergence_exits_3_and_keeps_the_data() {
+    let dir = tmp("div");
+    let f = write(
+        &dir,
+        "d.toml",
+        b"duration = 5.0\n[controller]\nkind = \"pd\"\nkp = [100.0, 100.0]\nkd = [5000.0, 5000.0]\n[sim]\ncontrol_period = 0.01\nmax_speed = 100.0\n[friction]\nmodel = \"none\"\n[plant]\nq0 = [0.1, 0.1]\n",
+    );
+    let out_dir = dir.join("out");
+    let out = armctl()
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out_dir)
+        .arg("--no-plots")
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("diverged"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["completed"], false);
+    let rows = std::fs::read_to_string(out_dir.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(rows > 2 && rows < 501, "{rows}");
+}

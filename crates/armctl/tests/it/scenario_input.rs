@@ -1,0 +1,79 @@
+//! The scenario loader never panics, whatever the input.
+
+use armctl::scenario::Scenario;
+use proptest::prelude::*;
+
+const KEYS: &[&str] = &[
+    "duration",
+    "seed",
+    "[plant]",
+    "q0",
+    "v0",
+    "preset",
+    "[friction]",
+    "model",
+    "mu0",
+    "fs",
+    "[controller]",
+    "kind",
+    "kp",
+    "[sim]",
+    "control_period",
+    "rtol",
+    "atol",
+    "[sensor]",
+    "[actuator]",
+    "torque_limit",
+    "[reference]",
+    "\"lugre\"",
+    "\"pd\"",
+    "\"none\"",
+    "=",
+    "[",
+    "]",
+    ",",
+    "1e-3",
+    "-1",
+    "nan",
+    "inf",
+    "0",
+    "1e300",
+    "\"\"",
+    "\n",
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..300)) {
+        let _ = Scenario::from_bytes(&bytes, "fuzz.toml");
+    }
+
+    #[test]
+    fn token_soup_never_panics(tokens in proptest::collection::vec(0..KEYS.len(), 0..40)) {
+        let text: String = tokens.iter().map(|&i| KEYS[i]).collect::<Vec<_>>().join(" ");
+        if let Ok(s) = Scenario::from_toml_str(&text, "fuzz.toml") {
+            // Whatever loads must assemble and serialise.
+            prop_assert!(s.assemble().is_ok());
+            let _ = s.to_toml();
+        }
+    }
+
+    #[test]
+    fn any_float_in_a_numeric_field_is_accepted_or_rejected_cleanly(
+        field in prop::sample::select(vec!["duration", "sim.control_period", "sim.rtol", "sim.atol", "friction.mu0", "friction.vs", "plant.q0"]),
+        value in prop::num::f64::ANY,
+    ) {
+        let v = if value.is_nan() { "nan".to_string() } else if value.is_infinite() { if value > 0.0 { "inf".into() } else { "-inf".into() } } else { format!("{value:e}") };
+        let text = match field {
+            "plant.q0" => format!("[plant]\nq0 = [{v}, 0.0]\n"),
+            f if f.contains('.') => {
+                let (table, key) = f.split_once('.').unwrap();
+                format!("duration = 1.0\n[{table}]\n{key} = {v}\n")
+            }
+            f => format!("{f} = {v}\n"),
+        };
+        let _ = Scenario::from_toml_str(&text, "fuzz.toml");
+    }
+}

@@ -1,0 +1,86 @@
+//! The sampled-data loop.
+
+use armctl::scenario::Scenario;
+use armctl::sim::RunStatus;
+
+fn load(text: &str) -> Scenario {
+    Scenario::from_toml_str(text, "sim-test").unwrap()
+}
+
+#[test]
+fn pd_holds_a_set_point_against_gravity() {
+    let s = load("duration = 5.0\n[friction]\nmodel = \"none\"\n[controller]\nkind = \"pd\"\n[reference]\nkind = \"hold\"\nq = [0.3, -0.2]\n");
+    let r = s.simulate().unwrap();
+    let last = r.trace.rows().last().unwrap();
+    assert!(
+        last.error(0).abs() < 1e-3 && last.error(1).abs() < 1e-3,
+        "{:?}",
+        last.q
+    );
+}
+
+#[test]
+fn one_row_per_sample_and_torque_is_held() {
+    let s = load("duration = 0.5\n[controller]\nkind = \"pd\"\n[sim]\ncontrol_period = 0.002\n");
+    let r = s.simulate().unwrap();
+    assert_eq!(r.trace.len(), 251);
+    for (k, row) in r.trace.rows().iter().enumerate() {
+        assert!((row.t - k as f64 * 0.002).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn same_seed_same_bytes_other_seed_other_bytes() {
+    let text = |seed: u64| {
+        format!("duration = 1.0\nseed = {seed}\n[controller]\nkind = \"pd\"\n[sensor]\nposition_noise = 1e-3\n")
+    };
+    let csv = |seed| {
+        let mut out = Vec::new();
+        load(&text(seed))
+            .simulate()
+            .unwrap()
+            .trace
+            .write_csv(&mut out)
+            .unwrap();
+        out
+    };
+    assert_eq!(csv(1), csv(1));
+    assert_ne!(csv(1), csv(2));
+}
+
+#[test]
+fn saturation_limits_the_applied_torque() {
+    let s = load("duration = 1.0\n[controller]\nkind = \"pd\"\nkp = [5000.0, 5000.0]\nkd = [50.0, 50.0]\n[actuator]\ntorque_limit = [20.0, 10.0]\n[plant]\nq0 = [0.5, 0.5]\n");
+    let r = s.simulate().unwrap();
+    let peak1 = r
+        .trace
+        .rows()
+        .iter()
+        .map(|x| x.tau[0].abs())
+        .fold(0.0, f64::max);
+    let peak2 = r
+        .trace
+        .rows()
+        .iter()
+        .map(|x| x.tau[1].abs())
+        .fold(0.0, f64::max);
+    assert!(
+        peak1 <= 20.0 && peak2 <= 10.0 && peak1 > 19.0,
+        "{peak1} {peak2}"
+    );
+}
+
+#[test]
+fn divergence_stops_the_run_and_keeps_the_data() {
+    // A derivative gain far beyond what a 10 ms hold tolerates: unstable.
+    let s = load("duration = 5.0\n[controller]\nkind = \"pd\"\nkp = [100.0, 100.0]\nkd = [5000.0, 5000.0]\n[sim]\ncontrol_period = 0.01\nmax_speed = 100.0\n[friction]\nmodel = \"none\"\n[plant]\nq0 = [0.1, 0.1]\n");
+    let r = s.simulate().unwrap();
+    match &r.status {
+        RunStatus::Diverged { t, reason } => {
+            assert!(*t < 5.0, "{t}");
+            assert!(!reason.is_empty());
+            assert!(r.trace.len() > 1 && r.trace.last_time() <= *t);
+        }
+        RunStatus::Completed => panic!("expected divergence"),
+    }
+}
