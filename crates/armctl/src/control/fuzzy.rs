@@ -1,0 +1,263 @@
+//! Fuzzy logic system (Eq. 10-12, 44): singleton fuzzifier, product
+//! inference, centre-average defuzzification, on a grid of Gaussian sets.
+
+use crate::error::{require_positive, Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// Most inputs and sets accepted (the rule count m^n is preallocated).
+pub const MAX_RULES: usize = 4096;
+
+/// The same Gaussian sets on every input:
+/// mu_j(x) = exp(-((x - c_j) / width)^2)  (Eq. 44).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FuzzySets {
+    /// Centres c_j.
+    pub centres: Vec<f64>,
+    /// Width (same units as the input).
+    pub width: f64,
+}
+
+impl Default for FuzzySets {
+    /// Eq. 44: centres -pi/6, -pi/12, 0, pi/12, pi/6 (NB, NS, ZO, PS, PB), width pi/24.
+    fn default() -> Self {
+        use std::f64::consts::PI;
+        Self {
+            centres: vec![-PI / 6.0, -PI / 12.0, 0.0, PI / 12.0, PI / 6.0],
+            width: PI / 24.0,
+        }
+    }
+}
+
+/// A fuzzy basis on `inputs` inputs, each with the same sets; rules are
+/// all combinations (m^n), in mixed-radix order (the last input fastest).
+///
+/// zeta_l(x) = prod_i mu_{i,l_i}(x_i) / sum_l prod_i mu_{i,l_i}(x_i)   (Eq. 12)
+#[derive(Debug, Clone, PartialEq)]
+pub struct FuzzyBasis {
+    sets: FuzzySets,
+    inputs: usize,
+    rules: usize,
+    memberships: Vec<f64>,
+}
+
+impl FuzzyBasis {
+    /// Validates and preallocates.
+    pub fn new(sets: FuzzySets, inputs: usize) -> Result<Self> {
+        if sets.centres.is_empty() {
+            return Err(Error::invalid("controller.fuzzy.centres", "[]", "needs at least one centre"));
+        }
+        if sets.centres.iter().any(|c| !c.is_finite()) {
+            return Err(Error::invalid("controller.fuzzy.centres", format!("{:?}", sets.centres), "must be finite"));
+        }
+        require_positive("controller.fuzzy.width", sets.width)?;
+        let m = sets.centres.len();
+        let rules = (0..inputs).try_fold(1usize, |acc, _| acc.checked_mul(m)).unwrap_or(usize::MAX);
+        if inputs == 0 || rules > MAX_RULES {
+            return Err(Error::invalid(
+                "controller.fuzzy",
+                format!("{inputs} inputs x {m} sets"),
+                format!("needs 1 or more inputs and at most {MAX_RULES} rules"),
+            ));
+        }
+        Ok(Self { memberships: vec![0.0; inputs * m], sets, inputs, rules })
+    }
+
+    /// Number of rules N.
+    pub fn rules(&self) -> usize {
+        self.rules
+    }
+
+    /// Number of inputs n.
+    pub fn inputs(&self) -> usize {
+        self.inputs
+    }
+
+    /// Writes zeta(x) into `out` (length N) without allocating.
+    ///
+    /// Each input's memberships are divided by their largest value before
+    /// the product; the normalisation in Eq. 12 cancels that factor exactly,
+    /// and it keeps far-away inputs from underflowing to 0/0.
+    pub fn basis(&mut self, x: &[f64], out: &mut [f64]) {
+        let m = self.sets.centres.len();
+        debug_assert_eq!(x.len(), self.inputs);
+        debug_assert_eq!(out.len(), self.rules);
+        for i in 0..self.inputs {
+            let row = &mut self.memberships[i * m..(i + 1) * m];
+            let mut dmin = f64::INFINITY;
+            for (j, c) in self.sets.centres.iter().enumerate() {
+                let d = (x[i] - c) / self.sets.width;
+                row[j] = d * d;
+                dmin = dmin.min(row[j]);
+            }
+            for v in row.iter_mut() {
+                *v = (dmin - *v).exp();
+            }
+        }
+        let mut sum = 0.0;
+        for (l, o) in out.iter_mut().enumerate() {
+            let mut idx = l;
+            let mut prod = 1.0;
+            for i in (0..self.inputs).rev() {
+                prod *= self.memberships[i * m + idx % m];
+                idx /= m;
+            }
+            *o = prod;
+            sum += prod;
+        }
+        if sum > 0.0 && sum.is_finite() {
+            for o in out.iter_mut() {
+                *o /= sum;
+            }
+        } else {
+            // Non-finite input: a defined, uniform basis.
+            out.fill(1.0 / self.rules as f64);
+        }
+    }
+}
+
+/// A fuzzy approximator f_hat(x) = w^T zeta(x) (Eq. 11) with the adaptive
+/// law w' = rate * zeta(x) * signal (Eq. 37 with signal = s / P), integrated
+/// by explicit Euler over the control period, and an optional box
+/// projection |w_l| <= bound.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FuzzyApproximator {
+    basis: FuzzyBasis,
+    weights: Vec<f64>,
+    initial_weight: f64,
+    zeta: Vec<f64>,
+    bound: f64,
+}
+
+impl FuzzyApproximator {
+    /// Weights start at `initial_weight`; `bound` may be infinite.
+    pub fn new(basis: FuzzyBasis, initial_weight: f64, bound: f64) -> Result<Self> {
+        if !initial_weight.is_finite() {
+            return Err(Error::invalid("controller.fuzzy.initial_weight", initial_weight, "must be finite"));
+        }
+        if bound.is_nan() || bound <= 0.0 {
+            return Err(Error::invalid("controller.fuzzy.weight_bound", bound, "must be > 0 (or inf)"));
+        }
+        let n = basis.rules();
+        Ok(Self { basis, weights: vec![initial_weight.clamp(-bound, bound); n], initial_weight, zeta: vec![0.0; n], bound })
+    }
+
+    /// f_hat(x) for the current weights (also stores zeta(x) for [`Self::adapt`]).
+    pub fn evaluate(&mut self, x: &[f64]) -> f64 {
+        self.basis.basis(x, &mut self.zeta);
+        self.weights.iter().zip(&self.zeta).map(|(w, z)| w * z).sum()
+    }
+
+    /// One Euler step of w' = rate * signal * zeta, zeta from the last [`Self::evaluate`].
+    pub fn adapt(&mut self, rate: f64, signal: f64, dt: f64) {
+        let k = rate * signal * dt;
+        if !k.is_finite() {
+            return;
+        }
+        for (w, z) in self.weights.iter_mut().zip(&self.zeta) {
+            *w = (*w + k * z).clamp(-self.bound, self.bound);
+        }
+    }
+
+    /// The weights.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// The last basis vector.
+    pub fn zeta(&self) -> &[f64] {
+        &self.zeta
+    }
+
+    /// Back to the initial weights.
+    pub fn reset(&mut self) {
+        let w0 = self.initial_weight.clamp(-self.bound, self.bound);
+        self.weights.fill(w0);
+        self.zeta.fill(0.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn basis_is_a_partition_of_unity(x1 in -20.0f64..20.0, x2 in -20.0f64..20.0) {
+            let mut b = FuzzyBasis::new(FuzzySets::default(), 2).unwrap();
+            let mut z = vec![0.0; 25];
+            b.basis(&[x1, x2], &mut z);
+            let sum: f64 = z.iter().sum();
+            prop_assert!((sum - 1.0).abs() < 1e-12);
+            prop_assert!(z.iter().all(|v| *v >= 0.0 && v.is_finite()));
+        }
+    }
+
+    #[test]
+    fn basis_matches_hand_computed_values() {
+        // One input, x = pi/24 (halfway between ZO and PS):
+        // mu = exp(-((x - c)/w)^2) for c/w = -4, -2, 0, 2, 4 and x/w = 1.
+        let w = std::f64::consts::PI / 24.0;
+        let mut b = FuzzyBasis::new(FuzzySets::default(), 1).unwrap();
+        let mut z = vec![0.0; 5];
+        b.basis(&[w], &mut z);
+        let mu: Vec<f64> = [-4.0f64, -2.0, 0.0, 2.0, 4.0].iter().map(|c| (-(1.0 - c) * (1.0 - c)).exp()).collect();
+        let s: f64 = mu.iter().sum();
+        for j in 0..5 {
+            assert!((z[j] - mu[j] / s).abs() < 1e-15, "{j}");
+        }
+        assert!((z[2] - z[3]).abs() < 1e-15);
+        // Two inputs: the rule (i, j) is the product of the one-input values.
+        let mut b2 = FuzzyBasis::new(FuzzySets::default(), 2).unwrap();
+        let mut z2 = vec![0.0; 25];
+        b2.basis(&[w, 0.0], &mut z2);
+        let mut z0 = vec![0.0; 5];
+        b.basis(&[0.0], &mut z0);
+        for i in 0..5 {
+            for j in 0..5 {
+                assert!((z2[i * 5 + j] - z[i] * z0[j]).abs() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn adaptive_law_learns_a_known_friction() {
+        // Gradient law w' = rate (f - f_hat) zeta on a Stribeck-like curve over
+        // v in [-0.5, 0.5]: the approximation error falls.
+        let f = |v: f64| v.signum() * (1.0 + 0.5 * (-(v / 0.05) * (v / 0.05)).exp()) + 0.4 * v;
+        let mut a = FuzzyApproximator::new(FuzzyBasis::new(FuzzySets::default(), 1).unwrap(), 0.0, f64::INFINITY).unwrap();
+        let grid: Vec<f64> = (0..101).map(|k| -0.5 + k as f64 * 0.01).collect();
+        let err = |a: &mut FuzzyApproximator| {
+            grid.iter().map(|&v| (f(v) - a.evaluate(&[v])).powi(2)).sum::<f64>() / grid.len() as f64
+        };
+        let e0 = err(&mut a);
+        for k in 0..20_000 {
+            let v = (0.37 * k as f64).sin() * 0.5;
+            let fh = a.evaluate(&[v]);
+            a.adapt(50.0, f(v) - fh, 1e-3);
+        }
+        let e1 = err(&mut a);
+        assert!(e1 < 0.3 * e0, "{e0} -> {e1}");
+        a.reset();
+        assert!(a.weights().iter().all(|w| *w == 0.0));
+    }
+
+    #[test]
+    fn projection_bounds_the_weights() {
+        let mut a = FuzzyApproximator::new(FuzzyBasis::new(FuzzySets::default(), 1).unwrap(), 0.0, 2.0).unwrap();
+        for _ in 0..10_000 {
+            a.evaluate(&[0.0]);
+            a.adapt(1.0, 100.0, 1e-3);
+        }
+        assert!(a.weights().iter().all(|w| w.abs() <= 2.0));
+        assert!(a.weights().iter().any(|w| (w - 2.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn rejects_bad_grids() {
+        assert!(FuzzyBasis::new(FuzzySets { centres: vec![], width: 1.0 }, 1).is_err());
+        assert!(FuzzyBasis::new(FuzzySets { width: 0.0, ..Default::default() }, 1).is_err());
+        assert!(FuzzyBasis::new(FuzzySets::default(), 9).is_err());
+    }
+}
