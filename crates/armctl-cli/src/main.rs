@@ -36,6 +36,12 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Reproduce Section 4 of the paper: Figs. 3-10, the run CSVs and report.md.
+    Reproduce {
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
     /// Validate a scenario file without running it.
     Check {
         /// Scenario file (TOML).
@@ -125,6 +131,30 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn reproduce(out: &Path) -> anyhow::Result<()> {
+    let start = std::time::Instant::now();
+    let pb = if std::io::stderr().is_terminal() {
+        let pb = ProgressBar::new_spinner();
+        pb.set_message("running both experiments and the sample-period study...");
+        pb.enable_steady_tick(std::time::Duration::from_millis(120));
+        Some(pb)
+    } else {
+        None
+    };
+    let rep = armctl::report::reproduce::reproduce(out)
+        .with_context(|| format!("writing to {}", out.display()))?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    println!(
+        "{} runs in {:.1} s; report: {}",
+        rep.runs.len(),
+        start.elapsed().as_secs_f64(),
+        out.join("report.md").display()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -133,6 +163,7 @@ fn main() -> ExitCode {
             out,
             no_plots,
         } => run(&file, &out, no_plots),
+        Command::Reproduce { out } => reproduce(&out),
         Command::Check { file } => load(&file).map(|s| {
             println!(
                 "{}: ok ({} s at {} s control period)",

@@ -45,14 +45,24 @@ impl FuzzyBasis {
     /// Validates and preallocates.
     pub fn new(sets: FuzzySets, inputs: usize) -> Result<Self> {
         if sets.centres.is_empty() {
-            return Err(Error::invalid("controller.fuzzy.centres", "[]", "needs at least one centre"));
+            return Err(Error::invalid(
+                "controller.fuzzy.centres",
+                "[]",
+                "needs at least one centre",
+            ));
         }
         if sets.centres.iter().any(|c| !c.is_finite()) {
-            return Err(Error::invalid("controller.fuzzy.centres", format!("{:?}", sets.centres), "must be finite"));
+            return Err(Error::invalid(
+                "controller.fuzzy.centres",
+                format!("{:?}", sets.centres),
+                "must be finite",
+            ));
         }
         require_positive("controller.fuzzy.width", sets.width)?;
         let m = sets.centres.len();
-        let rules = (0..inputs).try_fold(1usize, |acc, _| acc.checked_mul(m)).unwrap_or(usize::MAX);
+        let rules = (0..inputs)
+            .try_fold(1usize, |acc, _| acc.checked_mul(m))
+            .unwrap_or(usize::MAX);
         if inputs == 0 || rules > MAX_RULES {
             return Err(Error::invalid(
                 "controller.fuzzy",
@@ -60,7 +70,12 @@ impl FuzzyBasis {
                 format!("needs 1 or more inputs and at most {MAX_RULES} rules"),
             ));
         }
-        Ok(Self { memberships: vec![0.0; inputs * m], sets, inputs, rules })
+        Ok(Self {
+            memberships: vec![0.0; inputs * m],
+            sets,
+            inputs,
+            rules,
+        })
     }
 
     /// Number of rules N.
@@ -82,11 +97,11 @@ impl FuzzyBasis {
         let m = self.sets.centres.len();
         debug_assert_eq!(x.len(), self.inputs);
         debug_assert_eq!(out.len(), self.rules);
-        for i in 0..self.inputs {
+        for (i, xi) in x.iter().enumerate().take(self.inputs) {
             let row = &mut self.memberships[i * m..(i + 1) * m];
             let mut dmin = f64::INFINITY;
             for (j, c) in self.sets.centres.iter().enumerate() {
-                let d = (x[i] - c) / self.sets.width;
+                let d = (xi - c) / self.sets.width;
                 row[j] = d * d;
                 dmin = dmin.min(row[j]);
             }
@@ -133,19 +148,37 @@ impl FuzzyApproximator {
     /// Weights start at `initial_weight`; `bound` may be infinite.
     pub fn new(basis: FuzzyBasis, initial_weight: f64, bound: f64) -> Result<Self> {
         if !initial_weight.is_finite() {
-            return Err(Error::invalid("controller.fuzzy.initial_weight", initial_weight, "must be finite"));
+            return Err(Error::invalid(
+                "controller.fuzzy.initial_weight",
+                initial_weight,
+                "must be finite",
+            ));
         }
         if bound.is_nan() || bound <= 0.0 {
-            return Err(Error::invalid("controller.fuzzy.weight_bound", bound, "must be > 0 (or inf)"));
+            return Err(Error::invalid(
+                "controller.fuzzy.weight_bound",
+                bound,
+                "must be > 0 (or inf)",
+            ));
         }
         let n = basis.rules();
-        Ok(Self { basis, weights: vec![initial_weight.clamp(-bound, bound); n], initial_weight, zeta: vec![0.0; n], bound })
+        Ok(Self {
+            basis,
+            weights: vec![initial_weight.clamp(-bound, bound); n],
+            initial_weight,
+            zeta: vec![0.0; n],
+            bound,
+        })
     }
 
     /// f_hat(x) for the current weights (also stores zeta(x) for [`Self::adapt`]).
     pub fn evaluate(&mut self, x: &[f64]) -> f64 {
         self.basis.basis(x, &mut self.zeta);
-        self.weights.iter().zip(&self.zeta).map(|(w, z)| w * z).sum()
+        self.weights
+            .iter()
+            .zip(&self.zeta)
+            .map(|(w, z)| w * z)
+            .sum()
     }
 
     /// One Euler step of w' = rate * signal * zeta, zeta from the last [`Self::evaluate`].
@@ -202,7 +235,10 @@ mod tests {
         let mut b = FuzzyBasis::new(FuzzySets::default(), 1).unwrap();
         let mut z = vec![0.0; 5];
         b.basis(&[w], &mut z);
-        let mu: Vec<f64> = [-4.0f64, -2.0, 0.0, 2.0, 4.0].iter().map(|c| (-(1.0 - c) * (1.0 - c)).exp()).collect();
+        let mu: Vec<f64> = [-4.0f64, -2.0, 0.0, 2.0, 4.0]
+            .iter()
+            .map(|c| (-(1.0 - c) * (1.0 - c)).exp())
+            .collect();
         let s: f64 = mu.iter().sum();
         for j in 0..5 {
             assert!((z[j] - mu[j] / s).abs() < 1e-15, "{j}");
@@ -226,10 +262,18 @@ mod tests {
         // Gradient law w' = rate (f - f_hat) zeta on a Stribeck-like curve over
         // v in [-0.5, 0.5]: the approximation error falls.
         let f = |v: f64| v.signum() * (1.0 + 0.5 * (-(v / 0.05) * (v / 0.05)).exp()) + 0.4 * v;
-        let mut a = FuzzyApproximator::new(FuzzyBasis::new(FuzzySets::default(), 1).unwrap(), 0.0, f64::INFINITY).unwrap();
+        let mut a = FuzzyApproximator::new(
+            FuzzyBasis::new(FuzzySets::default(), 1).unwrap(),
+            0.0,
+            f64::INFINITY,
+        )
+        .unwrap();
         let grid: Vec<f64> = (0..101).map(|k| -0.5 + k as f64 * 0.01).collect();
         let err = |a: &mut FuzzyApproximator| {
-            grid.iter().map(|&v| (f(v) - a.evaluate(&[v])).powi(2)).sum::<f64>() / grid.len() as f64
+            grid.iter()
+                .map(|&v| (f(v) - a.evaluate(&[v])).powi(2))
+                .sum::<f64>()
+                / grid.len() as f64
         };
         let e0 = err(&mut a);
         for k in 0..20_000 {
@@ -245,7 +289,9 @@ mod tests {
 
     #[test]
     fn projection_bounds_the_weights() {
-        let mut a = FuzzyApproximator::new(FuzzyBasis::new(FuzzySets::default(), 1).unwrap(), 0.0, 2.0).unwrap();
+        let mut a =
+            FuzzyApproximator::new(FuzzyBasis::new(FuzzySets::default(), 1).unwrap(), 0.0, 2.0)
+                .unwrap();
         for _ in 0..10_000 {
             a.evaluate(&[0.0]);
             a.adapt(1.0, 100.0, 1e-3);
@@ -256,8 +302,22 @@ mod tests {
 
     #[test]
     fn rejects_bad_grids() {
-        assert!(FuzzyBasis::new(FuzzySets { centres: vec![], width: 1.0 }, 1).is_err());
-        assert!(FuzzyBasis::new(FuzzySets { width: 0.0, ..Default::default() }, 1).is_err());
+        assert!(FuzzyBasis::new(
+            FuzzySets {
+                centres: vec![],
+                width: 1.0
+            },
+            1
+        )
+        .is_err());
+        assert!(FuzzyBasis::new(
+            FuzzySets {
+                width: 0.0,
+                ..Default::default()
+            },
+            1
+        )
+        .is_err());
         assert!(FuzzyBasis::new(FuzzySets::default(), 9).is_err());
     }
 }

@@ -5,8 +5,12 @@
 //! plant's true state. Its output torque is held by the simulator until the
 //! next sample (zero-order hold).
 
+pub mod faftpc;
+pub mod fuzzy;
 mod pd;
+pub mod performance;
 
+pub use faftpc::{Faftpc, FaftpcParameters};
 pub use pd::{PdController, PdGains, ZeroTorque};
 
 use crate::Vector2;

@@ -70,13 +70,20 @@ impl PerformanceFunction {
         require_positive("controller.performance.sigma_inf", p.sigma_inf)?;
         require_positive("controller.performance.tf", p.tf)?;
         if !(p.omega.is_finite() && p.omega >= 0.0) {
-            return Err(Error::invalid("controller.performance.omega", p.omega, "must be a finite number >= 0"));
+            return Err(Error::invalid(
+                "controller.performance.omega",
+                p.omega,
+                "must be a finite number >= 0",
+            ));
         }
         if p.kind == PerformanceKind::Exponential && p.sigma0 < p.sigma_inf {
             return Err(Error::invalid(
                 "controller.performance.sigma0",
                 p.sigma0,
-                format!("the exponential function needs sigma0 >= sigma_inf = {}", p.sigma_inf),
+                format!(
+                    "the exponential function needs sigma0 >= sigma_inf = {}",
+                    p.sigma_inf
+                ),
             ));
         }
         Ok(Self { p })
@@ -98,7 +105,11 @@ impl PerformanceFunction {
         match p.kind {
             PerformanceKind::FiniteTime => {
                 if t >= p.tf {
-                    return Bound { value: p.sigma_inf, rate: 0.0, accel: 0.0 };
+                    return Bound {
+                        value: p.sigma_inf,
+                        rate: 0.0,
+                        accel: 0.0,
+                    };
                 }
                 let t = t.max(0.0);
                 let d = p.tf - t;
@@ -107,7 +118,11 @@ impl PerformanceFunction {
                 let ddu = 2.0 * p.tf * p.tf / (d * d * d);
                 let e = p.sigma0 * (-p.omega * u).exp();
                 if e == 0.0 {
-                    return Bound { value: p.sigma_inf, rate: 0.0, accel: 0.0 };
+                    return Bound {
+                        value: p.sigma_inf,
+                        rate: 0.0,
+                        accel: 0.0,
+                    };
                 }
                 Bound {
                     value: e + p.sigma_inf,
@@ -117,7 +132,11 @@ impl PerformanceFunction {
             }
             PerformanceKind::Exponential => {
                 let e = (p.sigma0 - p.sigma_inf) * (-p.omega * t.max(0.0)).exp();
-                Bound { value: e + p.sigma_inf, rate: -p.omega * e, accel: p.omega * p.omega * e }
+                Bound {
+                    value: e + p.sigma_inf,
+                    rate: -p.omega * e,
+                    accel: p.omega * p.omega * e,
+                }
             }
         }
     }
@@ -158,7 +177,12 @@ impl ErrorMode {
     /// The error variable for error `e`, rate `de` and bound `b`.
     pub fn transform(self, e: f64, de: f64, b: &Bound) -> ErrorVariable {
         match self {
-            ErrorMode::None => ErrorVariable { x: e, rate: de, gain: 1.0, drift: 0.0 },
+            ErrorMode::None => ErrorVariable {
+                x: e,
+                rate: de,
+                gain: 1.0,
+                drift: 0.0,
+            },
             ErrorMode::Scaled => scaled(e, de, b),
             ErrorMode::Barrier => {
                 let s = scaled(e, de, b);
@@ -206,9 +230,16 @@ mod tests {
             prev = b.value;
             if t < 1.99 {
                 let num = (f.at(t + h).value - f.at(t - h).value) / (2.0 * h);
-                assert!((num - b.rate).abs() < 1e-5 * (1.0 + b.rate.abs()), "rate at {t}: {num} vs {}", b.rate);
+                assert!(
+                    (num - b.rate).abs() < 1e-5 * (1.0 + b.rate.abs()),
+                    "rate at {t}: {num} vs {}",
+                    b.rate
+                );
                 let num2 = (f.at(t + h).rate - f.at(t - h).rate) / (2.0 * h);
-                assert!((num2 - b.accel).abs() < 1e-4 * (1.0 + b.accel.abs()), "accel at {t}");
+                assert!(
+                    (num2 - b.accel).abs() < 1e-4 * (1.0 + b.accel.abs()),
+                    "accel at {t}"
+                );
             }
         }
         for t in [2.0, 2.5, 10.0] {
@@ -234,10 +265,14 @@ mod tests {
     proptest! {
         #[test]
         fn error_variables_have_consistent_derivatives(e0 in -0.5f64..0.5, de in -2.0f64..2.0, dde in -5.0f64..5.0,
-                                                      t in 0.0f64..1.8) {
+                                                      t in 0.01f64..1.8) {
             // Along e(t) = e0 + de (t - t0) + dde (t - t0)^2 / 2, X'' = g_e e'' + h.
             let f = PerformanceFunction::new(PerformanceParameters::default()).unwrap();
             for mode in [ErrorMode::None, ErrorMode::Scaled, ErrorMode::Barrier] {
+                // The barrier transform is defined inside the funnel only.
+                if mode == ErrorMode::Barrier && e0.abs() >= 0.9 * f.at(t).value {
+                    continue;
+                }
                 let x = |tt: f64| {
                     let dt = tt - t;
                     let b = f.at(tt);

@@ -168,6 +168,7 @@ pub struct Asmo {
     params: AsmoParameters,
     period: f64,
     joints: [JointObserver; 2],
+    last_input: Vector2,
     started: bool,
 }
 
@@ -180,6 +181,7 @@ impl Asmo {
             params,
             period,
             joints: [JointObserver::default(); 2],
+            last_input: Vector2::zeros(),
             started: false,
         })
     }
@@ -197,6 +199,7 @@ impl Asmo {
     /// Forgets everything; the next update starts at z0 = q, z1 = z2 = 0.
     pub fn reset(&mut self) {
         self.joints = [JointObserver::default(); 2];
+        self.last_input = Vector2::zeros();
         self.started = false;
     }
 
@@ -214,6 +217,16 @@ impl Asmo {
     /// (velocity, acceleration), and advances the state to the next sample.
     /// A non-finite measurement leaves the state unchanged.
     pub fn update(&mut self, q: &Vector2) -> (Vector2, Vector2) {
+        self.update_with_input(q, &Vector2::zeros())
+    }
+
+    /// As [`Self::update`], for a system q'' = a_known + d with a known part
+    /// `a_known` (rad/s^2, e.g. M^-1 (tau - C v - G) from the model and the
+    /// held torque): the differentiator then estimates only d, whose rate,
+    /// not the closed loop's jerk, must stay below q3 L (Davila, Fridman &
+    /// Levant 2005). With a_known = 0 it is Eq. 14-15. The acceleration
+    /// returned is a_known + z2.
+    pub fn update_with_input(&mut self, q: &Vector2, a_known: &Vector2) -> (Vector2, Vector2) {
         if !self.started {
             if q.iter().all(|x| x.is_finite()) {
                 for i in 0..2 {
@@ -223,10 +236,11 @@ impl Asmo {
             }
             return (self.velocity(), self.acceleration());
         }
-        let out = (self.velocity(), self.acceleration());
-        if !q.iter().all(|x| x.is_finite()) {
-            return out;
+        if !q.iter().all(|x| x.is_finite()) || !a_known.iter().all(|x| x.is_finite()) {
+            return (self.velocity(), self.acceleration() + self.last_input);
         }
+        self.last_input = *a_known;
+        let out = (self.velocity(), self.acceleration() + a_known);
         let p = self.params;
         let tau = self.period;
         for i in 0..2 {
@@ -254,8 +268,9 @@ impl Asmo {
                     (v0, v1, -k2 * sign(j.z2 - v1))
                 }
             };
-            j.z0 += tau * v0 + 0.5 * tau * tau * j.z2;
-            j.z1 += tau * v1;
+            let a = a_known[i];
+            j.z0 += tau * v0 + 0.5 * tau * tau * (j.z2 + a);
+            j.z1 += tau * (v1 + a);
             j.z2 += tau * dz2;
             j.gain = gain;
         }

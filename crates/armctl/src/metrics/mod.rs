@@ -98,3 +98,163 @@ mod tests {
         assert!(rms(std::iter::empty()).is_nan());
     }
 }
+
+/// Settling time of joint `i` (s): the last time |e_i| exceeds `band`
+/// (0 if it never does; NaN for an empty trace).
+pub fn settling_time(trace: &Trace, i: usize, band: f64) -> f64 {
+    let rows = trace.rows();
+    if rows.is_empty() {
+        return f64::NAN;
+    }
+    rows.iter()
+        .rev()
+        .find(|r| r.error(i).abs() > band)
+        .map(|r| r.t)
+        .unwrap_or(0.0)
+}
+
+/// Chattering index of joint `i`: total variation of tau per second,
+/// sum |tau_{k+1} - tau_k| / (t_end - t_start) (N m/s), over rows with t >= from.
+pub fn torque_variation_rate(trace: &Trace, i: usize, from: f64) -> f64 {
+    let rows: Vec<_> = trace.rows().iter().filter(|r| r.t >= from).collect();
+    if rows.len() < 2 {
+        return f64::NAN;
+    }
+    let tv: f64 = rows
+        .windows(2)
+        .map(|w| (w[1].tau[i] - w[0].tau[i]).abs())
+        .sum();
+    tv / (rows[rows.len() - 1].t - rows[0].t)
+}
+
+/// RMS(friction - estimate) / RMS(friction) of joint `i` over rows with
+/// t >= from (NaN where there is no estimate).
+pub fn friction_error_ratio(trace: &Trace, i: usize, from: f64) -> f64 {
+    let rows: Vec<_> = trace.rows().iter().filter(|r| r.t >= from).collect();
+    let err = rms(rows.iter().map(|r| r.friction[i] - r.friction_est[i]));
+    let f = rms(rows.iter().map(|r| r.friction[i]));
+    err / f
+}
+
+/// RMS of the velocity estimate error of joint `i` over rows with t >= from.
+pub fn velocity_estimate_rms(trace: &Trace, i: usize, from: f64) -> f64 {
+    rms(trace
+        .rows()
+        .iter()
+        .filter(|r| r.t >= from)
+        .map(|r| r.v_est[i] - r.v[i]))
+}
+
+/// max over both joints of |e_i| / sigma, over rows where sigma is defined.
+pub fn max_error_over_bound(trace: &Trace) -> f64 {
+    BasicMetrics::of(trace, 0.0).max_error_over_bound
+}
+
+/// The first time |e_i| > sigma on any joint (None if never).
+pub fn first_breach(trace: &Trace) -> Option<f64> {
+    trace
+        .rows()
+        .iter()
+        .find(|r| r.sigma.is_finite() && (r.error(0).abs() > r.sigma || r.error(1).abs() > r.sigma))
+        .map(|r| r.t)
+}
+
+#[cfg(test)]
+mod trace_metric_tests {
+    use super::*;
+    use crate::sim::TraceRow;
+
+    fn trace(f: impl Fn(f64) -> (f64, f64)) -> Trace {
+        let mut t = Trace::with_capacity(1001);
+        for k in 0..=1000 {
+            let time = k as f64 * 1e-3;
+            let (e, tau) = f(time);
+            t.push(TraceRow {
+                t: time,
+                q: [0.0, 0.0],
+                v: [0.0; 2],
+                qd: [e, 0.0],
+                vd: [0.0; 2],
+                q_meas: [0.0; 2],
+                v_meas: [f64::NAN; 2],
+                v_est: [0.0; 2],
+                tau: [tau, 0.0],
+                friction: [1.0, 1.0],
+                friction_est: [0.5, 1.0],
+                sigma: 0.5,
+                bristle: [0.0; 2],
+                energy: 0.0,
+                friction_work: 0.0,
+                input_work: 0.0,
+            });
+        }
+        t
+    }
+
+    #[test]
+    fn settling_time_of_a_decaying_error() {
+        // e = exp(-5 t): leaves the band 0.05 for good at t = ln(20)/5.
+        let tr = trace(|t| ((-5.0 * t).exp(), 0.0));
+        let ts = settling_time(&tr, 0, 0.05);
+        assert!((ts - 20f64.ln() / 5.0).abs() < 1.5e-3, "{ts}");
+        assert_eq!(settling_time(&tr, 1, 0.05), 0.0);
+    }
+
+    #[test]
+    fn variation_rate_of_a_square_wave_and_a_ramp() {
+        // A +-1 square wave switching every 10 ms: 2 per switch, 100 switches/s.
+        let sq = trace(|t| {
+            (
+                0.0,
+                if ((t / 0.01 + 1e-9).floor() as i64) % 2 == 0 {
+                    1.0
+                } else {
+                    -1.0
+                },
+            )
+        });
+        let r = torque_variation_rate(&sq, 0, 0.0);
+        assert!((r - 200.0).abs() < 3.0, "{r}");
+        // A ramp 3 t: variation rate 3.
+        let ramp = trace(|t| (0.0, 3.0 * t));
+        assert!((torque_variation_rate(&ramp, 0, 0.0) - 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn friction_ratio_and_breach() {
+        let tr = trace(|t| (if t > 0.7005 { 0.6 } else { 0.1 }, 0.0));
+        assert!((friction_error_ratio(&tr, 0, 0.0) - 0.5).abs() < 1e-12);
+        assert_eq!(friction_error_ratio(&tr, 1, 0.0), 0.0);
+        assert!((first_breach(&tr).unwrap() - 0.701).abs() < 1e-9);
+        assert!((max_error_over_bound(&tr) - 1.2).abs() < 1e-12);
+    }
+}
+
+/// A lower bound for any static friction map of velocity: RMS(F - m(v)) /
+/// RMS(F) of joint `i` over rows with t >= from, where m is the mean of F in
+/// each of `bins` equal bins of the true velocity: the best piecewise-constant
+/// map fitted to the very data it is scored on.
+pub fn best_static_map_ratio(trace: &Trace, i: usize, from: f64, bins: usize) -> f64 {
+    let rows: Vec<_> = trace.rows().iter().filter(|r| r.t >= from).collect();
+    if rows.is_empty() || bins == 0 {
+        return f64::NAN;
+    }
+    let lo = rows.iter().map(|r| r.v[i]).fold(f64::INFINITY, f64::min);
+    let hi = rows
+        .iter()
+        .map(|r| r.v[i])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let width = (hi - lo).max(1e-12) / bins as f64;
+    let bin = |v: f64| (((v - lo) / width) as usize).min(bins - 1);
+    let mut sum = vec![0.0; bins];
+    let mut count = vec![0usize; bins];
+    for r in &rows {
+        sum[bin(r.v[i])] += r.friction[i];
+        count[bin(r.v[i])] += 1;
+    }
+    let err = rms(rows.iter().map(|r| {
+        let b = bin(r.v[i]);
+        r.friction[i] - sum[b] / count[b] as f64
+    }));
+    err / rms(rows.iter().map(|r| r.friction[i]))
+}

@@ -1,6 +1,7 @@
 //! Writing results: CSV, resolved scenario, summary, figures.
 
 pub mod plot;
+pub mod reproduce;
 
 use crate::error::{Error, Result};
 use crate::metrics::BasicMetrics;

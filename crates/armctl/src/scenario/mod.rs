@@ -4,7 +4,11 @@
 //!
 //! The format is documented in `docs/SCENARIOS.md`.
 
-use crate::control::{Controller, PdController, PdGains, ZeroTorque};
+mod patch;
+
+pub use patch::{FaftpcPreset, FaftpcSection, FuzzyPatch, ObserverPatch, PerformancePatch};
+
+use crate::control::{Controller, Faftpc, PdController, PdGains, ZeroTorque};
 use crate::error::{Error, Result};
 use crate::friction::{
     CoulombViscousParameters, FrictionModel, LuGreParameters, StribeckParameters,
@@ -14,6 +18,7 @@ use crate::sim::{
     simulate, ActuatorConfig, ArmWithFriction, Reference, Sensor, SensorConfig, SimResult,
     SimSettings, SineSum,
 };
+use crate::Vector2;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -148,11 +153,14 @@ pub enum ControllerSection {
     None {},
     /// PD with gravity compensation.
     Pd(PdGains),
+    /// The paper's controller (preset "paper" or "repaired", with overrides).
+    Faftpc(Box<FaftpcSection>),
 }
 
 impl Default for ControllerSection {
+    /// The paper's controller as printed.
     fn default() -> Self {
-        ControllerSection::None {}
+        ControllerSection::Faftpc(Box::default())
     }
 }
 
@@ -168,6 +176,8 @@ pub struct SimSection {
     pub atol: f64,
     /// Speed above which the run counts as diverged (rad/s).
     pub max_speed: f64,
+    /// Write one trajectory row every this many control periods.
+    pub log_every: usize,
 }
 
 impl Default for SimSection {
@@ -178,6 +188,7 @@ impl Default for SimSection {
             rtol: s.rtol,
             atol: s.atol,
             max_speed: s.max_speed,
+            log_every: s.log_every,
         }
     }
 }
@@ -279,6 +290,18 @@ impl Scenario {
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
         }
+        if let ControllerSection::Faftpc(f) = &spec.controller {
+            spec.controller = ControllerSection::Faftpc(Box::new(f.spelled_out()));
+        }
+        Self::from_spec(spec, label)
+    }
+
+    /// Validates an in-memory scenario (for programs that build or modify one).
+    pub fn from_spec(spec: ScenarioFile, label: &str) -> Result<Self> {
+        let err = |message: String| Error::Scenario {
+            file: label.into(),
+            message,
+        };
         let scenario = Scenario {
             spec,
             source: label.into(),
@@ -308,6 +331,7 @@ impl Scenario {
             rtol: s.rtol,
             atol: s.atol,
             max_speed: s.max_speed,
+            log_every: s.log_every,
         }
     }
 
@@ -382,6 +406,13 @@ impl Scenario {
                 format!("duration / control_period = {:.0} samples exceeds the limit of {MAX_SAMPLES:.0}", d / ts),
             ));
         }
+        if s.sim.log_every == 0 || s.sim.log_every > 1_000_000 {
+            return Err(Error::invalid(
+                "sim.log_every",
+                s.sim.log_every,
+                "must be in [1, 1000000]",
+            ));
+        }
         let k = d / ts;
         if (k - k.round()).abs() > 1e-6 * k.max(1.0) {
             return Err(Error::invalid(
@@ -451,6 +482,21 @@ impl Scenario {
         let controller: Box<dyn Controller> = match &s.controller {
             ControllerSection::None {} => Box::new(ZeroTorque::new(ts)?),
             ControllerSection::Pd(g) => Box::new(PdController::new(*g, arm, ts)?),
+            ControllerSection::Faftpc(f) => {
+                let c = Faftpc::new(f.resolve(), arm, ts)?;
+                let e0 = reference.sample(0.0).q - Vector2::from(s.plant.q0);
+                c.check_initial_error(&e0)?;
+                if c.parameters().velocity == crate::control::faftpc::VelocitySource::Measured
+                    && !s.sensor.velocity
+                {
+                    return Err(Error::invalid(
+                        "controller.velocity",
+                        "\"measured\"",
+                        "needs sensor.velocity = true (the sensor must measure velocity)",
+                    ));
+                }
+                Box::new(c)
+            }
         };
         let sensor = Sensor::new(s.sensor, s.seed)?;
         Ok(Assembly {

@@ -105,6 +105,9 @@ pub struct SimSettings {
     pub atol: f64,
     /// A joint speed above this (rad/s) counts as divergence.
     pub max_speed: f64,
+    /// Log one row every this many control periods (the last sample is
+    /// always logged); 1 logs every sample.
+    pub log_every: usize,
 }
 
 impl Default for SimSettings {
@@ -116,6 +119,7 @@ impl Default for SimSettings {
             rtol: 1e-6,
             atol: 1e-8,
             max_speed: 1e3,
+            log_every: 1,
         }
     }
 }
@@ -184,7 +188,8 @@ pub fn simulate(
     let mut solver = DormandPrince::new(settings.rtol, settings.atol)?.with_max_step(ts);
     let mut system = plant.clone();
     let mut y = x0;
-    let mut trace = Trace::with_capacity(n + 1);
+    let every = settings.log_every.max(1);
+    let mut trace = Trace::with_capacity(n / every + 2);
     let mut status = RunStatus::Completed;
     for k in 0..=n {
         let t = k as f64 * ts;
@@ -199,7 +204,9 @@ pub fn simulate(
         let out = controller.update(t, &m, &r);
         let tau = actuator.apply(&out.tau);
         system.tau = tau;
-        trace.push(TraceRow::new(t, &y, &r, &m, &out, &tau, &system));
+        if k % every == 0 || k == n {
+            trace.push(TraceRow::new(t, &y, &r, &m, &out, &tau, &system));
+        }
         if k == n {
             break;
         }

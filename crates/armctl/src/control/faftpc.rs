@@ -1,0 +1,560 @@
+//! The paper's controller: fuzzy adaptive finite-time prescribed control
+//! (FAFTPC), Eq. 21, 27-31, 37, 45-46, with the ASMO of Eq. 14-20.
+//!
+//! Per sample, with measured q, observer estimates (z1, z2), reference
+//! (q_d, v_d, a_d) and bound sigma(t):
+//!
+//! ```text
+//! e = q_d - q,  e' = v_d - z1,  X = g(e, t) by the error mode     (Eq. 24-26)
+//! s = X' + alpha1 X + alpha2 sig^r(X)                              (Eq. 27)
+//! Z_hat = (M(q) - P) z2 + C(q, z1) z1 + G(q) + w^T zeta(x)         (Eq. 31)
+//! paper: tau = P (a_d + beta X') + Z_hat + P (k1 sw(s) + k2 s)     (Eq. 29-31, 45)
+//! exact: tau = P (a_d + (h + beta X' + k1 sw(s) + k2 s) / g_e) + Z_hat
+//! beta = alpha1 + alpha2 r |X|^(r-1) (regularised), X'' = g_e e'' + h
+//! w' = gamma s P^-1 zeta(x) per joint (x g_e in the exact law)      (Eq. 37)
+//! ```
+//!
+//! `docs/MODEL.md` derives the exact law and lists every default.
+
+use super::fuzzy::{FuzzyApproximator, FuzzyBasis, FuzzySets};
+use super::performance::{ErrorMode, PerformanceFunction, PerformanceParameters};
+use super::{ControlOutput, Controller, Measurement, ReferenceSample};
+use crate::error::{require_nonnegative, require_positive, Error, Result};
+use crate::estimation::{Asmo, AsmoParameters, MomentumObserver, ObserverForm};
+use crate::plant::{solve2, Plant, TwoLinkArm};
+use crate::shaping::{fal, sig, sig_derivative, sign};
+use crate::{Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
+
+/// Which control law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControlLaw {
+    /// As printed: ignores sigma(t) and its derivatives.
+    Paper,
+    /// Derived so that s' follows the reaching law exactly for the error mode.
+    Exact,
+}
+
+/// The switching term of the reaching law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Switching {
+    /// sign(s) (Eq. 28, 31).
+    Sign,
+    /// fal(s, gamma, delta) (Eq. 45-46 read as in NOTES).
+    Fal,
+}
+
+/// Where the controller's velocity comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VelocitySource {
+    /// The ASMO's z1 (positions only: the paper's setting).
+    Observer,
+    /// The sensor's velocity (an ablation; needs `sensor.velocity = true`).
+    Measured,
+}
+
+/// What P is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InertiaGain {
+    /// The constant diagonal P = diag(p) (Eq. 21).
+    Diagonal,
+    /// The nominal inertia matrix M(q) (then Z_hat has no (M - P) z2 term).
+    Model,
+}
+
+/// The fuzzy system's inputs per joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FuzzyInputs {
+    /// (q_i, v_i): 25 rules per joint (NOTES' default).
+    PositionVelocity,
+    /// v_i: 5 rules per joint.
+    Velocity,
+    /// s_i, as in the textbook controller the paper builds on.
+    Sliding,
+}
+
+/// How the fuzzy weights learn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FrictionLearning {
+    /// Eq. 37: w' = gamma s P^-1 zeta.
+    Sliding,
+    /// Gradient on the friction seen by a generalised-momentum observer:
+    /// w' = residual_rate (F_obs - w^T zeta) zeta; the estimate is w^T zeta.
+    Residual,
+    /// The momentum observer estimates what the fuzzy system misses,
+    /// d = F - w^T zeta; the weights learn from it, w' = residual_rate d zeta,
+    /// and the estimate is w^T zeta + d (repaired design).
+    Composite,
+}
+
+/// What the observer knows of the dynamics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObserverInput {
+    /// Nothing: a pure differentiator (Eq. 14-15).
+    None,
+    /// The model's acceleration under the held torque,
+    /// M^-1 (tau_prev - C z1 z1 - G - F_hat): the observer estimates only the rest.
+    Model,
+}
+
+/// How the controller keeps within its torque limit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LimitMode {
+    /// Clamp each joint's torque (what a saturating actuator does anyway).
+    Clamp,
+    /// Scale the feedback acceleration P (u - a_d) by the largest factor in
+    /// [0, 1] that keeps every joint within its limit, then clamp: the
+    /// realised acceleration keeps the direction the law asks for.
+    ScaleFeedback,
+}
+
+/// Every parameter of the controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaftpcParameters {
+    /// "paper" or "exact".
+    pub law: ControlLaw,
+    /// "none", "scaled" or "barrier".
+    pub error_mode: ErrorMode,
+    /// "sign" or "fal".
+    pub switching: Switching,
+    /// alpha1 (1/s): 50.
+    pub alpha1: f64,
+    /// alpha2: 5.
+    pub alpha2: f64,
+    /// r in (0, 1): not given; 0.6.
+    pub r: f64,
+    /// Below |X| = sig_eps, |X|^(r-1) is frozen (regularisation).
+    pub sig_eps: f64,
+    /// P = diag(p) (kg m^2): (5, 7).
+    pub p: [f64; 2],
+    /// "diagonal" (P = diag(p)) or "model" (P = M(q)).
+    pub inertia: InertiaGain,
+    /// k1: 5.
+    pub k1: f64,
+    /// k2 (1/s): 20.
+    pub k2: f64,
+    /// fal exponent of the switching term: 0.2.
+    pub fal_gamma: f64,
+    /// fal linear zone of the switching term: 0.3.
+    pub fal_delta: f64,
+    /// gamma of Eq. 37: 0.2.
+    pub adaptation_rate: f64,
+    /// "sliding" (Eq. 37) or "residual".
+    pub friction_learning: FrictionLearning,
+    /// Rate of the residual law (1/s per unit basis); used with "residual".
+    pub residual_rate: f64,
+    /// Bandwidth of the momentum observer (1/s); used with "residual".
+    pub momentum_gain: f64,
+    /// "observer" or "measured".
+    pub velocity: VelocitySource,
+    /// Fuzzy inputs.
+    pub fuzzy_inputs: FuzzyInputs,
+    /// The controller's own torque limit (N m; inf = none), so the residual
+    /// law uses the torque actually applied.
+    pub torque_limit: [f64; 2],
+    /// "clamp" or "scale-feedback".
+    pub limit_mode: LimitMode,
+    /// sigma(t).
+    pub performance: PerformanceParameters,
+    /// The ASMO.
+    pub observer: AsmoParameters,
+    /// "none" or "model".
+    pub observer_input: ObserverInput,
+    /// Membership functions.
+    pub fuzzy: FuzzySets,
+    /// Initial fuzzy weights.
+    pub initial_weight: f64,
+    /// Projection bound |w| <= weight_bound (inf = none).
+    pub weight_bound: f64,
+}
+
+impl Default for FaftpcParameters {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl FaftpcParameters {
+    /// The printed design with Section 4's gains.
+    pub fn paper() -> Self {
+        Self {
+            law: ControlLaw::Paper,
+            error_mode: ErrorMode::Scaled,
+            switching: Switching::Fal,
+            alpha1: 50.0,
+            alpha2: 5.0,
+            r: 0.6,
+            sig_eps: 1e-3,
+            p: [5.0, 7.0],
+            inertia: InertiaGain::Diagonal,
+            k1: 5.0,
+            k2: 20.0,
+            fal_gamma: 0.2,
+            fal_delta: 0.3,
+            adaptation_rate: 0.2,
+            friction_learning: FrictionLearning::Sliding,
+            residual_rate: 0.0,
+            momentum_gain: 50.0,
+            velocity: VelocitySource::Observer,
+            fuzzy_inputs: FuzzyInputs::PositionVelocity,
+            torque_limit: [f64::INFINITY; 2],
+            limit_mode: LimitMode::Clamp,
+            performance: PerformanceParameters::default(),
+            observer: AsmoParameters::default(),
+            observer_input: ObserverInput::None,
+            fuzzy: FuzzySets::default(),
+            initial_weight: 0.0,
+            weight_bound: f64::INFINITY,
+        }
+    }
+
+    /// The repaired design (docs/MODEL.md, "The repaired controller"):
+    /// the paper's structure and gains, with the exact law, P = M(q), the
+    /// sgn-form observer with a gain above the closed loop's jerk, the
+    /// fuzzy weights trained on a momentum observer's friction, and a torque
+    /// limit with direction-keeping feedback scaling.
+    pub fn repaired() -> Self {
+        let p = Self::paper();
+        Self {
+            law: ControlLaw::Exact,
+            inertia: InertiaGain::Model,
+            friction_learning: FrictionLearning::Residual,
+            residual_rate: 20.0,
+            momentum_gain: 50.0,
+            fuzzy_inputs: FuzzyInputs::Velocity,
+            torque_limit: [150.0, 75.0],
+            limit_mode: LimitMode::ScaleFeedback,
+            observer: AsmoParameters {
+                form: ObserverForm::Sign,
+                gain_small: 100.0,
+                gain_large: 200.0,
+                ..p.observer
+            },
+            weight_bound: 5.0,
+            ..p
+        }
+    }
+
+    /// Validates every value (field names as in a scenario's `[controller]`).
+    pub fn validate(&self) -> Result<()> {
+        let f = |n: &str| format!("controller.{n}");
+        require_positive(&f("alpha1"), self.alpha1)?;
+        require_nonnegative(&f("alpha2"), self.alpha2)?;
+        if !(self.r > 0.0 && self.r < 1.0) {
+            return Err(Error::invalid(f("r"), self.r, "must be in (0, 1)"));
+        }
+        require_positive(&f("sig_eps"), self.sig_eps)?;
+        require_positive(&f("p[0]"), self.p[0])?;
+        require_positive(&f("p[1]"), self.p[1])?;
+        require_nonnegative(&f("k1"), self.k1)?;
+        require_nonnegative(&f("k2"), self.k2)?;
+        if !(self.fal_gamma >= 0.0 && self.fal_gamma <= 1.0) {
+            return Err(Error::invalid(
+                f("fal_gamma"),
+                self.fal_gamma,
+                "must be in [0, 1]",
+            ));
+        }
+        require_positive(&f("fal_delta"), self.fal_delta)?;
+        require_nonnegative(&f("adaptation_rate"), self.adaptation_rate)?;
+        require_nonnegative(&f("residual_rate"), self.residual_rate)?;
+        require_positive(&f("momentum_gain"), self.momentum_gain)?;
+        for (i, l) in self.torque_limit.iter().enumerate() {
+            if l.is_nan() || *l <= 0.0 {
+                return Err(Error::invalid(
+                    format!("controller.torque_limit[{i}]"),
+                    l,
+                    "must be > 0 (or inf)",
+                ));
+            }
+        }
+        PerformanceFunction::new(self.performance)?;
+        self.observer.validate()?;
+        Ok(())
+    }
+}
+
+/// The controller.
+#[derive(Debug, Clone)]
+pub struct Faftpc {
+    params: FaftpcParameters,
+    model: TwoLinkArm,
+    period: f64,
+    performance: PerformanceFunction,
+    observer: Asmo,
+    fuzzy: [FuzzyApproximator; 2],
+    momentum: MomentumObserver,
+    last_tau: Vector2,
+    last_fhat: Vector2,
+    last_fls: Vector2,
+    observed: Vector2,
+    started: bool,
+}
+
+/// Diagnostics of one update (for tests and reports).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaftpcState {
+    /// Sliding variables s.
+    pub s: Vector2,
+    /// Error variables X.
+    pub x: Vector2,
+    /// Friction estimate w^T zeta (N m).
+    pub friction_estimate: Vector2,
+}
+
+impl Faftpc {
+    /// Builds the controller on a nominal model, run every `period` s.
+    pub fn new(params: FaftpcParameters, model: TwoLinkArm, period: f64) -> Result<Self> {
+        params.validate()?;
+        require_positive("control_period", period)?;
+        let inputs = match params.fuzzy_inputs {
+            FuzzyInputs::PositionVelocity => 2,
+            FuzzyInputs::Velocity | FuzzyInputs::Sliding => 1,
+        };
+        let approx = FuzzyApproximator::new(
+            FuzzyBasis::new(params.fuzzy.clone(), inputs)?,
+            params.initial_weight,
+            params.weight_bound,
+        )?;
+        Ok(Self {
+            performance: PerformanceFunction::new(params.performance)?,
+            observer: Asmo::new(params.observer, period)?,
+            fuzzy: [approx.clone(), approx],
+            momentum: MomentumObserver::new(params.momentum_gain, period)?,
+            params,
+            model,
+            period,
+            last_tau: Vector2::zeros(),
+            last_fhat: Vector2::zeros(),
+            last_fls: Vector2::zeros(),
+            observed: Vector2::zeros(),
+            started: false,
+        })
+    }
+
+    /// The parameters.
+    pub fn parameters(&self) -> &FaftpcParameters {
+        &self.params
+    }
+
+    /// The observer.
+    pub fn observer(&self) -> &Asmo {
+        &self.observer
+    }
+
+    /// Checks that the initial error lies inside the funnel, which the
+    /// barrier mode needs: |q_d(0) - q(0)| < sigma(0) per joint.
+    pub fn check_initial_error(&self, e0: &Vector2) -> Result<()> {
+        if self.params.error_mode != ErrorMode::Barrier {
+            return Ok(());
+        }
+        let s0 = self.performance.at(0.0).value;
+        for i in 0..2 {
+            if e0[i].abs() >= s0 {
+                return Err(Error::invalid(
+                    format!("plant.q0[{i}]"),
+                    format!("{} (initial error {:.4} rad)", -(e0[i]), e0[i]),
+                    format!(
+                        "controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = {s0:.4} rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn inertia_gain(&self, m: &Matrix2) -> Matrix2 {
+        match self.params.inertia {
+            InertiaGain::Diagonal => Matrix2::new(self.params.p[0], 0.0, 0.0, self.params.p[1]),
+            InertiaGain::Model => *m,
+        }
+    }
+}
+
+/// The largest lambda in [0, 1] with |ff_i + lambda fb_i| <= limit_i for
+/// every joint where that is possible (0 where the feedforward alone is over).
+pub fn feedback_scale(ff: &Vector2, fb: &Vector2, limit: &[f64; 2]) -> f64 {
+    let mut lambda = 1.0f64;
+    for i in 0..2 {
+        let total = ff[i] + fb[i];
+        if total.abs() <= limit[i] || fb[i] == 0.0 {
+            continue;
+        }
+        let edge = if fb[i] > 0.0 {
+            limit[i] - ff[i]
+        } else {
+            -limit[i] - ff[i]
+        };
+        lambda = lambda.min((edge / fb[i]).clamp(0.0, 1.0));
+    }
+    lambda
+}
+
+impl Controller for Faftpc {
+    fn name(&self) -> &'static str {
+        "faftpc"
+    }
+
+    fn period(&self) -> f64 {
+        self.period
+    }
+
+    fn update(&mut self, t: f64, meas: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        let p = &self.params;
+        let bound = self.performance.at(t);
+        if !meas.q.iter().all(|x| x.is_finite()) {
+            // Non-finite measurement: hold the last torque, change no state.
+            return ControlOutput {
+                performance_bound: Some(bound.value),
+                ..ControlOutput::torque(self.last_tau)
+            };
+        }
+        let q = meas.q;
+        let a_known = match p.observer_input {
+            ObserverInput::None => Vector2::zeros(),
+            ObserverInput::Model => {
+                let z1 = self.observer.velocity();
+                let rhs = self.last_tau
+                    - self.model.coriolis(&q, &z1) * z1
+                    - self.model.gravity(&q)
+                    - self.last_fhat;
+                solve2(&self.model.mass_matrix(&q), &rhs)
+            }
+        };
+        let (v_obs, acc) = self.observer.update_with_input(&q, &a_known);
+        let v = match (p.velocity, meas.v) {
+            (VelocitySource::Measured, Some(v)) if v.iter().all(|x| x.is_finite()) => v,
+            _ => v_obs,
+        };
+        let e = r.q - q;
+        let de = r.v - v;
+        let m = self.model.mass_matrix(&q);
+        let pm = self.inertia_gain(&m);
+        let mut s = Vector2::zeros();
+        let mut u = Vector2::zeros();
+        let mut gain = Vector2::zeros();
+        for i in 0..2 {
+            let xv = p.error_mode.transform(e[i], de[i], &bound);
+            s[i] = xv.rate + p.alpha1 * xv.x + p.alpha2 * sig(xv.x, p.r);
+            let beta = p.alpha1 + p.alpha2 * sig_derivative(xv.x, p.r, p.sig_eps);
+            let sw = match p.switching {
+                Switching::Sign => sign(s[i]),
+                Switching::Fal => fal(s[i], p.fal_gamma, p.fal_delta),
+            };
+            let reach = p.k1 * sw + p.k2 * s[i];
+            u[i] = match p.law {
+                ControlLaw::Paper => r.a[i] + beta * xv.rate + reach,
+                ControlLaw::Exact => r.a[i] + (xv.drift + beta * xv.rate + reach) / xv.gain,
+            };
+            gain[i] = match p.law {
+                ControlLaw::Paper => 1.0,
+                ControlLaw::Exact => xv.gain,
+            };
+        }
+        // Fuzzy friction estimate.
+        let mut fls = Vector2::zeros();
+        for i in 0..2 {
+            let x = [q[i], v[i]];
+            let input: &[f64] = match p.fuzzy_inputs {
+                FuzzyInputs::PositionVelocity => &x,
+                FuzzyInputs::Velocity => &x[1..],
+                FuzzyInputs::Sliding => std::slice::from_ref(&s[i]),
+            };
+            fls[i] = self.fuzzy[i].evaluate(input);
+        }
+        // The momentum observer sees the friction the held torque met (all
+        // of it, or, in the composite law, what the fuzzy part missed).
+        self.observed = match p.friction_learning {
+            FrictionLearning::Sliding => Vector2::zeros(),
+            FrictionLearning::Residual => self.momentum.update(&self.model, &q, &v, &self.last_tau),
+            FrictionLearning::Composite => {
+                self.momentum
+                    .update(&self.model, &q, &v, &(self.last_tau - self.last_fls))
+            }
+        };
+        let fhat = match p.friction_learning {
+            FrictionLearning::Composite => fls + self.observed,
+            _ => fls,
+        };
+        let c = self.model.coriolis(&q, &v);
+        let g = self.model.gravity(&q);
+        let z_hat = (m - pm) * acc + c * v + g + fhat;
+        let feedforward = pm * r.a + z_hat;
+        let feedback = pm * (u - r.a);
+        let scale = match p.limit_mode {
+            LimitMode::Clamp => 1.0,
+            LimitMode::ScaleFeedback => feedback_scale(&feedforward, &feedback, &p.torque_limit),
+        };
+        let mut tau = feedforward + feedback * scale;
+        for i in 0..2 {
+            tau[i] = tau[i].clamp(-p.torque_limit[i], p.torque_limit[i]);
+        }
+        // Adaptation (after the torque, so the estimate used is this sample's).
+        match p.friction_learning {
+            FrictionLearning::Sliding => {
+                let pinv_s = solve2(&pm, &s.component_mul(&gain));
+                for i in 0..2 {
+                    self.fuzzy[i].adapt(p.adaptation_rate, pinv_s[i], self.period);
+                }
+            }
+            FrictionLearning::Residual => {
+                if self.started {
+                    for i in 0..2 {
+                        self.fuzzy[i].adapt(
+                            p.residual_rate,
+                            self.observed[i] - fls[i],
+                            self.period,
+                        );
+                    }
+                }
+            }
+            FrictionLearning::Composite => {
+                if self.started {
+                    for i in 0..2 {
+                        self.fuzzy[i].adapt(p.residual_rate, self.observed[i], self.period);
+                    }
+                }
+            }
+        }
+        self.last_fhat = fhat;
+        self.last_fls = fls;
+        if tau.iter().all(|x| x.is_finite()) {
+            self.last_tau = tau;
+        } else {
+            tau = self.last_tau;
+        }
+        self.started = true;
+        ControlOutput {
+            tau,
+            velocity_estimate: Some(v),
+            friction_estimate: Some(fhat),
+            performance_bound: Some(bound.value),
+        }
+    }
+
+    fn reset(&mut self) {
+        self.observer.reset();
+        for f in &mut self.fuzzy {
+            f.reset();
+        }
+        self.momentum.reset();
+        self.last_tau = Vector2::zeros();
+        self.last_fhat = Vector2::zeros();
+        self.last_fls = Vector2::zeros();
+        self.observed = Vector2::zeros();
+        self.started = false;
+    }
+
+    fn clone_box(&self) -> Box<dyn Controller> {
+        Box::new(self.clone())
+    }
+}
