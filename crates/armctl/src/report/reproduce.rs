@@ -543,7 +543,11 @@ const CLAIMS: [&str; 5] = [
     "5. Larger (k1, k2) chatter more (Fig. 10)",
 ];
 
-/// RMS(F - F_obs)/RMS(F) of a momentum observer (bandwidth 50 1/s) run on
+/// Bandwidth of the offline momentum observer of the report (1/s).
+pub const MOMENTUM_DIAGNOSTIC_GAIN: f64 = 200.0;
+
+/// RMS(F - F_obs)/RMS(F) of a momentum observer (bandwidth
+/// [`MOMENTUM_DIAGNOSTIC_GAIN`]) run on
 /// the logged true q, v and applied torque, over t >= from, per joint: what a
 /// dynamic friction estimate can do where a static map cannot.
 pub fn momentum_observer_ratio(trace: &Trace, from: f64) -> [f64; 2] {
@@ -552,7 +556,7 @@ pub fn momentum_observer_ratio(trace: &Trace, from: f64) -> [f64; 2] {
         return [f64::NAN; 2];
     }
     let ts = rows[1].t - rows[0].t;
-    let Ok(mut obs) = crate::estimation::MomentumObserver::new(50.0, ts) else {
+    let Ok(mut obs) = crate::estimation::MomentumObserver::new(MOMENTUM_DIAGNOSTIC_GAIN, ts) else {
         return [f64::NAN; 2];
     };
     let arm = TwoLinkArm::paper();
@@ -764,15 +768,14 @@ pub fn figures(
 
 fn traces_of<'a>(
     runs: &'a [RunRecord],
-    design: Design,
-    period: f64,
+    (design, period, true_velocity): (Design, f64, bool),
     ids: &[&str],
     labels: &[&'a str],
 ) -> Vec<(&'a str, &'a Trace)> {
     ids.iter()
         .zip(labels)
         .filter_map(|(id, label)| {
-            find(runs, design, period, false, id)
+            find(runs, design, period, true_velocity, id)
                 .and_then(|r| r.trace())
                 .map(|t| (*label, t))
         })
@@ -836,31 +839,22 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
             " (diverges at every studied period)"
         }
     );
+    let finest = STUDY_PERIODS[0];
     let sets = [
-        (Design::Printed, fine, "".to_string(), fine_tag.clone()),
+        ((Design::Printed, fine, false), String::new(), fine_tag.clone()),
         (
-            Design::Repaired,
-            1e-3,
-            "-repaired".to_string(),
-            "repaired design at 1 ms".to_string(),
+            (Design::Printed, finest, true),
+            format!("-truevel-{}", period_label(finest).replace(' ', "")),
+            format!("printed design at {}, true velocity (ablation)", period_label(finest)),
         ),
-        (
-            Design::Printed,
-            1e-3,
-            "-1ms".to_string(),
-            "printed design at 1 ms".to_string(),
-        ),
-        (
-            Design::ExactBarrier,
-            1e-3,
-            "-exact-barrier-1ms".to_string(),
-            "exact law + barrier at 1 ms".to_string(),
-        ),
+        ((Design::Printed, 1e-3, false), "-1ms".to_string(), "printed design at 1 ms".to_string()),
+        ((Design::ExactBarrier, 1e-3, false), "-exact-barrier-1ms".to_string(), "exact law + barrier at 1 ms".to_string()),
+        ((Design::Repaired, 1e-3, false), "-repaired".to_string(), "repaired design at 1 ms".to_string()),
     ];
     let mut figure_names = Vec::new();
-    for (design, period, suffix, tag) in &sets {
-        let e1 = traces_of(&runs, *design, *period, &EXP1, &EXP1_LABELS);
-        let e2 = traces_of(&runs, *design, *period, &EXP2, &EXP2_LABELS);
+    for (key, suffix, tag) in &sets {
+        let e1 = traces_of(&runs, *key, &EXP1, &EXP1_LABELS);
+        let e2 = traces_of(&runs, *key, &EXP2, &EXP2_LABELS);
         let figs = figures(&e1, &e2, tag);
         figs.par_iter()
             .map(|(name, f)| super::plot::write_figure(f, out, &format!("{name}{suffix}")))
@@ -1108,7 +1102,7 @@ fn repaired_section(runs: &[RunRecord]) -> String {
             mo[1],
         );
     }
-    let _ = writeln!(r, "\n**Why the fuzzy estimate cannot follow this friction.** With Table 1's values the bristle damping mu1 = sqrt(1e5) is about five times critical for mu0 = 1e3, so at every velocity reversal the term mu1 dz/dt gives a spike of about 10 N m lasting tens of milliseconds: the friction is not a function of velocity there. The column 'best static map of v' is the error of the best piecewise-constant function of the *true* velocity (400 bins, fitted to the very samples it is scored on): no static fuzzy system of velocity can do better, and it is above 0.3 on joint 1. A dynamic estimate does follow it: the column 'momentum observer' is a generalised-momentum observer (bandwidth 50 1/s) run on the logged true q, v and torque. In the loop, that observer's velocity input is the ASMO's, whose error times the observer gain feeds torque noise back, so the repaired design uses it only to train the fuzzy weights.\n");
+    let _ = writeln!(r, "\n**Why the fuzzy estimate cannot follow this friction.** With Table 1's values the bristle damping mu1 = sqrt(1e5) is about five times critical for mu0 = 1e3, so at every velocity reversal the term mu1 dz/dt gives a spike of about 10 N m lasting tens of milliseconds: the friction is not a function of velocity there. The column 'best static map of v' is the error of the best piecewise-constant function of the *true* velocity (400 bins, fitted to the very samples it is scored on): no static fuzzy system of velocity can do better, and it is above 0.3 on joint 1. A dynamic estimate does follow it: the column 'momentum observer' is a generalised-momentum observer (bandwidth {MOMENTUM_DIAGNOSTIC_GAIN} 1/s) run on the logged true q, v and torque. In the loop, that observer's velocity input is the ASMO's, whose error times the observer gain feeds torque noise back, so the repaired design uses it only to train the fuzzy weights.\n");
     let _ = writeln!(r, "### Ablations: each change reverted alone\n");
     let _ = writeln!(r, "| reverted change | answers | scenario | status | max abs(e)/sigma | chattering (N m/s) | FLS ratio (10-20 s) |");
     let _ = writeln!(r, "|---|---|---|---|---|---|---|");
