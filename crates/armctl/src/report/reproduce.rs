@@ -303,6 +303,14 @@ impl RunRecord {
     }
 }
 
+fn short_rejection(message: &str) -> String {
+    if message.contains("sigma(0)") {
+        "rejected: the initial error is outside the funnel, which the barrier mode cannot start from".into()
+    } else {
+        format!("rejected: {message}")
+    }
+}
+
 /// Runs all specs in parallel; the order of the result is the order of `specs`.
 pub fn run_all(specs: &[RunSpec]) -> Vec<RunRecord> {
     specs
@@ -427,7 +435,7 @@ pub fn evaluate_claims(runs: &[RunRecord], col: &DesignColumn) -> [Verdict; 5] {
     let describe = |r: Option<&RunRecord>| match r {
         None => "not run".to_string(),
         Some(r) => match &r.outcome {
-            Outcome::Rejected(m) => format!("rejected ({})", m.split(": ").last().unwrap_or(m)),
+            Outcome::Rejected(m) => short_rejection(m),
             Outcome::Ran(_) => r.status(),
         },
     };
@@ -661,6 +669,17 @@ pub fn figures(
     tag: &str,
 ) -> Vec<(String, Figure)> {
     let mut out = Vec::new();
+    let incomplete =
+        |traces: &[(&str, &Trace)]| traces.iter().any(|(_, t)| t.last_time() < 20.0 - 1e-9);
+    let label = |traces: &[(&str, &Trace)]| {
+        if incomplete(traces) {
+            format!("{tag} - runs diverged, data up to divergence")
+        } else {
+            tag.to_string()
+        }
+    };
+    let (tag_e1, tag_e2) = (label(exp1), label(exp2));
+    let tag = tag_e1.as_str();
     let per_joint = |title: &str,
                      unit: &str,
                      traces: &[(&str, &Trace)],
@@ -744,7 +763,7 @@ pub fn figures(
         out.push((
             "fig9".into(),
             fig(
-                format!("Fig. 9 tracking errors, Experiment 2 - {tag}"),
+                format!("Fig. 9 tracking errors, Experiment 2 - {tag_e2}"),
                 per_joint(
                     "error e = qd - q",
                     "rad",
@@ -758,7 +777,7 @@ pub fn figures(
         out.push((
             "fig10".into(),
             fig(
-                format!("Fig. 10 control input, Experiment 2 - {tag}"),
+                format!("Fig. 10 control input, Experiment 2 - {tag_e2}"),
                 per_joint("torque", "N m", exp2, &|r, i| r.tau[i], false, false),
             ),
         ));
@@ -841,15 +860,34 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
     );
     let finest = STUDY_PERIODS[0];
     let sets = [
-        ((Design::Printed, fine, false), String::new(), fine_tag.clone()),
+        (
+            (Design::Printed, fine, false),
+            String::new(),
+            fine_tag.clone(),
+        ),
         (
             (Design::Printed, finest, true),
             format!("-truevel-{}", period_label(finest).replace(' ', "")),
-            format!("printed design at {}, true velocity (ablation)", period_label(finest)),
+            format!(
+                "printed design at {}, true velocity (ablation)",
+                period_label(finest)
+            ),
         ),
-        ((Design::Printed, 1e-3, false), "-1ms".to_string(), "printed design at 1 ms".to_string()),
-        ((Design::ExactBarrier, 1e-3, false), "-exact-barrier-1ms".to_string(), "exact law + barrier at 1 ms".to_string()),
-        ((Design::Repaired, 1e-3, false), "-repaired".to_string(), "repaired design at 1 ms".to_string()),
+        (
+            (Design::Printed, 1e-3, false),
+            "-1ms".to_string(),
+            "printed design at 1 ms".to_string(),
+        ),
+        (
+            (Design::ExactBarrier, 1e-3, false),
+            "-exact-barrier-1ms".to_string(),
+            "exact law + barrier at 1 ms".to_string(),
+        ),
+        (
+            (Design::Repaired, 1e-3, false),
+            "-repaired".to_string(),
+            "repaired design at 1 ms".to_string(),
+        ),
     ];
     let mut figure_names = Vec::new();
     for (key, suffix, tag) in &sets {
@@ -994,10 +1032,7 @@ fn render_report(
         for (id, _) in PAPER_SCENARIOS {
             if let Some(run) = find(runs, Design::ExactBarrier, p, false, id) {
                 let status = match &run.outcome {
-                    Outcome::Rejected(m) => format!(
-                        "rejected: {}",
-                        m.rsplit(" (").next().unwrap_or(m).trim_end_matches(')')
-                    ),
+                    Outcome::Rejected(m) => short_rejection(m),
                     _ => run.status(),
                 };
                 let _ = writeln!(

@@ -191,8 +191,13 @@ pub fn simulate(
     let every = settings.log_every.max(1);
     let mut trace = Trace::with_capacity(n / every + 2);
     let mut status = RunStatus::Completed;
+    // Sample times k Ts; when 1/Ts is a whole number of hertz, k / f_s is
+    // exact where k * Ts would pick up rounding (3.0000000000000004).
+    let rate = 1.0 / ts;
+    let exact_rate = (rate - rate.round()).abs() < 1e-9 * rate;
+    let sample_time = |k: usize| if exact_rate { k as f64 / rate.round() } else { k as f64 * ts };
     for k in 0..=n {
-        let t = k as f64 * ts;
+        let t = sample_time(k);
         let q = Vector2::new(y[0], y[1]);
         let v = Vector2::new(y[2], y[3]);
         if let Some(reason) = divergence(&y, settings.max_speed) {
@@ -213,7 +218,7 @@ pub fn simulate(
         if k % 1000 == 0 {
             progress(t);
         }
-        if let Err(e) = solver.integrate(&system, t, t + ts, &mut y) {
+        if let Err(e) = solver.integrate(&system, t, sample_time(k + 1), &mut y) {
             status = RunStatus::Diverged {
                 t,
                 reason: e.to_string(),

@@ -1,6 +1,8 @@
 //! The paper's controller in closed loop, and the reproduction's runs.
 
-use armctl::metrics::{best_static_map_ratio, first_breach, friction_error_ratio, max_error_over_bound};
+use armctl::metrics::{
+    best_static_map_ratio, first_breach, friction_error_ratio, max_error_over_bound,
+};
 use armctl::report::reproduce::{diagnostics, Design, RunSpec};
 use armctl::scenario::Scenario;
 use armctl::sim::RunStatus;
@@ -23,7 +25,12 @@ fn surface_run(alpha2: f64) -> armctl::sim::SimResult {
 }
 
 fn worst_error_after(r: &armctl::sim::SimResult, t0: f64) -> f64 {
-    r.trace.rows().iter().filter(|x| x.t >= t0).map(|x| x.error(0).abs().max(x.error(1).abs())).fold(0.0, f64::max)
+    r.trace
+        .rows()
+        .iter()
+        .filter(|x| x.t >= t0)
+        .map(|x| x.error(0).abs().max(x.error(1).abs()))
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -36,7 +43,10 @@ fn exact_model_and_true_velocity_converge_in_finite_time() {
     let terminal = surface_run(2.0);
     let linear = surface_run(0.0);
     assert!(terminal.completed() && linear.completed());
-    let (et, el) = (worst_error_after(&terminal, 1.5), worst_error_after(&linear, 1.5));
+    let (et, el) = (
+        worst_error_after(&terminal, 1.5),
+        worst_error_after(&linear, 1.5),
+    );
     // Measured 2026-12-13: 4.8e-5 (the sampled sign switching's floor at
     // 0.1 ms) against 2.4e-2 (= 0.1 exp(-1.5) x the reaching delay).
     assert!(et < 2e-4, "terminal: {et}");
@@ -65,14 +75,20 @@ fn barrier_mode_rejects_an_initial_error_outside_the_funnel() {
     )
     .unwrap_err()
     .to_string();
-    assert!(err.contains("plant.q0[0]") && err.contains("sigma(0)"), "{err}");
+    assert!(
+        err.contains("plant.q0[0]") && err.contains("sigma(0)"),
+        "{err}"
+    );
 }
 
 #[test]
 fn measured_velocity_needs_a_velocity_sensor() {
-    let err = Scenario::from_toml_str("[controller]\nkind = \"faftpc\"\nvelocity = \"measured\"\n", "v.toml")
-        .unwrap_err()
-        .to_string();
+    let err = Scenario::from_toml_str(
+        "[controller]\nkind = \"faftpc\"\nvelocity = \"measured\"\n",
+        "v.toml",
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("sensor.velocity"), "{err}");
 }
 
@@ -81,7 +97,13 @@ fn printed_design_diverges_within_a_second_at_1_ms() {
     // The finding of NOTES' last section, verified: every run of Experiment 1
     // at 1 ms leaves the funnel and diverges within a second.
     for id in ["exp1-q0", "exp1-q0.2", "exp1-q0.5"] {
-        let spec = RunSpec { scenario: id, design: Design::Printed, period: 1e-3, true_velocity: false, ablation: None };
+        let spec = RunSpec {
+            scenario: id,
+            design: Design::Printed,
+            period: 1e-3,
+            true_velocity: false,
+            ablation: None,
+        };
         let r = spec.scenario().unwrap().simulate().unwrap();
         match r.status {
             RunStatus::Diverged { t, .. } => assert!(t < 1.0, "{id}: {t}"),
@@ -93,7 +115,10 @@ fn printed_design_diverges_within_a_second_at_1_ms() {
 
 #[test]
 fn repaired_design_tracks_inside_the_funnel_at_1_ms_from_positions() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/repaired/exp1-q0.2.toml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/repaired/exp1-q0.2.toml"
+    );
     let s = Scenario::from_path(std::path::Path::new(path)).unwrap();
     assert!(!s.spec.sensor.velocity);
     assert_eq!(s.spec.sim.control_period, 1e-3);
@@ -101,7 +126,11 @@ fn repaired_design_tracks_inside_the_funnel_at_1_ms_from_positions() {
     assert!(r.completed());
     assert_eq!(r.trace.len(), 20_001);
     for row in r.trace.rows() {
-        assert!(row.error(0).abs() < row.sigma && row.error(1).abs() < row.sigma, "t = {}", row.t);
+        assert!(
+            row.error(0).abs() < row.sigma && row.error(1).abs() < row.sigma,
+            "t = {}",
+            row.t
+        );
         assert!(row.tau[0].abs() <= 150.0 && row.tau[1].abs() <= 75.0);
     }
     // The friction estimate: reported, not required (see the report). It is
@@ -109,17 +138,36 @@ fn repaired_design_tracks_inside_the_funnel_at_1_ms_from_positions() {
     for i in 0..2 {
         let fls = friction_error_ratio(&r.trace, i, 10.0);
         let bound = best_static_map_ratio(&r.trace, i, 10.0, 400);
-        assert!(fls.is_finite() && bound <= fls + 1e-9, "joint {i}: {fls} vs {bound}");
+        assert!(
+            fls.is_finite() && bound <= fls + 1e-9,
+            "joint {i}: {fls} vs {bound}"
+        );
     }
 }
 
 #[test]
 fn paper_scenario_files_are_what_the_reproduction_runs() {
-    for id in ["exp1-q0", "exp1-q0.2", "exp1-q0.5", "exp2-case1", "exp2-case2", "exp2-case3"] {
+    for id in [
+        "exp1-q0",
+        "exp1-q0.2",
+        "exp1-q0.5",
+        "exp2-case1",
+        "exp2-case2",
+        "exp2-case3",
+    ] {
         for (design, dir) in [(Design::Printed, "paper"), (Design::Repaired, "repaired")] {
-            let path = format!("{}/../../scenarios/{dir}/{id}.toml", env!("CARGO_MANIFEST_DIR"));
+            let path = format!(
+                "{}/../../scenarios/{dir}/{id}.toml",
+                env!("CARGO_MANIFEST_DIR")
+            );
             let file = Scenario::from_path(std::path::Path::new(&path)).unwrap();
-            let spec = RunSpec { scenario: id, design, period: 1e-3, true_velocity: false, ablation: None };
+            let spec = RunSpec {
+                scenario: id,
+                design,
+                period: 1e-3,
+                true_velocity: false,
+                ablation: None,
+            };
             assert_eq!(file.spec, spec.scenario().unwrap().spec, "{dir}/{id}");
         }
     }
@@ -129,10 +177,17 @@ fn paper_scenario_files_are_what_the_reproduction_runs() {
 fn diagnostics_of_the_printed_design() {
     let d = diagnostics();
     // The fal observer's linear zone: unstable at both gains, delta below 0.354.
-    assert!(d.observer_poles.iter().all(|(_, poles, ok)| !ok && poles.iter().any(|p| p.re > 0.0)));
+    assert!(d
+        .observer_poles
+        .iter()
+        .all(|(_, poles, ok)| !ok && poles.iter().any(|p| p.re > 0.0)));
     assert!((d.critical_delta - 0.3536).abs() < 1e-3 && d.delta < d.critical_delta);
     // M^-1 P reaches about 47 along the reference.
-    assert!((40.0..50.0).contains(&d.inertia_ratio.1), "{:?}", d.inertia_ratio);
+    assert!(
+        (40.0..50.0).contains(&d.inertia_ratio.1),
+        "{:?}",
+        d.inertia_ratio
+    );
     // Loop gain x 1 ms above 2, x 10 us below.
     assert!(d.loop_gain.0 * 1e-3 > 2.0 && d.loop_gain.1 * 1e-5 < 2.0);
     assert!(d.jerk.0 > d.jerk.2);
