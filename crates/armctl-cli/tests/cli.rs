@@ -159,34 +159,71 @@ fn divergence_exits_3_and_keeps_the_data() {
 #[test]
 fn reproduce_writes_figures_csvs_and_a_claims_table() {
     let dir = tmp("reproduce");
-    let out = armctl().arg("reproduce").arg("--out").arg(&dir).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = armctl()
+        .arg("reproduce")
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     for k in 3..=10 {
         for ext in ["svg", "png"] {
             for suffix in ["", "-1ms", "-repaired"] {
                 let f = dir.join(format!("fig{k}{suffix}.{ext}"));
-                assert!(f.exists() && std::fs::metadata(&f).unwrap().len() > 1000, "{}", f.display());
+                assert!(
+                    f.exists() && std::fs::metadata(&f).unwrap().len() > 1000,
+                    "{}",
+                    f.display()
+                );
             }
         }
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    let claim_rows: Vec<&str> = report.lines().filter(|l| l.starts_with("| ") && l.contains("(Fig.")).collect();
+    let claim_rows: Vec<&str> = report
+        .lines()
+        .filter(|l| (1..=5).any(|k| l.starts_with(&format!("| {k}. "))))
+        .collect();
     assert_eq!(claim_rows.len(), 5, "{report}");
     for row in claim_rows {
         // Every design column says reproduced or not reproduced, with a number.
         let cells: Vec<&str> = row.split(" | ").skip(1).collect();
         assert!(cells.len() >= 5, "{row}");
         for c in cells {
-            assert!(c.contains("reproduced") && c.chars().any(|ch| ch.is_ascii_digit()), "{c}");
+            assert!(
+                c.contains("reproduced") && c.chars().any(|ch| ch.is_ascii_digit()),
+                "{c}"
+            );
         }
     }
-    for section in ["## Sample-period study", "## Diagnostics", "## The repaired design at 1 ms", "### Ablations", "## Parameters"] {
+    for section in [
+        "## Sample-period study",
+        "## Diagnostics",
+        "## The repaired design at 1 ms",
+        "### Ablations",
+        "## Parameters",
+    ] {
         assert!(report.contains(section), "{section}");
     }
     let csv = dir.join("runs/repaired-1ms-observer/exp1-q0.2/trajectory.csv");
     let text = std::fs::read_to_string(&csv).unwrap();
     let header = text.lines().next().unwrap();
-    for col in ["qd1", "qd2", "sigma", "tau1", "tau2", "friction1", "friction2", "friction_est1", "friction_est2", "v_est1", "v_est2"] {
+    for col in [
+        "qd1",
+        "qd2",
+        "sigma",
+        "tau1",
+        "tau2",
+        "friction1",
+        "friction2",
+        "friction_est1",
+        "friction_est2",
+        "v_est1",
+        "v_est2",
+    ] {
         assert!(header.split(',').any(|h| h == col), "{col}");
     }
     assert_eq!(text.lines().count(), 20_002);

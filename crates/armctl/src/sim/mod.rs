@@ -195,7 +195,13 @@ pub fn simulate(
     // exact where k * Ts would pick up rounding (3.0000000000000004).
     let rate = 1.0 / ts;
     let exact_rate = (rate - rate.round()).abs() < 1e-9 * rate;
-    let sample_time = |k: usize| if exact_rate { k as f64 / rate.round() } else { k as f64 * ts };
+    let sample_time = |k: usize| {
+        if exact_rate {
+            k as f64 / rate.round()
+        } else {
+            k as f64 * ts
+        }
+    };
     for k in 0..=n {
         let t = sample_time(k);
         let q = Vector2::new(y[0], y[1]);
