@@ -347,13 +347,13 @@ pub fn all_specs() -> Vec<RunSpec> {
             }
         }
     }
-    for &period in [1e-3, 1e-5].iter() {
+    for (period, true_velocity) in [(1e-3, false), (1e-5, false), (1e-3, true), (1e-5, true)] {
         for (id, _) in PAPER_SCENARIOS {
             v.push(RunSpec {
                 scenario: id,
                 design: Design::ExactBarrier,
                 period,
-                true_velocity: false,
+                true_velocity,
                 ablation: None,
             });
         }
@@ -1022,28 +1022,33 @@ fn render_report(
             }
         }
     }
-    let _ = writeln!(
-        r,
-        "\nThe exact law with the barrier error, observer velocity:\n"
-    );
-    let _ = writeln!(r, "| scenario | period | status | max abs(e)/sigma |");
-    let _ = writeln!(r, "|---|---|---|---|");
+    let _ = writeln!(r, "\n### The exact law with the barrier error\n");
+    let _ = writeln!(r, "| scenario | period | velocity | status | max abs(e)/sigma | RMS e after 2 s (rad) | peak abs(tau) (N m) |");
+    let _ = writeln!(r, "|---|---|---|---|---|---|---|");
     for &p in [1e-3, STUDY_PERIODS[0]].iter() {
-        for (id, _) in PAPER_SCENARIOS {
-            if let Some(run) = find(runs, Design::ExactBarrier, p, false, id) {
-                let status = match &run.outcome {
-                    Outcome::Rejected(m) => short_rejection(m),
-                    _ => run.status(),
-                };
-                let _ = writeln!(
-                    r,
-                    "| {id} | {} | {status} | {:.3} |",
-                    period_label(p),
-                    run.ratio()
-                );
+        for tv in [false, true] {
+            for (id, _) in PAPER_SCENARIOS {
+                if let Some(run) = find(runs, Design::ExactBarrier, p, tv, id) {
+                    let status = match &run.outcome {
+                        Outcome::Rejected(m) => short_rejection(m),
+                        _ => run.status(),
+                    };
+                    let (rms_e, peak) = run
+                        .trace()
+                        .map(|t| summary_numbers(t))
+                        .unwrap_or((f64::NAN, f64::NAN));
+                    let _ = writeln!(
+                        r,
+                        "| {id} | {} | {} | {status} | {:.3} | {rms_e:.2e} | {peak:.3e} |",
+                        period_label(p),
+                        if tv { "true" } else { "observer" },
+                        run.ratio()
+                    );
+                }
             }
         }
     }
+    let _ = writeln!(r, "\n{}", exact_vs_printed(runs));
 
     let d = diagnostics();
     let _ = writeln!(r, "\n## Diagnostics (computed)\n");
@@ -1167,6 +1172,50 @@ fn repaired_section(runs: &[RunRecord]) -> String {
         }
     }
     r
+}
+
+/// (RMS of the worse joint's error after 2 s, peak abs(tau)) of a trace.
+fn summary_numbers(t: &Trace) -> (f64, f64) {
+    let after =
+        |i: usize| crate::metrics::rms(t.rows().iter().filter(|x| x.t >= 2.0).map(|x| x.error(i)));
+    let peak = t
+        .rows()
+        .iter()
+        .map(|x| x.tau[0].abs().max(x.tau[1].abs()))
+        .fold(0.0, f64::max);
+    (after(0).max(after(1)), peak)
+}
+
+/// What the exact law with the barrier error changes against the printed
+/// law, where both can be compared: with the true velocity at the finest period.
+fn exact_vs_printed(runs: &[RunRecord]) -> String {
+    let p = STUDY_PERIODS[0];
+    let mut lines = Vec::new();
+    for id in EXP1 {
+        let (Some(a), Some(b)) = (
+            find(runs, Design::Printed, p, true, id),
+            find(runs, Design::ExactBarrier, p, true, id),
+        ) else {
+            continue;
+        };
+        let (Some(ta), Some(tb)) = (a.trace(), b.trace()) else {
+            continue;
+        };
+        let (ea, pa) = summary_numbers(ta);
+        let (eb, pb) = summary_numbers(tb);
+        lines.push(format!(
+            "{id}: max abs(e)/sigma {:.3} -> {:.3}, RMS error after 2 s {ea:.2e} -> {eb:.2e} rad, peak torque {pa:.0} -> {pb:.0} N m ({} -> {})",
+            a.ratio(),
+            b.ratio(),
+            a.status(),
+            b.status()
+        ));
+    }
+    format!(
+        "**What changes with the exact law and the barrier error.** The barrier needs the initial error inside the funnel, so Experiment 2 (which starts outside it) cannot run with it. Where both run comparably (true velocity, {}; printed -> exact + barrier): {}. The exact law divides the reaching and surface terms by dX/de = 1/(sigma (1 - rho^2)), so in e-space it acts with the designed gains; the printed law on X = e/sigma acts with gains 1/sigma larger (20 x after tf). That is why the printed law tracks more tightly once it survives (continuous-time, true velocity) and why it breaks every coarser sampling; the exact law needs about half the peak torque. With the observer's velocity neither survives: the barrier's gain 1/(1 - rho^2) amplifies the observer's error as e approaches the bound.",
+        period_label(p),
+        lines.join("; ")
+    )
 }
 
 /// Every parameter of the printed design with its value and source.
