@@ -1035,7 +1035,7 @@ fn render_report(
                     };
                     let (rms_e, peak) = run
                         .trace()
-                        .map(|t| summary_numbers(t))
+                        .map(summary_numbers)
                         .unwrap_or((f64::NAN, f64::NAN));
                     let _ = writeln!(
                         r,
