@@ -36,6 +36,17 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Run one scenario with several controllers and compare their metrics.
+    Compare {
+        /// Scenario file (TOML); its [controller] is replaced per run.
+        file: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out/compare")]
+        out: PathBuf,
+        /// Comma-separated controllers (default: all).
+        #[arg(long, value_delimiter = ',')]
+        controllers: Option<Vec<String>>,
+    },
     /// Reproduce Section 4 of the paper: Figs. 3-10, the run CSVs and report.md.
     Reproduce {
         /// Output directory.
@@ -115,8 +126,8 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
         file.display(),
         summary.samples,
         summary.t_end,
-        m.rms_error[0],
-        m.rms_error[1],
+        m.rms[0],
+        m.rms[1],
         m.peak_torque[0],
         m.peak_torque[1],
         out.display()
@@ -128,6 +139,45 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
             out.display()
         ))));
     }
+    Ok(())
+}
+
+fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow::Result<()> {
+    let scenario = load(file)?;
+    let names: Vec<String> = controllers
+        .unwrap_or_else(|| {
+            armctl::report::compare::ALL_CONTROLLERS
+                .iter()
+                .map(|s| s.to_string())
+                .collect()
+        })
+        .into_iter()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect();
+    for n in &names {
+        if !armctl::report::compare::ALL_CONTROLLERS.contains(&n.as_str()) {
+            return Err(anyhow::Error::new(BadInput(format!(
+                "--controllers: unknown controller `{n}`; known: {}",
+                armctl::report::compare::ALL_CONTROLLERS.join(", ")
+            ))));
+        }
+    }
+    let c = armctl::report::compare::compare(&scenario, &names, out).map_err(|e| {
+        if e.is_bad_input() {
+            anyhow::Error::new(BadInput(e.to_string()))
+        } else {
+            anyhow::Error::new(e)
+        }
+    })?;
+    for e in &c.entries {
+        println!(
+            "{:16} {}",
+            e.name,
+            e.status.split(": ").next().unwrap_or("")
+        );
+    }
+    println!("comparison: {}", out.join("comparison.md").display());
     Ok(())
 }
 
@@ -164,6 +214,11 @@ fn main() -> ExitCode {
             no_plots,
         } => run(&file, &out, no_plots),
         Command::Reproduce { out } => reproduce(&out),
+        Command::Compare {
+            file,
+            out,
+            controllers,
+        } => compare(&file, &out, controllers),
         Command::Check { file } => load(&file).map(|s| {
             println!(
                 "{}: ok ({} s at {} s control period)",

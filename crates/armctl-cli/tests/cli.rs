@@ -228,3 +228,38 @@ fn reproduce_writes_figures_csvs_and_a_claims_table() {
     }
     assert_eq!(text.lines().count(), 20_002);
 }
+
+#[test]
+fn compare_writes_the_table_and_rejects_unknown_controllers() {
+    let dir = tmp("compare");
+    let f = write(
+        &dir,
+        "s.toml",
+        b"duration = 3.0\n[plant]\nq0 = [0.2, 0.2]\n",
+    );
+    let out = armctl()
+        .args(["compare"])
+        .arg(&f)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args(["--controllers", "pd,ctc,faftpc-repaired"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("out/comparison.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4);
+    let out = armctl()
+        .args(["compare"])
+        .arg(&f)
+        .arg("--out")
+        .arg(dir.join("bad"))
+        .args(["--controllers", "pd,lqr"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("lqr"));
+}

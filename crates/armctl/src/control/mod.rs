@@ -5,11 +5,16 @@
 //! plant's true state. Its output torque is held by the simulator until the
 //! next sample (zero-order hold).
 
+pub mod baselines;
 pub mod faftpc;
 pub mod fuzzy;
 mod pd;
 pub mod performance;
 
+pub use baselines::{
+    Afsmc, AfsmcGains, ComputedTorque, CtcGains, PidController, PidGains, SlidingMode, SmcGains,
+    VelocityChoice,
+};
 pub use faftpc::{Faftpc, FaftpcParameters};
 pub use pd::{PdController, PdGains, ZeroTorque};
 

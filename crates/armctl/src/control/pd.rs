@@ -1,6 +1,7 @@
 //! Zero torque and PD with gravity compensation.
 
-use super::{BackwardDifference, ControlOutput, Controller, Measurement, ReferenceSample};
+use super::baselines::{VelocityChoice, VelocityEstimator};
+use super::{ControlOutput, Controller, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Result};
 use crate::plant::{Plant, TwoLinkArm};
 use crate::Vector2;
@@ -44,15 +45,20 @@ pub struct PdGains {
     pub kp: [f64; 2],
     /// Derivative gains (N m s/rad).
     pub kd: [f64; 2],
+    /// Velocity source.
+    pub velocity: VelocityChoice,
 }
 
 impl Default for PdGains {
-    /// kp = (400, 200), kd = (40, 20): about 6-8 rad/s closed-loop natural
-    /// frequency for the paper's arm near q = 0, well damped.
+    /// The fair tuning of docs/METRICS.md: m_i omega_n^2 and m_i 2 zeta omega_n
+    /// with omega_n^2 = 1000, 2 zeta omega_n = 70 and m_i = 1 / (M(0)^-1)_ii
+    /// ([`super::baselines::JOINT_INERTIA`]).
     fn default() -> Self {
+        let (m1, m2) = super::baselines::JOINT_INERTIA;
         Self {
-            kp: [400.0, 200.0],
-            kd: [40.0, 20.0],
+            kp: [m1 * 1000.0, m2 * 1000.0],
+            kd: [m1 * 70.0, m2 * 70.0],
+            velocity: VelocityChoice::Auto,
         }
     }
 }
@@ -64,7 +70,7 @@ pub struct PdController {
     gains: PdGains,
     model: TwoLinkArm,
     period: f64,
-    velocity: BackwardDifference,
+    velocity: VelocityEstimator,
 }
 
 impl PdController {
@@ -79,7 +85,7 @@ impl PdController {
             gains,
             model,
             period,
-            velocity: BackwardDifference::new(period),
+            velocity: VelocityEstimator::new(gains.velocity, period)?,
         })
     }
 }

@@ -258,3 +258,302 @@ pub fn best_static_map_ratio(trace: &Trace, i: usize, from: f64, bins: usize) ->
     }));
     err / rms(rows.iter().map(|r| r.friction[i]))
 }
+
+/// The comparison metrics of docs/METRICS.md, per joint where it applies.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Metrics {
+    /// Whether the run covered the whole duration.
+    pub completed: bool,
+    /// Last simulated time (s).
+    pub t_end: f64,
+    /// RMS of e (rad).
+    pub rms: [f64; 2],
+    /// Integral of abs(e) dt (rad s).
+    pub iae: [f64; 2],
+    /// Integral of e^2 dt (rad^2 s).
+    pub ise: [f64; 2],
+    /// Integral of t abs(e) dt (rad s^2).
+    pub itae: [f64; 2],
+    /// max abs(e) for t >= transient (rad).
+    pub max_error_after_transient: [f64; 2],
+    /// Last exit of abs(e) from the band sigma_inf (s).
+    pub settling_time: [f64; 2],
+    /// Time with abs(e) > sigma(t) on any joint (s), sigma the settings' bound.
+    pub time_outside_bound: f64,
+    /// max abs(e)/sigma(t) over both joints.
+    pub worst_bound_ratio: f64,
+    /// Integral of tau_i^2 dt (N^2 m^2 s).
+    pub control_energy: [f64; 2],
+    /// max abs(tau) (N m).
+    pub peak_torque: [f64; 2],
+    /// Total variation of tau per second, t >= transient (N m/s).
+    pub torque_variation: [f64; 2],
+    /// RMS of tau minus its 5 Hz zero-phase low-pass, t >= transient (N m).
+    pub torque_ripple: [f64; 2],
+    /// RMS(F - F_hat) (N m), t >= transient; NaN without an estimate.
+    pub friction_estimate_rms: [f64; 2],
+    /// RMS(v_est - v) (rad/s), t >= transient; NaN without an estimate.
+    pub velocity_estimate_rms: [f64; 2],
+}
+
+/// Settings of [`Metrics::of`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MetricSettings {
+    /// Samples before this time (s) are the transient.
+    pub transient: f64,
+    /// The settling band (rad).
+    pub band: f64,
+    /// Low-pass cut-off for the ripple (Hz).
+    pub ripple_cutoff: f64,
+    /// The prescribed bound every controller is held to (the paper's FTPF
+    /// by default), whatever bound the controller itself uses.
+    pub bound: crate::control::performance::PerformanceParameters,
+}
+
+impl Default for MetricSettings {
+    /// transient = tf = 2 s, band = sigma_inf = 0.05 rad, 5 Hz, the paper's FTPF.
+    fn default() -> Self {
+        Self {
+            transient: 2.0,
+            band: 0.05,
+            ripple_cutoff: 5.0,
+            bound: Default::default(),
+        }
+    }
+}
+
+/// Zero-phase first-order low-pass (forward, then backward):
+/// y_k = y_{k-1} + a (x_k - y_{k-1}), a = 1 - exp(-2 pi fc dt), both ways,
+/// starting from the first (last) sample. The result has the magnitude
+/// response of a second-order filter, 1 / (1 + (f/fc)^2), and no phase lag.
+pub fn zero_phase_lowpass(x: &[f64], dt: f64, cutoff: f64) -> Vec<f64> {
+    if x.is_empty() {
+        return Vec::new();
+    }
+    let a = 1.0 - (-2.0 * std::f64::consts::PI * cutoff * dt).exp();
+    let mut y = x.to_vec();
+    for k in 1..y.len() {
+        y[k] = y[k - 1] + a * (x[k] - y[k - 1]);
+    }
+    for k in (0..y.len() - 1).rev() {
+        y[k] = y[k + 1] + a * (y[k] - y[k + 1]);
+    }
+    y
+}
+
+/// Integral by the trapezoid rule over the rows' times.
+fn integrate(rows: &[crate::sim::TraceRow], f: impl Fn(&crate::sim::TraceRow) -> f64) -> f64 {
+    rows.windows(2)
+        .map(|w| 0.5 * (f(&w[0]) + f(&w[1])) * (w[1].t - w[0].t))
+        .sum()
+}
+
+impl Metrics {
+    /// Computes every metric from the logged samples.
+    pub fn of(trace: &Trace, completed: bool, s: &MetricSettings) -> Self {
+        let rows = trace.rows();
+        let late: Vec<crate::sim::TraceRow> = rows
+            .iter()
+            .filter(|r| r.t >= s.transient)
+            .copied()
+            .collect();
+        let per = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
+        let dt = if rows.len() > 1 {
+            rows[1].t - rows[0].t
+        } else {
+            1.0
+        };
+        let ripple = |i: usize| {
+            let x: Vec<f64> = late.iter().map(|r| r.tau[i]).collect();
+            let y = zero_phase_lowpass(&x, dt, s.ripple_cutoff);
+            rms(x.iter().zip(&y).map(|(a, b)| a - b))
+        };
+        let bound = crate::control::performance::PerformanceFunction::new(s.bound).ok();
+        let sigma = |t: f64| bound.map(|b| b.at(t).value).unwrap_or(f64::NAN);
+        let outside = integrate(rows, |r| {
+            let sg = sigma(r.t);
+            if r.error(0).abs() > sg || r.error(1).abs() > sg {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let worst = rows
+            .iter()
+            .map(|r| r.error(0).abs().max(r.error(1).abs()) / sigma(r.t))
+            .fold(f64::NAN, f64::max);
+        let optional = |v: f64| if v.is_nan() { f64::NAN } else { v };
+        Self {
+            completed,
+            t_end: trace.last_time(),
+            rms: per(&|i| rms(rows.iter().map(|r| r.error(i)))),
+            iae: per(&|i| integrate(rows, |r| r.error(i).abs())),
+            ise: per(&|i| integrate(rows, |r| r.error(i).powi(2))),
+            itae: per(&|i| integrate(rows, |r| r.t * r.error(i).abs())),
+            max_error_after_transient: per(&|i| max_abs(late.iter().map(|r| r.error(i)))),
+            settling_time: per(&|i| settling_time(trace, i, s.band)),
+            time_outside_bound: outside,
+            worst_bound_ratio: if bound.is_some() { worst } else { f64::NAN },
+            control_energy: per(&|i| integrate(rows, |r| r.tau[i].powi(2))),
+            peak_torque: per(&|i| max_abs(rows.iter().map(|r| r.tau[i]))),
+            torque_variation: per(&|i| torque_variation_rate(trace, i, s.transient)),
+            torque_ripple: per(&ripple),
+            friction_estimate_rms: per(&|i| {
+                optional(rms(late.iter().map(|r| r.friction[i] - r.friction_est[i])))
+            }),
+            velocity_estimate_rms: per(&|i| {
+                optional(rms(late.iter().map(|r| r.v_est[i] - r.v[i])))
+            }),
+        }
+    }
+
+    /// (column name, value) pairs in a fixed order, joints as suffixes 1, 2.
+    pub fn columns(&self) -> Vec<(String, f64)> {
+        let mut out = Vec::new();
+        let mut two = |name: &str, v: [f64; 2]| {
+            out.push((format!("{name}1"), v[0]));
+            out.push((format!("{name}2"), v[1]));
+        };
+        two("rms", self.rms);
+        two("iae", self.iae);
+        two("ise", self.ise);
+        two("itae", self.itae);
+        two("max_error_after_transient", self.max_error_after_transient);
+        two("settling_time", self.settling_time);
+        two("control_energy", self.control_energy);
+        two("peak_torque", self.peak_torque);
+        two("torque_variation", self.torque_variation);
+        two("torque_ripple", self.torque_ripple);
+        two("friction_estimate_rms", self.friction_estimate_rms);
+        two("velocity_estimate_rms", self.velocity_estimate_rms);
+        out.push(("time_outside_bound".into(), self.time_outside_bound));
+        out.push(("worst_bound_ratio".into(), self.worst_bound_ratio));
+        out.push(("t_end".into(), self.t_end));
+        out
+    }
+}
+
+#[cfg(test)]
+mod full_metric_tests {
+    use super::*;
+    use crate::sim::TraceRow;
+
+    fn trace(f: impl Fn(f64) -> (f64, f64), n: usize, dt: f64) -> Trace {
+        let mut t = Trace::with_capacity(n + 1);
+        for k in 0..=n {
+            let time = k as f64 * dt;
+            let (e, tau) = f(time);
+            t.push(TraceRow {
+                t: time,
+                q: [0.0; 2],
+                v: [0.0; 2],
+                qd: [e, 0.0],
+                vd: [0.0; 2],
+                q_meas: [0.0; 2],
+                v_meas: [f64::NAN; 2],
+                v_est: [f64::NAN; 2],
+                tau: [tau, 0.0],
+                friction: [0.0; 2],
+                friction_est: [f64::NAN; 2],
+                sigma: f64::NAN,
+                bristle: [0.0; 2],
+                energy: 0.0,
+                friction_work: 0.0,
+                input_work: 0.0,
+            });
+        }
+        t
+    }
+
+    #[test]
+    fn integrals_of_known_signals() {
+        // e = sin(2 pi t) over 1 s: IAE = 2/pi, ISE = 1/2, RMS = 1/sqrt 2,
+        // ITAE = integral t abs(sin 2 pi t) = 1/pi.
+        let tr = trace(
+            |t| ((2.0 * std::f64::consts::PI * t).sin(), 3.0),
+            10_000,
+            1e-4,
+        );
+        let m = Metrics::of(
+            &tr,
+            true,
+            &MetricSettings {
+                transient: 0.0,
+                ..Default::default()
+            },
+        );
+        assert!(
+            (m.iae[0] - 2.0 / std::f64::consts::PI).abs() < 1e-6,
+            "{}",
+            m.iae[0]
+        );
+        assert!((m.ise[0] - 0.5).abs() < 1e-6);
+        assert!((m.rms[0] - 0.5f64.sqrt()).abs() < 1e-3);
+        assert!(
+            (m.itae[0] - 1.0 / std::f64::consts::PI).abs() < 1e-6,
+            "{}",
+            m.itae[0]
+        );
+        // Constant torque 3 N m: energy 9 N^2 m^2 s, no variation, no ripple.
+        assert!((m.control_energy[0] - 9.0).abs() < 1e-9);
+        assert_eq!(m.torque_variation[0], 0.0);
+        assert!(m.torque_ripple[0] < 1e-12);
+        assert!(m.friction_estimate_rms[0].is_nan());
+        // Held to the paper's FTPF: e = sin(2 pi t) leaves sigma(t) once sigma < 1.
+        assert!(m.worst_bound_ratio > 1.0 && m.time_outside_bound > 0.0);
+    }
+
+    #[test]
+    fn step_and_ramp() {
+        // A unit step of e at t = 0.5 s: IAE = 0.5, settling never (ends outside).
+        let tr = trace(|t| (if t >= 0.5 { 1.0 } else { 0.0 }, 0.0), 1000, 1e-3);
+        let m = Metrics::of(
+            &tr,
+            true,
+            &MetricSettings {
+                transient: 0.0,
+                ..Default::default()
+            },
+        );
+        assert!((m.iae[0] - 0.5).abs() < 1e-3);
+        assert!((m.settling_time[0] - 1.0).abs() < 1e-12);
+        // A ramp e = t: ITAE = 1/3 over 1 s, IAE = 1/2.
+        let tr = trace(|t| (t, 0.0), 1000, 1e-3);
+        let m = Metrics::of(
+            &tr,
+            true,
+            &MetricSettings {
+                transient: 0.0,
+                ..Default::default()
+            },
+        );
+        assert!((m.itae[0] - 1.0 / 3.0).abs() < 1e-6 && (m.iae[0] - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn ripple_separates_chattering_from_slow_torque() {
+        // tau = 10 sin(2 pi 0.5 t) + 1 sin(2 pi 200 t): the 5 Hz low-pass keeps
+        // the slow part, so the ripple is about the fast part's RMS 1/sqrt 2.
+        let tr = trace(
+            |t| {
+                let w = 2.0 * std::f64::consts::PI;
+                (0.0, 10.0 * (w * 0.5 * t).sin() + (w * 200.0 * t).sin())
+            },
+            20_000,
+            1e-4,
+        );
+        let m = Metrics::of(
+            &tr,
+            true,
+            &MetricSettings {
+                transient: 0.0,
+                ..Default::default()
+            },
+        );
+        assert!(
+            (m.torque_ripple[0] - 0.5f64.sqrt()).abs() < 0.05,
+            "{}",
+            m.torque_ripple[0]
+        );
+    }
+}

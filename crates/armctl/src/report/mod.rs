@@ -1,10 +1,11 @@
 //! Writing results: CSV, resolved scenario, summary, figures.
 
+pub mod compare;
 pub mod plot;
 pub mod reproduce;
 
 use crate::error::{Error, Result};
-use crate::metrics::BasicMetrics;
+use crate::metrics::{MetricSettings, Metrics};
 use crate::scenario::Scenario;
 use crate::sim::{RunStatus, SimResult, Trace};
 use plot::{Figure, Panel, Series, PALETTE};
@@ -54,8 +55,8 @@ pub struct Summary {
     pub solver_rejected: u64,
     /// Integrator: right-hand-side calls.
     pub solver_rhs_calls: u64,
-    /// Tracking metrics.
-    pub metrics: BasicMetrics,
+    /// Every metric of docs/METRICS.md.
+    pub metrics: Metrics,
 }
 
 impl Summary {
@@ -81,7 +82,11 @@ impl Summary {
             solver_steps: result.solver.accepted,
             solver_rejected: result.solver.rejected,
             solver_rhs_calls: result.solver.rhs_calls,
-            metrics: BasicMetrics::of(&result.trace, 2.0),
+            metrics: Metrics::of(
+                &result.trace,
+                result.completed(),
+                &MetricSettings::default(),
+            ),
         }
     }
 }

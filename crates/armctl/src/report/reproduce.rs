@@ -903,12 +903,30 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
             figs.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(),
         ));
     }
+    // The comparison on Experiment 1, q(0) = 0.2.
+    let base = Scenario::from_toml_str(PAPER_SCENARIOS[1].1, "scenarios/paper/exp1-q0.2.toml")?;
+    let names: Vec<String> = super::compare::ALL_CONTROLLERS
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let comparison = super::compare::compare(&base, &names, &out.join("compare"))?;
+    let limited_base =
+        Scenario::from_toml_str(REPAIRED_SCENARIOS[1].1, "scenarios/repaired/exp1-q0.2.toml")?;
+    let limited = super::compare::compare(&limited_base, &names, &out.join("compare-limited"))?;
     let report = render_report(
         &runs,
         fine,
         fine_bounded,
         &figure_names,
         started.elapsed().as_secs_f64(),
+    );
+    let report = format!(
+        "{report}\n## Comparison with baselines on Experiment 1, q(0) = 0.2\n\nFrom `armctl compare scenarios/paper/exp1-q0.2.toml` (files in `compare/`: `comparison.csv`, `comparison.md`, `errors.png`, `torques.png`).\n\n![errors](compare/errors.png)\n\n{}\n",
+        comparison.markdown.split_once('\n').map(|x| x.1).unwrap_or(&comparison.markdown).replace("\n## Reading", "\n### Reading")
+    );
+    let report = format!(
+        "{report}\n## Comparison with every controller held to the torque limit (150, 75) N m\n\nFrom `armctl compare scenarios/repaired/exp1-q0.2.toml` (files in `compare-limited/`).\n\n![errors](compare-limited/errors.png)\n\n{}\n",
+        limited.markdown.split_once('\n').map(|x| x.1).unwrap_or(&limited.markdown).replace("\n## Reading", "\n### Reading")
     );
     write_atomic(&out.join("report.md"), report.as_bytes())?;
     Ok(Reproduction { runs, report })

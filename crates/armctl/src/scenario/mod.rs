@@ -8,7 +8,10 @@ mod patch;
 
 pub use patch::{FaftpcPreset, FaftpcSection, FuzzyPatch, ObserverPatch, PerformancePatch};
 
-use crate::control::{Controller, Faftpc, PdController, PdGains, ZeroTorque};
+use crate::control::{
+    Afsmc, AfsmcGains, ComputedTorque, Controller, CtcGains, Faftpc, PdController, PdGains,
+    PidController, PidGains, SlidingMode, SmcGains, ZeroTorque,
+};
 use crate::error::{Error, Result};
 use crate::friction::{
     CoulombViscousParameters, FrictionModel, LuGreParameters, StribeckParameters,
@@ -153,6 +156,14 @@ pub enum ControllerSection {
     None {},
     /// PD with gravity compensation.
     Pd(PdGains),
+    /// PID with gravity compensation and anti-windup.
+    Pid(PidGains),
+    /// Computed torque on the nominal model.
+    Ctc(CtcGains),
+    /// Classical sliding mode with a boundary layer.
+    Smc(SmcGains),
+    /// The textbook adaptive fuzzy sliding-mode controller.
+    Afsmc(AfsmcGains),
     /// The paper's controller (preset "paper" or "repaired", with overrides).
     Faftpc(Box<FaftpcSection>),
 }
@@ -482,6 +493,10 @@ impl Scenario {
         let controller: Box<dyn Controller> = match &s.controller {
             ControllerSection::None {} => Box::new(ZeroTorque::new(ts)?),
             ControllerSection::Pd(g) => Box::new(PdController::new(*g, arm, ts)?),
+            ControllerSection::Pid(g) => Box::new(PidController::new(*g, arm, ts)?),
+            ControllerSection::Ctc(g) => Box::new(ComputedTorque::new(*g, arm, ts)?),
+            ControllerSection::Smc(g) => Box::new(SlidingMode::new(*g, arm, ts)?),
+            ControllerSection::Afsmc(g) => Box::new(Afsmc::new(*g, arm, ts)?),
             ControllerSection::Faftpc(f) => {
                 let c = Faftpc::new(f.resolve(), arm, ts)?;
                 let e0 = reference.sample(0.0).q - Vector2::from(s.plant.q0);

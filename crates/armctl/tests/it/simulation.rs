@@ -9,7 +9,7 @@ fn load(text: &str) -> Scenario {
 
 #[test]
 fn pd_holds_a_set_point_against_gravity() {
-    let s = load("duration = 5.0\n[friction]\nmodel = \"none\"\n[controller]\nkind = \"pd\"\n[reference]\nkind = \"hold\"\nq = [0.3, -0.2]\n");
+    let s = load("duration = 15.0\n[friction]\nmodel = \"none\"\n[controller]\nkind = \"pd\"\n[reference]\nkind = \"hold\"\nq = [0.3, -0.2]\n");
     let r = s.simulate().unwrap();
     let last = r.trace.rows().last().unwrap();
     assert!(

@@ -1,0 +1,521 @@
+//! Baseline controllers for comparisons, each with a stated, principled
+//! tuning (docs/METRICS.md, "Baselines").
+//!
+//! Fair tuning: the linear part of the paper's surface and reaching law,
+//! s = e' + alpha1 e, s' = -k2 s, gives e'' + (alpha1 + k2) e' + alpha1 k2 e = 0,
+//! i.e. omega_n = sqrt(50 x 20) = 31.6 rad/s and 2 zeta omega_n = 70 1/s. The
+//! model-based baselines (computed torque, sliding mode) get exactly that
+//! linear error dynamics; the model-free PD/PID get it at the inertia of the
+//! home configuration (diagonal of M(0)), which is as close as independent
+//! joint gains can come; the textbook AFSMC keeps its published gains.
+
+use super::{ControlOutput, Controller, Measurement, ReferenceSample};
+use crate::error::{require_nonnegative, require_positive, Result};
+use crate::estimation::{Asmo, AsmoParameters, ObserverForm};
+use crate::plant::{Plant, TwoLinkArm};
+use crate::shaping::saturate;
+use crate::Vector2;
+use serde::{Deserialize, Serialize};
+
+/// How a baseline gets its velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum VelocityChoice {
+    /// The sensor's velocity if it measures one, else the backward difference.
+    #[default]
+    Auto,
+    /// The common observer (the sgn-form ASMO of the repaired design).
+    Observer,
+    /// The sensor's velocity (the scenario must measure it).
+    Measured,
+    /// Backward difference of the measured position.
+    Difference,
+}
+
+/// The observer every baseline shares when velocity is not measured: the
+/// repaired design's sgn-form ASMO (gains 100 / 200).
+pub fn common_observer() -> AsmoParameters {
+    AsmoParameters {
+        form: ObserverForm::Sign,
+        gain_small: 100.0,
+        gain_large: 200.0,
+        ..AsmoParameters::default()
+    }
+}
+
+/// A velocity source as chosen.
+#[derive(Debug, Clone)]
+pub struct VelocityEstimator {
+    choice: VelocityChoice,
+    observer: Asmo,
+    last_q: Option<Vector2>,
+    period: f64,
+}
+
+impl VelocityEstimator {
+    /// For a control period (s).
+    pub fn new(choice: VelocityChoice, period: f64) -> Result<Self> {
+        Ok(Self {
+            choice,
+            observer: Asmo::new(common_observer(), period)?,
+            last_q: None,
+            period,
+        })
+    }
+
+    /// The velocity used at this sample (rad/s).
+    pub fn velocity(&mut self, m: &Measurement) -> Vector2 {
+        let (obs, _) = self.observer.update(&m.q);
+        let diff = self
+            .last_q
+            .map(|p| (m.q - p) / self.period)
+            .unwrap_or_else(Vector2::zeros);
+        self.last_q = Some(m.q);
+        match (self.choice, m.v) {
+            (VelocityChoice::Auto | VelocityChoice::Measured, Some(v)) => v,
+            (VelocityChoice::Difference | VelocityChoice::Auto, _) => diff,
+            (VelocityChoice::Observer | VelocityChoice::Measured, _) => obs,
+        }
+    }
+
+    /// Forgets everything.
+    pub fn reset(&mut self) {
+        self.observer.reset();
+        self.last_q = None;
+    }
+
+    /// What it is, for reports.
+    pub fn describe(choice: VelocityChoice, measured: bool) -> &'static str {
+        match (choice, measured) {
+            (VelocityChoice::Auto | VelocityChoice::Measured, true) => "measured velocity",
+            (VelocityChoice::Difference | VelocityChoice::Auto, _) => {
+                "backward difference of the position"
+            }
+            _ => "common sgn-form ASMO (L = 100)",
+        }
+    }
+}
+
+/// 1 / (M(0)^-1)_ii of the paper preset (kg m^2): M(0) = [12.7, 6.4; 6.4, 3.4],
+/// det = 2.22, so (M^-1)_11 = 3.4 / 2.22 and (M^-1)_22 = 12.7 / 2.22.
+pub const JOINT_INERTIA: (f64, f64) = (2.22 / 3.4, 2.22 / 12.7);
+
+fn clamp2(tau: Vector2, limit: &[f64; 2]) -> Vector2 {
+    Vector2::new(saturate(tau[0], limit[0]), saturate(tau[1], limit[1]))
+}
+
+fn check_limit(limit: &[f64; 2]) -> Result<()> {
+    for (i, l) in limit.iter().enumerate() {
+        if l.is_nan() || *l <= 0.0 {
+            return Err(crate::Error::invalid(
+                format!("controller.torque_limit[{i}]"),
+                l,
+                "must be > 0 (or inf)",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// PID with gravity compensation and conditional-integration anti-windup.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PidGains {
+    /// N m/rad.
+    pub kp: [f64; 2],
+    /// N m/(rad s).
+    pub ki: [f64; 2],
+    /// N m s/rad.
+    pub kd: [f64; 2],
+    /// The limit the anti-windup respects (N m; inf = none).
+    pub torque_limit: [f64; 2],
+    /// Velocity source.
+    pub velocity: VelocityChoice,
+}
+
+impl Default for PidGains {
+    /// m_i (omega_n^2, 2 zeta omega_n) with omega_n^2 = 1000, 2 zeta omega_n = 70,
+    /// and m_i = 1 / (M(0)^-1)_ii the inertia joint i sees with the other
+    /// joint free (0.65 and 0.175 kg m^2: the smallest, which sets the
+    /// stability limit); ki = kp omega_n / 100 (integral time 100/omega_n =
+    /// 3.2 s: slow enough to keep the PD's phase margin; 10/omega_n made the
+    /// loop oscillate with an RMS error ten times the PD's).
+    fn default() -> Self {
+        let (m1, m2) = JOINT_INERTIA;
+        let wn = 1000f64.sqrt();
+        Self {
+            kp: [m1 * 1000.0, m2 * 1000.0],
+            ki: [m1 * 1000.0 * wn / 100.0, m2 * 1000.0 * wn / 100.0],
+            kd: [m1 * 70.0, m2 * 70.0],
+            torque_limit: [f64::INFINITY; 2],
+            velocity: VelocityChoice::Auto,
+        }
+    }
+}
+
+/// tau = Kp e + Ki integral(e) + Kd (v_d - v) + G(q); the integral stops while
+/// the torque is saturated and the error would push it further.
+#[derive(Debug, Clone)]
+pub struct PidController {
+    g: PidGains,
+    model: TwoLinkArm,
+    period: f64,
+    integral: Vector2,
+    velocity: VelocityEstimator,
+}
+
+impl PidController {
+    /// Validates gains >= 0.
+    pub fn new(g: PidGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+        require_positive("control_period", period)?;
+        for i in 0..2 {
+            require_nonnegative(&format!("controller.kp[{i}]"), g.kp[i])?;
+            require_nonnegative(&format!("controller.ki[{i}]"), g.ki[i])?;
+            require_nonnegative(&format!("controller.kd[{i}]"), g.kd[i])?;
+        }
+        check_limit(&g.torque_limit)?;
+        Ok(Self {
+            g,
+            model,
+            period,
+            integral: Vector2::zeros(),
+            velocity: VelocityEstimator::new(g.velocity, period)?,
+        })
+    }
+}
+
+impl Controller for PidController {
+    fn name(&self) -> &'static str {
+        "pid"
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        let v = self.velocity.velocity(m);
+        let e = r.q - m.q;
+        let de = r.v - v;
+        let mut tau = self.model.gravity(&m.q);
+        for i in 0..2 {
+            tau[i] += self.g.kp[i] * e[i] + self.g.ki[i] * self.integral[i] + self.g.kd[i] * de[i];
+        }
+        let sat = clamp2(tau, &self.g.torque_limit);
+        for i in 0..2 {
+            // Conditional integration: not while saturated in the error's direction.
+            let saturated = sat[i] != tau[i] && e[i] * tau[i] > 0.0;
+            if !saturated && e[i].is_finite() {
+                self.integral[i] += e[i] * self.period;
+            }
+        }
+        ControlOutput {
+            velocity_estimate: Some(v),
+            ..ControlOutput::torque(sat)
+        }
+    }
+    fn reset(&mut self) {
+        self.integral = Vector2::zeros();
+        self.velocity.reset();
+    }
+    fn clone_box(&self) -> Box<dyn Controller> {
+        Box::new(self.clone())
+    }
+}
+
+/// Computed torque on the nominal model, no friction compensation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CtcGains {
+    /// omega_n^2 (1/s^2).
+    pub kp: f64,
+    /// 2 zeta omega_n (1/s).
+    pub kd: f64,
+    /// N m; inf = none.
+    pub torque_limit: [f64; 2],
+    /// Velocity source.
+    pub velocity: VelocityChoice,
+}
+
+impl Default for CtcGains {
+    /// kp = alpha1 k2 = 1000, kd = alpha1 + k2 = 70: the paper's linear error dynamics.
+    fn default() -> Self {
+        Self {
+            kp: 1000.0,
+            kd: 70.0,
+            torque_limit: [f64::INFINITY; 2],
+            velocity: VelocityChoice::Auto,
+        }
+    }
+}
+
+/// tau = M(q) (a_d + kd (v_d - v) + kp e) + C(q, v) v + G(q).
+#[derive(Debug, Clone)]
+pub struct ComputedTorque {
+    g: CtcGains,
+    model: TwoLinkArm,
+    period: f64,
+    velocity: VelocityEstimator,
+}
+
+impl ComputedTorque {
+    /// Validates gains >= 0.
+    pub fn new(g: CtcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+        require_positive("control_period", period)?;
+        require_nonnegative("controller.kp", g.kp)?;
+        require_nonnegative("controller.kd", g.kd)?;
+        check_limit(&g.torque_limit)?;
+        Ok(Self {
+            g,
+            model,
+            period,
+            velocity: VelocityEstimator::new(g.velocity, period)?,
+        })
+    }
+}
+
+impl Controller for ComputedTorque {
+    fn name(&self) -> &'static str {
+        "ctc"
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        let v = self.velocity.velocity(m);
+        let a = r.a + (r.v - v) * self.g.kd + (r.q - m.q) * self.g.kp;
+        let tau = self.model.mass_matrix(&m.q) * a
+            + self.model.coriolis(&m.q, &v) * v
+            + self.model.gravity(&m.q);
+        ControlOutput {
+            velocity_estimate: Some(v),
+            ..ControlOutput::torque(clamp2(tau, &self.g.torque_limit))
+        }
+    }
+    fn reset(&mut self) {
+        self.velocity.reset();
+    }
+    fn clone_box(&self) -> Box<dyn Controller> {
+        Box::new(self.clone())
+    }
+}
+
+/// Classical sliding mode with a boundary layer.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SmcGains {
+    /// Surface slope lambda (1/s).
+    pub lambda: f64,
+    /// Linear reaching gain k (1/s).
+    pub k: f64,
+    /// Switching torque K (N m), above the friction bound.
+    pub switching: f64,
+    /// Boundary layer phi (rad/s).
+    pub boundary: f64,
+    /// N m; inf = none.
+    pub torque_limit: [f64; 2],
+    /// Velocity source.
+    pub velocity: VelocityChoice,
+}
+
+impl Default for SmcGains {
+    /// lambda = 20, k = 50 (lambda k = 1000, lambda + k = 70: the paper's linear
+    /// dynamics); K = 2 N m > fs + mu2 x 1 rad/s = 1.9 N m; phi = 0.05 rad/s.
+    fn default() -> Self {
+        Self {
+            lambda: 20.0,
+            k: 50.0,
+            switching: 2.0,
+            boundary: 0.05,
+            torque_limit: [f64::INFINITY; 2],
+            velocity: VelocityChoice::Auto,
+        }
+    }
+}
+
+/// s = (v_d - v) + lambda e;
+/// tau = M(q) (a_d + lambda (v_d - v) + k s) + C v + G + K sat(s / phi).
+#[derive(Debug, Clone)]
+pub struct SlidingMode {
+    g: SmcGains,
+    model: TwoLinkArm,
+    period: f64,
+    velocity: VelocityEstimator,
+}
+
+impl SlidingMode {
+    /// Validates.
+    pub fn new(g: SmcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+        require_positive("control_period", period)?;
+        require_nonnegative("controller.lambda", g.lambda)?;
+        require_nonnegative("controller.k", g.k)?;
+        require_nonnegative("controller.switching", g.switching)?;
+        require_positive("controller.boundary", g.boundary)?;
+        check_limit(&g.torque_limit)?;
+        Ok(Self {
+            g,
+            model,
+            period,
+            velocity: VelocityEstimator::new(g.velocity, period)?,
+        })
+    }
+}
+
+impl Controller for SlidingMode {
+    fn name(&self) -> &'static str {
+        "smc"
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        let v = self.velocity.velocity(m);
+        let de = r.v - v;
+        let s = de + (r.q - m.q) * self.g.lambda;
+        let a = r.a + de * self.g.lambda + s * self.g.k;
+        let mut tau = self.model.mass_matrix(&m.q) * a
+            + self.model.coriolis(&m.q, &v) * v
+            + self.model.gravity(&m.q);
+        for i in 0..2 {
+            tau[i] += self.g.switching * saturate(s[i] / self.g.boundary, 1.0);
+        }
+        ControlOutput {
+            velocity_estimate: Some(v),
+            ..ControlOutput::torque(clamp2(tau, &self.g.torque_limit))
+        }
+    }
+    fn reset(&mut self) {
+        self.velocity.reset();
+    }
+    fn clone_box(&self) -> Box<dyn Controller> {
+        Box::new(self.clone())
+    }
+}
+
+/// The textbook adaptive fuzzy sliding-mode controller (NOTES, "The
+/// ancestor controller").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AfsmcGains {
+    /// Lambda (1/s): 10.
+    pub lambda: f64,
+    /// A (N m s/rad): 150.
+    pub a: f64,
+    /// Nominal model scale (M0 = scale M, C0 = scale C, G0 = scale G): 0.5.
+    pub model_scale: f64,
+    /// Initial fuzzy weights: 0.1.
+    pub initial_weight: f64,
+    /// Adaptation rate of theta' = rate s xi(s): 1.
+    pub adaptation_rate: f64,
+    /// N m; inf = none.
+    pub torque_limit: [f64; 2],
+    /// Velocity source.
+    pub velocity: VelocityChoice,
+}
+
+impl Default for AfsmcGains {
+    /// The textbook's values.
+    fn default() -> Self {
+        Self {
+            lambda: 10.0,
+            a: 150.0,
+            model_scale: 0.5,
+            initial_weight: 0.1,
+            adaptation_rate: 1.0,
+            torque_limit: [f64::INFINITY; 2],
+            velocity: VelocityChoice::Auto,
+        }
+    }
+}
+
+/// With e = q - q_d (the textbook's sign), s = e' + Lambda e,
+/// qr' = v_d - Lambda e, qr'' = a_d - Lambda e';
+/// tau = M0 qr'' + C0 qr' + G0 - A s - K, K_i = theta_i^T xi(s_i),
+/// xi = mu / (sum mu + 0.001) over the five sets of Eq. 44, theta_i' = s_i xi(s_i).
+#[derive(Debug, Clone)]
+pub struct Afsmc {
+    g: AfsmcGains,
+    model: TwoLinkArm,
+    period: f64,
+    theta: [[f64; 5]; 2],
+    velocity: VelocityEstimator,
+}
+
+impl Afsmc {
+    /// Validates.
+    pub fn new(g: AfsmcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+        require_positive("control_period", period)?;
+        require_nonnegative("controller.lambda", g.lambda)?;
+        require_nonnegative("controller.a", g.a)?;
+        require_nonnegative("controller.model_scale", g.model_scale)?;
+        require_nonnegative("controller.adaptation_rate", g.adaptation_rate)?;
+        crate::error::require_finite("controller.initial_weight", g.initial_weight)?;
+        check_limit(&g.torque_limit)?;
+        Ok(Self {
+            g,
+            model,
+            period,
+            theta: [[g.initial_weight; 5]; 2],
+            velocity: VelocityEstimator::new(g.velocity, period)?,
+        })
+    }
+
+    fn xi(s: f64) -> [f64; 5] {
+        use std::f64::consts::PI;
+        let centres = [-PI / 6.0, -PI / 12.0, 0.0, PI / 12.0, PI / 6.0];
+        let w = PI / 24.0;
+        let mut mu = [0.0; 5];
+        for (m, c) in mu.iter_mut().zip(centres) {
+            *m = (-((s - c) / w).powi(2)).exp();
+        }
+        let sum: f64 = mu.iter().sum::<f64>() + 0.001;
+        mu.map(|m| m / sum)
+    }
+}
+
+impl Controller for Afsmc {
+    fn name(&self) -> &'static str {
+        "afsmc"
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        let v = self.velocity.velocity(m);
+        let e = m.q - r.q;
+        let de = v - r.v;
+        let s = de + e * self.g.lambda;
+        let qr_v = r.v - e * self.g.lambda;
+        let qr_a = r.a - de * self.g.lambda;
+        let k = self.g.model_scale;
+        let mut tau = (self.model.mass_matrix(&m.q) * qr_a
+            + self.model.coriolis(&m.q, &v) * qr_v
+            + self.model.gravity(&m.q))
+            * k
+            - s * self.g.a;
+        let mut kf = Vector2::zeros();
+        for i in 0..2 {
+            let xi = Self::xi(s[i]);
+            kf[i] = self.theta[i]
+                .iter()
+                .zip(&xi)
+                .map(|(t, x)| t * x)
+                .sum::<f64>();
+            tau[i] -= kf[i];
+            if s[i].is_finite() {
+                for (t, x) in self.theta[i].iter_mut().zip(&xi) {
+                    *t += self.period * self.g.adaptation_rate * s[i] * x;
+                }
+            }
+        }
+        ControlOutput {
+            velocity_estimate: Some(v),
+            ..ControlOutput::torque(clamp2(tau, &self.g.torque_limit))
+        }
+    }
+    fn reset(&mut self) {
+        self.theta = [[self.g.initial_weight; 5]; 2];
+        self.velocity.reset();
+    }
+    fn clone_box(&self) -> Box<dyn Controller> {
+        Box::new(self.clone())
+    }
+}

@@ -1,0 +1,127 @@
+//! Baselines and the comparison.
+
+use armctl::report::compare::{compare, scenario_for, ALL_CONTROLLERS};
+use armctl::scenario::Scenario;
+
+fn base(text: &str) -> Scenario {
+    Scenario::from_toml_str(text, "compare-test").unwrap()
+}
+
+#[test]
+fn every_baseline_tracks_on_the_frictionless_exact_model_arm() {
+    // Start on the reference, no friction: each baseline must follow Eq. 43.
+    // PD and PID have no acceleration feed-forward and lag by about
+    // M a_d / Kp (0.05-0.1 rad here); the model-based ones are exact.
+    let b = base("duration = 10.0\n[friction]\nmodel = \"none\"\n[plant]\nq0 = [0.0, 0.004]\n");
+    for (name, tol) in [
+        ("pd", 0.15),
+        ("pid", 0.15),
+        ("ctc", 1e-3),
+        ("smc", 1e-3),
+        ("afsmc", 0.05),
+    ] {
+        let r = scenario_for(&b, name).unwrap().simulate().unwrap();
+        assert!(r.completed(), "{name}");
+        let worst = r
+            .trace
+            .rows()
+            .iter()
+            .filter(|x| x.t >= 2.0)
+            .map(|x| x.error(0).abs().max(x.error(1).abs()))
+            .fold(0.0, f64::max);
+        assert!(worst < tol, "{name}: max error after 2 s {worst}");
+    }
+}
+
+#[test]
+fn every_controller_sees_the_same_sensor_noise() {
+    let b = base(
+        "duration = 1.0\nseed = 42\n[plant]\nq0 = [0.2, 0.2]\n[sensor]\nposition_noise = 1e-4\n",
+    );
+    let noise = |name: &str| -> Vec<f64> {
+        let r = scenario_for(&b, name).unwrap().simulate().unwrap();
+        r.trace
+            .rows()
+            .iter()
+            .take(300)
+            .map(|x| x.q_meas[0] - x.q[0])
+            .collect()
+    };
+    let reference = noise("pd");
+    for name in ["ctc", "faftpc-repaired", "afsmc"] {
+        let other = noise(name);
+        for (a, b) in reference.iter().zip(&other) {
+            assert!((a - b).abs() < 1e-15, "{name}");
+        }
+    }
+}
+
+#[test]
+fn comparison_writes_every_controller_with_every_metric() {
+    let dir = std::env::temp_dir().join(format!("armctl-compare-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let b = base("duration = 4.0\n[plant]\nq0 = [0.2, 0.2]\n");
+    let names: Vec<String> = ALL_CONTROLLERS.iter().map(|s| s.to_string()).collect();
+    let c = compare(&b, &names, &dir).unwrap();
+    assert_eq!(c.entries.len(), 10);
+    let csv = std::fs::read_to_string(dir.join("comparison.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "controller");
+    assert_eq!(lines.count(), 10);
+    for e in &c.entries {
+        let m = e.metrics.as_ref().expect("every controller runs");
+        for (name, v) in m.columns() {
+            // Every metric is a number except the estimates a controller does not make.
+            if !name.starts_with("friction_estimate")
+                && !name.starts_with("velocity_estimate")
+                && m.completed
+            {
+                assert!(v.is_finite(), "{} {name}", e.name);
+            }
+        }
+    }
+    // Computed torque with an exact model beats PD in RMS error.
+    let rms = |n: &str| {
+        c.entries
+            .iter()
+            .find(|e| e.name == n)
+            .unwrap()
+            .metrics
+            .as_ref()
+            .unwrap()
+            .rms
+    };
+    assert!(rms("ctc")[0] < rms("pd")[0] && rms("ctc")[1] < rms("pd")[1]);
+    for f in [
+        "comparison.md",
+        "errors.svg",
+        "errors.png",
+        "torques.svg",
+        "torques.png",
+    ] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    assert!(c.markdown.contains("## Reading"));
+}
+
+#[test]
+fn chattering_rises_with_the_switching_gain() {
+    let mut tv = Vec::new();
+    for k in [0.5, 2.0, 8.0] {
+        let s = base(&format!(
+            "duration = 4.0\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"smc\"\nvelocity = \"difference\"\nswitching = {k}\nboundary = 0.005\n"
+        ));
+        let r = s.simulate().unwrap();
+        assert!(r.completed());
+        tv.push(armctl::metrics::torque_variation_rate(&r.trace, 0, 2.0));
+    }
+    assert!(tv[0] < tv[1] && tv[1] < tv[2], "{tv:?}");
+}
+
+#[test]
+fn unknown_controller_is_an_input_error() {
+    let b = base("duration = 1.0\n");
+    let err = compare(&b, &["pd".into(), "lqr".into()], &std::env::temp_dir()).unwrap_err();
+    assert!(err.is_bad_input() && err.to_string().contains("lqr"));
+}
