@@ -1,8 +1,11 @@
 //! Benchmarks of the controllers and the closed loop:
-//! `controller_update/faftpc`, `controller_update/faftpc-repaired`,
-//! `controller_update/pd`, `simulate/exp1_20s`, `simulate/exp1_20s_repaired`.
+//! `controller_update/<kind>` for every controller kind, `simulate/exp1_20s`,
+//! `simulate/exp1_20s_repaired`.
 
-use armctl::control::{Controller, Faftpc, FaftpcParameters, Measurement, PdController, PdGains};
+use armctl::control::{
+    Afsmc, AfsmcGains, ComputedTorque, Controller, CtcGains, Faftpc, FaftpcParameters, Measurement,
+    PdController, PdGains, PidController, PidGains, SlidingMode, SmcGains, ZeroTorque,
+};
 use armctl::plant::TwoLinkArm;
 use armctl::report::reproduce::{Design, RunSpec};
 use armctl::sim::Reference;
@@ -11,45 +14,70 @@ use nalgebra::Vector2;
 use std::hint::black_box;
 
 fn bench_update(c: &mut Criterion, name: &str, mut ctrl: Box<dyn Controller>) {
-    let mut k = 0u64;
+    // The reference is precomputed: only the update is timed.
+    let refs: Vec<_> = (0..1000)
+        .map(|k| Reference::Paper.sample(k as f64 * 1e-3))
+        .collect();
+    let mut k = 0usize;
     c.bench_function(&format!("controller_update/{name}"), |b| {
         b.iter(|| {
             k += 1;
-            let t = (k % 20_000) as f64 * 1e-3;
-            let r = Reference::Paper.sample(t);
+            let r = &refs[k % 1000];
             let m = Measurement {
                 q: r.q + Vector2::new(1e-3, -1e-3),
                 v: None,
             };
-            black_box(ctrl.update(t, black_box(&m), &r))
+            black_box(ctrl.update((k % 1000) as f64 * 1e-3, black_box(&m), r))
         })
     });
 }
 
 fn control(c: &mut Criterion) {
     let arm = TwoLinkArm::paper();
+    let ts = 1e-3;
     bench_update(
         c,
         "faftpc",
-        Box::new(Faftpc::new(FaftpcParameters::paper(), arm, 1e-3).unwrap()),
+        Box::new(Faftpc::new(FaftpcParameters::paper(), arm, ts).unwrap()),
     );
     bench_update(
         c,
         "faftpc-repaired",
-        Box::new(Faftpc::new(FaftpcParameters::repaired(), arm, 1e-3).unwrap()),
+        Box::new(Faftpc::new(FaftpcParameters::repaired(), arm, ts).unwrap()),
     );
     bench_update(
         c,
         "pd",
-        Box::new(PdController::new(PdGains::default(), arm, 1e-3).unwrap()),
+        Box::new(PdController::new(PdGains::default(), arm, ts).unwrap()),
     );
+    bench_update(
+        c,
+        "pid",
+        Box::new(PidController::new(PidGains::default(), arm, ts).unwrap()),
+    );
+    bench_update(
+        c,
+        "ctc",
+        Box::new(ComputedTorque::new(CtcGains::default(), arm, ts).unwrap()),
+    );
+    bench_update(
+        c,
+        "smc",
+        Box::new(SlidingMode::new(SmcGains::default(), arm, ts).unwrap()),
+    );
+    bench_update(
+        c,
+        "afsmc",
+        Box::new(Afsmc::new(AfsmcGains::default(), arm, ts).unwrap()),
+    );
+    bench_update(c, "none", Box::new(ZeroTorque::new(ts).unwrap()));
 
     for (name, design) in [
         ("exp1_20s", Design::Printed),
         ("exp1_20s_repaired", Design::Repaired),
     ] {
         // The printed design diverges at 1 ms (about 0.5 s simulated); the
-        // repaired one runs the full 20 s.
+        // repaired one runs the full 20 s. No plots, no files.
         let s = RunSpec {
             scenario: "exp1-q0.2",
             design,

@@ -53,6 +53,75 @@ pub fn sig_derivative(x: f64, r: f64, eps: f64) -> f64 {
     r * x.abs().max(eps).powf(r - 1.0)
 }
 
+/// `|e|^gamma` with the exponents the paper uses computed without `powf`.
+#[inline]
+fn abs_pow(a: f64, gamma: f64) -> f64 {
+    if gamma == 0.0 {
+        1.0
+    } else if gamma == 0.5 {
+        a.sqrt()
+    } else if gamma == 1.0 {
+        a
+    } else if (gamma - 2.0 / 3.0).abs() < 1e-15 {
+        let c = a.cbrt();
+        c * c
+    } else if (gamma - 1.0 / 3.0).abs() < 1e-15 {
+        a.cbrt()
+    } else {
+        a.powf(gamma)
+    }
+}
+
+/// [`fal`] with its constants computed once: the same function, for hot loops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fal {
+    gamma: f64,
+    delta: f64,
+    slope: f64,
+}
+
+impl Fal {
+    /// fal(., gamma, delta).
+    pub fn new(gamma: f64, delta: f64) -> Self {
+        Self {
+            gamma,
+            delta,
+            slope: 1.0 / delta.powf(1.0 - gamma),
+        }
+    }
+
+    /// fal(e, gamma, delta) (Eq. 16).
+    #[inline]
+    pub fn eval(&self, e: f64) -> f64 {
+        let a = e.abs();
+        if a <= self.delta {
+            e * self.slope
+        } else {
+            abs_pow(a, self.gamma) * sign(e)
+        }
+    }
+}
+
+/// `(sig^r(x), r |x|^(r-1))` with one power: the derivative regularised as
+/// in [`sig_derivative`] below `eps`.
+#[inline]
+pub fn sig_with_derivative(x: f64, r: f64, eps: f64) -> (f64, f64) {
+    let a = x.abs();
+    let p = abs_pow(a, r);
+    let d = if a > eps {
+        r * p / a
+    } else {
+        r * eps.powf(r - 1.0)
+    };
+    (p * sign(x), d)
+}
+
+/// `|x|^p sign(x)` with the fast paths of [`Fal`] (Levant's terms).
+#[inline]
+pub fn sig_fast(x: f64, p: f64) -> f64 {
+    abs_pow(x.abs(), p) * sign(x)
+}
+
 /// Symmetric saturation to `[-limit, limit]`.
 #[inline]
 pub fn saturate(x: f64, limit: f64) -> f64 {
@@ -87,6 +156,19 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn fast_forms_equal_the_reference_ones(e in -10.0f64..10.0, delta in 1e-3f64..2.0, r in 0.05f64..0.95) {
+            for gamma in [0.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 1.0, 0.2] {
+                let a = Fal::new(gamma, delta).eval(e);
+                let b = fal(e, gamma, delta);
+                prop_assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "gamma {}: {} vs {}", gamma, a, b);
+                prop_assert!((sig_fast(e, gamma) - sig(e, gamma)).abs() <= 1e-12 * (1.0 + e.abs()));
+            }
+            let (s, d) = sig_with_derivative(e, r, 1e-3);
+            prop_assert!((s - sig(e, r)).abs() <= 1e-12 * (1.0 + s.abs()));
+            prop_assert!((d - sig_derivative(e, r, 1e-3)).abs() <= 1e-9 * (1.0 + d.abs()));
+        }
+
         #[test]
         fn fal_is_odd(e in -10.0f64..10.0, gamma in 0.0f64..1.0, delta in 1e-3f64..2.0) {
             prop_assert!((fal(e, gamma, delta) + fal(-e, gamma, delta)).abs() < 1e-12);

@@ -9,7 +9,7 @@
 //! home configuration (diagonal of M(0)), which is as close as independent
 //! joint gains can come; the textbook AFSMC keeps its published gains.
 
-use super::{ControlOutput, Controller, Measurement, ReferenceSample};
+use super::{ControlOutput, Controller, HoldLast, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Result};
 use crate::estimation::{Asmo, AsmoParameters, ObserverForm};
 use crate::plant::{Plant, TwoLinkArm};
@@ -65,7 +65,6 @@ impl VelocityEstimator {
 
     /// The velocity used at this sample (rad/s).
     pub fn velocity(&mut self, m: &Measurement) -> Vector2 {
-        let (obs, _) = self.observer.update(&m.q);
         let diff = self
             .last_q
             .map(|p| (m.q - p) / self.period)
@@ -74,7 +73,10 @@ impl VelocityEstimator {
         match (self.choice, m.v) {
             (VelocityChoice::Auto | VelocityChoice::Measured, Some(v)) => v,
             (VelocityChoice::Difference | VelocityChoice::Auto, _) => diff,
-            (VelocityChoice::Observer | VelocityChoice::Measured, _) => obs,
+            // The observer runs only when its estimate is used.
+            (VelocityChoice::Observer | VelocityChoice::Measured, _) => {
+                self.observer.update(&m.q).0
+            }
         }
     }
 
@@ -162,6 +164,7 @@ pub struct PidController {
     period: f64,
     integral: Vector2,
     velocity: VelocityEstimator,
+    hold: HoldLast,
 }
 
 impl PidController {
@@ -175,6 +178,7 @@ impl PidController {
         }
         check_limit(&g.torque_limit)?;
         Ok(Self {
+            hold: HoldLast::default(),
             g,
             model,
             period,
@@ -192,6 +196,9 @@ impl Controller for PidController {
         self.period
     }
     fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        if !HoldLast::usable(m) {
+            return ControlOutput::torque(self.hold.last());
+        }
         let v = self.velocity.velocity(m);
         let e = r.q - m.q;
         let de = r.v - v;
@@ -209,10 +216,11 @@ impl Controller for PidController {
         }
         ControlOutput {
             velocity_estimate: Some(v),
-            ..ControlOutput::torque(sat)
+            ..ControlOutput::torque(self.hold.pass(sat))
         }
     }
     fn reset(&mut self) {
+        self.hold.reset();
         self.integral = Vector2::zeros();
         self.velocity.reset();
     }
@@ -254,6 +262,7 @@ pub struct ComputedTorque {
     model: TwoLinkArm,
     period: f64,
     velocity: VelocityEstimator,
+    hold: HoldLast,
 }
 
 impl ComputedTorque {
@@ -264,6 +273,7 @@ impl ComputedTorque {
         require_nonnegative("controller.kd", g.kd)?;
         check_limit(&g.torque_limit)?;
         Ok(Self {
+            hold: HoldLast::default(),
             g,
             model,
             period,
@@ -280,6 +290,9 @@ impl Controller for ComputedTorque {
         self.period
     }
     fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        if !HoldLast::usable(m) {
+            return ControlOutput::torque(self.hold.last());
+        }
         let v = self.velocity.velocity(m);
         let a = r.a + (r.v - v) * self.g.kd + (r.q - m.q) * self.g.kp;
         let tau = self.model.mass_matrix(&m.q) * a
@@ -287,10 +300,11 @@ impl Controller for ComputedTorque {
             + self.model.gravity(&m.q);
         ControlOutput {
             velocity_estimate: Some(v),
-            ..ControlOutput::torque(clamp2(tau, &self.g.torque_limit))
+            ..ControlOutput::torque(self.hold.pass(clamp2(tau, &self.g.torque_limit)))
         }
     }
     fn reset(&mut self) {
+        self.hold.reset();
         self.velocity.reset();
     }
     fn clone_box(&self) -> Box<dyn Controller> {
@@ -339,6 +353,7 @@ pub struct SlidingMode {
     model: TwoLinkArm,
     period: f64,
     velocity: VelocityEstimator,
+    hold: HoldLast,
 }
 
 impl SlidingMode {
@@ -351,6 +366,7 @@ impl SlidingMode {
         require_positive("controller.boundary", g.boundary)?;
         check_limit(&g.torque_limit)?;
         Ok(Self {
+            hold: HoldLast::default(),
             g,
             model,
             period,
@@ -367,6 +383,9 @@ impl Controller for SlidingMode {
         self.period
     }
     fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        if !HoldLast::usable(m) {
+            return ControlOutput::torque(self.hold.last());
+        }
         let v = self.velocity.velocity(m);
         let de = r.v - v;
         let s = de + (r.q - m.q) * self.g.lambda;
@@ -379,10 +398,11 @@ impl Controller for SlidingMode {
         }
         ControlOutput {
             velocity_estimate: Some(v),
-            ..ControlOutput::torque(clamp2(tau, &self.g.torque_limit))
+            ..ControlOutput::torque(self.hold.pass(clamp2(tau, &self.g.torque_limit)))
         }
     }
     fn reset(&mut self) {
+        self.hold.reset();
         self.velocity.reset();
     }
     fn clone_box(&self) -> Box<dyn Controller> {
@@ -437,6 +457,7 @@ pub struct Afsmc {
     period: f64,
     theta: [[f64; 5]; 2],
     velocity: VelocityEstimator,
+    hold: HoldLast,
 }
 
 impl Afsmc {
@@ -450,6 +471,7 @@ impl Afsmc {
         crate::error::require_finite("controller.initial_weight", g.initial_weight)?;
         check_limit(&g.torque_limit)?;
         Ok(Self {
+            hold: HoldLast::default(),
             g,
             model,
             period,
@@ -479,6 +501,9 @@ impl Controller for Afsmc {
         self.period
     }
     fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        if !HoldLast::usable(m) {
+            return ControlOutput::torque(self.hold.last());
+        }
         let v = self.velocity.velocity(m);
         let e = m.q - r.q;
         let de = v - r.v;
@@ -508,10 +533,11 @@ impl Controller for Afsmc {
         }
         ControlOutput {
             velocity_estimate: Some(v),
-            ..ControlOutput::torque(clamp2(tau, &self.g.torque_limit))
+            ..ControlOutput::torque(self.hold.pass(clamp2(tau, &self.g.torque_limit)))
         }
     }
     fn reset(&mut self) {
+        self.hold.reset();
         self.theta = [[self.g.initial_weight; 5]; 2];
         self.velocity.reset();
     }

@@ -22,7 +22,7 @@ use super::{ControlOutput, Controller, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Error, Result};
 use crate::estimation::{Asmo, AsmoParameters, MomentumObserver, ObserverForm};
 use crate::plant::{solve2, Plant, TwoLinkArm};
-use crate::shaping::{fal, sig, sig_derivative, sign};
+use crate::shaping::{sig_with_derivative, sign, Fal};
 use crate::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -293,6 +293,7 @@ pub struct Faftpc {
     observer: Asmo,
     fuzzy: [FuzzyApproximator; 2],
     momentum: MomentumObserver,
+    switching: Fal,
     last_tau: Vector2,
     last_fhat: Vector2,
     last_fls: Vector2,
@@ -330,6 +331,7 @@ impl Faftpc {
             observer: Asmo::new(params.observer, period)?,
             fuzzy: [approx.clone(), approx],
             momentum: MomentumObserver::new(params.momentum_gain, period)?,
+            switching: Fal::new(params.fal_gamma, params.fal_delta),
             params,
             model,
             period,
@@ -437,18 +439,19 @@ impl Controller for Faftpc {
         };
         let e = r.q - q;
         let de = r.v - v;
-        let m = self.model.mass_matrix(&q);
+        let (m, c, g) = self.model.terms(&q, &v);
         let pm = self.inertia_gain(&m);
         let mut s = Vector2::zeros();
         let mut u = Vector2::zeros();
         let mut gain = Vector2::zeros();
         for i in 0..2 {
             let xv = p.error_mode.transform(e[i], de[i], &bound);
-            s[i] = xv.rate + p.alpha1 * xv.x + p.alpha2 * sig(xv.x, p.r);
-            let beta = p.alpha1 + p.alpha2 * sig_derivative(xv.x, p.r, p.sig_eps);
+            let (sg, dsg) = sig_with_derivative(xv.x, p.r, p.sig_eps);
+            s[i] = xv.rate + p.alpha1 * xv.x + p.alpha2 * sg;
+            let beta = p.alpha1 + p.alpha2 * dsg;
             let sw = match p.switching {
                 Switching::Sign => sign(s[i]),
-                Switching::Fal => fal(s[i], p.fal_gamma, p.fal_delta),
+                Switching::Fal => self.switching.eval(s[i]),
             };
             let reach = p.k1 * sw + p.k2 * s[i];
             u[i] = match p.law {
@@ -485,8 +488,6 @@ impl Controller for Faftpc {
             FrictionLearning::Composite => fls + self.observed,
             _ => fls,
         };
-        let c = self.model.coriolis(&q, &v);
-        let g = self.model.gravity(&q);
         let z_hat = (m - pm) * acc + c * v + g + fhat;
         let feedforward = pm * r.a + z_hat;
         let feedback = pm * (u - r.a);

@@ -39,6 +39,9 @@ pub struct FuzzyBasis {
     inputs: usize,
     rules: usize,
     memberships: Vec<f64>,
+    /// For equally spaced centres: (first centre, spacing, kappa = (spacing/width)^2,
+    /// exp(-kappa)), which lets the Gaussians be computed with one exp per input.
+    uniform: Option<(f64, f64, f64, f64)>,
 }
 
 impl FuzzyBasis {
@@ -70,11 +73,26 @@ impl FuzzyBasis {
                 format!("needs 1 or more inputs and at most {MAX_RULES} rules"),
             ));
         }
+        let uniform = if m >= 2 {
+            let step = sets.centres[1] - sets.centres[0];
+            let even = step > 0.0
+                && sets
+                    .centres
+                    .windows(2)
+                    .all(|w| ((w[1] - w[0]) - step).abs() <= 1e-12 * step.abs());
+            even.then(|| {
+                let kappa = (step / sets.width).powi(2);
+                (sets.centres[0], step, kappa, (-kappa).exp())
+            })
+        } else {
+            None
+        };
         Ok(Self {
             memberships: vec![0.0; inputs * m],
             sets,
             inputs,
             rules,
+            uniform,
         })
     }
 
@@ -90,43 +108,92 @@ impl FuzzyBasis {
 
     /// Writes zeta(x) into `out` (length N) without allocating.
     ///
-    /// Each input's memberships are divided by their largest value before
-    /// the product; the normalisation in Eq. 12 cancels that factor exactly,
-    /// and it keeps far-away inputs from underflowing to 0/0.
+    /// The product over rules factorises: sum_l prod_i mu_{i,l_i} =
+    /// prod_i sum_j mu_ij, so zeta is the Kronecker product of each input's
+    /// memberships normalised by their sum (Eq. 12 exactly), built in place.
+    /// Each input's Gaussians are computed relative to the nearest centre
+    /// (exp(d_min - d_j)), which cancels in the normalisation and keeps far
+    /// inputs from 0/0. A non-finite input gets uniform memberships.
     pub fn basis(&mut self, x: &[f64], out: &mut [f64]) {
         let m = self.sets.centres.len();
         debug_assert_eq!(x.len(), self.inputs);
         debug_assert_eq!(out.len(), self.rules);
+        let inv_w = 1.0 / self.sets.width;
         for (i, xi) in x.iter().enumerate().take(self.inputs) {
             let row = &mut self.memberships[i * m..(i + 1) * m];
-            let mut dmin = f64::INFINITY;
-            for (j, c) in self.sets.centres.iter().enumerate() {
-                let d = (xi - c) / self.sets.width;
-                row[j] = d * d;
-                dmin = dmin.min(row[j]);
+            let mut sum = 0.0;
+            match self.uniform {
+                Some((c0, step, kappa, b)) if xi.is_finite() => {
+                    // mu_j / mu_n = exp(-kappa ((u - j)^2 - (u - n)^2)) with u = (x - c0)/step and
+                    // n the nearest centre: going up, each factor is A B^(2k-1) with A =
+                    // exp(2 kappa (u - n)), B = exp(-kappa); going down, B^(2k-1) / A.
+                    let u = (xi - c0) / step;
+                    let n = u.round().clamp(0.0, (m - 1) as f64) as usize;
+                    let du = u - n as f64;
+                    let a = (2.0 * kappa * du).exp();
+                    let inv_a = 1.0 / a;
+                    row[n] = 1.0;
+                    let (mut up, mut bk) = (1.0, b);
+                    for r in row[n + 1..].iter_mut() {
+                        up *= a * bk;
+                        bk *= b * b;
+                        *r = up;
+                    }
+                    let (mut down, mut bk) = (1.0, b);
+                    for r in row[..n].iter_mut().rev() {
+                        down *= inv_a * bk;
+                        bk *= b * b;
+                        *r = down;
+                    }
+                    sum = row.iter().sum();
+                }
+                _ => {
+                    let mut dmin = f64::INFINITY;
+                    for (r, c) in row.iter_mut().zip(&self.sets.centres) {
+                        let d = (xi - c) * inv_w;
+                        *r = d * d;
+                        dmin = dmin.min(*r);
+                    }
+                    for r in row.iter_mut() {
+                        *r = (dmin - *r).exp();
+                        sum += *r;
+                    }
+                }
             }
-            for v in row.iter_mut() {
-                *v = (dmin - *v).exp();
+            if sum > 0.0 && sum.is_finite() {
+                let inv = 1.0 / sum;
+                for r in row.iter_mut() {
+                    *r *= inv;
+                }
+            } else {
+                row.fill(1.0 / m as f64);
             }
         }
-        let mut sum = 0.0;
-        for (l, o) in out.iter_mut().enumerate() {
-            let mut idx = l;
-            let mut prod = 1.0;
-            for i in (0..self.inputs).rev() {
-                prod *= self.memberships[i * m + idx % m];
-                idx /= m;
+        match self.inputs {
+            1 => out.copy_from_slice(&self.memberships[..m]),
+            2 => {
+                let (a, b) = self.memberships.split_at(m);
+                for (chunk, mu) in out.chunks_exact_mut(m).zip(a) {
+                    for (o, nu) in chunk.iter_mut().zip(&b[..m]) {
+                        *o = mu * nu;
+                    }
+                }
             }
-            *o = prod;
-            sum += prod;
-        }
-        if sum > 0.0 && sum.is_finite() {
-            for o in out.iter_mut() {
-                *o /= sum;
+            _ => {
+                out[0] = 1.0;
+                let mut len = 1;
+                for i in 0..self.inputs {
+                    let row = &self.memberships[i * m..(i + 1) * m];
+                    // Expand from the back so that out[l] is read before it is overwritten.
+                    for l in (0..len).rev() {
+                        let v = out[l];
+                        for (j, mu) in row.iter().enumerate().rev() {
+                            out[l * m + j] = v * mu;
+                        }
+                    }
+                    len *= m;
+                }
             }
-        } else {
-            // Non-finite input: a defined, uniform basis.
-            out.fill(1.0 / self.rules as f64);
         }
     }
 }
@@ -253,6 +320,46 @@ mod tests {
         for i in 0..5 {
             for j in 0..5 {
                 assert!((z2[i * 5 + j] - z[i] * z0[j]).abs() < 1e-15);
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn uniform_recurrence_equals_direct_gaussians(x in -3.0f64..3.0) {
+            // Same sets, one copy with a centre nudged off the grid (direct path).
+            let mut fast = FuzzyBasis::new(FuzzySets::default(), 1).unwrap();
+            let mut sets = FuzzySets::default();
+            sets.centres[4] += 1e-9;
+            let mut slow = FuzzyBasis::new(sets, 1).unwrap();
+            assert!(fast.uniform.is_some() && slow.uniform.is_none());
+            let (mut a, mut b) = (vec![0.0; 5], vec![0.0; 5]);
+            fast.basis(&[x], &mut a);
+            slow.basis(&[x], &mut b);
+            for j in 0..5 {
+                prop_assert!((a[j] - b[j]).abs() < 1e-7, "{} {} {}", j, a[j], b[j]);
+            }
+        }
+    }
+
+    #[test]
+    fn three_inputs_are_the_kronecker_product_of_one_input_bases() {
+        let mut b3 = FuzzyBasis::new(FuzzySets::default(), 3).unwrap();
+        let mut b1 = FuzzyBasis::new(FuzzySets::default(), 1).unwrap();
+        let x = [0.1, -0.3, 0.05];
+        let mut z3 = vec![0.0; 125];
+        b3.basis(&x, &mut z3);
+        let one = |b: &mut FuzzyBasis, v: f64| {
+            let mut z = vec![0.0; 5];
+            b.basis(&[v], &mut z);
+            z
+        };
+        let (a, bb, c) = (one(&mut b1, x[0]), one(&mut b1, x[1]), one(&mut b1, x[2]));
+        for i in 0..5 {
+            for j in 0..5 {
+                for k in 0..5 {
+                    assert!((z3[(i * 5 + j) * 5 + k] - a[i] * bb[j] * c[k]).abs() < 1e-15);
+                }
             }
         }
     }

@@ -92,6 +92,43 @@ impl Clone for Box<dyn Controller> {
     }
 }
 
+/// Holds the last finite torque: what every controller returns when a
+/// measurement is not finite (no state is changed), and what replaces a
+/// non-finite torque. Starts at zero.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HoldLast {
+    last: Vector2,
+}
+
+impl HoldLast {
+    /// Whether the measurement can be used.
+    #[inline]
+    pub fn usable(m: &Measurement) -> bool {
+        m.q.iter().all(|x| x.is_finite())
+            && m.v.map(|v| v.iter().all(|x| x.is_finite())).unwrap_or(true)
+    }
+
+    /// The last finite torque.
+    #[inline]
+    pub fn last(&self) -> Vector2 {
+        self.last
+    }
+
+    /// Passes a finite torque (and remembers it), else the last one.
+    #[inline]
+    pub fn pass(&mut self, tau: Vector2) -> Vector2 {
+        if tau.iter().all(|x| x.is_finite()) {
+            self.last = tau;
+        }
+        self.last
+    }
+
+    /// Back to zero.
+    pub fn reset(&mut self) {
+        self.last = Vector2::zeros();
+    }
+}
+
 /// Velocity from measurements: the sensor's if it has one, else the
 /// backward difference of the measured position (used by the simple
 /// baselines; the paper's controller has its own observer).

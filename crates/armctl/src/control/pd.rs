@@ -1,7 +1,7 @@
 //! Zero torque and PD with gravity compensation.
 
 use super::baselines::{VelocityChoice, VelocityEstimator};
-use super::{ControlOutput, Controller, Measurement, ReferenceSample};
+use super::{ControlOutput, Controller, HoldLast, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Result};
 use crate::plant::{Plant, TwoLinkArm};
 use crate::Vector2;
@@ -71,6 +71,7 @@ pub struct PdController {
     model: TwoLinkArm,
     period: f64,
     velocity: VelocityEstimator,
+    hold: HoldLast,
 }
 
 impl PdController {
@@ -82,6 +83,7 @@ impl PdController {
             require_nonnegative(&format!("controller.kd[{i}]"), gains.kd[i])?;
         }
         Ok(Self {
+            hold: HoldLast::default(),
             gains,
             model,
             period,
@@ -98,6 +100,9 @@ impl Controller for PdController {
         self.period
     }
     fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        if !HoldLast::usable(m) {
+            return ControlOutput::torque(self.hold.last());
+        }
         let v = self.velocity.velocity(m);
         let e = r.q - m.q;
         let de = r.v - v;
@@ -106,10 +111,11 @@ impl Controller for PdController {
         let tau = kp.component_mul(&e) + kd.component_mul(&de) + self.model.gravity(&m.q);
         ControlOutput {
             velocity_estimate: Some(v),
-            ..ControlOutput::torque(tau)
+            ..ControlOutput::torque(self.hold.pass(tau))
         }
     }
     fn reset(&mut self) {
+        self.hold.reset();
         self.velocity.reset();
     }
     fn clone_box(&self) -> Box<dyn Controller> {

@@ -22,7 +22,7 @@
 //! z0, z1, z2 when |q'''| <= L.
 
 use crate::error::{require_nonnegative, require_positive, Result};
-use crate::shaping::{fal, sig, sign};
+use crate::shaping::{sig_fast, sign, Fal};
 use crate::Vector2;
 use nalgebra::{Complex, Matrix3};
 use serde::{Deserialize, Serialize};
@@ -170,6 +170,8 @@ pub struct Asmo {
     joints: [JointObserver; 2],
     last_input: Vector2,
     started: bool,
+    fal: [Fal; 3],
+    coefficients: [[f64; 3]; 2],
 }
 
 impl Asmo {
@@ -183,6 +185,12 @@ impl Asmo {
             joints: [JointObserver::default(); 2],
             last_input: Vector2::zeros(),
             started: false,
+            fal: [
+                Fal::new(2.0 / 3.0, params.delta),
+                Fal::new(0.5, params.delta),
+                Fal::new(0.0, params.delta),
+            ],
+            coefficients: [[0.0; 3]; 2],
         })
     }
 
@@ -255,16 +263,20 @@ impl Asmo {
                 p.gain_small
             };
             j.nu += tau * p.adaptation_rate * (e0.abs() - p.delta).max(0.0);
-            let (k0, k1, k2) = (p.q1 * gain.cbrt(), p.q2 * gain.sqrt(), p.q3 * gain);
+            if gain != j.gain {
+                // The roots change only when the gain does.
+                self.coefficients[i] = [p.q1 * gain.cbrt(), p.q2 * gain.sqrt(), p.q3 * gain];
+            }
+            let [k0, k1, k2] = self.coefficients[i];
             let (v0, v1, dz2) = match p.form {
                 ObserverForm::Fal => {
-                    let v0 = -k0 * fal(e0, 2.0 / 3.0, p.delta) + j.z1;
-                    let v1 = -k1 * fal(j.z1 - v0, 0.5, p.delta) + j.z2;
-                    (v0, v1, -k2 * fal(j.z2 - v1, 0.0, p.delta))
+                    let v0 = -k0 * self.fal[0].eval(e0) + j.z1;
+                    let v1 = -k1 * self.fal[1].eval(j.z1 - v0) + j.z2;
+                    (v0, v1, -k2 * self.fal[2].eval(j.z2 - v1))
                 }
                 ObserverForm::Sign => {
-                    let v0 = -k0 * sig(e0, 2.0 / 3.0) + j.z1;
-                    let v1 = -k1 * sig(j.z1 - v0, 0.5) + j.z2;
+                    let v0 = -k0 * sig_fast(e0, 2.0 / 3.0) + j.z1;
+                    let v1 = -k1 * sig_fast(j.z1 - v0, 0.5) + j.z2;
                     (v0, v1, -k2 * sign(j.z2 - v1))
                 }
             };

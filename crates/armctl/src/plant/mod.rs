@@ -257,6 +257,24 @@ impl TwoLinkArm {
         0.5 * (tr - (tr * tr - 4.0 * det).max(0.0).sqrt())
     }
 
+    /// M(q), C(q, v) (paper form) and G(q) together, the trigonometry shared
+    /// (for controllers that need all three every sample).
+    #[inline]
+    pub fn terms(&self, q: &Vector2, v: &Vector2) -> (Matrix2, Matrix2, Vector2) {
+        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let (s2, c2) = q[1].sin_cos();
+        let (s12, c12) = (q[0] + q[1]).sin_cos();
+        let c1 = q[0].cos();
+        let h = -c * s2 + d * c2;
+        let m12 = b + c * c2 + d * s2;
+        let g2 = c * e2 * c12 + d * e2 * s12;
+        (
+            Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b),
+            Matrix2::new(2.0 * h * v[1], h * v[1], -h * v[0], 0.0),
+            Vector2::new(g2 + (a - b + e1) * e2 * c1, g2),
+        )
+    }
+
     /// h(q2) = -c sin q2 + d cos q2 = dM12/dq2, the coefficient of every
     /// velocity product.
     #[inline]
@@ -480,6 +498,16 @@ mod tests {
                 let num = (arm.potential_energy(&(q + e)) - arm.potential_energy(&(q - e))) / (2.0 * h);
                 prop_assert!((num - arm.gravity(&q)[i]).abs() < 1e-6);
             }
+        }
+
+        #[test]
+        fn fused_terms_equal_the_separate_ones(q1 in -4.0f64..4.0, q2 in -4.0f64..4.0, v1 in -5.0f64..5.0, v2 in -5.0f64..5.0) {
+            let arm = TwoLinkArm::new(ArmParameters { d: 0.5, ..ArmParameters::paper() }).unwrap();
+            let (q, v) = (Vector2::new(q1, q2), Vector2::new(v1, v2));
+            let (m, c, g) = arm.terms(&q, &v);
+            prop_assert!((m - arm.mass_matrix(&q)).norm() < 1e-14);
+            prop_assert!((c - arm.coriolis(&q, &v)).norm() < 1e-14);
+            prop_assert!((g - arm.gravity(&q)).norm() < 1e-13);
         }
 
         #[test]

@@ -5,5 +5,6 @@ mod controller;
 mod convergence;
 mod energy;
 mod lugre;
+mod realtime;
 mod scenario_input;
 mod simulation;

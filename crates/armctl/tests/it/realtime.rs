@@ -1,0 +1,141 @@
+//! Real-time properties of every controller's update: no heap allocation
+//! after construction, a defined result on non-finite measurements.
+
+use armctl::control::{
+    Afsmc, AfsmcGains, ComputedTorque, Controller, CtcGains, Faftpc, FaftpcParameters, Measurement,
+    PdController, PdGains, PidController, PidGains, SlidingMode, SmcGains, VelocityChoice,
+    ZeroTorque,
+};
+use armctl::plant::TwoLinkArm;
+use armctl::sim::Reference;
+use nalgebra::Vector2;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+/// Counts allocations per thread (tests run in parallel threads).
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+fn every_controller() -> Vec<(&'static str, Box<dyn Controller>)> {
+    let arm = TwoLinkArm::paper();
+    let ts = 1e-3;
+    let mut v: Vec<(&'static str, Box<dyn Controller>)> = vec![
+        ("none", Box::new(ZeroTorque::new(ts).unwrap())),
+        (
+            "pd",
+            Box::new(PdController::new(PdGains::default(), arm, ts).unwrap()),
+        ),
+        (
+            "pid",
+            Box::new(PidController::new(PidGains::default(), arm, ts).unwrap()),
+        ),
+        (
+            "ctc",
+            Box::new(ComputedTorque::new(CtcGains::default(), arm, ts).unwrap()),
+        ),
+        (
+            "smc",
+            Box::new(SlidingMode::new(SmcGains::default(), arm, ts).unwrap()),
+        ),
+        (
+            "afsmc",
+            Box::new(Afsmc::new(AfsmcGains::default(), arm, ts).unwrap()),
+        ),
+        (
+            "faftpc",
+            Box::new(Faftpc::new(FaftpcParameters::paper(), arm, ts).unwrap()),
+        ),
+        (
+            "faftpc-repaired",
+            Box::new(Faftpc::new(FaftpcParameters::repaired(), arm, ts).unwrap()),
+        ),
+    ];
+    let observer = PdGains {
+        velocity: VelocityChoice::Observer,
+        ..Default::default()
+    };
+    v.push((
+        "pd-observer",
+        Box::new(PdController::new(observer, arm, ts).unwrap()),
+    ));
+    v
+}
+
+#[test]
+fn updates_do_not_allocate() {
+    let refs: Vec<_> = (0..5000)
+        .map(|k| Reference::Paper.sample(k as f64 * 1e-3))
+        .collect();
+    for (name, mut c) in every_controller() {
+        let before = allocations();
+        let mut sink = 0.0;
+        for (k, r) in refs.iter().enumerate() {
+            let m = Measurement {
+                q: r.q + Vector2::new(2e-3, -1e-3),
+                v: if k % 2 == 0 { Some(r.v) } else { None },
+            };
+            sink += c.update(k as f64 * 1e-3, &m, r).tau[0];
+        }
+        let after = allocations();
+        assert_eq!(
+            after - before,
+            0,
+            "{name} allocated {} times in 5000 updates",
+            after - before
+        );
+        assert!(sink.is_finite() || name.starts_with("faftpc"), "{name}");
+    }
+}
+
+#[test]
+fn non_finite_measurements_hold_the_last_torque() {
+    let r = Reference::Paper.sample(0.5);
+    for (name, mut c) in every_controller() {
+        let good = Measurement {
+            q: r.q + Vector2::new(1e-3, 0.0),
+            v: Some(r.v),
+        };
+        let mut last = Vector2::zeros();
+        for k in 0..10 {
+            last = c.update(k as f64 * 1e-3, &good, &r).tau;
+        }
+        for bad in [f64::NAN, f64::INFINITY] {
+            let m = Measurement {
+                q: Vector2::new(bad, 0.1),
+                v: Some(Vector2::new(bad, 0.0)),
+            };
+            let out = c.update(0.011, &m, &r).tau;
+            assert!(out.iter().all(|x| x.is_finite()), "{name}: {out:?}");
+            assert_eq!(out, last, "{name} must hold its last torque");
+        }
+        // And it recovers on the next good sample.
+        assert!(
+            c.update(0.012, &good, &r).tau.iter().all(|x| x.is_finite()),
+            "{name}"
+        );
+    }
+}
