@@ -40,11 +40,12 @@ def main():
     ap.add_argument("--rtol", type=float, default=1e-8)
     ap.add_argument("--atol", type=float, default=1e-10)
     ap.add_argument("--duration", type=float, default=5.0)
+    ap.add_argument("--q0", type=float, default=0.5)
     ap.add_argument("--out", default="peer_open_loop.csv")
     args = ap.parse_args()
     ts = 1e-3
     n = int(round(args.duration / ts))
-    y = np.array([0.5, 0.5, 0.0, 0.0, 0.0, 0.0])
+    y = np.array([args.q0, args.q0, 0.0, 0.0, 0.0, 0.0])
     tau = np.zeros(2)
     rows = [(0.0, y[0], y[1])]
     start = time.perf_counter()

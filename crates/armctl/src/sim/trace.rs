@@ -163,16 +163,70 @@ impl Trace {
                 r.friction_work,
                 r.input_work,
             ];
+            // zmij prints the shortest string that reads back to the same
+            // bits (as `{:?}` does, several times faster), NaN as "NaN".
+            let mut buf = zmij::Buffer::new();
             let mut first = true;
             for v in vals {
                 if !first {
                     w.write_all(b",")?;
                 }
                 first = false;
-                write!(w, "{v:?}")?;
+                w.write_all(buf.format(v).as_bytes())?;
             }
             w.write_all(b"\n")?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_floats_read_back_to_the_same_bits() {
+        let mut t = Trace::with_capacity(1);
+        let odd = [
+            0.1 + 0.2,
+            1e-300,
+            -3.0000000000000004,
+            123456789.123456789,
+            f64::MIN_POSITIVE,
+            2.5e22,
+        ];
+        let mut row = TraceRow {
+            t: odd[0],
+            q: [odd[1], odd[2]],
+            v: [odd[3], odd[4]],
+            qd: [odd[5], 0.0],
+            vd: [0.0; 2],
+            q_meas: [0.0; 2],
+            v_meas: [f64::NAN; 2],
+            v_est: [f64::NAN; 2],
+            tau: [-0.0, 1.0],
+            friction: [0.0; 2],
+            friction_est: [f64::NAN; 2],
+            sigma: f64::INFINITY,
+            bristle: [0.0; 2],
+            energy: 0.0,
+            friction_work: 0.0,
+            input_work: 0.0,
+        };
+        row.energy = 1.0 / 3.0;
+        t.push(row);
+        let mut out = Vec::new();
+        t.write_csv(&mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let line = text.lines().nth(1).unwrap();
+        let cells: Vec<f64> = line.split(',').map(|c| c.parse::<f64>().unwrap()).collect();
+        assert_eq!(cells[0].to_bits(), odd[0].to_bits());
+        assert_eq!(cells[1].to_bits(), odd[1].to_bits());
+        assert_eq!(cells[2].to_bits(), odd[2].to_bits());
+        assert_eq!(cells[3].to_bits(), odd[3].to_bits());
+        assert_eq!(cells[4].to_bits(), odd[4].to_bits());
+        assert_eq!(cells[5].to_bits(), odd[5].to_bits());
+        assert!(cells[13].is_nan() && cells[23].is_infinite());
+        assert_eq!(cells[26].to_bits(), (1.0f64 / 3.0).to_bits());
     }
 }
