@@ -47,6 +47,29 @@ enum Command {
         #[arg(long, value_delimiter = ',')]
         controllers: Option<Vec<String>>,
     },
+    /// Run a sweep (grid or Monte Carlo) in parallel: runs.csv, sweep.json, report.md.
+    Sweep {
+        /// Sweep file (TOML).
+        file: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out/sweep")]
+        out: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run only part K of N (1-based), e.g. 3/10, for a cluster array job.
+        #[arg(long)]
+        shard: Option<String>,
+    },
+    /// Join shard directories into the runs.csv the whole sweep writes.
+    Merge {
+        /// Shard output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Reproduce Section 4 of the paper: Figs. 3-10, the run CSVs and report.md.
     Reproduce {
         /// Output directory.
@@ -181,6 +204,96 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
     Ok(())
 }
 
+fn bad_input(e: armctl::Error) -> anyhow::Error {
+    if e.is_bad_input() {
+        anyhow::Error::new(BadInput(e.to_string()))
+    } else {
+        anyhow::Error::new(e)
+    }
+}
+
+fn sweep(
+    file: &Path,
+    out: &Path,
+    threads: Option<usize>,
+    shard: Option<&str>,
+) -> anyhow::Result<()> {
+    let sweep = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;
+    let shard = match shard {
+        None => None,
+        Some(s) => {
+            let parsed = s.split_once('/').and_then(|(k, n)| {
+                Some((
+                    k.trim().parse::<usize>().ok()?,
+                    n.trim().parse::<usize>().ok()?,
+                ))
+            });
+            match parsed {
+                Some((k, n)) if k >= 1 && k <= n => Some((k, n)),
+                _ => {
+                    return Err(anyhow::Error::new(BadInput(format!(
+                        "--shard: `{s}` is not K/N with 1 <= K <= N"
+                    ))))
+                }
+            }
+        }
+    };
+    if threads == Some(0) {
+        return Err(anyhow::Error::new(BadInput(
+            "--threads: must be at least 1".into(),
+        )));
+    }
+    let pb = if std::io::stderr().is_terminal() {
+        let pb = ProgressBar::new(0);
+        pb.set_style(
+            ProgressStyle::with_template("[{bar:40}] {pos}/{len} runs, {per_sec}, ETA {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        Some(pb)
+    } else {
+        None
+    };
+    let progress = |done: usize, total: usize| {
+        if let Some(pb) = &pb {
+            pb.set_length(total as u64);
+            pb.set_position(done as u64);
+        }
+    };
+    let start = std::time::Instant::now();
+    let opts = armctl::report::sweep::SweepOptions {
+        threads,
+        shard,
+        progress: &progress,
+    };
+    let info = armctl::report::sweep::run_sweep(&sweep, out, &opts).map_err(bad_input)?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    let n = match shard {
+        Some((k, n)) => (0..info.total).filter(|i| i % n == k - 1).count(),
+        None => info.total,
+    };
+    println!(
+        "{n} runs in {:.1} s -> {}",
+        start.elapsed().as_secs_f64(),
+        out.join("runs.csv").display()
+    );
+    Ok(())
+}
+
+fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
+    let refs: Vec<&Path> = dirs.iter().map(|d| d.as_path()).collect();
+    let info = armctl::report::sweep::merge(&refs, out).map_err(bad_input)?;
+    println!(
+        "merged {} runs from {} directories -> {}",
+        info.total,
+        dirs.len(),
+        out.join("runs.csv").display()
+    );
+    Ok(())
+}
+
 fn reproduce(out: &Path) -> anyhow::Result<()> {
     let start = std::time::Instant::now();
     let pb = if std::io::stderr().is_terminal() {
@@ -214,6 +327,13 @@ fn main() -> ExitCode {
             no_plots,
         } => run(&file, &out, no_plots),
         Command::Reproduce { out } => reproduce(&out),
+        Command::Sweep {
+            file,
+            out,
+            threads,
+            shard,
+        } => sweep(&file, &out, threads, shard.as_deref()),
+        Command::Merge { dirs, out } => merge(&dirs, &out),
         Command::Compare {
             file,
             out,

@@ -263,3 +263,74 @@ fn compare_writes_the_table_and_rejects_unknown_controllers() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("lqr"));
 }
+
+#[test]
+fn sweep_and_merge_from_the_command_line() {
+    let dir = tmp("sweep");
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.3\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"ctc\"\n",
+    );
+    let f = write(&dir, "s.toml", b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 400.0, 900.0]\n");
+    let whole = dir.join("whole");
+    let out = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .arg("--out")
+        .arg(&whole)
+        .args(["--threads", "2"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for k in 1..=2 {
+        let out = armctl()
+            .arg("sweep")
+            .arg(&f)
+            .arg("--out")
+            .arg(dir.join(format!("s{k}")))
+            .args(["--shard", &format!("{k}/2")])
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+    }
+    let out = armctl()
+        .arg("merge")
+        .arg(dir.join("s1"))
+        .arg(dir.join("s2"))
+        .arg("--out")
+        .arg(dir.join("m"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read(whole.join("runs.csv")).unwrap(),
+        std::fs::read(dir.join("m/runs.csv")).unwrap()
+    );
+    let out = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .arg("--out")
+        .arg(dir.join("bad"))
+        .args(["--shard", "3/2"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let out = armctl()
+        .arg("merge")
+        .arg(dir.join("s1"))
+        .arg("--out")
+        .arg(dir.join("m2"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
+}

@@ -3,6 +3,7 @@
 pub mod compare;
 pub mod plot;
 pub mod reproduce;
+pub mod sweep;
 
 use crate::error::{Error, Result};
 use crate::metrics::{MetricSettings, Metrics};

@@ -52,6 +52,8 @@ pub struct Series {
     pub color: RGBColor,
     /// Dashed (for bounds and references).
     pub dashed: bool,
+    /// Drawn as dots, not joined (scatter plots).
+    pub markers: bool,
 }
 
 impl Series {
@@ -62,6 +64,7 @@ impl Series {
             points,
             color,
             dashed: false,
+            markers: false,
         }
     }
 
@@ -72,6 +75,18 @@ impl Series {
             points,
             color,
             dashed: true,
+            markers: false,
+        }
+    }
+
+    /// Unjoined dots.
+    pub fn points(label: impl Into<String>, points: Vec<(f64, f64)>, color: RGBColor) -> Self {
+        Self {
+            label: label.into(),
+            points,
+            color,
+            dashed: false,
+            markers: true,
         }
     }
 }
@@ -224,7 +239,19 @@ where
             let pts = decimate(&s.points, 1500);
             let style = ShapeStyle::from(&s.color).stroke_width(if s.dashed { 1 } else { 2 });
             let color = s.color;
-            if s.dashed {
+            if s.markers {
+                let pts: Vec<(f64, f64)> = s
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|(x, y)| x.is_finite() && y.is_finite())
+                    .collect();
+                chart
+                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
+                    .map_err(|e| e.to_string())?
+                    .label(s.label.clone())
+                    .legend(move |(x, y)| Circle::new((x + 8, y), 3, color.filled()));
+            } else if s.dashed {
                 chart
                     .draw_series(DashedLineSeries::new(pts, 6, 4, style))
                     .map_err(|e| e.to_string())?
@@ -289,6 +316,126 @@ pub fn render_png(fig: &Figure) -> Result<Vec<u8>> {
             message: e.to_string(),
         })?;
         writer.write_image_data(&buf).map_err(|e| Error::Plot {
+            path: "<png>".into(),
+            message: e.to_string(),
+        })?;
+    }
+    Ok(png_bytes)
+}
+
+fn draw_heatmap<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    cells: &[(f64, f64, f64)],
+    x_label: &str,
+    y_label: &str,
+    title: &str,
+) -> std::result::Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut xs: Vec<f64> = cells.iter().map(|c| c.0).collect();
+    let mut ys: Vec<f64> = cells.iter().map(|c| c.1).collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    ys.sort_by(f64::total_cmp);
+    ys.dedup();
+    let finite: Vec<f64> = cells
+        .iter()
+        .map(|c| c.2)
+        .filter(|v| v.is_finite())
+        .collect();
+    let (lo, hi) = finite
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("{title} (white: did not complete; range {lo:.3e} .. {hi:.3e})"),
+            ("sans-serif", 16),
+        )
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0..xs.len(), 0..ys.len())
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .x_labels(xs.len())
+        .y_labels(ys.len())
+        .x_label_formatter(&|i| xs.get(*i).map(|v| format!("{v}")).unwrap_or_default())
+        .y_label_formatter(&|i| ys.get(*i).map(|v| format!("{v}")).unwrap_or_default())
+        .disable_mesh()
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let colour = |v: f64| {
+        if !v.is_finite() {
+            return WHITE;
+        }
+        let t = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
+        // Blue (low) to yellow (high).
+        RGBColor(
+            (40.0 + 215.0 * t) as u8,
+            (60.0 + 160.0 * t) as u8,
+            (140.0 - 110.0 * t) as u8,
+        )
+    };
+    chart
+        .draw_series(cells.iter().map(|&(x, y, v)| {
+            let i = xs.iter().position(|a| *a == x).unwrap_or(0);
+            let j = ys.iter().position(|a| *a == y).unwrap_or(0);
+            Rectangle::new([(i, j), (i + 1, j + 1)], colour(v).filled())
+        }))
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// Writes a heat map of (x, y, value) grid cells as `<stem>.svg` and `.png`.
+pub fn write_heatmap(
+    cells: &[(f64, f64, f64)],
+    x_label: &str,
+    y_label: &str,
+    title: &str,
+    dir: &Path,
+    stem: &str,
+) -> Result<()> {
+    register_font();
+    let size = (900, 700);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw_heatmap(root, cells, x_label, y_label, title).map_err(|message| Error::Plot {
+            path: stem.into(),
+            message,
+        })?;
+    }
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        draw_heatmap(root, cells, x_label, y_label, title).map_err(|message| Error::Plot {
+            path: stem.into(),
+            message,
+        })?;
+    }
+    super::write_atomic(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
+    super::write_atomic(&dir.join(format!("{stem}.png")), &encode_png(&buf, size)?)
+}
+
+fn encode_png(buf: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>> {
+    let mut png_bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut png_bytes, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut writer = enc.write_header().map_err(|e| Error::Plot {
+            path: "<png>".into(),
+            message: e.to_string(),
+        })?;
+        writer.write_image_data(buf).map_err(|e| Error::Plot {
             path: "<png>".into(),
             message: e.to_string(),
         })?;

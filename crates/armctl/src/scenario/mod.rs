@@ -5,6 +5,7 @@
 //! The format is documented in `docs/SCENARIOS.md`.
 
 mod patch;
+pub mod sweep;
 
 pub use patch::{FaftpcPreset, FaftpcSection, FuzzyPatch, ObserverPatch, PerformancePatch};
 
@@ -102,6 +103,21 @@ pub struct PlantSection {
     /// Lumped parameters (preset "custom").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lumped: Option<ArmParameters>,
+    /// The model the controllers use: "exact" (this plant's rigid body) or
+    /// "paper" (the paper preset, whatever the plant: model error).
+    #[serde(default)]
+    pub nominal: NominalModel,
+}
+
+/// Which rigid-body model the controllers are given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum NominalModel {
+    /// The plant's own M, C, G.
+    #[default]
+    Exact,
+    /// The paper preset's.
+    Paper,
 }
 
 impl Default for PlantSection {
@@ -112,6 +128,7 @@ impl Default for PlantSection {
             v0: [0.0; 2],
             physical: None,
             lumped: None,
+            nominal: NominalModel::Exact,
         }
     }
 }
@@ -490,6 +507,11 @@ impl Scenario {
             }
         };
         reference.validate("reference")?;
+        let plant_arm = arm;
+        let arm = match s.plant.nominal {
+            NominalModel::Exact => plant_arm,
+            NominalModel::Paper => TwoLinkArm::paper(),
+        };
         let controller: Box<dyn Controller> = match &s.controller {
             ControllerSection::None {} => Box::new(ZeroTorque::new(ts)?),
             ControllerSection::Pd(g) => Box::new(PdController::new(*g, arm, ts)?),
@@ -515,7 +537,7 @@ impl Scenario {
         };
         let sensor = Sensor::new(s.sensor, s.seed)?;
         Ok(Assembly {
-            plant: ArmWithFriction::new(arm, [friction; 2]),
+            plant: ArmWithFriction::new(plant_arm, [friction; 2]),
             x0: ArmWithFriction::<TwoLinkArm>::initial_state(s.plant.q0, s.plant.v0),
             controller,
             sensor,

@@ -8,3 +8,4 @@ mod lugre;
 mod realtime;
 mod scenario_input;
 mod simulation;
+mod sweep;

@@ -1,0 +1,514 @@
+//! Running a sweep: parallel, deterministic, shardable; `runs.csv`,
+//! `sweep.json` and the robustness report.
+
+use super::plot::{Figure, Panel, Series, PALETTE};
+use super::write_atomic;
+use crate::error::{Error, Result};
+use crate::metrics::{MetricSettings, Metrics};
+use crate::scenario::sweep::{Sweep, SweepMode};
+use crate::sim::RunStatus;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::io::Write;
+use std::path::Path;
+
+/// Runs are done and written in chunks of this many, in index order: an
+/// interrupted sweep keeps every finished chunk in `runs.csv`.
+pub const CHUNK: usize = 32;
+
+/// `sweep.json`: what a directory of results holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepInfo {
+    /// The sweep file.
+    pub sweep: String,
+    /// Content fingerprint of the sweep and its base (hex).
+    pub fingerprint: String,
+    /// Runs in the whole sweep.
+    pub total: usize,
+    /// (k, n) for a shard, None for the whole sweep or a merge.
+    pub shard: Option<(usize, usize)>,
+    /// The runs.csv header.
+    pub header: String,
+    /// Whether every run of this part finished.
+    pub complete: bool,
+}
+
+/// The runs.csv header for a sweep.
+pub fn header(sweep: &Sweep) -> String {
+    let mut h = String::from("index");
+    for k in sweep.keys() {
+        h.push(',');
+        h.push_str(&k);
+    }
+    h.push_str(",status,reason");
+    for (c, _) in Metrics::of(
+        &crate::sim::Trace::default(),
+        false,
+        &MetricSettings::default(),
+    )
+    .columns()
+    {
+        h.push(',');
+        h.push_str(&c);
+    }
+    h
+}
+
+fn fmt(v: f64) -> String {
+    let mut b = zmij::Buffer::new();
+    b.format(v).to_string()
+}
+
+/// One run: its CSV row.
+pub fn run_row(sweep: &Sweep, index: usize) -> String {
+    let values = sweep.values(index);
+    let mut row = index.to_string();
+    for v in &values {
+        row.push(',');
+        row.push_str(&fmt(*v));
+    }
+    let settings = MetricSettings::default();
+    let ncols = Metrics::of(&crate::sim::Trace::default(), false, &settings)
+        .columns()
+        .len();
+    let (status, reason, metrics) = match sweep.scenario(index).and_then(|s| s.simulate()) {
+        Err(e) => ("invalid", e.to_string(), None),
+        Ok(r) => {
+            let m = Metrics::of(&r.trace, r.completed(), &settings);
+            match r.status {
+                RunStatus::Completed => ("ok", String::new(), Some(m)),
+                RunStatus::Diverged { t, reason } => {
+                    ("diverged", format!("at {t} s: {reason}"), Some(m))
+                }
+            }
+        }
+    };
+    let _ = write!(
+        row,
+        ",{status},\"{}\"",
+        reason.replace('"', "'").replace('\n', " ")
+    );
+    match metrics {
+        Some(m) => {
+            for (_, v) in m.columns() {
+                row.push(',');
+                row.push_str(&fmt(v));
+            }
+        }
+        None => {
+            for _ in 0..ncols {
+                row.push_str(",NaN");
+            }
+        }
+    }
+    row
+}
+
+/// Options of [`run_sweep`].
+pub struct SweepOptions<'a> {
+    /// Worker threads (None: rayon's default).
+    pub threads: Option<usize>,
+    /// Run only shard k of n (1-based k).
+    pub shard: Option<(usize, usize)>,
+    /// Called with (finished, total of this part).
+    pub progress: &'a (dyn Fn(usize, usize) + Sync),
+}
+
+/// Runs the sweep (or a shard) into `out`: `runs.csv` written chunk by
+/// chunk in index order, `sweep.json`, and (whole sweeps) the report.
+pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<SweepInfo> {
+    let total = sweep.total_runs();
+    if let Some((k, n)) = opts.shard {
+        if n == 0 || k == 0 || k > n {
+            return Err(Error::invalid(
+                "--shard",
+                format!("{k}/{n}"),
+                "K/N with 1 <= K <= N",
+            ));
+        }
+    }
+    let indices: Vec<usize> = match opts.shard {
+        Some((k, n)) => (0..total).filter(|i| i % n == k - 1).collect(),
+        None => (0..total).collect(),
+    };
+    let io = |p: &Path, e: std::io::Error| Error::Io {
+        path: p.display().to_string(),
+        source: e,
+    };
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    let head = header(sweep);
+    let mut info = SweepInfo {
+        sweep: sweep.source.clone(),
+        fingerprint: format!("{:016x}", sweep.fingerprint),
+        total,
+        shard: opts.shard,
+        header: head.clone(),
+        complete: false,
+    };
+    let info_path = out.join("sweep.json");
+    write_atomic(
+        &info_path,
+        serde_json::to_string_pretty(&info)
+            .expect("serialises")
+            .as_bytes(),
+    )?;
+    let csv_path = out.join("runs.csv");
+    let mut file =
+        std::io::BufWriter::new(std::fs::File::create(&csv_path).map_err(|e| io(&csv_path, e))?);
+    writeln!(file, "{head}").map_err(|e| io(&csv_path, e))?;
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(t) = opts.threads {
+            b = b.num_threads(t.max(1));
+        }
+        b.build()
+            .map_err(|e| Error::invalid("--threads", opts.threads.unwrap_or(0), e.to_string()))?
+    };
+    let mut done = 0;
+    for chunk in indices.chunks(CHUNK) {
+        let rows: Vec<String> =
+            pool.install(|| chunk.par_iter().map(|&i| run_row(sweep, i)).collect());
+        for r in rows {
+            writeln!(file, "{r}").map_err(|e| io(&csv_path, e))?;
+        }
+        file.flush().map_err(|e| io(&csv_path, e))?;
+        done += chunk.len();
+        (opts.progress)(done, indices.len());
+    }
+    drop(file);
+    info.complete = true;
+    write_atomic(
+        &info_path,
+        serde_json::to_string_pretty(&info)
+            .expect("serialises")
+            .as_bytes(),
+    )?;
+    if opts.shard.is_none() {
+        write_report(out, sweep.spec.mode == SweepMode::Grid)?;
+    }
+    Ok(info)
+}
+
+/// Joins shard directories into `out`: exactly the runs.csv the whole sweep
+/// writes. Rejects shards of different sweeps, overlapping and missing runs.
+pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
+    let bad = |m: String| Error::Scenario {
+        file: "merge".into(),
+        message: m,
+    };
+    let mut infos = Vec::new();
+    let mut rows: Vec<Option<String>> = Vec::new();
+    for d in dirs {
+        let text = std::fs::read_to_string(d.join("sweep.json"))
+            .map_err(|e| bad(format!("{}: no sweep.json ({e})", d.display())))?;
+        let info: SweepInfo = serde_json::from_str(&text)
+            .map_err(|e| bad(format!("{}: sweep.json: {e}", d.display())))?;
+        if let Some(first) = infos.first() {
+            let first: &SweepInfo = first;
+            if first.fingerprint != info.fingerprint
+                || first.header != info.header
+                || first.total != info.total
+            {
+                return Err(bad(format!(
+                    "{} is a shard of another sweep than {}",
+                    d.display(),
+                    dirs[0].display()
+                )));
+            }
+        } else {
+            rows = vec![None; info.total];
+        }
+        let csv = std::fs::read_to_string(d.join("runs.csv"))
+            .map_err(|e| bad(format!("{}: runs.csv: {e}", d.display())))?;
+        let mut lines = csv.lines();
+        if lines.next() != Some(info.header.as_str()) {
+            return Err(bad(format!(
+                "{}: runs.csv header differs from sweep.json",
+                d.display()
+            )));
+        }
+        for line in lines {
+            let idx: usize = line
+                .split(',')
+                .next()
+                .and_then(|x| x.parse().ok())
+                .ok_or_else(|| bad(format!("{}: bad row `{line}`", d.display())))?;
+            if idx >= rows.len() {
+                return Err(bad(format!(
+                    "{}: run {idx} is beyond the sweep's {} runs",
+                    d.display(),
+                    rows.len()
+                )));
+            }
+            if rows[idx].is_some() {
+                return Err(bad(format!(
+                    "run {idx} appears in more than one shard ({})",
+                    d.display()
+                )));
+            }
+            rows[idx] = Some(line.to_string());
+        }
+        infos.push(info);
+    }
+    let first = infos
+        .first()
+        .ok_or_else(|| bad("no directories to merge".into()))?
+        .clone();
+    let missing: Vec<usize> = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.is_none())
+        .map(|(i, _)| i)
+        .collect();
+    if !missing.is_empty() {
+        return Err(bad(format!(
+            "{} runs are missing (first: {:?}); a shard is absent or was interrupted",
+            missing.len(),
+            &missing[..missing.len().min(5)]
+        )));
+    }
+    let mut csv = first.header.clone();
+    csv.push('\n');
+    for r in rows.into_iter().flatten() {
+        csv.push_str(&r);
+        csv.push('\n');
+    }
+    write_atomic(&out.join("runs.csv"), csv.as_bytes())?;
+    let info = SweepInfo {
+        shard: None,
+        complete: true,
+        ..first
+    };
+    write_atomic(
+        &out.join("sweep.json"),
+        serde_json::to_string_pretty(&info)
+            .expect("serialises")
+            .as_bytes(),
+    )?;
+    write_report(out, false)?;
+    Ok(info)
+}
+
+/// Parsed runs.csv.
+struct Table {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+fn read_table(path: &Path) -> Result<Table> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        source: e,
+    })?;
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap_or("")
+        .split(',')
+        .map(String::from)
+        .collect();
+    let rows = lines
+        .map(|l| {
+            // The reason is the only quoted field and holds no '"'.
+            let mut cells = Vec::new();
+            let mut cur = String::new();
+            let mut quoted = false;
+            for ch in l.chars() {
+                match ch {
+                    '"' => quoted = !quoted,
+                    ',' if !quoted => cells.push(std::mem::take(&mut cur)),
+                    c => cur.push(c),
+                }
+            }
+            cells.push(cur);
+            cells
+        })
+        .collect();
+    Ok(Table { header, rows })
+}
+
+fn quantiles(mut v: Vec<f64>) -> Option<[f64; 5]> {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    Some([v[0], q(0.1), q(0.5), q(0.9), v[v.len() - 1]])
+}
+
+/// Writes `report.md` and its figures from `runs.csv` in `dir`.
+pub fn write_report(dir: &Path, grid: bool) -> Result<()> {
+    let t = read_table(&dir.join("runs.csv"))?;
+    let col = |name: &str| t.header.iter().position(|h| h == name);
+    let status_col = col("status").unwrap_or(0);
+    let axes: Vec<String> = t.header[1..status_col].to_vec();
+    let num = |row: &Vec<String>, c: usize| {
+        row.get(c)
+            .and_then(|x| x.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    let n = t.rows.len();
+    let count = |s: &str| t.rows.iter().filter(|r| r[status_col] == s).count();
+    let (ok, diverged, invalid) = (count("ok"), count("diverged"), count("invalid"));
+    let ratio_col = col("worst_bound_ratio");
+    let held = t
+        .rows
+        .iter()
+        .filter(|r| r[status_col] == "ok" && ratio_col.map(|c| num(r, c) <= 1.0).unwrap_or(false))
+        .count();
+    let pct = |k: usize| {
+        if n == 0 {
+            0.0
+        } else {
+            100.0 * k as f64 / n as f64
+        }
+    };
+    let mut r = String::new();
+    let _ = writeln!(r, "# Sweep report\n");
+    let _ = writeln!(r, "{n} runs: {ok} completed ({:.1} %), {diverged} diverged ({:.1} %), {invalid} invalid ({:.1} %).\n", pct(ok), pct(diverged), pct(invalid));
+    let _ = writeln!(r, "Prescribed bound held (completed and abs(e) <= sigma(t) of the paper's FTPF at every sample): {held} of {n} ({:.1} %).\n", pct(held));
+    let _ = writeln!(r, "## Metric distributions (completed runs)\n");
+    let _ = writeln!(r, "| metric | min | p10 | median | p90 | max |");
+    let _ = writeln!(r, "|---|---|---|---|---|---|");
+    let metrics = [
+        "rms1",
+        "rms2",
+        "max_error_after_transient1",
+        "max_error_after_transient2",
+        "settling_time1",
+        "settling_time2",
+        "peak_torque1",
+        "peak_torque2",
+        "torque_variation1",
+        "torque_variation2",
+        "worst_bound_ratio",
+    ];
+    for m in metrics {
+        if let Some(c) = col(m) {
+            let vals: Vec<f64> = t
+                .rows
+                .iter()
+                .filter(|r| r[status_col] == "ok")
+                .map(|r| num(r, c))
+                .collect();
+            if let Some(q) = quantiles(vals) {
+                let _ = writeln!(
+                    r,
+                    "| {m} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.3e} |",
+                    q[0], q[1], q[2], q[3], q[4]
+                );
+            }
+        }
+    }
+    if invalid > 0 {
+        let _ = writeln!(r, "\nInvalid runs (first five):\n");
+        for row in t.rows.iter().filter(|r| r[status_col] == "invalid").take(5) {
+            let _ = writeln!(
+                r,
+                "- run {}: {}",
+                row[0],
+                row.get(status_col + 1).map(String::as_str).unwrap_or("")
+            );
+        }
+    }
+    // Scatter of the mean RMS error against every axis; colour by status.
+    let rms = |row: &Vec<String>| {
+        0.5 * (col("rms1").map(|c| num(row, c)).unwrap_or(f64::NAN)
+            + col("rms2").map(|c| num(row, c)).unwrap_or(f64::NAN))
+    };
+    let mut panels = Vec::new();
+    for (k, a) in axes.iter().enumerate() {
+        let pts = |s: &str| {
+            t.rows
+                .iter()
+                .filter(|r| r[status_col] == s)
+                .map(|r| (num(r, k + 1), rms(r)))
+                .collect::<Vec<_>>()
+        };
+        panels.push(Panel::new(
+            format!("mean RMS error against {a}"),
+            "rad",
+            vec![
+                Series::points("completed", pts("ok"), PALETTE[0]),
+                Series::points("diverged", pts("diverged"), PALETTE[1]),
+            ],
+        ));
+    }
+    let hist_vals: Vec<f64> = t
+        .rows
+        .iter()
+        .filter(|r| r[status_col] == "ok")
+        .map(rms)
+        .filter(|x| x.is_finite())
+        .collect();
+    panels.push(Panel::new(
+        "histogram of the mean RMS error (completed runs)",
+        "runs",
+        vec![Series::line("count", histogram(&hist_vals, 30), PALETTE[2])],
+    ));
+    let rows_needed = panels.len();
+    let fig = Figure {
+        title: "sweep".into(),
+        x_label: "value".into(),
+        panels,
+        columns: 1,
+        size: (1000, (320 * rows_needed as u32).max(400)),
+    };
+    super::plot::write_figure(&fig, dir, "sweep")?;
+    let _ = writeln!(r, "\n## Plots\n\n![sweep](sweep.png)\n");
+    if grid && axes.len() == 2 {
+        for (metric, title) in [
+            ("settling_time", "settling time (worse joint, s)"),
+            (
+                "torque_variation",
+                "chattering (tau1 + tau2 variation, N m/s)",
+            ),
+        ] {
+            let (c1, c2) = (col(&format!("{metric}1")), col(&format!("{metric}2")));
+            let cells: Vec<(f64, f64, f64)> = t
+                .rows
+                .iter()
+                .map(|row| {
+                    let a = c1.map(|c| num(row, c)).unwrap_or(f64::NAN);
+                    let b = c2.map(|c| num(row, c)).unwrap_or(f64::NAN);
+                    let v = if metric == "settling_time" {
+                        a.max(b)
+                    } else {
+                        a + b
+                    };
+                    (
+                        num(row, 1),
+                        num(row, 2),
+                        if row[status_col] == "ok" { v } else { f64::NAN },
+                    )
+                })
+                .collect();
+            let stem = format!("heatmap-{metric}");
+            super::plot::write_heatmap(&cells, &axes[0], &axes[1], title, dir, &stem)?;
+            let _ = writeln!(r, "![{title}]({stem}.png)\n");
+        }
+    }
+    write_atomic(&dir.join("report.md"), r.as_bytes())
+}
+
+/// A histogram as a step outline: (x, count) points.
+fn histogram(v: &[f64], bins: usize) -> Vec<(f64, f64)> {
+    let Some(q) = quantiles(v.to_vec()) else {
+        return Vec::new();
+    };
+    let (lo, hi) = (q[0], q[4].max(q[0] + 1e-300));
+    let w = (hi - lo) / bins as f64;
+    let mut counts = vec![0usize; bins];
+    for x in v {
+        counts[(((x - lo) / w) as usize).min(bins - 1)] += 1;
+    }
+    let mut pts = vec![(lo, 0.0)];
+    for (k, c) in counts.iter().enumerate() {
+        pts.push((lo + k as f64 * w, *c as f64));
+        pts.push((lo + (k + 1) as f64 * w, *c as f64));
+    }
+    pts.push((hi, 0.0));
+    pts
+}

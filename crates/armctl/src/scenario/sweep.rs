@@ -1,0 +1,537 @@
+//! Sweep files: a base scenario, axes over any scenario value, a grid or
+//! random samples, a seed. `docs/SWEEPS.md` documents the format.
+
+use super::Scenario;
+use crate::error::{Error, Result};
+use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Most runs one sweep may have.
+pub const MAX_RUNS: usize = 1_000_000;
+
+/// Grid (every combination) or random samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SweepMode {
+    /// The Cartesian product of the axes (the last axis fastest).
+    #[default]
+    Grid,
+    /// `samples` independent draws of every axis.
+    Random,
+}
+
+/// `range = { start, stop, steps }`: `steps` equally spaced values, both ends included.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RangeSpec {
+    /// First value.
+    pub start: f64,
+    /// Last value.
+    pub stop: f64,
+    /// Number of values (>= 1; 1 gives `start`).
+    pub steps: usize,
+}
+
+/// A distribution to draw from (random mode).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Distribution {
+    /// Uniform on [low, high].
+    Uniform {
+        /// Lower end.
+        low: f64,
+        /// Upper end.
+        high: f64,
+    },
+    /// Normal (Gaussian).
+    Normal {
+        /// Mean.
+        mean: f64,
+        /// Standard deviation (>= 0).
+        std: f64,
+    },
+    /// exp(uniform on [ln low, ln high]), low > 0.
+    LogUniform {
+        /// Lower end (> 0).
+        low: f64,
+        /// Upper end.
+        high: f64,
+    },
+}
+
+/// One `[[axis]]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisSpec {
+    /// Dotted key of the scenario value, e.g. `friction.fs`, `plant.q0[1]`,
+    /// `controller.observer.gain_small`. A scalar on an array key sets every element.
+    pub key: String,
+    /// A list of values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub values: Option<Vec<f64>>,
+    /// Equally spaced values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range: Option<RangeSpec>,
+    /// A distribution (random mode only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distribution: Option<Distribution>,
+    /// If true, each value multiplies the base scenario's value.
+    #[serde(default)]
+    pub relative: bool,
+}
+
+/// The sweep file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    /// Free text for the report.
+    #[serde(default)]
+    pub description: String,
+    /// The base scenario's path, relative to the sweep file.
+    pub base: String,
+    /// Seeds the sampling and every run's own seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// "grid" or "random".
+    #[serde(default)]
+    pub mode: SweepMode,
+    /// Number of runs in random mode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+    /// The axes.
+    #[serde(rename = "axis", default)]
+    pub axes: Vec<AxisSpec>,
+}
+
+/// A loaded, validated sweep.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// The file's content.
+    pub spec: SweepFile,
+    /// The sweep file's path (for messages).
+    pub source: String,
+    /// The base scenario.
+    pub base: Scenario,
+    /// The base scenario's path.
+    pub base_path: PathBuf,
+    /// An identifier of the sweep's content (file and base), so that merged
+    /// shards are known to belong together.
+    pub fingerprint: u64,
+}
+
+fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+/// SplitMix64: each run's own scenario seed from the sweep seed and the index.
+pub fn run_seed(seed: u64, index: usize) -> u64 {
+    let mut z = seed.wrapping_add(0x9E3779B97F4A7C15u64.wrapping_mul(index as u64 + 1));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+    z ^ (z >> 31)
+}
+
+impl Sweep {
+    /// Reads and validates a sweep file and its base scenario.
+    pub fn from_path(path: &Path) -> Result<Self> {
+        let label = path.display().to_string();
+        let err = |message: String| Error::Scenario {
+            file: label.clone(),
+            message,
+        };
+        let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read the file: {e}")))?;
+        let text = std::str::from_utf8(&bytes).map_err(|e| {
+            err(format!(
+                "not a UTF-8 text file (invalid byte at offset {})",
+                e.valid_up_to()
+            ))
+        })?;
+        let spec: SweepFile =
+            toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
+        let base = Scenario::from_path(&base_path)
+            .map_err(|e| err(format!("base = {:?}: {e}", spec.base)))?;
+        let base_text = std::fs::read(&base_path).unwrap_or_default();
+        let fingerprint = fnv1a(&base_text, fnv1a(&bytes, 0xcbf29ce484222325));
+        let sweep = Sweep {
+            spec,
+            source: label.clone(),
+            base,
+            base_path,
+            fingerprint,
+        };
+        sweep.validate().map_err(|e| match e {
+            Error::InvalidParameter {
+                field,
+                value,
+                allowed,
+            } => err(format!("invalid value for `{field}`: {value} ({allowed})")),
+            other => other,
+        })?;
+        Ok(sweep)
+    }
+
+    fn validate(&self) -> Result<()> {
+        let s = &self.spec;
+        if s.axes.is_empty() {
+            return Err(Error::invalid(
+                "axis",
+                "none",
+                "a sweep needs at least one [[axis]]",
+            ));
+        }
+        for (k, a) in s.axes.iter().enumerate() {
+            let f = |n: &str| format!("axis[{k}].{n}");
+            let given =
+                a.values.is_some() as u8 + a.range.is_some() as u8 + a.distribution.is_some() as u8;
+            if given != 1 {
+                return Err(Error::invalid(
+                    f("key"),
+                    &a.key,
+                    "each axis needs exactly one of `values`, `range`, `distribution`",
+                ));
+            }
+            if let Some(v) = &a.values {
+                if v.is_empty() || v.iter().any(|x| !x.is_finite()) {
+                    return Err(Error::invalid(
+                        f("values"),
+                        format!("{v:?}"),
+                        "a non-empty list of finite numbers",
+                    ));
+                }
+            }
+            if let Some(r) = &a.range {
+                if !(r.start.is_finite() && r.stop.is_finite()) || r.steps == 0 {
+                    return Err(Error::invalid(
+                        f("range"),
+                        format!("{r:?}"),
+                        "finite start and stop, steps >= 1",
+                    ));
+                }
+            }
+            match a.distribution {
+                Some(_) if s.mode == SweepMode::Grid => {
+                    return Err(Error::invalid(
+                        f("distribution"),
+                        &a.key,
+                        "distributions need mode = \"random\" (a grid needs values or a range)",
+                    ));
+                }
+                Some(Distribution::Uniform { low, high })
+                    if !(low.is_finite() && high.is_finite() && low <= high) =>
+                {
+                    return Err(Error::invalid(
+                        f("distribution"),
+                        format!("uniform {low}..{high}"),
+                        "finite low <= high",
+                    ));
+                }
+                Some(Distribution::Normal { mean, std })
+                    if !(mean.is_finite() && std.is_finite() && std >= 0.0) =>
+                {
+                    return Err(Error::invalid(
+                        f("distribution"),
+                        format!("normal {mean}, {std}"),
+                        "finite mean, std >= 0",
+                    ));
+                }
+                Some(Distribution::LogUniform { low, high })
+                    if !(low > 0.0 && high.is_finite() && low <= high) =>
+                {
+                    return Err(Error::invalid(
+                        f("distribution"),
+                        format!("log-uniform {low}..{high}"),
+                        "0 < low <= high",
+                    ));
+                }
+                _ => {}
+            }
+            // The key must name a value of the scenario.
+            let table = toml::Value::try_from(&self.base.spec)
+                .map_err(|e| Error::invalid(f("key"), &a.key, e.to_string()))?;
+            lookup(&table, &a.key).map_err(|m| Error::invalid(f("key"), &a.key, m))?;
+        }
+        let total = self.total_runs_checked()?;
+        if total == 0 || total > MAX_RUNS {
+            return Err(Error::invalid(
+                "samples",
+                total,
+                format!("a sweep has 1 to {MAX_RUNS} runs"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn axis_len(a: &AxisSpec) -> usize {
+        a.values
+            .as_ref()
+            .map(|v| v.len())
+            .or(a.range.map(|r| r.steps))
+            .unwrap_or(1)
+    }
+
+    fn total_runs_checked(&self) -> Result<usize> {
+        match self.spec.mode {
+            SweepMode::Random => self.spec.samples.ok_or_else(|| {
+                Error::invalid("samples", "missing", "mode = \"random\" needs samples")
+            }),
+            SweepMode::Grid => {
+                if self.spec.samples.is_some() {
+                    return Err(Error::invalid(
+                        "samples",
+                        self.spec.samples.unwrap_or(0),
+                        "only with mode = \"random\"",
+                    ));
+                }
+                Ok(self
+                    .spec
+                    .axes
+                    .iter()
+                    .try_fold(1usize, |acc, a| acc.checked_mul(Self::axis_len(a)))
+                    .unwrap_or(usize::MAX))
+            }
+        }
+    }
+
+    /// Number of runs.
+    pub fn total_runs(&self) -> usize {
+        self.total_runs_checked().unwrap_or(0)
+    }
+
+    /// The axes' keys (the runs.csv columns after `index`).
+    pub fn keys(&self) -> Vec<String> {
+        self.spec.axes.iter().map(|a| a.key.clone()).collect()
+    }
+
+    /// The axis values of run `index` (before `relative` scaling).
+    pub fn values(&self, index: usize) -> Vec<f64> {
+        match self.spec.mode {
+            SweepMode::Grid => {
+                let mut rest = index;
+                let mut out = vec![0.0; self.spec.axes.len()];
+                for (k, a) in self.spec.axes.iter().enumerate().rev() {
+                    let n = Self::axis_len(a);
+                    out[k] = grid_value(a, rest % n);
+                    rest /= n;
+                }
+                out
+            }
+            SweepMode::Random => {
+                // One stream per run: independent of threads and shards.
+                let mut rng = ChaCha8Rng::seed_from_u64(self.spec.seed);
+                rng.set_stream(index as u64);
+                self.spec.axes.iter().map(|a| draw(a, &mut rng)).collect()
+            }
+        }
+    }
+
+    /// The scenario of run `index`, or why it is invalid.
+    pub fn scenario(&self, index: usize) -> Result<Scenario> {
+        let mut table = toml::Value::try_from(&self.base.spec).map_err(|e| Error::Scenario {
+            file: self.source.clone(),
+            message: e.to_string(),
+        })?;
+        if let Some(t) = table.as_table_mut() {
+            t.insert(
+                "seed".into(),
+                toml::Value::Integer((run_seed(self.spec.seed, index) >> 1) as i64),
+            );
+        }
+        for (a, v) in self.spec.axes.iter().zip(self.values(index)) {
+            set(&mut table, &a.key, v, a.relative).map_err(|m| Error::invalid(&a.key, v, m))?;
+        }
+        let text = toml::to_string(&table).map_err(|e| Error::Scenario {
+            file: self.source.clone(),
+            message: e.to_string(),
+        })?;
+        Scenario::from_toml_str(&text, &format!("{} [run {index}]", self.source))
+    }
+}
+
+fn grid_value(a: &AxisSpec, i: usize) -> f64 {
+    if let Some(v) = &a.values {
+        return v[i];
+    }
+    let r = a.range.expect("validated");
+    if r.steps == 1 {
+        r.start
+    } else {
+        r.start + (r.stop - r.start) * i as f64 / (r.steps - 1) as f64
+    }
+}
+
+fn uniform01(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+}
+
+fn draw(a: &AxisSpec, rng: &mut ChaCha8Rng) -> f64 {
+    if let Some(v) = &a.values {
+        return v[((uniform01(rng) * v.len() as f64) as usize).min(v.len() - 1)];
+    }
+    if let Some(r) = a.range {
+        return r.start + (r.stop - r.start) * uniform01(rng);
+    }
+    match a.distribution.expect("validated") {
+        Distribution::Uniform { low, high } => low + (high - low) * uniform01(rng),
+        Distribution::Normal { mean, std } => {
+            let u1 = 1.0 - uniform01(rng);
+            let u2 = uniform01(rng);
+            mean + std * (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        }
+        Distribution::LogUniform { low, high } => {
+            (low.ln() + (high.ln() - low.ln()) * uniform01(rng)).exp()
+        }
+    }
+}
+
+/// Splits `a.b[1].c` into (name, optional index) parts.
+fn parts(key: &str) -> std::result::Result<Vec<(String, Option<usize>)>, String> {
+    key.split('.')
+        .map(|p| match p.split_once('[') {
+            Some((name, idx)) => {
+                let i = idx
+                    .strip_suffix(']')
+                    .and_then(|x| x.parse().ok())
+                    .ok_or_else(|| format!("bad index in `{p}`"))?;
+                Ok((name.to_string(), Some(i)))
+            }
+            None => Ok((p.to_string(), None)),
+        })
+        .collect()
+}
+
+fn lookup<'a>(v: &'a toml::Value, key: &str) -> std::result::Result<&'a toml::Value, String> {
+    let mut cur = v;
+    for (name, idx) in parts(key)? {
+        cur = cur.get(&name).ok_or_else(|| format!("the scenario has no key `{name}` here (a typo, or a table that its preset does not have)"))?;
+        if let Some(i) = idx {
+            cur = cur
+                .get(i)
+                .ok_or_else(|| format!("`{name}` has no element {i}"))?;
+        }
+    }
+    match cur {
+        toml::Value::Float(_) | toml::Value::Integer(_) => Ok(cur),
+        toml::Value::Array(a) if a.iter().all(|x| x.is_float() || x.is_integer()) => Ok(cur),
+        _ => Err("is not a number or a list of numbers".into()),
+    }
+}
+
+fn set(
+    v: &mut toml::Value,
+    key: &str,
+    value: f64,
+    relative: bool,
+) -> std::result::Result<(), String> {
+    let mut cur = v;
+    for (name, idx) in parts(key)? {
+        cur = cur
+            .get_mut(&name)
+            .ok_or_else(|| format!("no key `{name}`"))?;
+        if let Some(i) = idx {
+            cur = cur.get_mut(i).ok_or_else(|| format!("no element {i}"))?;
+        }
+    }
+    fn put(x: &mut toml::Value, value: f64, relative: bool) -> std::result::Result<(), String> {
+        match x {
+            toml::Value::Float(f) => {
+                *f = if relative { *f * value } else { value };
+                Ok(())
+            }
+            toml::Value::Integer(i) => {
+                let nv = if relative { *i as f64 * value } else { value };
+                if !nv.is_finite() || nv.abs() > 9.0e15 {
+                    return Err("out of the integer range".into());
+                }
+                *i = nv.round() as i64;
+                Ok(())
+            }
+            _ => Err("is not a number".into()),
+        }
+    }
+    match cur {
+        toml::Value::Array(a) => a.iter_mut().try_for_each(|x| put(x, value, relative)),
+        other => put(other, value, relative),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn axis(dist: Distribution) -> AxisSpec {
+        AxisSpec {
+            key: "friction.fs".into(),
+            values: None,
+            range: None,
+            distribution: Some(dist),
+            relative: false,
+        }
+    }
+
+    #[test]
+    fn samples_follow_their_distributions() {
+        let n = 20_000;
+        let stats = |a: &AxisSpec, f: fn(f64) -> f64| {
+            let mut rng = ChaCha8Rng::seed_from_u64(3);
+            let xs: Vec<f64> = (0..n).map(|_| f(draw(a, &mut rng))).collect();
+            let m = xs.iter().sum::<f64>() / n as f64;
+            let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n as f64;
+            (m, v)
+        };
+        let (m, v) = stats(
+            &axis(Distribution::Uniform {
+                low: 1.0,
+                high: 3.0,
+            }),
+            |x| x,
+        );
+        assert!(
+            (m - 2.0).abs() < 0.02 && (v - 4.0 / 12.0).abs() < 0.01,
+            "{m} {v}"
+        );
+        let (m, v) = stats(
+            &axis(Distribution::Normal {
+                mean: -1.0,
+                std: 0.5,
+            }),
+            |x| x,
+        );
+        assert!((m + 1.0).abs() < 0.02 && (v - 0.25).abs() < 0.01, "{m} {v}");
+        // log-uniform: ln x uniform on [ln 1e-3, ln 1e1].
+        let (m, v) = stats(
+            &axis(Distribution::LogUniform {
+                low: 1e-3,
+                high: 10.0,
+            }),
+            f64::ln,
+        );
+        let (lo, hi) = (1e-3f64.ln(), 10f64.ln());
+        assert!(
+            (m - 0.5 * (lo + hi)).abs() < 0.05 && (v - (hi - lo).powi(2) / 12.0).abs() < 0.1,
+            "{m} {v}"
+        );
+    }
+
+    #[test]
+    fn dotted_keys_set_scalars_elements_and_arrays() {
+        let s = Scenario::from_toml_str("duration = 1.0\n[plant]\nq0 = [0.1, 0.2]\n", "t").unwrap();
+        let mut v = toml::Value::try_from(&s.spec).unwrap();
+        set(&mut v, "friction.fs", 2.0, false).unwrap();
+        set(&mut v, "plant.q0[1]", 0.5, false).unwrap();
+        set(&mut v, "actuator.torque_limit", 10.0, false).unwrap();
+        set(&mut v, "friction.mu0", 0.5, true).unwrap();
+        assert_eq!(lookup(&v, "friction.fs").unwrap().as_float(), Some(2.0));
+        assert_eq!(lookup(&v, "plant.q0[1]").unwrap().as_float(), Some(0.5));
+        assert_eq!(lookup(&v, "friction.mu0").unwrap().as_float(), Some(500.0));
+        assert!(lookup(&v, "friction.fss").is_err());
+        assert!(lookup(&v, "plant.preset").is_err());
+        assert!(lookup(&v, "plant.q0[5]").is_err());
+    }
+}

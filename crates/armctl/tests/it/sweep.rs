@@ -1,0 +1,133 @@
+//! Sweeps: determinism across threads and shards, merging, failures recorded.
+
+use armctl::report::sweep::{merge, run_sweep, SweepOptions};
+use armctl::scenario::sweep::Sweep;
+use std::path::{Path, PathBuf};
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("armctl-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn files(d: &Path, sweep: &str) -> Sweep {
+    std::fs::write(
+        d.join("base.toml"),
+        "duration = 0.5\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"faftpc\"\npreset = \"repaired\"\n[sensor]\nposition_noise = 1e-5\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("sweep.toml"), sweep).unwrap();
+    Sweep::from_path(&d.join("sweep.toml")).unwrap()
+}
+
+const MC: &str = "base = \"base.toml\"\nseed = 9\nmode = \"random\"\nsamples = 13\n\
+[[axis]]\nkey = \"friction.mu2\"\nrelative = true\ndistribution = { kind = \"uniform\", low = 0.5, high = 1.5 }\n\
+[[axis]]\nkey = \"plant.q0\"\ndistribution = { kind = \"normal\", mean = 0.2, std = 0.05 }\n";
+
+fn run(s: &Sweep, out: &Path, threads: usize, shard: Option<(usize, usize)>) {
+    let opts = SweepOptions {
+        threads: Some(threads),
+        shard,
+        progress: &|_, _| {},
+    };
+    run_sweep(s, out, &opts).unwrap();
+}
+
+#[test]
+fn same_bytes_for_any_thread_count_and_for_merged_shards() {
+    let d = dir("det");
+    let s = files(&d, MC);
+    run(&s, &d.join("t1"), 1, None);
+    run(&s, &d.join("t2"), 2, None);
+    let whole = std::fs::read(d.join("t1/runs.csv")).unwrap();
+    assert_eq!(whole, std::fs::read(d.join("t2/runs.csv")).unwrap());
+    let text = String::from_utf8(whole.clone()).unwrap();
+    assert_eq!(text.lines().count(), 14);
+    for k in 1..=3 {
+        run(&s, &d.join(format!("s{k}")), 2, Some((k, 3)));
+    }
+    let shards: Vec<PathBuf> = (1..=3).map(|k| d.join(format!("s{k}"))).collect();
+    let refs: Vec<&Path> = shards.iter().map(|p| p.as_path()).collect();
+    merge(&refs, &d.join("merged")).unwrap();
+    assert_eq!(whole, std::fs::read(d.join("merged/runs.csv")).unwrap());
+    // Different runs got different noise (their own seeds) and values.
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_ne!(rows[0].split(',').nth(1), rows[1].split(',').nth(1));
+}
+
+#[test]
+fn merge_rejects_overlapping_and_missing_shards() {
+    let d = dir("merge");
+    let s = files(&d, MC);
+    run(&s, &d.join("a"), 2, Some((1, 2)));
+    run(&s, &d.join("b"), 2, Some((2, 2)));
+    let missing = merge(&[d.join("a").as_path()], &d.join("m1"))
+        .unwrap_err()
+        .to_string();
+    assert!(missing.contains("missing"), "{missing}");
+    let overlap = merge(
+        &[
+            d.join("a").as_path(),
+            d.join("a").as_path(),
+            d.join("b").as_path(),
+        ],
+        &d.join("m2"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(overlap.contains("more than one shard"), "{overlap}");
+    // A shard of another sweep is refused.
+    let other = dir("merge-other");
+    let s2 = files(&other, &MC.replace("seed = 9", "seed = 10"));
+    run(&s2, &other.join("b"), 2, Some((2, 2)));
+    let foreign = merge(
+        &[d.join("a").as_path(), other.join("b").as_path()],
+        &d.join("m3"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(foreign.contains("another sweep"), "{foreign}");
+}
+
+#[test]
+fn diverging_and_invalid_runs_are_recorded_and_the_rest_go_on() {
+    let d = dir("fail");
+    // PD with a derivative gain far beyond what a 10 ms hold tolerates diverges;
+    // a negative gain is invalid; the others complete.
+    std::fs::write(d.join("base.toml"), "duration = 2.0\n[plant]\nq0 = [0.1, 0.1]\n[friction]\nmodel = \"none\"\n[controller]\nkind = \"pd\"\n[sim]\ncontrol_period = 0.01\nmax_speed = 100.0\n").unwrap();
+    std::fs::write(d.join("sweep.toml"), "base = \"base.toml\"\n[[axis]]\nkey = \"controller.kd\"\nvalues = [10.0, 5000.0, -1.0, 20.0]\n").unwrap();
+    let s = Sweep::from_path(&d.join("sweep.toml")).unwrap();
+    run(&s, &d.join("out"), 2, None);
+    let text = std::fs::read_to_string(d.join("out/runs.csv")).unwrap();
+    let status: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap())
+        .collect();
+    assert_eq!(status, ["ok", "diverged", "invalid", "ok"]);
+    let report = std::fs::read_to_string(d.join("out/report.md")).unwrap();
+    assert!(
+        report.contains("1 diverged") && report.contains("1 invalid"),
+        "{report}"
+    );
+    assert!(d.join("out/sweep.png").exists());
+}
+
+#[test]
+fn bad_sweep_files_name_the_field() {
+    let d = dir("bad");
+    for (text, needle) in [
+        ("base = \"base.toml\"\n[[axis]]\nkey = \"friction.fss\"\nvalues = [1.0]\n", "friction.fss"),
+        ("base = \"base.toml\"\n[[axis]]\nkey = \"friction.fs\"\nvalues = [1.0]\nrange = { start = 0.0, stop = 1.0, steps = 3 }\n", "exactly one"),
+        ("base = \"base.toml\"\n[[axis]]\nkey = \"friction.fs\"\ndistribution = { kind = \"uniform\", low = 0.0, high = 1.0 }\n", "random"),
+        ("base = \"base.toml\"\nmode = \"random\"\n[[axis]]\nkey = \"friction.fs\"\nvalues = [1.0]\n", "samples"),
+        ("base = \"missing.toml\"\n[[axis]]\nkey = \"friction.fs\"\nvalues = [1.0]\n", "missing.toml"),
+        ("base = \"base.toml\"\nbogus = 1\n[[axis]]\nkey = \"friction.fs\"\nvalues = [1.0]\n", "bogus"),
+    ] {
+        std::fs::write(d.join("base.toml"), "duration = 0.5\n").unwrap();
+        std::fs::write(d.join("sweep.toml"), text).unwrap();
+        let err = Sweep::from_path(&d.join("sweep.toml")).unwrap_err();
+        assert!(err.is_bad_input() && err.to_string().contains(needle), "{text}: {err}");
+    }
+}
