@@ -8,9 +8,15 @@ fn main() {
         Some("printed") => Design::Printed,
         _ => Design::Repaired,
     };
-    let s = RunSpec { scenario: "exp1-q0.2", design, period: 1e-3, true_velocity: false, ablation: None }
-        .scenario()
-        .expect("scenario");
+    let s = RunSpec {
+        scenario: "exp1-q0.2",
+        design,
+        period: 1e-3,
+        true_velocity: false,
+        ablation: None,
+    }
+    .scenario()
+    .expect("scenario");
     let r = s.simulate().expect("simulate");
     println!("{} rows, {:?}, {:?}", r.trace.len(), r.status, r.solver);
 }

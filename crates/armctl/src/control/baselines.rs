@@ -295,9 +295,7 @@ impl Controller for ComputedTorque {
         }
         let v = self.velocity.velocity(m);
         let a = r.a + (r.v - v) * self.g.kd + (r.q - m.q) * self.g.kp;
-        let tau = self.model.mass_matrix(&m.q) * a
-            + self.model.coriolis(&m.q, &v) * v
-            + self.model.gravity(&m.q);
+        let tau = self.model.inverse_dynamics(&m.q, &v, &a);
         ControlOutput {
             velocity_estimate: Some(v),
             ..ControlOutput::torque(self.hold.pass(clamp2(tau, &self.g.torque_limit)))
@@ -390,9 +388,7 @@ impl Controller for SlidingMode {
         let de = r.v - v;
         let s = de + (r.q - m.q) * self.g.lambda;
         let a = r.a + de * self.g.lambda + s * self.g.k;
-        let mut tau = self.model.mass_matrix(&m.q) * a
-            + self.model.coriolis(&m.q, &v) * v
-            + self.model.gravity(&m.q);
+        let mut tau = self.model.inverse_dynamics(&m.q, &v, &a);
         for i in 0..2 {
             tau[i] += self.g.switching * saturate(s[i] / self.g.boundary, 1.0);
         }

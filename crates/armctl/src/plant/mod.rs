@@ -275,6 +275,13 @@ impl TwoLinkArm {
         )
     }
 
+    /// Inverse dynamics of the rigid body: M(q) a + C(q, v) v + G(q) (N m).
+    #[inline]
+    pub fn inverse_dynamics(&self, q: &Vector2, v: &Vector2, a: &Vector2) -> Vector2 {
+        let (m, c, g) = self.terms(q, v);
+        m * a + c * v + g
+    }
+
     /// h(q2) = -c sin q2 + d cos q2 = dM12/dq2, the coefficient of every
     /// velocity product.
     #[inline]

@@ -306,21 +306,7 @@ pub fn render_png(fig: &Figure) -> Result<Vec<u8>> {
             message,
         })?;
     }
-    let mut png_bytes = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut png_bytes, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc.write_header().map_err(|e| Error::Plot {
-            path: "<png>".into(),
-            message: e.to_string(),
-        })?;
-        writer.write_image_data(&buf).map_err(|e| Error::Plot {
-            path: "<png>".into(),
-            message: e.to_string(),
-        })?;
-    }
-    Ok(png_bytes)
+    encode_png(&buf, (w, h))
 }
 
 fn draw_heatmap<DB: DrawingBackend>(

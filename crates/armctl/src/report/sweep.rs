@@ -34,6 +34,15 @@ pub struct SweepInfo {
     pub complete: bool,
 }
 
+fn write_info(path: &Path, info: &SweepInfo) -> Result<()> {
+    write_atomic(
+        path,
+        serde_json::to_string_pretty(info)
+            .expect("serialises")
+            .as_bytes(),
+    )
+}
+
 /// The runs.csv header for a sweep.
 pub fn header(sweep: &Sweep) -> String {
     let mut h = String::from("index");
@@ -147,12 +156,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
         complete: false,
     };
     let info_path = out.join("sweep.json");
-    write_atomic(
-        &info_path,
-        serde_json::to_string_pretty(&info)
-            .expect("serialises")
-            .as_bytes(),
-    )?;
+    write_info(&info_path, &info)?;
     let csv_path = out.join("runs.csv");
     let mut file =
         std::io::BufWriter::new(std::fs::File::create(&csv_path).map_err(|e| io(&csv_path, e))?);
@@ -178,12 +182,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
     }
     drop(file);
     info.complete = true;
-    write_atomic(
-        &info_path,
-        serde_json::to_string_pretty(&info)
-            .expect("serialises")
-            .as_bytes(),
-    )?;
+    write_info(&info_path, &info)?;
     if opts.shard.is_none() {
         write_report(out, sweep.spec.mode == SweepMode::Grid)?;
     }
@@ -280,12 +279,7 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
         complete: true,
         ..first
     };
-    write_atomic(
-        &out.join("sweep.json"),
-        serde_json::to_string_pretty(&info)
-            .expect("serialises")
-            .as_bytes(),
-    )?;
+    write_info(&out.join("sweep.json"), &info)?;
     write_report(out, false)?;
     Ok(info)
 }
