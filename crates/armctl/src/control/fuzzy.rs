@@ -116,6 +116,24 @@ impl FuzzyBasis {
     /// inputs from 0/0. A non-finite input gets uniform memberships.
     pub fn basis(&mut self, x: &[f64], out: &mut [f64]) {
         let m = self.sets.centres.len();
+        // The paper's grid (five equally spaced sets, one or two inputs):
+        // fixed-size arrays on the stack, no slicing, fully unrolled.
+        if let (5, Some(u)) = (m, self.uniform) {
+            if self.inputs == 2 && x.iter().all(|v| v.is_finite()) {
+                let a = five(x[0], u);
+                let b = five(x[1], u);
+                for (i, ai) in a.iter().enumerate() {
+                    for (j, bj) in b.iter().enumerate() {
+                        out[i * 5 + j] = ai * bj;
+                    }
+                }
+                return;
+            }
+            if self.inputs == 1 && x[0].is_finite() {
+                out.copy_from_slice(&five(x[0], u));
+                return;
+            }
+        }
         debug_assert_eq!(x.len(), self.inputs);
         debug_assert_eq!(out.len(), self.rules);
         let inv_w = 1.0 / self.sets.width;
@@ -196,6 +214,40 @@ impl FuzzyBasis {
             }
         }
     }
+}
+
+/// Normalised memberships of five equally spaced Gaussian sets at x, by the
+/// recurrence of [`FuzzyBasis::basis`] (one `exp`).
+#[inline]
+fn five(x: f64, (c0, step, kappa, b): (f64, f64, f64, f64)) -> [f64; 5] {
+    let u = (x - c0) / step;
+    let n = if u <= 0.0 {
+        0
+    } else if u >= 4.0 {
+        4
+    } else {
+        (u + 0.5) as usize
+    };
+    let du = u - n as f64;
+    let a = (2.0 * kappa * du).exp();
+    let inv_a = 1.0 / a;
+    let b2 = b * b;
+    let mut mu = [0.0; 5];
+    mu[n] = 1.0;
+    let (mut up, mut bk) = (1.0, b);
+    for m in mu.iter_mut().skip(n + 1) {
+        up *= a * bk;
+        bk *= b2;
+        *m = up;
+    }
+    let (mut down, mut bk) = (1.0, b);
+    for m in mu.iter_mut().take(n).rev() {
+        down *= inv_a * bk;
+        bk *= b2;
+        *m = down;
+    }
+    let inv = 1.0 / (mu[0] + mu[1] + mu[2] + mu[3] + mu[4]);
+    mu.map(|m| m * inv)
 }
 
 /// A fuzzy approximator f_hat(x) = w^T zeta(x) (Eq. 11) with the adaptive
