@@ -139,3 +139,29 @@ fn non_finite_measurements_hold_the_last_torque() {
         );
     }
 }
+
+mod panic_free {
+    use super::every_controller;
+    use armctl::control::{Measurement, ReferenceSample};
+    use nalgebra::Vector2;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn any_finite_input_gives_a_finite_torque(
+            qs in proptest::collection::vec((-50.0f64..50.0, -50.0f64..50.0, -1e3f64..1e3, -1e3f64..1e3), 1..40),
+            qd in (-3.0f64..3.0, -3.0f64..3.0),
+            t0 in 0.0f64..30.0,
+        ) {
+            for (name, mut c) in every_controller() {
+                let r = ReferenceSample { q: Vector2::new(qd.0, qd.1), ..Default::default() };
+                for (k, (q1, q2, v1, v2)) in qs.iter().enumerate() {
+                    let m = Measurement { q: Vector2::new(*q1, *q2), v: Some(Vector2::new(*v1, *v2)) };
+                    let out = c.update(t0 + k as f64 * 1e-3, &m, &r);
+                    prop_assert!(out.tau.iter().all(|x| x.is_finite()), "{}: {:?}", name, out.tau);
+                }
+            }
+        }
+    }
+}
