@@ -77,3 +77,25 @@ proptest! {
         let _ = Scenario::from_toml_str(&text, "fuzz.toml");
     }
 }
+
+#[test]
+fn every_shipped_scenario_and_sweep_loads() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+    let mut n = 0;
+    for dir in ["basic", "paper", "repaired", "sweeps"] {
+        for entry in std::fs::read_dir(root.join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            if text.lines().any(|l| l.starts_with("base = ")) {
+                armctl::scenario::sweep::Sweep::from_path(&path).unwrap_or_else(|e| panic!("{e}"));
+            } else {
+                Scenario::from_path(&path).unwrap_or_else(|e| panic!("{e}"));
+            }
+            n += 1;
+        }
+    }
+    assert!(n >= 19, "{n}");
+}
