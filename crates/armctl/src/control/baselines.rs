@@ -9,6 +9,7 @@
 //! home configuration (diagonal of M(0)), which is as close as independent
 //! joint gains can come; the textbook AFSMC keeps its published gains.
 
+use super::pd::PdGains;
 use super::{ControlOutput, Controller, HoldLast, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Result};
 use crate::estimation::{Asmo, AsmoParameters, ObserverForm};
@@ -119,6 +120,118 @@ fn check_limit(limit: &[f64; 2]) -> Result<()> {
     Ok(())
 }
 
+/// What differs between the baseline controllers: the law and its state.
+/// Everything else (the velocity source, the hold on non-finite input,
+/// `reset`, the trait) is [`Baseline`]'s, written once.
+pub trait BaselineLaw: Clone + std::fmt::Debug + Send + 'static {
+    /// The controller kind's name.
+    const NAME: &'static str;
+    /// Where the velocity comes from.
+    fn velocity_choice(&self) -> VelocityChoice;
+    /// The torque (N m) for measured q, velocity v and reference r, within
+    /// the law's own torque limit.
+    fn torque(
+        &mut self,
+        model: &TwoLinkArm,
+        period: f64,
+        q: &Vector2,
+        v: &Vector2,
+        r: &ReferenceSample,
+    ) -> Vector2;
+}
+
+/// A baseline controller: a [`BaselineLaw`] with its velocity source.
+#[derive(Debug, Clone)]
+pub struct Baseline<L: BaselineLaw> {
+    law: L,
+    initial: L,
+    model: TwoLinkArm,
+    period: f64,
+    velocity: VelocityEstimator,
+    hold: HoldLast,
+}
+
+impl<L: BaselineLaw> Baseline<L> {
+    fn build(law: L, model: TwoLinkArm, period: f64) -> Result<Self> {
+        require_positive("control_period", period)?;
+        Ok(Self {
+            velocity: VelocityEstimator::new(law.velocity_choice(), period)?,
+            initial: law.clone(),
+            law,
+            model,
+            period,
+            hold: HoldLast::default(),
+        })
+    }
+}
+
+impl<L: BaselineLaw> Controller for Baseline<L> {
+    fn name(&self) -> &'static str {
+        L::NAME
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+        if !HoldLast::usable(m) {
+            return ControlOutput::torque(self.hold.last());
+        }
+        let v = self.velocity.velocity(m);
+        let tau = self.law.torque(&self.model, self.period, &m.q, &v, r);
+        ControlOutput {
+            velocity_estimate: Some(v),
+            ..ControlOutput::torque(self.hold.pass(tau))
+        }
+    }
+    fn reset(&mut self) {
+        self.law = self.initial.clone();
+        self.velocity.reset();
+        self.hold.reset();
+    }
+    fn clone_box(&self) -> Box<dyn Controller> {
+        Box::new(self.clone())
+    }
+}
+
+/// PD with gravity compensation on a nominal model:
+/// tau = Kp (q_d - q) + Kd (v_d - v) + G0(q).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PdLaw {
+    g: PdGains,
+}
+
+impl BaselineLaw for PdLaw {
+    const NAME: &'static str = "pd";
+    fn velocity_choice(&self) -> VelocityChoice {
+        self.g.velocity
+    }
+    fn torque(
+        &mut self,
+        model: &TwoLinkArm,
+        _period: f64,
+        q: &Vector2,
+        v: &Vector2,
+        r: &ReferenceSample,
+    ) -> Vector2 {
+        let (kp, kd) = (Vector2::from(self.g.kp), Vector2::from(self.g.kd));
+        kp.component_mul(&(r.q - q)) + kd.component_mul(&(r.v - v)) + model.gravity(q)
+    }
+}
+
+/// PD with gravity compensation.
+pub type PdController = Baseline<PdLaw>;
+
+impl PdController {
+    /// Validates the gains (>= 0) and the period (> 0).
+    pub fn new(g: PdGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+        for i in 0..2 {
+            require_nonnegative(&format!("controller.kp[{i}]"), g.kp[i])?;
+            require_nonnegative(&format!("controller.kd[{i}]"), g.kd[i])?;
+        }
+        Self::build(PdLaw { g }, model, period)
+    }
+}
+
 /// PID with gravity compensation and conditional-integration anti-windup.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -157,52 +270,28 @@ impl Default for PidGains {
 
 /// tau = Kp e + Ki integral(e) + Kd (v_d - v) + G(q); the integral stops while
 /// the torque is saturated and the error would push it further.
-#[derive(Debug, Clone)]
-pub struct PidController {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PidLaw {
     g: PidGains,
-    model: TwoLinkArm,
-    period: f64,
     integral: Vector2,
-    velocity: VelocityEstimator,
-    hold: HoldLast,
 }
 
-impl PidController {
-    /// Validates gains >= 0.
-    pub fn new(g: PidGains, model: TwoLinkArm, period: f64) -> Result<Self> {
-        require_positive("control_period", period)?;
-        for i in 0..2 {
-            require_nonnegative(&format!("controller.kp[{i}]"), g.kp[i])?;
-            require_nonnegative(&format!("controller.ki[{i}]"), g.ki[i])?;
-            require_nonnegative(&format!("controller.kd[{i}]"), g.kd[i])?;
-        }
-        check_limit(&g.torque_limit)?;
-        Ok(Self {
-            hold: HoldLast::default(),
-            g,
-            model,
-            period,
-            integral: Vector2::zeros(),
-            velocity: VelocityEstimator::new(g.velocity, period)?,
-        })
+impl BaselineLaw for PidLaw {
+    const NAME: &'static str = "pid";
+    fn velocity_choice(&self) -> VelocityChoice {
+        self.g.velocity
     }
-}
-
-impl Controller for PidController {
-    fn name(&self) -> &'static str {
-        "pid"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
-    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
-        if !HoldLast::usable(m) {
-            return ControlOutput::torque(self.hold.last());
-        }
-        let v = self.velocity.velocity(m);
-        let e = r.q - m.q;
+    fn torque(
+        &mut self,
+        model: &TwoLinkArm,
+        period: f64,
+        q: &Vector2,
+        v: &Vector2,
+        r: &ReferenceSample,
+    ) -> Vector2 {
+        let e = r.q - q;
         let de = r.v - v;
-        let mut tau = self.model.gravity(&m.q);
+        let mut tau = model.gravity(q);
         for i in 0..2 {
             tau[i] += self.g.kp[i] * e[i] + self.g.ki[i] * self.integral[i] + self.g.kd[i] * de[i];
         }
@@ -211,21 +300,33 @@ impl Controller for PidController {
             // Conditional integration: not while saturated in the error's direction.
             let saturated = sat[i] != tau[i] && e[i] * tau[i] > 0.0;
             if !saturated && e[i].is_finite() {
-                self.integral[i] += e[i] * self.period;
+                self.integral[i] += e[i] * period;
             }
         }
-        ControlOutput {
-            velocity_estimate: Some(v),
-            ..ControlOutput::torque(self.hold.pass(sat))
+        sat
+    }
+}
+
+/// PID with gravity compensation and anti-windup.
+pub type PidController = Baseline<PidLaw>;
+
+impl PidController {
+    /// Validates gains >= 0 and the limit.
+    pub fn new(g: PidGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+        for i in 0..2 {
+            require_nonnegative(&format!("controller.kp[{i}]"), g.kp[i])?;
+            require_nonnegative(&format!("controller.ki[{i}]"), g.ki[i])?;
+            require_nonnegative(&format!("controller.kd[{i}]"), g.kd[i])?;
         }
-    }
-    fn reset(&mut self) {
-        self.hold.reset();
-        self.integral = Vector2::zeros();
-        self.velocity.reset();
-    }
-    fn clone_box(&self) -> Box<dyn Controller> {
-        Box::new(self.clone())
+        check_limit(&g.torque_limit)?;
+        Self::build(
+            PidLaw {
+                g,
+                integral: Vector2::zeros(),
+            },
+            model,
+            period,
+        )
     }
 }
 
@@ -256,57 +357,39 @@ impl Default for CtcGains {
 }
 
 /// tau = M(q) (a_d + kd (v_d - v) + kp e) + C(q, v) v + G(q).
-#[derive(Debug, Clone)]
-pub struct ComputedTorque {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CtcLaw {
     g: CtcGains,
-    model: TwoLinkArm,
-    period: f64,
-    velocity: VelocityEstimator,
-    hold: HoldLast,
 }
 
+impl BaselineLaw for CtcLaw {
+    const NAME: &'static str = "ctc";
+    fn velocity_choice(&self) -> VelocityChoice {
+        self.g.velocity
+    }
+    fn torque(
+        &mut self,
+        model: &TwoLinkArm,
+        _period: f64,
+        q: &Vector2,
+        v: &Vector2,
+        r: &ReferenceSample,
+    ) -> Vector2 {
+        let a = r.a + (r.v - v) * self.g.kd + (r.q - q) * self.g.kp;
+        clamp2(model.inverse_dynamics(q, v, &a), &self.g.torque_limit)
+    }
+}
+
+/// Computed torque.
+pub type ComputedTorque = Baseline<CtcLaw>;
+
 impl ComputedTorque {
-    /// Validates gains >= 0.
+    /// Validates gains >= 0 and the limit.
     pub fn new(g: CtcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
-        require_positive("control_period", period)?;
         require_nonnegative("controller.kp", g.kp)?;
         require_nonnegative("controller.kd", g.kd)?;
         check_limit(&g.torque_limit)?;
-        Ok(Self {
-            hold: HoldLast::default(),
-            g,
-            model,
-            period,
-            velocity: VelocityEstimator::new(g.velocity, period)?,
-        })
-    }
-}
-
-impl Controller for ComputedTorque {
-    fn name(&self) -> &'static str {
-        "ctc"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
-    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
-        if !HoldLast::usable(m) {
-            return ControlOutput::torque(self.hold.last());
-        }
-        let v = self.velocity.velocity(m);
-        let a = r.a + (r.v - v) * self.g.kd + (r.q - m.q) * self.g.kp;
-        let tau = self.model.inverse_dynamics(&m.q, &v, &a);
-        ControlOutput {
-            velocity_estimate: Some(v),
-            ..ControlOutput::torque(self.hold.pass(clamp2(tau, &self.g.torque_limit)))
-        }
-    }
-    fn reset(&mut self) {
-        self.hold.reset();
-        self.velocity.reset();
-    }
-    fn clone_box(&self) -> Box<dyn Controller> {
-        Box::new(self.clone())
+        Self::build(CtcLaw { g }, model, period)
     }
 }
 
@@ -345,64 +428,47 @@ impl Default for SmcGains {
 
 /// s = (v_d - v) + lambda e;
 /// tau = M(q) (a_d + lambda (v_d - v) + k s) + C v + G + K sat(s / phi).
-#[derive(Debug, Clone)]
-pub struct SlidingMode {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SmcLaw {
     g: SmcGains,
-    model: TwoLinkArm,
-    period: f64,
-    velocity: VelocityEstimator,
-    hold: HoldLast,
 }
+
+impl BaselineLaw for SmcLaw {
+    const NAME: &'static str = "smc";
+    fn velocity_choice(&self) -> VelocityChoice {
+        self.g.velocity
+    }
+    fn torque(
+        &mut self,
+        model: &TwoLinkArm,
+        _period: f64,
+        q: &Vector2,
+        v: &Vector2,
+        r: &ReferenceSample,
+    ) -> Vector2 {
+        let de = r.v - v;
+        let s = de + (r.q - q) * self.g.lambda;
+        let a = r.a + de * self.g.lambda + s * self.g.k;
+        let mut tau = model.inverse_dynamics(q, v, &a);
+        for i in 0..2 {
+            tau[i] += self.g.switching * saturate(s[i] / self.g.boundary, 1.0);
+        }
+        clamp2(tau, &self.g.torque_limit)
+    }
+}
+
+/// Classical sliding mode with a boundary layer.
+pub type SlidingMode = Baseline<SmcLaw>;
 
 impl SlidingMode {
     /// Validates.
     pub fn new(g: SmcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
-        require_positive("control_period", period)?;
         require_nonnegative("controller.lambda", g.lambda)?;
         require_nonnegative("controller.k", g.k)?;
         require_nonnegative("controller.switching", g.switching)?;
         require_positive("controller.boundary", g.boundary)?;
         check_limit(&g.torque_limit)?;
-        Ok(Self {
-            hold: HoldLast::default(),
-            g,
-            model,
-            period,
-            velocity: VelocityEstimator::new(g.velocity, period)?,
-        })
-    }
-}
-
-impl Controller for SlidingMode {
-    fn name(&self) -> &'static str {
-        "smc"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
-    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
-        if !HoldLast::usable(m) {
-            return ControlOutput::torque(self.hold.last());
-        }
-        let v = self.velocity.velocity(m);
-        let de = r.v - v;
-        let s = de + (r.q - m.q) * self.g.lambda;
-        let a = r.a + de * self.g.lambda + s * self.g.k;
-        let mut tau = self.model.inverse_dynamics(&m.q, &v, &a);
-        for i in 0..2 {
-            tau[i] += self.g.switching * saturate(s[i] / self.g.boundary, 1.0);
-        }
-        ControlOutput {
-            velocity_estimate: Some(v),
-            ..ControlOutput::torque(self.hold.pass(clamp2(tau, &self.g.torque_limit)))
-        }
-    }
-    fn reset(&mut self) {
-        self.hold.reset();
-        self.velocity.reset();
-    }
-    fn clone_box(&self) -> Box<dyn Controller> {
-        Box::new(self.clone())
+        Self::build(SmcLaw { g }, model, period)
     }
 }
 
@@ -446,36 +512,13 @@ impl Default for AfsmcGains {
 /// qr' = v_d - Lambda e, qr'' = a_d - Lambda e';
 /// tau = M0 qr'' + C0 qr' + G0 - A s - K, K_i = theta_i^T xi(s_i),
 /// xi = mu / (sum mu + 0.001) over the five sets of Eq. 44, theta_i' = s_i xi(s_i).
-#[derive(Debug, Clone)]
-pub struct Afsmc {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AfsmcLaw {
     g: AfsmcGains,
-    model: TwoLinkArm,
-    period: f64,
     theta: [[f64; 5]; 2],
-    velocity: VelocityEstimator,
-    hold: HoldLast,
 }
 
-impl Afsmc {
-    /// Validates.
-    pub fn new(g: AfsmcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
-        require_positive("control_period", period)?;
-        require_nonnegative("controller.lambda", g.lambda)?;
-        require_nonnegative("controller.a", g.a)?;
-        require_nonnegative("controller.model_scale", g.model_scale)?;
-        require_nonnegative("controller.adaptation_rate", g.adaptation_rate)?;
-        crate::error::require_finite("controller.initial_weight", g.initial_weight)?;
-        check_limit(&g.torque_limit)?;
-        Ok(Self {
-            hold: HoldLast::default(),
-            g,
-            model,
-            period,
-            theta: [[g.initial_weight; 5]; 2],
-            velocity: VelocityEstimator::new(g.velocity, period)?,
-        })
-    }
-
+impl AfsmcLaw {
     fn xi(s: f64) -> [f64; 5] {
         use std::f64::consts::PI;
         let centres = [-PI / 6.0, -PI / 12.0, 0.0, PI / 12.0, PI / 6.0];
@@ -489,55 +532,62 @@ impl Afsmc {
     }
 }
 
-impl Controller for Afsmc {
-    fn name(&self) -> &'static str {
-        "afsmc"
+impl BaselineLaw for AfsmcLaw {
+    const NAME: &'static str = "afsmc";
+    fn velocity_choice(&self) -> VelocityChoice {
+        self.g.velocity
     }
-    fn period(&self) -> f64 {
-        self.period
-    }
-    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
-        if !HoldLast::usable(m) {
-            return ControlOutput::torque(self.hold.last());
-        }
-        let v = self.velocity.velocity(m);
-        let e = m.q - r.q;
+    fn torque(
+        &mut self,
+        model: &TwoLinkArm,
+        period: f64,
+        q: &Vector2,
+        v: &Vector2,
+        r: &ReferenceSample,
+    ) -> Vector2 {
+        let e = q - r.q;
         let de = v - r.v;
         let s = de + e * self.g.lambda;
         let qr_v = r.v - e * self.g.lambda;
         let qr_a = r.a - de * self.g.lambda;
-        let k = self.g.model_scale;
-        let mut tau = (self.model.mass_matrix(&m.q) * qr_a
-            + self.model.coriolis(&m.q, &v) * qr_v
-            + self.model.gravity(&m.q))
-            * k
-            - s * self.g.a;
-        let mut kf = Vector2::zeros();
+        let (m, c, g) = model.terms(q, v);
+        let mut tau = (m * qr_a + c * qr_v + g) * self.g.model_scale - s * self.g.a;
         for i in 0..2 {
             let xi = Self::xi(s[i]);
-            kf[i] = self.theta[i]
+            tau[i] -= self.theta[i]
                 .iter()
                 .zip(&xi)
                 .map(|(t, x)| t * x)
                 .sum::<f64>();
-            tau[i] -= kf[i];
             if s[i].is_finite() {
                 for (t, x) in self.theta[i].iter_mut().zip(&xi) {
-                    *t += self.period * self.g.adaptation_rate * s[i] * x;
+                    *t += period * self.g.adaptation_rate * s[i] * x;
                 }
             }
         }
-        ControlOutput {
-            velocity_estimate: Some(v),
-            ..ControlOutput::torque(self.hold.pass(clamp2(tau, &self.g.torque_limit)))
-        }
+        clamp2(tau, &self.g.torque_limit)
     }
-    fn reset(&mut self) {
-        self.hold.reset();
-        self.theta = [[self.g.initial_weight; 5]; 2];
-        self.velocity.reset();
-    }
-    fn clone_box(&self) -> Box<dyn Controller> {
-        Box::new(self.clone())
+}
+
+/// The textbook adaptive fuzzy sliding-mode controller.
+pub type Afsmc = Baseline<AfsmcLaw>;
+
+impl Afsmc {
+    /// Validates.
+    pub fn new(g: AfsmcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+        require_nonnegative("controller.lambda", g.lambda)?;
+        require_nonnegative("controller.a", g.a)?;
+        require_nonnegative("controller.model_scale", g.model_scale)?;
+        require_nonnegative("controller.adaptation_rate", g.adaptation_rate)?;
+        crate::error::require_finite("controller.initial_weight", g.initial_weight)?;
+        check_limit(&g.torque_limit)?;
+        Self::build(
+            AfsmcLaw {
+                g,
+                theta: [[g.initial_weight; 5]; 2],
+            },
+            model,
+            period,
+        )
     }
 }

@@ -11,12 +11,13 @@ pub mod fuzzy;
 mod pd;
 pub mod performance;
 
+pub use baselines::PdController;
 pub use baselines::{
     Afsmc, AfsmcGains, ComputedTorque, CtcGains, PidController, PidGains, SlidingMode, SmcGains,
     VelocityChoice,
 };
 pub use faftpc::{Faftpc, FaftpcParameters};
-pub use pd::{PdController, PdGains, ZeroTorque};
+pub use pd::{PdGains, ZeroTorque};
 
 use crate::Vector2;
 

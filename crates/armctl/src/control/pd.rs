@@ -1,9 +1,8 @@
-//! Zero torque and PD with gravity compensation.
+//! Zero torque, and the PD gains (the PD controller itself is a [`super::baselines::Baseline`]).
 
-use super::baselines::{VelocityChoice, VelocityEstimator};
-use super::{ControlOutput, Controller, HoldLast, Measurement, ReferenceSample};
-use crate::error::{require_nonnegative, require_positive, Result};
-use crate::plant::{Plant, TwoLinkArm};
+use super::baselines::VelocityChoice;
+use super::{ControlOutput, Controller, Measurement, ReferenceSample};
+use crate::error::{require_positive, Result};
 use crate::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -60,65 +59,5 @@ impl Default for PdGains {
             kd: [m1 * 70.0, m2 * 70.0],
             velocity: VelocityChoice::Auto,
         }
-    }
-}
-
-/// PD with gravity compensation on a nominal model:
-/// tau = Kp (q_d - q) + Kd (v_d - v) + G0(q).
-#[derive(Debug, Clone)]
-pub struct PdController {
-    gains: PdGains,
-    model: TwoLinkArm,
-    period: f64,
-    velocity: VelocityEstimator,
-    hold: HoldLast,
-}
-
-impl PdController {
-    /// Validates the gains (>= 0) and the period (> 0).
-    pub fn new(gains: PdGains, model: TwoLinkArm, period: f64) -> Result<Self> {
-        require_positive("control_period", period)?;
-        for i in 0..2 {
-            require_nonnegative(&format!("controller.kp[{i}]"), gains.kp[i])?;
-            require_nonnegative(&format!("controller.kd[{i}]"), gains.kd[i])?;
-        }
-        Ok(Self {
-            hold: HoldLast::default(),
-            gains,
-            model,
-            period,
-            velocity: VelocityEstimator::new(gains.velocity, period)?,
-        })
-    }
-}
-
-impl Controller for PdController {
-    fn name(&self) -> &'static str {
-        "pd"
-    }
-    fn period(&self) -> f64 {
-        self.period
-    }
-    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
-        if !HoldLast::usable(m) {
-            return ControlOutput::torque(self.hold.last());
-        }
-        let v = self.velocity.velocity(m);
-        let e = r.q - m.q;
-        let de = r.v - v;
-        let kp = Vector2::from(self.gains.kp);
-        let kd = Vector2::from(self.gains.kd);
-        let tau = kp.component_mul(&e) + kd.component_mul(&de) + self.model.gravity(&m.q);
-        ControlOutput {
-            velocity_estimate: Some(v),
-            ..ControlOutput::torque(self.hold.pass(tau))
-        }
-    }
-    fn reset(&mut self) {
-        self.hold.reset();
-        self.velocity.reset();
-    }
-    fn clone_box(&self) -> Box<dyn Controller> {
-        Box::new(self.clone())
     }
 }
