@@ -334,3 +334,53 @@ fn sweep_and_merge_from_the_command_line() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
 }
+
+#[test]
+fn an_interrupted_sweep_keeps_its_finished_rows() {
+    let dir = tmp("interrupt");
+    write(&dir, "base.toml", b"duration = 4.0\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"faftpc\"\npreset = \"repaired\"\n");
+    let f = write(
+        &dir,
+        "s.toml",
+        b"base = \"base.toml\"\nmode = \"random\"\nsamples = 2000\n[[axis]]\nkey = \"friction.mu2\"\nrelative = true\ndistribution = { kind = \"uniform\", low = 0.5, high = 1.5 }\n",
+    );
+    let out = dir.join("out");
+    let mut child = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .args(["--threads", "2"])
+        .spawn()
+        .unwrap();
+    // Wait for the first finished chunk, then interrupt (SIGINT, as Ctrl-C).
+    let csv = out.join("runs.csv");
+    let start = std::time::Instant::now();
+    loop {
+        let lines = std::fs::read_to_string(&csv)
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if lines > 1 || start.elapsed().as_secs() > 60 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let _ = Command::new("kill")
+        .arg("-INT")
+        .arg(child.id().to_string())
+        .status();
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "the sweep should have been interrupted");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let width = lines.next().unwrap().split(',').count();
+    let rows: Vec<&str> = lines.collect();
+    assert!(!rows.is_empty() && rows.len() < 2000, "{} rows", rows.len());
+    for (k, r) in rows.iter().enumerate() {
+        // Every kept row is whole, and they are the first runs in order.
+        assert_eq!(r.split(',').count(), width, "row {k}");
+        assert!(r.starts_with(&format!("{k},")), "row {k}");
+    }
+    let info = std::fs::read_to_string(out.join("sweep.json")).unwrap();
+    assert!(info.contains("\"complete\": false"), "{info}");
+}

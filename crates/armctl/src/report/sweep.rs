@@ -158,8 +158,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
     let info_path = out.join("sweep.json");
     write_info(&info_path, &info)?;
     let csv_path = out.join("runs.csv");
-    let mut file =
-        std::io::BufWriter::new(std::fs::File::create(&csv_path).map_err(|e| io(&csv_path, e))?);
+    let mut file = std::fs::File::create(&csv_path).map_err(|e| io(&csv_path, e))?;
     writeln!(file, "{head}").map_err(|e| io(&csv_path, e))?;
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
@@ -173,9 +172,14 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
     for chunk in indices.chunks(CHUNK) {
         let rows: Vec<String> =
             pool.install(|| chunk.par_iter().map(|&i| run_row(sweep, i)).collect());
+        // One write per chunk, so that an interruption never leaves half a row.
+        let mut block = String::new();
         for r in rows {
-            writeln!(file, "{r}").map_err(|e| io(&csv_path, e))?;
+            block.push_str(&r);
+            block.push('\n');
         }
+        file.write_all(block.as_bytes())
+            .map_err(|e| io(&csv_path, e))?;
         file.flush().map_err(|e| io(&csv_path, e))?;
         done += chunk.len();
         (opts.progress)(done, indices.len());
