@@ -344,16 +344,27 @@ where
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(0..xs.len(), 0..ys.len())
+        .build_cartesian_2d(-0.5..xs.len() as f64 - 0.5, -0.5..ys.len() as f64 - 0.5)
         .map_err(|e| e.to_string())?;
+    // Ticks at the cell centres (integers), labelled with the axis values.
+    let label = |vals: &[f64], c: f64| {
+        let i = c.round();
+        if (c - i).abs() < 1e-6 && i >= 0.0 {
+            vals.get(i as usize)
+                .map(|v| format!("{v}"))
+                .unwrap_or_default()
+        } else {
+            String::new()
+        }
+    };
     chart
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(y_label)
-        .x_labels(xs.len())
-        .y_labels(ys.len())
-        .x_label_formatter(&|i| xs.get(*i).map(|v| format!("{v}")).unwrap_or_default())
-        .y_label_formatter(&|i| ys.get(*i).map(|v| format!("{v}")).unwrap_or_default())
+        .x_labels(xs.len().max(2) * 2 + 1)
+        .y_labels(ys.len().max(2) * 2 + 1)
+        .x_label_formatter(&|c| label(&xs, *c))
+        .y_label_formatter(&|c| label(&ys, *c))
         .disable_mesh()
         .draw()
         .map_err(|e| e.to_string())?;
@@ -373,7 +384,8 @@ where
         .draw_series(cells.iter().map(|&(x, y, v)| {
             let i = xs.iter().position(|a| *a == x).unwrap_or(0);
             let j = ys.iter().position(|a| *a == y).unwrap_or(0);
-            Rectangle::new([(i, j), (i + 1, j + 1)], colour(v).filled())
+            let (x, y) = (i as f64, j as f64);
+            Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], colour(v).filled())
         }))
         .map_err(|e| e.to_string())?;
     root.present().map_err(|e| e.to_string())?;
