@@ -18,6 +18,14 @@ pub trait Friction {
     fn torque(&self, velocity: f64, bristle_deflection: f64) -> f64;
     /// The torque in steady sliding at constant velocity (N m).
     fn steady_state_torque(&self, velocity: f64) -> f64;
+    /// (torque, deflection rate) together, sharing the Stribeck curve (the
+    /// plant's right-hand side needs both).
+    fn torque_and_rate(&self, velocity: f64, bristle_deflection: f64) -> (f64, f64) {
+        (
+            self.torque(velocity, bristle_deflection),
+            self.deflection_rate(velocity, bristle_deflection),
+        )
+    }
     /// The bristle deflection in steady sliding at `velocity` (0 if stateless).
     fn steady_state_deflection(&self, velocity: f64) -> f64;
 }
@@ -233,6 +241,17 @@ impl Friction for FrictionModel {
         }
     }
 
+    #[inline]
+    fn torque_and_rate(&self, v: f64, z: f64) -> (f64, f64) {
+        match self {
+            FrictionModel::LuGre(p) => {
+                let dz = v - p.mu0 * v.abs() * z / p.stribeck(v);
+                (p.kappa * (p.mu0 * z + p.mu1 * dz + p.mu2 * v), dz)
+            }
+            other => (other.torque(v, z), 0.0),
+        }
+    }
+
     /// LuGre: kappa (sign(v) (fc + (fs - fc) exp(-(v/vs)^2)) + mu2 v).
     fn steady_state_torque(&self, v: f64) -> f64 {
         match self {
@@ -266,6 +285,20 @@ mod tests {
             let expected = v.signum() * (1.0 + 0.5 * (-(v / 1e-3) * (v / 1e-3)).exp()) + 0.4 * v;
             prop_assert!((f.torque(v, z) - expected).abs() < 1e-9);
             prop_assert!((f.steady_state_torque(v) - expected).abs() < 1e-12);
+        }
+
+        #[test]
+        fn torque_and_rate_equal_the_separate_calls(v in -3.0f64..3.0, z in -2e-3f64..2e-3) {
+            for f in [
+                FrictionModel::None,
+                FrictionModel::CoulombViscous(CoulombViscousParameters::default()),
+                FrictionModel::Stribeck(StribeckParameters::default()),
+                FrictionModel::LuGre(LuGreParameters::default()),
+            ] {
+                let (t, r) = f.torque_and_rate(v, z);
+                prop_assert_eq!(t, f.torque(v, z));
+                prop_assert_eq!(r, f.deflection_rate(v, z));
+            }
         }
 
         #[test]

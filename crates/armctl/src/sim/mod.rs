@@ -77,15 +77,17 @@ impl<P: Plant> OdeSystem<8> for ArmWithFriction<P> {
     fn rhs(&self, _t: f64, y: &PlantState) -> PlantState {
         let q = Vector2::new(y[0], y[1]);
         let v = Vector2::new(y[2], y[3]);
-        let f = self.friction_torque(y);
+        let (f0, dz0) = self.friction[0].torque_and_rate(v[0], y[4]);
+        let (f1, dz1) = self.friction[1].torque_and_rate(v[1], y[5]);
+        let f = Vector2::new(f0, f1);
         let a = self.arm.forward_dynamics(&q, &v, &(self.tau - f));
         let mut dy = PlantState::zeros();
         dy[0] = v[0];
         dy[1] = v[1];
         dy[2] = a[0];
         dy[3] = a[1];
-        dy[4] = self.friction[0].deflection_rate(v[0], y[4]);
-        dy[5] = self.friction[1].deflection_rate(v[1], y[5]);
+        dy[4] = dz0;
+        dy[5] = dz1;
         dy[6] = f.dot(&v);
         dy[7] = self.tau.dot(&v);
         dy
