@@ -204,6 +204,34 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
     Ok(())
 }
 
+/// Validates a scenario file, or a sweep file (one with `base` and `[[axis]]`)
+/// together with its base scenario.
+fn check(file: &Path) -> anyhow::Result<()> {
+    let is_sweep = std::fs::read_to_string(file)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .map(|t| t.contains_key("base") && t.contains_key("axis"))
+        .unwrap_or(false);
+    if is_sweep {
+        let s = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;
+        println!(
+            "{}: ok (sweep of {} runs over {})",
+            file.display(),
+            s.total_runs(),
+            s.keys().join(", ")
+        );
+    } else {
+        let s = load(file)?;
+        println!(
+            "{}: ok ({} s at {} s control period)",
+            file.display(),
+            s.spec.duration,
+            s.spec.sim.control_period
+        );
+    }
+    Ok(())
+}
+
 fn bad_input(e: armctl::Error) -> anyhow::Error {
     if e.is_bad_input() {
         anyhow::Error::new(BadInput(e.to_string()))
@@ -339,14 +367,7 @@ fn main() -> ExitCode {
             out,
             controllers,
         } => compare(&file, &out, controllers),
-        Command::Check { file } => load(&file).map(|s| {
-            println!(
-                "{}: ok ({} s at {} s control period)",
-                file.display(),
-                s.spec.duration,
-                s.spec.sim.control_period
-            );
-        }),
+        Command::Check { file } => check(&file),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
