@@ -178,21 +178,7 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
         .map(|s| s.trim().to_string())
         .filter(|s| !s.is_empty())
         .collect();
-    for n in &names {
-        if !armctl::report::compare::ALL_CONTROLLERS.contains(&n.as_str()) {
-            return Err(anyhow::Error::new(BadInput(format!(
-                "--controllers: unknown controller `{n}`; known: {}",
-                armctl::report::compare::ALL_CONTROLLERS.join(", ")
-            ))));
-        }
-    }
-    let c = armctl::report::compare::compare(&scenario, &names, out).map_err(|e| {
-        if e.is_bad_input() {
-            anyhow::Error::new(BadInput(e.to_string()))
-        } else {
-            anyhow::Error::new(e)
-        }
-    })?;
+    let c = armctl::report::compare::compare(&scenario, &names, out).map_err(bad_input)?;
     for e in &c.entries {
         println!(
             "{:16} {}",

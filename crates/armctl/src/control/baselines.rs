@@ -12,7 +12,7 @@
 use super::pd::PdGains;
 use super::{ControlOutput, Controller, HoldLast, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Result};
-use crate::estimation::{Asmo, AsmoParameters, ObserverForm};
+use crate::estimation::{Asmo, AsmoParameters};
 use crate::plant::{Plant, TwoLinkArm};
 use crate::shaping::saturate;
 use crate::Vector2;
@@ -36,12 +36,7 @@ pub enum VelocityChoice {
 /// The observer every baseline shares when velocity is not measured: the
 /// repaired design's sgn-form ASMO (gains 100 / 200).
 pub fn common_observer() -> AsmoParameters {
-    AsmoParameters {
-        form: ObserverForm::Sign,
-        gain_small: 100.0,
-        gain_large: 200.0,
-        ..AsmoParameters::default()
-    }
+    super::FaftpcParameters::repaired().observer
 }
 
 /// A velocity source as chosen.
@@ -85,17 +80,6 @@ impl VelocityEstimator {
     pub fn reset(&mut self) {
         self.observer.reset();
         self.last_q = None;
-    }
-
-    /// What it is, for reports.
-    pub fn describe(choice: VelocityChoice, measured: bool) -> &'static str {
-        match (choice, measured) {
-            (VelocityChoice::Auto | VelocityChoice::Measured, true) => "measured velocity",
-            (VelocityChoice::Difference | VelocityChoice::Auto, _) => {
-                "backward difference of the position"
-            }
-            _ => "common sgn-form ASMO (L = 100)",
-        }
     }
 }
 

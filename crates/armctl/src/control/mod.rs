@@ -129,34 +129,3 @@ impl HoldLast {
         self.last = Vector2::zeros();
     }
 }
-
-/// Velocity from measurements: the sensor's if it has one, else the
-/// backward difference of the measured position (used by the simple
-/// baselines; the paper's controller has its own observer).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BackwardDifference {
-    period: f64,
-    last: Option<Vector2>,
-}
-
-impl BackwardDifference {
-    /// For a sampling period (s).
-    pub fn new(period: f64) -> Self {
-        Self { period, last: None }
-    }
-
-    /// The velocity at this sample (rad/s); 0 at the first.
-    pub fn velocity(&mut self, m: &Measurement) -> Vector2 {
-        let diff = match self.last {
-            Some(prev) => (m.q - prev) / self.period,
-            None => Vector2::zeros(),
-        };
-        self.last = Some(m.q);
-        m.v.unwrap_or(diff)
-    }
-
-    /// Forgets the last sample.
-    pub fn reset(&mut self) {
-        self.last = None;
-    }
-}

@@ -3,25 +3,6 @@
 use crate::sim::Trace;
 use serde::Serialize;
 
-/// Basic tracking metrics of a run, per joint.
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct BasicMetrics {
-    /// RMS of e = q_d - q over the whole run (rad).
-    pub rms_error: [f64; 2],
-    /// max |e| over the whole run (rad).
-    pub max_abs_error: [f64; 2],
-    /// max |e| after the transient window (rad).
-    pub max_abs_error_after_transient: [f64; 2],
-    /// The transient window used (s).
-    pub transient_window: f64,
-    /// max |tau| (N m).
-    pub peak_torque: [f64; 2],
-    /// RMS of the true friction torque (N m).
-    pub rms_friction: [f64; 2],
-    /// max |e_i| / sigma over samples where sigma is defined (NaN if none).
-    pub max_error_over_bound: f64,
-}
-
 /// Root mean square of a slice (NaN when empty).
 pub fn rms(x: impl Iterator<Item = f64>) -> f64 {
     let (mut s, mut n) = (0.0, 0usize);
@@ -46,42 +27,6 @@ pub fn max_abs(x: impl Iterator<Item = f64>) -> f64 {
         m = m.max(v.abs());
     }
     m
-}
-
-impl BasicMetrics {
-    /// Computes the metrics; `transient_window` (s) is excluded from
-    /// `max_abs_error_after_transient`.
-    pub fn of(trace: &Trace, transient_window: f64) -> Self {
-        let rows = trace.rows();
-        let joint = |i: usize| {
-            (
-                rms(rows.iter().map(|r| r.error(i))),
-                max_abs(rows.iter().map(|r| r.error(i))),
-                max_abs(
-                    rows.iter()
-                        .filter(|r| r.t >= transient_window)
-                        .map(|r| r.error(i)),
-                ),
-                max_abs(rows.iter().map(|r| r.tau[i])),
-                rms(rows.iter().map(|r| r.friction[i])),
-            )
-        };
-        let (a, b) = (joint(0), joint(1));
-        let mut ratio = f64::NAN;
-        for r in rows.iter().filter(|r| r.sigma.is_finite() && r.sigma > 0.0) {
-            let x = r.error(0).abs().max(r.error(1).abs()) / r.sigma;
-            ratio = if ratio.is_nan() { x } else { ratio.max(x) };
-        }
-        Self {
-            rms_error: [a.0, b.0],
-            max_abs_error: [a.1, b.1],
-            max_abs_error_after_transient: [a.2, b.2],
-            transient_window,
-            peak_torque: [a.3, b.3],
-            rms_friction: [a.4, b.4],
-            max_error_over_bound: ratio,
-        }
-    }
 }
 
 #[cfg(test)]
@@ -145,9 +90,15 @@ pub fn velocity_estimate_rms(trace: &Trace, i: usize, from: f64) -> f64 {
         .map(|r| r.v_est[i] - r.v[i]))
 }
 
-/// max over both joints of |e_i| / sigma, over rows where sigma is defined.
+/// max over both joints of |e_i| / sigma, over rows where the controller
+/// reported a bound sigma (NaN if it never did).
 pub fn max_error_over_bound(trace: &Trace) -> f64 {
-    BasicMetrics::of(trace, 0.0).max_error_over_bound
+    trace
+        .rows()
+        .iter()
+        .filter(|r| r.sigma.is_finite() && r.sigma > 0.0)
+        .map(|r| r.error(0).abs().max(r.error(1).abs()) / r.sigma)
+        .fold(f64::NAN, f64::max)
 }
 
 /// The first time |e_i| > sigma on any joint (None if never).

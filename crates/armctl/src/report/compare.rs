@@ -168,6 +168,17 @@ pub fn compare(base: &Scenario, names: &[String], out: &Path) -> Result<Comparis
             "needs at least one controller",
         ));
     }
+    // Unknown names are input errors, not rows.
+    if let Some(bad) = names
+        .iter()
+        .find(|n| !ALL_CONTROLLERS.contains(&n.as_str()))
+    {
+        return Err(Error::invalid(
+            "--controllers",
+            bad,
+            format!("known controllers: {}", ALL_CONTROLLERS.join(", ")),
+        ));
+    }
     let settings = MetricSettings::default();
     let entries: Vec<Entry> = names
         .par_iter()
@@ -200,17 +211,6 @@ pub fn compare(base: &Scenario, names: &[String], out: &Path) -> Result<Comparis
             }
         })
         .collect();
-    // Unknown names are input errors, not rows.
-    if let Some(bad) = names
-        .iter()
-        .find(|n| !ALL_CONTROLLERS.contains(&n.as_str()))
-    {
-        return Err(Error::invalid(
-            "--controllers",
-            bad,
-            format!("known controllers: {}", ALL_CONTROLLERS.join(", ")),
-        ));
-    }
     let columns: Vec<String> = Metrics::of(&crate::sim::Trace::default(), false, &settings)
         .columns()
         .into_iter()
