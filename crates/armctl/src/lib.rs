@@ -30,6 +30,7 @@
 //! ```
 
 pub mod control;
+pub mod elementary;
 pub mod error;
 pub mod estimation;
 pub mod friction;

@@ -24,7 +24,8 @@ pub struct MomentumObserver {
     integral: Vector2,
     p0: Vector2,
     estimate: Vector2,
-    last: Option<(Vector2, Vector2)>,
+    /// C^T v - G at the previous sample (None before the first).
+    last_drift: Option<Vector2>,
 }
 
 impl MomentumObserver {
@@ -45,7 +46,7 @@ impl MomentumObserver {
             integral: Vector2::zeros(),
             p0: Vector2::zeros(),
             estimate: Vector2::zeros(),
-            last: None,
+            last_drift: None,
         })
     }
 
@@ -54,7 +55,7 @@ impl MomentumObserver {
         self.integral = Vector2::zeros();
         self.p0 = Vector2::zeros();
         self.estimate = Vector2::zeros();
-        self.last = None;
+        self.last_drift = None;
     }
 
     /// Takes q and v now and the torque applied since the last sample;
@@ -66,16 +67,16 @@ impl MomentumObserver {
         v: &Vector2,
         tau_prev: &Vector2,
     ) -> Vector2 {
-        let p = model.mass_matrix(q) * v;
-        match self.last {
+        let (p, drift) = model.momentum_terms(q, v);
+        match self.last_drift {
             None => self.p0 = p,
-            Some((ql, vl)) => {
-                let drive = tau_prev + model.coriolis_christoffel(&ql, &vl).transpose() * vl
-                    - model.gravity(&ql);
+            Some(last_drift) => {
+                // Rectangle rule: the drift at the start of the period.
+                let drive = tau_prev + last_drift;
                 self.integral += (drive - self.estimate) * self.period;
             }
         }
-        self.last = Some((*q, *v));
+        self.last_drift = Some(drift);
         self.estimate = (self.p0 - p + self.integral) * self.gain;
         self.estimate
     }

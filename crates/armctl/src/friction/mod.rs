@@ -5,6 +5,7 @@
 //! (rad/s) and, for LuGre, the bristle deflection `z` (rad), which is part of
 //! the plant state. Torques are in N m.
 
+use crate::elementary::gaussian;
 use crate::error::{require_nonnegative, require_positive, Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -99,7 +100,7 @@ impl LuGreParameters {
     #[inline]
     pub fn stribeck(&self, v: f64) -> f64 {
         let r = v / self.vs;
-        self.fc + (self.fs - self.fc) * (-r * r).exp()
+        self.fc + (self.fs - self.fc) * gaussian(r)
     }
 }
 
@@ -232,7 +233,7 @@ impl Friction for FrictionModel {
             FrictionModel::CoulombViscous(p) => p.fc * sat(v / p.v_reg) + p.viscous * v,
             FrictionModel::Stribeck(p) => {
                 let r = v / p.vs;
-                sat(v / p.v_reg) * (p.fc + (p.fs - p.fc) * (-r * r).exp()) + p.viscous * v
+                sat(v / p.v_reg) * (p.fc + (p.fs - p.fc) * gaussian(r)) + p.viscous * v
             }
             FrictionModel::LuGre(p) => {
                 let dz = v - p.mu0 * v.abs() * z / p.stribeck(v);

@@ -12,6 +12,7 @@
 //!
 //! Units: rad, rad/s, kg m^2 (a, b, c, d), N m.
 
+use crate::elementary::sin_cos;
 use crate::error::{require_finite, require_positive, Error, Result};
 use crate::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
@@ -174,6 +175,21 @@ pub trait Plant {
         0.5 * v.dot(&(self.mass_matrix(q) * v))
     }
 
+    /// Kinetic plus potential energy (J).
+    fn mechanical_energy(&self, q: &Vector2, v: &Vector2) -> f64 {
+        self.kinetic_energy(q, v) + self.potential_energy(q)
+    }
+
+    /// What a generalised-momentum observer needs at (q, v): the momentum
+    /// M(q) v and the drift C(q, v)^T v - G(q) of p' = tau + C^T v - G - F
+    /// (C in the Christoffel form).
+    fn momentum_terms(&self, q: &Vector2, v: &Vector2) -> (Vector2, Vector2) {
+        (
+            self.mass_matrix(q) * v,
+            self.coriolis_christoffel(q, v).transpose() * v - self.gravity(q),
+        )
+    }
+
     /// Forward dynamics: a = M^-1 (tau - C v - G), where `tau` is the net
     /// joint torque (actuator minus friction).
     fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
@@ -262,9 +278,14 @@ impl TwoLinkArm {
     #[inline]
     pub fn terms(&self, q: &Vector2, v: &Vector2) -> (Matrix2, Matrix2, Vector2) {
         let ArmParameters { a, b, c, d, e1, e2 } = self.params;
-        let (s2, c2) = q[1].sin_cos();
-        let (s12, c12) = (q[0] + q[1]).sin_cos();
-        let c1 = q[0].cos();
+        let Angles {
+            c1,
+            s2,
+            c2,
+            s12,
+            c12,
+            ..
+        } = Angles::of(q);
         let h = -c * s2 + d * c2;
         let m12 = b + c * c2 + d * s2;
         let g2 = c * e2 * c12 + d * e2 * s12;
@@ -286,7 +307,7 @@ impl TwoLinkArm {
     /// velocity product.
     #[inline]
     fn h(&self, q: &Vector2) -> f64 {
-        let (s2, c2) = q[1].sin_cos();
+        let (s2, c2) = sin_cos(q[1]);
         -self.params.c * s2 + self.params.d * c2
     }
 }
@@ -295,7 +316,7 @@ impl Plant for TwoLinkArm {
     #[inline]
     fn mass_matrix(&self, q: &Vector2) -> Matrix2 {
         let ArmParameters { a, b, c, d, .. } = self.params;
-        let (s2, c2) = q[1].sin_cos();
+        let (s2, c2) = sin_cos(q[1]);
         let m12 = b + c * c2 + d * s2;
         Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b)
     }
@@ -315,8 +336,7 @@ impl Plant for TwoLinkArm {
     #[inline]
     fn gravity(&self, q: &Vector2) -> Vector2 {
         let ArmParameters { a, b, c, d, e1, e2 } = self.params;
-        let (s12, c12) = (q[0] + q[1]).sin_cos();
-        let c1 = q[0].cos();
+        let Angles { c1, s12, c12, .. } = Angles::of(q);
         let g2 = c * e2 * c12 + d * e2 * s12;
         Vector2::new(g2 + (a - b + e1) * e2 * c1, g2)
     }
@@ -325,18 +345,51 @@ impl Plant for TwoLinkArm {
     fn potential_energy(&self, q: &Vector2) -> f64 {
         // U with dU/dq = G (Eq. 42), U(0) = 0.
         let ArmParameters { a, b, c, d, e1, e2 } = self.params;
-        let (s12, c12) = (q[0] + q[1]).sin_cos();
-        let s1 = q[0].sin();
+        let Angles { s1, s12, c12, .. } = Angles::of(q);
         c * e2 * s12 - d * e2 * (c12 - 1.0) + (a - b + e1) * e2 * s1
+    }
+
+    #[inline]
+    fn mechanical_energy(&self, q: &Vector2, v: &Vector2) -> f64 {
+        // Same as the default, with the trigonometry computed once.
+        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let Angles {
+            s1, s2, c2, s12, c12, ..
+        } = Angles::of(q);
+        let m12 = b + c * c2 + d * s2;
+        let m = Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b);
+        let u = c * e2 * s12 - d * e2 * (c12 - 1.0) + (a - b + e1) * e2 * s1;
+        0.5 * v.dot(&(m * v)) + u
+    }
+
+    #[inline]
+    fn momentum_terms(&self, q: &Vector2, v: &Vector2) -> (Vector2, Vector2) {
+        // Same as the default, with the trigonometry computed once.
+        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let Angles {
+            c1, s2, c2, s12, c12, ..
+        } = Angles::of(q);
+        let h = -c * s2 + d * c2;
+        let m12 = b + c * c2 + d * s2;
+        let m = Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b);
+        let cc = Matrix2::new(h * v[1], h * (v[0] + v[1]), -h * v[0], 0.0);
+        let g2 = c * e2 * c12 + d * e2 * s12;
+        let g = Vector2::new(g2 + (a - b + e1) * e2 * c1, g2);
+        (m * v, cc.transpose() * v - g)
     }
 
     #[inline]
     fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
         // Same as the default, with the shared trigonometry computed once.
         let ArmParameters { a, b, c, d, e1, e2 } = self.params;
-        let (s2, c2) = q[1].sin_cos();
-        let (s12, c12) = (q[0] + q[1]).sin_cos();
-        let c1 = q[0].cos();
+        let Angles {
+            c1,
+            s2,
+            c2,
+            s12,
+            c12,
+            ..
+        } = Angles::of(q);
         let h = -c * s2 + d * c2;
         let m11 = a + 2.0 * c * c2 + 2.0 * d * s2;
         let m12 = b + c * c2 + d * s2;
@@ -346,6 +399,35 @@ impl Plant for TwoLinkArm {
         let r2 = tau[1] + h * v[0] * v[0] - g2;
         let det = m11 * b - m12 * m12;
         Vector2::new((b * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det)
+    }
+}
+
+/// sin and cos of q1, q2 and q1 + q2, from two `sin_cos` calls and the
+/// angle-addition formulas (within 2 ulp of direct evaluation; the
+/// plant's right-hand side needs all six on every call).
+#[derive(Debug, Clone, Copy)]
+struct Angles {
+    s1: f64,
+    c1: f64,
+    s2: f64,
+    c2: f64,
+    s12: f64,
+    c12: f64,
+}
+
+impl Angles {
+    #[inline]
+    fn of(q: &Vector2) -> Self {
+        let (s1, c1) = sin_cos(q[0]);
+        let (s2, c2) = sin_cos(q[1]);
+        Self {
+            s1,
+            c1,
+            s2,
+            c2,
+            s12: s1 * c2 + c1 * s2,
+            c12: c1 * c2 - s1 * s2,
+        }
     }
 }
 

@@ -58,7 +58,7 @@ impl<P: Plant> ArmWithFriction<P> {
     pub fn mechanical_energy(&self, y: &PlantState) -> f64 {
         let q = Vector2::new(y[0], y[1]);
         let v = Vector2::new(y[2], y[3]);
-        self.arm.kinetic_energy(&q, &v) + self.arm.potential_energy(&q)
+        self.arm.mechanical_energy(&q, &v)
     }
 
     /// The initial state at rest-free conditions: bristles undeflected.

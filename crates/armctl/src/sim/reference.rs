@@ -1,5 +1,6 @@
 //! Reference trajectories with analytic derivatives up to the jerk.
 
+use crate::elementary::sin_cos;
 use crate::control::ReferenceSample;
 use crate::error::{require_finite, Result};
 use crate::Vector2;
@@ -36,7 +37,7 @@ impl SineSum {
         let mut out = [self.offset, 0.0, 0.0, 0.0];
         for term in &self.terms {
             let w = term.frequency;
-            let (s, c) = (w * t + term.phase).sin_cos();
+            let (s, c) = sin_cos(w * t + term.phase);
             let a = term.amplitude;
             out[0] += a * s;
             out[1] += a * w * c;
@@ -112,11 +113,11 @@ impl Reference {
             Reference::Paper => {
                 use std::f64::consts::PI;
                 let (w1, w2) = (PI / 2.0, PI);
-                let (s1, c1) = (w1 * t).sin_cos();
-                let (s2, c2) = (w2 * t).sin_cos();
+                let (s1, c1) = sin_cos(w1 * t);
+                let (s2, c2) = sin_cos(w2 * t);
                 let (w3, w4) = (0.5, 0.7);
-                let (s3, c3) = (w3 * t - 0.2).sin_cos();
-                let (s4, c4) = (w4 * t).sin_cos();
+                let (s3, c3) = sin_cos(w3 * t - 0.2);
+                let (s4, c4) = sin_cos(w4 * t);
                 ReferenceSample {
                     q: Vector2::new(0.2 * s1 + 0.2 * s2, -0.2 * c3 + 0.2 * c4),
                     v: Vector2::new(0.2 * w1 * c1 + 0.2 * w2 * c2, 0.2 * w3 * s3 - 0.2 * w4 * s4),
