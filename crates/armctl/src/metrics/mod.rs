@@ -302,59 +302,144 @@ fn integrate(rows: &[crate::sim::TraceRow], f: impl Fn(&crate::sim::TraceRow) ->
 impl Metrics {
     /// Computes every metric from the logged samples.
     pub fn of(trace: &Trace, completed: bool, s: &MetricSettings) -> Self {
+        // One pass over the rows (a 20 s run at 1 ms is 20001 rows of 240
+        // bytes; a pass per metric was a sixth of a sweep's time). Every sum
+        // runs in the order of the definitions above (`rms`, `integrate`,
+        // `max_abs`, `settling_time`, `torque_variation_rate`), so the
+        // numbers are the same bits; a test checks that against them.
         let rows = trace.rows();
-        let late: Vec<crate::sim::TraceRow> = rows
-            .iter()
-            .filter(|r| r.t >= s.transient)
-            .copied()
-            .collect();
-        let per = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
+        let bound = crate::control::performance::PerformanceFunction::new(s.bound).ok();
+        let sigma = |t: f64| bound.map(|b| b.at(t).value).unwrap_or(f64::NAN);
+        let late_start = rows.partition_point(|r| r.t < s.transient);
+        let late = &rows[late_start..];
+        // Trapezoid integrals (start as `Iterator::sum` does, at -0).
+        let mut iae = [-0.0; 2];
+        let mut ise = [-0.0; 2];
+        let mut itae = [-0.0; 2];
+        let mut energy = [-0.0; 2];
+        let mut outside = -0.0;
+        let mut rms_sum = [0.0; 2];
+        let mut peak = [0.0f64; 2];
+        let mut peak_nan = [false; 2];
+        let mut settle: [Option<f64>; 2] = [None; 2];
+        let mut worst = f64::NAN;
+        let mut prev: Option<(&crate::sim::TraceRow, [f64; 2], f64)> = None;
+        for r in rows {
+            let e = [r.error(0), r.error(1)];
+            let sg = sigma(r.t);
+            let out = if e[0].abs() > sg || e[1].abs() > sg {
+                1.0
+            } else {
+                0.0
+            };
+            worst = worst.max(e[0].abs().max(e[1].abs()) / sg);
+            for i in 0..2 {
+                rms_sum[i] += e[i] * e[i];
+                if e[i].abs() > s.band {
+                    settle[i] = Some(r.t);
+                }
+                if r.tau[i].is_nan() {
+                    peak_nan[i] = true;
+                }
+                peak[i] = peak[i].max(r.tau[i].abs());
+            }
+            if let Some((p, pe, pout)) = prev {
+                let dt = r.t - p.t;
+                for i in 0..2 {
+                    iae[i] += 0.5 * (pe[i].abs() + e[i].abs()) * dt;
+                    ise[i] += 0.5 * (pe[i].powi(2) + e[i].powi(2)) * dt;
+                    itae[i] += 0.5 * (p.t * pe[i].abs() + r.t * e[i].abs()) * dt;
+                    energy[i] += 0.5 * (p.tau[i].powi(2) + r.tau[i].powi(2)) * dt;
+                }
+                outside += 0.5 * (pout + out) * dt;
+            }
+            prev = Some((r, e, out));
+        }
+        if rows.len() < 2 {
+            // `integrate` over fewer than two rows is an empty sum.
+            iae = [-0.0; 2];
+            ise = [-0.0; 2];
+            itae = [-0.0; 2];
+            energy = [-0.0; 2];
+            outside = -0.0;
+        }
+        // After the transient: maximum error, variation, estimate errors.
+        let mut late_max = [0.0f64; 2];
+        let mut late_max_nan = [false; 2];
+        let mut variation = [-0.0; 2];
+        let mut friction_sum = [0.0; 2];
+        let mut velocity_sum = [0.0; 2];
+        let mut tau_late = [Vec::with_capacity(late.len()), Vec::with_capacity(late.len())];
+        for (k, r) in late.iter().enumerate() {
+            for i in 0..2 {
+                let e = r.error(i);
+                if e.is_nan() {
+                    late_max_nan[i] = true;
+                }
+                late_max[i] = late_max[i].max(e.abs());
+                if k > 0 {
+                    variation[i] += (r.tau[i] - late[k - 1].tau[i]).abs();
+                }
+                let fe = r.friction[i] - r.friction_est[i];
+                friction_sum[i] += fe * fe;
+                let ve = r.v_est[i] - r.v[i];
+                velocity_sum[i] += ve * ve;
+                tau_late[i].push(r.tau[i]);
+            }
+        }
+        let mean_sqrt = |sum: f64, n: usize| {
+            if n == 0 {
+                f64::NAN
+            } else {
+                (sum / n as f64).sqrt()
+            }
+        };
         let dt = if rows.len() > 1 {
             rows[1].t - rows[0].t
         } else {
             1.0
         };
         let ripple = |i: usize| {
-            let x: Vec<f64> = late.iter().map(|r| r.tau[i]).collect();
-            let y = zero_phase_lowpass(&x, dt, s.ripple_cutoff);
+            let x = &tau_late[i];
+            let y = zero_phase_lowpass(x, dt, s.ripple_cutoff);
             rms(x.iter().zip(&y).map(|(a, b)| a - b))
         };
-        let bound = crate::control::performance::PerformanceFunction::new(s.bound).ok();
-        let sigma = |t: f64| bound.map(|b| b.at(t).value).unwrap_or(f64::NAN);
-        let outside = integrate(rows, |r| {
-            let sg = sigma(r.t);
-            if r.error(0).abs() > sg || r.error(1).abs() > sg {
-                1.0
-            } else {
-                0.0
-            }
-        });
-        let worst = rows
-            .iter()
-            .map(|r| r.error(0).abs().max(r.error(1).abs()) / sigma(r.t))
-            .fold(f64::NAN, f64::max);
-        let optional = |v: f64| if v.is_nan() { f64::NAN } else { v };
+        let per = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
         Self {
             completed,
             t_end: trace.last_time(),
-            rms: per(&|i| rms(rows.iter().map(|r| r.error(i)))),
-            iae: per(&|i| integrate(rows, |r| r.error(i).abs())),
-            ise: per(&|i| integrate(rows, |r| r.error(i).powi(2))),
-            itae: per(&|i| integrate(rows, |r| r.t * r.error(i).abs())),
-            max_error_after_transient: per(&|i| max_abs(late.iter().map(|r| r.error(i)))),
-            settling_time: per(&|i| settling_time(trace, i, s.band)),
+            rms: per(&|i| mean_sqrt(rms_sum[i], rows.len())),
+            iae,
+            ise,
+            itae,
+            max_error_after_transient: per(&|i| {
+                if late_max_nan[i] {
+                    f64::NAN
+                } else {
+                    late_max[i]
+                }
+            }),
+            settling_time: per(&|i| {
+                if rows.is_empty() {
+                    f64::NAN
+                } else {
+                    settle[i].unwrap_or(0.0)
+                }
+            }),
             time_outside_bound: outside,
             worst_bound_ratio: if bound.is_some() { worst } else { f64::NAN },
-            control_energy: per(&|i| integrate(rows, |r| r.tau[i].powi(2))),
-            peak_torque: per(&|i| max_abs(rows.iter().map(|r| r.tau[i]))),
-            torque_variation: per(&|i| torque_variation_rate(trace, i, s.transient)),
+            control_energy: energy,
+            peak_torque: per(&|i| if peak_nan[i] { f64::NAN } else { peak[i] }),
+            torque_variation: per(&|i| {
+                if late.len() < 2 {
+                    f64::NAN
+                } else {
+                    variation[i] / (late[late.len() - 1].t - late[0].t)
+                }
+            }),
             torque_ripple: per(&ripple),
-            friction_estimate_rms: per(&|i| {
-                optional(rms(late.iter().map(|r| r.friction[i] - r.friction_est[i])))
-            }),
-            velocity_estimate_rms: per(&|i| {
-                optional(rms(late.iter().map(|r| r.v_est[i] - r.v[i])))
-            }),
+            friction_estimate_rms: per(&|i| mean_sqrt(friction_sum[i], late.len())),
+            velocity_estimate_rms: per(&|i| mean_sqrt(velocity_sum[i], late.len())),
         }
     }
 
@@ -388,6 +473,127 @@ impl Metrics {
 mod full_metric_tests {
     use super::*;
     use crate::sim::TraceRow;
+
+    /// The definitions, one pass per metric (the implementation before the
+    /// single pass), to check `Metrics::of` against bit for bit.
+    fn reference(trace: &Trace, completed: bool, s: &MetricSettings) -> Metrics {
+        let rows = trace.rows();
+        let late: Vec<crate::sim::TraceRow> = rows
+            .iter()
+            .filter(|r| r.t >= s.transient)
+            .copied()
+            .collect();
+        let per = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
+        let dt = if rows.len() > 1 {
+            rows[1].t - rows[0].t
+        } else {
+            1.0
+        };
+        let ripple = |i: usize| {
+            let x: Vec<f64> = late.iter().map(|r| r.tau[i]).collect();
+            let y = zero_phase_lowpass(&x, dt, s.ripple_cutoff);
+            rms(x.iter().zip(&y).map(|(a, b)| a - b))
+        };
+        let bound = crate::control::performance::PerformanceFunction::new(s.bound).ok();
+        let sigma = |t: f64| bound.map(|b| b.at(t).value).unwrap_or(f64::NAN);
+        let outside = integrate(rows, |r| {
+            let sg = sigma(r.t);
+            if r.error(0).abs() > sg || r.error(1).abs() > sg {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let worst = rows
+            .iter()
+            .map(|r| r.error(0).abs().max(r.error(1).abs()) / sigma(r.t))
+            .fold(f64::NAN, f64::max);
+        Metrics {
+            completed,
+            t_end: trace.last_time(),
+            rms: per(&|i| rms(rows.iter().map(|r| r.error(i)))),
+            iae: per(&|i| integrate(rows, |r| r.error(i).abs())),
+            ise: per(&|i| integrate(rows, |r| r.error(i).powi(2))),
+            itae: per(&|i| integrate(rows, |r| r.t * r.error(i).abs())),
+            max_error_after_transient: per(&|i| max_abs(late.iter().map(|r| r.error(i)))),
+            settling_time: per(&|i| settling_time(trace, i, s.band)),
+            time_outside_bound: outside,
+            worst_bound_ratio: if bound.is_some() { worst } else { f64::NAN },
+            control_energy: per(&|i| integrate(rows, |r| r.tau[i].powi(2))),
+            peak_torque: per(&|i| max_abs(rows.iter().map(|r| r.tau[i]))),
+            torque_variation: per(&|i| torque_variation_rate(trace, i, s.transient)),
+            torque_ripple: per(&ripple),
+            friction_estimate_rms: per(&|i| {
+                rms(late.iter().map(|r| r.friction[i] - r.friction_est[i]))
+            }),
+            velocity_estimate_rms: per(&|i| rms(late.iter().map(|r| r.v_est[i] - r.v[i]))),
+        }
+    }
+
+    fn same_bits(a: &Metrics, b: &Metrics) -> bool {
+        a.completed == b.completed
+            && a.columns().iter().zip(b.columns()).all(|((na, va), (nb, vb))| {
+                na == &nb && (va.to_bits() == vb.to_bits() || (va.is_nan() && vb.is_nan()))
+            })
+    }
+
+    #[test]
+    fn single_pass_equals_the_definitions_bit_for_bit() {
+        // An irregular trace (errors, torques, estimates all varying, a
+        // breach, a NaN estimate column) and short and empty traces.
+        let rows = |n: usize| {
+            let mut t = Trace::with_capacity(n + 1);
+            for k in 0..=n {
+                let time = k as f64 * 1e-3;
+                let w = (k as f64 * 0.37).sin();
+                t.push(TraceRow {
+                    t: time,
+                    q: [0.1 * w, -0.2 * w],
+                    v: [w, 0.5 * w * w],
+                    qd: [0.3 * (time * 3.0).sin(), 0.01 * w],
+                    vd: [0.0; 2],
+                    q_meas: [0.0; 2],
+                    v_meas: [f64::NAN; 2],
+                    v_est: [w + 0.01 * (k % 7) as f64, f64::NAN],
+                    tau: [10.0 * w + (k % 13) as f64, -3.0 * w],
+                    friction: [w.signum(), 0.4 * w],
+                    friction_est: [0.8 * w, f64::NAN],
+                    sigma: f64::NAN,
+                    bristle: [0.0; 2],
+                    energy: 0.0,
+                    friction_work: 0.0,
+                    input_work: 0.0,
+                });
+            }
+            t
+        };
+        let settings = [
+            MetricSettings::default(),
+            MetricSettings {
+                transient: 0.0,
+                band: 0.2,
+                ..MetricSettings::default()
+            },
+            MetricSettings {
+                transient: 100.0,
+                ..MetricSettings::default()
+            },
+        ];
+        for n in [3000, 2500, 1, 0] {
+            let tr = rows(n);
+            for s in &settings {
+                for completed in [true, false] {
+                    let a = Metrics::of(&tr, completed, s);
+                    let b = reference(&tr, completed, s);
+                    assert!(same_bits(&a, &b), "n = {n}: {a:?}\nvs {b:?}");
+                }
+            }
+        }
+        assert!(same_bits(
+            &Metrics::of(&Trace::default(), false, &MetricSettings::default()),
+            &reference(&Trace::default(), false, &MetricSettings::default())
+        ));
+    }
 
     fn trace(f: impl Fn(f64) -> (f64, f64), n: usize, dt: f64) -> Trace {
         let mut t = Trace::with_capacity(n + 1);
