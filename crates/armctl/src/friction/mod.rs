@@ -99,6 +99,12 @@ impl LuGreParameters {
     /// mu0 h(v) = fc + (fs - fc) exp(-(v/vs)^2) (Eq. 8), the Stribeck curve (N m).
     #[inline]
     pub fn stribeck(&self, v: f64) -> f64 {
+        // Beyond |v| = 27.32 vs, (v/vs)^2 > 746 and the exponential is exactly
+        // 0 (see `gaussian`): the curve is fc, and the division is skipped.
+        // Bit-identical to the formula (tested).
+        if v.abs() > 27.32 * self.vs {
+            return self.fc;
+        }
         let r = v / self.vs;
         self.fc + (self.fs - self.fc) * gaussian(r)
     }
@@ -277,6 +283,21 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
+        #[test]
+        fn stribeck_curve_is_the_formula_bit_for_bit(
+            v in -1.0f64..1.0,
+            vs in 1e-4f64..1e-1,
+            fc in 0.1f64..5.0,
+            extra in 0.0f64..5.0,
+        ) {
+            let p = LuGreParameters { fc, fs: fc + extra, vs, ..LuGreParameters::default() };
+            for v in [v, v * 1e-2, 27.32 * vs, -27.32 * vs, 27.33 * vs, 27.31 * vs] {
+                let r = v / vs;
+                let formula = fc + (fc + extra - fc) * (-r * r).exp();
+                prop_assert_eq!(p.stribeck(v).to_bits(), formula.to_bits(), "v = {}", v);
+            }
+        }
+
         #[test]
         fn lugre_steady_state_is_the_stribeck_curve(v in -3.0f64..3.0) {
             prop_assume!(v.abs() > 1e-9);
