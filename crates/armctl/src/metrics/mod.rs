@@ -292,13 +292,6 @@ pub fn zero_phase_lowpass(x: &[f64], dt: f64, cutoff: f64) -> Vec<f64> {
     y
 }
 
-/// Integral by the trapezoid rule over the rows' times.
-fn integrate(rows: &[crate::sim::TraceRow], f: impl Fn(&crate::sim::TraceRow) -> f64) -> f64 {
-    rows.windows(2)
-        .map(|w| 0.5 * (f(&w[0]) + f(&w[1])) * (w[1].t - w[0].t))
-        .sum()
-}
-
 impl Metrics {
     /// Computes every metric from the logged samples.
     pub fn of(trace: &Trace, completed: bool, s: &MetricSettings) -> Self {
@@ -369,7 +362,10 @@ impl Metrics {
         let mut variation = [-0.0; 2];
         let mut friction_sum = [0.0; 2];
         let mut velocity_sum = [0.0; 2];
-        let mut tau_late = [Vec::with_capacity(late.len()), Vec::with_capacity(late.len())];
+        let mut tau_late = [
+            Vec::with_capacity(late.len()),
+            Vec::with_capacity(late.len()),
+        ];
         for (k, r) in late.iter().enumerate() {
             for i in 0..2 {
                 let e = r.error(i);
@@ -474,6 +470,13 @@ mod full_metric_tests {
     use super::*;
     use crate::sim::TraceRow;
 
+    /// Integral by the trapezoid rule over the rows' times.
+    fn integrate(rows: &[crate::sim::TraceRow], f: impl Fn(&crate::sim::TraceRow) -> f64) -> f64 {
+        rows.windows(2)
+            .map(|w| 0.5 * (f(&w[0]) + f(&w[1])) * (w[1].t - w[0].t))
+            .sum()
+    }
+
     /// The definitions, one pass per metric (the implementation before the
     /// single pass), to check `Metrics::of` against bit for bit.
     fn reference(trace: &Trace, completed: bool, s: &MetricSettings) -> Metrics {
@@ -532,9 +535,12 @@ mod full_metric_tests {
 
     fn same_bits(a: &Metrics, b: &Metrics) -> bool {
         a.completed == b.completed
-            && a.columns().iter().zip(b.columns()).all(|((na, va), (nb, vb))| {
-                na == &nb && (va.to_bits() == vb.to_bits() || (va.is_nan() && vb.is_nan()))
-            })
+            && a.columns()
+                .iter()
+                .zip(b.columns())
+                .all(|((na, va), (nb, vb))| {
+                    na == &nb && (va.to_bits() == vb.to_bits() || (va.is_nan() && vb.is_nan()))
+                })
     }
 
     #[test]

@@ -354,7 +354,12 @@ impl Plant for TwoLinkArm {
         // Same as the default, with the trigonometry computed once.
         let ArmParameters { a, b, c, d, e1, e2 } = self.params;
         let Angles {
-            s1, s2, c2, s12, c12, ..
+            s1,
+            s2,
+            c2,
+            s12,
+            c12,
+            ..
         } = Angles::of(q);
         let m12 = b + c * c2 + d * s2;
         let m = Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b);
@@ -367,7 +372,12 @@ impl Plant for TwoLinkArm {
         // Same as the default, with the trigonometry computed once.
         let ArmParameters { a, b, c, d, e1, e2 } = self.params;
         let Angles {
-            c1, s2, c2, s12, c12, ..
+            c1,
+            s2,
+            c2,
+            s12,
+            c12,
+            ..
         } = Angles::of(q);
         let h = -c * s2 + d * c2;
         let m12 = b + c * c2 + d * s2;

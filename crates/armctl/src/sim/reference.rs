@@ -1,7 +1,7 @@
 //! Reference trajectories with analytic derivatives up to the jerk.
 
-use crate::elementary::sin_cos;
 use crate::control::ReferenceSample;
+use crate::elementary::sin_cos;
 use crate::error::{require_finite, Result};
 use crate::Vector2;
 use serde::{Deserialize, Serialize};
