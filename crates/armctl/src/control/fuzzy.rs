@@ -106,6 +106,19 @@ impl FuzzyBasis {
         self.inputs
     }
 
+    /// For the paper's grid with two inputs (five equally spaced sets each)
+    /// and finite inputs: the two inputs' normalised memberships, whose
+    /// Kronecker product is zeta(x).
+    #[inline]
+    pub fn five_by_five(&self, x: &[f64]) -> Option<([f64; 5], [f64; 5])> {
+        match (self.sets.centres.len(), self.uniform, x) {
+            (5, Some(u), &[x0, x1]) if self.inputs == 2 && x0.is_finite() && x1.is_finite() => {
+                Some((five(x0, u), five(x1, u)))
+            }
+            _ => None,
+        }
+    }
+
     /// Writes zeta(x) into `out` (length N) without allocating.
     ///
     /// The product over rules factorises: sum_l prod_i mu_{i,l_i} =
@@ -118,17 +131,15 @@ impl FuzzyBasis {
         let m = self.sets.centres.len();
         // The paper's grid (five equally spaced sets, one or two inputs):
         // fixed-size arrays on the stack, no slicing, fully unrolled.
-        if let (5, Some(u)) = (m, self.uniform) {
-            if self.inputs == 2 && x.iter().all(|v| v.is_finite()) {
-                let a = five(x[0], u);
-                let b = five(x[1], u);
-                for (i, ai) in a.iter().enumerate() {
-                    for (j, bj) in b.iter().enumerate() {
-                        out[i * 5 + j] = ai * bj;
-                    }
+        if let Some((a, b)) = self.five_by_five(x) {
+            for (row, ai) in out.chunks_exact_mut(5).zip(&a) {
+                for (o, bj) in row.iter_mut().zip(&b) {
+                    *o = ai * bj;
                 }
-                return;
             }
+            return;
+        }
+        if let (5, Some(u)) = (m, self.uniform) {
             if self.inputs == 1 && x[0].is_finite() {
                 out.copy_from_slice(&five(x[0], u));
                 return;
@@ -231,20 +242,26 @@ fn five(x: f64, (c0, step, kappa, b): (f64, f64, f64, f64)) -> [f64; 5] {
     let du = u - n as f64;
     let a = (2.0 * kappa * du).exp();
     let inv_a = 1.0 / a;
+    // The recurrence of `basis` for all four steps up and down, without
+    // branches (the same products in the same order, so the same bits);
+    // the ones past the grid's ends are not used.
     let b2 = b * b;
+    let b3 = b * b2;
+    let b5 = b3 * b2;
+    let b7 = b5 * b2;
+    let up1 = a * b;
+    let up2 = up1 * (a * b3);
+    let up3 = up2 * (a * b5);
+    let up4 = up3 * (a * b7);
+    let down1 = inv_a * b;
+    let down2 = down1 * (inv_a * b3);
+    let down3 = down2 * (inv_a * b5);
+    let down4 = down3 * (inv_a * b7);
+    let up = [1.0, up1, up2, up3, up4];
+    let down = [1.0, down1, down2, down3, down4];
     let mut mu = [0.0; 5];
-    mu[n] = 1.0;
-    let (mut up, mut bk) = (1.0, b);
-    for m in mu.iter_mut().skip(n + 1) {
-        up *= a * bk;
-        bk *= b2;
-        *m = up;
-    }
-    let (mut down, mut bk) = (1.0, b);
-    for m in mu.iter_mut().take(n).rev() {
-        down *= inv_a * bk;
-        bk *= b2;
-        *m = down;
+    for (j, m) in mu.iter_mut().enumerate() {
+        *m = if j >= n { up[j - n] } else { down[n - j] };
     }
     let inv = 1.0 / (mu[0] + mu[1] + mu[2] + mu[3] + mu[4]);
     mu.map(|m| m * inv)
@@ -292,6 +309,25 @@ impl FuzzyApproximator {
 
     /// f_hat(x) for the current weights (also stores zeta(x) for [`Self::adapt`]).
     pub fn evaluate(&mut self, x: &[f64]) -> f64 {
+        if let Some((a, b)) = self.basis.five_by_five(x) {
+            // zeta = a (x) b, and w^T zeta = sum_i a_i (sum_j w_ij b_j): five
+            // short sums instead of one running sum of 25 terms (the same
+            // value up to rounding; a dependency chain a fifth as long).
+            let mut f = 0.0;
+            for ((w, z), ai) in self
+                .weights
+                .chunks_exact(5)
+                .zip(self.zeta.chunks_exact_mut(5))
+                .zip(&a)
+            {
+                let inner = w[0] * b[0] + w[1] * b[1] + w[2] * b[2] + w[3] * b[3] + w[4] * b[4];
+                f += ai * inner;
+                for (zj, bj) in z.iter_mut().zip(&b) {
+                    *zj = ai * bj;
+                }
+            }
+            return f;
+        }
         self.basis.basis(x, &mut self.zeta);
         self.weights
             .iter()
@@ -390,6 +426,82 @@ mod tests {
             slow.basis(&[x], &mut b);
             for j in 0..5 {
                 prop_assert!((a[j] - b[j]).abs() < 1e-7, "{} {} {}", j, a[j], b[j]);
+            }
+        }
+    }
+
+    /// `five` as first written (loops from the nearest centre), to check the
+    /// branch-free form against bit for bit.
+    fn five_loops(x: f64, (c0, step, kappa, b): (f64, f64, f64, f64)) -> [f64; 5] {
+        let u = (x - c0) / step;
+        let n = if u <= 0.0 {
+            0
+        } else if u >= 4.0 {
+            4
+        } else {
+            (u + 0.5) as usize
+        };
+        let du = u - n as f64;
+        let a = (2.0 * kappa * du).exp();
+        let inv_a = 1.0 / a;
+        let b2 = b * b;
+        let mut mu = [0.0; 5];
+        mu[n] = 1.0;
+        let (mut up, mut bk) = (1.0, b);
+        for m in mu.iter_mut().skip(n + 1) {
+            up *= a * bk;
+            bk *= b2;
+            *m = up;
+        }
+        let (mut down, mut bk) = (1.0, b);
+        for m in mu.iter_mut().take(n).rev() {
+            down *= inv_a * bk;
+            bk *= b2;
+            *m = down;
+        }
+        let inv = 1.0 / (mu[0] + mu[1] + mu[2] + mu[3] + mu[4]);
+        mu.map(|m| m * inv)
+    }
+
+    proptest! {
+        #[test]
+        fn branch_free_five_is_the_loop_form_bit_for_bit(x in -50.0f64..50.0) {
+            let u = FuzzyBasis::new(FuzzySets::default(), 1).unwrap().uniform.unwrap();
+            let a = five(x, u);
+            let b = five_loops(x, u);
+            for j in 0..5 {
+                prop_assert_eq!(a[j].to_bits(), b[j].to_bits(), "x = {}, j = {}", x, j);
+            }
+        }
+
+        #[test]
+        fn factored_evaluation_equals_the_weighted_sum(
+            x1 in -3.0f64..3.0,
+            x2 in -10.0f64..10.0,
+            seed in 0u64..1000,
+        ) {
+            // Weights that differ per rule; the same approximator on a grid
+            // nudged off uniform takes the general path.
+            let mut fast = FuzzyApproximator::new(
+                FuzzyBasis::new(FuzzySets::default(), 2).unwrap(), 0.0, f64::INFINITY).unwrap();
+            let mut sets = FuzzySets::default();
+            sets.centres[4] += 1e-12;
+            let mut slow = FuzzyApproximator::new(
+                FuzzyBasis::new(sets, 2).unwrap(), 0.0, f64::INFINITY).unwrap();
+            assert!(fast.basis.five_by_five(&[x1, x2]).is_some());
+            assert!(slow.basis.five_by_five(&[x1, x2]).is_none());
+            for (l, (a, b)) in fast.weights.iter_mut().zip(slow.weights.iter_mut()).enumerate() {
+                let w = ((l as u64 * 7919 + seed) % 101) as f64 / 10.0 - 5.0;
+                *a = w;
+                *b = w;
+            }
+            let f = fast.evaluate(&[x1, x2]);
+            let g = slow.evaluate(&[x1, x2]);
+            prop_assert!((f - g).abs() < 1e-9, "{} vs {}", f, g);
+            let direct: f64 = fast.weights.iter().zip(&fast.zeta).map(|(w, z)| w * z).sum();
+            prop_assert!((f - direct).abs() < 1e-13, "{} vs {}", f, direct);
+            for (za, zb) in fast.zeta.iter().zip(&slow.zeta) {
+                prop_assert!((za - zb).abs() < 1e-9);
             }
         }
     }
