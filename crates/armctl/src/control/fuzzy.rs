@@ -342,8 +342,15 @@ impl FuzzyApproximator {
         if !k.is_finite() {
             return;
         }
-        for (w, z) in self.weights.iter_mut().zip(&self.zeta) {
-            *w = (*w + k * z).clamp(-self.bound, self.bound);
+        if self.bound.is_finite() {
+            for (w, z) in self.weights.iter_mut().zip(&self.zeta) {
+                *w = (*w + k * z).clamp(-self.bound, self.bound);
+            }
+        } else {
+            // No projection (clamping to +-inf is the identity).
+            for (w, z) in self.weights.iter_mut().zip(&self.zeta) {
+                *w += k * z;
+            }
         }
     }
 
