@@ -439,7 +439,12 @@ impl Controller for Faftpc {
         };
         let e = r.q - q;
         let de = r.v - v;
-        let (m, c, g) = self.model.terms(&q, &v);
+        // One evaluation of the arm's trigonometry for the model terms and,
+        // when a momentum observer runs, its momentum and drift.
+        let ((m, c, g), momentum_terms) = match p.friction_learning {
+            FrictionLearning::Sliding => (self.model.terms(&q, &v), Default::default()),
+            _ => self.model.terms_and_momentum(&q, &v),
+        };
         let pm = self.inertia_gain(&m);
         let mut s = Vector2::zeros();
         let mut u = Vector2::zeros();
@@ -478,10 +483,14 @@ impl Controller for Faftpc {
         // of it, or, in the composite law, what the fuzzy part missed).
         self.observed = match p.friction_learning {
             FrictionLearning::Sliding => Vector2::zeros(),
-            FrictionLearning::Residual => self.momentum.update(&self.model, &q, &v, &self.last_tau),
+            FrictionLearning::Residual => {
+                let (p, drift) = momentum_terms;
+                self.momentum.update_with_terms(p, drift, &self.last_tau)
+            }
             FrictionLearning::Composite => {
+                let (p, drift) = momentum_terms;
                 self.momentum
-                    .update(&self.model, &q, &v, &(self.last_tau - self.last_fls))
+                    .update_with_terms(p, drift, &(self.last_tau - self.last_fls))
             }
         };
         let fhat = match p.friction_learning {

@@ -68,6 +68,11 @@ impl MomentumObserver {
         tau_prev: &Vector2,
     ) -> Vector2 {
         let (p, drift) = model.momentum_terms(q, v);
+        self.update_with_terms(p, drift, tau_prev)
+    }
+
+    /// [`Self::update`] with `model.momentum_terms(q, v)` already computed.
+    pub fn update_with_terms(&mut self, p: Vector2, drift: Vector2, tau_prev: &Vector2) -> Vector2 {
         match self.last_drift {
             None => self.p0 = p,
             Some(last_drift) => {

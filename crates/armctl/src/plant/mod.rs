@@ -277,6 +277,27 @@ impl TwoLinkArm {
     /// (for controllers that need all three every sample).
     #[inline]
     pub fn terms(&self, q: &Vector2, v: &Vector2) -> (Matrix2, Matrix2, Vector2) {
+        let (m, c, g, _) = self.terms_with(&Angles::of(q), v);
+        (m, c, g)
+    }
+
+    /// [`Self::terms`] and [`Plant::momentum_terms`] at the same (q, v) from
+    /// one evaluation of the trigonometry (a controller with a momentum
+    /// observer needs both every sample).
+    #[inline]
+    pub fn terms_and_momentum(
+        &self,
+        q: &Vector2,
+        v: &Vector2,
+    ) -> ((Matrix2, Matrix2, Vector2), (Vector2, Vector2)) {
+        let (m, c, g, h) = self.terms_with(&Angles::of(q), v);
+        let christoffel = Matrix2::new(h * v[1], h * (v[0] + v[1]), -h * v[0], 0.0);
+        ((m, c, g), (m * v, christoffel.transpose() * v - g))
+    }
+
+    /// M, C (paper form), G and h = dM12/dq2 from the trigonometry.
+    #[inline]
+    fn terms_with(&self, angles: &Angles, v: &Vector2) -> (Matrix2, Matrix2, Vector2, f64) {
         let ArmParameters { a, b, c, d, e1, e2 } = self.params;
         let Angles {
             c1,
@@ -285,7 +306,7 @@ impl TwoLinkArm {
             s12,
             c12,
             ..
-        } = Angles::of(q);
+        } = *angles;
         let h = -c * s2 + d * c2;
         let m12 = b + c * c2 + d * s2;
         let g2 = c * e2 * c12 + d * e2 * s12;
@@ -293,6 +314,7 @@ impl TwoLinkArm {
             Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b),
             Matrix2::new(2.0 * h * v[1], h * v[1], -h * v[0], 0.0),
             Vector2::new(g2 + (a - b + e1) * e2 * c1, g2),
+            h,
         )
     }
 
@@ -370,22 +392,7 @@ impl Plant for TwoLinkArm {
     #[inline]
     fn momentum_terms(&self, q: &Vector2, v: &Vector2) -> (Vector2, Vector2) {
         // Same as the default, with the trigonometry computed once.
-        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
-        let Angles {
-            c1,
-            s2,
-            c2,
-            s12,
-            c12,
-            ..
-        } = Angles::of(q);
-        let h = -c * s2 + d * c2;
-        let m12 = b + c * c2 + d * s2;
-        let m = Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b);
-        let cc = Matrix2::new(h * v[1], h * (v[0] + v[1]), -h * v[0], 0.0);
-        let g2 = c * e2 * c12 + d * e2 * s12;
-        let g = Vector2::new(g2 + (a - b + e1) * e2 * c1, g2);
-        (m * v, cc.transpose() * v - g)
+        self.terms_and_momentum(q, v).1
     }
 
     #[inline]
