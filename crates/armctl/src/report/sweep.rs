@@ -7,15 +7,10 @@ use crate::error::{Error, Result};
 use crate::metrics::{MetricSettings, Metrics};
 use crate::scenario::sweep::{Sweep, SweepMode};
 use crate::sim::RunStatus;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
-
-/// Runs are done and written in chunks of this many, in index order: an
-/// interrupted sweep keeps every finished chunk in `runs.csv`.
-pub const CHUNK: usize = 32;
 
 /// `sweep.json`: what a directory of results holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -124,8 +119,9 @@ pub struct SweepOptions<'a> {
     pub progress: &'a (dyn Fn(usize, usize) + Sync),
 }
 
-/// Runs the sweep (or a shard) into `out`: `runs.csv` written chunk by
-/// chunk in index order, `sweep.json`, and (whole sweeps) the report.
+/// Runs the sweep (or a shard) into `out`: `runs.csv` written row by row
+/// in index order as runs finish, `sweep.json`, and (whole sweeps) the
+/// report.
 pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<SweepInfo> {
     let total = sweep.total_runs();
     if let Some((k, n)) = opts.shard {
@@ -168,22 +164,70 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
         b.build()
             .map_err(|e| Error::invalid("--threads", opts.threads.unwrap_or(0), e.to_string()))?
     };
-    let mut done = 0;
-    for chunk in indices.chunks(CHUNK) {
-        let rows: Vec<String> =
-            pool.install(|| chunk.par_iter().map(|&i| run_row(sweep, i)).collect());
-        // One write per chunk, so that an interruption never leaves half a row.
+    // Workers take the runs in index order from a shared counter (no
+    // barrier between batches, so no core waits for the slowest run of a
+    // batch) and hand each finished row to an in-order writer: the rows
+    // finished so far are written as soon as every earlier one is, one
+    // `write` per contiguous block, so an interrupted sweep keeps whole rows,
+    // the first ones in order. At most about one row per worker waits.
+    struct Writer {
+        file: std::fs::File,
+        next: usize,
+        pending: std::collections::BTreeMap<usize, String>,
+        error: Option<std::io::Error>,
+    }
+    let writer = std::sync::Mutex::new(Writer {
+        file,
+        next: 0,
+        pending: std::collections::BTreeMap::new(),
+        error: None,
+    });
+    let counter = std::sync::atomic::AtomicUsize::new(0);
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let work = || loop {
+        use std::sync::atomic::Ordering;
+        if stop.load(Ordering::Relaxed) {
+            return;
+        }
+        let k = counter.fetch_add(1, Ordering::Relaxed);
+        let Some(&index) = indices.get(k) else {
+            return;
+        };
+        let row = run_row(sweep, index);
+        let mut w = writer.lock().unwrap_or_else(|e| e.into_inner());
+        w.pending.insert(k, row);
         let mut block = String::new();
-        for r in rows {
+        let mut next = w.next;
+        while let Some(r) = w.pending.remove(&next) {
             block.push_str(&r);
             block.push('\n');
+            next += 1;
         }
-        file.write_all(block.as_bytes())
-            .map_err(|e| io(&csv_path, e))?;
-        file.flush().map_err(|e| io(&csv_path, e))?;
-        done += chunk.len();
-        (opts.progress)(done, indices.len());
+        if block.is_empty() {
+            continue;
+        }
+        w.next = next;
+        let written = w
+            .file
+            .write_all(block.as_bytes())
+            .and_then(|_| w.file.flush());
+        if let Err(e) = written {
+            w.error.get_or_insert(e);
+            stop.store(true, Ordering::Relaxed);
+            return;
+        }
+        (opts.progress)(next, indices.len());
+    };
+    pool.scope(|s| {
+        for _ in 0..pool.current_num_threads() {
+            s.spawn(|_| work());
+        }
+    });
+    let w = writer.into_inner().unwrap_or_else(|e| e.into_inner());
+    if let Some(e) = w.error {
+        return Err(io(&csv_path, e));
     }
+    let file = w.file;
     drop(file);
     info.complete = true;
     write_info(&info_path, &info)?;

@@ -40,8 +40,12 @@ fn same_bytes_for_any_thread_count_and_for_merged_shards() {
     let s = files(&d, MC);
     run(&s, &d.join("t1"), 1, None);
     run(&s, &d.join("t2"), 2, None);
+    // More workers than cores: rows finish out of order and wait for the
+    // in-order writer.
+    run(&s, &d.join("t5"), 5, None);
     let whole = std::fs::read(d.join("t1/runs.csv")).unwrap();
     assert_eq!(whole, std::fs::read(d.join("t2/runs.csv")).unwrap());
+    assert_eq!(whole, std::fs::read(d.join("t5/runs.csv")).unwrap());
     let text = String::from_utf8(whole.clone()).unwrap();
     assert_eq!(text.lines().count(), 14);
     for k in 1..=3 {
