@@ -295,148 +295,11 @@ pub fn zero_phase_lowpass(x: &[f64], dt: f64, cutoff: f64) -> Vec<f64> {
 impl Metrics {
     /// Computes every metric from the logged samples.
     pub fn of(trace: &Trace, completed: bool, s: &MetricSettings) -> Self {
-        // One pass over the rows (a 20 s run at 1 ms is 20001 rows of 240
-        // bytes; a pass per metric was a sixth of a sweep's time). Every sum
-        // runs in the order of the definitions above (`rms`, `integrate`,
-        // `max_abs`, `settling_time`, `torque_variation_rate`), so the
-        // numbers are the same bits; a test checks that against them.
-        let rows = trace.rows();
-        let bound = crate::control::performance::PerformanceFunction::new(s.bound).ok();
-        let sigma = |t: f64| bound.map(|b| b.at(t).value).unwrap_or(f64::NAN);
-        let late_start = rows.partition_point(|r| r.t < s.transient);
-        let late = &rows[late_start..];
-        // Trapezoid integrals (start as `Iterator::sum` does, at -0).
-        let mut iae = [-0.0; 2];
-        let mut ise = [-0.0; 2];
-        let mut itae = [-0.0; 2];
-        let mut energy = [-0.0; 2];
-        let mut outside = -0.0;
-        let mut rms_sum = [0.0; 2];
-        let mut peak = [0.0f64; 2];
-        let mut peak_nan = [false; 2];
-        let mut settle: [Option<f64>; 2] = [None; 2];
-        let mut worst = f64::NAN;
-        let mut prev: Option<(&crate::sim::TraceRow, [f64; 2], f64)> = None;
-        for r in rows {
-            let e = [r.error(0), r.error(1)];
-            let sg = sigma(r.t);
-            let out = if e[0].abs() > sg || e[1].abs() > sg {
-                1.0
-            } else {
-                0.0
-            };
-            worst = worst.max(e[0].abs().max(e[1].abs()) / sg);
-            for i in 0..2 {
-                rms_sum[i] += e[i] * e[i];
-                if e[i].abs() > s.band {
-                    settle[i] = Some(r.t);
-                }
-                if r.tau[i].is_nan() {
-                    peak_nan[i] = true;
-                }
-                peak[i] = peak[i].max(r.tau[i].abs());
-            }
-            if let Some((p, pe, pout)) = prev {
-                let dt = r.t - p.t;
-                for i in 0..2 {
-                    iae[i] += 0.5 * (pe[i].abs() + e[i].abs()) * dt;
-                    ise[i] += 0.5 * (pe[i].powi(2) + e[i].powi(2)) * dt;
-                    itae[i] += 0.5 * (p.t * pe[i].abs() + r.t * e[i].abs()) * dt;
-                    energy[i] += 0.5 * (p.tau[i].powi(2) + r.tau[i].powi(2)) * dt;
-                }
-                outside += 0.5 * (pout + out) * dt;
-            }
-            prev = Some((r, e, out));
+        let mut acc = MetricsAccumulator::new(s);
+        for r in trace.rows() {
+            acc.push(r);
         }
-        if rows.len() < 2 {
-            // `integrate` over fewer than two rows is an empty sum.
-            iae = [-0.0; 2];
-            ise = [-0.0; 2];
-            itae = [-0.0; 2];
-            energy = [-0.0; 2];
-            outside = -0.0;
-        }
-        // After the transient: maximum error, variation, estimate errors.
-        let mut late_max = [0.0f64; 2];
-        let mut late_max_nan = [false; 2];
-        let mut variation = [-0.0; 2];
-        let mut friction_sum = [0.0; 2];
-        let mut velocity_sum = [0.0; 2];
-        let mut tau_late = [
-            Vec::with_capacity(late.len()),
-            Vec::with_capacity(late.len()),
-        ];
-        for (k, r) in late.iter().enumerate() {
-            for i in 0..2 {
-                let e = r.error(i);
-                if e.is_nan() {
-                    late_max_nan[i] = true;
-                }
-                late_max[i] = late_max[i].max(e.abs());
-                if k > 0 {
-                    variation[i] += (r.tau[i] - late[k - 1].tau[i]).abs();
-                }
-                let fe = r.friction[i] - r.friction_est[i];
-                friction_sum[i] += fe * fe;
-                let ve = r.v_est[i] - r.v[i];
-                velocity_sum[i] += ve * ve;
-                tau_late[i].push(r.tau[i]);
-            }
-        }
-        let mean_sqrt = |sum: f64, n: usize| {
-            if n == 0 {
-                f64::NAN
-            } else {
-                (sum / n as f64).sqrt()
-            }
-        };
-        let dt = if rows.len() > 1 {
-            rows[1].t - rows[0].t
-        } else {
-            1.0
-        };
-        let ripple = |i: usize| {
-            let x = &tau_late[i];
-            let y = zero_phase_lowpass(x, dt, s.ripple_cutoff);
-            rms(x.iter().zip(&y).map(|(a, b)| a - b))
-        };
-        let per = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
-        Self {
-            completed,
-            t_end: trace.last_time(),
-            rms: per(&|i| mean_sqrt(rms_sum[i], rows.len())),
-            iae,
-            ise,
-            itae,
-            max_error_after_transient: per(&|i| {
-                if late_max_nan[i] {
-                    f64::NAN
-                } else {
-                    late_max[i]
-                }
-            }),
-            settling_time: per(&|i| {
-                if rows.is_empty() {
-                    f64::NAN
-                } else {
-                    settle[i].unwrap_or(0.0)
-                }
-            }),
-            time_outside_bound: outside,
-            worst_bound_ratio: if bound.is_some() { worst } else { f64::NAN },
-            control_energy: energy,
-            peak_torque: per(&|i| if peak_nan[i] { f64::NAN } else { peak[i] }),
-            torque_variation: per(&|i| {
-                if late.len() < 2 {
-                    f64::NAN
-                } else {
-                    variation[i] / (late[late.len() - 1].t - late[0].t)
-                }
-            }),
-            torque_ripple: per(&ripple),
-            friction_estimate_rms: per(&|i| mean_sqrt(friction_sum[i], late.len())),
-            velocity_estimate_rms: per(&|i| mean_sqrt(velocity_sum[i], late.len())),
-        }
+        acc.finish(completed)
     }
 
     /// (column name, value) pairs in a fixed order, joints as suffixes 1, 2.
@@ -462,6 +325,214 @@ impl Metrics {
         out.push(("worst_bound_ratio".into(), self.worst_bound_ratio));
         out.push(("t_end".into(), self.t_end));
         out
+    }
+}
+
+/// [`Metrics`] computed from the rows as they come, in one pass and without
+/// keeping the trace (a sweep needs only the numbers): push every row of a
+/// run in time order, then [`Self::finish`]. Every sum runs in the order of
+/// the definitions above (`rms`, `integrate`, `max_abs`, `settling_time`,
+/// `torque_variation_rate`), so the numbers are the same bits as theirs; a
+/// test checks that. Only the torque after the transient is kept (for the
+/// ripple's zero-phase filter).
+#[derive(Debug, Clone)]
+pub struct MetricsAccumulator {
+    settings: MetricSettings,
+    bound: Option<crate::control::performance::PerformanceFunction>,
+    rows: usize,
+    first_dt: Option<f64>,
+    first_t: Option<f64>,
+    last_t: f64,
+    // Trapezoid integrals (start as `Iterator::sum` does, at -0).
+    iae: [f64; 2],
+    ise: [f64; 2],
+    itae: [f64; 2],
+    energy: [f64; 2],
+    outside: f64,
+    rms_sum: [f64; 2],
+    peak: [f64; 2],
+    peak_nan: [bool; 2],
+    settle: [Option<f64>; 2],
+    worst: f64,
+    /// (t, e, tau, outside indicator) of the previous row.
+    prev: Option<(f64, [f64; 2], [f64; 2], f64)>,
+    // After the transient.
+    late: usize,
+    late_first_t: f64,
+    late_last_t: f64,
+    late_max: [f64; 2],
+    late_max_nan: [bool; 2],
+    variation: [f64; 2],
+    friction_sum: [f64; 2],
+    velocity_sum: [f64; 2],
+    tau_late: [Vec<f64>; 2],
+}
+
+impl MetricsAccumulator {
+    /// Empty, with the metric settings.
+    pub fn new(s: &MetricSettings) -> Self {
+        Self {
+            settings: *s,
+            bound: crate::control::performance::PerformanceFunction::new(s.bound).ok(),
+            rows: 0,
+            first_dt: None,
+            first_t: None,
+            last_t: 0.0,
+            iae: [-0.0; 2],
+            ise: [-0.0; 2],
+            itae: [-0.0; 2],
+            energy: [-0.0; 2],
+            outside: -0.0,
+            rms_sum: [0.0; 2],
+            peak: [0.0; 2],
+            peak_nan: [false; 2],
+            settle: [None; 2],
+            worst: f64::NAN,
+            prev: None,
+            late: 0,
+            late_first_t: f64::NAN,
+            late_last_t: f64::NAN,
+            late_max: [0.0; 2],
+            late_max_nan: [false; 2],
+            variation: [-0.0; 2],
+            friction_sum: [0.0; 2],
+            velocity_sum: [0.0; 2],
+            tau_late: [Vec::new(), Vec::new()],
+        }
+    }
+
+    /// Takes the next row (rows in time order).
+    // Joint i indexes several per-joint arrays together.
+    #[allow(clippy::needless_range_loop)]
+    pub fn push(&mut self, r: &crate::sim::TraceRow) {
+        let s = &self.settings;
+        let e = [r.error(0), r.error(1)];
+        let sg = self.bound.map(|b| b.at(r.t).value).unwrap_or(f64::NAN);
+        let out = if e[0].abs() > sg || e[1].abs() > sg {
+            1.0
+        } else {
+            0.0
+        };
+        self.worst = self.worst.max(e[0].abs().max(e[1].abs()) / sg);
+        for i in 0..2 {
+            self.rms_sum[i] += e[i] * e[i];
+            if e[i].abs() > s.band {
+                self.settle[i] = Some(r.t);
+            }
+            if r.tau[i].is_nan() {
+                self.peak_nan[i] = true;
+            }
+            self.peak[i] = self.peak[i].max(r.tau[i].abs());
+        }
+        if let Some((pt, pe, ptau, pout)) = self.prev {
+            let dt = r.t - pt;
+            for i in 0..2 {
+                self.iae[i] += 0.5 * (pe[i].abs() + e[i].abs()) * dt;
+                self.ise[i] += 0.5 * (pe[i].powi(2) + e[i].powi(2)) * dt;
+                self.itae[i] += 0.5 * (pt * pe[i].abs() + r.t * e[i].abs()) * dt;
+                self.energy[i] += 0.5 * (ptau[i].powi(2) + r.tau[i].powi(2)) * dt;
+            }
+            self.outside += 0.5 * (pout + out) * dt;
+        }
+        if self.rows == 1 {
+            self.first_dt = self.first_t.map(|t0| r.t - t0);
+        }
+        if self.rows == 0 {
+            self.first_t = Some(r.t);
+        }
+        if r.t >= s.transient {
+            if self.late == 0 {
+                self.late_first_t = r.t;
+            }
+            for i in 0..2 {
+                if e[i].is_nan() {
+                    self.late_max_nan[i] = true;
+                }
+                self.late_max[i] = self.late_max[i].max(e[i].abs());
+                if self.late > 0 {
+                    let last = self.tau_late[i][self.late - 1];
+                    self.variation[i] += (r.tau[i] - last).abs();
+                }
+                let fe = r.friction[i] - r.friction_est[i];
+                self.friction_sum[i] += fe * fe;
+                let ve = r.v_est[i] - r.v[i];
+                self.velocity_sum[i] += ve * ve;
+                self.tau_late[i].push(r.tau[i]);
+            }
+            self.late += 1;
+            self.late_last_t = r.t;
+        }
+        self.prev = Some((r.t, e, r.tau, out));
+        self.rows += 1;
+        self.last_t = r.t;
+    }
+
+    /// The metrics of the rows pushed; `completed`: whether the run covered
+    /// its whole duration.
+    pub fn finish(self, completed: bool) -> Metrics {
+        let s = &self.settings;
+        let mean_sqrt = |sum: f64, n: usize| {
+            if n == 0 {
+                f64::NAN
+            } else {
+                (sum / n as f64).sqrt()
+            }
+        };
+        let dt = self.first_dt.unwrap_or(1.0);
+        let ripple = |i: usize| {
+            let x = &self.tau_late[i];
+            let y = zero_phase_lowpass(x, dt, s.ripple_cutoff);
+            rms(x.iter().zip(&y).map(|(a, b)| a - b))
+        };
+        let per = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
+        // `integrate` over fewer than two rows is an empty sum (-0), which
+        // is what the accumulators hold then.
+        Metrics {
+            completed,
+            t_end: self.last_t,
+            rms: per(&|i| mean_sqrt(self.rms_sum[i], self.rows)),
+            iae: self.iae,
+            ise: self.ise,
+            itae: self.itae,
+            max_error_after_transient: per(&|i| {
+                if self.late_max_nan[i] {
+                    f64::NAN
+                } else {
+                    self.late_max[i]
+                }
+            }),
+            settling_time: per(&|i| {
+                if self.rows == 0 {
+                    f64::NAN
+                } else {
+                    self.settle[i].unwrap_or(0.0)
+                }
+            }),
+            time_outside_bound: self.outside,
+            worst_bound_ratio: if self.bound.is_some() {
+                self.worst
+            } else {
+                f64::NAN
+            },
+            control_energy: self.energy,
+            peak_torque: per(&|i| {
+                if self.peak_nan[i] {
+                    f64::NAN
+                } else {
+                    self.peak[i]
+                }
+            }),
+            torque_variation: per(&|i| {
+                if self.late < 2 {
+                    f64::NAN
+                } else {
+                    self.variation[i] / (self.late_last_t - self.late_first_t)
+                }
+            }),
+            torque_ripple: per(&ripple),
+            friction_estimate_rms: per(&|i| mean_sqrt(self.friction_sum[i], self.late)),
+            velocity_estimate_rms: per(&|i| mean_sqrt(self.velocity_sum[i], self.late)),
+        }
     }
 }
 

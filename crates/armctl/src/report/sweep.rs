@@ -4,7 +4,7 @@
 use super::plot::{Figure, Panel, Series, PALETTE};
 use super::write_atomic;
 use crate::error::{Error, Result};
-use crate::metrics::{MetricSettings, Metrics};
+use crate::metrics::{MetricSettings, Metrics, MetricsAccumulator};
 use crate::scenario::sweep::{Sweep, SweepMode};
 use crate::sim::RunStatus;
 use serde::{Deserialize, Serialize};
@@ -76,17 +76,19 @@ pub fn run_row(sweep: &Sweep, index: usize) -> String {
     let ncols = Metrics::of(&crate::sim::Trace::default(), false, &settings)
         .columns()
         .len();
-    let (status, reason, metrics) = match sweep.scenario(index).and_then(|s| s.simulate()) {
+    // The metrics are accumulated as the rows come; the trace is not kept.
+    let mut acc = MetricsAccumulator::new(&settings);
+    let run = sweep
+        .scenario(index)
+        .and_then(|s| s.simulate_into(&mut |row| acc.push(row)));
+    let (status, reason, metrics) = match run {
         Err(e) => ("invalid", e.to_string(), None),
-        Ok(r) => {
-            let m = Metrics::of(&r.trace, r.completed(), &settings);
-            match r.status {
-                RunStatus::Completed => ("ok", String::new(), Some(m)),
-                RunStatus::Diverged { t, reason } => {
-                    ("diverged", format!("at {t} s: {reason}"), Some(m))
-                }
-            }
-        }
+        Ok((RunStatus::Completed, _)) => ("ok", String::new(), Some(acc.finish(true))),
+        Ok((RunStatus::Diverged { t, reason }, _)) => (
+            "diverged",
+            format!("at {t} s: {reason}"),
+            Some(acc.finish(false)),
+        ),
     };
     let _ = write!(
         row,

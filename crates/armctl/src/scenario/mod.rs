@@ -566,6 +566,27 @@ impl Scenario {
             progress,
         )
     }
+
+    /// Runs the scenario handing each logged row to `sink` instead of
+    /// keeping a trace (see [`crate::sim::simulate_into`]); returns how the
+    /// run ended and the integrator's work.
+    pub fn simulate_into(
+        &self,
+        sink: &mut dyn FnMut(&crate::sim::TraceRow),
+    ) -> Result<(crate::sim::RunStatus, crate::integrate::SolverStats)> {
+        let mut a = self.assemble()?;
+        crate::sim::simulate_into(
+            &a.plant,
+            a.x0,
+            a.controller.as_mut(),
+            &mut a.sensor,
+            &a.actuator,
+            &a.reference,
+            &a.settings,
+            &mut |_| {},
+            sink,
+        )
+    }
 }
 
 fn prefix_field(e: Error, prefix: &str) -> Error {

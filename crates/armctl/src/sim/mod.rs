@@ -178,6 +178,42 @@ pub fn simulate(
     settings: &SimSettings,
     progress: &mut dyn FnMut(f64),
 ) -> Result<SimResult> {
+    let every = settings.log_every.max(1);
+    let mut trace = Trace::with_capacity(settings.samples() / every + 2);
+    let (status, solver) = simulate_into(
+        plant,
+        x0,
+        controller,
+        sensor,
+        actuator,
+        reference,
+        settings,
+        progress,
+        &mut |row| trace.push(*row),
+    )?;
+    Ok(SimResult {
+        trace,
+        status,
+        solver,
+    })
+}
+
+/// [`simulate`] handing each logged row to `sink` instead of keeping a
+/// trace (a sweep needs only the metrics of a run, which
+/// `metrics::MetricsAccumulator` computes from the rows as they come).
+/// Returns how the run ended and the integrator's work.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_into(
+    plant: &ArmWithFriction,
+    x0: PlantState,
+    controller: &mut dyn Controller,
+    sensor: &mut Sensor,
+    actuator: &ActuatorConfig,
+    reference: &Reference,
+    settings: &SimSettings,
+    progress: &mut dyn FnMut(f64),
+    sink: &mut dyn FnMut(&TraceRow),
+) -> Result<(RunStatus, SolverStats)> {
     let ts = settings.control_period;
     if (controller.period() - ts).abs() > 1e-12 * ts {
         return Err(Error::invalid(
@@ -191,8 +227,8 @@ pub fn simulate(
     let mut system = plant.clone();
     let mut y = x0;
     let every = settings.log_every.max(1);
-    let mut trace = Trace::with_capacity(n / every + 2);
     let mut status = RunStatus::Completed;
+    let mut last_logged = 0.0;
     // Sample times k Ts; when 1/Ts is a whole number of hertz, k / f_s is
     // exact where k * Ts would pick up rounding (3.0000000000000004).
     let rate = 1.0 / ts;
@@ -218,7 +254,8 @@ pub fn simulate(
         let tau = actuator.apply(&out.tau);
         system.tau = tau;
         if k % every == 0 || k == n {
-            trace.push(TraceRow::new(t, &y, &r, &m, &out, &tau, &system));
+            sink(&TraceRow::new(t, &y, &r, &m, &out, &tau, &system));
+            last_logged = t;
         }
         if k == n {
             break;
@@ -234,12 +271,8 @@ pub fn simulate(
             break;
         }
     }
-    progress(trace.last_time());
-    Ok(SimResult {
-        trace,
-        status,
-        solver: solver.stats(),
-    })
+    progress(last_logged);
+    Ok((status, solver.stats()))
 }
 
 fn divergence(y: &PlantState, max_speed: f64) -> Option<String> {

@@ -135,3 +135,35 @@ fn bad_sweep_files_name_the_field() {
         assert!(err.is_bad_input() && err.to_string().contains(needle), "{text}: {err}");
     }
 }
+
+#[test]
+fn streamed_metrics_equal_the_metrics_of_the_kept_trace() {
+    // A sweep row's metrics come from the rows as they are simulated, with
+    // no trace kept; they must be the same bits as those of the trace, for a
+    // completed run (past the 2 s transient, noisy sensor, logging every
+    // other sample) and for a diverging one (the printed design at 1 ms).
+    use armctl::metrics::{MetricSettings, Metrics, MetricsAccumulator};
+    use armctl::scenario::Scenario;
+    let cases = [
+        "duration = 2.5\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"faftpc\"\npreset = \"repaired\"\n[sensor]\nposition_noise = 1e-5\n[sim]\nlog_every = 2\n",
+        "duration = 2.0\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"faftpc\"\n",
+    ];
+    let settings = MetricSettings::default();
+    for (k, text) in cases.iter().enumerate() {
+        let s = Scenario::from_toml_str(text, "case.toml").unwrap();
+        let kept = s.simulate().unwrap();
+        let mut acc = MetricsAccumulator::new(&settings);
+        let (status, solver) = s.simulate_into(&mut |row| acc.push(row)).unwrap();
+        assert_eq!(status, kept.status, "case {k}");
+        assert_eq!(solver, kept.solver, "case {k}");
+        let streamed = acc.finish(kept.completed());
+        let of_trace = Metrics::of(&kept.trace, kept.completed(), &settings);
+        assert_eq!(k == 0, kept.completed(), "case {k}: {:?}", kept.status);
+        for ((name, a), (_, b)) in streamed.columns().iter().zip(of_trace.columns()) {
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "case {k}, {name}: {a} vs {b}"
+            );
+        }
+    }
+}
