@@ -226,7 +226,7 @@ impl Friction for FrictionModel {
     #[inline]
     fn deflection_rate(&self, v: f64, z: f64) -> f64 {
         match self {
-            FrictionModel::LuGre(p) => v - p.mu0 * v.abs() * z / p.stribeck(v),
+            FrictionModel::LuGre(p) => v - (p.mu0 / p.stribeck(v)) * v.abs() * z,
             _ => 0.0,
         }
     }
@@ -242,7 +242,7 @@ impl Friction for FrictionModel {
                 sat(v / p.v_reg) * (p.fc + (p.fs - p.fc) * gaussian(r)) + p.viscous * v
             }
             FrictionModel::LuGre(p) => {
-                let dz = v - p.mu0 * v.abs() * z / p.stribeck(v);
+                let dz = v - (p.mu0 / p.stribeck(v)) * v.abs() * z;
                 p.kappa * (p.mu0 * z + p.mu1 * dz + p.mu2 * v)
             }
         }
@@ -252,7 +252,7 @@ impl Friction for FrictionModel {
     fn torque_and_rate(&self, v: f64, z: f64) -> (f64, f64) {
         match self {
             FrictionModel::LuGre(p) => {
-                let dz = v - p.mu0 * v.abs() * z / p.stribeck(v);
+                let dz = v - (p.mu0 / p.stribeck(v)) * v.abs() * z;
                 (p.kappa * (p.mu0 * z + p.mu1 * dz + p.mu2 * v), dz)
             }
             other => (other.torque(v, z), 0.0),

@@ -414,8 +414,13 @@ impl Plant for TwoLinkArm {
         let g1 = g2 + (a - b + e1) * e2 * c1;
         let r1 = tau[0] - (2.0 * h * v[0] * v[1] + h * v[1] * v[1]) - g1;
         let r2 = tau[1] + h * v[0] * v[0] - g2;
-        let det = m11 * b - m12 * m12;
-        Vector2::new((b * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det)
+        // 1/det is computed from the angles alone, in parallel with the
+        // torques, so the division is off the friction's dependency chain.
+        let inv_det = 1.0 / (m11 * b - m12 * m12);
+        Vector2::new(
+            (b * r1 - m12 * r2) * inv_det,
+            (m11 * r2 - m12 * r1) * inv_det,
+        )
     }
 }
 
