@@ -210,6 +210,31 @@ impl DormandPrince {
     }
 }
 
+/// The step after an accepted step `h` with error norm `en` (< 1):
+/// h 0.9 en^(-1/5), the factor clamped to [0.2, fac_max], capped at
+/// `max_step`.
+#[inline]
+fn next_step(h: f64, en: f64, fac_max: f64, max_step: f64) -> f64 {
+    if h * fac_max >= 1.001 * max_step && en <= (0.9 * h / (1.001 * max_step)).powi(5) {
+        // The factor would be at least 1.001 max_step / h, so the result is
+        // the cap whatever its exact value: the `powf` (a long-latency call
+        // on the loop's critical path) is skipped. This is the common case
+        // at one step per control period; the same result bit for bit.
+        return max_step;
+    }
+    next_step_formula(h, en, fac_max, max_step)
+}
+
+#[inline]
+fn next_step_formula(h: f64, en: f64, fac_max: f64, max_step: f64) -> f64 {
+    let fac = if en == 0.0 {
+        fac_max
+    } else {
+        (0.9 * en.powf(-0.2)).clamp(0.2, fac_max)
+    };
+    (h * fac).min(max_step)
+}
+
 impl<const N: usize> Integrator<N> for DormandPrince {
     fn integrate<S: OdeSystem<N>>(
         &mut self,
@@ -256,12 +281,7 @@ impl<const N: usize> Integrator<N> for DormandPrince {
             if finite && en <= 1.0 {
                 self.stats.accepted += 1;
                 let fac_max = if last_rejected { 1.0 } else { 10.0 };
-                let fac = if en == 0.0 {
-                    fac_max
-                } else {
-                    (0.9 * en.powf(-0.2)).clamp(0.2, fac_max)
-                };
-                let proposal = (h_try * fac).min(self.max_step);
+                let proposal = next_step(h_try, en, fac_max, self.max_step);
                 h = if clamped { proposal.max(h) } else { proposal };
                 last_rejected = false;
                 *y = y_new;
@@ -352,6 +372,26 @@ mod tests {
     impl OdeSystem<2> for Oscillator {
         fn rhs(&self, _t: f64, y: &Vector2<f64>) -> Vector2<f64> {
             Vector2::new(y[1], -self.0 * self.0 * y[0])
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn skipping_the_power_gives_the_formulas_step_bit_for_bit(
+            h in 1e-7f64..2e-3,
+            en in 0.0f64..1.0,
+            tiny in 0.0f64..1e-6,
+            max_step in 1e-4f64..2e-3,
+            rejected in proptest::bool::ANY,
+        ) {
+            let fac_max = if rejected { 1.0 } else { 10.0 };
+            for (h, en) in [(h, en), (h, tiny), (max_step, en), (max_step, tiny), (h, 0.0)] {
+                let a = next_step(h, en, fac_max, max_step);
+                let b = next_step_formula(h, en, fac_max, max_step);
+                proptest::prop_assert_eq!(a.to_bits(), b.to_bits(), "h {} en {}", h, en);
+            }
+            let inf = next_step(h, en, fac_max, f64::INFINITY);
+            proptest::prop_assert_eq!(inf, next_step_formula(h, en, fac_max, f64::INFINITY));
         }
     }
 
