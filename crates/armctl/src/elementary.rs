@@ -4,7 +4,7 @@
 //! Why not `f64::sin_cos`: that calls the platform's C library, whose
 //! results differ between C library versions and machines, and on the
 //! project's machine glibc's `sincos` cost ~110 instructions a call (it saves
-//! and restores the rounding mode) against ~45 here; the plant's right-hand
+//! and restores the rounding mode) against ~60 here; the plant's right-hand
 //! side needs two per call. Using one portable implementation also makes a
 //! run's bytes independent of the machine's C library.
 
@@ -12,18 +12,6 @@
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     libm::sincos(x)
-}
-
-/// cos x, within 1 ulp.
-#[inline]
-pub fn cos(x: f64) -> f64 {
-    libm::cos(x)
-}
-
-/// sin x, within 1 ulp.
-#[inline]
-pub fn sin(x: f64) -> f64 {
-    libm::sin(x)
 }
 
 /// exp(-r^2), the Stribeck curve's shape. Beyond r^2 = 746 the result is
@@ -64,8 +52,6 @@ mod tests {
             let (s, c) = sin_cos(x);
             prop_assert!(ulps(s, x.sin()) <= 2, "sin {x}: {s} vs {}", x.sin());
             prop_assert!(ulps(c, x.cos()) <= 2, "cos {x}: {c} vs {}", x.cos());
-            prop_assert_eq!(s, sin(x));
-            prop_assert_eq!(c, cos(x));
         }
 
         #[test]
