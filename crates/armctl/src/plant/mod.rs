@@ -295,6 +295,14 @@ impl TwoLinkArm {
         ((m, c, g), (m * v, christoffel.transpose() * v - g))
     }
 
+    /// U(q) with dU/dq = G (Eq. 42), U(0) = 0, from the trigonometry.
+    #[inline]
+    fn potential_with(&self, angles: &Angles) -> f64 {
+        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let Angles { s1, s12, c12, .. } = *angles;
+        c * e2 * s12 - d * e2 * (c12 - 1.0) + (a - b + e1) * e2 * s1
+    }
+
     /// M, C (paper form), G and h = dM12/dq2 from the trigonometry.
     #[inline]
     fn terms_with(&self, angles: &Angles, v: &Vector2) -> (Matrix2, Matrix2, Vector2, f64) {
@@ -365,28 +373,15 @@ impl Plant for TwoLinkArm {
 
     #[inline]
     fn potential_energy(&self, q: &Vector2) -> f64 {
-        // U with dU/dq = G (Eq. 42), U(0) = 0.
-        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
-        let Angles { s1, s12, c12, .. } = Angles::of(q);
-        c * e2 * s12 - d * e2 * (c12 - 1.0) + (a - b + e1) * e2 * s1
+        self.potential_with(&Angles::of(q))
     }
 
     #[inline]
     fn mechanical_energy(&self, q: &Vector2, v: &Vector2) -> f64 {
         // Same as the default, with the trigonometry computed once.
-        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
-        let Angles {
-            s1,
-            s2,
-            c2,
-            s12,
-            c12,
-            ..
-        } = Angles::of(q);
-        let m12 = b + c * c2 + d * s2;
-        let m = Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b);
-        let u = c * e2 * s12 - d * e2 * (c12 - 1.0) + (a - b + e1) * e2 * s1;
-        0.5 * v.dot(&(m * v)) + u
+        let angles = Angles::of(q);
+        let (m, _, _, _) = self.terms_with(&angles, v);
+        0.5 * v.dot(&(m * v)) + self.potential_with(&angles)
     }
 
     #[inline]
@@ -397,23 +392,12 @@ impl Plant for TwoLinkArm {
 
     #[inline]
     fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
-        // Same as the default, with the shared trigonometry computed once.
-        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
-        let Angles {
-            c1,
-            s2,
-            c2,
-            s12,
-            c12,
-            ..
-        } = Angles::of(q);
-        let h = -c * s2 + d * c2;
-        let m11 = a + 2.0 * c * c2 + 2.0 * d * s2;
-        let m12 = b + c * c2 + d * s2;
-        let g2 = c * e2 * c12 + d * e2 * s12;
-        let g1 = g2 + (a - b + e1) * e2 * c1;
-        let r1 = tau[0] - (2.0 * h * v[0] * v[1] + h * v[1] * v[1]) - g1;
-        let r2 = tau[1] + h * v[0] * v[0] - g2;
+        // Same as the default, with the shared trigonometry computed once
+        // (the C matrix of `terms_with` goes unused: h enters directly).
+        let (m, _, g, h) = self.terms_with(&Angles::of(q), v);
+        let (m11, m12, b) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
+        let r1 = tau[0] - (2.0 * h * v[0] * v[1] + h * v[1] * v[1]) - g[0];
+        let r2 = tau[1] + h * v[0] * v[0] - g[1];
         // 1/det is computed from the angles alone, in parallel with the
         // torques, so the division is off the friction's dependency chain.
         let inv_det = 1.0 / (m11 * b - m12 * m12);

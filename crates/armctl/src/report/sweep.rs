@@ -229,8 +229,8 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
     if let Some(e) = w.error {
         return Err(io(&csv_path, e));
     }
-    let file = w.file;
-    drop(file);
+    // Close runs.csv before sweep.json says it is complete.
+    drop(w.file);
     info.complete = true;
     write_info(&info_path, &info)?;
     if opts.shard.is_none() {
