@@ -6,11 +6,12 @@ use super::write_atomic;
 use crate::error::{Error, Result};
 use crate::metrics::{MetricSettings, Metrics, MetricsAccumulator};
 use crate::scenario::sweep::{Sweep, SweepMode};
-use crate::sim::RunStatus;
+use crate::sim::{Reference, ReferenceTable, RunStatus};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
+use std::sync::Arc;
 
 /// `sweep.json`: what a directory of results holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -66,6 +67,20 @@ fn fmt(v: f64) -> String {
 
 /// One run: its CSV row.
 pub fn run_row(sweep: &Sweep, index: usize) -> String {
+    run_row_with(sweep, index, None)
+}
+
+/// The reference of the sweep's base scenario sampled at its control
+/// instants, for [`run_row_with`]; None if the base does not assemble.
+pub fn reference_table(sweep: &Sweep) -> Option<Arc<ReferenceTable>> {
+    let a = sweep.base.assemble().ok()?;
+    Some(Arc::new(ReferenceTable::new(&a.reference, &a.settings)))
+}
+
+/// [`run_row`] looking the reference up in `table` when the run's
+/// reference, duration and control period are the table's (else it is
+/// evaluated as usual): the same row, bit for bit, in less time.
+pub fn run_row_with(sweep: &Sweep, index: usize, table: Option<&Arc<ReferenceTable>>) -> String {
     let values = sweep.values(index);
     let mut row = index.to_string();
     for v in &values {
@@ -78,9 +93,15 @@ pub fn run_row(sweep: &Sweep, index: usize) -> String {
         .len();
     // The metrics are accumulated as the rows come; the trace is not kept.
     let mut acc = MetricsAccumulator::new(&settings);
-    let run = sweep
-        .scenario(index)
-        .and_then(|s| s.simulate_into(&mut |row| acc.push(row)));
+    let run = sweep.scenario(index).and_then(|s| {
+        let mut a = s.assemble()?;
+        // No metric uses the energy; a sweep keeps no trace.
+        a.settings.mechanical_energy = false;
+        if let Some(table) = table.filter(|t| t.covers(&a.reference, &a.settings)) {
+            a.reference = Reference::Sampled(Arc::clone(table));
+        }
+        a.simulate_into(&mut |row| acc.push(row))
+    });
     let (status, reason, metrics) = match run {
         Err(e) => ("invalid", e.to_string(), None),
         Ok((RunStatus::Completed, _)) => ("ok", String::new(), Some(acc.finish(true))),
@@ -184,6 +205,8 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
         pending: std::collections::BTreeMap::new(),
         error: None,
     });
+    // The runs share the base scenario's reference, evaluated once.
+    let table = reference_table(sweep);
     let counter = std::sync::atomic::AtomicUsize::new(0);
     let stop = std::sync::atomic::AtomicBool::new(false);
     let work = || loop {
@@ -195,7 +218,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
         let Some(&index) = indices.get(k) else {
             return;
         };
-        let row = run_row(sweep, index);
+        let row = run_row_with(sweep, index, table.as_ref());
         let mut w = writer.lock().unwrap_or_else(|e| e.into_inner());
         w.pending.insert(k, row);
         let mut block = String::new();

@@ -274,6 +274,28 @@ pub struct Assembly {
     pub settings: SimSettings,
 }
 
+impl Assembly {
+    /// Runs the assembled parts, handing each logged row to `sink` (see
+    /// [`crate::sim::simulate_into`]); returns how the run ended and the
+    /// integrator's work.
+    pub fn simulate_into(
+        &mut self,
+        sink: &mut dyn FnMut(&crate::sim::TraceRow),
+    ) -> Result<(crate::sim::RunStatus, crate::integrate::SolverStats)> {
+        crate::sim::simulate_into(
+            &self.plant,
+            self.x0,
+            self.controller.as_mut(),
+            &mut self.sensor,
+            &self.actuator,
+            &self.reference,
+            &self.settings,
+            &mut |_| {},
+            sink,
+        )
+    }
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_path(path: &Path) -> Result<Self> {
@@ -360,6 +382,7 @@ impl Scenario {
             atol: s.atol,
             max_speed: s.max_speed,
             log_every: s.log_every,
+            mechanical_energy: true,
         }
     }
 
@@ -574,18 +597,7 @@ impl Scenario {
         &self,
         sink: &mut dyn FnMut(&crate::sim::TraceRow),
     ) -> Result<(crate::sim::RunStatus, crate::integrate::SolverStats)> {
-        let mut a = self.assemble()?;
-        crate::sim::simulate_into(
-            &a.plant,
-            a.x0,
-            a.controller.as_mut(),
-            &mut a.sensor,
-            &a.actuator,
-            &a.reference,
-            &a.settings,
-            &mut |_| {},
-            sink,
-        )
+        self.assemble()?.simulate_into(sink)
     }
 }
 

@@ -5,7 +5,7 @@ pub mod reference;
 pub mod sensor;
 mod trace;
 
-pub use reference::{Reference, SineSum, SineTerm};
+pub use reference::{Reference, ReferenceTable, SineSum, SineTerm};
 pub use sensor::{ActuatorConfig, Sensor, SensorConfig};
 pub use trace::{Trace, TraceRow};
 
@@ -110,6 +110,10 @@ pub struct SimSettings {
     /// Log one row every this many control periods (the last sample is
     /// always logged); 1 logs every sample.
     pub log_every: usize,
+    /// Whether logged rows carry the mechanical energy (a second evaluation
+    /// of the arm's trigonometry per row). A sweep, which keeps only
+    /// metrics and none of them uses it, turns it off: the rows carry NaN.
+    pub mechanical_energy: bool,
 }
 
 impl Default for SimSettings {
@@ -122,6 +126,7 @@ impl Default for SimSettings {
             atol: 1e-8,
             max_speed: 1e3,
             log_every: 1,
+            mechanical_energy: true,
         }
     }
 }
@@ -130,6 +135,37 @@ impl SimSettings {
     /// Number of control periods in the run.
     pub fn samples(&self) -> usize {
         (self.duration / self.control_period).round() as usize
+    }
+
+    /// The control instants of the run.
+    pub fn clock(&self) -> SampleClock {
+        let rate = 1.0 / self.control_period;
+        SampleClock {
+            period: self.control_period,
+            rate: rate.round(),
+            exact_rate: (rate - rate.round()).abs() < 1e-9 * rate,
+        }
+    }
+}
+
+/// The control instants t_k of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleClock {
+    period: f64,
+    rate: f64,
+    exact_rate: bool,
+}
+
+impl SampleClock {
+    /// t_k (s): k Ts, or k / f_s when 1/Ts is a whole number of hertz, since
+    /// k / f_s is exact where k * Ts picks up rounding (3.0000000000000004).
+    #[inline]
+    pub fn time(&self, k: usize) -> f64 {
+        if self.exact_rate {
+            k as f64 / self.rate
+        } else {
+            k as f64 * self.period
+        }
     }
 }
 
@@ -229,17 +265,8 @@ pub fn simulate_into(
     let every = settings.log_every.max(1);
     let mut status = RunStatus::Completed;
     let mut last_logged = 0.0;
-    // Sample times k Ts; when 1/Ts is a whole number of hertz, k / f_s is
-    // exact where k * Ts would pick up rounding (3.0000000000000004).
-    let rate = 1.0 / ts;
-    let exact_rate = (rate - rate.round()).abs() < 1e-9 * rate;
-    let sample_time = |k: usize| {
-        if exact_rate {
-            k as f64 / rate.round()
-        } else {
-            k as f64 * ts
-        }
-    };
+    let clock = settings.clock();
+    let sample_time = |k: usize| clock.time(k);
     for k in 0..=n {
         let t = sample_time(k);
         let q = Vector2::new(y[0], y[1]);
@@ -248,13 +275,18 @@ pub fn simulate_into(
             status = RunStatus::Diverged { t, reason };
             break;
         }
-        let r: ReferenceSample = reference.sample(t);
+        let r: ReferenceSample = reference.sample_at(k, t);
         let m = sensor.measure(&q, &v);
         let out = controller.update(t, &m, &r);
         let tau = actuator.apply(&out.tau);
         system.tau = tau;
         if k % every == 0 || k == n {
-            sink(&TraceRow::new(t, &y, &r, &m, &out, &tau, &system));
+            let row = if settings.mechanical_energy {
+                TraceRow::new(t, &y, &r, &m, &out, &tau, &system)
+            } else {
+                TraceRow::without_energy(t, &y, &r, &m, &out, &tau, &system)
+            };
+            sink(&row);
             last_logged = t;
         }
         if k == n {

@@ -5,6 +5,7 @@ use crate::elementary::sin_cos;
 use crate::error::{require_finite, Result};
 use crate::Vector2;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// One term `amplitude * sin(frequency * t + phase)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -69,6 +70,48 @@ pub enum Reference {
     Hold([f64; 2]),
     /// A sum of sines per joint.
     Sines([SineSum; 2]),
+    /// Another reference sampled in advance at a run's control instants
+    /// (shared by the runs of a sweep).
+    Sampled(Arc<ReferenceTable>),
+}
+
+/// A reference evaluated once at the control instants of a run and looked
+/// up by sample index: the same values bit for bit, without the four sine
+/// evaluations per sample that [`Reference::Paper`] costs. A sweep builds one
+/// and shares it among its runs when they have the same reference, duration
+/// and control period.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceTable {
+    source: Reference,
+    settings: (f64, f64),
+    times: Vec<f64>,
+    samples: Vec<ReferenceSample>,
+}
+
+impl ReferenceTable {
+    /// `source` at the control instants of a run with these settings.
+    pub fn new(source: &Reference, settings: &super::SimSettings) -> Self {
+        let clock = settings.clock();
+        let times: Vec<f64> = (0..=settings.samples()).map(|k| clock.time(k)).collect();
+        let samples = times.iter().map(|&t| source.sample(t)).collect();
+        Self {
+            source: source.clone(),
+            settings: (settings.duration, settings.control_period),
+            times,
+            samples,
+        }
+    }
+
+    /// The reference that was sampled.
+    pub fn source(&self) -> &Reference {
+        &self.source
+    }
+
+    /// Whether the table holds every sample a run of `reference` with these
+    /// settings asks for.
+    pub fn covers(&self, reference: &Reference, settings: &super::SimSettings) -> bool {
+        self.settings == (settings.duration, settings.control_period) && self.source == *reference
+    }
 }
 
 impl Reference {
@@ -104,7 +147,21 @@ impl Reference {
                 j[0].validate(&format!("{prefix}.joint1"))?;
                 j[1].validate(&format!("{prefix}.joint2"))
             }
+            Reference::Sampled(table) => table.source.validate(prefix),
         }
+    }
+
+    /// The reference at control sample k, at time t (s): a table lookup for
+    /// [`Reference::Sampled`] when the table has that instant, else
+    /// [`Self::sample`].
+    #[inline]
+    pub fn sample_at(&self, k: usize, t: f64) -> ReferenceSample {
+        if let Reference::Sampled(table) = self {
+            if table.times.get(k) == Some(&t) {
+                return table.samples[k];
+            }
+        }
+        self.sample(t)
     }
 
     /// The reference and its derivatives at t (s).
@@ -135,6 +192,7 @@ impl Reference {
                 q: Vector2::from(*q),
                 ..ReferenceSample::default()
             },
+            Reference::Sampled(table) => table.source.sample(t),
             Reference::Sines(joints) => {
                 let a = joints[0].eval(t);
                 let b = joints[1].eval(t);
@@ -179,6 +237,42 @@ mod tests {
             assert!((a.v - b.v).norm() < 1e-14);
             assert!((a.a - b.a).norm() < 1e-13);
             assert!((a.jerk - b.jerk).norm() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn a_table_gives_the_samples_bit_for_bit_and_falls_back_elsewhere() {
+        let settings = crate::sim::SimSettings {
+            duration: 2.0,
+            control_period: 1e-3,
+            ..Default::default()
+        };
+        let clock = settings.clock();
+        for source in [Reference::Paper, Reference::Sines(Reference::paper_sines())] {
+            let table = std::sync::Arc::new(ReferenceTable::new(&source, &settings));
+            assert!(table.covers(&source, &settings));
+            let sampled = Reference::Sampled(table.clone());
+            for k in 0..=settings.samples() {
+                let t = clock.time(k);
+                assert_eq!(sampled.sample_at(k, t), source.sample(t), "k = {k}");
+            }
+            // Past the end, between samples, or a wrong index: evaluated.
+            for (k, t) in [(2001, 2.001), (5, 0.0051), (7, 0.5)] {
+                assert_eq!(sampled.sample_at(k, t), source.sample(t));
+            }
+            assert_eq!(sampled.sample(0.123), source.sample(0.123));
+            // Another period, duration or reference is not covered.
+            let other = crate::sim::SimSettings {
+                control_period: 5e-4,
+                ..settings
+            };
+            assert!(!table.covers(&source, &other));
+            let longer = crate::sim::SimSettings {
+                duration: 3.0,
+                ..settings
+            };
+            assert!(!table.covers(&source, &longer));
+            assert!(!table.covers(&Reference::Hold([0.1, 0.2]), &settings));
         }
     }
 

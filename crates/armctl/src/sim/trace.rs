@@ -35,7 +35,8 @@ pub struct TraceRow {
     pub sigma: f64,
     /// LuGre bristle deflection (rad).
     pub bristle: [f64; 2],
-    /// Mechanical energy (J).
+    /// Mechanical energy (J); NaN when the loop was told not to compute it
+    /// (`SimSettings::mechanical_energy`).
     pub energy: f64,
     /// Work done against friction since t = 0 (J).
     pub friction_work: f64,
@@ -50,6 +51,22 @@ fn arr(v: Option<Vector2>) -> [f64; 2] {
 impl TraceRow {
     /// Assembles a row.
     pub fn new(
+        t: f64,
+        y: &PlantState,
+        r: &ReferenceSample,
+        m: &Measurement,
+        out: &ControlOutput,
+        tau: &Vector2,
+        system: &ArmWithFriction,
+    ) -> Self {
+        Self {
+            energy: system.mechanical_energy(y),
+            ..Self::without_energy(t, y, r, m, out, tau, system)
+        }
+    }
+
+    /// [`Self::new`] with the mechanical energy left out (NaN).
+    pub fn without_energy(
         t: f64,
         y: &PlantState,
         r: &ReferenceSample,
@@ -73,7 +90,7 @@ impl TraceRow {
             friction_est: arr(out.friction_estimate),
             sigma: out.performance_bound.unwrap_or(f64::NAN),
             bristle: [y[4], y[5]],
-            energy: system.mechanical_energy(y),
+            energy: f64::NAN,
             friction_work: y[6],
             input_work: y[7],
         }

@@ -1,6 +1,8 @@
 //! Sweeps: determinism across threads and shards, merging, failures recorded.
 
-use armctl::report::sweep::{merge, run_sweep, SweepOptions};
+use armctl::report::sweep::{
+    merge, reference_table, run_row, run_row_with, run_sweep, SweepOptions,
+};
 use armctl::scenario::sweep::Sweep;
 use std::path::{Path, PathBuf};
 
@@ -165,5 +167,27 @@ fn streamed_metrics_equal_the_metrics_of_the_kept_trace() {
                 "case {k}, {name}: {a} vs {b}"
             );
         }
+    }
+}
+
+#[test]
+fn the_shared_reference_table_changes_no_row() {
+    // Rows looked up in the base's reference table are the rows computed
+    // without it, bit for bit; a run with another control period (which the
+    // table does not cover) is computed as usual, and so is its row.
+    let d = dir("table");
+    let s = files(
+        &d,
+        "base = \"base.toml\"\nmode = \"grid\"\n\
+[[axis]]\nkey = \"sim.control_period\"\nvalues = [0.001, 0.002]\n\
+[[axis]]\nkey = \"friction.fs\"\nvalues = [1.2, 1.8]\n",
+    );
+    let table = reference_table(&s).expect("the base assembles");
+    for index in 0..s.total_runs() {
+        assert_eq!(
+            run_row(&s, index),
+            run_row_with(&s, index, Some(&table)),
+            "run {index}"
+        );
     }
 }
