@@ -14,8 +14,26 @@ use nalgebra::SVector;
 
 /// A first-order system y' = f(t, y) of fixed dimension `N`.
 pub trait OdeSystem<const N: usize> {
+    /// What the system computes once at the start of a step and reuses at
+    /// the step's stages (for the arm: the trigonometry of the
+    /// configuration); `()` for systems without such a thing.
+    type StepCache: Copy + Default;
+
     /// The right-hand side f(t, y).
     fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+
+    /// The step cache at the step's starting point (t, y).
+    fn step_cache(&self, t: f64, y: &SVector<f64, N>) -> Self::StepCache {
+        let _ = (t, y);
+        Self::StepCache::default()
+    }
+
+    /// f(t, y) at a stage of a step whose cache is `cache`: equal to
+    /// [`Self::rhs`] up to rounding (by default, exactly it).
+    fn rhs_in_step(&self, cache: &Self::StepCache, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+        let _ = cache;
+        self.rhs(t, y)
+    }
 }
 
 /// Counters of solver work: deterministic, so they can be snapshotted.
@@ -78,30 +96,33 @@ const E5: f64 = -17253.0 / 339200.0;
 const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
 
-/// One Dormand-Prince step from (t, y) with slope `k1 = f(t, y)`.
+/// One Dormand-Prince step from (t, y) with slope `k1 = f(t, y)` and the
+/// system's step cache at (t, y).
 /// Returns the 5th-order solution, the error estimate (5th minus 4th order)
 /// and f(t + h, y_new) (first-same-as-last).
 #[inline]
 pub fn dopri_step<const N: usize, S: OdeSystem<N>>(
     system: &S,
+    cache: &S::StepCache,
     t: f64,
     y: &SVector<f64, N>,
     k1: &SVector<f64, N>,
     h: f64,
 ) -> (SVector<f64, N>, SVector<f64, N>, SVector<f64, N>) {
-    let k2 = system.rhs(t + C2 * h, &(y + k1 * (h * A21)));
-    let k3 = system.rhs(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h));
-    let k4 = system.rhs(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
-    let k5 = system.rhs(
+    let f = |t: f64, y: &SVector<f64, N>| system.rhs_in_step(cache, t, y);
+    let k2 = f(t + C2 * h, &(y + k1 * (h * A21)));
+    let k3 = f(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h));
+    let k4 = f(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
+    let k5 = f(
         t + C5 * h,
         &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
     );
-    let k6 = system.rhs(
+    let k6 = f(
         t + h,
         &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
     );
     let y_new = y + (k1 * B1 + k3 * B3 + k4 * B4 + k5 * B5 + k6 * B6) * h;
-    let k7 = system.rhs(t + h, &y_new);
+    let k7 = f(t + h, &y_new);
     let err = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
     (y_new, err, k7)
 }
@@ -157,6 +178,138 @@ impl DormandPrince {
     /// The step size that the next call will try first, if known.
     pub fn current_step(&self) -> Option<f64> {
         self.h
+    }
+
+    /// Advances `y` from `t0` to `t1` (> t0) like [`Integrator::integrate`],
+    /// with the slope at the start given by `first_slope(cache, y)` (the
+    /// step cache at (t0, y)), and returns the slope f(t1, y(t1)) of the
+    /// last stage (first-same-as-last). A sampled-data loop whose system is
+    /// affine in the held input derives the next call's first slope from it
+    /// instead of evaluating f afresh; that derived slope is not counted in
+    /// [`SolverStats::rhs_calls`].
+    pub fn integrate_from<const N: usize, S: OdeSystem<N>>(
+        &mut self,
+        system: &S,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+        first_slope: impl FnOnce(&S::StepCache, &SVector<f64, N>) -> SVector<f64, N>,
+    ) -> Result<SVector<f64, N>> {
+        self.advance(system, t0, t1, y, first_slope, false)
+    }
+
+    /// [`Integrator::integrate`], returning the slope f(t1, y(t1)) of the
+    /// last stage as [`Self::integrate_from`] does (for the first call of a
+    /// sampled-data loop, which has no previous slope).
+    pub fn integrate_to_slope<const N: usize, S: OdeSystem<N>>(
+        &mut self,
+        system: &S,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+    ) -> Result<SVector<f64, N>> {
+        self.advance(
+            system,
+            t0,
+            t1,
+            y,
+            |cache, y| system.rhs_in_step(cache, t0, y),
+            true,
+        )
+    }
+
+    /// [`Self::integrate_from`]; `evaluated` says whether `first_slope`
+    /// evaluates f (counted) or derives the slope.
+    fn advance<const N: usize, S: OdeSystem<N>>(
+        &mut self,
+        system: &S,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+        first_slope: impl FnOnce(&S::StepCache, &SVector<f64, N>) -> SVector<f64, N>,
+        evaluated: bool,
+    ) -> Result<SVector<f64, N>> {
+        if t1.is_nan() || t0.is_nan() || t1 <= t0 {
+            return Err(Error::Integration {
+                t: t0,
+                reason: format!("end time {t1} is not after start time {t0}"),
+            });
+        }
+        let mut t = t0;
+        // Computed once per starting point, kept through rejected attempts.
+        let mut cache = system.step_cache(t, y);
+        // The input may have changed at t0 (zero-order hold), so the FSAL
+        // slope of the previous call is not reused as it is.
+        let mut k1 = first_slope(&cache, y);
+        if evaluated {
+            self.stats.rhs_calls += 1;
+        }
+        if !k1.iter().all(|x| x.is_finite()) {
+            return Err(Error::Integration {
+                t,
+                reason: "non-finite right-hand side".into(),
+            });
+        }
+        let mut h = match self.h {
+            Some(h) => h,
+            None => self.initial_step(system, t, y, &k1),
+        }
+        .min(self.max_step);
+        let mut steps = 0u64;
+        let mut last_rejected = false;
+        loop {
+            let remaining = t1 - t;
+            // Stop exactly at t1; stretch the last step by up to 1 % rather
+            // than leave a sliver.
+            let clamped = h >= remaining * 0.99;
+            let h_try = if clamped { remaining } else { h };
+            let (y_new, err, k7) = dopri_step(system, &cache, t, y, &k1, h_try);
+            self.stats.rhs_calls += 6;
+            steps += 1;
+            let en = self.error_norm(y, &y_new, &err);
+            let finite = en.is_finite() && y_new.iter().all(|x| x.is_finite());
+            if finite && en <= 1.0 {
+                self.stats.accepted += 1;
+                let fac_max = if last_rejected { 1.0 } else { 10.0 };
+                let proposal = next_step(h_try, en, fac_max, self.max_step);
+                h = if clamped { proposal.max(h) } else { proposal };
+                last_rejected = false;
+                *y = y_new;
+                k1 = k7;
+                if clamped {
+                    self.h = Some(h);
+                    return Ok(k1);
+                }
+                t += h_try;
+                cache = system.step_cache(t, y);
+            } else {
+                self.stats.rejected += 1;
+                let fac = if finite {
+                    (0.9 * en.powf(-0.2)).clamp(0.2, 1.0)
+                } else {
+                    0.1
+                };
+                h = h_try * fac;
+                last_rejected = true;
+            }
+            if h < 1e-14 * t.abs().max(1.0) {
+                self.h = None;
+                return Err(Error::Integration {
+                    t,
+                    reason: format!("step size collapsed to {h:e} s"),
+                });
+            }
+            if steps > self.max_steps_per_call {
+                self.h = None;
+                return Err(Error::Integration {
+                    t,
+                    reason: format!(
+                        "more than {} steps between two samples",
+                        self.max_steps_per_call
+                    ),
+                });
+            }
+        }
     }
 
     #[inline]
@@ -243,82 +396,7 @@ impl<const N: usize> Integrator<N> for DormandPrince {
         t1: f64,
         y: &mut SVector<f64, N>,
     ) -> Result<()> {
-        if t1.is_nan() || t0.is_nan() || t1 <= t0 {
-            return Err(Error::Integration {
-                t: t0,
-                reason: format!("end time {t1} is not after start time {t0}"),
-            });
-        }
-        let mut t = t0;
-        // The torque may have changed at t0 (zero-order hold), so the FSAL
-        // slope of the previous call is not reused.
-        let mut k1 = system.rhs(t, y);
-        self.stats.rhs_calls += 1;
-        if !k1.iter().all(|x| x.is_finite()) {
-            return Err(Error::Integration {
-                t,
-                reason: "non-finite right-hand side".into(),
-            });
-        }
-        let mut h = match self.h {
-            Some(h) => h,
-            None => self.initial_step(system, t, y, &k1),
-        }
-        .min(self.max_step);
-        let mut steps = 0u64;
-        let mut last_rejected = false;
-        loop {
-            let remaining = t1 - t;
-            // Stop exactly at t1; stretch the last step by up to 1 % rather
-            // than leave a sliver.
-            let clamped = h >= remaining * 0.99;
-            let h_try = if clamped { remaining } else { h };
-            let (y_new, err, k7) = dopri_step(system, t, y, &k1, h_try);
-            self.stats.rhs_calls += 6;
-            steps += 1;
-            let en = self.error_norm(y, &y_new, &err);
-            let finite = en.is_finite() && y_new.iter().all(|x| x.is_finite());
-            if finite && en <= 1.0 {
-                self.stats.accepted += 1;
-                let fac_max = if last_rejected { 1.0 } else { 10.0 };
-                let proposal = next_step(h_try, en, fac_max, self.max_step);
-                h = if clamped { proposal.max(h) } else { proposal };
-                last_rejected = false;
-                *y = y_new;
-                k1 = k7;
-                if clamped {
-                    self.h = Some(h);
-                    return Ok(());
-                }
-                t += h_try;
-            } else {
-                self.stats.rejected += 1;
-                let fac = if finite {
-                    (0.9 * en.powf(-0.2)).clamp(0.2, 1.0)
-                } else {
-                    0.1
-                };
-                h = h_try * fac;
-                last_rejected = true;
-            }
-            if h < 1e-14 * t.abs().max(1.0) {
-                self.h = None;
-                return Err(Error::Integration {
-                    t,
-                    reason: format!("step size collapsed to {h:e} s"),
-                });
-            }
-            if steps > self.max_steps_per_call {
-                self.h = None;
-                return Err(Error::Integration {
-                    t,
-                    reason: format!(
-                        "more than {} steps between two samples",
-                        self.max_steps_per_call
-                    ),
-                });
-            }
-        }
+        self.integrate_to_slope(system, t0, t1, y).map(|_| ())
     }
 
     fn reset(&mut self) {
@@ -345,7 +423,8 @@ pub fn integrate_fixed<const N: usize, S: OdeSystem<N>>(
     let mut k1 = system.rhs(t, y);
     let mut last_err = SVector::<f64, N>::zeros();
     for _ in 0..steps {
-        let (y_new, err, k7) = dopri_step(system, t, y, &k1, h);
+        let cache = system.step_cache(t, y);
+        let (y_new, err, k7) = dopri_step(system, &cache, t, y, &k1, h);
         *y = y_new;
         k1 = k7;
         last_err = err;
@@ -362,6 +441,7 @@ mod tests {
     /// y' = y cos t, y(0) = 1: y = exp(sin t).
     struct ExpSin;
     impl OdeSystem<1> for ExpSin {
+        type StepCache = ();
         fn rhs(&self, t: f64, y: &SVector<f64, 1>) -> SVector<f64, 1> {
             SVector::<f64, 1>::new(y[0] * t.cos())
         }
@@ -370,6 +450,7 @@ mod tests {
     /// Harmonic oscillator x'' = -w^2 x.
     struct Oscillator(f64);
     impl OdeSystem<2> for Oscillator {
+        type StepCache = ();
         fn rhs(&self, _t: f64, y: &Vector2<f64>) -> Vector2<f64> {
             Vector2::new(y[1], -self.0 * self.0 * y[0])
         }
@@ -418,8 +499,8 @@ mod tests {
         // The local error estimate of one step scales like h^5 (4th-order method's local error).
         let y0 = SVector::<f64, 1>::new(1.0);
         let k1 = ExpSin.rhs(0.3, &y0);
-        let (_, e1, _) = dopri_step(&ExpSin, 0.3, &y0, &k1, 0.1);
-        let (_, e2, _) = dopri_step(&ExpSin, 0.3, &y0, &k1, 0.05);
+        let (_, e1, _) = dopri_step(&ExpSin, &(), 0.3, &y0, &k1, 0.1);
+        let (_, e2, _) = dopri_step(&ExpSin, &(), 0.3, &y0, &k1, 0.05);
         let order = (e1[0].abs() / e2[0].abs()).log2();
         assert!((4.5..5.6).contains(&order), "{order}");
     }
@@ -478,6 +559,7 @@ mod tests {
     fn non_finite_system_is_an_error_not_a_hang() {
         struct Blowup;
         impl OdeSystem<1> for Blowup {
+            type StepCache = ();
             fn rhs(&self, _t: f64, y: &SVector<f64, 1>) -> SVector<f64, 1> {
                 SVector::<f64, 1>::new(y[0] * y[0])
             }

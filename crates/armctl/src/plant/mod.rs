@@ -190,11 +190,39 @@ pub trait Plant {
         )
     }
 
+    /// What the dynamics need of a configuration q alone (for the two-link
+    /// arm: the sines and cosines), computed once so that it can be shared
+    /// by several evaluations and carried to nearby configurations.
+    type Configuration: Copy + Default + std::fmt::Debug;
+
+    /// The configuration at q, computed afresh.
+    fn configuration(&self, q: &Vector2) -> Self::Configuration;
+
+    /// The configuration at q from one computed at a nearby point `base`
+    /// (the stages of one integration step stay close to where the step
+    /// started); equal to [`Self::configuration`] up to rounding. By default
+    /// it is computed afresh.
+    fn configuration_near(&self, base: &Self::Configuration, q: &Vector2) -> Self::Configuration {
+        let _ = base;
+        self.configuration(q)
+    }
+
+    /// Forward dynamics at a configuration: a = M^-1 (tau - C v - G), where
+    /// `tau` is the net joint torque (actuator minus friction).
+    fn forward_dynamics_at(
+        &self,
+        config: &Self::Configuration,
+        v: &Vector2,
+        tau: &Vector2,
+    ) -> Vector2;
+
+    /// M(q) at a configuration (kg m^2).
+    fn mass_matrix_at(&self, config: &Self::Configuration) -> Matrix2;
+
     /// Forward dynamics: a = M^-1 (tau - C v - G), where `tau` is the net
     /// joint torque (actuator minus friction).
     fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
-        let rhs = tau - self.coriolis(q, v) * v - self.gravity(q);
-        solve2(&self.mass_matrix(q), &rhs)
+        self.forward_dynamics_at(&self.configuration(q), v, tau)
     }
 }
 
@@ -390,11 +418,51 @@ impl Plant for TwoLinkArm {
         self.terms_and_momentum(q, v).1
     }
 
+    type Configuration = ArmConfiguration;
+
     #[inline]
-    fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
-        // Same as the default, with the shared trigonometry computed once
-        // (the C matrix of `terms_with` goes unused: h enters directly).
-        let (m, _, g, h) = self.terms_with(&Angles::of(q), v);
+    fn configuration(&self, q: &Vector2) -> ArmConfiguration {
+        ArmConfiguration {
+            q: [q[0], q[1]],
+            angles: Angles::of(q),
+        }
+    }
+
+    #[inline]
+    fn configuration_near(&self, base: &ArmConfiguration, q: &Vector2) -> ArmConfiguration {
+        let d1 = q[0] - base.q[0];
+        let d2 = q[1] - base.q[1];
+        // Written so that NaN falls back too.
+        if !(d1.abs() <= NEAR_ANGLE && d2.abs() <= NEAR_ANGLE) {
+            return self.configuration(q);
+        }
+        let b = &base.angles;
+        let (s1, c1) = rotate(b.s1, b.c1, d1);
+        let (s2, c2) = rotate(b.s2, b.c2, d2);
+        ArmConfiguration {
+            q: [q[0], q[1]],
+            angles: Angles::from_joints(s1, c1, s2, c2),
+        }
+    }
+
+    #[inline]
+    fn mass_matrix_at(&self, config: &ArmConfiguration) -> Matrix2 {
+        let ArmParameters { a, b, c, d, .. } = self.params;
+        let Angles { s2, c2, .. } = config.angles;
+        let m12 = b + c * c2 + d * s2;
+        Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b)
+    }
+
+    #[inline]
+    fn forward_dynamics_at(
+        &self,
+        config: &ArmConfiguration,
+        v: &Vector2,
+        tau: &Vector2,
+    ) -> Vector2 {
+        // The shared trigonometry (the C matrix of `terms_with` goes unused:
+        // h enters directly).
+        let (m, _, g, h) = self.terms_with(&config.angles, v);
         let (m11, m12, b) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
         let r1 = tau[0] - (2.0 * h * v[0] * v[1] + h * v[1] * v[1]) - g[0];
         let r2 = tau[1] + h * v[0] * v[0] - g[1];
@@ -426,6 +494,11 @@ impl Angles {
     fn of(q: &Vector2) -> Self {
         let (s1, c1) = sin_cos(q[0]);
         let (s2, c2) = sin_cos(q[1]);
+        Self::from_joints(s1, c1, s2, c2)
+    }
+
+    #[inline]
+    fn from_joints(s1: f64, c1: f64, s2: f64, c2: f64) -> Self {
         Self {
             s1,
             c1,
@@ -435,6 +508,44 @@ impl Angles {
             c12: c1 * c2 - s1 * s2,
         }
     }
+}
+
+impl Default for Angles {
+    /// The angles of q = 0.
+    fn default() -> Self {
+        Self::from_joints(0.0, 1.0, 0.0, 1.0)
+    }
+}
+
+/// The two-link arm's configuration: q with the sines and cosines of q1,
+/// q2 and q1 + q2 (see [`Plant::Configuration`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ArmConfiguration {
+    q: [f64; 2],
+    angles: Angles,
+}
+
+/// How far (rad, per joint) [`Plant::configuration_near`] carries the
+/// two-link arm's trigonometry by rotation instead of computing it afresh:
+/// 1/128 rad, 7.8 rad/s over a 1 ms step (the paper's reference peaks at
+/// 0.94 rad/s).
+pub const NEAR_ANGLE: f64 = 1.0 / 128.0;
+
+/// (sin(x + d), cos(x + d)) from (sin x, cos x) for |d| <= 1/128, by the
+/// angle-addition formulas with sin d and cos d - 1 from their Taylor
+/// series: the first neglected terms, d^7/7! and d^8/8!, are below 4e-19
+/// and 4e-22, far under an ulp. The corrections are added last, to the
+/// known values, so the result is within about an ulp (absolute) of the
+/// direct evaluation.
+#[inline]
+fn rotate(s: f64, c: f64, d: f64) -> (f64, f64) {
+    let d2 = d * d;
+    let sin_d = d + d * d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0));
+    let cos_d_m1 = d2 * (-0.5 + d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0)));
+    (
+        s + (s * cos_d_m1 + c * sin_d),
+        c + (c * cos_d_m1 - s * sin_d),
+    )
 }
 
 #[cfg(test)]
@@ -535,7 +646,49 @@ mod tests {
         assert!(lam > 0.0 && (seen - lam).abs() < 1e-9, "{lam} vs {seen}");
     }
 
+    #[test]
+    fn rotation_by_zero_is_the_identity_and_far_moves_are_computed_afresh() {
+        let arm = TwoLinkArm::new(ArmParameters {
+            d: 0.5,
+            ..ArmParameters::paper()
+        })
+        .unwrap();
+        let q = Vector2::new(0.3, -1.2);
+        let base = arm.configuration(&q);
+        let same = arm.configuration_near(&base, &q);
+        assert_eq!(format!("{same:?}"), format!("{base:?}"));
+        for step in [NEAR_ANGLE * 1.01, 0.5, f64::NAN] {
+            let far = q + Vector2::new(0.0, step);
+            assert_eq!(
+                format!("{:?}", arm.configuration_near(&base, &far)),
+                format!("{:?}", arm.configuration(&far))
+            );
+        }
+    }
+
     proptest! {
+        #[test]
+        fn a_carried_configuration_agrees_with_a_fresh_one_within_an_ulp(
+            q1 in -10.0f64..10.0, q2 in -10.0f64..10.0,
+            d1 in -NEAR_ANGLE..NEAR_ANGLE, d2 in -NEAR_ANGLE..NEAR_ANGLE,
+        ) {
+            let arm = TwoLinkArm::new(ArmParameters { d: 0.5, ..ArmParameters::paper() }).unwrap();
+            let base = arm.configuration(&Vector2::new(q1, q2));
+            let q = Vector2::new(q1 + d1, q2 + d2);
+            let (near, fresh) = (arm.configuration_near(&base, &q), arm.configuration(&q));
+            let (a, b) = (near.angles, fresh.angles);
+            // Absolute error, as the terms use them: about an ulp of 1 for
+            // the joints, two for q1 + q2 (formed from them the same way).
+            for (x, y, tol) in [(a.s1, b.s1, 2.3e-16), (a.c1, b.c1, 2.3e-16), (a.s2, b.s2, 2.3e-16),
+                                (a.c2, b.c2, 2.3e-16), (a.s12, b.s12, 4.5e-16), (a.c12, b.c12, 4.5e-16)] {
+                prop_assert!((x - y).abs() <= tol, "{} vs {}: {:e}", x, y, (x - y).abs());
+            }
+            let v = Vector2::new(0.7, -0.4);
+            let tau = Vector2::new(20.0, -5.0);
+            let (fa, fb) = (arm.forward_dynamics_at(&near, &v, &tau), arm.forward_dynamics(&q, &v, &tau));
+            prop_assert!((fa - fb).norm() <= 1e-13 * (1.0 + fb.norm()));
+        }
+
         #[test]
         fn mass_matrix_is_symmetric_positive_definite(q1 in -10.0f64..10.0, q2 in -10.0f64..10.0) {
             let arm = TwoLinkArm::paper();

@@ -12,7 +12,7 @@ pub use trace::{Trace, TraceRow};
 use crate::control::{Controller, ReferenceSample};
 use crate::error::{Error, Result};
 use crate::friction::{Friction, FrictionModel};
-use crate::integrate::{DormandPrince, Integrator, OdeSystem, SolverStats};
+use crate::integrate::{DormandPrince, OdeSystem, SolverStats};
 use crate::plant::{Plant, TwoLinkArm};
 use crate::Vector2;
 use nalgebra::SVector;
@@ -72,15 +72,39 @@ impl<P: Plant> ArmWithFriction<P> {
     }
 }
 
-impl<P: Plant> OdeSystem<8> for ArmWithFriction<P> {
+impl<P: Plant> ArmWithFriction<P> {
+    /// f(y) after the held torque changed from `previous_tau` to `self.tau`,
+    /// from `previous` = f(y) under `previous_tau` and the configuration at
+    /// y's q: the right-hand side is affine in the torque, so only the
+    /// accelerations, by M(q)^-1 (tau - previous_tau), and the input power
+    /// tau . v change. Equal to [`OdeSystem::rhs`] up to rounding; a fifth of
+    /// its cost.
     #[inline]
-    fn rhs(&self, _t: f64, y: &PlantState) -> PlantState {
-        let q = Vector2::new(y[0], y[1]);
+    pub fn rhs_after_torque_change(
+        &self,
+        config: &P::Configuration,
+        y: &PlantState,
+        previous: &PlantState,
+        previous_tau: &Vector2,
+    ) -> PlantState {
+        let m = self.arm.mass_matrix_at(config);
+        let d = self.tau - previous_tau;
+        let inv_det = 1.0 / (m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]);
+        let mut dy = *previous;
+        dy[2] += (m[(1, 1)] * d[0] - m[(0, 1)] * d[1]) * inv_det;
+        dy[3] += (m[(0, 0)] * d[1] - m[(1, 0)] * d[0]) * inv_det;
+        dy[7] = self.tau[0] * y[2] + self.tau[1] * y[3];
+        dy
+    }
+
+    /// f(y) with the arm's configuration at q given.
+    #[inline]
+    fn rhs_at(&self, config: &P::Configuration, y: &PlantState) -> PlantState {
         let v = Vector2::new(y[2], y[3]);
         let (f0, dz0) = self.friction[0].torque_and_rate(v[0], y[4]);
         let (f1, dz1) = self.friction[1].torque_and_rate(v[1], y[5]);
         let f = Vector2::new(f0, f1);
-        let a = self.arm.forward_dynamics(&q, &v, &(self.tau - f));
+        let a = self.arm.forward_dynamics_at(config, &v, &(self.tau - f));
         let mut dy = PlantState::zeros();
         dy[0] = v[0];
         dy[1] = v[1];
@@ -91,6 +115,30 @@ impl<P: Plant> OdeSystem<8> for ArmWithFriction<P> {
         dy[6] = f.dot(&v);
         dy[7] = self.tau.dot(&v);
         dy
+    }
+}
+
+impl<P: Plant> OdeSystem<8> for ArmWithFriction<P> {
+    /// The configuration (trigonometry) at the step's start: the stages
+    /// carry it to their own q by rotation (`Plant::configuration_near`).
+    type StepCache = P::Configuration;
+
+    #[inline]
+    fn rhs(&self, _t: f64, y: &PlantState) -> PlantState {
+        self.rhs_at(&self.arm.configuration(&Vector2::new(y[0], y[1])), y)
+    }
+
+    #[inline]
+    fn step_cache(&self, _t: f64, y: &PlantState) -> P::Configuration {
+        self.arm.configuration(&Vector2::new(y[0], y[1]))
+    }
+
+    #[inline]
+    fn rhs_in_step(&self, cache: &P::Configuration, _t: f64, y: &PlantState) -> PlantState {
+        let config = self
+            .arm
+            .configuration_near(cache, &Vector2::new(y[0], y[1]));
+        self.rhs_at(&config, y)
     }
 }
 
@@ -265,6 +313,9 @@ pub fn simulate_into(
     let every = settings.log_every.max(1);
     let mut status = RunStatus::Completed;
     let mut last_logged = 0.0;
+    // f at the end of the last call (under the torque then held), from
+    // which the next call's first slope follows by the torque change.
+    let mut end_slope: Option<(PlantState, Vector2)> = None;
     let clock = settings.clock();
     let sample_time = |k: usize| clock.time(k);
     for k in 0..=n {
@@ -295,12 +346,22 @@ pub fn simulate_into(
         if k % 1000 == 0 {
             progress(t);
         }
-        if let Err(e) = solver.integrate(&system, t, sample_time(k + 1), &mut y) {
-            status = RunStatus::Diverged {
-                t,
-                reason: e.to_string(),
-            };
-            break;
+        let t_next = sample_time(k + 1);
+        let step = match &end_slope {
+            Some((slope, tau_then)) => solver.integrate_from(&system, t, t_next, &mut y, |c, y| {
+                system.rhs_after_torque_change(c, y, slope, tau_then)
+            }),
+            None => solver.integrate_to_slope(&system, t, t_next, &mut y),
+        };
+        match step {
+            Ok(slope) => end_slope = Some((slope, tau)),
+            Err(e) => {
+                status = RunStatus::Diverged {
+                    t,
+                    reason: e.to_string(),
+                };
+                break;
+            }
         }
     }
     progress(last_logged);
@@ -318,4 +379,136 @@ fn divergence(y: &PlantState, max_speed: f64) -> Option<String> {
         ));
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::friction::LuGreParameters;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn the_slope_after_a_torque_change_is_the_slope_under_the_new_torque(
+            q1 in -3.0f64..3.0, q2 in -3.0f64..3.0, v1 in -2.0f64..2.0, v2 in -0.01f64..0.01,
+            z1 in -2e-3f64..2e-3, z2 in -2e-3f64..2e-3,
+            a1 in -150.0f64..150.0, a2 in -75.0f64..75.0, b1 in -150.0f64..150.0, b2 in -75.0f64..75.0,
+        ) {
+            let lugre = FrictionModel::LuGre(LuGreParameters::default());
+            let mut system = ArmWithFriction::new(TwoLinkArm::paper(), [lugre, lugre]);
+            let mut y = ArmWithFriction::<TwoLinkArm>::initial_state([q1, q2], [v1, v2]);
+            y[4] = z1;
+            y[5] = z2;
+            y[6] = 3.0;
+            y[7] = -1.0;
+            system.tau = Vector2::new(a1, a2);
+            let before = system.rhs(0.0, &y);
+            system.tau = Vector2::new(b1, b2);
+            let config = system.step_cache(0.0, &y);
+            let derived = system.rhs_after_torque_change(&config, &y, &before, &Vector2::new(a1, a2));
+            let direct = system.rhs(0.0, &y);
+            for i in 0..8 {
+                // The velocities, deflection rates and friction power are
+                // carried over unchanged; the accelerations and input power
+                // agree to rounding.
+                prop_assert!((derived[i] - direct[i]).abs() <= 1e-12 * (1.0 + direct[i].abs()),
+                    "component {}: {} vs {}", i, derived[i], direct[i]);
+            }
+            prop_assert_eq!(derived[4], direct[4]);
+            prop_assert_eq!(derived[6], direct[6]);
+        }
+    }
+
+    #[test]
+    fn the_loop_with_derived_slopes_follows_the_loop_that_evaluates_them() {
+        // The same 2 s of open loop under a torque that changes every
+        // sample, once through `simulate` (first slopes derived from the
+        // last ones) and once by evaluating every first slope: the same
+        // steps, states equal to rounding.
+        use crate::control::{ControlOutput, Measurement};
+        #[derive(Clone)]
+        struct Wobble(f64);
+        impl Controller for Wobble {
+            fn update(&mut self, t: f64, _m: &Measurement, _r: &ReferenceSample) -> ControlOutput {
+                ControlOutput::torque(Vector2::new(30.0 * (7.0 * t).sin(), 8.0 * (3.0 * t).cos()))
+            }
+            fn period(&self) -> f64 {
+                self.0
+            }
+            fn reset(&mut self) {}
+            fn name(&self) -> &'static str {
+                "wobble"
+            }
+            fn clone_box(&self) -> Box<dyn Controller> {
+                Box::new(self.clone())
+            }
+        }
+        let lugre = FrictionModel::LuGre(LuGreParameters::default());
+        let plant = ArmWithFriction::new(TwoLinkArm::paper(), [lugre, lugre]);
+        let x0 = ArmWithFriction::<TwoLinkArm>::initial_state([0.2, 0.2], [0.0, 0.0]);
+        let settings = SimSettings {
+            duration: 2.0,
+            ..Default::default()
+        };
+        let mut sensor = Sensor::new(SensorConfig::default(), 1).unwrap();
+        let run = simulate(
+            &plant,
+            x0,
+            &mut Wobble(1e-3),
+            &mut sensor,
+            &ActuatorConfig::default(),
+            &Reference::Hold([0.0, 0.0]),
+            &settings,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert!(run.completed());
+        let mut solver = DormandPrince::new(settings.rtol, settings.atol)
+            .unwrap()
+            .with_max_step(1e-3);
+        let mut system = plant.clone();
+        let mut y = x0;
+        let mut wobble = Wobble(1e-3);
+        let (m, r) = (
+            Measurement {
+                q: Vector2::zeros(),
+                v: None,
+            },
+            ReferenceSample::default(),
+        );
+        let (mut worst_q, mut worst_v) = (0.0f64, 0.0f64);
+        for (k, row) in run.trace.rows().iter().enumerate().take(2000) {
+            let t = k as f64 / 1000.0;
+            let dq = (row.q[0] - y[0]).abs().max((row.q[1] - y[1]).abs());
+            let dv = (row.v[0] - y[2]).abs().max((row.v[1] - y[3]).abs());
+            if k <= 200 {
+                // Smooth motion: the same steps, rounding-level differences.
+                assert!(dq < 1e-14 && dv < 1e-13, "t = {t}: {dq:e} {dv:e}");
+            }
+            worst_q = worst_q.max(dq);
+            worst_v = worst_v.max(dv);
+            system.tau = wobble.update(t, &m, &r).tau;
+            crate::integrate::Integrator::integrate(
+                &mut solver,
+                &system,
+                t,
+                (k + 1) as f64 / 1000.0,
+                &mut y,
+            )
+            .unwrap();
+        }
+        // Later, with swings to 12 rad/s and stick-slip, rounding flips the
+        // odd accept/reject decision and the runs part by what the
+        // tolerances allow (a 1e-15 relative change of the torque does the
+        // same): rtol 1e-6 of the velocities.
+        assert!(worst_q < 1e-7 && worst_v < 1e-4, "{worst_q:e} {worst_v:e}");
+        let (a, b) = (run.solver, solver.stats());
+        assert!(
+            a.accepted.abs_diff(b.accepted) * 100 < b.accepted,
+            "{a:?} {b:?}"
+        );
+        // One slope a call evaluated there, derived here (all but the first).
+        let per_step = |s: SolverStats| s.rhs_calls - 6 * (s.accepted + s.rejected);
+        assert_eq!(per_step(a) + 1999, per_step(b));
+    }
 }

@@ -66,9 +66,14 @@ fn solver_work_snapshot() {
     // 5 s open-loop run. A change here means the integrator changed.
     let r = open_loop(1e-6, 1e-8);
     let s = r.solver;
-    assert_eq!(s.rhs_calls, 1 + 5000 + 6 * (s.accepted + s.rejected));
+    // One call for the initial step size, one for the first sample's first
+    // slope (later ones follow from the last slope by the torque change),
+    // six per attempted step.
+    assert_eq!(s.rhs_calls, 1 + 1 + 6 * (s.accepted + s.rejected));
     // Recorded 2026-12-13: 6009 accepted, 437 rejected, 43677 calls (about
-    // 8.7 per 1 ms sample); the band allows for libm differences.
+    // 8.7 per 1 ms sample) when every first slope was evaluated; 6009, 436
+    // and 38672 (7.7 per sample) since. The band allows for libm
+    // differences.
     assert!((5700..=6300).contains(&s.accepted), "{s:?}");
     assert!(s.rejected <= 600, "{s:?}");
 }
