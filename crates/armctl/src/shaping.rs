@@ -53,7 +53,9 @@ pub fn sig_derivative(x: f64, r: f64, eps: f64) -> f64 {
     r * x.abs().max(eps).powf(r - 1.0)
 }
 
-/// `|e|^gamma` with the exponents the paper uses computed without `powf`.
+/// `|e|^gamma` with the exponents the paper uses computed without `powf`:
+/// 1/2 by `sqrt`, thirds and fifths (the observer's 2/3, the law's r = 0.6,
+/// fal's gamma = 0.2) by [`RationalPower`].
 #[inline]
 fn abs_pow(a: f64, gamma: f64) -> f64 {
     if gamma == 0.0 {
@@ -62,20 +64,186 @@ fn abs_pow(a: f64, gamma: f64) -> f64 {
         a.sqrt()
     } else if gamma == 1.0 {
         a
-    } else if (gamma - 2.0 / 3.0).abs() < 1e-15 {
-        let c = a.cbrt();
-        c * c
-    } else if (gamma - 1.0 / 3.0).abs() < 1e-15 {
-        a.cbrt()
+    } else if let Some(power) = RationalPower::of(gamma) {
+        power.eval(a)
     } else {
         a.powf(gamma)
+    }
+}
+
+/// `|a|^gamma` for a fixed exponent, with the fast form (see [`abs_pow`])
+/// chosen once: for hot loops.
+#[derive(Debug, Clone, Copy)]
+pub struct Power {
+    gamma: f64,
+    table: Option<&'static RationalPower>,
+}
+
+impl PartialEq for Power {
+    fn eq(&self, other: &Self) -> bool {
+        self.gamma == other.gamma
+    }
+}
+
+impl Power {
+    /// |a|^gamma.
+    pub fn new(gamma: f64) -> Self {
+        Self {
+            gamma,
+            table: RationalPower::of(gamma),
+        }
+    }
+
+    /// The exponent.
+    pub fn exponent(&self) -> f64 {
+        self.gamma
+    }
+
+    /// a^gamma for a >= 0, as [`abs_pow`] computes it.
+    #[inline]
+    pub fn eval(&self, a: f64) -> f64 {
+        match self.table {
+            Some(table) => table.eval(a),
+            None => abs_pow(a, self.gamma),
+        }
+    }
+
+    /// `sig^gamma(x) = |x|^gamma sign(x)`.
+    #[inline]
+    pub fn sig(&self, x: f64) -> f64 {
+        self.eval(x.abs()) * sign(x)
+    }
+
+    /// [`sig_with_derivative`] with this exponent.
+    #[inline]
+    pub fn sig_with_derivative(&self, x: f64, eps: f64) -> (f64, f64) {
+        let r = self.gamma;
+        let a = x.abs();
+        let p = self.eval(a);
+        let d = if a > eps {
+            r * p / a
+        } else {
+            r * eps.powf(r - 1.0)
+        };
+        (p * sign(x), d)
+    }
+}
+
+/// Intervals of the mantissa in [`RationalPower`]'s table.
+const POWER_INTERVALS: usize = 128;
+
+/// x^(a/n) for x >= 0 and a fixed exponent a/n with n = 3 or 5 and
+/// 0 < a < n: the thirds and fifths the observer and the control law use.
+///
+/// With x = 2^e m, m in [1, 2), and m in the mantissa interval i of
+/// centre c_i (128 intervals): x^p = 2^q * [2^(r/n) c_i^p] * (1 + u)^p,
+/// where a e = n q + r, u = (m - c_i)/c_i (|u| <= 1/256), the bracket comes
+/// from a table and (1 + u)^p from its binomial series to u^6 (the first
+/// neglected term is below 1e-19). `m - c_i` is exact, so the error is the
+/// table's rounding and the series' few roundings: within 3 ulp of the exact
+/// power (tested). The point is latency: these powers sit on the
+/// controller's chain from the measurement to the torque, where `powf` and
+/// `cbrt` cost about 26 ns each on the project's machine and this about half
+/// (docs/PERFORMANCE.md).
+#[derive(Debug)]
+pub struct RationalPower {
+    numerator: i64,
+    denominator: i64,
+    coefficients: [f64; 6],
+    /// 2^(r/n) c_i^p for r in 0..n, i in 0..128.
+    table: Vec<f64>,
+}
+
+/// The interval centres c_i and 1/c_i.
+fn centres() -> &'static ([f64; POWER_INTERVALS], [f64; POWER_INTERVALS]) {
+    static CENTRES: std::sync::OnceLock<([f64; POWER_INTERVALS], [f64; POWER_INTERVALS])> =
+        std::sync::OnceLock::new();
+    CENTRES.get_or_init(|| {
+        let mut c = [0.0; POWER_INTERVALS];
+        let mut inv = [0.0; POWER_INTERVALS];
+        for i in 0..POWER_INTERVALS {
+            c[i] = 1.0 + (i as f64 + 0.5) / POWER_INTERVALS as f64;
+            inv[i] = 1.0 / c[i];
+        }
+        (c, inv)
+    })
+}
+
+impl RationalPower {
+    fn build(numerator: i64, denominator: i64) -> Self {
+        let p = numerator as f64 / denominator as f64;
+        let mut coefficients = [0.0; 6];
+        let mut binomial = 1.0;
+        for (k, c) in coefficients.iter_mut().enumerate() {
+            binomial *= (p - k as f64) / (k + 1) as f64;
+            *c = binomial;
+        }
+        let (c, _) = centres();
+        let mut table = Vec::with_capacity(denominator as usize * POWER_INTERVALS);
+        for r in 0..denominator {
+            for ci in c {
+                // 2^(r/n) c_i^(a/n) as the n-th root of 2^r c_i^a, so that
+                // p's own rounding (0.6 is not 3/5) does not enter.
+                let base = 2f64.powi(r as i32) * ci.powi(numerator as i32);
+                table.push(base.powf(1.0 / denominator as f64));
+            }
+        }
+        Self {
+            numerator,
+            denominator,
+            coefficients,
+            table,
+        }
+    }
+
+    /// The table for gamma if it is one of 1/3, 2/3, 1/5, 2/5, 3/5, 4/5
+    /// (as the nearest doubles).
+    pub fn of(gamma: f64) -> Option<&'static RationalPower> {
+        use std::sync::OnceLock;
+        static TABLES: [OnceLock<RationalPower>; 6] = [const { OnceLock::new() }; 6];
+        const EXPONENTS: [(i64, i64); 6] = [(1, 3), (2, 3), (1, 5), (2, 5), (3, 5), (4, 5)];
+        let k = EXPONENTS
+            .iter()
+            .position(|&(a, n)| gamma == a as f64 / n as f64)?;
+        let (a, n) = EXPONENTS[k];
+        Some(TABLES[k].get_or_init(|| Self::build(a, n)))
+    }
+
+    /// x^p for x >= 0 (NaN for NaN; `powf`'s answer for zero, subnormal
+    /// and infinite x).
+    #[inline]
+    pub fn eval(&self, x: f64) -> f64 {
+        if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
+            return x.powf(self.numerator as f64 / self.denominator as f64);
+        }
+        let bits = x.to_bits();
+        let e = (bits >> 52) as i64 - 1023;
+        let i = ((bits >> 45) & (POWER_INTERVALS as u64 - 1)) as usize;
+        let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+        let (c, inv) = centres();
+        let u = (m - c[i]) * inv[i];
+        // The exponent split with constant divisors (no integer division).
+        let ae = self.numerator * e;
+        let (q, r) = match self.denominator {
+            3 => (ae.div_euclid(3), ae.rem_euclid(3)),
+            _ => (ae.div_euclid(5), ae.rem_euclid(5)),
+        };
+        let [k1, k2, k3, k4, k5, k6] = self.coefficients;
+        // Estrin's scheme: short dependency chains.
+        let u2 = u * u;
+        let u4 = u2 * u2;
+        let low = u * k1 + u2 * (k2 + u * k3);
+        let high = u4 * ((k4 + u * k5) + u2 * k6);
+        let series = 1.0 + (low + high);
+        let scale = f64::from_bits(((q + 1023) as u64) << 52);
+        self.table[r as usize * POWER_INTERVALS + i] * series * scale
     }
 }
 
 /// [`fal`] with its constants computed once: the same function, for hot loops.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fal {
-    gamma: f64,
+    power: Power,
     delta: f64,
     slope: f64,
 }
@@ -84,7 +252,7 @@ impl Fal {
     /// fal(., gamma, delta).
     pub fn new(gamma: f64, delta: f64) -> Self {
         Self {
-            gamma,
+            power: Power::new(gamma),
             delta,
             slope: 1.0 / delta.powf(1.0 - gamma),
         }
@@ -97,7 +265,7 @@ impl Fal {
         if a <= self.delta {
             e * self.slope
         } else {
-            abs_pow(a, self.gamma) * sign(e)
+            self.power.eval(a) * sign(e)
         }
     }
 }
@@ -155,10 +323,69 @@ mod tests {
         assert!(sig_derivative(0.0, r, 1e-3).is_finite());
     }
 
+    fn ulps(a: f64, b: f64) -> u64 {
+        a.to_bits().abs_diff(b.to_bits())
+    }
+
+    #[test]
+    fn rational_powers_are_exact_to_a_few_ulp_over_the_whole_range() {
+        // x^(a/n) = y iff y^n = x^a; checked in every binade on a grid of
+        // mantissas (64 per binade plus the interval edges), against the
+        // root computed by the library from the exact rational power.
+        for (a, n) in [(1, 3), (2, 3), (1, 5), (2, 5), (3, 5), (4, 5)] {
+            let power = RationalPower::of(a as f64 / n as f64).unwrap();
+            let mut worst = 0;
+            for e in -1022..1024 {
+                for k in 0..=POWER_INTERVALS * 2 {
+                    let x = (1.0 + k as f64 / (2 * POWER_INTERVALS) as f64) * 2f64.powi(e);
+                    if !x.is_finite() {
+                        continue;
+                    }
+                    let y = power.eval(x);
+                    // Reference: y0 = x^(a/n) by `powf` with the rational
+                    // exponent split as 2^(e a/n) m^(a/n) so that its own
+                    // rounding of a/n stays small.
+                    let m = x / 2f64.powi(e);
+                    let ae = a * e;
+                    let (q, r) = (ae.div_euclid(n), ae.rem_euclid(n));
+                    let want = (2f64.powi(r) * m.powi(a)).powf(1.0 / n as f64) * 2f64.powi(q);
+                    worst = worst.max(ulps(y, want));
+                }
+            }
+            assert!(worst <= 3, "{a}/{n}: {worst} ulp");
+        }
+        let p = RationalPower::of(0.6).unwrap();
+        assert_eq!(p.eval(0.0), 0.0);
+        assert!(p.eval(f64::NAN).is_nan());
+        assert_eq!(p.eval(f64::INFINITY), f64::INFINITY);
+        assert_eq!(p.eval(1e-310), 1e-310f64.powf(0.6));
+        assert!(RationalPower::of(0.61).is_none());
+    }
+
     proptest! {
         #[test]
+        fn a_fixed_power_is_the_power(x in -1e3f64..1e3, eps in 1e-4f64..1e-2) {
+            for g in [0.0, 0.2, 1.0 / 3.0, 0.5, 0.6, 2.0 / 3.0, 0.75, 1.0] {
+                let p = Power::new(g);
+                prop_assert_eq!(p.sig(x), sig_fast(x, g));
+                prop_assert_eq!(p.sig_with_derivative(x, eps), sig_with_derivative(x, g, eps));
+            }
+        }
+
+        #[test]
+        fn rational_powers_agree_with_the_library_near_one(x in 1e-3f64..1e3) {
+            // Near 1, powf's rounding of the exponent (0.6 is not 3/5) is
+            // below an ulp, so the two agree closely.
+            for g in [1.0 / 3.0, 2.0 / 3.0, 0.2, 0.4, 0.6, 0.8] {
+                let (a, b) = (RationalPower::of(g).unwrap().eval(x), x.powf(g));
+                prop_assert!(ulps(a, b) <= 4, "{}^{}: {} vs {}", x, g, a, b);
+            }
+            prop_assert!(ulps(RationalPower::of(1.0 / 3.0).unwrap().eval(x), x.cbrt()) <= 3);
+        }
+
+        #[test]
         fn fast_forms_equal_the_reference_ones(e in -10.0f64..10.0, delta in 1e-3f64..2.0, r in 0.05f64..0.95) {
-            for gamma in [0.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 1.0, 0.2] {
+            for gamma in [0.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 1.0, 0.2, 0.4, 0.6, 0.8] {
                 let a = Fal::new(gamma, delta).eval(e);
                 let b = fal(e, gamma, delta);
                 prop_assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "gamma {}: {} vs {}", gamma, a, b);

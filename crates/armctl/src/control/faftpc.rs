@@ -22,7 +22,7 @@ use super::{ControlOutput, Controller, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Error, Result};
 use crate::estimation::{Asmo, AsmoParameters, MomentumObserver, ObserverForm};
 use crate::plant::{solve2, Plant, TwoLinkArm};
-use crate::shaping::{sig_with_derivative, sign, Fal};
+use crate::shaping::{sign, Fal, Power};
 use crate::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
@@ -294,6 +294,8 @@ pub struct Faftpc {
     fuzzy: [FuzzyApproximator; 2],
     momentum: MomentumObserver,
     switching: Fal,
+    /// sig^r of Eq. 27 with its fast form chosen once.
+    sig_power: Power,
     last_tau: Vector2,
     last_fhat: Vector2,
     last_fls: Vector2,
@@ -332,6 +334,7 @@ impl Faftpc {
             fuzzy: [approx.clone(), approx],
             momentum: MomentumObserver::new(params.momentum_gain, period)?,
             switching: Fal::new(params.fal_gamma, params.fal_delta),
+            sig_power: Power::new(params.r),
             params,
             model,
             period,
@@ -451,7 +454,7 @@ impl Controller for Faftpc {
         let mut gain = Vector2::zeros();
         for i in 0..2 {
             let xv = p.error_mode.transform(e[i], de[i], &bound);
-            let (sg, dsg) = sig_with_derivative(xv.x, p.r, p.sig_eps);
+            let (sg, dsg) = self.sig_power.sig_with_derivative(xv.x, p.sig_eps);
             s[i] = xv.rate + p.alpha1 * xv.x + p.alpha2 * sg;
             let beta = p.alpha1 + p.alpha2 * dsg;
             let sw = match p.switching {

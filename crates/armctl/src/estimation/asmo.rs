@@ -22,7 +22,7 @@
 //! z0, z1, z2 when |q'''| <= L.
 
 use crate::error::{require_nonnegative, require_positive, Result};
-use crate::shaping::{sig_fast, sign, Fal};
+use crate::shaping::{sig_fast, sign, Fal, Power};
 use crate::Vector2;
 use nalgebra::{Complex, Matrix3};
 use serde::{Deserialize, Serialize};
@@ -171,6 +171,8 @@ pub struct Asmo {
     last_input: Vector2,
     started: bool,
     fal: [Fal; 3],
+    /// |e|^(2/3) of the sgn form with its fast form chosen once.
+    two_thirds: Power,
     coefficients: [[f64; 3]; 2],
 }
 
@@ -190,6 +192,7 @@ impl Asmo {
                 Fal::new(0.5, params.delta),
                 Fal::new(0.0, params.delta),
             ],
+            two_thirds: Power::new(2.0 / 3.0),
             coefficients: [[0.0; 3]; 2],
         })
     }
@@ -275,7 +278,7 @@ impl Asmo {
                     (v0, v1, -k2 * self.fal[2].eval(j.z2 - v1))
                 }
                 ObserverForm::Sign => {
-                    let v0 = -k0 * sig_fast(e0, 2.0 / 3.0) + j.z1;
+                    let v0 = -k0 * self.two_thirds.sig(e0) + j.z1;
                     let v1 = -k1 * sig_fast(j.z1 - v0, 0.5) + j.z2;
                     (v0, v1, -k2 * sign(j.z2 - v1))
                 }
