@@ -271,17 +271,10 @@ impl Fal {
 }
 
 /// `(sig^r(x), r |x|^(r-1))` with one power: the derivative regularised as
-/// in [`sig_derivative`] below `eps`.
+/// in [`sig_derivative`] below `eps`. (Hot loops hold a [`Power`].)
 #[inline]
 pub fn sig_with_derivative(x: f64, r: f64, eps: f64) -> (f64, f64) {
-    let a = x.abs();
-    let p = abs_pow(a, r);
-    let d = if a > eps {
-        r * p / a
-    } else {
-        r * eps.powf(r - 1.0)
-    };
-    (p * sign(x), d)
+    Power::new(r).sig_with_derivative(x, eps)
 }
 
 /// `|x|^p sign(x)` with the fast paths of [`Fal`] (Levant's terms).
@@ -368,7 +361,11 @@ mod tests {
             for g in [0.0, 0.2, 1.0 / 3.0, 0.5, 0.6, 2.0 / 3.0, 0.75, 1.0] {
                 let p = Power::new(g);
                 prop_assert_eq!(p.sig(x), sig_fast(x, g));
-                prop_assert_eq!(p.sig_with_derivative(x, eps), sig_with_derivative(x, g, eps));
+                let (sg, d) = p.sig_with_derivative(x, eps);
+                prop_assert_eq!(sg, sig_fast(x, g));
+                if x.abs() > eps {
+                    prop_assert_eq!(d, g * p.eval(x.abs()) / x.abs());
+                }
             }
         }
 
