@@ -58,17 +58,7 @@ pub fn sig_derivative(x: f64, r: f64, eps: f64) -> f64 {
 /// fal's gamma = 0.2) by [`RationalPower`].
 #[inline]
 fn abs_pow(a: f64, gamma: f64) -> f64 {
-    if gamma == 0.0 {
-        1.0
-    } else if gamma == 0.5 {
-        a.sqrt()
-    } else if gamma == 1.0 {
-        a
-    } else if let Some(power) = RationalPower::of(gamma) {
-        power.eval(a)
-    } else {
-        a.powf(gamma)
-    }
+    Power::new(gamma).eval(a)
 }
 
 /// `|a|^gamma` for a fixed exponent, with the fast form (see [`abs_pow`])
@@ -99,12 +89,20 @@ impl Power {
         self.gamma
     }
 
-    /// a^gamma for a >= 0, as [`abs_pow`] computes it.
+    /// a^gamma for a >= 0 (the forms listed at [`abs_pow`]).
     #[inline]
     pub fn eval(&self, a: f64) -> f64 {
-        match self.table {
-            Some(table) => table.eval(a),
-            None => abs_pow(a, self.gamma),
+        let gamma = self.gamma;
+        if gamma == 0.0 {
+            1.0
+        } else if gamma == 0.5 {
+            a.sqrt()
+        } else if gamma == 1.0 {
+            a
+        } else if let Some(table) = self.table {
+            table.eval(a)
+        } else {
+            a.powf(gamma)
         }
     }
 

@@ -331,6 +331,14 @@ impl TwoLinkArm {
         c * e2 * s12 - d * e2 * (c12 - 1.0) + (a - b + e1) * e2 * s1
     }
 
+    /// M(q) (Eq. 40) from sin q2 and cos q2.
+    #[inline]
+    fn mass_from(&self, s2: f64, c2: f64) -> Matrix2 {
+        let ArmParameters { a, b, c, d, .. } = self.params;
+        let m12 = b + c * c2 + d * s2;
+        Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b)
+    }
+
     /// M, C (paper form), G and h = dM12/dq2 from the trigonometry.
     #[inline]
     fn terms_with(&self, angles: &Angles, v: &Vector2) -> (Matrix2, Matrix2, Vector2, f64) {
@@ -344,10 +352,9 @@ impl TwoLinkArm {
             ..
         } = *angles;
         let h = -c * s2 + d * c2;
-        let m12 = b + c * c2 + d * s2;
         let g2 = c * e2 * c12 + d * e2 * s12;
         (
-            Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b),
+            self.mass_from(s2, c2),
             Matrix2::new(2.0 * h * v[1], h * v[1], -h * v[0], 0.0),
             Vector2::new(g2 + (a - b + e1) * e2 * c1, g2),
             h,
@@ -373,10 +380,8 @@ impl TwoLinkArm {
 impl Plant for TwoLinkArm {
     #[inline]
     fn mass_matrix(&self, q: &Vector2) -> Matrix2 {
-        let ArmParameters { a, b, c, d, .. } = self.params;
         let (s2, c2) = sin_cos(q[1]);
-        let m12 = b + c * c2 + d * s2;
-        Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b)
+        self.mass_from(s2, c2)
     }
 
     #[inline]
@@ -447,10 +452,7 @@ impl Plant for TwoLinkArm {
 
     #[inline]
     fn mass_matrix_at(&self, config: &ArmConfiguration) -> Matrix2 {
-        let ArmParameters { a, b, c, d, .. } = self.params;
-        let Angles { s2, c2, .. } = config.angles;
-        let m12 = b + c * c2 + d * s2;
-        Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b)
+        self.mass_from(config.angles.s2, config.angles.c2)
     }
 
     #[inline]

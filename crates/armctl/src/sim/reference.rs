@@ -84,7 +84,7 @@ pub enum Reference {
 pub struct ReferenceTable {
     source: Reference,
     settings: (f64, f64),
-    times: Vec<f64>,
+    clock: super::SampleClock,
     samples: Vec<ReferenceSample>,
 }
 
@@ -92,12 +92,13 @@ impl ReferenceTable {
     /// `source` at the control instants of a run with these settings.
     pub fn new(source: &Reference, settings: &super::SimSettings) -> Self {
         let clock = settings.clock();
-        let times: Vec<f64> = (0..=settings.samples()).map(|k| clock.time(k)).collect();
-        let samples = times.iter().map(|&t| source.sample(t)).collect();
+        let samples = (0..=settings.samples())
+            .map(|k| source.sample(clock.time(k)))
+            .collect();
         Self {
             source: source.clone(),
             settings: (settings.duration, settings.control_period),
-            times,
+            clock,
             samples,
         }
     }
@@ -157,7 +158,7 @@ impl Reference {
     #[inline]
     pub fn sample_at(&self, k: usize, t: f64) -> ReferenceSample {
         if let Reference::Sampled(table) = self {
-            if table.times.get(k) == Some(&t) {
+            if k < table.samples.len() && table.clock.time(k) == t {
                 return table.samples[k];
             }
         }
