@@ -4,8 +4,8 @@
 //! command line); 3 a run diverged (its data up to that point is written).
 
 use anyhow::Context;
-use armctl::report;
 use armctl::scenario::Scenario;
+use armctl_report as report;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -169,7 +169,7 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
     let scenario = load(file)?;
     let names: Vec<String> = controllers
         .unwrap_or_else(|| {
-            armctl::report::compare::ALL_CONTROLLERS
+            armctl_report::compare::ALL_CONTROLLERS
                 .iter()
                 .map(|s| s.to_string())
                 .collect()
@@ -178,7 +178,7 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
         .map(|s| s.trim().to_string())
         .filter(|s| !s.is_empty())
         .collect();
-    let c = armctl::report::compare::compare(&scenario, &names, out).map_err(bad_input)?;
+    let c = armctl_report::compare::compare(&scenario, &names, out).map_err(bad_input)?;
     for e in &c.entries {
         println!(
             "{:16} {}",
@@ -218,7 +218,8 @@ fn check(file: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn bad_input(e: armctl::Error) -> anyhow::Error {
+fn bad_input(e: impl Into<armctl_report::Error>) -> anyhow::Error {
+    let e: armctl_report::Error = e.into();
     if e.is_bad_input() {
         anyhow::Error::new(BadInput(e.to_string()))
     } else {
@@ -275,12 +276,12 @@ fn sweep(
         }
     };
     let start = std::time::Instant::now();
-    let opts = armctl::report::sweep::SweepOptions {
+    let opts = armctl_report::sweep::SweepOptions {
         threads,
         shard,
         progress: &progress,
     };
-    let info = armctl::report::sweep::run_sweep(&sweep, out, &opts).map_err(bad_input)?;
+    let info = armctl_report::sweep::run_sweep(&sweep, out, &opts).map_err(bad_input)?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
@@ -298,7 +299,7 @@ fn sweep(
 
 fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
     let refs: Vec<&Path> = dirs.iter().map(|d| d.as_path()).collect();
-    let info = armctl::report::sweep::merge(&refs, out).map_err(bad_input)?;
+    let info = armctl_report::sweep::merge(&refs, out).map_err(bad_input)?;
     println!(
         "merged {} runs from {} directories -> {}",
         info.total,
@@ -318,8 +319,8 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
     } else {
         None
     };
-    let rep = armctl::report::reproduce::reproduce(out)
-        .with_context(|| format!("writing to {}", out.display()))?;
+    let rep =
+        armctl_paper::reproduce(out).with_context(|| format!("writing to {}", out.display()))?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }

@@ -7,7 +7,7 @@ use armctl::control::{
     PdController, PdGains, PidController, PidGains, SlidingMode, SmcGains, ZeroTorque,
 };
 use armctl::plant::TwoLinkArm;
-use armctl::report::reproduce::{Design, RunSpec};
+use armctl::scenario::Scenario;
 use armctl::sim::Reference;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector2;
@@ -72,21 +72,14 @@ fn control(c: &mut Criterion) {
     );
     bench_update(c, "none", Box::new(ZeroTorque::new(ts).unwrap()));
 
-    for (name, design) in [
-        ("exp1_20s", Design::Printed),
-        ("exp1_20s_repaired", Design::Repaired),
-    ] {
+    for (name, design) in [("exp1_20s", "paper"), ("exp1_20s_repaired", "repaired")] {
         // The printed design diverges at 1 ms (about 0.5 s simulated); the
         // repaired one runs the full 20 s. No plots, no files.
-        let s = RunSpec {
-            scenario: "exp1-q0.2",
-            design,
-            period: 1e-3,
-            true_velocity: false,
-            ablation: None,
-        }
-        .scenario()
-        .unwrap();
+        // The scenario files the reproduction runs (a test of the paper
+        // crate checks that they are the same).
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("../../scenarios/{design}/exp1-q0.2.toml"));
+        let s = Scenario::from_path(&path).unwrap();
         c.bench_function(&format!("simulate/{name}"), |b| {
             b.iter(|| s.simulate().unwrap())
         });

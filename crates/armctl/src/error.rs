@@ -31,22 +31,6 @@ pub enum Error {
         /// Why.
         reason: String,
     },
-    /// Writing results failed.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file concerned.
-        path: String,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// Plotting failed.
-    #[error("plot {path}: {message}")]
-    Plot {
-        /// The file concerned.
-        path: String,
-        /// What failed.
-        message: String,
-    },
 }
 
 impl Error {

@@ -37,7 +37,6 @@ pub mod friction;
 pub mod integrate;
 pub mod metrics;
 pub mod plant;
-pub mod report;
 pub mod scenario;
 pub mod shaping;
 pub mod sim;

@@ -1,6 +1,5 @@
 //! Integration tests of the armctl library: one test binary, one link step.
 
-mod compare;
 mod controller;
 mod convergence;
 mod energy;
@@ -8,4 +7,3 @@ mod lugre;
 mod realtime;
 mod scenario_input;
 mod simulation;
-mod sweep;

@@ -1,12 +1,12 @@
 //! Running a sweep: parallel, deterministic, shardable; `runs.csv`,
 //! `sweep.json` and the robustness report.
 
-use super::plot::{Figure, Panel, Series, PALETTE};
-use super::write_atomic;
-use crate::error::{Error, Result};
-use crate::metrics::{MetricSettings, Metrics, MetricsAccumulator};
-use crate::scenario::sweep::{Sweep, SweepMode};
-use crate::sim::{Reference, ReferenceTable, RunStatus};
+use crate::plot::{Figure, Panel, Series, PALETTE};
+use crate::write_atomic;
+use crate::{Error, Result};
+use armctl::metrics::{MetricSettings, Metrics, MetricsAccumulator};
+use armctl::scenario::sweep::{Sweep, SweepMode};
+use armctl::sim::{Reference, ReferenceTable, RunStatus};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::io::Write;
@@ -48,7 +48,7 @@ pub fn header(sweep: &Sweep) -> String {
     }
     h.push_str(",status,reason");
     for (c, _) in Metrics::of(
-        &crate::sim::Trace::default(),
+        &armctl::sim::Trace::default(),
         false,
         &MetricSettings::default(),
     )
@@ -88,7 +88,7 @@ pub fn run_row_with(sweep: &Sweep, index: usize, table: Option<&Arc<ReferenceTab
         row.push_str(&fmt(*v));
     }
     let settings = MetricSettings::default();
-    let ncols = Metrics::of(&crate::sim::Trace::default(), false, &settings)
+    let ncols = Metrics::of(&armctl::sim::Trace::default(), false, &settings)
         .columns()
         .len();
     // The metrics are accumulated as the rows come; the trace is not kept.
@@ -265,7 +265,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
 /// Joins shard directories into `out`: exactly the runs.csv the whole sweep
 /// writes. Rejects shards of different sweeps, overlapping and missing runs.
 pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
-    let bad = |m: String| Error::Scenario {
+    let bad = |m: String| Error::Input {
         file: "merge".into(),
         message: m,
     };

@@ -1,7 +1,7 @@
 //! Baselines and the comparison.
 
-use armctl::report::compare::{compare, scenario_for, ALL_CONTROLLERS};
 use armctl::scenario::Scenario;
+use armctl_report::compare::{compare, scenario_for, ALL_CONTROLLERS};
 
 fn base(text: &str) -> Scenario {
     Scenario::from_toml_str(text, "compare-test").unwrap()

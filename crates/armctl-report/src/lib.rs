@@ -1,14 +1,22 @@
-//! Writing results: CSV, resolved scenario, summary, figures.
+//! # armctl-report
+//!
+//! What armctl writes: a run's directory (`trajectory.csv`, the resolved
+//! `scenario.toml`, `summary.json`, figures), controller comparisons, and
+//! parallel sweeps with their `runs.csv` and report. Plots are drawn with
+//! plotters and an embedded font, so no system library is needed. The
+//! simulation itself is the [`armctl`] crate's; this crate only runs it and
+//! writes what it returns.
 
 pub mod compare;
+mod error;
 pub mod plot;
-pub mod reproduce;
 pub mod sweep;
 
-use crate::error::{Error, Result};
-use crate::metrics::{MetricSettings, Metrics};
-use crate::scenario::Scenario;
-use crate::sim::{RunStatus, SimResult, Trace};
+pub use error::{Error, Result};
+
+use armctl::metrics::{MetricSettings, Metrics};
+use armctl::scenario::Scenario;
+use armctl::sim::{RunStatus, SimResult, Trace};
 use plot::{Figure, Panel, Series, PALETTE};
 use serde::Serialize;
 use std::path::Path;
@@ -93,7 +101,7 @@ impl Summary {
 }
 
 /// Column `f` of the trace against time.
-pub fn column(trace: &Trace, f: impl Fn(&crate::sim::TraceRow) -> f64) -> Vec<(f64, f64)> {
+pub fn column(trace: &Trace, f: impl Fn(&armctl::sim::TraceRow) -> f64) -> Vec<(f64, f64)> {
     trace.rows().iter().map(|r| (r.t, f(r))).collect()
 }
 

@@ -4,13 +4,13 @@
 //! (no system font libraries needed), and the PNG pixel buffer is encoded
 //! with the `png` crate.
 
-use crate::error::{Error, Result};
+use crate::{Error, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
 
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
 fn register_font() {

@@ -1,7 +1,7 @@
 //! One closed-loop run without files, for instruction counting:
 //! `valgrind --tool=callgrind target/release/examples/profile_sim [printed|repaired]`.
 
-use armctl::report::reproduce::{Design, RunSpec};
+use armctl_paper::{Design, RunSpec};
 
 fn main() {
     let design = match std::env::args().nth(1).as_deref() {

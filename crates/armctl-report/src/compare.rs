@@ -1,16 +1,16 @@
 //! `armctl compare`: one scenario, several controllers, the same sensor,
 //! actuator and noise seed; metrics side by side.
 
-use super::plot::{Figure, Panel, Series, PALETTE};
-use super::{column, write_atomic};
-use crate::control::baselines::VelocityChoice;
-use crate::control::faftpc::{ControlLaw, VelocitySource};
-use crate::control::performance::ErrorMode;
-use crate::control::{AfsmcGains, CtcGains, PdGains, PidGains, SmcGains};
-use crate::error::{Error, Result};
-use crate::metrics::{MetricSettings, Metrics};
-use crate::scenario::{ControllerSection, FaftpcPreset, FaftpcSection, Scenario};
-use crate::sim::{RunStatus, SimResult};
+use crate::plot::{Figure, Panel, Series, PALETTE};
+use crate::{column, write_atomic};
+use crate::{Error, Result};
+use armctl::control::baselines::VelocityChoice;
+use armctl::control::faftpc::{ControlLaw, VelocitySource};
+use armctl::control::performance::ErrorMode;
+use armctl::control::{AfsmcGains, CtcGains, PdGains, PidGains, SmcGains};
+use armctl::metrics::{MetricSettings, Metrics};
+use armctl::scenario::{ControllerSection, FaftpcPreset, FaftpcSection, Scenario};
+use armctl::sim::{RunStatus, SimResult};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -115,13 +115,16 @@ pub fn scenario_for(base: &Scenario, name: &str) -> Result<Scenario> {
         }
     };
     let spec = match spec.controller {
-        ControllerSection::Faftpc(f) => crate::scenario::ScenarioFile {
+        ControllerSection::Faftpc(f) => armctl::scenario::ScenarioFile {
             controller: ControllerSection::Faftpc(Box::new(f.spelled_out())),
             ..spec
         },
         _ => spec,
     };
-    Scenario::from_spec(spec, &format!("{} [{name}]", base.source))
+    Ok(Scenario::from_spec(
+        spec,
+        &format!("{} [{name}]", base.source),
+    )?)
 }
 
 /// One row of the comparison.
@@ -184,7 +187,7 @@ pub fn compare(base: &Scenario, names: &[String], out: &Path) -> Result<Comparis
         .par_iter()
         .map(|name| {
             let velocity = velocity_label(name, base.spec.sensor.velocity);
-            match scenario_for(base, name).and_then(|s| s.simulate()) {
+            match scenario_for(base, name).and_then(|s| Ok(s.simulate()?)) {
                 Ok(r) => {
                     let status = match &r.status {
                         RunStatus::Completed => "completed".to_string(),
@@ -211,7 +214,7 @@ pub fn compare(base: &Scenario, names: &[String], out: &Path) -> Result<Comparis
             }
         })
         .collect();
-    let columns: Vec<String> = Metrics::of(&crate::sim::Trace::default(), false, &settings)
+    let columns: Vec<String> = Metrics::of(&armctl::sim::Trace::default(), false, &settings)
         .columns()
         .into_iter()
         .map(|(n, _)| n)
@@ -485,7 +488,7 @@ fn write_overlays(entries: &[Entry], out: &Path) -> Result<()> {
         .iter()
         .filter_map(|e| e.result.as_ref().map(|r| (e.name.as_str(), r)))
         .collect();
-    let mk = |title: &str, unit: &str, f: &dyn Fn(&crate::sim::TraceRow, usize) -> f64| {
+    let mk = |title: &str, unit: &str, f: &dyn Fn(&armctl::sim::TraceRow, usize) -> f64| {
         let panels = (0..2)
             .map(|i| {
                 let series = runs

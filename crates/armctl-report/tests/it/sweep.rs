@@ -1,9 +1,9 @@
 //! Sweeps: determinism across threads and shards, merging, failures recorded.
 
-use armctl::report::sweep::{
+use armctl::scenario::sweep::Sweep;
+use armctl_report::sweep::{
     merge, reference_table, run_row, run_row_with, run_sweep, SweepOptions,
 };
-use armctl::scenario::sweep::Sweep;
 use std::path::{Path, PathBuf};
 
 fn dir(name: &str) -> PathBuf {

@@ -1,23 +1,23 @@
 //! `armctl reproduce`: both experiments of Section 4, the sample-period
 //! study, the diagnostics, Figs. 3-10 and `report.md` with a claims table.
 
-use super::plot::{Figure, Panel, Series, PALETTE};
-use super::{column, write_atomic};
-use crate::control::faftpc::{
+use armctl::control::faftpc::{
     ControlLaw, FaftpcParameters, FrictionLearning, FuzzyInputs, InertiaGain, LimitMode,
     VelocitySource,
 };
-use crate::control::performance::{ErrorMode, PerformanceFunction};
-use crate::error::Result;
-use crate::metrics::{
+use armctl::control::performance::{ErrorMode, PerformanceFunction};
+use armctl::metrics::{
     first_breach, friction_error_ratio, max_error_over_bound, settling_time, torque_variation_rate,
     velocity_estimate_rms,
 };
-use crate::plant::{Plant, TwoLinkArm};
-use crate::scenario::ObserverPatch;
-use crate::scenario::{ControllerSection, Scenario};
-use crate::sim::{Reference, RunStatus, SimResult, Trace};
-use crate::Matrix2;
+use armctl::plant::{Plant, TwoLinkArm};
+use armctl::scenario::ObserverPatch;
+use armctl::scenario::{ControllerSection, Scenario};
+use armctl::sim::{Reference, RunStatus, SimResult, Trace};
+use armctl::Matrix2;
+use armctl_report::plot::{Figure, Panel, Series, PALETTE};
+use armctl_report::Result;
+use armctl_report::{column, write_atomic};
 use plotters::style::RGBColor;
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -28,27 +28,27 @@ use std::path::Path;
 pub const PAPER_SCENARIOS: [(&str, &str); 6] = [
     (
         "exp1-q0",
-        include_str!("../../../../scenarios/paper/exp1-q0.toml"),
+        include_str!("../../../scenarios/paper/exp1-q0.toml"),
     ),
     (
         "exp1-q0.2",
-        include_str!("../../../../scenarios/paper/exp1-q0.2.toml"),
+        include_str!("../../../scenarios/paper/exp1-q0.2.toml"),
     ),
     (
         "exp1-q0.5",
-        include_str!("../../../../scenarios/paper/exp1-q0.5.toml"),
+        include_str!("../../../scenarios/paper/exp1-q0.5.toml"),
     ),
     (
         "exp2-case1",
-        include_str!("../../../../scenarios/paper/exp2-case1.toml"),
+        include_str!("../../../scenarios/paper/exp2-case1.toml"),
     ),
     (
         "exp2-case2",
-        include_str!("../../../../scenarios/paper/exp2-case2.toml"),
+        include_str!("../../../scenarios/paper/exp2-case2.toml"),
     ),
     (
         "exp2-case3",
-        include_str!("../../../../scenarios/paper/exp2-case3.toml"),
+        include_str!("../../../scenarios/paper/exp2-case3.toml"),
     ),
 ];
 
@@ -56,27 +56,27 @@ pub const PAPER_SCENARIOS: [(&str, &str); 6] = [
 pub const REPAIRED_SCENARIOS: [(&str, &str); 6] = [
     (
         "exp1-q0",
-        include_str!("../../../../scenarios/repaired/exp1-q0.toml"),
+        include_str!("../../../scenarios/repaired/exp1-q0.toml"),
     ),
     (
         "exp1-q0.2",
-        include_str!("../../../../scenarios/repaired/exp1-q0.2.toml"),
+        include_str!("../../../scenarios/repaired/exp1-q0.2.toml"),
     ),
     (
         "exp1-q0.5",
-        include_str!("../../../../scenarios/repaired/exp1-q0.5.toml"),
+        include_str!("../../../scenarios/repaired/exp1-q0.5.toml"),
     ),
     (
         "exp2-case1",
-        include_str!("../../../../scenarios/repaired/exp2-case1.toml"),
+        include_str!("../../../scenarios/repaired/exp2-case1.toml"),
     ),
     (
         "exp2-case2",
-        include_str!("../../../../scenarios/repaired/exp2-case2.toml"),
+        include_str!("../../../scenarios/repaired/exp2-case2.toml"),
     ),
     (
         "exp2-case3",
-        include_str!("../../../../scenarios/repaired/exp2-case3.toml"),
+        include_str!("../../../scenarios/repaired/exp2-case3.toml"),
     ),
 ];
 
@@ -189,7 +189,7 @@ impl RunSpec {
     }
 
     /// The scenario of this run.
-    pub fn scenario(&self) -> Result<Scenario> {
+    pub fn scenario(&self) -> armctl::Result<Scenario> {
         let (dir, table) = match self.design {
             Design::Repaired => ("repaired", &REPAIRED_SCENARIOS),
             _ => ("paper", &PAPER_SCENARIOS),
@@ -564,20 +564,21 @@ pub fn momentum_observer_ratio(trace: &Trace, from: f64) -> [f64; 2] {
         return [f64::NAN; 2];
     }
     let ts = rows[1].t - rows[0].t;
-    let Ok(mut obs) = crate::estimation::MomentumObserver::new(MOMENTUM_DIAGNOSTIC_GAIN, ts) else {
+    let Ok(mut obs) = armctl::estimation::MomentumObserver::new(MOMENTUM_DIAGNOSTIC_GAIN, ts)
+    else {
         return [f64::NAN; 2];
     };
     let arm = TwoLinkArm::paper();
-    let mut tau = crate::Vector2::zeros();
+    let mut tau = armctl::Vector2::zeros();
     let (mut e2, mut f2) = ([0.0; 2], [0.0; 2]);
     for r in rows {
         let est = obs.update(
             &arm,
-            &crate::Vector2::from(r.q),
-            &crate::Vector2::from(r.v),
+            &armctl::Vector2::from(r.q),
+            &armctl::Vector2::from(r.v),
             &tau,
         );
-        tau = crate::Vector2::from(r.tau);
+        tau = armctl::Vector2::from(r.tau);
         if r.t >= from {
             for i in 0..2 {
                 e2[i] += (r.friction[i] - est[i]).powi(2);
@@ -641,7 +642,7 @@ pub fn diagnostics() -> Diagnostics {
     }
 }
 
-fn overlay(traces: &[(&str, &Trace)], f: impl Fn(&crate::sim::TraceRow) -> f64) -> Vec<Series> {
+fn overlay(traces: &[(&str, &Trace)], f: impl Fn(&armctl::sim::TraceRow) -> f64) -> Vec<Series> {
     traces
         .iter()
         .enumerate()
@@ -683,7 +684,7 @@ pub fn figures(
     let per_joint = |title: &str,
                      unit: &str,
                      traces: &[(&str, &Trace)],
-                     f: &dyn Fn(&crate::sim::TraceRow, usize) -> f64,
+                     f: &dyn Fn(&armctl::sim::TraceRow, usize) -> f64,
                      bounds: bool,
                      reference: bool| {
         (0..2)
@@ -836,7 +837,7 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
                 let mut csv = Vec::new();
                 res.trace
                     .write_csv(&mut csv)
-                    .map_err(|e| crate::Error::Io {
+                    .map_err(|e| armctl_report::Error::Io {
                         path: dir.display().to_string(),
                         source: e,
                     })?;
@@ -895,7 +896,7 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
         let e2 = traces_of(&runs, *key, &EXP2, &EXP2_LABELS);
         let figs = figures(&e1, &e2, tag);
         figs.par_iter()
-            .map(|(name, f)| super::plot::write_figure(f, out, &format!("{name}{suffix}")))
+            .map(|(name, f)| armctl_report::plot::write_figure(f, out, &format!("{name}{suffix}")))
             .collect::<Result<Vec<()>>>()?;
         figure_names.push((
             tag.clone(),
@@ -905,14 +906,15 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
     }
     // The comparison on Experiment 1, q(0) = 0.2.
     let base = Scenario::from_toml_str(PAPER_SCENARIOS[1].1, "scenarios/paper/exp1-q0.2.toml")?;
-    let names: Vec<String> = super::compare::ALL_CONTROLLERS
+    let names: Vec<String> = armctl_report::compare::ALL_CONTROLLERS
         .iter()
         .map(|s| s.to_string())
         .collect();
-    let comparison = super::compare::compare(&base, &names, &out.join("compare"))?;
+    let comparison = armctl_report::compare::compare(&base, &names, &out.join("compare"))?;
     let limited_base =
         Scenario::from_toml_str(REPAIRED_SCENARIOS[1].1, "scenarios/repaired/exp1-q0.2.toml")?;
-    let limited = super::compare::compare(&limited_base, &names, &out.join("compare-limited"))?;
+    let limited =
+        armctl_report::compare::compare(&limited_base, &names, &out.join("compare-limited"))?;
     let report = render_report(
         &runs,
         fine,
@@ -1137,9 +1139,9 @@ fn repaired_section(runs: &[RunRecord]) -> String {
             continue;
         };
         let after = |i: usize| {
-            crate::metrics::max_abs(t.rows().iter().filter(|x| x.t >= 2.0).map(|x| x.error(i)))
+            armctl::metrics::max_abs(t.rows().iter().filter(|x| x.t >= 2.0).map(|x| x.error(i)))
         };
-        let peak = |i: usize| crate::metrics::max_abs(t.rows().iter().map(|x| x.tau[i]));
+        let peak = |i: usize| armctl::metrics::max_abs(t.rows().iter().map(|x| x.tau[i]));
         let mo = momentum_observer_ratio(t, 10.0);
         let _ = writeln!(
             r,
@@ -1154,8 +1156,8 @@ fn repaired_section(runs: &[RunRecord]) -> String {
             velocity_estimate_rms(t, 0, 2.0).max(velocity_estimate_rms(t, 1, 2.0)),
             friction_error_ratio(t, 0, 10.0),
             friction_error_ratio(t, 1, 10.0),
-            crate::metrics::best_static_map_ratio(t, 0, 10.0, 400),
-            crate::metrics::best_static_map_ratio(t, 1, 10.0, 400),
+            armctl::metrics::best_static_map_ratio(t, 0, 10.0, 400),
+            armctl::metrics::best_static_map_ratio(t, 1, 10.0, 400),
             mo[0],
             mo[1],
         );
@@ -1195,7 +1197,7 @@ fn repaired_section(runs: &[RunRecord]) -> String {
 /// (RMS of the worse joint's error after 2 s, peak abs(tau)) of a trace.
 fn summary_numbers(t: &Trace) -> (f64, f64) {
     let after =
-        |i: usize| crate::metrics::rms(t.rows().iter().filter(|x| x.t >= 2.0).map(|x| x.error(i)));
+        |i: usize| armctl::metrics::rms(t.rows().iter().filter(|x| x.t >= 2.0).map(|x| x.error(i)));
     let peak = t
         .rows()
         .iter()

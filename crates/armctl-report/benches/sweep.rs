@@ -4,8 +4,8 @@
 //! iteration runs shard 1/3 of the 200-run sweep (67 runs); shards write no
 //! report, which a whole sweep writes once at its end.
 
-use armctl::report::sweep::{run_sweep, SweepOptions};
 use armctl::scenario::sweep::Sweep;
+use armctl_report::sweep::{run_sweep, SweepOptions};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 use std::path::Path;
