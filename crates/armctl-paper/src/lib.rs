@@ -2,8 +2,7 @@
 //! study, the diagnostics, Figs. 3-10 and `report.md` with a claims table.
 
 use armctl::control::faftpc::{
-    ControlLaw, FaftpcParameters, FrictionLearning, FuzzyInputs, InertiaGain, LimitMode,
-    VelocitySource,
+    ControlLaw, FaftpcParameters, FuzzyInputs, InertiaGain, Switching, TorqueLimit, VelocitySource,
 };
 use armctl::control::performance::{ErrorMode, PerformanceFunction};
 use armctl::metrics::{
@@ -11,7 +10,6 @@ use armctl::metrics::{
     velocity_estimate_rms,
 };
 use armctl::plant::{Plant, TwoLinkArm};
-use armctl::scenario::ObserverPatch;
 use armctl::scenario::{ControllerSection, Scenario};
 use armctl::sim::{Reference, RunStatus, SimResult, Trace};
 use armctl::Matrix2;
@@ -205,30 +203,31 @@ impl RunSpec {
         spec.sim.control_period = self.period;
         spec.sim.log_every = ((1e-3 / self.period).round() as usize).max(1);
         if let ControllerSection::Faftpc(c) = &mut spec.controller {
+            let c = &mut c.parameters;
             if self.design == Design::ExactBarrier {
-                c.law = Some(ControlLaw::Exact);
-                c.error_mode = Some(ErrorMode::Barrier);
+                c.law = ControlLaw::Exact;
+                c.error_mode = ErrorMode::Barrier;
             }
             if self.true_velocity {
-                c.velocity = Some(VelocitySource::Measured);
+                c.velocity = VelocitySource::Measured;
                 spec.sensor.velocity = true;
             }
             let paper = FaftpcParameters::paper();
             match self.ablation {
-                Some("observer-fal") => c.observer = Some(ObserverPatch::full(&paper.observer)),
+                Some("observer-fal") => c.observer = paper.observer,
                 Some("observer-low-gain") => {
-                    if let Some(o) = c.observer.as_mut() {
-                        o.gain_small = Some(5.0);
-                        o.gain_large = Some(10.0);
+                    c.observer.gain_small = 5.0;
+                    c.observer.gain_large = 10.0;
+                }
+                Some("inertia-diagonal") => c.inertia = paper.inertia,
+                Some("law-paper") => c.law = ControlLaw::Paper,
+                Some("limit-clamp") => {
+                    c.torque_limit = TorqueLimit::Clamp {
+                        limit: c.torque_limit.limit(),
                     }
                 }
-                Some("inertia-diagonal") => c.inertia = Some(InertiaGain::Diagonal),
-                Some("law-paper") => c.law = Some(ControlLaw::Paper),
-                Some("limit-clamp") => c.limit_mode = Some(LimitMode::Clamp),
-                Some("learning-sliding") => c.friction_learning = Some(FrictionLearning::Sliding),
-                Some("fls-position-velocity") => {
-                    c.fuzzy_inputs = Some(FuzzyInputs::PositionVelocity)
-                }
+                Some("learning-sliding") => c.friction_learning = paper.friction_learning,
+                Some("fls-position-velocity") => c.fuzzy.inputs = FuzzyInputs::PositionVelocity,
                 _ => {}
             }
         }
@@ -611,7 +610,10 @@ pub fn diagnostics() -> Diagnostics {
     let p = FaftpcParameters::paper();
     let obs = p.observer;
     let arm = TwoLinkArm::paper();
-    let pm = Matrix2::new(p.p[0], 0.0, 0.0, p.p[1]);
+    let InertiaGain::Diagonal { p: diagonal } = p.inertia else {
+        unreachable!("the printed design's P is diagonal")
+    };
+    let pm = Matrix2::new(diagonal[0], 0.0, 0.0, diagonal[1]);
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     let mut jerk = 0.0f64;
     for k in 0..=20_000 {
@@ -1127,7 +1129,7 @@ fn repaired_section(runs: &[RunRecord]) -> String {
     let mut r = String::new();
     let rep = FaftpcParameters::repaired();
     let _ = writeln!(r, "## The repaired design at 1 ms\n");
-    let _ = writeln!(r, "Positions measured only, 1 ms zero-order hold, torque limit ({}, {}) N m on the actuator and in the controller. `docs/MODEL.md` gives each change and its reason.\n", rep.torque_limit[0], rep.torque_limit[1]);
+    let _ = writeln!(r, "Positions measured only, 1 ms zero-order hold, torque limit ({}, {}) N m on the actuator and in the controller. `docs/MODEL.md` gives each change and its reason.\n", rep.torque_limit.limit()[0], rep.torque_limit.limit()[1]);
     let _ = writeln!(r, "| scenario | status | max abs(e)/sigma | max abs(e) after 2 s (rad) | peak abs(tau) (N m) | chattering (N m/s) | v error (rad/s) | FLS: RMS(F - F_hat)/RMS(F), 10-20 s | best static map of v | momentum observer |");
     let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|");
     for (id, _) in REPAIRED_SCENARIOS {
@@ -1241,15 +1243,20 @@ fn exact_vs_printed(runs: &[RunRecord]) -> String {
 /// Every parameter of the printed design with its value and source.
 pub fn parameter_table() -> String {
     let p = FaftpcParameters::paper();
+    let (InertiaGain::Diagonal { p: diagonal }, Switching::Fal { gamma, delta }) =
+        (p.inertia, p.switching)
+    else {
+        unreachable!("the printed design has a diagonal P and fal switching")
+    };
     let rows: Vec<(&str, String, &str)> = vec![
         ("a, b, c, d, e1, e2", "6.7, 3.4, 3, 0, -7/12, 9.8".into(), "paper Section 4 (e1, e2 read as in NOTES)"),
         ("fc, fs, mu0, mu1, mu2, vs", "1, 1.5, 1e3, sqrt(1e5), 0.4, 1e-3".into(), "paper Table 1"),
         ("kappa", "1".into(), "our default: not given"),
         ("alpha1, alpha2", format!("{}, {}", p.alpha1, p.alpha2), "paper Section 4"),
-        ("P", format!("diag({}, {})", p.p[0], p.p[1]), "paper Section 4"),
+        ("P", format!("diag({}, {})", diagonal[0], diagonal[1]), "paper Section 4"),
         ("k1, k2", format!("{}, {}", p.k1, p.k2), "paper Section 4 (Exp. 2: (10, 25), (15, 30))"),
-        ("gamma (fal exponent and adaptation rate)", format!("{}", p.fal_gamma), "paper Section 4 (one gamma for both)"),
-        ("delta (fal zone, switching and observer)", format!("{}", p.fal_delta), "paper Section 4"),
+        ("gamma (fal exponent and adaptation rate)", format!("{gamma}"), "paper Section 4 (one gamma for both)"),
+        ("delta (fal zone, switching and observer)", format!("{delta}"), "paper Section 4"),
         ("r", format!("{}", p.r), "our default: not given; mid-range of (0, 1), as in the independent implementation of NOTES"),
         ("sig_eps", format!("{}", p.sig_eps), "our default: regularisation of abs(X)^(r-1) (docs/MODEL.md)"),
         ("switching", "fal(s, 0.2, 0.3)".into(), "paper Eq. 45-46 as read in NOTES"),

@@ -5,7 +5,7 @@ use crate::plot::{Figure, Panel, Series, PALETTE};
 use crate::{column, write_atomic};
 use crate::{Error, Result};
 use armctl::control::baselines::VelocityChoice;
-use armctl::control::faftpc::{ControlLaw, VelocitySource};
+use armctl::control::faftpc::{ControlLaw, FrictionLearning, VelocitySource};
 use armctl::control::performance::ErrorMode;
 use armctl::control::{AfsmcGains, CtcGains, PdGains, PidGains, SmcGains};
 use armctl::metrics::{MetricSettings, Metrics};
@@ -59,10 +59,7 @@ pub fn scenario_for(base: &Scenario, name: &str) -> Result<Scenario> {
     };
     // Baselines know the actuator's limit (for anti-windup and honesty).
     let limit = spec.actuator.torque_limit;
-    let faftpc = |preset: FaftpcPreset| FaftpcSection {
-        preset,
-        ..Default::default()
-    };
+    let faftpc = FaftpcSection::from_preset;
     spec.controller = match name {
         "pd" => ControllerSection::Pd(PdGains {
             velocity: vel,
@@ -88,23 +85,27 @@ pub fn scenario_for(base: &Scenario, name: &str) -> Result<Scenario> {
             torque_limit: limit,
             ..Default::default()
         }),
-        "ftsm" => ControllerSection::Faftpc(Box::new(FaftpcSection {
-            residual_rate: Some(0.0),
-            ..faftpc(FaftpcPreset::Repaired)
-        })),
+        "ftsm" => {
+            // The repaired design with its fuzzy weights held at zero.
+            let mut c = faftpc(FaftpcPreset::Repaired);
+            if let FrictionLearning::Residual { rate, .. } = &mut c.parameters.friction_learning {
+                *rate = 0.0;
+            }
+            ControllerSection::Faftpc(Box::new(c))
+        }
         "faftpc-truevel" => {
             spec.sensor.velocity = true;
-            ControllerSection::Faftpc(Box::new(FaftpcSection {
-                velocity: Some(VelocitySource::Measured),
-                ..faftpc(FaftpcPreset::Paper)
-            }))
+            let mut c = faftpc(FaftpcPreset::Paper);
+            c.parameters.velocity = VelocitySource::Measured;
+            ControllerSection::Faftpc(Box::new(c))
         }
         "faftpc" => ControllerSection::Faftpc(Box::new(faftpc(FaftpcPreset::Paper))),
-        "faftpc-exact" => ControllerSection::Faftpc(Box::new(FaftpcSection {
-            law: Some(ControlLaw::Exact),
-            error_mode: Some(ErrorMode::Barrier),
-            ..faftpc(FaftpcPreset::Paper)
-        })),
+        "faftpc-exact" => {
+            let mut c = faftpc(FaftpcPreset::Paper);
+            c.parameters.law = ControlLaw::Exact;
+            c.parameters.error_mode = ErrorMode::Barrier;
+            ControllerSection::Faftpc(Box::new(c))
+        }
         "faftpc-repaired" => ControllerSection::Faftpc(Box::new(faftpc(FaftpcPreset::Repaired))),
         other => {
             return Err(Error::invalid(
@@ -113,13 +114,6 @@ pub fn scenario_for(base: &Scenario, name: &str) -> Result<Scenario> {
                 format!("known controllers: {}", ALL_CONTROLLERS.join(", ")),
             ))
         }
-    };
-    let spec = match spec.controller {
-        ControllerSection::Faftpc(f) => armctl::scenario::ScenarioFile {
-            controller: ControllerSection::Faftpc(Box::new(f.spelled_out())),
-            ..spec
-        },
-        _ => spec,
     };
     Ok(Scenario::from_spec(
         spec,

@@ -44,7 +44,7 @@ fn main() {
     let ticks = (seconds * 1000.0).round() as usize;
     let arm = TwoLinkArm::paper();
     let actuator = ActuatorConfig {
-        torque_limit: params.torque_limit,
+        torque_limit: params.torque_limit.limit(),
     };
     let mut controller = Faftpc::new(params, arm, 1e-3).expect("valid parameters");
 

@@ -47,6 +47,30 @@ impl Error {
         }
     }
 
+    /// The same error with its field named from an enclosing table:
+    /// `within("controller")` turns field `k1` into `controller.k1`. The one
+    /// way a field's full dotted key is formed: every validator names its
+    /// fields relative to its own parameters, and whoever holds them in a
+    /// larger structure (a scenario section) adds the prefix.
+    pub fn within(self, prefix: &str) -> Self {
+        match self {
+            Error::InvalidParameter {
+                field,
+                value,
+                allowed,
+            } => Error::InvalidParameter {
+                field: if field.starts_with('[') {
+                    format!("{prefix}{field}")
+                } else {
+                    format!("{prefix}.{field}")
+                },
+                value,
+                allowed,
+            },
+            other => other,
+        }
+    }
+
     /// Whether the error is the user's input (exit code 2 in the CLI).
     pub fn is_bad_input(&self) -> bool {
         matches!(

@@ -95,7 +95,7 @@ fn check_limit(limit: &[f64; 2]) -> Result<()> {
     for (i, l) in limit.iter().enumerate() {
         if l.is_nan() || *l <= 0.0 {
             return Err(crate::Error::invalid(
-                format!("controller.torque_limit[{i}]"),
+                format!("torque_limit[{i}]"),
                 l,
                 "must be > 0 (or inf)",
             ));
@@ -209,8 +209,8 @@ impl PdController {
     /// Validates the gains (>= 0) and the period (> 0).
     pub fn new(g: PdGains, model: TwoLinkArm, period: f64) -> Result<Self> {
         for i in 0..2 {
-            require_nonnegative(&format!("controller.kp[{i}]"), g.kp[i])?;
-            require_nonnegative(&format!("controller.kd[{i}]"), g.kd[i])?;
+            require_nonnegative(&format!("kp[{i}]"), g.kp[i])?;
+            require_nonnegative(&format!("kd[{i}]"), g.kd[i])?;
         }
         Self::build(PdLaw { g }, model, period)
     }
@@ -298,9 +298,9 @@ impl PidController {
     /// Validates gains >= 0 and the limit.
     pub fn new(g: PidGains, model: TwoLinkArm, period: f64) -> Result<Self> {
         for i in 0..2 {
-            require_nonnegative(&format!("controller.kp[{i}]"), g.kp[i])?;
-            require_nonnegative(&format!("controller.ki[{i}]"), g.ki[i])?;
-            require_nonnegative(&format!("controller.kd[{i}]"), g.kd[i])?;
+            require_nonnegative(&format!("kp[{i}]"), g.kp[i])?;
+            require_nonnegative(&format!("ki[{i}]"), g.ki[i])?;
+            require_nonnegative(&format!("kd[{i}]"), g.kd[i])?;
         }
         check_limit(&g.torque_limit)?;
         Self::build(
@@ -370,8 +370,8 @@ pub type ComputedTorque = Baseline<CtcLaw>;
 impl ComputedTorque {
     /// Validates gains >= 0 and the limit.
     pub fn new(g: CtcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
-        require_nonnegative("controller.kp", g.kp)?;
-        require_nonnegative("controller.kd", g.kd)?;
+        require_nonnegative("kp", g.kp)?;
+        require_nonnegative("kd", g.kd)?;
         check_limit(&g.torque_limit)?;
         Self::build(CtcLaw { g }, model, period)
     }
@@ -447,10 +447,10 @@ pub type SlidingMode = Baseline<SmcLaw>;
 impl SlidingMode {
     /// Validates.
     pub fn new(g: SmcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
-        require_nonnegative("controller.lambda", g.lambda)?;
-        require_nonnegative("controller.k", g.k)?;
-        require_nonnegative("controller.switching", g.switching)?;
-        require_positive("controller.boundary", g.boundary)?;
+        require_nonnegative("lambda", g.lambda)?;
+        require_nonnegative("k", g.k)?;
+        require_nonnegative("switching", g.switching)?;
+        require_positive("boundary", g.boundary)?;
         check_limit(&g.torque_limit)?;
         Self::build(SmcLaw { g }, model, period)
     }
@@ -559,11 +559,11 @@ pub type Afsmc = Baseline<AfsmcLaw>;
 impl Afsmc {
     /// Validates.
     pub fn new(g: AfsmcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
-        require_nonnegative("controller.lambda", g.lambda)?;
-        require_nonnegative("controller.a", g.a)?;
-        require_nonnegative("controller.model_scale", g.model_scale)?;
-        require_nonnegative("controller.adaptation_rate", g.adaptation_rate)?;
-        crate::error::require_finite("controller.initial_weight", g.initial_weight)?;
+        require_nonnegative("lambda", g.lambda)?;
+        require_nonnegative("a", g.a)?;
+        require_nonnegative("model_scale", g.model_scale)?;
+        require_nonnegative("adaptation_rate", g.adaptation_rate)?;
+        crate::error::require_finite("initial_weight", g.initial_weight)?;
         check_limit(&g.torque_limit)?;
         Self::build(
             AfsmcLaw {

@@ -36,14 +36,19 @@ pub enum ControlLaw {
     Exact,
 }
 
-/// The switching term of the reaching law.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+/// The switching term of the reaching law, with its own parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Switching {
     /// sign(s) (Eq. 28, 31).
     Sign,
     /// fal(s, gamma, delta) (Eq. 45-46 read as in NOTES).
-    Fal,
+    Fal {
+        /// fal's exponent: 0.2 (Section 4's gamma).
+        gamma: f64,
+        /// fal's linear zone: 0.3 (Section 4's delta).
+        delta: f64,
+    },
 }
 
 /// Where the controller's velocity comes from.
@@ -57,11 +62,14 @@ pub enum VelocitySource {
 }
 
 /// What P is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum InertiaGain {
     /// The constant diagonal P = diag(p) (Eq. 21).
-    Diagonal,
+    Diagonal {
+        /// The diagonal (kg m^2): Section 4's (5, 7).
+        p: [f64; 2],
+    },
     /// The nominal inertia matrix M(q) (then Z_hat has no (M - P) z2 term).
     Model,
 }
@@ -78,19 +86,89 @@ pub enum FuzzyInputs {
     Sliding,
 }
 
-/// How the fuzzy weights learn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+/// The fuzzy friction approximator of each joint (Eq. 12, 44).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FuzzyParameters {
+    /// The inputs per joint.
+    pub inputs: FuzzyInputs,
+    /// Centres c_j of the Gaussian sets, the same on every input (Eq. 44).
+    pub centres: Vec<f64>,
+    /// Width of the Gaussian sets (units of the input).
+    pub width: f64,
+    /// Initial weights (must lie within `weight_bound`).
+    pub initial_weight: f64,
+    /// Projection bound |w| <= weight_bound (inf = none).
+    pub weight_bound: f64,
+}
+
+impl FuzzyParameters {
+    /// The paper's: inputs (q_i, v_i), Eq. 44's sets, weights from 0, no bound.
+    pub fn paper() -> Self {
+        let sets = FuzzySets::default();
+        Self {
+            inputs: FuzzyInputs::PositionVelocity,
+            centres: sets.centres,
+            width: sets.width,
+            initial_weight: 0.0,
+            weight_bound: f64::INFINITY,
+        }
+    }
+
+    /// The membership functions.
+    pub fn sets(&self) -> FuzzySets {
+        FuzzySets {
+            centres: self.centres.clone(),
+            width: self.width,
+        }
+    }
+
+    /// Inputs per joint.
+    pub fn input_count(&self) -> usize {
+        match self.inputs {
+            FuzzyInputs::PositionVelocity => 2,
+            FuzzyInputs::Velocity | FuzzyInputs::Sliding => 1,
+        }
+    }
+}
+
+/// How the fuzzy weights learn, with each law's own parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum FrictionLearning {
     /// Eq. 37: w' = gamma s P^-1 zeta.
-    Sliding,
+    Sliding {
+        /// gamma of Eq. 37: 0.2.
+        rate: f64,
+    },
     /// Gradient on the friction seen by a generalised-momentum observer:
-    /// w' = residual_rate (F_obs - w^T zeta) zeta; the estimate is w^T zeta.
-    Residual,
+    /// w' = rate (F_obs - w^T zeta) zeta; the estimate is w^T zeta.
+    Residual {
+        /// Rate of the gradient law (1/s per unit basis).
+        rate: f64,
+        /// Bandwidth of the momentum observer (1/s).
+        momentum_gain: f64,
+    },
     /// The momentum observer estimates what the fuzzy system misses,
-    /// d = F - w^T zeta; the weights learn from it, w' = residual_rate d zeta,
-    /// and the estimate is w^T zeta + d (repaired design).
-    Composite,
+    /// d = F - w^T zeta; the weights learn from it, w' = rate d zeta,
+    /// and the estimate is w^T zeta + d.
+    Composite {
+        /// Rate of the gradient law (1/s per unit basis).
+        rate: f64,
+        /// Bandwidth of the momentum observer (1/s).
+        momentum_gain: f64,
+    },
+}
+
+impl FrictionLearning {
+    /// The momentum observer's bandwidth, where the law runs one (1/s).
+    pub fn momentum_gain(&self) -> Option<f64> {
+        match *self {
+            FrictionLearning::Sliding { .. } => None,
+            FrictionLearning::Residual { momentum_gain, .. }
+            | FrictionLearning::Composite { momentum_gain, .. } => Some(momentum_gain),
+        }
+    }
 }
 
 /// What the observer knows of the dynamics.
@@ -104,19 +182,40 @@ pub enum ObserverInput {
     Model,
 }
 
-/// How the controller keeps within its torque limit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum LimitMode {
+/// How the controller keeps within a torque limit, and the limit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum TorqueLimit {
+    /// No limit in the controller (the actuator may still saturate).
+    None,
     /// Clamp each joint's torque (what a saturating actuator does anyway).
-    Clamp,
+    Clamp {
+        /// Per joint (N m, > 0).
+        limit: [f64; 2],
+    },
     /// Scale the feedback acceleration P (u - a_d) by the largest factor in
     /// [0, 1] that keeps every joint within its limit, then clamp: the
     /// realised acceleration keeps the direction the law asks for.
-    ScaleFeedback,
+    ScaleFeedback {
+        /// Per joint (N m, > 0).
+        limit: [f64; 2],
+    },
 }
 
-/// Every parameter of the controller.
+impl TorqueLimit {
+    /// The limit per joint (N m; inf without one).
+    pub fn limit(&self) -> [f64; 2] {
+        match *self {
+            TorqueLimit::None => [f64::INFINITY; 2],
+            TorqueLimit::Clamp { limit } | TorqueLimit::ScaleFeedback { limit } => limit,
+        }
+    }
+}
+
+/// Every parameter of the controller. Each mode carries the parameters that
+/// only it uses. This one definition is also the `[controller]` section of a
+/// scenario file (`kind = "faftpc"`): every field by its dotted key,
+/// e.g. `controller.switching.gamma` (see `docs/SCENARIOS.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaftpcParameters {
@@ -124,57 +223,37 @@ pub struct FaftpcParameters {
     pub law: ControlLaw,
     /// "none", "scaled" or "barrier".
     pub error_mode: ErrorMode,
-    /// "sign" or "fal".
-    pub switching: Switching,
-    /// alpha1 (1/s): 50.
+    /// alpha1 of Eq. 27 (1/s): 50.
     pub alpha1: f64,
-    /// alpha2: 5.
+    /// alpha2 of Eq. 27: 5.
     pub alpha2: f64,
-    /// r in (0, 1): not given; 0.6.
+    /// r of Eq. 27, in (0, 1): not given; 0.6.
     pub r: f64,
     /// Below |X| = sig_eps, |X|^(r-1) is frozen (regularisation).
     pub sig_eps: f64,
-    /// P = diag(p) (kg m^2): (5, 7).
-    pub p: [f64; 2],
-    /// "diagonal" (P = diag(p)) or "model" (P = M(q)).
-    pub inertia: InertiaGain,
-    /// k1: 5.
+    /// k1 of the reaching law: 5.
     pub k1: f64,
-    /// k2 (1/s): 20.
+    /// k2 of the reaching law (1/s): 20.
     pub k2: f64,
-    /// fal exponent of the switching term: 0.2.
-    pub fal_gamma: f64,
-    /// fal linear zone of the switching term: 0.3.
-    pub fal_delta: f64,
-    /// gamma of Eq. 37: 0.2.
-    pub adaptation_rate: f64,
-    /// "sliding" (Eq. 37) or "residual".
-    pub friction_learning: FrictionLearning,
-    /// Rate of the residual law (1/s per unit basis); used with "residual".
-    pub residual_rate: f64,
-    /// Bandwidth of the momentum observer (1/s); used with "residual".
-    pub momentum_gain: f64,
+    /// The switching term: fal(s, 0.2, 0.3).
+    pub switching: Switching,
+    /// P: diag(5, 7).
+    pub inertia: InertiaGain,
     /// "observer" or "measured".
     pub velocity: VelocitySource,
-    /// Fuzzy inputs.
-    pub fuzzy_inputs: FuzzyInputs,
-    /// The controller's own torque limit (N m; inf = none), so the residual
-    /// law uses the torque actually applied.
-    pub torque_limit: [f64; 2],
-    /// "clamp" or "scale-feedback".
-    pub limit_mode: LimitMode,
+    /// "none" or "model".
+    pub observer_input: ObserverInput,
+    /// How the fuzzy weights learn: Eq. 37 with gamma = 0.2.
+    pub friction_learning: FrictionLearning,
+    /// The controller's own torque limit (so that a momentum observer sees
+    /// the torque actually applied): none.
+    pub torque_limit: TorqueLimit,
     /// sigma(t).
     pub performance: PerformanceParameters,
     /// The ASMO.
     pub observer: AsmoParameters,
-    /// "none" or "model".
-    pub observer_input: ObserverInput,
-    /// Membership functions.
-    pub fuzzy: FuzzySets,
-    /// Initial fuzzy weights.
-    pub initial_weight: f64,
-    /// Projection bound |w| <= weight_bound (inf = none).
-    pub weight_bound: f64,
+    /// The fuzzy approximators.
+    pub fuzzy: FuzzyParameters,
 }
 
 impl Default for FaftpcParameters {
@@ -189,31 +268,24 @@ impl FaftpcParameters {
         Self {
             law: ControlLaw::Paper,
             error_mode: ErrorMode::Scaled,
-            switching: Switching::Fal,
             alpha1: 50.0,
             alpha2: 5.0,
             r: 0.6,
             sig_eps: 1e-3,
-            p: [5.0, 7.0],
-            inertia: InertiaGain::Diagonal,
             k1: 5.0,
             k2: 20.0,
-            fal_gamma: 0.2,
-            fal_delta: 0.3,
-            adaptation_rate: 0.2,
-            friction_learning: FrictionLearning::Sliding,
-            residual_rate: 0.0,
-            momentum_gain: 50.0,
+            switching: Switching::Fal {
+                gamma: 0.2,
+                delta: 0.3,
+            },
+            inertia: InertiaGain::Diagonal { p: [5.0, 7.0] },
             velocity: VelocitySource::Observer,
-            fuzzy_inputs: FuzzyInputs::PositionVelocity,
-            torque_limit: [f64::INFINITY; 2],
-            limit_mode: LimitMode::Clamp,
+            observer_input: ObserverInput::None,
+            friction_learning: FrictionLearning::Sliding { rate: 0.2 },
+            torque_limit: TorqueLimit::None,
             performance: PerformanceParameters::default(),
             observer: AsmoParameters::default(),
-            observer_input: ObserverInput::None,
-            fuzzy: FuzzySets::default(),
-            initial_weight: 0.0,
-            weight_bound: f64::INFINITY,
+            fuzzy: FuzzyParameters::paper(),
         }
     }
 
@@ -227,59 +299,94 @@ impl FaftpcParameters {
         Self {
             law: ControlLaw::Exact,
             inertia: InertiaGain::Model,
-            friction_learning: FrictionLearning::Residual,
-            residual_rate: 20.0,
-            momentum_gain: 50.0,
-            fuzzy_inputs: FuzzyInputs::Velocity,
-            torque_limit: [150.0, 75.0],
-            limit_mode: LimitMode::ScaleFeedback,
+            friction_learning: FrictionLearning::Residual {
+                rate: 20.0,
+                momentum_gain: 50.0,
+            },
+            torque_limit: TorqueLimit::ScaleFeedback {
+                limit: [150.0, 75.0],
+            },
             observer: AsmoParameters {
                 form: ObserverForm::Sign,
                 gain_small: 100.0,
                 gain_large: 200.0,
                 ..p.observer
             },
-            weight_bound: 5.0,
+            fuzzy: FuzzyParameters {
+                inputs: FuzzyInputs::Velocity,
+                weight_bound: 5.0,
+                ..p.fuzzy
+            },
             ..p
         }
     }
 
-    /// Validates every value (field names as in a scenario's `[controller]`).
+    /// Validates every value. Fields are named by their path in this
+    /// struct (`switching.gamma`); a scenario prefixes its section.
     pub fn validate(&self) -> Result<()> {
-        let f = |n: &str| format!("controller.{n}");
-        require_positive(&f("alpha1"), self.alpha1)?;
-        require_nonnegative(&f("alpha2"), self.alpha2)?;
+        require_positive("alpha1", self.alpha1)?;
+        require_nonnegative("alpha2", self.alpha2)?;
         if !(self.r > 0.0 && self.r < 1.0) {
-            return Err(Error::invalid(f("r"), self.r, "must be in (0, 1)"));
+            return Err(Error::invalid("r", self.r, "must be in (0, 1)"));
         }
-        require_positive(&f("sig_eps"), self.sig_eps)?;
-        require_positive(&f("p[0]"), self.p[0])?;
-        require_positive(&f("p[1]"), self.p[1])?;
-        require_nonnegative(&f("k1"), self.k1)?;
-        require_nonnegative(&f("k2"), self.k2)?;
-        if !(self.fal_gamma >= 0.0 && self.fal_gamma <= 1.0) {
-            return Err(Error::invalid(
-                f("fal_gamma"),
-                self.fal_gamma,
-                "must be in [0, 1]",
-            ));
-        }
-        require_positive(&f("fal_delta"), self.fal_delta)?;
-        require_nonnegative(&f("adaptation_rate"), self.adaptation_rate)?;
-        require_nonnegative(&f("residual_rate"), self.residual_rate)?;
-        require_positive(&f("momentum_gain"), self.momentum_gain)?;
-        for (i, l) in self.torque_limit.iter().enumerate() {
-            if l.is_nan() || *l <= 0.0 {
+        require_positive("sig_eps", self.sig_eps)?;
+        require_nonnegative("k1", self.k1)?;
+        require_nonnegative("k2", self.k2)?;
+        if let Switching::Fal { gamma, delta } = self.switching {
+            if !(0.0..=1.0).contains(&gamma) {
                 return Err(Error::invalid(
-                    format!("controller.torque_limit[{i}]"),
-                    l,
-                    "must be > 0 (or inf)",
+                    "switching.gamma",
+                    gamma,
+                    "must be in [0, 1]",
                 ));
             }
+            require_positive("switching.delta", delta)?;
         }
-        PerformanceFunction::new(self.performance)?;
-        self.observer.validate()?;
-        Ok(())
+        if let InertiaGain::Diagonal { p } = self.inertia {
+            for (i, x) in p.iter().enumerate() {
+                require_positive(&format!("inertia.p[{i}]"), *x)?;
+            }
+        }
+        match self.friction_learning {
+            FrictionLearning::Sliding { rate } => {
+                require_nonnegative("friction_learning.rate", rate)?
+            }
+            FrictionLearning::Residual {
+                rate,
+                momentum_gain,
+            }
+            | FrictionLearning::Composite {
+                rate,
+                momentum_gain,
+            } => {
+                require_nonnegative("friction_learning.rate", rate)?;
+                require_positive("friction_learning.momentum_gain", momentum_gain)?;
+            }
+        }
+        if let TorqueLimit::Clamp { limit } | TorqueLimit::ScaleFeedback { limit } =
+            self.torque_limit
+        {
+            for (i, l) in limit.iter().enumerate() {
+                if l.is_nan() || *l <= 0.0 {
+                    return Err(Error::invalid(
+                        format!("torque_limit.limit[{i}]"),
+                        l,
+                        "must be > 0 (or inf)",
+                    ));
+                }
+            }
+        }
+        PerformanceFunction::new(self.performance).map_err(|e| e.within("performance"))?;
+        self.observer.validate().map_err(|e| e.within("observer"))?;
+        self.fuzzy_approximator().map(|_| ())
+    }
+
+    /// One joint's fuzzy approximator, as configured.
+    fn fuzzy_approximator(&self) -> Result<FuzzyApproximator> {
+        let f = &self.fuzzy;
+        let basis = FuzzyBasis::new(f.sets(), f.input_count()).map_err(|e| e.within("fuzzy"))?;
+        FuzzyApproximator::new(basis, f.initial_weight, f.weight_bound)
+            .map_err(|e| e.within("fuzzy"))
     }
 }
 
@@ -319,21 +426,23 @@ impl Faftpc {
     pub fn new(params: FaftpcParameters, model: TwoLinkArm, period: f64) -> Result<Self> {
         params.validate()?;
         require_positive("control_period", period)?;
-        let inputs = match params.fuzzy_inputs {
-            FuzzyInputs::PositionVelocity => 2,
-            FuzzyInputs::Velocity | FuzzyInputs::Sliding => 1,
-        };
-        let approx = FuzzyApproximator::new(
-            FuzzyBasis::new(params.fuzzy.clone(), inputs)?,
-            params.initial_weight,
-            params.weight_bound,
-        )?;
+        let approx = params.fuzzy_approximator()?;
         Ok(Self {
             performance: PerformanceFunction::new(params.performance)?,
             observer: Asmo::new(params.observer, period)?,
             fuzzy: [approx.clone(), approx],
-            momentum: MomentumObserver::new(params.momentum_gain, period)?,
-            switching: Fal::new(params.fal_gamma, params.fal_delta),
+            // The momentum observer runs only with the laws that use it;
+            // the bandwidth is unused otherwise.
+            momentum: MomentumObserver::new(
+                params.friction_learning.momentum_gain().unwrap_or(1.0),
+                period,
+            )
+            .map_err(|e| e.within("friction_learning"))?,
+            switching: match params.switching {
+                Switching::Fal { gamma, delta } => Fal::new(gamma, delta),
+                // Unused: sign(s) needs no table.
+                Switching::Sign => Fal::new(1.0, 1.0),
+            },
             sig_power: Power::new(params.r),
             params,
             model,
@@ -379,7 +488,7 @@ impl Faftpc {
 
     fn inertia_gain(&self, m: &Matrix2) -> Matrix2 {
         match self.params.inertia {
-            InertiaGain::Diagonal => Matrix2::new(self.params.p[0], 0.0, 0.0, self.params.p[1]),
+            InertiaGain::Diagonal { p } => Matrix2::new(p[0], 0.0, 0.0, p[1]),
             InertiaGain::Model => *m,
         }
     }
@@ -445,7 +554,7 @@ impl Controller for Faftpc {
         // One evaluation of the arm's trigonometry for the model terms and,
         // when a momentum observer runs, its momentum and drift.
         let ((m, c, g), momentum_terms) = match p.friction_learning {
-            FrictionLearning::Sliding => (self.model.terms(&q, &v), Default::default()),
+            FrictionLearning::Sliding { .. } => (self.model.terms(&q, &v), Default::default()),
             _ => self.model.terms_and_momentum(&q, &v),
         };
         let pm = self.inertia_gain(&m);
@@ -459,7 +568,7 @@ impl Controller for Faftpc {
             let beta = p.alpha1 + p.alpha2 * dsg;
             let sw = match p.switching {
                 Switching::Sign => sign(s[i]),
-                Switching::Fal => self.switching.eval(s[i]),
+                Switching::Fal { .. } => self.switching.eval(s[i]),
             };
             let reach = p.k1 * sw + p.k2 * s[i];
             u[i] = match p.law {
@@ -475,7 +584,7 @@ impl Controller for Faftpc {
         let mut fls = Vector2::zeros();
         for i in 0..2 {
             let x = [q[i], v[i]];
-            let input: &[f64] = match p.fuzzy_inputs {
+            let input: &[f64] = match p.fuzzy.inputs {
                 FuzzyInputs::PositionVelocity => &x,
                 FuzzyInputs::Velocity => &x[1..],
                 FuzzyInputs::Sliding => std::slice::from_ref(&s[i]),
@@ -485,55 +594,52 @@ impl Controller for Faftpc {
         // The momentum observer sees the friction the held torque met (all
         // of it, or, in the composite law, what the fuzzy part missed).
         self.observed = match p.friction_learning {
-            FrictionLearning::Sliding => Vector2::zeros(),
-            FrictionLearning::Residual => {
+            FrictionLearning::Sliding { .. } => Vector2::zeros(),
+            FrictionLearning::Residual { .. } => {
                 let (p, drift) = momentum_terms;
                 self.momentum.update_with_terms(p, drift, &self.last_tau)
             }
-            FrictionLearning::Composite => {
+            FrictionLearning::Composite { .. } => {
                 let (p, drift) = momentum_terms;
                 self.momentum
                     .update_with_terms(p, drift, &(self.last_tau - self.last_fls))
             }
         };
         let fhat = match p.friction_learning {
-            FrictionLearning::Composite => fls + self.observed,
+            FrictionLearning::Composite { .. } => fls + self.observed,
             _ => fls,
         };
         let z_hat = (m - pm) * acc + c * v + g + fhat;
         let feedforward = pm * r.a + z_hat;
         let feedback = pm * (u - r.a);
-        let scale = match p.limit_mode {
-            LimitMode::Clamp => 1.0,
-            LimitMode::ScaleFeedback => feedback_scale(&feedforward, &feedback, &p.torque_limit),
+        let scale = match p.torque_limit {
+            TorqueLimit::None | TorqueLimit::Clamp { .. } => 1.0,
+            TorqueLimit::ScaleFeedback { limit } => feedback_scale(&feedforward, &feedback, &limit),
         };
         let mut tau = feedforward + feedback * scale;
+        let limit = p.torque_limit.limit();
         for i in 0..2 {
-            tau[i] = tau[i].clamp(-p.torque_limit[i], p.torque_limit[i]);
+            tau[i] = tau[i].clamp(-limit[i], limit[i]);
         }
         // Adaptation (after the torque, so the estimate used is this sample's).
         match p.friction_learning {
-            FrictionLearning::Sliding => {
+            FrictionLearning::Sliding { rate } => {
                 let pinv_s = solve2(&pm, &s.component_mul(&gain));
                 for i in 0..2 {
-                    self.fuzzy[i].adapt(p.adaptation_rate, pinv_s[i], self.period);
+                    self.fuzzy[i].adapt(rate, pinv_s[i], self.period);
                 }
             }
-            FrictionLearning::Residual => {
+            FrictionLearning::Residual { rate, .. } => {
                 if self.started {
                     for i in 0..2 {
-                        self.fuzzy[i].adapt(
-                            p.residual_rate,
-                            self.observed[i] - fls[i],
-                            self.period,
-                        );
+                        self.fuzzy[i].adapt(rate, self.observed[i] - fls[i], self.period);
                     }
                 }
             }
-            FrictionLearning::Composite => {
+            FrictionLearning::Composite { rate, .. } => {
                 if self.started {
                     for i in 0..2 {
-                        self.fuzzy[i].adapt(p.residual_rate, self.observed[i], self.period);
+                        self.fuzzy[i].adapt(rate, self.observed[i], self.period);
                     }
                 }
             }

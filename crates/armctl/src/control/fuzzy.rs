@@ -48,27 +48,23 @@ impl FuzzyBasis {
     /// Validates and preallocates.
     pub fn new(sets: FuzzySets, inputs: usize) -> Result<Self> {
         if sets.centres.is_empty() {
-            return Err(Error::invalid(
-                "controller.fuzzy.centres",
-                "[]",
-                "needs at least one centre",
-            ));
+            return Err(Error::invalid("centres", "[]", "needs at least one centre"));
         }
         if sets.centres.iter().any(|c| !c.is_finite()) {
             return Err(Error::invalid(
-                "controller.fuzzy.centres",
+                "centres",
                 format!("{:?}", sets.centres),
                 "must be finite",
             ));
         }
-        require_positive("controller.fuzzy.width", sets.width)?;
+        require_positive("width", sets.width)?;
         let m = sets.centres.len();
         let rules = (0..inputs)
             .try_fold(1usize, |acc, _| acc.checked_mul(m))
             .unwrap_or(usize::MAX);
         if inputs == 0 || rules > MAX_RULES {
             return Err(Error::invalid(
-                "controller.fuzzy",
+                "centres",
                 format!("{inputs} inputs x {m} sets"),
                 format!("needs 1 or more inputs and at most {MAX_RULES} rules"),
             ));
@@ -285,16 +281,27 @@ impl FuzzyApproximator {
     pub fn new(basis: FuzzyBasis, initial_weight: f64, bound: f64) -> Result<Self> {
         if !initial_weight.is_finite() {
             return Err(Error::invalid(
-                "controller.fuzzy.initial_weight",
+                "initial_weight",
                 initial_weight,
                 "must be finite",
             ));
         }
         if bound.is_nan() || bound <= 0.0 {
             return Err(Error::invalid(
-                "controller.fuzzy.weight_bound",
+                "weight_bound",
                 bound,
                 "must be > 0 (or inf)",
+            ));
+        }
+        if initial_weight.abs() > bound {
+            // Not clamped quietly: the resolved scenario would say one
+            // thing and the controller do another.
+            return Err(Error::invalid(
+                "initial_weight",
+                initial_weight,
+                format!(
+                    "must lie within weight_bound = {bound} (|initial_weight| <= weight_bound)"
+                ),
             ));
         }
         let n = basis.rules();

@@ -66,19 +66,19 @@ pub struct PerformanceFunction {
 impl PerformanceFunction {
     /// Validates: sigma0, sigma_inf, tf > 0; omega >= 0.
     pub fn new(p: PerformanceParameters) -> Result<Self> {
-        require_positive("controller.performance.sigma0", p.sigma0)?;
-        require_positive("controller.performance.sigma_inf", p.sigma_inf)?;
-        require_positive("controller.performance.tf", p.tf)?;
+        require_positive("sigma0", p.sigma0)?;
+        require_positive("sigma_inf", p.sigma_inf)?;
+        require_positive("tf", p.tf)?;
         if !(p.omega.is_finite() && p.omega >= 0.0) {
             return Err(Error::invalid(
-                "controller.performance.omega",
+                "omega",
                 p.omega,
                 "must be a finite number >= 0",
             ));
         }
         if p.kind == PerformanceKind::Exponential && p.sigma0 < p.sigma_inf {
             return Err(Error::invalid(
-                "controller.performance.sigma0",
+                "sigma0",
                 p.sigma0,
                 format!(
                     "the exponential function needs sigma0 >= sigma_inf = {}",

@@ -83,15 +83,14 @@ impl Default for AsmoParameters {
 impl AsmoParameters {
     /// Validates (gains > 0, delta > 0, phi >= 0, nu1 >= 0).
     pub fn validate(&self) -> Result<()> {
-        let f = |n: &str| format!("controller.observer.{n}");
-        require_positive(&f("q1"), self.q1)?;
-        require_positive(&f("q2"), self.q2)?;
-        require_positive(&f("q3"), self.q3)?;
-        require_positive(&f("delta"), self.delta)?;
-        require_nonnegative(&f("phi"), self.phi)?;
-        require_positive(&f("gain_small"), self.gain_small)?;
-        require_positive(&f("gain_large"), self.gain_large)?;
-        require_nonnegative(&f("adaptation_rate"), self.adaptation_rate)
+        require_positive("q1", self.q1)?;
+        require_positive("q2", self.q2)?;
+        require_positive("q3", self.q3)?;
+        require_positive("delta", self.delta)?;
+        require_nonnegative("phi", self.phi)?;
+        require_positive("gain_small", self.gain_small)?;
+        require_positive("gain_large", self.gain_large)?;
+        require_nonnegative("adaptation_rate", self.adaptation_rate)
     }
 
     /// The coefficients of the linear zone of the fal form at gain L:

@@ -31,11 +31,11 @@ pub struct MomentumObserver {
 impl MomentumObserver {
     /// With bandwidth `gain` (1/s, gain x period < 1 for the discrete filter).
     pub fn new(gain: f64, period: f64) -> Result<Self> {
-        require_positive("controller.momentum_gain", gain)?;
+        require_positive("momentum_gain", gain)?;
         require_positive("control_period", period)?;
         if gain * period >= 1.0 {
             return Err(crate::Error::invalid(
-                "controller.momentum_gain",
+                "momentum_gain",
                 gain,
                 format!("must be below 1 / control_period = {}", 1.0 / period),
             ));

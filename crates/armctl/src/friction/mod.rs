@@ -77,8 +77,8 @@ impl LuGreParameters {
     }
 
     /// Validates: fc, fs, mu0, vs, kappa > 0; mu1, mu2 >= 0; fs >= fc.
-    pub fn validate(&self, prefix: &str) -> Result<()> {
-        let f = |name: &str| format!("{prefix}{name}");
+    pub fn validate(&self) -> Result<()> {
+        let f = |name: &str| name.to_string();
         require_positive(&f("fc"), self.fc)?;
         require_positive(&f("fs"), self.fs)?;
         require_positive(&f("mu0"), self.mu0)?;
@@ -181,9 +181,10 @@ pub enum FrictionModel {
 }
 
 impl FrictionModel {
-    /// Validates the parameters; `prefix` is put before field names in errors.
-    pub fn validate(&self, prefix: &str) -> Result<()> {
-        let f = |name: &str| format!("{prefix}{name}");
+    /// Validates the parameters (fields named as in the parameters, e.g.
+    /// `mu0`; a scenario prefixes its section with [`crate::Error::within`]).
+    pub fn validate(&self) -> Result<()> {
+        let f = |name: &str| name.to_string();
         match self {
             FrictionModel::None => Ok(()),
             FrictionModel::CoulombViscous(p) => {
@@ -206,7 +207,7 @@ impl FrictionModel {
                 }
                 Ok(())
             }
-            FrictionModel::LuGre(p) => p.validate(prefix),
+            FrictionModel::LuGre(p) => p.validate(),
         }
     }
 }
@@ -352,12 +353,12 @@ mod tests {
             mu0: -1.0,
             ..Default::default()
         });
-        let msg = bad.validate("friction.").unwrap_err().to_string();
+        let msg = bad.validate().unwrap_err().within("friction").to_string();
         assert!(msg.contains("friction.mu0"), "{msg}");
         let bad = FrictionModel::LuGre(LuGreParameters {
             fs: 0.5,
             ..Default::default()
         });
-        assert!(bad.validate("").unwrap_err().to_string().contains("fs"));
+        assert!(bad.validate().unwrap_err().to_string().contains("fs"));
     }
 }

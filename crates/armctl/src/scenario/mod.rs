@@ -4,10 +4,10 @@
 //!
 //! The format is documented in `docs/SCENARIOS.md`.
 
-mod patch;
+mod preset;
 pub mod sweep;
 
-pub use patch::{FaftpcPreset, FaftpcSection, FuzzyPatch, ObserverPatch, PerformancePatch};
+pub use preset::{overlay, FaftpcPreset, FaftpcSection};
 
 use crate::control::{
     Afsmc, AfsmcGains, ComputedTorque, Controller, CtcGains, Faftpc, PdController, PdGains,
@@ -340,9 +340,6 @@ impl Scenario {
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
         }
-        if let ControllerSection::Faftpc(f) = &spec.controller {
-            spec.controller = ControllerSection::Faftpc(Box::new(f.spelled_out()));
-        }
         Self::from_spec(spec, label)
     }
 
@@ -409,7 +406,7 @@ impl Scenario {
                     ));
                 }
                 let phys = p.physical.unwrap_or_default();
-                TwoLinkArm::from_physical(&phys).map_err(|e| prefix_field(e, "plant.physical."))
+                TwoLinkArm::from_physical(&phys).map_err(|e| e.within("plant.physical"))
             }
             PlantPreset::Custom => {
                 if p.physical.is_some() {
@@ -426,7 +423,7 @@ impl Scenario {
                         "preset = \"custom\" needs [plant.lumped] with a, b, c, d, e1, e2",
                     )
                 })?;
-                TwoLinkArm::new(lumped).map_err(|e| prefix_field(e, "plant.lumped."))
+                TwoLinkArm::new(lumped).map_err(|e| e.within("plant.lumped"))
             }
         }
     }
@@ -512,9 +509,9 @@ impl Scenario {
         }
         let arm = self.arm()?;
         let friction = s.friction.model();
-        friction.validate("friction.")?;
-        s.sensor.validate()?;
-        s.actuator.validate()?;
+        friction.validate().map_err(|e| e.within("friction"))?;
+        s.sensor.validate().map_err(|e| e.within("sensor"))?;
+        s.actuator.validate().map_err(|e| e.within("actuator"))?;
         let reference = match &s.reference {
             ReferenceSection::Paper {} => Reference::Paper,
             ReferenceSection::Hold { q } => Reference::Hold(*q),
@@ -529,21 +526,30 @@ impl Scenario {
                 Reference::Sines([joint1.clone(), joint2.clone()])
             }
         };
-        reference.validate("reference")?;
+        reference.validate().map_err(|e| e.within("reference"))?;
         let plant_arm = arm;
         let arm = match s.plant.nominal {
             NominalModel::Exact => plant_arm,
             NominalModel::Paper => TwoLinkArm::paper(),
         };
+        let in_section = |e: Error| e.within("controller");
         let controller: Box<dyn Controller> = match &s.controller {
-            ControllerSection::None {} => Box::new(ZeroTorque::new(ts)?),
-            ControllerSection::Pd(g) => Box::new(PdController::new(*g, arm, ts)?),
-            ControllerSection::Pid(g) => Box::new(PidController::new(*g, arm, ts)?),
-            ControllerSection::Ctc(g) => Box::new(ComputedTorque::new(*g, arm, ts)?),
-            ControllerSection::Smc(g) => Box::new(SlidingMode::new(*g, arm, ts)?),
-            ControllerSection::Afsmc(g) => Box::new(Afsmc::new(*g, arm, ts)?),
+            ControllerSection::None {} => Box::new(ZeroTorque::new(ts).map_err(in_section)?),
+            ControllerSection::Pd(g) => {
+                Box::new(PdController::new(*g, arm, ts).map_err(in_section)?)
+            }
+            ControllerSection::Pid(g) => {
+                Box::new(PidController::new(*g, arm, ts).map_err(in_section)?)
+            }
+            ControllerSection::Ctc(g) => {
+                Box::new(ComputedTorque::new(*g, arm, ts).map_err(in_section)?)
+            }
+            ControllerSection::Smc(g) => {
+                Box::new(SlidingMode::new(*g, arm, ts).map_err(in_section)?)
+            }
+            ControllerSection::Afsmc(g) => Box::new(Afsmc::new(*g, arm, ts).map_err(in_section)?),
             ControllerSection::Faftpc(f) => {
-                let c = Faftpc::new(f.resolve(), arm, ts)?;
+                let c = Faftpc::new(f.parameters.clone(), arm, ts).map_err(in_section)?;
                 let e0 = reference.sample(0.0).q - Vector2::from(s.plant.q0);
                 c.check_initial_error(&e0)?;
                 if c.parameters().velocity == crate::control::faftpc::VelocitySource::Measured
@@ -598,21 +604,6 @@ impl Scenario {
         sink: &mut dyn FnMut(&crate::sim::TraceRow),
     ) -> Result<(crate::sim::RunStatus, crate::integrate::SolverStats)> {
         self.assemble()?.simulate_into(sink)
-    }
-}
-
-fn prefix_field(e: Error, prefix: &str) -> Error {
-    match e {
-        Error::InvalidParameter {
-            field,
-            value,
-            allowed,
-        } => Error::InvalidParameter {
-            field: format!("{prefix}{field}"),
-            value,
-            allowed,
-        },
-        other => other,
     }
 }
 
@@ -673,6 +664,14 @@ mod tests {
             ("[sim]\nrtol = 0.0", "sim.rtol"),
             ("[controller]\nkind = \"pd\"\nkp = [-1.0, 1.0]", "controller.kp[0]"),
             ("duration = \"long\"", "duration"),
+            ("[controller]\nkind = \"faftpc\"\nk2 = \"20\"", "`controller.k2`"),
+            ("[controller]\nkind = \"faftpc\"\n[controller.switching]\ngamma = 2.0", "controller.switching.gamma"),
+            ("[controller]\nkind = \"faftpc\"\n[controller.fuzzy]\ninitial_weight = 9.0\nweight_bound = 5.0", "controller.fuzzy.initial_weight"),
+            ("[controller]\nkind = \"faftpc\"\npreset = \"repaired\"\n[controller.observer]\nq1 = -1.0", "controller.observer.q1"),
+            ("[controller]\nkind = \"faftpc\"\npreset = \"fixed\"", "controller.preset"),
+            ("[controller]\nkind = \"faftpc\"\npreset = \"repaired\"\n[controller.torque_limit]\nlimit = [0.0, 1.0]", "controller.torque_limit.limit[0]"),
+            ("[sensor]\nposition_noise = -1.0", "sensor.position_noise"),
+            ("[reference]\nkind = \"hold\"\nq = [0.0, inf]", "reference.q[1]"),
         ] {
             let msg = load(text).unwrap_err().to_string();
             assert!(msg.contains(needle), "{text}: {msg}");
@@ -707,6 +706,33 @@ mod tests {
             "torque_limit",
             "kp",
             "model = \"lugre\"",
+        ] {
+            assert!(text.contains(key), "{key} missing from\n{text}");
+        }
+    }
+
+    #[test]
+    fn resolved_faftpc_section_round_trips_and_keeps_overrides() {
+        let s = load("[controller]\nkind = \"faftpc\"\npreset = \"repaired\"\nk2 = 30.0\nfriction_learning = { rate = 7.0 }\nswitching = \"sign\"").unwrap();
+        let text = s.to_toml();
+        let again = load(&text).unwrap();
+        assert_eq!(s.spec, again.spec);
+        let ControllerSection::Faftpc(f) = &again.spec.controller else {
+            panic!("{text}")
+        };
+        let mut expected = crate::control::FaftpcParameters::repaired();
+        expected.k2 = 30.0;
+        expected.switching = crate::control::faftpc::Switching::Sign;
+        expected.friction_learning = crate::control::faftpc::FrictionLearning::Residual {
+            rate: 7.0,
+            momentum_gain: 50.0,
+        };
+        assert_eq!(f.parameters, expected);
+        for key in [
+            "preset = \"repaired\"",
+            "[controller.friction_learning]",
+            "momentum_gain = 50.0",
+            "[controller.fuzzy]",
         ] {
             assert!(text.contains(key), "{key} missing from\n{text}");
         }

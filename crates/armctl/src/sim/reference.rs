@@ -48,12 +48,12 @@ impl SineSum {
         out
     }
 
-    fn validate(&self, prefix: &str) -> Result<()> {
-        require_finite(&format!("{prefix}.offset"), self.offset)?;
+    fn validate(&self) -> Result<()> {
+        require_finite("offset", self.offset)?;
         for (k, term) in self.terms.iter().enumerate() {
-            require_finite(&format!("{prefix}.terms[{k}].amplitude"), term.amplitude)?;
-            require_finite(&format!("{prefix}.terms[{k}].frequency"), term.frequency)?;
-            require_finite(&format!("{prefix}.terms[{k}].phase"), term.phase)?;
+            require_finite(&format!("terms[{k}].amplitude"), term.amplitude)?;
+            require_finite(&format!("terms[{k}].frequency"), term.frequency)?;
+            require_finite(&format!("terms[{k}].phase"), term.phase)?;
         }
         Ok(())
     }
@@ -136,19 +136,20 @@ impl Reference {
         ]
     }
 
-    /// Validates the numbers (names fields under `prefix`).
-    pub fn validate(&self, prefix: &str) -> Result<()> {
+    /// Validates the numbers (fields named as in a `[reference]` table,
+    /// e.g. `joint1.offset`).
+    pub fn validate(&self) -> Result<()> {
         match self {
             Reference::Paper => Ok(()),
             Reference::Hold(q) => {
-                require_finite(&format!("{prefix}.q[0]"), q[0])?;
-                require_finite(&format!("{prefix}.q[1]"), q[1])
+                require_finite("q[0]", q[0])?;
+                require_finite("q[1]", q[1])
             }
             Reference::Sines(j) => {
-                j[0].validate(&format!("{prefix}.joint1"))?;
-                j[1].validate(&format!("{prefix}.joint2"))
+                j[0].validate().map_err(|e| e.within("joint1"))?;
+                j[1].validate().map_err(|e| e.within("joint2"))
             }
-            Reference::Sampled(table) => table.source.validate(prefix),
+            Reference::Sampled(table) => table.source.validate(),
         }
     }
 

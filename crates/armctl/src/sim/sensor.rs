@@ -40,11 +40,11 @@ impl Default for SensorConfig {
 impl SensorConfig {
     /// Validates (noise >= 0, delay <= 1000 samples).
     pub fn validate(&self) -> Result<()> {
-        require_nonnegative("sensor.position_noise", self.position_noise)?;
-        require_nonnegative("sensor.velocity_noise", self.velocity_noise)?;
+        require_nonnegative("position_noise", self.position_noise)?;
+        require_nonnegative("velocity_noise", self.velocity_noise)?;
         if self.delay_samples > 1000 {
             return Err(Error::invalid(
-                "sensor.delay_samples",
+                "delay_samples",
                 self.delay_samples,
                 "must be <= 1000",
             ));
@@ -157,7 +157,7 @@ impl ActuatorConfig {
         for (i, l) in self.torque_limit.iter().enumerate() {
             if l.is_nan() || *l <= 0.0 {
                 return Err(Error::invalid(
-                    format!("actuator.torque_limit[{i}]"),
+                    format!("torque_limit[{i}]"),
                     l,
                     "must be > 0 (N m), or inf for no limit",
                 ));

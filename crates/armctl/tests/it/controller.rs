@@ -15,7 +15,7 @@ fn surface_run(alpha2: f64) -> armctl::sim::SimResult {
     load(&format!(
         "duration = 2.0\n[friction]\nmodel = \"none\"\n[plant]\nq0 = [0.1, -0.1]\n\
          [controller]\nkind = \"faftpc\"\nlaw = \"exact\"\nerror_mode = \"none\"\nvelocity = \"measured\"\n\
-         switching = \"sign\"\nadaptation_rate = 0.0\nalpha1 = 1.0\nalpha2 = {alpha2}\nr = 0.5\n\
+         switching = \"sign\"\nfriction_learning = {{ kind = \"sliding\", rate = 0.0 }}\nalpha1 = 1.0\nalpha2 = {alpha2}\nr = 0.5\n\
          [sensor]\nvelocity = true\n[sim]\ncontrol_period = 1e-4\nlog_every = 10\n"
     ))
     .simulate()
@@ -56,7 +56,7 @@ fn barrier_mode_keeps_the_error_inside_the_funnel_with_an_exact_model() {
     let s = load(
         "duration = 4.0\n[friction]\nmodel = \"none\"\n[plant]\nq0 = [0.5, 0.5]\n\
          [controller]\nkind = \"faftpc\"\nlaw = \"exact\"\nerror_mode = \"barrier\"\nvelocity = \"measured\"\n\
-         adaptation_rate = 0.0\n[sensor]\nvelocity = true\n[sim]\ncontrol_period = 1e-4\nlog_every = 10\n",
+         friction_learning = { kind = \"sliding\", rate = 0.0 }\n[sensor]\nvelocity = true\n[sim]\ncontrol_period = 1e-4\nlog_every = 10\n",
     );
     let r = s.simulate().unwrap();
     assert!(r.completed());
