@@ -23,6 +23,14 @@ pub enum Error {
         /// What is wrong, naming the field, the value and what is allowed.
         message: String,
     },
+    /// A robot description (URDF) could not be read or used.
+    #[error("{file}: {message}")]
+    Robot {
+        /// The file.
+        file: String,
+        /// What is wrong, naming the joint or link.
+        message: String,
+    },
     /// The integrator could not continue (step size collapsed, non-finite state).
     #[error("integration failed at t = {t} s: {reason}")]
     Integration {
@@ -75,7 +83,7 @@ impl Error {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            Error::InvalidParameter { .. } | Error::Scenario { .. }
+            Error::InvalidParameter { .. } | Error::Scenario { .. } | Error::Robot { .. }
         )
     }
 }

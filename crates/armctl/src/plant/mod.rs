@@ -1,4 +1,7 @@
-//! The two-link planar arm (paper Eq. 1, 40-42).
+//! The arms: the paper's two-link planar arm (Eq. 1, 40-42) in closed form,
+//! and serial chains of any number of joints read from URDF ([`SerialChain`]).
+//!
+//! The two-link arm:
 //!
 //! ```text
 //! M(q) a + C(q, v) v + G(q) + F = tau                                 (Eq. 1)
@@ -11,6 +14,11 @@
 //! ```
 //!
 //! Units: rad, rad/s, kg m^2 (a, b, c, d), N m.
+
+mod chain;
+mod urdf;
+
+pub use chain::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain, STANDARD_GRAVITY};
 
 use crate::elementary::sin_cos;
 use crate::error::{require_finite, require_positive, Error, Result};

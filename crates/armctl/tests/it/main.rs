@@ -1,5 +1,6 @@
 //! Integration tests of the armctl library: one test binary, one link step.
 
+mod chain;
 mod controller;
 mod convergence;
 mod energy;
