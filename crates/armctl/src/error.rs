@@ -23,6 +23,30 @@ pub enum Error {
         /// What is wrong, naming the field, the value and what is allowed.
         message: String,
     },
+    /// A scenario's values failed validation. `message` states it as the
+    /// scenario reports it; `cause` keeps the structured reason, so that a
+    /// program can tell one rejection from another without reading text.
+    #[error("{file}: {message}")]
+    ScenarioValidation {
+        /// The file (or a label for an in-memory text).
+        file: String,
+        /// What is wrong, naming the field, the value and what is allowed.
+        message: String,
+        /// The error the validation met.
+        #[source]
+        cause: Box<Error>,
+    },
+    /// The barrier error mode cannot start from an initial error outside the
+    /// funnel: |q_d(0) - q(0)| >= sigma(0) on a joint.
+    #[error("invalid parameter `plant.q0[{joint}]` = {}: {}", outside_funnel_value(*initial_error), outside_funnel_allowed(*sigma0))]
+    OutsideFunnel {
+        /// The first joint outside (0-based).
+        joint: usize,
+        /// Its initial error q_d(0) - q(0) (rad).
+        initial_error: f64,
+        /// The funnel's initial half-width sigma(0) (rad).
+        sigma0: f64,
+    },
     /// The integrator could not continue (step size collapsed, non-finite state).
     #[error("integration failed at t = {t} s: {reason}")]
     Integration {
@@ -51,9 +75,46 @@ impl Error {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            Error::InvalidParameter { .. } | Error::Scenario { .. }
+            Error::InvalidParameter { .. }
+                | Error::Scenario { .. }
+                | Error::ScenarioValidation { .. }
+                | Error::OutsideFunnel { .. }
         )
     }
+
+    /// The field, value and allowed range of an error about one parameter's
+    /// value, as [`Error::InvalidParameter`] names them; `None` for others.
+    pub(crate) fn parameter_parts(&self) -> Option<(String, String, String)> {
+        match self {
+            Error::InvalidParameter {
+                field,
+                value,
+                allowed,
+            } => Some((field.clone(), value.clone(), allowed.clone())),
+            Error::OutsideFunnel {
+                joint,
+                initial_error,
+                sigma0,
+            } => Some((
+                format!("plant.q0[{joint}]"),
+                outside_funnel_value(*initial_error),
+                outside_funnel_allowed(*sigma0),
+            )),
+            _ => None,
+        }
+    }
+}
+
+/// The value [`Error::OutsideFunnel`] reports for `plant.q0[i]`.
+fn outside_funnel_value(initial_error: f64) -> String {
+    format!("{} (initial error {initial_error:.4} rad)", -initial_error)
+}
+
+/// What [`Error::OutsideFunnel`] says is allowed, and what to do instead.
+fn outside_funnel_allowed(sigma0: f64) -> String {
+    format!(
+        "controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = {sigma0:.4} rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0"
+    )
 }
 
 /// Result with the library's [`Error`].

@@ -365,13 +365,11 @@ impl Faftpc {
         let s0 = self.performance.at(0.0).value;
         for i in 0..2 {
             if e0[i].abs() >= s0 {
-                return Err(Error::invalid(
-                    format!("plant.q0[{i}]"),
-                    format!("{} (initial error {:.4} rad)", -(e0[i]), e0[i]),
-                    format!(
-                        "controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = {s0:.4} rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0"
-                    ),
-                ));
+                return Err(Error::OutsideFunnel {
+                    joint: i,
+                    initial_error: e0[i],
+                    sigma0: s0,
+                });
             }
         }
         Ok(())

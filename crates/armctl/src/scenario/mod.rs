@@ -348,21 +348,22 @@ impl Scenario {
 
     /// Validates an in-memory scenario (for programs that build or modify one).
     pub fn from_spec(spec: ScenarioFile, label: &str) -> Result<Self> {
-        let err = |message: String| Error::Scenario {
-            file: label.into(),
-            message,
-        };
         let scenario = Scenario {
             spec,
             source: label.into(),
         };
-        scenario.assemble().map_err(|e| match e {
-            Error::InvalidParameter {
-                field,
-                value,
-                allowed,
-            } => err(format!("invalid value for `{field}`: {value} ({allowed})")),
-            other => err(other.to_string()),
+        scenario.assemble().map_err(|cause| {
+            let message = match cause.parameter_parts() {
+                Some((field, value, allowed)) => {
+                    format!("invalid value for `{field}`: {value} ({allowed})")
+                }
+                None => cause.to_string(),
+            };
+            Error::ScenarioValidation {
+                file: label.into(),
+                message,
+                cause: Box::new(cause),
+            }
         })?;
         Ok(scenario)
     }

@@ -80,6 +80,40 @@ fn barrier_mode_rejects_an_initial_error_outside_the_funnel() {
 }
 
 #[test]
+fn the_rejection_outside_the_funnel_keeps_its_structure_and_its_text() {
+    let err = Scenario::from_toml_str(
+        "[plant]\nq0 = [0.8, 1.0]\n[controller]\nkind = \"faftpc\"\nerror_mode = \"barrier\"\n",
+        "exp2.toml",
+    )
+    .unwrap_err();
+    // The text the CLI has always printed for this file.
+    assert_eq!(
+        err.to_string(),
+        "exp2.toml: invalid value for `plant.q0[0]`: 0.8 (initial error -0.8000 rad) (controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = 0.7167 rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0)"
+    );
+    assert!(err.is_bad_input());
+    let armctl::Error::ScenarioValidation { cause, .. } = err else {
+        panic!("{err:?}");
+    };
+    let armctl::Error::OutsideFunnel {
+        joint,
+        initial_error,
+        sigma0,
+    } = *cause
+    else {
+        panic!("{cause:?}");
+    };
+    assert_eq!(joint, 0);
+    assert!((initial_error + 0.8).abs() < 1e-12, "{initial_error}");
+    assert!((sigma0 - 0.7167).abs() < 1e-4, "{sigma0}");
+    // Alone, it reads as the invalid parameter it is.
+    assert_eq!(
+        armctl::Error::OutsideFunnel { joint, initial_error, sigma0 }.to_string(),
+        format!("invalid parameter `plant.q0[0]` = 0.8 (initial error -0.8000 rad): controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = {sigma0:.4} rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0")
+    );
+}
+
+#[test]
 fn measured_velocity_needs_a_velocity_sensor() {
     let err = Scenario::from_toml_str(
         "[controller]\nkind = \"faftpc\"\nvelocity = \"measured\"\n",
