@@ -39,6 +39,8 @@ enum Command {
     /// Run one scenario with several controllers and compare their metrics.
     Compare {
         /// Scenario file (TOML); its [controller] is replaced per run.
+        // The brackets are TOML's table, shown as written in --help, not a doc link.
+        #[allow(rustdoc::broken_intra_doc_links)]
         file: PathBuf,
         /// Output directory.
         #[arg(long, default_value = "out/compare")]

@@ -117,7 +117,7 @@ fn outside_funnel_allowed(sigma0: f64) -> String {
     )
 }
 
-/// Result with the library's [`Error`].
+/// Result with the library's [`enum@Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Checks that `value` is finite and `> 0`.

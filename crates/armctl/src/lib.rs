@@ -10,8 +10,8 @@
 //!
 //! - [`scenario`]: assembles everything from a TOML file (the only module
 //!   that knows about files and their fields);
-//! - [`sim`], [`metrics`], [`report`]: the sampled-data loop, its trace, the
-//!   numbers and plots computed from a trace;
+//! - [`sim`], [`metrics`]: the sampled-data loop, its trace, the numbers
+//!   computed from a trace (plots and files are the `armctl-report` crate's);
 //! - [`control`], [`estimation`]: discrete-time controllers and observers
 //!   with an explicit period, which see time, measurements and the
 //!   reference only;

@@ -61,7 +61,7 @@ fn abs_pow(a: f64, gamma: f64) -> f64 {
     Power::new(gamma).eval(a)
 }
 
-/// `|a|^gamma` for a fixed exponent, with the fast form (see [`abs_pow`])
+/// `|a|^gamma` for a fixed exponent, with the fast form (see `abs_pow`)
 /// chosen once: for hot loops.
 #[derive(Debug, Clone, Copy)]
 pub struct Power {
@@ -89,7 +89,7 @@ impl Power {
         self.gamma
     }
 
-    /// a^gamma for a >= 0 (the forms listed at [`abs_pow`]).
+    /// a^gamma for a >= 0 (the forms listed at `abs_pow`).
     #[inline]
     pub fn eval(&self, a: f64) -> f64 {
         let gamma = self.gamma;

@@ -144,7 +144,7 @@ impl Trace {
         self.rows.last().map(|r| r.t).unwrap_or(0.0)
     }
 
-    /// Writes the CSV (header [`CSV_HEADER`]); floats in Rust's shortest
+    /// Writes the CSV (header `CSV_HEADER`); floats in Rust's shortest
     /// round-trip form, so the file reads back to the same bits.
     pub fn write_csv<W: Write>(&self, mut w: W) -> std::io::Result<()> {
         writeln!(w, "{CSV_HEADER}")?;
