@@ -1,7 +1,7 @@
 //! One closed-loop run without files, for instruction counting:
 //! `valgrind --tool=callgrind target/release/examples/profile_sim [printed|repaired]`.
 
-use armctl_paper::{Design, RunSpec};
+use armctl_paper::{Design, PaperScenario, RunSpec};
 
 fn main() {
     let design = match std::env::args().nth(1).as_deref() {
@@ -9,7 +9,7 @@ fn main() {
         _ => Design::Repaired,
     };
     let s = RunSpec {
-        scenario: "exp1-q0.2",
+        scenario: PaperScenario::Exp1Q0_2,
         design,
         period: 1e-3,
         true_velocity: false,

@@ -1,3 +1,6 @@
 //! Integration tests of the paper application: one test binary, one link step.
 
+mod ablation;
+mod diagnostics;
+mod rejection;
 mod reproduction;

@@ -3,15 +3,17 @@
 use armctl::metrics::max_error_over_bound;
 use armctl::scenario::Scenario;
 use armctl::sim::RunStatus;
-use armctl_paper::{diagnostics, Design, RunSpec};
+use armctl_paper::diagnostics::diagnostics;
+use armctl_paper::{Design, PaperScenario, RunSpec, ScenarioSet};
 
 #[test]
 fn printed_design_diverges_within_a_second_at_1_ms() {
     // The finding of NOTES' last section, verified: every run of Experiment 1
     // at 1 ms leaves the funnel and diverges within a second.
-    for id in ["exp1-q0", "exp1-q0.2", "exp1-q0.5"] {
+    for scenario in PaperScenario::EXPERIMENT_1 {
+        let id = scenario.id();
         let spec = RunSpec {
-            scenario: id,
+            scenario,
             design: Design::Printed,
             period: 1e-3,
             true_velocity: false,
@@ -28,22 +30,16 @@ fn printed_design_diverges_within_a_second_at_1_ms() {
 
 #[test]
 fn paper_scenario_files_are_what_the_reproduction_runs() {
-    for id in [
-        "exp1-q0",
-        "exp1-q0.2",
-        "exp1-q0.5",
-        "exp2-case1",
-        "exp2-case2",
-        "exp2-case3",
-    ] {
+    for scenario in PaperScenario::ALL {
         for (design, dir) in [(Design::Printed, "paper"), (Design::Repaired, "repaired")] {
+            let id = scenario.id();
             let path = format!(
                 "{}/../../scenarios/{dir}/{id}.toml",
                 env!("CARGO_MANIFEST_DIR")
             );
             let file = Scenario::from_path(std::path::Path::new(&path)).unwrap();
             let spec = RunSpec {
-                scenario: id,
+                scenario,
                 design,
                 period: 1e-3,
                 true_velocity: false,
@@ -56,7 +52,8 @@ fn paper_scenario_files_are_what_the_reproduction_runs() {
 
 #[test]
 fn diagnostics_of_the_printed_design() {
-    let d = diagnostics();
+    let printed = PaperScenario::Exp1Q0_2.load(ScenarioSet::Paper).unwrap();
+    let d = diagnostics(&printed).unwrap();
     // The fal observer's linear zone: unstable at both gains, delta below 0.354.
     assert!(d
         .observer_poles

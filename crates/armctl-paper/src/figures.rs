@@ -1,0 +1,267 @@
+//! Figs. 3-10 of the paper, drawn from the runs of one design at one period.
+
+use crate::runs::{find, period_label, Design, RunRecord, STUDY_PERIODS};
+use crate::scenarios::PaperScenario;
+use armctl::sim::{Trace, TraceRow};
+use armctl_report::column;
+use armctl_report::plot::{Figure, Panel, Series, PALETTE};
+use plotters::style::RGBColor;
+
+const BLACK: RGBColor = RGBColor(0, 0, 0);
+const GREY: RGBColor = RGBColor(120, 120, 120);
+
+/// The runs one set of Figs. 3-10 is drawn from, and how its files and
+/// titles are named.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FigureSet {
+    /// The design.
+    pub design: Design,
+    /// Its control period (s).
+    pub period: f64,
+    /// Whether the runs use the true velocity.
+    pub true_velocity: bool,
+    /// Appended to each figure's file name (`fig3-1ms`); empty for the main set.
+    pub suffix: String,
+    /// The figures' titles end with this, and the report's heading is it.
+    pub tag: String,
+}
+
+/// The files one figure set was written to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FigureFiles {
+    /// The set's tag (the report's heading).
+    pub tag: String,
+    /// The set's file-name suffix.
+    pub suffix: String,
+    /// The figures' names without suffix and extension (`fig3`, ...).
+    pub names: Vec<String>,
+}
+
+/// The sets of the report: the printed design at `fine` (the coarsest
+/// period where it stays bounded, if `fine_bounded`) and at the finest
+/// period with the true velocity, then at 1 ms, the exact law with the
+/// barrier at 1 ms, and the repaired design at 1 ms.
+pub fn figure_sets(fine: f64, fine_bounded: bool) -> Vec<FigureSet> {
+    let finest = STUDY_PERIODS[0];
+    let set = |design, period, true_velocity, suffix: String, tag: String| FigureSet {
+        design,
+        period,
+        true_velocity,
+        suffix,
+        tag,
+    };
+    vec![
+        set(
+            Design::Printed,
+            fine,
+            false,
+            String::new(),
+            format!(
+                "printed design at {}{}",
+                period_label(fine),
+                if fine_bounded {
+                    " (finest studied period where it stays bounded)"
+                } else {
+                    " (diverges at every studied period)"
+                }
+            ),
+        ),
+        set(
+            Design::Printed,
+            finest,
+            true,
+            format!("-truevel-{}", period_label(finest).replace(' ', "")),
+            format!(
+                "printed design at {}, true velocity (ablation)",
+                period_label(finest)
+            ),
+        ),
+        set(
+            Design::Printed,
+            1e-3,
+            false,
+            "-1ms".to_string(),
+            "printed design at 1 ms".to_string(),
+        ),
+        set(
+            Design::ExactBarrier,
+            1e-3,
+            false,
+            "-exact-barrier-1ms".to_string(),
+            "exact law + barrier at 1 ms".to_string(),
+        ),
+        set(
+            Design::Repaired,
+            1e-3,
+            false,
+            "-repaired".to_string(),
+            "repaired design at 1 ms".to_string(),
+        ),
+    ]
+}
+
+/// The traces of the set's runs on `scenarios` that happened, with their legends.
+pub fn traces_of<'a>(
+    runs: &'a [RunRecord],
+    set: &FigureSet,
+    scenarios: &[PaperScenario],
+) -> Vec<(&'static str, &'a Trace)> {
+    scenarios
+        .iter()
+        .filter_map(|&scenario| {
+            find(runs, set.design, set.period, set.true_velocity, scenario)
+                .and_then(|r| r.trace())
+                .map(|t| (scenario.label(), t))
+        })
+        .collect()
+}
+
+/// Figs. 3-10 of one set, named `fig3`..`fig10` (without the set's suffix).
+pub fn set_figures(runs: &[RunRecord], set: &FigureSet) -> Vec<(String, Figure)> {
+    let exp1 = traces_of(runs, set, &PaperScenario::EXPERIMENT_1);
+    let exp2 = traces_of(runs, set, &PaperScenario::EXPERIMENT_2);
+    figures(&exp1, &exp2, &set.tag)
+}
+
+fn overlay(traces: &[(&str, &Trace)], f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
+    traces
+        .iter()
+        .enumerate()
+        .map(|(k, (label, t))| Series::line(*label, column(t, &f), PALETTE[k % PALETTE.len()]))
+        .collect()
+}
+
+fn fig(title: String, panels: Vec<Panel>) -> Figure {
+    Figure {
+        title,
+        x_label: "t (s)".into(),
+        panels,
+        columns: 1,
+        size: (1000, 800),
+    }
+}
+
+/// Figs. 3-10 for one set of runs (Experiment 1 and 2 traces); a figure
+/// whose traces are missing is left out.
+pub fn figures(
+    exp1: &[(&str, &Trace)],
+    exp2: &[(&str, &Trace)],
+    tag: &str,
+) -> Vec<(String, Figure)> {
+    let mut out = Vec::new();
+    // 20 s is the paper's duration: a shorter trace stopped at divergence.
+    let incomplete =
+        |traces: &[(&str, &Trace)]| traces.iter().any(|(_, t)| t.last_time() < 20.0 - 1e-9);
+    let label = |traces: &[(&str, &Trace)]| {
+        if incomplete(traces) {
+            format!("{tag} - runs diverged, data up to divergence")
+        } else {
+            tag.to_string()
+        }
+    };
+    let (tag_e1, tag_e2) = (label(exp1), label(exp2));
+    let tag = tag_e1.as_str();
+    let per_joint = |title: &str,
+                     unit: &str,
+                     traces: &[(&str, &Trace)],
+                     f: &dyn Fn(&TraceRow, usize) -> f64,
+                     bounds: bool,
+                     reference: bool| {
+        (0..2)
+            .map(|i| {
+                let mut s = overlay(traces, |r| f(r, i));
+                if reference {
+                    if let Some((_, t)) = traces.first() {
+                        s.insert(0, Series::dashed("q_d", column(t, |r| r.qd[i]), BLACK));
+                    }
+                }
+                if bounds {
+                    if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
+                        s.push(Series::dashed("+sigma", column(t, |r| r.sigma), GREY));
+                        s.push(Series::dashed("-sigma", column(t, |r| -r.sigma), GREY));
+                    }
+                }
+                Panel::new(format!("joint {} {title}", i + 1), unit, s)
+            })
+            .collect::<Vec<_>>()
+    };
+    if !exp1.is_empty() {
+        out.push((
+            "fig3".into(),
+            fig(
+                format!("Fig. 3 tracking performance - {tag}"),
+                per_joint("position", "rad", exp1, &|r, i| r.q[i], false, true),
+            ),
+        ));
+        out.push((
+            "fig4".into(),
+            fig(
+                format!("Fig. 4 tracking errors - {tag}"),
+                per_joint(
+                    "error e = qd - q",
+                    "rad",
+                    exp1,
+                    &|r, i| r.error(i),
+                    true,
+                    false,
+                ),
+            ),
+        ));
+        out.push((
+            "fig5".into(),
+            fig(
+                format!("Fig. 5 control input - {tag}"),
+                per_joint("torque", "N m", exp1, &|r, i| r.tau[i], false, false),
+            ),
+        ));
+        for (k, (label, t)) in exp1.iter().enumerate() {
+            let panels = (0..2)
+                .map(|i| {
+                    Panel::new(
+                        format!("joint {} friction", i + 1),
+                        "N m",
+                        vec![
+                            Series::line("friction F", column(t, |r| r.friction[i]), PALETTE[1]),
+                            Series::line(
+                                "FLS estimate",
+                                column(t, |r| r.friction_est[i]),
+                                PALETTE[0],
+                            ),
+                        ],
+                    )
+                })
+                .collect();
+            out.push((
+                format!("fig{}", 6 + k),
+                fig(
+                    format!("Fig. {} friction and compensation, {label} - {tag}", 6 + k),
+                    panels,
+                ),
+            ));
+        }
+    }
+    if !exp2.is_empty() {
+        out.push((
+            "fig9".into(),
+            fig(
+                format!("Fig. 9 tracking errors, Experiment 2 - {tag_e2}"),
+                per_joint(
+                    "error e = qd - q",
+                    "rad",
+                    exp2,
+                    &|r, i| r.error(i),
+                    true,
+                    false,
+                ),
+            ),
+        ));
+        out.push((
+            "fig10".into(),
+            fig(
+                format!("Fig. 10 control input, Experiment 2 - {tag_e2}"),
+                per_joint("torque", "N m", exp2, &|r, i| r.tau[i], false, false),
+            ),
+        ));
+    }
+    out
+}

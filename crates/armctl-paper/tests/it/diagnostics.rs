@@ -1,0 +1,51 @@
+//! The diagnostics describe the arm of the scenario they are given.
+
+use armctl::scenario::Scenario;
+use armctl_paper::diagnostics::{diagnostics, momentum_observer_ratio};
+use armctl_paper::{Design, PaperScenario, RunSpec, ScenarioSet};
+
+/// The printed design on an arm whose inertia (a, b, c) is twice the paper's.
+fn heavier_arm() -> Scenario {
+    Scenario::from_toml_str(
+        "duration = 20.0\n[plant]\npreset = \"custom\"\nq0 = [0.2, 0.2]\n[plant.lumped]\na = 13.4\nb = 6.8\nc = 6.0\nd = 0.0\ne1 = -0.5833333333333334\ne2 = 9.8\n[controller]\nkind = \"faftpc\"\npreset = \"paper\"\n",
+        "heavier.toml",
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_inertia_ratio_is_the_scenarios_arm() {
+    let paper = diagnostics(&PaperScenario::Exp1Q0_2.load(ScenarioSet::Paper).unwrap()).unwrap();
+    let heavier = diagnostics(&heavier_arm()).unwrap();
+    // M doubles, so the eigenvalues of M^-1 P and the loop gain halve.
+    for (h, p) in [
+        (heavier.inertia_ratio.0, paper.inertia_ratio.0),
+        (heavier.inertia_ratio.1, paper.inertia_ratio.1),
+        (heavier.loop_gain.0, paper.loop_gain.0),
+    ] {
+        assert!((h - 0.5 * p).abs() < 1e-9 * p, "{h} vs {p}");
+    }
+    // What does not depend on the arm stays.
+    assert_eq!(heavier.jerk, paper.jerk);
+    assert_eq!(heavier.critical_delta, paper.critical_delta);
+}
+
+#[test]
+fn the_momentum_observer_needs_the_arm_the_trace_comes_from() {
+    let run = RunSpec {
+        scenario: PaperScenario::Exp1Q0_2,
+        design: Design::Repaired,
+        period: 1e-3,
+        true_velocity: false,
+        ablation: None,
+    }
+    .scenario()
+    .unwrap();
+    let trace = run.simulate().unwrap().trace;
+    let own = momentum_observer_ratio(&run.arm().unwrap(), &trace, 10.0);
+    let wrong = momentum_observer_ratio(&heavier_arm().arm().unwrap(), &trace, 10.0);
+    // On its own arm it follows the friction well; on another its estimate
+    // is worse than none.
+    assert!(own.iter().all(|r| *r < 0.3), "{own:?}");
+    assert!(wrong.iter().all(|r| *r > 1.0), "{wrong:?}");
+}
