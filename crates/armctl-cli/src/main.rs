@@ -312,7 +312,6 @@ fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
 }
 
 fn reproduce(out: &Path) -> anyhow::Result<()> {
-    let start = std::time::Instant::now();
     let pb = if std::io::stderr().is_terminal() {
         let pb = ProgressBar::new_spinner();
         pb.set_message("running both experiments and the sample-period study...");
@@ -329,7 +328,7 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
     println!(
         "{} runs in {:.1} s; report: {}",
         rep.runs.len(),
-        start.elapsed().as_secs_f64(),
+        rep.elapsed.as_secs_f64(),
         out.join("report.md").display()
     );
     Ok(())

@@ -9,6 +9,9 @@
 //! writes Figs. 3-10 ([`figures`]), every run's CSV and `report.md`
 //! ([`render`]). The scenarios are the repository's files, embedded
 //! ([`scenarios`]).
+//!
+//! The report is a function of the runs alone: two reproductions write the
+//! same bytes. How long it took is in [`Reproduction::elapsed`].
 
 #![warn(missing_docs)]
 
@@ -30,7 +33,7 @@ use armctl_report::write_atomic;
 use figures::FigureFiles;
 use rayon::prelude::*;
 use std::path::Path;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Everything `reproduce` produced.
 pub struct Reproduction {
@@ -38,6 +41,9 @@ pub struct Reproduction {
     pub runs: Vec<RunRecord>,
     /// The report text (`report.md`).
     pub report: String,
+    /// How long the reproduction took (wall time), kept out of the report
+    /// so that the report depends on the runs only.
+    pub elapsed: Duration,
 }
 
 /// Runs the reproduction and writes everything into `out`.
@@ -79,10 +85,13 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
         figures: &figure_files,
         comparison: &comparison.markdown,
         limited_comparison: &limited.markdown,
-        seconds: started.elapsed().as_secs_f64(),
     });
     write_atomic(&out.join("report.md"), report.as_bytes())?;
-    Ok(Reproduction { runs, report })
+    Ok(Reproduction {
+        runs,
+        report,
+        elapsed: started.elapsed(),
+    })
 }
 
 /// Each run's `trajectory.csv` and resolved `scenario.toml` under

@@ -3,4 +3,5 @@
 mod ablation;
 mod diagnostics;
 mod rejection;
+mod report;
 mod reproduction;
