@@ -39,6 +39,8 @@ enum Command {
     /// Run one scenario with several controllers and compare their metrics.
     Compare {
         /// Scenario file (TOML); its [controller] is replaced per run.
+        // The brackets are TOML's table, shown as written in --help, not a doc link.
+        #[allow(rustdoc::broken_intra_doc_links)]
         file: PathBuf,
         /// Output directory.
         #[arg(long, default_value = "out/compare")]
@@ -310,7 +312,6 @@ fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
 }
 
 fn reproduce(out: &Path) -> anyhow::Result<()> {
-    let start = std::time::Instant::now();
     let pb = if std::io::stderr().is_terminal() {
         let pb = ProgressBar::new_spinner();
         pb.set_message("running both experiments and the sample-period study...");
@@ -327,7 +328,7 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
     println!(
         "{} runs in {:.1} s; report: {}",
         rep.runs.len(),
-        start.elapsed().as_secs_f64(),
+        rep.elapsed.as_secs_f64(),
         out.join("report.md").display()
     );
     Ok(())
