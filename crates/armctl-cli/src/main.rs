@@ -78,6 +78,26 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Print an arm's rigid-body dynamics at one state, to check a URDF before trusting a simulation.
+    Dynamics {
+        /// The arm: a URDF file.
+        robot: PathBuf,
+        /// The chain's last link (needed where the arm branches, e.g. panda_hand).
+        #[arg(long)]
+        tip_link: Option<String>,
+        /// Joint positions, comma-separated, one per joint (rad or m; default zeros).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        q: Option<Vec<f64>>,
+        /// Joint velocities, comma-separated (rad/s or m/s; default zeros).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        v: Option<Vec<f64>>,
+        /// Joint torques for the forward dynamics, comma-separated (N m or N; default zeros).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        tau: Option<Vec<f64>>,
+        /// Write one JSON object to stdout instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Validate a scenario file without running it.
     Check {
         /// Scenario file (TOML).
@@ -334,6 +354,86 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `armctl dynamics`: M(q), C(q, v) v, G(q) and the acceleration under tau
+/// (friction left out) of a URDF arm.
+fn dynamics(
+    robot: &Path,
+    tip_link: Option<&str>,
+    state: [Option<Vec<f64>>; 3],
+    json: bool,
+) -> anyhow::Result<()> {
+    use nalgebra::DVector;
+    if robot.extension().is_some_and(|e| e == "toml") {
+        return Err(anyhow::Error::new(BadInput(format!(
+            "{}: ROBOT must be a URDF file (scenario files name the two-link arm only so far)",
+            robot.display()
+        ))));
+    }
+    let chain = armctl::plant::SerialChain::from_urdf_file(robot, tip_link).map_err(bad_input)?;
+    let n = chain.dof();
+    let mut vectors = Vec::new();
+    for (flag, given) in ["--q", "--v", "--tau"].iter().zip(state) {
+        let values = given.unwrap_or_else(|| vec![0.0; n]);
+        if values.len() != n {
+            return Err(anyhow::Error::new(BadInput(format!(
+                "{flag}: {} values given, the arm has {n} joints ({})",
+                values.len(),
+                chain.joint_names().join(", ")
+            ))));
+        }
+        if let Some(x) = values.iter().find(|x| !x.is_finite()) {
+            return Err(anyhow::Error::new(BadInput(format!(
+                "{flag}: {x} is not a finite number"
+            ))));
+        }
+        vectors.push(DVector::from_vec(values));
+    }
+    let (q, v, tau) = (&vectors[0], &vectors[1], &vectors[2]);
+    let m = chain.mass_matrix(q);
+    let coriolis = chain.coriolis_times_velocity(q, v);
+    let gravity = chain.gravity(q);
+    let acceleration = chain.forward_dynamics(q, v, tau).map_err(bad_input)?;
+    let rows: Vec<Vec<f64>> = (0..n).map(|i| m.row(i).iter().copied().collect()).collect();
+    let list = |x: &DVector<f64>| x.iter().copied().collect::<Vec<f64>>();
+    if json {
+        let doc = serde_json::json!({
+            "robot": chain.name,
+            "joint_names": chain.joint_names(),
+            "q": list(q),
+            "v": list(v),
+            "tau": list(tau),
+            "mass_matrix": rows,
+            "coriolis": list(&coriolis),
+            "gravity": list(&gravity),
+            "acceleration": list(&acceleration),
+        });
+        println!("{doc}");
+        return Ok(());
+    }
+    let fmt = |x: &[f64]| {
+        x.iter()
+            .map(|v| format!("{v:>12.6}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    println!("{} ({} joints, root to tip)", chain.name, n);
+    println!("{:<24} {:>12} {:>12} {:>12}", "joint", "q", "v", "tau");
+    for (i, name) in chain.joint_names().iter().enumerate() {
+        println!("{name:<24} {:>12.6} {:>12.6} {:>12.6}", q[i], v[i], tau[i]);
+    }
+    println!("\nmass matrix M(q):");
+    for row in &rows {
+        println!("  {}", fmt(row));
+    }
+    println!("coriolis C(q, v) v:  {}", fmt(&list(&coriolis)));
+    println!("gravity G(q):        {}", fmt(&list(&gravity)));
+    println!(
+        "acceleration:        {}  (M^-1 (tau - C v - G), friction left out)",
+        fmt(&list(&acceleration))
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -356,6 +456,14 @@ fn main() -> ExitCode {
             controllers,
         } => compare(&file, &out, controllers),
         Command::Check { file } => check(&file),
+        Command::Dynamics {
+            robot,
+            tip_link,
+            q,
+            v,
+            tau,
+            json,
+        } => dynamics(&robot, tip_link.as_deref(), [q, v, tau], json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -384,3 +384,73 @@ fn an_interrupted_sweep_keeps_its_finished_rows() {
     let info = std::fs::read_to_string(out.join("sweep.json")).unwrap();
     assert!(info.contains("\"complete\": false"), "{info}");
 }
+
+#[test]
+fn dynamics_prints_the_arm_at_a_state_and_rejects_wrong_lengths() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let urdf = format!("{root}/robots/two-link/two-link.urdf");
+    let out = armctl()
+        .args([
+            "dynamics", &urdf, "--q", "0.3,-0.4", "--v", "1,2", "--tau", "5,-1", "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["joint_names"], serde_json::json!(["joint1", "joint2"]));
+    // The closed form of the physical preset (docs/MODEL.md section 1) at
+    // q = (0.3, -0.4), g = 9.81: M11 = a + 2c cos q2, M12 = b + c cos q2.
+    let (a, b, c) = (6.0 + 1.0 / 3.0 + 0.4 + 0.0, 3.4, 3.0);
+    let m = &doc["mass_matrix"];
+    let m11 = m[0][0].as_f64().unwrap();
+    let m12 = m[0][1].as_f64().unwrap();
+    assert!(
+        (m11 - (a + 2.0 * c * (-0.4f64).cos())).abs() < 1e-12,
+        "{m11}"
+    );
+    assert!((m12 - (b + c * (-0.4f64).cos())).abs() < 1e-12, "{m12}");
+    let g2 = doc["gravity"][1].as_f64().unwrap();
+    assert!((g2 - 3.0 * 9.81 * (-0.1f64).cos()).abs() < 1e-12, "{g2}");
+    assert_eq!(doc["acceleration"].as_array().unwrap().len(), 2);
+    // Text output names the joints.
+    let text = armctl().args(["dynamics", &urdf]).output().unwrap();
+    assert!(text.status.success());
+    assert!(String::from_utf8_lossy(&text.stdout).contains("joint2"));
+    // A wrong number of values, a non-number, a branching arm without
+    // tip_link, a missing file: exit 2 with what is wrong.
+    for (args, needle) in [
+        (vec!["--q", "1,2,3"], "3 values given, the arm has 2 joints"),
+        (vec!["--tau", "1,nan"], "not a finite number"),
+    ] {
+        let out = armctl()
+            .arg("dynamics")
+            .arg(&urdf)
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let panda = format!("{root}/robots/panda/panda.urdf");
+    let out = armctl().args(["dynamics", &panda]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("tip_link"));
+    let out = armctl()
+        .args(["dynamics", &panda, "--tip-link", "panda_hand", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["joint_names"].as_array().unwrap().len(), 7);
+    let out = armctl()
+        .args(["dynamics", "/nonexistent.urdf"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.urdf"));
+}

@@ -149,7 +149,7 @@ fn build(
                     }
                     many => {
                         return Err(format!(
-                            "the arm branches at link `{link}` (joints {}): give `tip_link`, the last link of the chain to simulate",
+                            "the arm branches at link `{link}` (joints {}): give `tip_link` (`--tip-link` of `armctl dynamics`), the last link of the chain to simulate",
                             many.iter().map(|j| format!("`{}`", j.name)).collect::<Vec<_>>().join(", ")
                         ))
                     }
