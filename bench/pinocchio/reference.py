@@ -18,10 +18,17 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+# (name, URDF, joints off the chain to armctl's tip_link, locked at zero)
 ROBOTS = [
     ("two-link", "robots/two-link/two-link.urdf", []),
     ("panda", "robots/panda/panda.urdf", ["panda_finger_joint1", "panda_finger_joint2"]),
     ("ur5", "robots/ur5/ur5.urdf", []),
+    # The Panda to its left finger: a prismatic joint at the chain's end.
+    ("panda-finger", "robots/panda/panda.urdf", ["panda_finger_joint2"]),
+    # The synthetic arm to `tool` (its side branch locked) and to `side2`
+    # (the main chain past the branch locked).
+    ("edge-tool", "crates/armctl/tests/data/edge.urdf", ["side_j"]),
+    ("edge-side", "crates/armctl/tests/data/edge.urdf", ["j2", "j3", "j4"]),
 ]
 
 
@@ -40,11 +47,20 @@ def main(states=25):
         model = model_of(path, locked)
         data = model.createData()
         rng = np.random.default_rng(20261216)
-        lower = np.maximum(model.lowerPositionLimit, -np.pi)
-        upper = np.minimum(model.upperPositionLimit, np.pi)
         rows = []
         for _ in range(states):
-            q = rng.uniform(lower, upper)
+            # One coordinate per joint (armctl's q); Pinocchio represents a
+            # continuous joint by (cos, sin).
+            angles, q = [], []
+            for joint in model.joints[1:]:
+                lo = max(model.lowerPositionLimit[joint.idx_q], -np.pi)
+                hi = min(model.upperPositionLimit[joint.idx_q], np.pi)
+                if joint.nq == 2:
+                    lo, hi = -np.pi, np.pi
+                x = rng.uniform(lo, hi)
+                angles.append(x)
+                q.extend([np.cos(x), np.sin(x)] if joint.nq == 2 else [x])
+            q = np.array(q)
             v = rng.uniform(-2.0, 2.0, model.nv)
             tau = rng.uniform(-20.0, 20.0, model.nv)
             a = rng.uniform(-5.0, 5.0, model.nv)
@@ -52,7 +68,7 @@ def main(states=25):
             m = np.triu(m) + np.triu(m, 1).T
             rows.append(
                 {
-                    "q": q.tolist(),
+                    "q": angles,
                     "v": v.tolist(),
                     "tau": tau.tolist(),
                     "a": a.tolist(),

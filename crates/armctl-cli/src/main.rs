@@ -86,13 +86,13 @@ enum Command {
         #[arg(long)]
         tip_link: Option<String>,
         /// Joint positions, comma-separated, one per joint (rad or m; default zeros).
-        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, action = clap::ArgAction::Set)]
         q: Option<Vec<f64>>,
         /// Joint velocities, comma-separated (rad/s or m/s; default zeros).
-        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, action = clap::ArgAction::Set)]
         v: Option<Vec<f64>>,
         /// Joint torques for the forward dynamics, comma-separated (N m or N; default zeros).
-        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, action = clap::ArgAction::Set)]
         tau: Option<Vec<f64>>,
         /// Write one JSON object to stdout instead of text.
         #[arg(long)]
@@ -392,7 +392,21 @@ fn dynamics(
     let m = chain.mass_matrix(q);
     let coriolis = chain.coriolis_times_velocity(q, v);
     let gravity = chain.gravity(q);
-    let acceleration = chain.forward_dynamics(q, v, tau).map_err(bad_input)?;
+    let acceleration = chain
+        .forward_dynamics(q, v, tau)
+        .map_err(|e| anyhow::Error::new(BadInput(format!("{}: {e}", robot.display()))))?;
+    if !(m
+        .iter()
+        .chain(&coriolis)
+        .chain(&gravity)
+        .chain(&acceleration))
+    .all(|x| x.is_finite())
+    {
+        return Err(anyhow::Error::new(BadInput(format!(
+            "{}: the dynamics at this state are not finite (values too large?)",
+            robot.display()
+        ))));
+    }
     let rows: Vec<Vec<f64>> = (0..n).map(|i| m.row(i).iter().copied().collect()).collect();
     let list = |x: &DVector<f64>| x.iter().copied().collect::<Vec<f64>>();
     if json {

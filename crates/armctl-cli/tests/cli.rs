@@ -425,6 +425,8 @@ fn dynamics_prints_the_arm_at_a_state_and_rejects_wrong_lengths() {
     for (args, needle) in [
         (vec!["--q", "1,2,3"], "3 values given, the arm has 2 joints"),
         (vec!["--tau", "1,nan"], "not a finite number"),
+        (vec!["--q", "1,2", "--q", "3,4"], "--q"),
+        (vec!["--q", "1e200,0", "--v", "1e200,0"], "not finite"),
     ] {
         let out = armctl()
             .arg("dynamics")

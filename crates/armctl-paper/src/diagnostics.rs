@@ -51,7 +51,7 @@ pub fn diagnostics(scenario: &Scenario) -> armctl::Result<Diagnostics> {
         let m = arm.mass_matrix(&r.q);
         let pm = match p.inertia {
             InertiaGain::Diagonal { p } => Matrix2::new(p[0], 0.0, 0.0, p[1]),
-            InertiaGain::Model => m,
+            InertiaGain::Model {} => m,
         };
         let a = m.try_inverse().map(|mi| mi * pm).unwrap_or(pm);
         // Real eigenvalues: M^-1 P is similar to P^1/2 M^-1 P^1/2 (symmetric, PD).

@@ -361,11 +361,11 @@ fn exact_vs_printed(runs: &[RunRecord]) -> String {
 pub fn parameter_table(p: &FaftpcParameters) -> String {
     let diagonal = match p.inertia {
         InertiaGain::Diagonal { p } => format!("diag({}, {})", p[0], p[1]),
-        InertiaGain::Model => "M(q)".into(),
+        InertiaGain::Model {} => "M(q)".into(),
     };
     let (gamma, delta) = match p.switching {
         Switching::Fal { gamma, delta } => (gamma.to_string(), delta.to_string()),
-        Switching::Sign => ("none (sign switching)".into(), p.observer.delta.to_string()),
+        Switching::Sign {} => ("none (sign switching)".into(), p.observer.delta.to_string()),
     };
     let rows: Vec<(&str, String, &str)> = vec![
         ("a, b, c, d, e1, e2", "6.7, 3.4, 3, 0, -7/12, 9.8".into(), "paper Section 4 (e1, e2 read as in NOTES)"),

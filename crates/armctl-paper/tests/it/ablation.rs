@@ -79,7 +79,10 @@ fn restore_named_field(a: Ablation, ablated: &mut FaftpcParameters, base: &Faftp
         Ablation::InertiaDiagonal => {
             assert_eq!(
                 (base.inertia, ablated.inertia),
-                (InertiaGain::Model, InertiaGain::Diagonal { p: [5.0, 7.0] })
+                (
+                    InertiaGain::Model {},
+                    InertiaGain::Diagonal { p: [5.0, 7.0] }
+                )
             );
             ablated.inertia = base.inertia;
         }

@@ -40,8 +40,9 @@ pub enum ControlLaw {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Switching {
-    /// sign(s) (Eq. 28, 31).
-    Sign,
+    /// sign(s) (Eq. 28, 31). (An empty struct variant, not a unit one, so
+    /// that keys given to it are rejected rather than ignored.)
+    Sign {},
     /// fal(s, gamma, delta) (Eq. 45-46 read as in NOTES).
     Fal {
         /// fal's exponent: 0.2 (Section 4's gamma).
@@ -71,7 +72,7 @@ pub enum InertiaGain {
         p: [f64; 2],
     },
     /// The nominal inertia matrix M(q) (then Z_hat has no (M - P) z2 term).
-    Model,
+    Model {},
 }
 
 /// The fuzzy system's inputs per joint.
@@ -187,7 +188,7 @@ pub enum ObserverInput {
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum TorqueLimit {
     /// No limit in the controller (the actuator may still saturate).
-    None,
+    None {},
     /// Clamp each joint's torque (what a saturating actuator does anyway).
     Clamp {
         /// Per joint (N m, > 0).
@@ -206,7 +207,7 @@ impl TorqueLimit {
     /// The limit per joint (N m; inf without one).
     pub fn limit(&self) -> [f64; 2] {
         match *self {
-            TorqueLimit::None => [f64::INFINITY; 2],
+            TorqueLimit::None {} => [f64::INFINITY; 2],
             TorqueLimit::Clamp { limit } | TorqueLimit::ScaleFeedback { limit } => limit,
         }
     }
@@ -282,7 +283,7 @@ impl FaftpcParameters {
             velocity: VelocitySource::Observer,
             observer_input: ObserverInput::None,
             friction_learning: FrictionLearning::Sliding { rate: 0.2 },
-            torque_limit: TorqueLimit::None,
+            torque_limit: TorqueLimit::None {},
             performance: PerformanceParameters::default(),
             observer: AsmoParameters::default(),
             fuzzy: FuzzyParameters::paper(),
@@ -298,7 +299,7 @@ impl FaftpcParameters {
         let p = Self::paper();
         Self {
             law: ControlLaw::Exact,
-            inertia: InertiaGain::Model,
+            inertia: InertiaGain::Model {},
             friction_learning: FrictionLearning::Residual {
                 rate: 20.0,
                 momentum_gain: 50.0,
@@ -441,7 +442,7 @@ impl Faftpc {
             switching: match params.switching {
                 Switching::Fal { gamma, delta } => Fal::new(gamma, delta),
                 // Unused: sign(s) needs no table.
-                Switching::Sign => Fal::new(1.0, 1.0),
+                Switching::Sign {} => Fal::new(1.0, 1.0),
             },
             sig_power: Power::new(params.r),
             params,
@@ -487,7 +488,7 @@ impl Faftpc {
     fn inertia_gain(&self, m: &Matrix2) -> Matrix2 {
         match self.params.inertia {
             InertiaGain::Diagonal { p } => Matrix2::new(p[0], 0.0, 0.0, p[1]),
-            InertiaGain::Model => *m,
+            InertiaGain::Model {} => *m,
         }
     }
 }
@@ -565,7 +566,7 @@ impl Controller for Faftpc {
             s[i] = xv.rate + p.alpha1 * xv.x + p.alpha2 * sg;
             let beta = p.alpha1 + p.alpha2 * dsg;
             let sw = match p.switching {
-                Switching::Sign => sign(s[i]),
+                Switching::Sign {} => sign(s[i]),
                 Switching::Fal { .. } => self.switching.eval(s[i]),
             };
             let reach = p.k1 * sw + p.k2 * s[i];
@@ -611,7 +612,7 @@ impl Controller for Faftpc {
         let feedforward = pm * r.a + z_hat;
         let feedback = pm * (u - r.a);
         let scale = match p.torque_limit {
-            TorqueLimit::None | TorqueLimit::Clamp { .. } => 1.0,
+            TorqueLimit::None {} | TorqueLimit::Clamp { .. } => 1.0,
             TorqueLimit::ScaleFeedback { limit } => feedback_scale(&feedforward, &feedback, &limit),
         };
         let mut tau = feedforward + feedback * scale;

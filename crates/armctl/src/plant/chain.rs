@@ -218,6 +218,13 @@ impl SerialChain {
                 ));
             }
             let b = &j.body;
+            if !b.com.iter().all(|x| x.is_finite()) {
+                return Err(Error::invalid(
+                    format!("{}.centre_of_mass", j.name),
+                    format!("{:?}", b.com.as_slice()),
+                    "must be finite",
+                ));
+            }
             if !(b.mass.is_finite() && b.mass >= 0.0 && b.inertia.iter().all(|x| x.is_finite())) {
                 return Err(Error::invalid(
                     format!("{}.mass", j.name),

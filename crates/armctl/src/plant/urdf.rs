@@ -74,7 +74,11 @@ fn build(
         robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
     let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
     let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    let mut joint_names = std::collections::HashSet::new();
     for j in &robot.joints {
+        if !joint_names.insert(j.name.as_str()) {
+            return Err(format!("two joints are named `{}`", j.name));
+        }
         for end in [&j.parent.link, &j.child.link] {
             if !links.contains_key(end.as_str()) {
                 return Err(format!(
@@ -187,8 +191,22 @@ fn build(
                 return Err(format!("joint `{}` has a zero axis", j.name));
             }
             let limit = &j.limit;
-            let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
+            for (what, x) in [("effort", limit.effort), ("velocity", limit.velocity)] {
+                if x.is_nan() || x < 0.0 {
+                    return Err(format!(
+                        "joint `{}`: <limit {what}=\"{x}\"> must be >= 0 (0 or absent: no limit)",
+                        j.name
+                    ));
+                }
+            }
             let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+            if !continuous && limit.lower > limit.upper {
+                return Err(format!(
+                    "joint `{}`: <limit lower=\"{}\" upper=\"{}\">: lower is above upper",
+                    j.name, limit.lower, limit.upper
+                ));
+            }
+            let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
             joints.push(ChainJoint {
                 name: j.name.clone(),
                 kind: if j.joint_type == urdf_rs::JointType::Prismatic {

@@ -723,7 +723,7 @@ mod tests {
         };
         let mut expected = crate::control::FaftpcParameters::repaired();
         expected.k2 = 30.0;
-        expected.switching = crate::control::faftpc::Switching::Sign;
+        expected.switching = crate::control::faftpc::Switching::Sign {};
         expected.friction_learning = crate::control::faftpc::FrictionLearning::Residual {
             rate: 7.0,
             momentum_gain: 50.0,

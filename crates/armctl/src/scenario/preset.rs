@@ -151,7 +151,7 @@ mod tests {
             }
         );
         let p = resolve(FaftpcPreset::Repaired, "switching = \"sign\"").unwrap();
-        assert_eq!(p.switching, Switching::Sign);
+        assert_eq!(p.switching, Switching::Sign {});
         let p = resolve(
             FaftpcPreset::Paper,
             "torque_limit = { kind = \"clamp\", limit = [1.0, 2.0] }",
@@ -167,17 +167,48 @@ mod tests {
     }
 
     #[test]
+    fn keys_given_to_a_mode_without_parameters_are_errors() {
+        for (preset, text) in [
+            (FaftpcPreset::Paper, "torque_limit = { limit = [1.0, 2.0] }"),
+            (FaftpcPreset::Paper, "[torque_limit]\nlimit = [1.0, 2.0]"),
+            (FaftpcPreset::Repaired, "[inertia]\np = [1.0, 2.0]"),
+            (
+                FaftpcPreset::Paper,
+                "switching = { kind = \"sign\", gamma = 0.5 }",
+            ),
+            (
+                FaftpcPreset::Paper,
+                "torque_limit = { kind = \"none\", limit = [1.0, 1.0] }",
+            ),
+        ] {
+            let e = resolve(preset, text).unwrap_err();
+            assert!(
+                e.contains("unknown field") && e.contains("`controller."),
+                "{text}: {e}"
+            );
+        }
+    }
+
+    #[test]
     fn errors_name_the_dotted_key() {
         for (text, needle) in [
             ("k2 = \"20\"", "`controller.k2`"),
-            ("k3 = 1.0", "k3"),
-            ("[switching]\ngama = 0.1", "gama"),
+            ("k3 = 1.0", "`controller.k3`"),
+            // Inside a mode table the path stops at the table (serde buffers
+            // internally tagged enums); the message names the field.
+            (
+                "[switching]\ngama = 0.1",
+                "`controller.switching`: unknown field `gama`",
+            ),
             ("[observer]\nq1 = true", "`controller.observer.q1`"),
             (
                 "[fuzzy]\ncentres = [0.0, \"x\"]",
                 "`controller.fuzzy.centres",
             ),
-            ("friction_learning = \"momentum\"", "momentum"),
+            (
+                "friction_learning = \"momentum\"",
+                "`controller.friction_learning.kind`: unknown variant `momentum`",
+            ),
         ] {
             let e = resolve(FaftpcPreset::Paper, text).unwrap_err();
             assert!(e.contains(needle), "{text}: {e}");

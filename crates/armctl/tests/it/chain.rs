@@ -12,11 +12,29 @@ fn repo(path: &str) -> PathBuf {
         .join(path)
 }
 
-/// The shipped arms: (name, URDF, tip_link).
-const ARMS: [(&str, &str, Option<&str>); 3] = [
+/// The shipped arms and two test arms: (name, URDF, tip_link), as
+/// bench/pinocchio/reference.py has them.
+const ARMS: [(&str, &str, Option<&str>); 6] = [
     ("two-link", "robots/two-link/two-link.urdf", None),
     ("panda", "robots/panda/panda.urdf", Some("panda_hand")),
     ("ur5", "robots/ur5/ur5.urdf", None),
+    // A prismatic joint (the left finger) at the chain's end.
+    (
+        "panda-finger",
+        "robots/panda/panda.urdf",
+        Some("panda_leftfinger"),
+    ),
+    // Rotated inertial frames, an oblique prismatic joint, a locked branch.
+    (
+        "edge-tool",
+        "crates/armctl/tests/data/edge.urdf",
+        Some("tool"),
+    ),
+    (
+        "edge-side",
+        "crates/armctl/tests/data/edge.urdf",
+        Some("side2"),
+    ),
 ];
 
 fn arm(name: &str) -> SerialChain {
@@ -49,7 +67,7 @@ fn col(x: &DVector<f64>) -> DMatrix<f64> {
 }
 
 #[test]
-fn shipped_arms_agree_with_pinocchio_to_1e9() {
+fn arms_agree_with_pinocchio_to_1e9() {
     // Reference values written by bench/pinocchio/reference.py (Pinocchio
     // 4.1.0), 25 random states per arm.
     for (name, _, _) in ARMS {
@@ -119,13 +137,26 @@ fn random_state(n: usize, seed: u64) -> (DVector<f64>, DVector<f64>) {
 }
 
 #[test]
-fn the_mass_matrix_is_symmetric_positive_definite() {
+fn the_mass_matrix_is_the_rnea_of_unit_accelerations_and_positive_definite() {
+    // The CRBA writes M symmetric by construction; column j of M is also the
+    // RNEA without gravity at v = 0, a = e_j, which is not symmetric by
+    // construction: the two must agree.
     for (name, _, _) in ARMS {
         let chain = arm(name);
+        let n = chain.dof();
         for seed in 0..50 {
-            let (q, _) = random_state(chain.dof(), seed);
+            let (q, _) = random_state(n, seed);
             let m = chain.mass_matrix(&q);
-            assert!(relative(&m, &m.transpose()) < 1e-15, "{name}");
+            let g = chain.gravity(&q);
+            let by_columns = DMatrix::from_fn(n, n, |i, j| {
+                let mut e = DVector::zeros(n);
+                e[j] = 1.0;
+                chain.inverse_dynamics(&q, &DVector::zeros(n), &e)[i] - g[i]
+            });
+            assert!(
+                relative(&m, &by_columns) < 1e-12,
+                "{name}: {m} vs {by_columns}"
+            );
             let eig = m.clone().symmetric_eigen().eigenvalues;
             assert!(eig.min() > 0.0, "{name}: {eig}");
         }
@@ -264,7 +295,13 @@ fn the_chain_to_the_panda_hand_lumps_hand_and_fingers_on_the_flange() {
     let flange = &panda.joints[6];
     // Link 7 (0.73 kg in this URDF) plus hand and fingers.
     assert!(flange.body.mass > 1.0, "{}", flange.body.mass);
-    assert_eq!(panda.joints[0].effort_limit, 87.0);
+    // The URDF's limits and joint dynamics, as written there.
+    let j1 = &panda.joints[0];
+    assert_eq!(j1.effort_limit, 87.0);
+    assert_eq!(j1.velocity_limit, 2.175);
+    assert_eq!(j1.position_limits, (-2.8973, 2.8973));
+    assert_eq!((j1.damping, j1.friction), (0.003, 0.0));
+    assert_eq!(panda.joints[3].position_limits, (-3.0718, -0.0698));
     assert_eq!(panda.joints[6].effort_limit, 12.0);
     // Without tip_link the Panda's fingers make two branches: an error that
     // names the link and asks for tip_link.
@@ -302,6 +339,26 @@ fn bad_urdf_files_are_errors_naming_what_is_wrong() {
             "floating",
         ),
         ("<robot name=\"r\"><link name=\"a\"/></robot>", Some("z"), "tip_link `z`"),
+        (
+            "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"0 0 1\"/><limit effort=\"1\" velocity=\"1\" lower=\"1\" upper=\"-1\"/></joint></robot>",
+            None,
+            "lower is above upper",
+        ),
+        (
+            "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"0 0 1\"/><limit effort=\"-5\" velocity=\"1\" lower=\"-1\" upper=\"1\"/></joint></robot>",
+            None,
+            "effort",
+        ),
+        (
+            "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><link name=\"c\"/><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"0 0 1\"/><limit effort=\"1\" velocity=\"1\" lower=\"-1\" upper=\"1\"/></joint><joint name=\"j\" type=\"fixed\"><parent link=\"b\"/><child link=\"c\"/></joint></robot>",
+            None,
+            "two joints are named `j`",
+        ),
+        (
+            "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"><inertial><origin xyz=\"nan 0 0\"/><mass value=\"1\"/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"0 0 1\"/><limit effort=\"1\" velocity=\"1\" lower=\"-1\" upper=\"1\"/></joint></robot>",
+            None,
+            "centre_of_mass",
+        ),
     ] {
         let err = SerialChain::from_urdf_str(text, tip, "bad.urdf").unwrap_err();
         let msg = err.to_string();
