@@ -64,7 +64,7 @@ fn abs_pow(a: f64, gamma: f64) -> f64 {
 /// `|a|^gamma` for a fixed exponent, with the fast form (see [`abs_pow`])
 /// chosen once: for hot loops.
 #[derive(Debug, Clone, Copy)]
-pub struct Power {
+pub(crate) struct Power {
     gamma: f64,
     table: Option<&'static RationalPower>,
 }
@@ -77,21 +77,16 @@ impl PartialEq for Power {
 
 impl Power {
     /// |a|^gamma.
-    pub fn new(gamma: f64) -> Self {
+    pub(crate) fn new(gamma: f64) -> Self {
         Self {
             gamma,
             table: RationalPower::of(gamma),
         }
     }
 
-    /// The exponent.
-    pub fn exponent(&self) -> f64 {
-        self.gamma
-    }
-
     /// a^gamma for a >= 0 (the forms listed at [`abs_pow`]).
     #[inline]
-    pub fn eval(&self, a: f64) -> f64 {
+    pub(crate) fn eval(&self, a: f64) -> f64 {
         let gamma = self.gamma;
         if gamma == 0.0 {
             1.0
@@ -108,13 +103,14 @@ impl Power {
 
     /// `sig^gamma(x) = |x|^gamma sign(x)`.
     #[inline]
-    pub fn sig(&self, x: f64) -> f64 {
+    pub(crate) fn sig(&self, x: f64) -> f64 {
         self.eval(x.abs()) * sign(x)
     }
 
-    /// [`sig_with_derivative`] with this exponent.
+    /// `(sig^gamma(x), gamma |x|^(gamma-1))` with one power: [`sig`] and
+    /// [`sig_derivative`] (regularised below `eps`) together.
     #[inline]
-    pub fn sig_with_derivative(&self, x: f64, eps: f64) -> (f64, f64) {
+    pub(crate) fn sig_with_derivative(&self, x: f64, eps: f64) -> (f64, f64) {
         let r = self.gamma;
         let a = x.abs();
         let p = self.eval(a);
@@ -144,7 +140,7 @@ const POWER_INTERVALS: usize = 128;
 /// `cbrt` cost about 26 ns each on the project's machine and this about half
 /// (docs/PERFORMANCE.md).
 #[derive(Debug)]
-pub struct RationalPower {
+pub(crate) struct RationalPower {
     numerator: i64,
     denominator: i64,
     coefficients: [f64; 6],
@@ -196,7 +192,7 @@ impl RationalPower {
 
     /// The table for gamma if it is one of 1/3, 2/3, 1/5, 2/5, 3/5, 4/5
     /// (as the nearest doubles).
-    pub fn of(gamma: f64) -> Option<&'static RationalPower> {
+    pub(crate) fn of(gamma: f64) -> Option<&'static RationalPower> {
         use std::sync::OnceLock;
         static TABLES: [OnceLock<RationalPower>; 6] = [const { OnceLock::new() }; 6];
         const EXPONENTS: [(i64, i64); 6] = [(1, 3), (2, 3), (1, 5), (2, 5), (3, 5), (4, 5)];
@@ -210,7 +206,7 @@ impl RationalPower {
     /// x^p for x >= 0 (NaN for NaN; `powf`'s answer for zero, subnormal
     /// and infinite x).
     #[inline]
-    pub fn eval(&self, x: f64) -> f64 {
+    pub(crate) fn eval(&self, x: f64) -> f64 {
         if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
             return x.powf(self.numerator as f64 / self.denominator as f64);
         }
@@ -240,7 +236,7 @@ impl RationalPower {
 
 /// [`fal`] with its constants computed once: the same function, for hot loops.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Fal {
+pub(crate) struct Fal {
     power: Power,
     delta: f64,
     slope: f64,
@@ -248,7 +244,7 @@ pub struct Fal {
 
 impl Fal {
     /// fal(., gamma, delta).
-    pub fn new(gamma: f64, delta: f64) -> Self {
+    pub(crate) fn new(gamma: f64, delta: f64) -> Self {
         Self {
             power: Power::new(gamma),
             delta,
@@ -258,7 +254,7 @@ impl Fal {
 
     /// fal(e, gamma, delta) (Eq. 16).
     #[inline]
-    pub fn eval(&self, e: f64) -> f64 {
+    pub(crate) fn eval(&self, e: f64) -> f64 {
         let a = e.abs();
         if a <= self.delta {
             e * self.slope
@@ -268,16 +264,9 @@ impl Fal {
     }
 }
 
-/// `(sig^r(x), r |x|^(r-1))` with one power: the derivative regularised as
-/// in [`sig_derivative`] below `eps`. (Hot loops hold a [`Power`].)
-#[inline]
-pub fn sig_with_derivative(x: f64, r: f64, eps: f64) -> (f64, f64) {
-    Power::new(r).sig_with_derivative(x, eps)
-}
-
 /// `|x|^p sign(x)` with the fast paths of [`Fal`] (Levant's terms).
 #[inline]
-pub fn sig_fast(x: f64, p: f64) -> f64 {
+pub(crate) fn sig_fast(x: f64, p: f64) -> f64 {
     abs_pow(x.abs(), p) * sign(x)
 }
 
@@ -386,7 +375,7 @@ mod tests {
                 prop_assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "gamma {}: {} vs {}", gamma, a, b);
                 prop_assert!((sig_fast(e, gamma) - sig(e, gamma)).abs() <= 1e-12 * (1.0 + e.abs()));
             }
-            let (s, d) = sig_with_derivative(e, r, 1e-3);
+            let (s, d) = Power::new(r).sig_with_derivative(e, 1e-3);
             prop_assert!((s - sig(e, r)).abs() <= 1e-12 * (1.0 + s.abs()));
             prop_assert!((d - sig_derivative(e, r, 1e-3)).abs() <= 1e-9 * (1.0 + d.abs()));
         }

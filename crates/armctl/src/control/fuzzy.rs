@@ -108,9 +108,10 @@ impl FuzzyBasis {
 
     /// For the paper's grid with two inputs (five equally spaced sets each)
     /// and finite inputs: the two inputs' normalised memberships, whose
-    /// Kronecker product is zeta(x).
+    /// Kronecker product is zeta(x) (the fast form of [`Self::basis`], which
+    /// [`FuzzyApproximator::evaluate`] uses directly).
     #[inline]
-    pub fn five_by_five(&self, x: &[f64]) -> Option<([f64; 5], [f64; 5])> {
+    fn five_by_five(&self, x: &[f64]) -> Option<([f64; 5], [f64; 5])> {
         match (self.sets.centres.len(), self.uniform, x) {
             (5, Some(u), &[x0, x1]) if self.inputs == 2 && x0.is_finite() && x1.is_finite() => {
                 Some((five(x0, u), five(x1, u)))
