@@ -136,7 +136,8 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
         }
     };
     let result = scenario
-        .simulate_with_progress(&mut progress)
+        .assemble()
+        .and_then(|mut sim| sim.run_with_progress(&mut progress))
         .map_err(anyhow::Error::new)?;
     if let Some(pb) = &pb {
         pb.finish_and_clear();

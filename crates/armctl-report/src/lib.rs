@@ -77,7 +77,7 @@ impl Summary {
         };
         let controller = scenario
             .assemble()
-            .map(|a| a.controller.name().to_string())
+            .map(|sim| sim.controller().name().to_string())
             .unwrap_or_default();
         Self {
             scenario: scenario.source.clone(),

@@ -6,12 +6,11 @@ use crate::write_atomic;
 use crate::{Error, Result};
 use armctl::metrics::{MetricSettings, Metrics, MetricsAccumulator};
 use armctl::scenario::sweep::{Sweep, SweepMode};
-use armctl::sim::{Reference, ReferenceTable, RunStatus};
+use armctl::sim::{RunStatus, SampledReference, SimSettings};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
-use std::sync::Arc;
 
 /// `sweep.json`: what a directory of results holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -72,15 +71,14 @@ pub fn run_row(sweep: &Sweep, index: usize) -> String {
 
 /// The reference of the sweep's base scenario sampled at its control
 /// instants, for [`run_row_with`]; None if the base does not assemble.
-pub fn reference_table(sweep: &Sweep) -> Option<Arc<ReferenceTable>> {
-    let a = sweep.base.assemble().ok()?;
-    Some(Arc::new(ReferenceTable::new(&a.reference, &a.settings)))
+pub fn reference_table(sweep: &Sweep) -> Option<SampledReference> {
+    Some(sweep.base.assemble().ok()?.sampled_reference())
 }
 
 /// [`run_row`] looking the reference up in `table` when the run's
 /// reference, duration and control period are the table's (else it is
 /// evaluated as usual): the same row, bit for bit, in less time.
-pub fn run_row_with(sweep: &Sweep, index: usize, table: Option<&Arc<ReferenceTable>>) -> String {
+pub fn run_row_with(sweep: &Sweep, index: usize, table: Option<&SampledReference>) -> String {
     let values = sweep.values(index);
     let mut row = index.to_string();
     for v in &values {
@@ -94,13 +92,17 @@ pub fn run_row_with(sweep: &Sweep, index: usize, table: Option<&Arc<ReferenceTab
     // The metrics are accumulated as the rows come; the trace is not kept.
     let mut acc = MetricsAccumulator::new(&settings);
     let run = sweep.scenario(index).and_then(|s| {
-        let mut a = s.assemble()?;
+        let mut sim = s.assemble()?;
         // No metric uses the energy; a sweep keeps no trace.
-        a.settings.mechanical_energy = false;
-        if let Some(table) = table.filter(|t| t.covers(&a.reference, &a.settings)) {
-            a.reference = Reference::Sampled(Arc::clone(table));
+        let settings = SimSettings {
+            mechanical_energy: false,
+            ..*sim.settings()
+        };
+        sim = sim.with_settings(settings);
+        if let Some(table) = table {
+            sim = sim.with_sampled_reference(table);
         }
-        a.simulate_into(&mut |row| acc.push(row))
+        sim.run_into(&mut |row| acc.push(row))
     });
     let (status, reason, metrics) = match run {
         Err(e) => ("invalid", e.to_string(), None),

@@ -63,14 +63,18 @@ fn main() {
                 ArmWithFriction::new(arm, [FrictionModel::LuGre(LuGreParameters::default()); 2]);
             let mut y = ArmWithFriction::<TwoLinkArm>::initial_state(q0, [0.0, 0.0]);
             let mut solver = DormandPrince::new(1e-6, 1e-8).expect("valid tolerances");
+            // Where the last period ended: the next one's first slope
+            // follows from it and the torque change.
+            let mut last = None;
             let mut worst = 0.0f64;
             for k in 0..ticks {
                 // Integrate the k-th period with the torque held, half a period
                 // after the controller's tick, then publish the new position.
                 sleep_until(start + PERIOD * k as u32 + PERIOD / 2);
                 system.tau = actuator.apply(&torque.lock().expect("torque lock"));
+                let (t0, t1) = (k as f64 * 1e-3, (k + 1) as f64 * 1e-3);
                 if solver
-                    .integrate(&system, k as f64 * 1e-3, (k + 1) as f64 * 1e-3, &mut y)
+                    .integrate_interval(&system, t0, t1, &mut y, &mut last)
                     .is_err()
                 {
                     eprintln!("plant diverged at t = {} s", k as f64 * 1e-3);

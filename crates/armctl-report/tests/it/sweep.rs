@@ -155,7 +155,11 @@ fn streamed_metrics_equal_the_metrics_of_the_kept_trace() {
         let s = Scenario::from_toml_str(text, "case.toml").unwrap();
         let kept = s.simulate().unwrap();
         let mut acc = MetricsAccumulator::new(&settings);
-        let (status, solver) = s.simulate_into(&mut |row| acc.push(row)).unwrap();
+        let (status, solver) = s
+            .assemble()
+            .unwrap()
+            .run_into(&mut |row| acc.push(row))
+            .unwrap();
         assert_eq!(status, kept.status, "case {k}");
         assert_eq!(solver, kept.solver, "case {k}");
         let streamed = acc.finish(kept.completed());

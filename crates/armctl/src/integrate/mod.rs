@@ -8,31 +8,114 @@
 //! over from sample to sample. Written here rather than taken from a crate
 //! because the crates at hand either cannot stop and resume cheaply or pull
 //! a second nalgebra (see `docs/MODEL.md`).
+//!
+//! The sampled-data loop sees a method only through [`Integrator`]: it
+//! calls [`Integrator::integrate_interval`] once per control period on a
+//! [`HeldInputSystem`], so another method (a stiff Rosenbrock method, say)
+//! is another type implementing the trait. Dormand-Prince's implementation
+//! keeps what the loop's speed rests on: the step size carried from
+//! interval to interval, exact stops at the control instants, and each
+//! interval's first slope derived from the last interval's end slope (the
+//! arm's right-hand side is affine in the held torque).
 
 use crate::error::{Error, Result};
 use nalgebra::SVector;
 
 /// A first-order system y' = f(t, y) of fixed dimension `N`.
 pub trait OdeSystem<const N: usize> {
-    /// What the system computes once at the start of a step and reuses at
-    /// the step's stages (for the arm: the trigonometry of the
-    /// configuration); `()` for systems without such a thing.
-    type StepCache: Copy + Default;
-
     /// The right-hand side f(t, y).
     fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+}
+
+/// A system driven by an input that a sampled-data loop holds constant
+/// over each control interval (zero-order hold), such as the arm under a
+/// held joint torque ([`crate::sim::ArmWithFriction`]):
+/// [`Integrator::integrate_interval`] takes one control interval of it.
+///
+/// Sealed. What makes such a system quick to integrate is crate-private:
+/// the work its right-hand side shares between the stages of one step (the
+/// arm's trigonometry, carried from the step's start), and its right-hand
+/// side being affine in the input, so that an interval's first slope
+/// follows from the previous interval's end slope and the change of input.
+// The supertrait is crate-private on purpose: it seals the trait and keeps
+// the hooks out of the public API.
+#[allow(private_bounds)]
+pub trait HeldInputSystem<const N: usize>: HeldInputHooks<N> {}
+
+/// The crate-private side of [`HeldInputSystem`]: the input, and the slope
+/// after it changed.
+pub(crate) trait HeldInputHooks<const N: usize>: StepHooks<N> {
+    /// The held input (for the arm: the joint torque, N m).
+    type Input: Copy + std::fmt::Debug;
+
+    /// The input held now.
+    fn input(&self) -> Self::Input;
+
+    /// f(t, y) under the input held now, from `slope` = f(t, y) under the
+    /// input `previous` (the slope at the end of the last interval) and
+    /// the step cache at y: equal to [`OdeSystem::rhs`] up to rounding, for
+    /// a fraction of its cost.
+    fn slope_after_input_change(
+        &self,
+        cache: &Self::StepCache,
+        y: &SVector<f64, N>,
+        slope: &SVector<f64, N>,
+        previous: &Self::Input,
+    ) -> SVector<f64, N>;
+}
+
+/// What a system computes once at the start of an integration step and
+/// reuses at the step's stages (crate-private; for the arm: the
+/// trigonometry of the configuration).
+pub(crate) trait StepHooks<const N: usize>: OdeSystem<N> {
+    /// The per-step cache; `()` for systems without one.
+    type StepCache: Copy;
 
     /// The step cache at the step's starting point (t, y).
-    fn step_cache(&self, t: f64, y: &SVector<f64, N>) -> Self::StepCache {
-        let _ = (t, y);
-        Self::StepCache::default()
-    }
+    fn step_cache(&self, t: f64, y: &SVector<f64, N>) -> Self::StepCache;
 
     /// f(t, y) at a stage of a step whose cache is `cache`: equal to
-    /// [`Self::rhs`] up to rounding (by default, exactly it).
-    fn rhs_in_step(&self, cache: &Self::StepCache, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
-        let _ = cache;
-        self.rhs(t, y)
+    /// [`OdeSystem::rhs`] up to rounding.
+    fn rhs_in_step(&self, cache: &Self::StepCache, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+}
+
+/// Any [`OdeSystem`] seen through [`StepHooks`]: no cache, every stage
+/// evaluated with [`OdeSystem::rhs`].
+struct Plain<'a, S>(&'a S);
+
+impl<const N: usize, S: OdeSystem<N>> OdeSystem<N> for Plain<'_, S> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+        self.0.rhs(t, y)
+    }
+}
+
+impl<const N: usize, S: OdeSystem<N>> StepHooks<N> for Plain<'_, S> {
+    type StepCache = ();
+
+    #[inline]
+    fn step_cache(&self, _t: f64, _y: &SVector<f64, N>) {}
+
+    #[inline]
+    fn rhs_in_step(&self, _cache: &(), t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+        self.0.rhs(t, y)
+    }
+}
+
+/// Where the last control interval of a [`HeldInputSystem`] ended: the
+/// slope there under the input then held (opaque; see
+/// [`Integrator::integrate_interval`]).
+pub struct IntervalEnd<const N: usize, S: HeldInputSystem<N>> {
+    slope: SVector<f64, N>,
+    input: S::Input,
+}
+
+impl<const N: usize, S: HeldInputSystem<N>> std::fmt::Debug for IntervalEnd<N, S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("IntervalEnd")
+            .field("slope", &self.slope)
+            .field("input", &self.input)
+            .finish()
     }
 }
 
@@ -47,9 +130,11 @@ pub struct SolverStats {
     pub rhs_calls: u64,
 }
 
-/// Something that advances an [`OdeSystem`] from `t0` to exactly `t1`.
+/// Something that advances an [`OdeSystem`] from `t0` to exactly `t1`: the
+/// sampled-data loop ([`crate::sim::Simulation`]) is written against this
+/// trait, so another method is another type implementing it.
 pub trait Integrator<const N: usize> {
-    /// Advances `y` from `t0` to `t1` (> t0).
+    /// Advances `y` from `t0` to `t1` (> t0), evaluating the slope at `t0`.
     fn integrate<S: OdeSystem<N>>(
         &mut self,
         system: &S,
@@ -57,6 +142,29 @@ pub trait Integrator<const N: usize> {
         t1: f64,
         y: &mut SVector<f64, N>,
     ) -> Result<()>;
+
+    /// One control interval of a sampled-data loop: advances `y` from `t0`
+    /// to exactly `t1` (> t0) under the input `system` holds now.
+    ///
+    /// `last` is where the previous interval ended: if it is `Some`, `y`
+    /// must be the state it ended with (the input may have changed since),
+    /// and a method may derive its first slope from it instead of
+    /// evaluating f. `None` (the first interval, or after `y` was changed
+    /// from outside) makes it evaluate. Afterwards `last` holds this
+    /// interval's end (`None` after an error). By default this is
+    /// [`Self::integrate`], which always evaluates.
+    fn integrate_interval<S: HeldInputSystem<N>>(
+        &mut self,
+        system: &S,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+        last: &mut Option<IntervalEnd<N, S>>,
+    ) -> Result<()> {
+        *last = None;
+        self.integrate(system, t0, t1, y)
+    }
+
     /// Forgets the step size (the next call starts afresh).
     fn reset(&mut self);
     /// Work done so far.
@@ -101,7 +209,7 @@ const E7: f64 = -1.0 / 40.0;
 /// Returns the 5th-order solution, the error estimate (5th minus 4th order)
 /// and f(t + h, y_new) (first-same-as-last).
 #[inline]
-pub fn dopri_step<const N: usize, S: OdeSystem<N>>(
+fn dopri_step<const N: usize, S: StepHooks<N>>(
     system: &S,
     cache: &S::StepCache,
     t: f64,
@@ -180,47 +288,13 @@ impl DormandPrince {
         self.h
     }
 
-    /// Advances `y` from `t0` to `t1` (> t0) like [`Integrator::integrate`],
-    /// with the slope at the start given by `first_slope(cache, y)` (the
-    /// step cache at (t0, y)), and returns the slope f(t1, y(t1)) of the
-    /// last stage (first-same-as-last). A sampled-data loop whose system is
-    /// affine in the held input derives the next call's first slope from it
-    /// instead of evaluating f afresh; that derived slope is not counted in
-    /// [`SolverStats::rhs_calls`].
-    pub fn integrate_from<const N: usize, S: OdeSystem<N>>(
-        &mut self,
-        system: &S,
-        t0: f64,
-        t1: f64,
-        y: &mut SVector<f64, N>,
-        first_slope: impl FnOnce(&S::StepCache, &SVector<f64, N>) -> SVector<f64, N>,
-    ) -> Result<SVector<f64, N>> {
-        self.advance(system, t0, t1, y, first_slope, false)
-    }
-
-    /// [`Integrator::integrate`], returning the slope f(t1, y(t1)) of the
-    /// last stage as [`Self::integrate_from`] does (for the first call of a
-    /// sampled-data loop, which has no previous slope).
-    pub fn integrate_to_slope<const N: usize, S: OdeSystem<N>>(
-        &mut self,
-        system: &S,
-        t0: f64,
-        t1: f64,
-        y: &mut SVector<f64, N>,
-    ) -> Result<SVector<f64, N>> {
-        self.advance(
-            system,
-            t0,
-            t1,
-            y,
-            |cache, y| system.rhs_in_step(cache, t0, y),
-            true,
-        )
-    }
-
-    /// [`Self::integrate_from`]; `evaluated` says whether `first_slope`
-    /// evaluates f (counted) or derives the slope.
-    fn advance<const N: usize, S: OdeSystem<N>>(
+    /// Advances `y` from `t0` to `t1` (> t0), stopping exactly at `t1`, with
+    /// the slope at the start given by `first_slope(cache, y)` (the step
+    /// cache at (t0, y)); returns the slope f(t1, y(t1)) of the last stage
+    /// (first-same-as-last). `evaluated` says whether `first_slope`
+    /// evaluates f (counted in [`SolverStats::rhs_calls`]) or derives the
+    /// slope (not counted).
+    fn advance<const N: usize, S: StepHooks<N>>(
         &mut self,
         system: &S,
         t0: f64,
@@ -329,7 +403,7 @@ impl DormandPrince {
     }
 
     /// Initial step size (Hairer, Norsett & Wanner, II.4, "Starting step size").
-    fn initial_step<const N: usize, S: OdeSystem<N>>(
+    fn initial_step<const N: usize, S: StepHooks<N>>(
         &mut self,
         system: &S,
         t0: f64,
@@ -396,7 +470,55 @@ impl<const N: usize> Integrator<N> for DormandPrince {
         t1: f64,
         y: &mut SVector<f64, N>,
     ) -> Result<()> {
-        self.integrate_to_slope(system, t0, t1, y).map(|_| ())
+        let plain = Plain(system);
+        self.advance(
+            &plain,
+            t0,
+            t1,
+            y,
+            |cache, y| plain.rhs_in_step(cache, t0, y),
+            true,
+        )
+        .map(|_| ())
+    }
+
+    /// Carries the step size over from the last interval and, given `last`,
+    /// derives the first slope from its end slope by the input change (not
+    /// counted in [`SolverStats::rhs_calls`]): one evaluation of f fewer per
+    /// interval.
+    fn integrate_interval<S: HeldInputSystem<N>>(
+        &mut self,
+        system: &S,
+        t0: f64,
+        t1: f64,
+        y: &mut SVector<f64, N>,
+        last: &mut Option<IntervalEnd<N, S>>,
+    ) -> Result<()> {
+        let evaluated = last.is_none();
+        let step = self.advance(
+            system,
+            t0,
+            t1,
+            y,
+            |cache, y| match last {
+                Some(end) => system.slope_after_input_change(cache, y, &end.slope, &end.input),
+                None => system.rhs_in_step(cache, t0, y),
+            },
+            evaluated,
+        );
+        match step {
+            Ok(slope) => {
+                *last = Some(IntervalEnd {
+                    slope,
+                    input: system.input(),
+                });
+                Ok(())
+            }
+            Err(e) => {
+                *last = None;
+                Err(e)
+            }
+        }
     }
 
     fn reset(&mut self) {
@@ -418,13 +540,13 @@ pub fn integrate_fixed<const N: usize, S: OdeSystem<N>>(
     steps: usize,
     y: &mut SVector<f64, N>,
 ) -> SVector<f64, N> {
+    let system = &Plain(system);
     let h = (t1 - t0) / steps as f64;
     let mut t = t0;
     let mut k1 = system.rhs(t, y);
     let mut last_err = SVector::<f64, N>::zeros();
     for _ in 0..steps {
-        let cache = system.step_cache(t, y);
-        let (y_new, err, k7) = dopri_step(system, &cache, t, y, &k1, h);
+        let (y_new, err, k7) = dopri_step(system, &(), t, y, &k1, h);
         *y = y_new;
         k1 = k7;
         last_err = err;
@@ -441,7 +563,6 @@ mod tests {
     /// y' = y cos t, y(0) = 1: y = exp(sin t).
     struct ExpSin;
     impl OdeSystem<1> for ExpSin {
-        type StepCache = ();
         fn rhs(&self, t: f64, y: &SVector<f64, 1>) -> SVector<f64, 1> {
             SVector::<f64, 1>::new(y[0] * t.cos())
         }
@@ -450,7 +571,6 @@ mod tests {
     /// Harmonic oscillator x'' = -w^2 x.
     struct Oscillator(f64);
     impl OdeSystem<2> for Oscillator {
-        type StepCache = ();
         fn rhs(&self, _t: f64, y: &Vector2<f64>) -> Vector2<f64> {
             Vector2::new(y[1], -self.0 * self.0 * y[0])
         }
@@ -499,8 +619,8 @@ mod tests {
         // The local error estimate of one step scales like h^5 (4th-order method's local error).
         let y0 = SVector::<f64, 1>::new(1.0);
         let k1 = ExpSin.rhs(0.3, &y0);
-        let (_, e1, _) = dopri_step(&ExpSin, &(), 0.3, &y0, &k1, 0.1);
-        let (_, e2, _) = dopri_step(&ExpSin, &(), 0.3, &y0, &k1, 0.05);
+        let (_, e1, _) = dopri_step(&Plain(&ExpSin), &(), 0.3, &y0, &k1, 0.1);
+        let (_, e2, _) = dopri_step(&Plain(&ExpSin), &(), 0.3, &y0, &k1, 0.05);
         let order = (e1[0].abs() / e2[0].abs()).log2();
         assert!((4.5..5.6).contains(&order), "{order}");
     }
@@ -559,7 +679,6 @@ mod tests {
     fn non_finite_system_is_an_error_not_a_hang() {
         struct Blowup;
         impl OdeSystem<1> for Blowup {
-            type StepCache = ();
             fn rhs(&self, _t: f64, y: &SVector<f64, 1>) -> SVector<f64, 1> {
                 SVector::<f64, 1>::new(y[0] * y[0])
             }

@@ -156,8 +156,14 @@ impl PhysicalParameters {
 /// Rigid-body dynamics of a manipulator, without friction.
 ///
 /// The right-hand side is hot: implementors use fixed-size types and are
-/// used through static dispatch.
-pub trait Plant {
+/// used through static dispatch. Implemented by the crate's arms
+/// ([`TwoLinkArm`]); sealed, since the integrator's fast path (a
+/// configuration shared by the evaluations of one integration step) is a
+/// crate-private supertrait.
+// The supertrait is crate-private on purpose: it seals the trait and keeps
+// the fast path out of the public API.
+#[allow(private_bounds)]
+pub trait Plant: Configured {
     /// Inertia matrix M(q) (kg m^2).
     fn mass_matrix(&self, q: &Vector2) -> Matrix2;
     /// Coriolis/centripetal matrix C(q, v) in the paper's form (Eq. 41).
@@ -190,9 +196,19 @@ pub trait Plant {
         )
     }
 
-    /// What the dynamics need of a configuration q alone (for the two-link
-    /// arm: the sines and cosines), computed once so that it can be shared
-    /// by several evaluations and carried to nearby configurations.
+    /// Forward dynamics: a = M^-1 (tau - C v - G), where `tau` is the net
+    /// joint torque (actuator minus friction).
+    fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
+        self.forward_dynamics_at(&self.configuration(q), v, tau)
+    }
+}
+
+/// The plant's side of the integrator's fast path (crate-private): what
+/// the dynamics need of a configuration q alone (for the two-link arm: the
+/// sines and cosines), computed once so that it can be shared by several
+/// evaluations and carried to nearby configurations.
+pub(crate) trait Configured {
+    /// The configuration: for the two-link arm, q with its sines and cosines.
     type Configuration: Copy + Default + std::fmt::Debug;
 
     /// The configuration at q, computed afresh.
@@ -218,12 +234,6 @@ pub trait Plant {
 
     /// M(q) at a configuration (kg m^2).
     fn mass_matrix_at(&self, config: &Self::Configuration) -> Matrix2;
-
-    /// Forward dynamics: a = M^-1 (tau - C v - G), where `tau` is the net
-    /// joint torque (actuator minus friction).
-    fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
-        self.forward_dynamics_at(&self.configuration(q), v, tau)
-    }
 }
 
 /// Solves the 2x2 system `m x = b` by Cramer's rule (m is positive definite).
@@ -422,7 +432,9 @@ impl Plant for TwoLinkArm {
         // Same as the default, with the trigonometry computed once.
         self.terms_and_momentum(q, v).1
     }
+}
 
+impl Configured for TwoLinkArm {
     type Configuration = ArmConfiguration;
 
     #[inline]
@@ -520,18 +532,18 @@ impl Default for Angles {
 }
 
 /// The two-link arm's configuration: q with the sines and cosines of q1,
-/// q2 and q1 + q2 (see [`Plant::Configuration`]).
+/// q2 and q1 + q2 (see [`Configured::Configuration`]).
 #[derive(Debug, Clone, Copy, Default)]
-pub struct ArmConfiguration {
+pub(crate) struct ArmConfiguration {
     q: [f64; 2],
     angles: Angles,
 }
 
-/// How far (rad, per joint) [`Plant::configuration_near`] carries the
+/// How far (rad, per joint) [`Configured::configuration_near`] carries the
 /// two-link arm's trigonometry by rotation instead of computing it afresh:
 /// 1/128 rad, 7.8 rad/s over a 1 ms step (the paper's reference peaks at
 /// 0.94 rad/s).
-pub const NEAR_ANGLE: f64 = 1.0 / 128.0;
+pub(crate) const NEAR_ANGLE: f64 = 1.0 / 128.0;
 
 /// (sin(x + d), cos(x + d)) from (sin x, cos x) for |d| <= 1/128, by the
 /// angle-addition formulas with sin d and cos d - 1 from their Taylor

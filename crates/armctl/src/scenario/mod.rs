@@ -19,8 +19,8 @@ use crate::friction::{
 };
 use crate::plant::{ArmParameters, PhysicalParameters, TwoLinkArm};
 use crate::sim::{
-    simulate, ActuatorConfig, ArmWithFriction, Reference, Sensor, SensorConfig, SimResult,
-    SimSettings, SineSum,
+    ActuatorConfig, ArmWithFriction, Reference, Sensor, SensorConfig, SimResult, SimSettings,
+    Simulation, SineSum,
 };
 use crate::Vector2;
 use serde::{Deserialize, Serialize};
@@ -256,46 +256,6 @@ pub struct Scenario {
     pub source: String,
 }
 
-/// The parts of a run, assembled from a scenario.
-pub struct Assembly {
-    /// The plant under held torque.
-    pub plant: ArmWithFriction,
-    /// Initial state.
-    pub x0: crate::sim::PlantState,
-    /// The controller.
-    pub controller: Box<dyn Controller>,
-    /// The sensor.
-    pub sensor: Sensor,
-    /// The actuator.
-    pub actuator: ActuatorConfig,
-    /// The reference.
-    pub reference: Reference,
-    /// Loop settings.
-    pub settings: SimSettings,
-}
-
-impl Assembly {
-    /// Runs the assembled parts, handing each logged row to `sink` (see
-    /// [`crate::sim::simulate_into`]); returns how the run ended and the
-    /// integrator's work.
-    pub fn simulate_into(
-        &mut self,
-        sink: &mut dyn FnMut(&crate::sim::TraceRow),
-    ) -> Result<(crate::sim::RunStatus, crate::integrate::SolverStats)> {
-        crate::sim::simulate_into(
-            &self.plant,
-            self.x0,
-            self.controller.as_mut(),
-            &mut self.sensor,
-            &self.actuator,
-            &self.reference,
-            &self.settings,
-            &mut |_| {},
-            sink,
-        )
-    }
-}
-
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_path(path: &Path) -> Result<Self> {
@@ -431,8 +391,8 @@ impl Scenario {
         }
     }
 
-    /// Builds every part, validating every value.
-    pub fn assemble(&self) -> Result<Assembly> {
+    /// Builds every part of the run, validating every value.
+    pub fn assemble(&self) -> Result<Simulation> {
         let s = &self.spec;
         let d = s.duration;
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION) {
@@ -559,45 +519,20 @@ impl Scenario {
             }
         };
         let sensor = Sensor::new(s.sensor, s.seed)?;
-        Ok(Assembly {
-            plant: ArmWithFriction::new(plant_arm, [friction; 2]),
-            x0: ArmWithFriction::<TwoLinkArm>::initial_state(s.plant.q0, s.plant.v0),
+        Ok(Simulation::new(
+            ArmWithFriction::new(plant_arm, [friction; 2]),
+            ArmWithFriction::<TwoLinkArm>::initial_state(s.plant.q0, s.plant.v0),
             controller,
-            sensor,
-            actuator: s.actuator,
-            reference,
-            settings: self.settings(),
-        })
-    }
-
-    /// Runs the scenario.
-    pub fn simulate(&self) -> Result<SimResult> {
-        self.simulate_with_progress(&mut |_| {})
-    }
-
-    /// Runs the scenario, reporting the simulated time to `progress`.
-    pub fn simulate_with_progress(&self, progress: &mut dyn FnMut(f64)) -> Result<SimResult> {
-        let mut a = self.assemble()?;
-        simulate(
-            &a.plant,
-            a.x0,
-            a.controller.as_mut(),
-            &mut a.sensor,
-            &a.actuator,
-            &a.reference,
-            &a.settings,
-            progress,
         )
+        .with_sensor(sensor)
+        .with_actuator(s.actuator)
+        .with_reference(reference)
+        .with_settings(self.settings()))
     }
 
-    /// Runs the scenario handing each logged row to `sink` instead of
-    /// keeping a trace (see [`crate::sim::simulate_into`]); returns how the
-    /// run ended and the integrator's work.
-    pub fn simulate_into(
-        &self,
-        sink: &mut dyn FnMut(&crate::sim::TraceRow),
-    ) -> Result<(crate::sim::RunStatus, crate::integrate::SolverStats)> {
-        self.assemble()?.simulate_into(sink)
+    /// Runs the scenario: [`Self::assemble`], then [`Simulation::run`].
+    pub fn simulate(&self) -> Result<SimResult> {
+        self.assemble()?.run()
     }
 }
 

@@ -1,18 +1,23 @@
 //! The sampled-data loop: a continuous-time plant, a discrete controller
 //! with zero-order hold, a sensor and an actuator, joined only here.
+//!
+//! A run is a [`Simulation`]: built from its parts (or by
+//! [`crate::scenario::Scenario::assemble`]), then [`Simulation::run`].
 
 pub mod reference;
 pub mod sensor;
 mod trace;
 
-pub use reference::{Reference, ReferenceTable, SineSum, SineTerm};
+pub use reference::{Reference, SampledReference, SineSum, SineTerm};
 pub use sensor::{ActuatorConfig, Sensor, SensorConfig};
 pub use trace::{Trace, TraceRow};
 
-use crate::control::{Controller, ReferenceSample};
+use crate::control::Controller;
 use crate::error::{Error, Result};
 use crate::friction::{Friction, FrictionModel};
-use crate::integrate::{DormandPrince, OdeSystem, SolverStats};
+use crate::integrate::{
+    DormandPrince, HeldInputHooks, HeldInputSystem, Integrator, OdeSystem, SolverStats, StepHooks,
+};
 use crate::plant::{Plant, TwoLinkArm};
 use crate::Vector2;
 use nalgebra::SVector;
@@ -70,32 +75,6 @@ impl<P: Plant> ArmWithFriction<P> {
         y[3] = v0[1];
         y
     }
-}
-
-impl<P: Plant> ArmWithFriction<P> {
-    /// f(y) after the held torque changed from `previous_tau` to `self.tau`,
-    /// from `previous` = f(y) under `previous_tau` and the configuration at
-    /// y's q: the right-hand side is affine in the torque, so only the
-    /// accelerations, by M(q)^-1 (tau - previous_tau), and the input power
-    /// tau . v change. Equal to [`OdeSystem::rhs`] up to rounding; a fifth of
-    /// its cost.
-    #[inline]
-    pub fn rhs_after_torque_change(
-        &self,
-        config: &P::Configuration,
-        y: &PlantState,
-        previous: &PlantState,
-        previous_tau: &Vector2,
-    ) -> PlantState {
-        let m = self.arm.mass_matrix_at(config);
-        let d = self.tau - previous_tau;
-        let inv_det = 1.0 / (m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]);
-        let mut dy = *previous;
-        dy[2] += (m[(1, 1)] * d[0] - m[(0, 1)] * d[1]) * inv_det;
-        dy[3] += (m[(0, 0)] * d[1] - m[(1, 0)] * d[0]) * inv_det;
-        dy[7] = self.tau[0] * y[2] + self.tau[1] * y[3];
-        dy
-    }
 
     /// f(y) with the arm's configuration at q given.
     #[inline]
@@ -119,14 +98,16 @@ impl<P: Plant> ArmWithFriction<P> {
 }
 
 impl<P: Plant> OdeSystem<8> for ArmWithFriction<P> {
-    /// The configuration (trigonometry) at the step's start: the stages
-    /// carry it to their own q by rotation (`Plant::configuration_near`).
-    type StepCache = P::Configuration;
-
     #[inline]
     fn rhs(&self, _t: f64, y: &PlantState) -> PlantState {
         self.rhs_at(&self.arm.configuration(&Vector2::new(y[0], y[1])), y)
     }
+}
+
+impl<P: Plant> StepHooks<8> for ArmWithFriction<P> {
+    /// The configuration (trigonometry) at the step's start: the stages
+    /// carry it to their own q by rotation (`Configured::configuration_near`).
+    type StepCache = P::Configuration;
 
     #[inline]
     fn step_cache(&self, _t: f64, y: &PlantState) -> P::Configuration {
@@ -141,6 +122,38 @@ impl<P: Plant> OdeSystem<8> for ArmWithFriction<P> {
         self.rhs_at(&config, y)
     }
 }
+
+impl<P: Plant> HeldInputHooks<8> for ArmWithFriction<P> {
+    type Input = Vector2;
+
+    #[inline]
+    fn input(&self) -> Vector2 {
+        self.tau
+    }
+
+    /// The right-hand side is affine in the torque, so only the
+    /// accelerations, by M(q)^-1 (tau - previous), and the input power
+    /// tau . v change: a fifth of the cost of [`OdeSystem::rhs`].
+    #[inline]
+    fn slope_after_input_change(
+        &self,
+        config: &P::Configuration,
+        y: &PlantState,
+        slope: &PlantState,
+        previous: &Vector2,
+    ) -> PlantState {
+        let m = self.arm.mass_matrix_at(config);
+        let d = self.tau - previous;
+        let inv_det = 1.0 / (m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]);
+        let mut dy = *slope;
+        dy[2] += (m[(1, 1)] * d[0] - m[(0, 1)] * d[1]) * inv_det;
+        dy[3] += (m[(0, 0)] * d[1] - m[(1, 0)] * d[0]) * inv_det;
+        dy[7] = self.tau[0] * y[2] + self.tau[1] * y[3];
+        dy
+    }
+}
+
+impl<P: Plant> HeldInputSystem<8> for ArmWithFriction<P> {}
 
 /// Settings of the loop itself.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -249,113 +262,263 @@ impl SimResult {
     }
 }
 
-/// Runs the sampled-data loop. `progress` is called with the simulated time
-/// now and then (for a progress bar).
-#[allow(clippy::too_many_arguments)]
-pub fn simulate(
-    plant: &ArmWithFriction,
-    x0: PlantState,
-    controller: &mut dyn Controller,
-    sensor: &mut Sensor,
-    actuator: &ActuatorConfig,
-    reference: &Reference,
-    settings: &SimSettings,
-    progress: &mut dyn FnMut(f64),
-) -> Result<SimResult> {
-    let every = settings.log_every.max(1);
-    let mut trace = Trace::with_capacity(settings.samples() / every + 2);
-    let (status, solver) = simulate_into(
-        plant,
-        x0,
-        controller,
-        sensor,
-        actuator,
-        reference,
-        settings,
-        progress,
-        &mut |row| trace.push(*row),
-    )?;
-    Ok(SimResult {
-        trace,
-        status,
-        solver,
-    })
+/// A sampled-data run: the plant and its initial state, the controller
+/// (run every control period, its torque held in between), the sensor, the
+/// actuator, the reference and the loop's settings. Build one with
+/// [`Self::new`] and the `with_*` methods, or from a scenario file with
+/// [`crate::scenario::Scenario::assemble`]; then [`Self::run`].
+///
+/// ```
+/// use armctl::control::ZeroTorque;
+/// use armctl::friction::FrictionModel;
+/// use armctl::plant::TwoLinkArm;
+/// use armctl::sim::{ArmWithFriction, SimSettings, Simulation};
+///
+/// let plant = ArmWithFriction::new(TwoLinkArm::paper(), [FrictionModel::None; 2]);
+/// let x0 = ArmWithFriction::<TwoLinkArm>::initial_state([0.5, 0.5], [0.0, 0.0]);
+/// let mut sim = Simulation::new(plant, x0, Box::new(ZeroTorque::new(1e-3).unwrap()))
+///     .with_settings(SimSettings { duration: 0.1, ..SimSettings::default() });
+/// let run = sim.run().unwrap();
+/// assert!(run.completed());
+/// assert_eq!(run.trace.len(), 101); // one row per 1 ms sample, t = 0 included
+/// ```
+pub struct Simulation {
+    plant: ArmWithFriction,
+    initial_state: PlantState,
+    controller: Box<dyn Controller>,
+    sensor: Sensor,
+    actuator: ActuatorConfig,
+    reference: Reference,
+    settings: SimSettings,
+    sampled_reference: Option<SampledReference>,
 }
 
-/// [`simulate`] handing each logged row to `sink` instead of keeping a
-/// trace (a sweep needs only the metrics of a run, which
-/// `metrics::MetricsAccumulator` computes from the rows as they come).
-/// Returns how the run ended and the integrator's work.
-#[allow(clippy::too_many_arguments)]
-pub fn simulate_into(
-    plant: &ArmWithFriction,
-    x0: PlantState,
-    controller: &mut dyn Controller,
-    sensor: &mut Sensor,
-    actuator: &ActuatorConfig,
-    reference: &Reference,
-    settings: &SimSettings,
-    progress: &mut dyn FnMut(f64),
-    sink: &mut dyn FnMut(&TraceRow),
-) -> Result<(RunStatus, SolverStats)> {
-    let ts = settings.control_period;
-    if (controller.period() - ts).abs() > 1e-12 * ts {
-        return Err(Error::invalid(
-            "sim.control_period",
-            ts,
-            format!("must equal the controller's period {}", controller.period()),
-        ));
+impl std::fmt::Debug for Simulation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Simulation")
+            .field("plant", &self.plant)
+            .field("initial_state", &self.initial_state)
+            .field("controller", &self.controller.name())
+            .field("sensor", &self.sensor)
+            .field("actuator", &self.actuator)
+            .field("reference", &self.reference)
+            .field("settings", &self.settings)
+            .finish_non_exhaustive()
     }
-    let n = settings.samples();
-    let mut solver = DormandPrince::new(settings.rtol, settings.atol)?.with_max_step(ts);
-    let mut system = plant.clone();
-    let mut y = x0;
-    let every = settings.log_every.max(1);
-    let mut status = RunStatus::Completed;
-    let mut last_logged = 0.0;
-    // f at the end of the last call (under the torque then held), from
-    // which the next call's first slope follows by the torque change.
-    let mut end_slope: Option<(PlantState, Vector2)> = None;
-    let clock = settings.clock();
-    let sample_time = |k: usize| clock.time(k);
-    for k in 0..=n {
-        let t = sample_time(k);
-        let q = Vector2::new(y[0], y[1]);
-        let v = Vector2::new(y[2], y[3]);
-        if let Some(reason) = divergence(&y, settings.max_speed) {
-            status = RunStatus::Diverged { t, reason };
-            break;
+}
+
+impl Simulation {
+    /// The plant from `initial_state` under `controller`, with an exact
+    /// position sensor, no torque limit, the paper's reference (Eq. 43) and
+    /// the default settings (20 s at 1 ms; the controller's period must be
+    /// the settings' control period).
+    pub fn new(
+        plant: ArmWithFriction,
+        initial_state: PlantState,
+        controller: Box<dyn Controller>,
+    ) -> Self {
+        Self {
+            plant,
+            initial_state,
+            controller,
+            sensor: Sensor::new(SensorConfig::default(), 0).expect("the default sensor is valid"),
+            actuator: ActuatorConfig::default(),
+            reference: Reference::Paper,
+            settings: SimSettings::default(),
+            sampled_reference: None,
         }
-        let r: ReferenceSample = reference.sample_at(k, t);
-        let m = sensor.measure(&q, &v);
-        let out = controller.update(t, &m, &r);
-        let tau = actuator.apply(&out.tau);
-        system.tau = tau;
-        if k % every == 0 || k == n {
-            let row = if settings.mechanical_energy {
-                TraceRow::new(t, &y, &r, &m, &out, &tau, &system)
-            } else {
-                TraceRow::without_energy(t, &y, &r, &m, &out, &tau, &system)
+    }
+
+    /// With this sensor.
+    pub fn with_sensor(mut self, sensor: Sensor) -> Self {
+        self.sensor = sensor;
+        self
+    }
+
+    /// With this actuator.
+    pub fn with_actuator(mut self, actuator: ActuatorConfig) -> Self {
+        self.actuator = actuator;
+        self
+    }
+
+    /// With this reference.
+    pub fn with_reference(mut self, reference: Reference) -> Self {
+        self.reference = reference;
+        self
+    }
+
+    /// With these loop settings.
+    pub fn with_settings(mut self, settings: SimSettings) -> Self {
+        self.settings = settings;
+        self
+    }
+
+    /// Looking the reference up in `sampled` (made by
+    /// [`Self::sampled_reference`] of a run with the same reference,
+    /// duration and control period, such as a sweep's base run) instead of
+    /// evaluating it at every sample: the same values bit for bit. Ignored
+    /// when this run's reference, duration or control period differ.
+    pub fn with_sampled_reference(mut self, sampled: &SampledReference) -> Self {
+        self.sampled_reference = Some(sampled.clone());
+        self
+    }
+
+    /// This run's reference sampled at its control instants, to share with
+    /// other runs through [`Self::with_sampled_reference`].
+    pub fn sampled_reference(&self) -> SampledReference {
+        SampledReference::new(&self.reference, &self.settings)
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &ArmWithFriction {
+        &self.plant
+    }
+
+    /// The initial state.
+    pub fn initial_state(&self) -> &PlantState {
+        &self.initial_state
+    }
+
+    /// The controller (in the state it is in: after a run, where the run
+    /// left it).
+    pub fn controller(&self) -> &dyn Controller {
+        self.controller.as_ref()
+    }
+
+    /// The reference.
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+
+    /// The loop settings.
+    pub fn settings(&self) -> &SimSettings {
+        &self.settings
+    }
+
+    /// Runs the loop from the initial state, keeping every logged row. The
+    /// controller and the sensor go on from the state they are in (a fresh
+    /// simulation's: as constructed).
+    pub fn run(&mut self) -> Result<SimResult> {
+        self.run_with_progress(&mut |_| {})
+    }
+
+    /// [`Self::run`], calling `progress` with the simulated time now and
+    /// then (for a progress bar).
+    pub fn run_with_progress(&mut self, progress: &mut dyn FnMut(f64)) -> Result<SimResult> {
+        let every = self.settings.log_every.max(1);
+        let mut trace = Trace::with_capacity(self.settings.samples() / every + 2);
+        let (status, solver) = self.run_loop(progress, &mut |row| trace.push(*row))?;
+        Ok(SimResult {
+            trace,
+            status,
+            solver,
+        })
+    }
+
+    /// [`Self::run`] handing each logged row to `sink` instead of keeping a
+    /// trace (a sweep needs only the metrics of a run, which
+    /// [`crate::metrics::MetricsAccumulator`] computes from the rows as they
+    /// come). Returns how the run ended and the integrator's work.
+    pub fn run_into(
+        &mut self,
+        sink: &mut dyn FnMut(&TraceRow),
+    ) -> Result<(RunStatus, SolverStats)> {
+        self.run_loop(&mut |_| {}, sink)
+    }
+
+    /// The loop with the settings' integrator: Dormand-Prince 5(4) at the
+    /// settings' tolerances, its step capped at the control period.
+    fn run_loop(
+        &mut self,
+        progress: &mut dyn FnMut(f64),
+        sink: &mut dyn FnMut(&TraceRow),
+    ) -> Result<(RunStatus, SolverStats)> {
+        self.check_period()?;
+        let s = &self.settings;
+        let mut solver = DormandPrince::new(s.rtol, s.atol)?.with_max_step(s.control_period);
+        self.run_with_integrator(&mut solver, progress, sink)
+    }
+
+    fn check_period(&self) -> Result<()> {
+        let ts = self.settings.control_period;
+        let period = self.controller.period();
+        if (period - ts).abs() > 1e-12 * ts {
+            return Err(Error::invalid(
+                "sim.control_period",
+                ts,
+                format!("must equal the controller's period {period}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The sampled-data loop, written against [`Integrator`]: at each
+    /// control instant t_k, measure, update the controller, hold its
+    /// (saturated) torque and integrate to t_{k+1} with
+    /// [`Integrator::integrate_interval`].
+    fn run_with_integrator<I: Integrator<8>>(
+        &mut self,
+        solver: &mut I,
+        progress: &mut dyn FnMut(f64),
+        sink: &mut dyn FnMut(&TraceRow),
+    ) -> Result<(RunStatus, SolverStats)> {
+        let Self {
+            plant,
+            initial_state,
+            controller,
+            sensor,
+            actuator,
+            reference,
+            settings,
+            sampled_reference,
+        } = self;
+        let table = sampled_reference
+            .as_ref()
+            .and_then(|s| s.table_for(reference, settings));
+        let n = settings.samples();
+        let mut system = plant.clone();
+        let mut y = *initial_state;
+        let every = settings.log_every.max(1);
+        let mut status = RunStatus::Completed;
+        let mut last_logged = 0.0;
+        // Where the last interval ended (its slope under the torque then
+        // held), from which the next interval's first slope follows.
+        let mut last = None;
+        let clock = settings.clock();
+        let sample_time = |k: usize| clock.time(k);
+        for k in 0..=n {
+            let t = sample_time(k);
+            let q = Vector2::new(y[0], y[1]);
+            let v = Vector2::new(y[2], y[3]);
+            if let Some(reason) = divergence(&y, settings.max_speed) {
+                status = RunStatus::Diverged { t, reason };
+                break;
+            }
+            let r = match table {
+                Some(table) => table.sample_at(k, t),
+                None => reference.sample(t),
             };
-            sink(&row);
-            last_logged = t;
-        }
-        if k == n {
-            break;
-        }
-        if k % 1000 == 0 {
-            progress(t);
-        }
-        let t_next = sample_time(k + 1);
-        let step = match &end_slope {
-            Some((slope, tau_then)) => solver.integrate_from(&system, t, t_next, &mut y, |c, y| {
-                system.rhs_after_torque_change(c, y, slope, tau_then)
-            }),
-            None => solver.integrate_to_slope(&system, t, t_next, &mut y),
-        };
-        match step {
-            Ok(slope) => end_slope = Some((slope, tau)),
-            Err(e) => {
+            let m = sensor.measure(&q, &v);
+            let out = controller.update(t, &m, &r);
+            let tau = actuator.apply(&out.tau);
+            system.tau = tau;
+            if k % every == 0 || k == n {
+                let row = if settings.mechanical_energy {
+                    TraceRow::new(t, &y, &r, &m, &out, &tau, &system)
+                } else {
+                    TraceRow::without_energy(t, &y, &r, &m, &out, &tau, &system)
+                };
+                sink(&row);
+                last_logged = t;
+            }
+            if k == n {
+                break;
+            }
+            if k % 1000 == 0 {
+                progress(t);
+            }
+            let t_next = sample_time(k + 1);
+            if let Err(e) = solver.integrate_interval(&system, t, t_next, &mut y, &mut last) {
                 status = RunStatus::Diverged {
                     t,
                     reason: e.to_string(),
@@ -363,9 +526,9 @@ pub fn simulate_into(
                 break;
             }
         }
+        progress(last_logged);
+        Ok((status, solver.stats()))
     }
-    progress(last_logged);
-    Ok((status, solver.stats()))
 }
 
 fn divergence(y: &PlantState, max_speed: f64) -> Option<String> {
@@ -384,6 +547,7 @@ fn divergence(y: &PlantState, max_speed: f64) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::{ControlOutput, Measurement, ReferenceSample};
     use crate::friction::LuGreParameters;
     use proptest::prelude::*;
 
@@ -405,7 +569,7 @@ mod tests {
             let before = system.rhs(0.0, &y);
             system.tau = Vector2::new(b1, b2);
             let config = system.step_cache(0.0, &y);
-            let derived = system.rhs_after_torque_change(&config, &y, &before, &Vector2::new(a1, a2));
+            let derived = system.slope_after_input_change(&config, &y, &before, &Vector2::new(a1, a2));
             let direct = system.rhs(0.0, &y);
             for i in 0..8 {
                 // The velocities, deflection rates and friction power are
@@ -419,55 +583,55 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_loop_with_derived_slopes_follows_the_loop_that_evaluates_them() {
-        // The same 2 s of open loop under a torque that changes every
-        // sample, once through `simulate` (first slopes derived from the
-        // last ones) and once by evaluating every first slope: the same
-        // steps, states equal to rounding.
-        use crate::control::{ControlOutput, Measurement};
-        #[derive(Clone)]
-        struct Wobble(f64);
-        impl Controller for Wobble {
-            fn update(&mut self, t: f64, _m: &Measurement, _r: &ReferenceSample) -> ControlOutput {
-                ControlOutput::torque(Vector2::new(30.0 * (7.0 * t).sin(), 8.0 * (3.0 * t).cos()))
-            }
-            fn period(&self) -> f64 {
-                self.0
-            }
-            fn reset(&mut self) {}
-            fn name(&self) -> &'static str {
-                "wobble"
-            }
-            fn clone_box(&self) -> Box<dyn Controller> {
-                Box::new(self.clone())
-            }
+    /// A torque that changes every sample, whatever is measured.
+    #[derive(Clone)]
+    struct Wobble(f64);
+
+    impl Controller for Wobble {
+        fn update(&mut self, t: f64, _m: &Measurement, _r: &ReferenceSample) -> ControlOutput {
+            ControlOutput::torque(Vector2::new(30.0 * (7.0 * t).sin(), 8.0 * (3.0 * t).cos()))
         }
+        fn period(&self) -> f64 {
+            self.0
+        }
+        fn reset(&mut self) {}
+        fn name(&self) -> &'static str {
+            "wobble"
+        }
+        fn clone_box(&self) -> Box<dyn Controller> {
+            Box::new(self.clone())
+        }
+    }
+
+    /// 2 s of the arm with LuGre friction under [`Wobble`], from q = (0.2, 0.2).
+    fn wobble_run() -> Simulation {
         let lugre = FrictionModel::LuGre(LuGreParameters::default());
         let plant = ArmWithFriction::new(TwoLinkArm::paper(), [lugre, lugre]);
         let x0 = ArmWithFriction::<TwoLinkArm>::initial_state([0.2, 0.2], [0.0, 0.0]);
-        let settings = SimSettings {
-            duration: 2.0,
-            ..Default::default()
-        };
-        let mut sensor = Sensor::new(SensorConfig::default(), 1).unwrap();
-        let run = simulate(
-            &plant,
-            x0,
-            &mut Wobble(1e-3),
-            &mut sensor,
-            &ActuatorConfig::default(),
-            &Reference::Hold([0.0, 0.0]),
-            &settings,
-            &mut |_| {},
-        )
-        .unwrap();
+        Simulation::new(plant, x0, Box::new(Wobble(1e-3)))
+            .with_sensor(Sensor::new(SensorConfig::default(), 1).unwrap())
+            .with_reference(Reference::Hold([0.0, 0.0]))
+            .with_settings(SimSettings {
+                duration: 2.0,
+                ..Default::default()
+            })
+    }
+
+    #[test]
+    fn the_loop_with_derived_slopes_follows_the_loop_that_evaluates_them() {
+        // The same 2 s of open loop under a torque that changes every
+        // sample, once through the loop (first slopes derived from the
+        // last ones) and once by evaluating every first slope: the same
+        // steps, states equal to rounding.
+        let mut sim = wobble_run();
+        let run = sim.run().unwrap();
         assert!(run.completed());
+        let settings = *sim.settings();
         let mut solver = DormandPrince::new(settings.rtol, settings.atol)
             .unwrap()
             .with_max_step(1e-3);
-        let mut system = plant.clone();
-        let mut y = x0;
+        let mut system = sim.plant().clone();
+        let mut y = *sim.initial_state();
         let mut wobble = Wobble(1e-3);
         let (m, r) = (
             Measurement {
@@ -488,14 +652,10 @@ mod tests {
             worst_q = worst_q.max(dq);
             worst_v = worst_v.max(dv);
             system.tau = wobble.update(t, &m, &r).tau;
-            crate::integrate::Integrator::integrate(
-                &mut solver,
-                &system,
-                t,
-                (k + 1) as f64 / 1000.0,
-                &mut y,
-            )
-            .unwrap();
+            // No previous interval: the first slope is evaluated.
+            solver
+                .integrate_interval(&system, t, (k + 1) as f64 / 1000.0, &mut y, &mut None)
+                .unwrap();
         }
         // Later, with swings to 12 rad/s and stick-slip, rounding flips the
         // odd accept/reject decision and the runs part by what the
@@ -510,5 +670,51 @@ mod tests {
         // One slope a call evaluated there, derived here (all but the first).
         let per_step = |s: SolverStats| s.rhs_calls - 6 * (s.accepted + s.rejected);
         assert_eq!(per_step(a) + 1999, per_step(b));
+    }
+
+    #[test]
+    fn the_loop_runs_on_any_integrator() {
+        // Another method is another type implementing `Integrator`: here
+        // Dormand-Prince seen only through `integrate` (the trait's default
+        // `integrate_interval`, every first slope evaluated and every stage
+        // on the plain right-hand side), run by the unchanged loop.
+        struct PlainDormandPrince(DormandPrince);
+        impl Integrator<8> for PlainDormandPrince {
+            fn integrate<S: OdeSystem<8>>(
+                &mut self,
+                system: &S,
+                t0: f64,
+                t1: f64,
+                y: &mut PlantState,
+            ) -> Result<()> {
+                self.0.integrate(system, t0, t1, y)
+            }
+            fn reset(&mut self) {
+                Integrator::<8>::reset(&mut self.0);
+            }
+            fn stats(&self) -> SolverStats {
+                Integrator::<8>::stats(&self.0)
+            }
+        }
+        let mut sim = wobble_run();
+        let fast = sim.run().unwrap();
+        let mut rows = Vec::new();
+        let mut sim = wobble_run();
+        let mut solver =
+            PlainDormandPrince(DormandPrince::new(1e-6, 1e-8).unwrap().with_max_step(1e-3));
+        let (status, stats) = sim
+            .run_with_integrator(&mut solver, &mut |_| {}, &mut |row| rows.push(*row))
+            .unwrap();
+        assert_eq!(status, RunStatus::Completed);
+        assert_eq!(rows.len(), fast.trace.len());
+        let worst = rows
+            .iter()
+            .zip(fast.trace.rows())
+            .map(|(a, b)| (a.q[0] - b.q[0]).abs().max((a.q[1] - b.q[1]).abs()))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-7, "{worst:e}");
+        // Every first slope evaluated: one more call per interval.
+        let per_step = |s: SolverStats| s.rhs_calls - 6 * (s.accepted + s.rejected);
+        assert_eq!(per_step(fast.solver) + 1999, per_step(stats));
     }
 }

@@ -70,18 +70,38 @@ pub enum Reference {
     Hold([f64; 2]),
     /// A sum of sines per joint.
     Sines([SineSum; 2]),
-    /// Another reference sampled in advance at a run's control instants
-    /// (shared by the runs of a sweep).
-    Sampled(Arc<ReferenceTable>),
+}
+
+/// A reference sampled once at the control instants of a run, to be shared
+/// by runs with the same reference, duration and control period (the runs
+/// of a sweep): made by [`super::Simulation::sampled_reference`], used by
+/// [`super::Simulation::with_sampled_reference`]. The same values bit for
+/// bit, without the four sine evaluations per sample that
+/// [`Reference::Paper`] costs.
+#[derive(Debug, Clone)]
+pub struct SampledReference(Arc<ReferenceTable>);
+
+impl SampledReference {
+    /// `source` at the control instants of a run with these settings.
+    pub(crate) fn new(source: &Reference, settings: &super::SimSettings) -> Self {
+        Self(Arc::new(ReferenceTable::new(source, settings)))
+    }
+
+    /// The table, if it holds every sample a run of `reference` with these
+    /// settings asks for.
+    pub(crate) fn table_for(
+        &self,
+        reference: &Reference,
+        settings: &super::SimSettings,
+    ) -> Option<&ReferenceTable> {
+        self.0.covers(reference, settings).then_some(&*self.0)
+    }
 }
 
 /// A reference evaluated once at the control instants of a run and looked
-/// up by sample index: the same values bit for bit, without the four sine
-/// evaluations per sample that [`Reference::Paper`] costs. A sweep builds one
-/// and shares it among its runs when they have the same reference, duration
-/// and control period.
+/// up by sample index.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ReferenceTable {
+pub(crate) struct ReferenceTable {
     source: Reference,
     settings: (f64, f64),
     clock: super::SampleClock,
@@ -90,7 +110,7 @@ pub struct ReferenceTable {
 
 impl ReferenceTable {
     /// `source` at the control instants of a run with these settings.
-    pub fn new(source: &Reference, settings: &super::SimSettings) -> Self {
+    pub(crate) fn new(source: &Reference, settings: &super::SimSettings) -> Self {
         let clock = settings.clock();
         let samples = (0..=settings.samples())
             .map(|k| source.sample(clock.time(k)))
@@ -103,15 +123,20 @@ impl ReferenceTable {
         }
     }
 
-    /// The reference that was sampled.
-    pub fn source(&self) -> &Reference {
-        &self.source
-    }
-
     /// Whether the table holds every sample a run of `reference` with these
     /// settings asks for.
-    pub fn covers(&self, reference: &Reference, settings: &super::SimSettings) -> bool {
+    pub(crate) fn covers(&self, reference: &Reference, settings: &super::SimSettings) -> bool {
         self.settings == (settings.duration, settings.control_period) && self.source == *reference
+    }
+
+    /// The reference at control sample k, at time t (s): the table's entry
+    /// when it has that instant, else evaluated.
+    #[inline]
+    pub(crate) fn sample_at(&self, k: usize, t: f64) -> ReferenceSample {
+        if k < self.samples.len() && self.clock.time(k) == t {
+            return self.samples[k];
+        }
+        self.source.sample(t)
     }
 }
 
@@ -148,21 +173,7 @@ impl Reference {
                 j[0].validate(&format!("{prefix}.joint1"))?;
                 j[1].validate(&format!("{prefix}.joint2"))
             }
-            Reference::Sampled(table) => table.source.validate(prefix),
         }
-    }
-
-    /// The reference at control sample k, at time t (s): a table lookup for
-    /// [`Reference::Sampled`] when the table has that instant, else
-    /// [`Self::sample`].
-    #[inline]
-    pub fn sample_at(&self, k: usize, t: f64) -> ReferenceSample {
-        if let Reference::Sampled(table) = self {
-            if k < table.samples.len() && table.clock.time(k) == t {
-                return table.samples[k];
-            }
-        }
-        self.sample(t)
     }
 
     /// The reference and its derivatives at t (s).
@@ -193,7 +204,6 @@ impl Reference {
                 q: Vector2::from(*q),
                 ..ReferenceSample::default()
             },
-            Reference::Sampled(table) => table.source.sample(t),
             Reference::Sines(joints) => {
                 let a = joints[0].eval(t);
                 let b = joints[1].eval(t);
@@ -250,18 +260,16 @@ mod tests {
         };
         let clock = settings.clock();
         for source in [Reference::Paper, Reference::Sines(Reference::paper_sines())] {
-            let table = std::sync::Arc::new(ReferenceTable::new(&source, &settings));
+            let table = ReferenceTable::new(&source, &settings);
             assert!(table.covers(&source, &settings));
-            let sampled = Reference::Sampled(table.clone());
             for k in 0..=settings.samples() {
                 let t = clock.time(k);
-                assert_eq!(sampled.sample_at(k, t), source.sample(t), "k = {k}");
+                assert_eq!(table.sample_at(k, t), source.sample(t), "k = {k}");
             }
             // Past the end, between samples, or a wrong index: evaluated.
             for (k, t) in [(2001, 2.001), (5, 0.0051), (7, 0.5)] {
-                assert_eq!(sampled.sample_at(k, t), source.sample(t));
+                assert_eq!(table.sample_at(k, t), source.sample(t));
             }
-            assert_eq!(sampled.sample(0.123), source.sample(0.123));
             // Another period, duration or reference is not covered.
             let other = crate::sim::SimSettings {
                 control_period: 5e-4,

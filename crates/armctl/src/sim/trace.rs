@@ -50,7 +50,7 @@ fn arr(v: Option<Vector2>) -> [f64; 2] {
 
 impl TraceRow {
     /// Assembles a row.
-    pub fn new(
+    pub(crate) fn new(
         t: f64,
         y: &PlantState,
         r: &ReferenceSample,
@@ -66,7 +66,7 @@ impl TraceRow {
     }
 
     /// [`Self::new`] with the mechanical energy left out (NaN).
-    pub fn without_energy(
+    pub(crate) fn without_energy(
         t: f64,
         y: &PlantState,
         r: &ReferenceSample,

@@ -12,7 +12,6 @@ struct Mass<F: Fn(f64, f64) -> f64> {
 }
 
 impl<F: Fn(f64, f64) -> f64> OdeSystem<3> for Mass<F> {
-    type StepCache = ();
     fn rhs(&self, t: f64, y: &Vector3<f64>) -> Vector3<f64> {
         let f = self.friction.torque(y[1], y[2]);
         Vector3::new(
@@ -114,7 +113,6 @@ fn frictional_lag_widens_with_frequency() {
             w: f64,
         }
         impl OdeSystem<1> for Bristle {
-            type StepCache = ();
             fn rhs(&self, t: f64, z: &SVector<f64, 1>) -> SVector<f64, 1> {
                 let v = 1e-3 * ((self.w * t).cos() + 1.5);
                 SVector::<f64, 1>::new(self.f.deflection_rate(v, z[0]))
