@@ -301,6 +301,8 @@ pub struct Faftpc {
     last_fls: Vector2,
     observed: Vector2,
     started: bool,
+    /// sigma(t) at the last update (rad), None before the first.
+    bound_in_force: Option<f64>,
 }
 
 /// Diagnostics of one update (for tests and reports).
@@ -343,6 +345,7 @@ impl Faftpc {
             last_fls: Vector2::zeros(),
             observed: Vector2::zeros(),
             started: false,
+            bound_in_force: None,
         })
     }
 
@@ -416,12 +419,10 @@ impl Controller for Faftpc {
     fn update(&mut self, t: f64, meas: &Measurement, r: &ReferenceSample) -> ControlOutput {
         let p = &self.params;
         let bound = self.performance.at(t);
+        self.bound_in_force = Some(bound.value);
         if !meas.q.iter().all(|x| x.is_finite()) {
             // Non-finite measurement: hold the last torque, change no state.
-            return ControlOutput {
-                performance_bound: Some(bound.value),
-                ..ControlOutput::torque(self.last_tau)
-            };
+            return ControlOutput::torque(self.last_tau);
         }
         let q = meas.q;
         let a_known = match p.observer_input {
@@ -550,8 +551,11 @@ impl Controller for Faftpc {
             tau,
             velocity_estimate: Some(v),
             friction_estimate: Some(fhat),
-            performance_bound: Some(bound.value),
         }
+    }
+
+    fn performance_bound(&self) -> Option<f64> {
+        self.bound_in_force
     }
 
     fn reset(&mut self) {
@@ -565,6 +569,7 @@ impl Controller for Faftpc {
         self.last_fls = Vector2::zeros();
         self.observed = Vector2::zeros();
         self.started = false;
+        self.bound_in_force = None;
     }
 
     fn clone_box(&self) -> Box<dyn Controller> {

@@ -52,8 +52,6 @@ pub struct ControlOutput {
     pub velocity_estimate: Option<Vector2>,
     /// The controller's estimate of the friction torque (N m).
     pub friction_estimate: Option<Vector2>,
-    /// The prescribed performance bound sigma(t) in force (rad).
-    pub performance_bound: Option<f64>,
 }
 
 impl ControlOutput {
@@ -63,7 +61,6 @@ impl ControlOutput {
             tau,
             velocity_estimate: None,
             friction_estimate: None,
-            performance_bound: None,
         }
     }
 }
@@ -81,6 +78,13 @@ pub trait Controller: Send {
         measurement: &Measurement,
         reference: &ReferenceSample,
     ) -> ControlOutput;
+    /// The prescribed performance bound sigma(t) (rad, paper Eq. 23) in force
+    /// at the last update, for a controller that holds the tracking error
+    /// inside one (the FAFTPC); None for the others, and before the first
+    /// update. The trace logs it as `sigma`.
+    fn performance_bound(&self) -> Option<f64> {
+        None
+    }
     /// Returns to the state right after construction.
     fn reset(&mut self);
     /// A copy of the controller with its current state.

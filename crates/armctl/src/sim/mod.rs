@@ -503,11 +503,11 @@ impl Simulation {
             let tau = actuator.apply(&out.tau);
             system.tau = tau;
             if k % every == 0 || k == n {
-                let row = if settings.mechanical_energy {
-                    TraceRow::new(t, &y, &r, &m, &out, &tau, &system)
-                } else {
-                    TraceRow::without_energy(t, &y, &r, &m, &out, &tau, &system)
-                };
+                let mut row = TraceRow::new(t, &y, &r, &m, &out, &tau, &system);
+                if settings.mechanical_energy {
+                    row.energy = system.mechanical_energy(&y);
+                }
+                row.sigma = controller.performance_bound().unwrap_or(f64::NAN);
                 sink(&row);
                 last_logged = t;
             }

@@ -31,7 +31,8 @@ pub struct TraceRow {
     pub friction: [f64; 2],
     /// The controller's friction estimate (N m).
     pub friction_est: [f64; 2],
-    /// Prescribed performance bound sigma(t) (rad).
+    /// The controller's prescribed performance bound sigma(t) (rad; see
+    /// [`crate::control::Controller::performance_bound`]).
     pub sigma: f64,
     /// LuGre bristle deflection (rad).
     pub bristle: [f64; 2],
@@ -49,24 +50,11 @@ fn arr(v: Option<Vector2>) -> [f64; 2] {
 }
 
 impl TraceRow {
-    /// Assembles a row.
+    /// Assembles a row from the loop's values at one sample, with the
+    /// mechanical energy and `sigma` left NaN: the loop fills them in when
+    /// it has them (the energy costs a second evaluation of the arm's
+    /// trigonometry, `sigma` comes from the controller).
     pub(crate) fn new(
-        t: f64,
-        y: &PlantState,
-        r: &ReferenceSample,
-        m: &Measurement,
-        out: &ControlOutput,
-        tau: &Vector2,
-        system: &ArmWithFriction,
-    ) -> Self {
-        Self {
-            energy: system.mechanical_energy(y),
-            ..Self::without_energy(t, y, r, m, out, tau, system)
-        }
-    }
-
-    /// [`Self::new`] with the mechanical energy left out (NaN).
-    pub(crate) fn without_energy(
         t: f64,
         y: &PlantState,
         r: &ReferenceSample,
@@ -88,7 +76,7 @@ impl TraceRow {
             tau: [tau[0], tau[1]],
             friction: [f[0], f[1]],
             friction_est: arr(out.friction_estimate),
-            sigma: out.performance_bound.unwrap_or(f64::NAN),
+            sigma: f64::NAN,
             bristle: [y[4], y[5]],
             energy: f64::NAN,
             friction_work: y[6],

@@ -84,3 +84,20 @@ fn divergence_stops_the_run_and_keeps_the_data() {
         RunStatus::Completed => panic!("expected divergence"),
     }
 }
+
+#[test]
+fn sigma_is_the_faftpc_bound_and_nan_for_other_controllers() {
+    use armctl::control::performance::{PerformanceFunction, PerformanceParameters};
+    let bound = PerformanceFunction::new(PerformanceParameters::default()).unwrap();
+    let r = load("duration = 0.3\n[controller]\nkind = \"faftpc\"\npreset = \"repaired\"\n")
+        .simulate()
+        .unwrap();
+    assert_eq!(r.trace.len(), 301);
+    for row in r.trace.rows() {
+        assert_eq!(row.sigma.to_bits(), bound.at(row.t).value.to_bits());
+    }
+    let r = load("duration = 0.3\n[controller]\nkind = \"pd\"\n")
+        .simulate()
+        .unwrap();
+    assert!(r.trace.rows().iter().all(|row| row.sigma.is_nan()));
+}
