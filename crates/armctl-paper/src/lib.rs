@@ -5,11 +5,11 @@ use armctl::control::faftpc::{
     ControlLaw, FaftpcParameters, FrictionLearning, FuzzyInputs, InertiaGain, LimitMode,
     VelocitySource,
 };
-use armctl::control::performance::{ErrorMode, PerformanceFunction};
 use armctl::metrics::{
     first_breach, friction_error_ratio, max_error_over_bound, settling_time, torque_variation_rate,
     velocity_estimate_rms,
 };
+use armctl::performance::{ErrorMode, PerformanceFunction};
 use armctl::plant::{Plant, TwoLinkArm};
 use armctl::scenario::ObserverPatch;
 use armctl::scenario::{ControllerSection, Scenario};

@@ -36,6 +36,7 @@ pub mod estimation;
 pub mod friction;
 pub mod integrate;
 pub mod metrics;
+pub mod performance;
 pub mod plant;
 pub mod scenario;
 pub mod shaping;

@@ -17,10 +17,10 @@
 //! `docs/MODEL.md` derives the exact law and lists every default.
 
 use super::fuzzy::{FuzzyApproximator, FuzzyBasis, FuzzySets};
-use super::performance::{ErrorMode, PerformanceFunction, PerformanceParameters};
 use super::{ControlOutput, Controller, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Error, Result};
 use crate::estimation::{Asmo, AsmoParameters, MomentumObserver, ObserverForm};
+use crate::performance::{ErrorMode, PerformanceFunction, PerformanceParameters};
 use crate::plant::{solve2, Plant, TwoLinkArm};
 use crate::shaping::{sign, Fal, Power};
 use crate::{Matrix2, Vector2};

@@ -9,7 +9,6 @@ pub mod baselines;
 pub mod faftpc;
 pub mod fuzzy;
 mod pd;
-pub mod performance;
 
 pub use baselines::PdController;
 pub use baselines::{

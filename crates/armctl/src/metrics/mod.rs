@@ -258,7 +258,7 @@ pub struct MetricSettings {
     pub ripple_cutoff: f64,
     /// The prescribed bound every controller is held to (the paper's FTPF
     /// by default), whatever bound the controller itself uses.
-    pub bound: crate::control::performance::PerformanceParameters,
+    pub bound: crate::performance::PerformanceParameters,
 }
 
 impl Default for MetricSettings {
@@ -338,7 +338,7 @@ impl Metrics {
 #[derive(Debug, Clone)]
 pub struct MetricsAccumulator {
     settings: MetricSettings,
-    bound: Option<crate::control::performance::PerformanceFunction>,
+    bound: Option<crate::performance::PerformanceFunction>,
     rows: usize,
     first_dt: Option<f64>,
     first_t: Option<f64>,
@@ -373,7 +373,7 @@ impl MetricsAccumulator {
     pub fn new(s: &MetricSettings) -> Self {
         Self {
             settings: *s,
-            bound: crate::control::performance::PerformanceFunction::new(s.bound).ok(),
+            bound: crate::performance::PerformanceFunction::new(s.bound).ok(),
             rows: 0,
             first_dt: None,
             first_t: None,
@@ -568,7 +568,7 @@ mod full_metric_tests {
             let y = zero_phase_lowpass(&x, dt, s.ripple_cutoff);
             rms(x.iter().zip(&y).map(|(a, b)| a - b))
         };
-        let bound = crate::control::performance::PerformanceFunction::new(s.bound).ok();
+        let bound = crate::performance::PerformanceFunction::new(s.bound).ok();
         let sigma = |t: f64| bound.map(|b| b.at(t).value).unwrap_or(f64::NAN);
         let outside = integrate(rows, |r| {
             let sg = sigma(r.t);

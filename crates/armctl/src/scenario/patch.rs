@@ -7,8 +7,8 @@ use crate::control::faftpc::{
     ObserverInput, Switching, VelocitySource,
 };
 use crate::control::fuzzy::FuzzySets;
-use crate::control::performance::{ErrorMode, PerformanceKind, PerformanceParameters};
 use crate::estimation::{AsmoParameters, ObserverForm};
+use crate::performance::{ErrorMode, PerformanceKind, PerformanceParameters};
 use serde::{Deserialize, Serialize};
 
 macro_rules! patch {

@@ -87,7 +87,7 @@ fn divergence_stops_the_run_and_keeps_the_data() {
 
 #[test]
 fn sigma_is_the_faftpc_bound_and_nan_for_other_controllers() {
-    use armctl::control::performance::{PerformanceFunction, PerformanceParameters};
+    use armctl::performance::{PerformanceFunction, PerformanceParameters};
     let bound = PerformanceFunction::new(PerformanceParameters::default()).unwrap();
     let r = load("duration = 0.3\n[controller]\nkind = \"faftpc\"\npreset = \"repaired\"\n")
         .simulate()

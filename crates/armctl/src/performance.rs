@@ -1,5 +1,9 @@
 //! Prescribed performance: the performance functions sigma(t) (Eq. 23) and
 //! the error variables built on them (Eq. 24-26).
+//!
+//! Below both `control` (the FAFTPC holds its error inside sigma(t)) and
+//! `metrics` (every controller is scored against the paper's sigma(t)), so
+//! that neither depends on the other.
 
 use crate::error::{require_positive, Error, Result};
 use serde::{Deserialize, Serialize};
