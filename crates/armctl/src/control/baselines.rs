@@ -9,11 +9,10 @@
 //! home configuration (diagonal of M(0)), which is as close as independent
 //! joint gains can come; the textbook AFSMC keeps its published gains.
 
-use super::pd::PdGains;
 use super::{ControlOutput, Controller, HoldLast, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Result};
 use crate::estimation::{Asmo, AsmoParameters};
-use crate::plant::{Plant, TwoLinkArm};
+use crate::plant::{ArmParameters, Plant, TwoLinkArm};
 use crate::shaping::saturate;
 use crate::Vector2;
 use serde::{Deserialize, Serialize};
@@ -83,9 +82,27 @@ impl VelocityEstimator {
     }
 }
 
-/// 1 / (M(0)^-1)_ii of the paper preset (kg m^2): M(0) = [12.7, 6.4; 6.4, 3.4],
-/// det = 2.22, so (M^-1)_11 = 3.4 / 2.22 and (M^-1)_22 = 12.7 / 2.22.
-pub const JOINT_INERTIA: (f64, f64) = (2.22 / 3.4, 2.22 / 12.7);
+/// The inertia each joint sees at the home configuration q = 0 with the
+/// other joint free, m_i = 1 / (M(0)^-1)_ii = det M(0) / M_jj(0) (kg m^2;
+/// j the other joint), of the controller's model: the scale of the PD and
+/// PID fair gains (docs/METRICS.md). The smaller of the two sets the
+/// stability limit of independent joint gains.
+pub fn home_joint_inertias(model: &TwoLinkArm) -> [f64; 2] {
+    if *model.parameters() == ArmParameters::paper() {
+        return PAPER_HOME_JOINT_INERTIAS;
+    }
+    let m = model.mass_matrix(&Vector2::zeros());
+    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    [det / m[(1, 1)], det / m[(0, 0)]]
+}
+
+/// [`home_joint_inertias`] of the paper preset in decimal arithmetic:
+/// M(0) = [12.7, 6.4; 6.4, 3.4], det M(0) = 2.22, m = (2.22 / 3.4,
+/// 2.22 / 12.7) = (0.653, 0.175) kg m^2. In binary floating point det M(0)
+/// comes out as 2.2199999999999918 (4e-15 relative below); these are the
+/// values the paper arm's gains have always had, kept so that its results
+/// stay the same bits.
+const PAPER_HOME_JOINT_INERTIAS: [f64; 2] = [2.22 / 3.4, 2.22 / 12.7];
 
 fn clamp2(tau: Vector2, limit: &[f64; 2]) -> Vector2 {
     Vector2::new(saturate(tau[0], limit[0]), saturate(tau[1], limit[1]))
@@ -177,17 +194,50 @@ impl<L: BaselineLaw> Controller for Baseline<L> {
     }
 }
 
+/// PD gains per joint; a gain not given takes the fair tuning for the
+/// controller's model (see [`PdGains::resolved`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct PdGains {
+    /// Proportional gains (N m/rad).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kp: Option<[f64; 2]>,
+    /// Derivative gains (N m s/rad).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kd: Option<[f64; 2]>,
+    /// Velocity source.
+    pub velocity: VelocityChoice,
+}
+
+impl PdGains {
+    /// These gains, each one not given set to the fair tuning of
+    /// docs/METRICS.md for `model`: kp_i = m_i omega_n^2 and
+    /// kd_i = m_i 2 zeta omega_n with omega_n^2 = 1000 1/s^2,
+    /// 2 zeta omega_n = 70 1/s and m = [`home_joint_inertias`] (for the
+    /// paper arm kp = (653, 175) N m/rad, kd = (45.7, 12.2) N m s/rad).
+    pub fn resolved(&self, model: &TwoLinkArm) -> Self {
+        let [m1, m2] = home_joint_inertias(model);
+        Self {
+            kp: Some(self.kp.unwrap_or([m1 * 1000.0, m2 * 1000.0])),
+            kd: Some(self.kd.unwrap_or([m1 * 70.0, m2 * 70.0])),
+            velocity: self.velocity,
+        }
+    }
+}
+
 /// PD with gravity compensation on a nominal model:
 /// tau = Kp (q_d - q) + Kd (v_d - v) + G0(q).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PdLaw {
-    g: PdGains,
+    kp: [f64; 2],
+    kd: [f64; 2],
+    velocity: VelocityChoice,
 }
 
 impl BaselineLaw for PdLaw {
     const NAME: &'static str = "pd";
     fn velocity_choice(&self) -> VelocityChoice {
-        self.g.velocity
+        self.velocity
     }
     fn torque(
         &mut self,
@@ -197,7 +247,7 @@ impl BaselineLaw for PdLaw {
         v: &Vector2,
         r: &ReferenceSample,
     ) -> Vector2 {
-        let (kp, kd) = (Vector2::from(self.g.kp), Vector2::from(self.g.kd));
+        let (kp, kd) = (Vector2::from(self.kp), Vector2::from(self.kd));
         kp.component_mul(&(r.q - q)) + kd.component_mul(&(r.v - v)) + model.gravity(q)
     }
 }
@@ -206,26 +256,39 @@ impl BaselineLaw for PdLaw {
 pub type PdController = Baseline<PdLaw>;
 
 impl PdController {
-    /// Validates the gains (>= 0) and the period (> 0).
+    /// The gains [`PdGains::resolved`] for `model`; validates them (>= 0)
+    /// and the period (> 0).
     pub fn new(g: PdGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+        let g = g.resolved(&model);
+        let (kp, kd) = (g.kp.unwrap_or_default(), g.kd.unwrap_or_default());
         for i in 0..2 {
-            require_nonnegative(&format!("controller.kp[{i}]"), g.kp[i])?;
-            require_nonnegative(&format!("controller.kd[{i}]"), g.kd[i])?;
+            require_nonnegative(&format!("controller.kp[{i}]"), kp[i])?;
+            require_nonnegative(&format!("controller.kd[{i}]"), kd[i])?;
         }
-        Self::build(PdLaw { g }, model, period)
+        let law = PdLaw {
+            kp,
+            kd,
+            velocity: g.velocity,
+        };
+        Self::build(law, model, period)
     }
 }
 
-/// PID with gravity compensation and conditional-integration anti-windup.
+/// PID with gravity compensation and conditional-integration anti-windup;
+/// a gain not given takes the fair tuning for the controller's model (see
+/// [`PidGains::resolved`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PidGains {
     /// N m/rad.
-    pub kp: [f64; 2],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kp: Option<[f64; 2]>,
     /// N m/(rad s).
-    pub ki: [f64; 2],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ki: Option<[f64; 2]>,
     /// N m s/rad.
-    pub kd: [f64; 2],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kd: Option<[f64; 2]>,
     /// The limit the anti-windup respects (N m; inf = none).
     pub torque_limit: [f64; 2],
     /// Velocity source.
@@ -233,21 +296,37 @@ pub struct PidGains {
 }
 
 impl Default for PidGains {
-    /// m_i (omega_n^2, 2 zeta omega_n) with omega_n^2 = 1000, 2 zeta omega_n = 70,
-    /// and m_i = 1 / (M(0)^-1)_ii the inertia joint i sees with the other
-    /// joint free (0.65 and 0.175 kg m^2: the smallest, which sets the
-    /// stability limit); ki = kp omega_n / 100 (integral time 100/omega_n =
-    /// 3.2 s: slow enough to keep the PD's phase margin; 10/omega_n made the
-    /// loop oscillate with an RMS error ten times the PD's).
+    /// The fair gains for the model ([`PidGains::resolved`]), no limit, the
+    /// velocity source chosen automatically.
     fn default() -> Self {
-        let (m1, m2) = JOINT_INERTIA;
-        let wn = 1000f64.sqrt();
         Self {
-            kp: [m1 * 1000.0, m2 * 1000.0],
-            ki: [m1 * 1000.0 * wn / 100.0, m2 * 1000.0 * wn / 100.0],
-            kd: [m1 * 70.0, m2 * 70.0],
+            kp: None,
+            ki: None,
+            kd: None,
             torque_limit: [f64::INFINITY; 2],
             velocity: VelocityChoice::Auto,
+        }
+    }
+}
+
+impl PidGains {
+    /// These gains, each one not given set for `model`: kp and kd as in
+    /// [`PdGains::resolved`], m_i (omega_n^2, 2 zeta omega_n) with
+    /// m = [`home_joint_inertias`], and ki_i = m_i omega_n^2 omega_n / 100
+    /// (integral time 100/omega_n = 3.2 s: slow enough to keep the PD's
+    /// phase margin; 10/omega_n made the loop oscillate with an RMS error
+    /// ten times the PD's).
+    pub fn resolved(&self, model: &TwoLinkArm) -> Self {
+        let [m1, m2] = home_joint_inertias(model);
+        let wn = 1000f64.sqrt();
+        Self {
+            kp: Some(self.kp.unwrap_or([m1 * 1000.0, m2 * 1000.0])),
+            ki: Some(
+                self.ki
+                    .unwrap_or([m1 * 1000.0 * wn / 100.0, m2 * 1000.0 * wn / 100.0]),
+            ),
+            kd: Some(self.kd.unwrap_or([m1 * 70.0, m2 * 70.0])),
+            ..*self
         }
     }
 }
@@ -256,14 +335,18 @@ impl Default for PidGains {
 /// the torque is saturated and the error would push it further.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PidLaw {
-    g: PidGains,
+    kp: [f64; 2],
+    ki: [f64; 2],
+    kd: [f64; 2],
+    torque_limit: [f64; 2],
+    velocity: VelocityChoice,
     integral: Vector2,
 }
 
 impl BaselineLaw for PidLaw {
     const NAME: &'static str = "pid";
     fn velocity_choice(&self) -> VelocityChoice {
-        self.g.velocity
+        self.velocity
     }
     fn torque(
         &mut self,
@@ -277,9 +360,9 @@ impl BaselineLaw for PidLaw {
         let de = r.v - v;
         let mut tau = model.gravity(q);
         for i in 0..2 {
-            tau[i] += self.g.kp[i] * e[i] + self.g.ki[i] * self.integral[i] + self.g.kd[i] * de[i];
+            tau[i] += self.kp[i] * e[i] + self.ki[i] * self.integral[i] + self.kd[i] * de[i];
         }
-        let sat = clamp2(tau, &self.g.torque_limit);
+        let sat = clamp2(tau, &self.torque_limit);
         for i in 0..2 {
             // Conditional integration: not while saturated in the error's direction.
             let saturated = sat[i] != tau[i] && e[i] * tau[i] > 0.0;
@@ -295,22 +378,30 @@ impl BaselineLaw for PidLaw {
 pub type PidController = Baseline<PidLaw>;
 
 impl PidController {
-    /// Validates gains >= 0 and the limit.
+    /// The gains [`PidGains::resolved`] for `model`; validates them (>= 0)
+    /// and the limit.
     pub fn new(g: PidGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+        let g = g.resolved(&model);
+        let (kp, ki, kd) = (
+            g.kp.unwrap_or_default(),
+            g.ki.unwrap_or_default(),
+            g.kd.unwrap_or_default(),
+        );
         for i in 0..2 {
-            require_nonnegative(&format!("controller.kp[{i}]"), g.kp[i])?;
-            require_nonnegative(&format!("controller.ki[{i}]"), g.ki[i])?;
-            require_nonnegative(&format!("controller.kd[{i}]"), g.kd[i])?;
+            require_nonnegative(&format!("controller.kp[{i}]"), kp[i])?;
+            require_nonnegative(&format!("controller.ki[{i}]"), ki[i])?;
+            require_nonnegative(&format!("controller.kd[{i}]"), kd[i])?;
         }
         check_limit(&g.torque_limit)?;
-        Self::build(
-            PidLaw {
-                g,
-                integral: Vector2::zeros(),
-            },
-            model,
-            period,
-        )
+        let law = PidLaw {
+            kp,
+            ki,
+            kd,
+            torque_limit: g.torque_limit,
+            velocity: g.velocity,
+            integral: Vector2::zeros(),
+        };
+        Self::build(law, model, period)
     }
 }
 
@@ -573,5 +664,47 @@ impl Afsmc {
             model,
             period,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::PhysicalParameters;
+
+    #[test]
+    fn fair_gains_follow_the_model_and_keep_the_paper_arms_values() {
+        // The paper arm: the decimal M(0) (det 2.22), as before, and within
+        // 4e-15 of the floating-point evaluation.
+        let paper = TwoLinkArm::paper();
+        let [m1, m2] = home_joint_inertias(&paper);
+        assert_eq!((m1, m2), (2.22 / 3.4, 2.22 / 12.7));
+        let inv = paper.mass_matrix(&Vector2::zeros()).try_inverse().unwrap();
+        assert!((m1 * inv[(0, 0)] - 1.0).abs() < 1e-14);
+        assert!((m2 * inv[(1, 1)] - 1.0).abs() < 1e-14);
+        let g = PdGains::default().resolved(&paper);
+        assert_eq!(g.kp, Some([m1 * 1000.0, m2 * 1000.0]));
+        assert_eq!(g.kd, Some([m1 * 70.0, m2 * 70.0]));
+        // Another arm: its own M(0).
+        let arm = TwoLinkArm::from_physical(&PhysicalParameters::default()).unwrap();
+        let inv = arm.mass_matrix(&Vector2::zeros()).try_inverse().unwrap();
+        let [a1, a2] = home_joint_inertias(&arm);
+        assert!((a1 * inv[(0, 0)] - 1.0).abs() < 1e-14);
+        assert!((a2 * inv[(1, 1)] - 1.0).abs() < 1e-14);
+        assert!(a1 != m1 && a2 != m2);
+        let pid = PidGains::default().resolved(&arm);
+        assert_eq!(pid.kp, Some([a1 * 1000.0, a2 * 1000.0]));
+        let wn = 1000f64.sqrt();
+        assert_eq!(
+            pid.ki,
+            Some([a1 * 1000.0 * wn / 100.0, a2 * 1000.0 * wn / 100.0])
+        );
+        // Gains given are kept.
+        let given = PdGains {
+            kp: Some([1.0, 2.0]),
+            ..PdGains::default()
+        };
+        assert_eq!(given.resolved(&arm).kp, Some([1.0, 2.0]));
+        assert_eq!(given.resolved(&arm).kd, Some([a1 * 70.0, a2 * 70.0]));
     }
 }

@@ -8,15 +8,14 @@
 pub mod baselines;
 pub mod faftpc;
 pub mod fuzzy;
-mod pd;
+mod zero;
 
-pub use baselines::PdController;
 pub use baselines::{
-    Afsmc, AfsmcGains, ComputedTorque, CtcGains, PidController, PidGains, SlidingMode, SmcGains,
-    VelocityChoice,
+    Afsmc, AfsmcGains, ComputedTorque, CtcGains, PdController, PdGains, PidController, PidGains,
+    SlidingMode, SmcGains, VelocityChoice,
 };
 pub use faftpc::{Faftpc, FaftpcParameters};
-pub use pd::{PdGains, ZeroTorque};
+pub use zero::ZeroTorque;
 
 use crate::Vector2;
 

@@ -312,7 +312,7 @@ impl Scenario {
             file: label.into(),
             message,
         };
-        let scenario = Scenario {
+        let mut scenario = Scenario {
             spec,
             source: label.into(),
         };
@@ -324,6 +324,14 @@ impl Scenario {
             } => err(format!("invalid value for `{field}`: {value} ({allowed})")),
             other => err(other.to_string()),
         })?;
+        // Spell out the baselines' default gains, which follow from the
+        // controllers' model.
+        let model = scenario.nominal_arm().expect("it assembled");
+        match &mut scenario.spec.controller {
+            ControllerSection::Pd(g) => *g = g.resolved(&model),
+            ControllerSection::Pid(g) => *g = g.resolved(&model),
+            _ => {}
+        }
         Ok(scenario)
     }
 
@@ -388,6 +396,15 @@ impl Scenario {
                 })?;
                 TwoLinkArm::new(lumped).map_err(|e| prefix_field(e, "plant.lumped."))
             }
+        }
+    }
+
+    /// The rigid-body model the controllers are given: the plant's own
+    /// (`plant.nominal = "exact"`) or the paper preset's.
+    pub fn nominal_arm(&self) -> Result<TwoLinkArm> {
+        match self.spec.plant.nominal {
+            NominalModel::Exact => self.arm(),
+            NominalModel::Paper => Ok(TwoLinkArm::paper()),
         }
     }
 
@@ -491,10 +508,7 @@ impl Scenario {
         };
         reference.validate("reference")?;
         let plant_arm = arm;
-        let arm = match s.plant.nominal {
-            NominalModel::Exact => plant_arm,
-            NominalModel::Paper => TwoLinkArm::paper(),
-        };
+        let arm = self.nominal_arm()?;
         let controller: Box<dyn Controller> = match &s.controller {
             ControllerSection::None {} => Box::new(ZeroTorque::new(ts)?),
             ControllerSection::Pd(g) => Box::new(PdController::new(*g, arm, ts)?),
@@ -652,5 +666,42 @@ mod tests {
         let s = load("[plant]\npreset = \"physical\"\n[plant.physical]\nm1 = 1.0\nl1 = 1.0\nlc1 = 0.5\ni1 = 0.0833333333333\nme = 3.0\nlce = 1.0\nie = 0.4\nde = 0.0\ng = 9.8").unwrap();
         let arm = s.arm().unwrap();
         assert!((arm.parameters().e1 - 1.0 / 6.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn baseline_gains_are_spelled_out_for_the_controllers_model() {
+        use crate::control::{PdGains, PidGains};
+        let physical = "[plant]\npreset = \"physical\"\n";
+        for (text, model) in [
+            ("", TwoLinkArm::paper()),
+            (
+                physical,
+                TwoLinkArm::from_physical(&PhysicalParameters::default()).unwrap(),
+            ),
+            (
+                "[plant]\npreset = \"physical\"\nnominal = \"paper\"\n",
+                TwoLinkArm::paper(),
+            ),
+        ] {
+            let s = load(&format!("{text}[controller]\nkind = \"pd\"\n")).unwrap();
+            assert_eq!(
+                s.spec.controller,
+                ControllerSection::Pd(PdGains::default().resolved(&model)),
+                "{text}"
+            );
+            let s = load(&format!(
+                "{text}[controller]\nkind = \"pid\"\nkd = [1.0, 2.0]\n"
+            ))
+            .unwrap();
+            let given = PidGains {
+                kd: Some([1.0, 2.0]),
+                ..PidGains::default()
+            };
+            assert_eq!(
+                s.spec.controller,
+                ControllerSection::Pid(given.resolved(&model))
+            );
+            assert_eq!(load(&s.to_toml()).unwrap().spec, s.spec);
+        }
     }
 }
