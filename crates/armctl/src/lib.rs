@@ -6,19 +6,30 @@
 //! Manipulator". `docs/MODEL.md` in the repository states every equation as
 //! implemented, with the paper's equation numbers.
 //!
-//! Layering (dependencies point down only):
+//! Layering: each module uses only modules listed below it (`error` and
+//! the crate-root types [`Vector2`], [`Matrix2`] are used throughout; no
+//! module, tests included, imports one above it):
 //!
-//! - [`scenario`]: assembles everything from a TOML file (the only module
-//!   that knows about files and their fields);
-//! - [`sim`], [`metrics`], [`report`]: the sampled-data loop, its trace, the
-//!   numbers and plots computed from a trace;
-//! - [`control`], [`estimation`]: discrete-time controllers and observers
-//!   with an explicit period, which see time, measurements and the
-//!   reference only;
-//! - [`plant`], [`friction`], [`integrate`]: the continuous-time arm and the
-//!   ODE solver;
-//! - [`shaping`]: nonlinear primitives (fal, sig^r, saturation) shared by
-//!   observers and controllers.
+//! - [`scenario`]: assembles a [`sim::Simulation`] from a TOML file (the
+//!   only module that knows about files and their fields); uses `sim`,
+//!   `control`, `estimation`, `friction`, `plant`, `performance`;
+//! - [`metrics`]: the numbers computed from a trace; uses `sim` (the
+//!   trace) and `performance` (the bound every controller is scored
+//!   against);
+//! - [`sim`]: the sampled-data loop, its sensor, actuator, reference and
+//!   trace; uses `control`, `friction`, `integrate`, `plant`, `elementary`;
+//! - [`control`]: discrete-time controllers with an explicit period, which
+//!   see time, measurements and the reference only; uses `estimation`,
+//!   `performance`, `plant`, `shaping`;
+//! - [`estimation`]: observers from sampled positions; uses `plant`,
+//!   `shaping`;
+//! - [`plant`], [`friction`], [`integrate`], [`performance`]: the
+//!   continuous-time arm, joint friction, the ODE solver, and the
+//!   prescribed performance functions sigma(t); `plant` uses `elementary`,
+//!   `friction` uses `elementary` and `shaping`, the other two nothing;
+//! - [`shaping`], [`elementary`], [`error`]: nonlinear primitives (fal,
+//!   sig^r, saturation), the elementary functions of the hot paths, and the
+//!   error type; they use nothing in the crate.
 //!
 //! ```
 //! use armctl::scenario::Scenario;

@@ -3,6 +3,7 @@
 mod controller;
 mod convergence;
 mod energy;
+mod estimation;
 mod lugre;
 mod realtime;
 mod scenario_input;
