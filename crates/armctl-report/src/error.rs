@@ -54,5 +54,5 @@ impl Error {
     }
 }
 
-/// Result with the reporting crate's [`Error`].
+/// Result with the reporting crate's [`Error`](enum@Error).
 pub type Result<T> = std::result::Result<T, Error>;

@@ -56,7 +56,7 @@ impl Error {
     }
 }
 
-/// Result with the library's [`Error`].
+/// Result with the library's [`Error`](enum@Error).
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Checks that `value` is finite and `> 0`.

@@ -40,6 +40,8 @@
 //! assert_eq!(run.trace.len(), 101); // one row per 1 ms sample, t = 0 included
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod control;
 pub mod elementary;
 pub mod error;

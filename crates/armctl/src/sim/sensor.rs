@@ -138,7 +138,7 @@ impl Sensor {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActuatorConfig {
-    /// |tau_i| <= torque_limit[i] (N m); `inf` for none.
+    /// |tau_i| <= `torque_limit[i]` (N m); `inf` for none.
     pub torque_limit: [f64; 2],
 }
 

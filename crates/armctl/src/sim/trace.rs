@@ -91,7 +91,7 @@ impl TraceRow {
 }
 
 /// The column names of `trajectory.csv`, in order.
-pub const CSV_HEADER: &str = "t,q1,q2,v1,v2,qd1,qd2,vd1,vd2,e1,e2,q_meas1,q_meas2,v_meas1,v_meas2,v_est1,v_est2,tau1,tau2,friction1,friction2,friction_est1,friction_est2,sigma,z1,z2,energy,friction_work,input_work";
+const CSV_HEADER: &str = "t,q1,q2,v1,v2,qd1,qd2,vd1,vd2,e1,e2,q_meas1,q_meas2,v_meas1,v_meas2,v_est1,v_est2,tau1,tau2,friction1,friction2,friction_est1,friction_est2,sigma,z1,z2,energy,friction_work,input_work";
 
 /// A run's samples.
 #[derive(Debug, Clone, Default)]
@@ -132,8 +132,9 @@ impl Trace {
         self.rows.last().map(|r| r.t).unwrap_or(0.0)
     }
 
-    /// Writes the CSV (header [`CSV_HEADER`]); floats in Rust's shortest
-    /// round-trip form, so the file reads back to the same bits.
+    /// Writes the CSV: a header of the column names (`t,q1,q2,v1,...`), then
+    /// a line per row; floats in Rust's shortest round-trip form, so the file
+    /// reads back to the same bits.
     pub fn write_csv<W: Write>(&self, mut w: W) -> std::io::Result<()> {
         writeln!(w, "{CSV_HEADER}")?;
         for r in &self.rows {
