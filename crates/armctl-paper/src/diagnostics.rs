@@ -4,8 +4,8 @@
 
 use crate::scenarios::faftpc_parameters;
 use armctl::control::faftpc::InertiaGain;
-use armctl::control::performance::PerformanceFunction;
 use armctl::estimation::MomentumObserver;
+use armctl::performance::PerformanceFunction;
 use armctl::plant::{Plant, TwoLinkArm};
 use armctl::scenario::Scenario;
 use armctl::sim::Trace;
@@ -41,7 +41,8 @@ pub fn diagnostics(scenario: &Scenario) -> armctl::Result<Diagnostics> {
     let p = faftpc_parameters(scenario)?;
     let obs = p.observer;
     let arm = scenario.arm()?;
-    let reference = scenario.assemble()?.reference;
+    let simulation = scenario.assemble()?;
+    let reference = simulation.reference();
     let samples = (scenario.spec.duration / REFERENCE_SCAN_STEP).round() as usize;
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     let mut jerk = 0.0f64;

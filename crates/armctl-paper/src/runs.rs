@@ -4,8 +4,8 @@
 use crate::ablation::Ablation;
 use crate::scenarios::{not_faftpc, PaperScenario, ScenarioSet};
 use armctl::control::faftpc::{ControlLaw, VelocitySource};
-use armctl::control::performance::ErrorMode;
 use armctl::metrics::{first_breach, max_error_over_bound};
+use armctl::performance::ErrorMode;
 use armctl::scenario::{ControllerSection, Scenario};
 use armctl::sim::{RunStatus, SimResult, Trace};
 use rayon::prelude::*;

@@ -150,7 +150,7 @@ fn outside_funnel_allowed(sigma0: f64) -> String {
     )
 }
 
-/// Result with the library's [`enum@Error`].
+/// Result with the library's [`Error`](enum@Error).
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Checks that `value` is finite and `> 0`.

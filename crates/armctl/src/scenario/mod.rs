@@ -19,8 +19,8 @@ use crate::friction::{
 };
 use crate::plant::{ArmParameters, PhysicalParameters, TwoLinkArm};
 use crate::sim::{
-    simulate, ActuatorConfig, ArmWithFriction, Reference, Sensor, SensorConfig, SimResult,
-    SimSettings, SineSum,
+    ActuatorConfig, ArmWithFriction, Reference, Sensor, SensorConfig, SimResult, SimSettings,
+    Simulation, SineSum,
 };
 use crate::Vector2;
 use serde::{Deserialize, Serialize};
@@ -256,46 +256,6 @@ pub struct Scenario {
     pub source: String,
 }
 
-/// The parts of a run, assembled from a scenario.
-pub struct Assembly {
-    /// The plant under held torque.
-    pub plant: ArmWithFriction,
-    /// Initial state.
-    pub x0: crate::sim::PlantState,
-    /// The controller.
-    pub controller: Box<dyn Controller>,
-    /// The sensor.
-    pub sensor: Sensor,
-    /// The actuator.
-    pub actuator: ActuatorConfig,
-    /// The reference.
-    pub reference: Reference,
-    /// Loop settings.
-    pub settings: SimSettings,
-}
-
-impl Assembly {
-    /// Runs the assembled parts, handing each logged row to `sink` (see
-    /// [`crate::sim::simulate_into`]); returns how the run ended and the
-    /// integrator's work.
-    pub fn simulate_into(
-        &mut self,
-        sink: &mut dyn FnMut(&crate::sim::TraceRow),
-    ) -> Result<(crate::sim::RunStatus, crate::integrate::SolverStats)> {
-        crate::sim::simulate_into(
-            &self.plant,
-            self.x0,
-            self.controller.as_mut(),
-            &mut self.sensor,
-            &self.actuator,
-            &self.reference,
-            &self.settings,
-            &mut |_| {},
-            sink,
-        )
-    }
-}
-
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_path(path: &Path) -> Result<Self> {
@@ -345,7 +305,7 @@ impl Scenario {
 
     /// Validates an in-memory scenario (for programs that build or modify one).
     pub fn from_spec(spec: ScenarioFile, label: &str) -> Result<Self> {
-        let scenario = Scenario {
+        let mut scenario = Scenario {
             spec,
             source: label.into(),
         };
@@ -362,6 +322,14 @@ impl Scenario {
                 cause: Box::new(cause),
             }
         })?;
+        // Spell out the baselines' default gains, which follow from the
+        // controllers' model.
+        let model = scenario.nominal_arm().expect("it assembled");
+        match &mut scenario.spec.controller {
+            ControllerSection::Pd(g) => *g = g.resolved(&model),
+            ControllerSection::Pid(g) => *g = g.resolved(&model),
+            _ => {}
+        }
         Ok(scenario)
     }
 
@@ -429,8 +397,17 @@ impl Scenario {
         }
     }
 
-    /// Builds every part, validating every value.
-    pub fn assemble(&self) -> Result<Assembly> {
+    /// The rigid-body model the controllers are given: the plant's own
+    /// (`plant.nominal = "exact"`) or the paper preset's.
+    pub fn nominal_arm(&self) -> Result<TwoLinkArm> {
+        match self.spec.plant.nominal {
+            NominalModel::Exact => self.arm(),
+            NominalModel::Paper => Ok(TwoLinkArm::paper()),
+        }
+    }
+
+    /// Builds every part of the run, validating every value.
+    pub fn assemble(&self) -> Result<Simulation> {
         let s = &self.spec;
         let d = s.duration;
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION) {
@@ -529,10 +506,7 @@ impl Scenario {
         };
         reference.validate().map_err(|e| e.within("reference"))?;
         let plant_arm = arm;
-        let arm = match s.plant.nominal {
-            NominalModel::Exact => plant_arm,
-            NominalModel::Paper => TwoLinkArm::paper(),
-        };
+        let arm = self.nominal_arm()?;
         let in_section = |e: Error| e.within("controller");
         let controller: Box<dyn Controller> = match &s.controller {
             ControllerSection::None {} => Box::new(ZeroTorque::new(ts).map_err(in_section)?),
@@ -566,45 +540,20 @@ impl Scenario {
             }
         };
         let sensor = Sensor::new(s.sensor, s.seed)?;
-        Ok(Assembly {
-            plant: ArmWithFriction::new(plant_arm, [friction; 2]),
-            x0: ArmWithFriction::<TwoLinkArm>::initial_state(s.plant.q0, s.plant.v0),
+        Ok(Simulation::new(
+            ArmWithFriction::new(plant_arm, [friction; 2]),
+            ArmWithFriction::<TwoLinkArm>::initial_state(s.plant.q0, s.plant.v0),
             controller,
-            sensor,
-            actuator: s.actuator,
-            reference,
-            settings: self.settings(),
-        })
-    }
-
-    /// Runs the scenario.
-    pub fn simulate(&self) -> Result<SimResult> {
-        self.simulate_with_progress(&mut |_| {})
-    }
-
-    /// Runs the scenario, reporting the simulated time to `progress`.
-    pub fn simulate_with_progress(&self, progress: &mut dyn FnMut(f64)) -> Result<SimResult> {
-        let mut a = self.assemble()?;
-        simulate(
-            &a.plant,
-            a.x0,
-            a.controller.as_mut(),
-            &mut a.sensor,
-            &a.actuator,
-            &a.reference,
-            &a.settings,
-            progress,
         )
+        .with_sensor(sensor)
+        .with_actuator(s.actuator)
+        .with_reference(reference)
+        .with_settings(self.settings()))
     }
 
-    /// Runs the scenario handing each logged row to `sink` instead of
-    /// keeping a trace (see [`crate::sim::simulate_into`]); returns how the
-    /// run ended and the integrator's work.
-    pub fn simulate_into(
-        &self,
-        sink: &mut dyn FnMut(&crate::sim::TraceRow),
-    ) -> Result<(crate::sim::RunStatus, crate::integrate::SolverStats)> {
-        self.assemble()?.simulate_into(sink)
+    /// Runs the scenario: [`Self::assemble`], then [`Simulation::run`].
+    pub fn simulate(&self) -> Result<SimResult> {
+        self.assemble()?.run()
     }
 }
 
@@ -744,5 +693,42 @@ mod tests {
         let s = load("[plant]\npreset = \"physical\"\n[plant.physical]\nm1 = 1.0\nl1 = 1.0\nlc1 = 0.5\ni1 = 0.0833333333333\nme = 3.0\nlce = 1.0\nie = 0.4\nde = 0.0\ng = 9.8").unwrap();
         let arm = s.arm().unwrap();
         assert!((arm.parameters().e1 - 1.0 / 6.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn baseline_gains_are_spelled_out_for_the_controllers_model() {
+        use crate::control::{PdGains, PidGains};
+        let physical = "[plant]\npreset = \"physical\"\n";
+        for (text, model) in [
+            ("", TwoLinkArm::paper()),
+            (
+                physical,
+                TwoLinkArm::from_physical(&PhysicalParameters::default()).unwrap(),
+            ),
+            (
+                "[plant]\npreset = \"physical\"\nnominal = \"paper\"\n",
+                TwoLinkArm::paper(),
+            ),
+        ] {
+            let s = load(&format!("{text}[controller]\nkind = \"pd\"\n")).unwrap();
+            assert_eq!(
+                s.spec.controller,
+                ControllerSection::Pd(PdGains::default().resolved(&model)),
+                "{text}"
+            );
+            let s = load(&format!(
+                "{text}[controller]\nkind = \"pid\"\nkd = [1.0, 2.0]\n"
+            ))
+            .unwrap();
+            let given = PidGains {
+                kd: Some([1.0, 2.0]),
+                ..PidGains::default()
+            };
+            assert_eq!(
+                s.spec.controller,
+                ControllerSection::Pid(given.resolved(&model))
+            );
+            assert_eq!(load(&s.to_toml()).unwrap().spec, s.spec);
+        }
     }
 }

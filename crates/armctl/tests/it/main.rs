@@ -4,6 +4,7 @@ mod chain;
 mod controller;
 mod convergence;
 mod energy;
+mod estimation;
 mod lugre;
 mod realtime;
 mod scenario_input;
