@@ -12,7 +12,7 @@
 use super::{ControlOutput, Controller, HoldLast, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Result};
 use crate::estimation::{Asmo, AsmoParameters};
-use crate::plant::{ArmParameters, Plant, TwoLinkArm};
+use crate::plant::{Plant, TwoLinkArm};
 use crate::shaping::saturate;
 use crate::Vector2;
 use serde::{Deserialize, Serialize};
@@ -88,21 +88,10 @@ impl VelocityEstimator {
 /// PID fair gains (docs/METRICS.md). The smaller of the two sets the
 /// stability limit of independent joint gains.
 pub fn home_joint_inertias(model: &TwoLinkArm) -> [f64; 2] {
-    if *model.parameters() == ArmParameters::paper() {
-        return PAPER_HOME_JOINT_INERTIAS;
-    }
     let m = model.mass_matrix(&Vector2::zeros());
     let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
     [det / m[(1, 1)], det / m[(0, 0)]]
 }
-
-/// [`home_joint_inertias`] of the paper preset in decimal arithmetic:
-/// M(0) = [12.7, 6.4; 6.4, 3.4], det M(0) = 2.22, m = (2.22 / 3.4,
-/// 2.22 / 12.7) = (0.653, 0.175) kg m^2. In binary floating point det M(0)
-/// comes out as 2.2199999999999918 (4e-15 relative below); these are the
-/// values the paper arm's gains have always had, kept so that its results
-/// stay the same bits.
-const PAPER_HOME_JOINT_INERTIAS: [f64; 2] = [2.22 / 3.4, 2.22 / 12.7];
 
 fn clamp2(tau: Vector2, limit: &[f64; 2]) -> Vector2 {
     Vector2::new(saturate(tau[0], limit[0]), saturate(tau[1], limit[1]))
@@ -673,12 +662,14 @@ mod tests {
     use crate::plant::PhysicalParameters;
 
     #[test]
-    fn fair_gains_follow_the_model_and_keep_the_paper_arms_values() {
-        // The paper arm: the decimal M(0) (det 2.22), as before, and within
-        // 4e-15 of the floating-point evaluation.
+    fn fair_gains_follow_the_model() {
+        // The paper arm: M(0) = [12.7, 6.4; 6.4, 3.4], det 2.22 in decimal
+        // arithmetic (the constant the gains once had typed in), within
+        // 4e-15 of the floating-point evaluation used now.
         let paper = TwoLinkArm::paper();
         let [m1, m2] = home_joint_inertias(&paper);
-        assert_eq!((m1, m2), (2.22 / 3.4, 2.22 / 12.7));
+        assert!((m1 / (2.22 / 3.4) - 1.0).abs() < 5e-15, "{m1}");
+        assert!((m2 / (2.22 / 12.7) - 1.0).abs() < 5e-15, "{m2}");
         let inv = paper.mass_matrix(&Vector2::zeros()).try_inverse().unwrap();
         assert!((m1 * inv[(0, 0)] - 1.0).abs() < 1e-14);
         assert!((m2 * inv[(1, 1)] - 1.0).abs() < 1e-14);
