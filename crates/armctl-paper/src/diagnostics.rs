@@ -63,7 +63,7 @@ pub fn diagnostics(scenario: &Scenario) -> armctl::Result<Diagnostics> {
         hi = hi.max(0.5 * (tr + disc));
     }
     let perf = PerformanceFunction::new(p.performance)?;
-    let sigma_inf = perf.parameters().sigma_inf;
+    let sigma_inf = perf.parameters().sigma_inf();
     let base = hi * (p.alpha1 + p.k2);
     Ok(Diagnostics {
         observer_poles: [obs.gain_small, obs.gain_large]
@@ -74,7 +74,7 @@ pub fn diagnostics(scenario: &Scenario) -> armctl::Result<Diagnostics> {
         delta: obs.delta,
         inertia_ratio: (lo, hi),
         loop_gain: (base, base / sigma_inf),
-        scaling_after_tf: 1.0 / p.performance.sigma_inf,
+        scaling_after_tf: 1.0 / p.performance.sigma_inf(),
         jerk: (jerk, obs.q3 * obs.gain_small, obs.q3 * obs.gain_large),
     })
 }

@@ -12,6 +12,7 @@ use crate::runs::{coarsest_bounded_period, find, period_label, Design, RunRecord
 use crate::scenarios::PaperScenario;
 use armctl::control::faftpc::{FaftpcParameters, InertiaGain, Switching};
 use armctl::metrics::{best_static_map_ratio, max_abs, velocity_estimate_rms};
+use armctl::performance::PerformanceParameters;
 use std::fmt::Write as _;
 
 /// Everything `report.md` states, computed beforehand.
@@ -382,8 +383,8 @@ pub fn parameter_table(p: &FaftpcParameters) -> String {
         ("q1, q2, q3", format!("{}, {}, {}", p.observer.q1, p.observer.q2, p.observer.q3), "paper Section 4"),
         ("phi, gains (small, large)", format!("{}, ({}, {})", p.observer.phi, p.observer.gain_small, p.observer.gain_large), "paper Section 4 (w1, w2 read by intent)"),
         ("nu1 (observer adaptation rate)", format!("{}", p.observer.adaptation_rate), "our default: not given"),
-        ("sigma0, sigma_inf, omega", format!("{:.4}, {}, {}", p.performance.sigma0, p.performance.sigma_inf, p.performance.omega), "paper Section 4"),
-        ("tf", format!("{} s", p.performance.tf), "our default: not given (typical in FTPF code)"),
+        ("sigma0, sigma_inf, omega", format!("{:.4}, {}, {}", p.performance.sigma0(), p.performance.sigma_inf(), p.performance.omega()), "paper Section 4"),
+        ("tf", match p.performance { PerformanceParameters::FiniteTime { tf, .. } => format!("{tf} s"), PerformanceParameters::Exponential { .. } => "none (exponential)".into() }, "our default: not given (typical in FTPF code)"),
         ("FLS sets", "Gaussian, centres (-pi/6, -pi/12, 0, pi/12, pi/6), width pi/24".into(), "paper Eq. 44"),
         ("FLS inputs", "(q_i, v_hat_i) per joint, 25 rules".into(), "our default: not given (NOTES)"),
         ("initial weights", "0".into(), "our default: not given"),

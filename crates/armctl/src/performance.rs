@@ -8,44 +8,66 @@
 use crate::error::{require_positive, Error, Result};
 use serde::{Deserialize, Serialize};
 
-/// Which performance function.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum PerformanceKind {
+/// The performance function sigma(t) and its parameters, by `kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum PerformanceParameters {
     /// Finite-time (FTPF), Eq. 23 as read in NOTES:
     /// sigma = sigma0 exp(-omega t / (1 - t/tf)) + sigma_inf for t < tf, sigma_inf after.
-    #[default]
-    FiniteTime,
+    FiniteTime {
+        /// sigma0 (rad): Eq. 23's initial term.
+        sigma0: f64,
+        /// sigma_inf (rad): the final bound.
+        sigma_inf: f64,
+        /// omega (1/s): rate.
+        omega: f64,
+        /// tf (s): the finite time. Not given in the paper: 2 s.
+        tf: f64,
+    },
     /// Classic exponential (Bechlioulis & Rovithakis):
     /// sigma = (sigma0 - sigma_inf) exp(-omega t) + sigma_inf.
-    Exponential,
-}
-
-/// Parameters of the performance function.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PerformanceParameters {
-    /// "finite-time" or "exponential".
-    pub kind: PerformanceKind,
-    /// sigma0 (rad): Eq. 23's initial term.
-    pub sigma0: f64,
-    /// sigma_inf (rad): the final bound.
-    pub sigma_inf: f64,
-    /// omega (1/s): rate.
-    pub omega: f64,
-    /// tf (s): the finite time (FTPF only). Not given in the paper: 2 s.
-    pub tf: f64,
+    Exponential {
+        /// sigma0 = sigma(0) (rad).
+        sigma0: f64,
+        /// sigma_inf (rad): the final bound.
+        sigma_inf: f64,
+        /// omega (1/s): rate.
+        omega: f64,
+    },
 }
 
 impl Default for PerformanceParameters {
-    /// sigma0 = 2/3, sigma_inf = 0.05, omega = 0.08 (Section 4); tf = 2 s.
+    /// Finite-time with sigma0 = 2/3, sigma_inf = 0.05, omega = 0.08
+    /// (Section 4); tf = 2 s.
     fn default() -> Self {
-        Self {
-            kind: PerformanceKind::FiniteTime,
+        Self::FiniteTime {
             sigma0: 2.0 / 3.0,
             sigma_inf: 0.05,
             omega: 0.08,
             tf: 2.0,
+        }
+    }
+}
+
+impl PerformanceParameters {
+    /// sigma0 (rad).
+    pub fn sigma0(&self) -> f64 {
+        match *self {
+            Self::FiniteTime { sigma0, .. } | Self::Exponential { sigma0, .. } => sigma0,
+        }
+    }
+
+    /// sigma_inf (rad).
+    pub fn sigma_inf(&self) -> f64 {
+        match *self {
+            Self::FiniteTime { sigma_inf, .. } | Self::Exponential { sigma_inf, .. } => sigma_inf,
+        }
+    }
+
+    /// omega (1/s).
+    pub fn omega(&self) -> f64 {
+        match *self {
+            Self::FiniteTime { omega, .. } | Self::Exponential { omega, .. } => omega,
         }
     }
 }
@@ -70,24 +92,24 @@ pub struct PerformanceFunction {
 impl PerformanceFunction {
     /// Validates: sigma0, sigma_inf, tf > 0; omega >= 0.
     pub fn new(p: PerformanceParameters) -> Result<Self> {
-        require_positive("sigma0", p.sigma0)?;
-        require_positive("sigma_inf", p.sigma_inf)?;
-        require_positive("tf", p.tf)?;
-        if !(p.omega.is_finite() && p.omega >= 0.0) {
+        let (sigma0, sigma_inf, omega) = (p.sigma0(), p.sigma_inf(), p.omega());
+        require_positive("sigma0", sigma0)?;
+        require_positive("sigma_inf", sigma_inf)?;
+        if let PerformanceParameters::FiniteTime { tf, .. } = p {
+            require_positive("tf", tf)?;
+        }
+        if !(omega.is_finite() && omega >= 0.0) {
             return Err(Error::invalid(
                 "omega",
-                p.omega,
+                omega,
                 "must be a finite number >= 0",
             ));
         }
-        if p.kind == PerformanceKind::Exponential && p.sigma0 < p.sigma_inf {
+        if matches!(p, PerformanceParameters::Exponential { .. }) && sigma0 < sigma_inf {
             return Err(Error::invalid(
                 "sigma0",
-                p.sigma0,
-                format!(
-                    "the exponential function needs sigma0 >= sigma_inf = {}",
-                    p.sigma_inf
-                ),
+                sigma0,
+                format!("the exponential function needs sigma0 >= sigma_inf = {sigma_inf}"),
             ));
         }
         Ok(Self { p })
@@ -105,41 +127,49 @@ impl PerformanceFunction {
     /// sigma = E + sigma_inf, sigma' = -omega u' E, sigma'' = (omega^2 u'^2 - omega u'') E.
     /// E and all its derivatives vanish as t -> tf, so sigma is smooth there.
     pub fn at(&self, t: f64) -> Bound {
-        let p = &self.p;
-        match p.kind {
-            PerformanceKind::FiniteTime => {
-                if t >= p.tf {
+        match self.p {
+            PerformanceParameters::FiniteTime {
+                sigma0,
+                sigma_inf,
+                omega,
+                tf,
+            } => {
+                if t >= tf {
                     return Bound {
-                        value: p.sigma_inf,
+                        value: sigma_inf,
                         rate: 0.0,
                         accel: 0.0,
                     };
                 }
                 let t = t.max(0.0);
-                let d = p.tf - t;
-                let u = t * p.tf / d;
-                let du = p.tf * p.tf / (d * d);
-                let ddu = 2.0 * p.tf * p.tf / (d * d * d);
-                let e = p.sigma0 * (-p.omega * u).exp();
+                let d = tf - t;
+                let u = t * tf / d;
+                let du = tf * tf / (d * d);
+                let ddu = 2.0 * tf * tf / (d * d * d);
+                let e = sigma0 * (-omega * u).exp();
                 if e == 0.0 {
                     return Bound {
-                        value: p.sigma_inf,
+                        value: sigma_inf,
                         rate: 0.0,
                         accel: 0.0,
                     };
                 }
                 Bound {
-                    value: e + p.sigma_inf,
-                    rate: -p.omega * du * e,
-                    accel: (p.omega * p.omega * du * du - p.omega * ddu) * e,
+                    value: e + sigma_inf,
+                    rate: -omega * du * e,
+                    accel: (omega * omega * du * du - omega * ddu) * e,
                 }
             }
-            PerformanceKind::Exponential => {
-                let e = (p.sigma0 - p.sigma_inf) * (-p.omega * t.max(0.0)).exp();
+            PerformanceParameters::Exponential {
+                sigma0,
+                sigma_inf,
+                omega,
+            } => {
+                let e = (sigma0 - sigma_inf) * (-omega * t.max(0.0)).exp();
                 Bound {
-                    value: e + p.sigma_inf,
-                    rate: -p.omega * e,
-                    accel: p.omega * p.omega * e,
+                    value: e + sigma_inf,
+                    rate: -omega * e,
+                    accel: omega * omega * e,
                 }
             }
         }
@@ -256,10 +286,10 @@ mod tests {
 
     #[test]
     fn exponential_function() {
-        let f = PerformanceFunction::new(PerformanceParameters {
-            kind: PerformanceKind::Exponential,
+        let f = PerformanceFunction::new(PerformanceParameters::Exponential {
+            sigma0: 2.0 / 3.0,
+            sigma_inf: 0.05,
             omega: 2.0,
-            ..Default::default()
         })
         .unwrap();
         assert!((f.at(0.0).value - 2.0 / 3.0).abs() < 1e-15);

@@ -167,6 +167,39 @@ mod tests {
     }
 
     #[test]
+    fn the_performance_function_is_a_mode_too() {
+        use crate::performance::PerformanceParameters;
+        let p = resolve(FaftpcPreset::Paper, "[performance]\nomega = 0.5").unwrap();
+        assert_eq!(
+            p.performance,
+            PerformanceParameters::FiniteTime {
+                sigma0: 2.0 / 3.0,
+                sigma_inf: 0.05,
+                omega: 0.5,
+                tf: 2.0
+            }
+        );
+        let p = resolve(
+            FaftpcPreset::Paper,
+            "performance = { kind = \"exponential\", sigma0 = 0.5, sigma_inf = 0.05, omega = 0.5 }",
+        )
+        .unwrap();
+        assert!(matches!(
+            p.performance,
+            PerformanceParameters::Exponential { .. }
+        ));
+        // Another kind does not inherit sigma0 from the preset's table, and
+        // the exponential function has no tf.
+        for text in [
+            "[performance]\nkind = \"exponential\"\nomega = 0.5",
+            "performance = { kind = \"exponential\", sigma0 = 0.5, sigma_inf = 0.05, omega = 0.5, tf = 1.0 }",
+        ] {
+            let e = resolve(FaftpcPreset::Paper, text).unwrap_err();
+            assert!(e.contains("`controller.performance`"), "{text}: {e}");
+        }
+    }
+
+    #[test]
     fn keys_given_to_a_mode_without_parameters_are_errors() {
         for (preset, text) in [
             (FaftpcPreset::Paper, "torque_limit = { limit = [1.0, 2.0] }"),
