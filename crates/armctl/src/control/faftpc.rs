@@ -401,6 +401,8 @@ pub struct Faftpc {
     observer: Asmo,
     fuzzy: [FuzzyApproximator; 2],
     momentum: MomentumObserver,
+    /// The torque limit per joint (inf without one), read once.
+    limit: [f64; 2],
     switching: Fal,
     /// sig^r of Eq. 27 with its fast form chosen once.
     sig_power: Power,
@@ -447,6 +449,7 @@ impl Faftpc {
                 Switching::Sign {} => Fal::new(1.0, 1.0),
             },
             sig_power: Power::new(params.r),
+            limit: params.torque_limit.limit(),
             params,
             model,
             period,
@@ -612,12 +615,12 @@ impl Controller for Faftpc {
         let z_hat = (m - pm) * acc + c * v + g + fhat;
         let feedforward = pm * r.a + z_hat;
         let feedback = pm * (u - r.a);
+        let limit = self.limit;
         let scale = match p.torque_limit {
             TorqueLimit::None {} | TorqueLimit::Clamp { .. } => 1.0,
-            TorqueLimit::ScaleFeedback { limit } => feedback_scale(&feedforward, &feedback, &limit),
+            TorqueLimit::ScaleFeedback { .. } => feedback_scale(&feedforward, &feedback, &limit),
         };
         let mut tau = feedforward + feedback * scale;
-        let limit = p.torque_limit.limit();
         for i in 0..2 {
             tau[i] = tau[i].clamp(-limit[i], limit[i]);
         }
