@@ -49,6 +49,7 @@ pub mod error;
 pub mod estimation;
 pub mod friction;
 pub mod integrate;
+mod joints;
 pub mod metrics;
 pub mod performance;
 pub mod plant;

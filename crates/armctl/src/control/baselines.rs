@@ -189,10 +189,18 @@ impl<L: BaselineLaw> Controller for Baseline<L> {
 #[serde(deny_unknown_fields, default)]
 pub struct PdGains {
     /// Proportional gains (N m/rad).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::joints::exact_option"
+    )]
     pub kp: Option<[f64; 2]>,
     /// Derivative gains (N m s/rad).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::joints::exact_option"
+    )]
     pub kd: Option<[f64; 2]>,
     /// Velocity source.
     pub velocity: VelocityChoice,
@@ -270,15 +278,28 @@ impl PdController {
 #[serde(deny_unknown_fields, default)]
 pub struct PidGains {
     /// N m/rad.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::joints::exact_option"
+    )]
     pub kp: Option<[f64; 2]>,
     /// N m/(rad s).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::joints::exact_option"
+    )]
     pub ki: Option<[f64; 2]>,
     /// N m s/rad.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::joints::exact_option"
+    )]
     pub kd: Option<[f64; 2]>,
     /// The limit the anti-windup respects (N m; inf = none).
+    #[serde(deserialize_with = "crate::joints::exact")]
     pub torque_limit: [f64; 2],
     /// Velocity source.
     pub velocity: VelocityChoice,
@@ -403,6 +424,7 @@ pub struct CtcGains {
     /// 2 zeta omega_n (1/s).
     pub kd: f64,
     /// N m; inf = none.
+    #[serde(deserialize_with = "crate::joints::exact")]
     pub torque_limit: [f64; 2],
     /// Velocity source.
     pub velocity: VelocityChoice,
@@ -470,6 +492,7 @@ pub struct SmcGains {
     /// Boundary layer phi (rad/s).
     pub boundary: f64,
     /// N m; inf = none.
+    #[serde(deserialize_with = "crate::joints::exact")]
     pub torque_limit: [f64; 2],
     /// Velocity source.
     pub velocity: VelocityChoice,
@@ -552,6 +575,7 @@ pub struct AfsmcGains {
     /// Adaptation rate of theta' = rate s xi(s): 1.
     pub adaptation_rate: f64,
     /// N m; inf = none.
+    #[serde(deserialize_with = "crate::joints::exact")]
     pub torque_limit: [f64; 2],
     /// Velocity source.
     pub velocity: VelocityChoice,

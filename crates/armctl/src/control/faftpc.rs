@@ -69,6 +69,7 @@ pub enum InertiaGain {
     /// The constant diagonal P = diag(p) (Eq. 21).
     Diagonal {
         /// The diagonal (kg m^2): Section 4's (5, 7).
+        #[serde(deserialize_with = "crate::joints::exact")]
         p: [f64; 2],
     },
     /// The nominal inertia matrix M(q) (then Z_hat has no (M - P) z2 term).
@@ -192,6 +193,7 @@ pub enum TorqueLimit {
     /// Clamp each joint's torque (what a saturating actuator does anyway).
     Clamp {
         /// Per joint (N m, > 0).
+        #[serde(deserialize_with = "crate::joints::exact")]
         limit: [f64; 2],
     },
     /// Scale the feedback acceleration P (u - a_d) by the largest factor in
@@ -199,6 +201,7 @@ pub enum TorqueLimit {
     /// realised acceleration keeps the direction the law asks for.
     ScaleFeedback {
         /// Per joint (N m, > 0).
+        #[serde(deserialize_with = "crate::joints::exact")]
         limit: [f64; 2],
     },
 }

@@ -93,9 +93,11 @@ pub struct PlantSection {
     pub preset: PlantPreset,
     /// Initial positions (rad).
     #[serde(default)]
+    #[serde(deserialize_with = "crate::joints::exact")]
     pub q0: [f64; 2],
     /// Initial velocities (rad/s).
     #[serde(default)]
+    #[serde(deserialize_with = "crate::joints::exact")]
     pub v0: [f64; 2],
     /// Physical parameters (preset "physical").
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -230,6 +232,7 @@ pub enum ReferenceSection {
     /// A constant set point.
     Hold {
         /// Positions (rad).
+        #[serde(deserialize_with = "crate::joints::exact")]
         q: [f64; 2],
     },
     /// Sums of sines per joint.
@@ -614,6 +617,13 @@ mod tests {
             ("[sim]\nrtol = 0.0", "sim.rtol"),
             ("[controller]\nkind = \"pd\"\nkp = [-1.0, 1.0]", "controller.kp[0]"),
             ("duration = \"long\"", "duration"),
+            ("[plant]\nq0 = [0.1, 0.2, 0.3]", "expected 2 values (one per joint), found 3"),
+            ("[plant]\nv0 = [0.1]", "found 1"),
+            ("[plant]\nq0 = [0.1, 0.2, \"junk\"]", "q0"),
+            ("[actuator]\ntorque_limit = [1.0, 2.0, 3.0]", "torque_limit"),
+            ("[reference]\nkind = \"hold\"\nq = [0.0]", "found 1"),
+            ("[controller]\nkind = \"pd\"\nkp = [1.0, 2.0, 3.0]", "found 3"),
+            ("[controller]\nkind = \"faftpc\"\n[controller.inertia]\np = [1.0, 2.0, 3.0]", "`controller.inertia`"),
             ("[controller]\nkind = \"faftpc\"\nk2 = \"20\"", "`controller.k2`"),
             ("[controller]\nkind = \"faftpc\"\n[controller.switching]\ngamma = 2.0", "controller.switching.gamma"),
             ("[controller]\nkind = \"faftpc\"\n[controller.fuzzy]\ninitial_weight = 9.0\nweight_bound = 5.0", "controller.fuzzy.initial_weight"),

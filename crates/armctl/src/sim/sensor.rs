@@ -139,6 +139,7 @@ impl Sensor {
 #[serde(deny_unknown_fields, default)]
 pub struct ActuatorConfig {
     /// `|tau_i| <= torque_limit[i]` (N m); `inf` for none.
+    #[serde(deserialize_with = "crate::joints::exact")]
     pub torque_limit: [f64; 2],
 }
 
