@@ -4,9 +4,11 @@
 //!
 //! The format is documented in `docs/SCENARIOS.md`.
 
+mod friction;
 mod preset;
 pub mod sweep;
 
+pub use friction::{FrictionSection, JointFriction};
 pub use preset::{overlay, FaftpcPreset, FaftpcSection};
 
 use crate::control::{
@@ -14,9 +16,8 @@ use crate::control::{
     PidController, PidGains, SlidingMode, SmcGains, ZeroTorque,
 };
 use crate::error::{Error, Result};
-use crate::friction::{
-    CoulombViscousParameters, FrictionModel, LuGreParameters, StribeckParameters,
-};
+#[cfg(test)]
+use crate::friction::LuGreParameters;
 use crate::plant::{ArmParameters, PhysicalParameters, TwoLinkArm};
 use crate::sim::{
     ActuatorConfig, ArmWithFriction, Reference, Sensor, SensorConfig, SimResult, SimSettings,
@@ -28,6 +29,9 @@ use std::path::Path;
 
 /// Longest simulated time accepted (s).
 pub const MAX_DURATION: f64 = 3600.0;
+/// Joints of the arm the scenarios describe (the two-link arm).
+const JOINTS: usize = 2;
+
 /// Most control samples (trace rows) accepted in one run.
 pub const MAX_SAMPLES: f64 = 2.0e6;
 
@@ -131,38 +135,6 @@ impl Default for PlantSection {
             physical: None,
             lumped: None,
             nominal: NominalModel::Exact,
-        }
-    }
-}
-
-/// `[friction]`, selected by `model`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum FrictionSection {
-    /// No friction.
-    None {},
-    /// Coulomb + viscous.
-    CoulombViscous(CoulombViscousParameters),
-    /// Static Stribeck.
-    Stribeck(StribeckParameters),
-    /// LuGre (Eq. 7-9), Table 1 by default.
-    Lugre(LuGreParameters),
-}
-
-impl Default for FrictionSection {
-    fn default() -> Self {
-        FrictionSection::Lugre(LuGreParameters::default())
-    }
-}
-
-impl FrictionSection {
-    /// The library model.
-    pub fn model(&self) -> FrictionModel {
-        match self {
-            FrictionSection::None {} => FrictionModel::None,
-            FrictionSection::CoulombViscous(p) => FrictionModel::CoulombViscous(*p),
-            FrictionSection::Stribeck(p) => FrictionModel::Stribeck(*p),
-            FrictionSection::Lugre(p) => FrictionModel::LuGre(*p),
         }
     }
 }
@@ -300,6 +272,15 @@ impl Scenario {
         let mut spec: ScenarioFile =
             toml::from_str(text).map_err(|e| err(format!("{}", e).trim_end().to_string()))?;
         // Spell out the defaults that live in optional tables.
+        spec.friction = spec
+            .friction
+            .resolved(JOINTS)
+            .map_err(|e| match e.parameter_parts() {
+                Some((field, value, allowed)) => {
+                    err(format!("invalid value for `{field}`: {value} ({allowed})"))
+                }
+                None => err(e.to_string()),
+            })?;
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
         }
@@ -489,8 +470,7 @@ impl Scenario {
             }
         }
         let arm = self.arm()?;
-        let friction = s.friction.model();
-        friction.validate().map_err(|e| e.within("friction"))?;
+        let friction = s.friction.models(JOINTS)?;
         s.sensor.validate().map_err(|e| e.within("sensor"))?;
         s.actuator.validate().map_err(|e| e.within("actuator"))?;
         let reference = match &s.reference {
@@ -544,7 +524,7 @@ impl Scenario {
         };
         let sensor = Sensor::new(s.sensor, s.seed)?;
         Ok(Simulation::new(
-            ArmWithFriction::new(plant_arm, [friction; 2]),
+            ArmWithFriction::new(plant_arm, [friction[0], friction[1]]),
             ArmWithFriction::<TwoLinkArm>::initial_state(s.plant.q0, s.plant.v0),
             controller,
         )
@@ -572,8 +552,8 @@ mod tests {
     fn defaults_are_the_papers() {
         let s = load("duration = 1.0").unwrap();
         assert_eq!(
-            s.spec.friction,
-            FrictionSection::Lugre(LuGreParameters::default())
+            s.spec.friction.models(2).unwrap(),
+            vec![crate::friction::FrictionModel::LuGre(LuGreParameters::default()); 2]
         );
         assert_eq!(s.spec.sim.control_period, 1e-3);
         assert_eq!(s.spec.reference, ReferenceSection::Paper {});

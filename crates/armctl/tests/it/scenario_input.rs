@@ -99,3 +99,39 @@ fn every_shipped_scenario_and_sweep_loads() {
     }
     assert!(n >= 19, "{n}");
 }
+
+#[test]
+fn friction_parameters_may_differ_per_joint() {
+    // Viscous friction on joint 1 only: the trace's friction is 2 v1 on
+    // joint 1 and zero on joint 2, while the arm swings under gravity.
+    let s = Scenario::from_toml_str(
+        "duration = 0.5\n[plant]\nq0 = [0.5, 0.5]\n[controller]\nkind = \"none\"\n\
+         [friction]\nmodel = \"coulomb-viscous\"\nfc = 0.0\nviscous = [2.0, 0.0]\n",
+        "per-joint.toml",
+    )
+    .unwrap();
+    let run = s.simulate().unwrap();
+    assert!(run.completed());
+    let mut moved = 0.0f64;
+    for row in run.trace.rows() {
+        assert!((row.friction[0] - 2.0 * row.v[0]).abs() < 1e-12, "{row:?}");
+        assert_eq!(row.friction[1], 0.0);
+        moved = moved.max(row.v[1].abs());
+    }
+    assert!(moved > 0.1, "{moved}");
+    // The resolved file keeps the array and reads back to the same section.
+    let text = s.to_toml();
+    assert!(text.contains("viscous = [2.0, 0.0]"), "{text}");
+    assert_eq!(
+        Scenario::from_toml_str(&text, "again").unwrap().spec,
+        s.spec
+    );
+    // One value per joint, exactly.
+    let e = Scenario::from_toml_str(
+        "[friction]\nmodel = \"lugre\"\nfc = [1.0, 0.5, 0.2]\n",
+        "bad.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("friction.fc") && e.contains("3 values"), "{e}");
+}
