@@ -165,6 +165,16 @@ pub fn compare(base: &Scenario, names: &[String], out: &Path) -> Result<Comparis
             "needs at least one controller",
         ));
     }
+    // A name given twice would be two identical rows.
+    for (i, n) in names.iter().enumerate() {
+        if names[..i].contains(n) {
+            return Err(Error::invalid(
+                "--controllers",
+                names.join(","),
+                format!("lists `{n}` twice; name each controller once"),
+            ));
+        }
+    }
     // Unknown names are input errors, not rows.
     if let Some(bad) = names
         .iter()

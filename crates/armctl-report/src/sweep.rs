@@ -148,6 +148,18 @@ pub struct SweepOptions<'a> {
 /// in index order as runs finish, `sweep.json`, and (whole sweeps) the
 /// report.
 pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<SweepInfo> {
+    // Checked before anything is written.
+    if let Some(t) = opts.threads {
+        if !(1..=MAX_THREADS).contains(&t) {
+            return Err(Error::invalid(
+                "--threads",
+                t,
+                format!(
+                    "must be in [1, {MAX_THREADS}] (more threads than cores only add overhead)"
+                ),
+            ));
+        }
+    }
     let total = sweep.total_runs();
     if let Some((k, n)) = opts.shard {
         if n == 0 || k == 0 || k > n {
@@ -263,6 +275,9 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
     }
     Ok(info)
 }
+
+/// Most worker threads a sweep accepts.
+pub const MAX_THREADS: usize = 256;
 
 /// Joins shard directories into `out`: exactly the runs.csv the whole sweep
 /// writes. Rejects shards of different sweeps, overlapping and missing runs.

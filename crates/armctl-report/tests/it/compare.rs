@@ -124,4 +124,9 @@ fn unknown_controller_is_an_input_error() {
     let b = base("duration = 1.0\n");
     let err = compare(&b, &["pd".into(), "lqr".into()], &std::env::temp_dir()).unwrap_err();
     assert!(err.is_bad_input() && err.to_string().contains("lqr"));
+    let err = compare(&b, &["pd".into(), "pd".into()], &std::env::temp_dir()).unwrap_err();
+    assert!(
+        err.is_bad_input() && err.to_string().contains("`pd` twice"),
+        "{err}"
+    );
 }

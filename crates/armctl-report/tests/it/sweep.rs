@@ -195,3 +195,23 @@ fn the_shared_reference_table_changes_no_row() {
         );
     }
 }
+
+#[test]
+fn a_thread_count_out_of_range_is_an_input_error_and_writes_nothing() {
+    let d = dir("threads");
+    let s = files(&d, MC);
+    for threads in [0, 3000] {
+        let out = d.join(format!("out-{threads}"));
+        let opts = SweepOptions {
+            threads: Some(threads),
+            shard: None,
+            progress: &|_, _| {},
+        };
+        let err = run_sweep(&s, &out, &opts).unwrap_err();
+        assert!(
+            err.is_bad_input() && err.to_string().contains("--threads"),
+            "{err}"
+        );
+        assert!(!out.exists(), "{threads}: {out:?} was created");
+    }
+}

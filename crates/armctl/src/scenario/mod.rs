@@ -424,7 +424,17 @@ impl Scenario {
             ));
         }
         let k = d / ts;
-        if (k - k.round()).abs() > 1e-6 * k.max(1.0) {
+        if k.round() < 1.0 {
+            return Err(Error::invalid(
+                "duration",
+                d,
+                format!("must be at least one control period ({ts} s)"),
+            ));
+        }
+        // Relative rounding of d / ts is about 1e-16; 1e-9 rejects any
+        // duration that would be rounded to another number of samples
+        // (3000.002 s at 10 ms is 300000.2 periods).
+        if (k - k.round()).abs() > 1e-9 * k {
             return Err(Error::invalid(
                 "duration",
                 d,
@@ -597,6 +607,8 @@ mod tests {
             ("[sim]\nrtol = 0.0", "sim.rtol"),
             ("[controller]\nkind = \"pd\"\nkp = [-1.0, 1.0]", "controller.kp[0]"),
             ("duration = \"long\"", "duration"),
+            ("duration = 1e-9", "at least one control period"),
+            ("duration = 3000.002\n[sim]\ncontrol_period = 0.01", "whole number of control periods"),
             ("[plant]\nq0 = [0.1, 0.2, 0.3]", "expected 2 values (one per joint), found 3"),
             ("[plant]\nv0 = [0.1]", "found 1"),
             ("[plant]\nq0 = [0.1, 0.2, \"junk\"]", "q0"),
