@@ -306,6 +306,15 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
                 )));
             }
         } else {
+            // Never allocate from an unchecked number read from a file.
+            if info.total > armctl::scenario::sweep::MAX_RUNS {
+                return Err(bad(format!(
+                    "{}: sweep.json says total = {}, more than a sweep can have ({})",
+                    d.display(),
+                    info.total,
+                    armctl::scenario::sweep::MAX_RUNS
+                )));
+            }
             rows = vec![None; info.total];
         }
         let csv = std::fs::read_to_string(d.join("runs.csv"))

@@ -215,3 +215,23 @@ fn a_thread_count_out_of_range_is_an_input_error_and_writes_nothing() {
         assert!(!out.exists(), "{threads}: {out:?} was created");
     }
 }
+
+#[test]
+fn merge_does_not_trust_a_shards_total() {
+    // A sweep.json edited to claim 1e18 (or 1e12) runs: an input error, not
+    // an allocation of that many rows.
+    let d = dir("merge-total");
+    let s = files(&d, MC);
+    run(&s, &d.join("a"), 1, Some((1, 2)));
+    let info = std::fs::read_to_string(d.join("a/sweep.json")).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&info).unwrap();
+    for total in [1_000_000_000_000_000_000u64, 1_000_000_000_000] {
+        doc["total"] = serde_json::json!(total);
+        std::fs::write(d.join("a/sweep.json"), doc.to_string()).unwrap();
+        let err = merge(&[d.join("a").as_path()], &d.join("m")).unwrap_err();
+        assert!(
+            err.is_bad_input() && err.to_string().contains("total"),
+            "{err}"
+        );
+    }
+}
