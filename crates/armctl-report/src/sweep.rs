@@ -276,6 +276,60 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
     Ok(info)
 }
 
+/// Checks one row of a shard's runs.csv against the header's column count
+/// (as `run_row_with` writes it: the index, numbers, the status at column
+/// `status_at`, the quoted reason, numbers) and returns its index.
+fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Result<usize, String> {
+    let mut fields = Vec::with_capacity(columns);
+    let mut rest = line;
+    loop {
+        if let Some(quoted) = rest.strip_prefix('"') {
+            let end = quoted
+                .find('"')
+                .ok_or("an unclosed quote (a row cut short?)")?;
+            fields.push(&quoted[..end]);
+            rest = &quoted[end + 1..];
+            match rest.strip_prefix(',') {
+                Some(r) => rest = r,
+                None if rest.is_empty() => break,
+                None => return Err("text after a quoted field".into()),
+            }
+        } else {
+            match rest.split_once(',') {
+                Some((field, r)) => {
+                    fields.push(field);
+                    rest = r;
+                }
+                None => {
+                    fields.push(rest);
+                    break;
+                }
+            }
+        }
+    }
+    if fields.len() != columns {
+        return Err(format!(
+            "{} fields where the header has {columns}",
+            fields.len()
+        ));
+    }
+    let index: usize = fields[0]
+        .parse()
+        .map_err(|_| format!("the index `{}` is not a run number", fields[0]))?;
+    let status = fields[status_at];
+    if !matches!(status, "ok" | "diverged" | "invalid") {
+        return Err(format!(
+            "the status `{status}` is not ok, diverged or invalid"
+        ));
+    }
+    for (i, field) in fields.iter().enumerate().skip(1) {
+        if i != status_at && i != status_at + 1 && field.parse::<f64>().is_err() {
+            return Err(format!("`{field}` in column {} is not a number", i + 1));
+        }
+    }
+    Ok(index)
+}
+
 /// Most worker threads a sweep accepts.
 pub const MAX_THREADS: usize = 256;
 
@@ -286,6 +340,20 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
         file: "merge".into(),
         message: m,
     };
+    // The output must not be one of the inputs: writing it would replace a
+    // shard's files while they are being read.
+    if let Ok(target) = out.canonicalize() {
+        if let Some(d) = dirs
+            .iter()
+            .find(|d| d.canonicalize().is_ok_and(|c| c == target))
+        {
+            return Err(bad(format!(
+                "--out {} is one of the shards being merged ({}); give a new directory",
+                out.display(),
+                d.display()
+            )));
+        }
+    }
     let mut infos = Vec::new();
     let mut rows: Vec<Option<String>> = Vec::new();
     for d in dirs {
@@ -317,6 +385,31 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
             }
             rows = vec![None; info.total];
         }
+        if !info.complete {
+            return Err(bad(format!(
+                "{}: sweep.json says the shard is incomplete (interrupted?); run it again",
+                d.display()
+            )));
+        }
+        let columns = info.header.split(',').count();
+        // status and reason are the two columns after the axes, before the
+        // metrics.
+        let metrics = Metrics::of(
+            &armctl::sim::Trace::default(),
+            false,
+            &MetricSettings::default(),
+        )
+        .columns()
+        .len();
+        let status_at = columns
+            .checked_sub(metrics + 2)
+            .filter(|&i| i >= 1)
+            .ok_or_else(|| {
+                bad(format!(
+                    "{}: sweep.json's header has too few columns",
+                    d.display()
+                ))
+            })?;
         let csv = std::fs::read_to_string(d.join("runs.csv"))
             .map_err(|e| bad(format!("{}: runs.csv: {e}", d.display())))?;
         let mut lines = csv.lines();
@@ -327,11 +420,8 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
             )));
         }
         for line in lines {
-            let idx: usize = line
-                .split(',')
-                .next()
-                .and_then(|x| x.parse().ok())
-                .ok_or_else(|| bad(format!("{}: bad row `{line}`", d.display())))?;
+            let idx = check_row(line, columns, status_at)
+                .map_err(|why| bad(format!("{}: runs.csv: {why} in row `{line}`", d.display())))?;
             if idx >= rows.len() {
                 return Err(bad(format!(
                     "{}: run {idx} is beyond the sweep's {} runs",

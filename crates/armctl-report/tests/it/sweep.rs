@@ -235,3 +235,67 @@ fn merge_does_not_trust_a_shards_total() {
         );
     }
 }
+
+#[test]
+fn merge_refuses_damaged_rows_incomplete_shards_and_an_input_as_output() {
+    let d = dir("merge-damaged");
+    let s = files(&d, MC);
+    run(&s, &d.join("a"), 1, Some((1, 2)));
+    run(&s, &d.join("b"), 1, Some((2, 2)));
+    let (a, b) = (d.join("a"), d.join("b"));
+    // The intact shards merge.
+    merge(&[a.as_path(), b.as_path()], &d.join("ok")).unwrap();
+    // --out equal to an input.
+    let err = merge(&[a.as_path(), b.as_path()], &a)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("one of the shards"), "{err}");
+    assert!(a.join("runs.csv").exists());
+    let original = std::fs::read_to_string(b.join("runs.csv")).unwrap();
+    let last = original.lines().last().unwrap().to_string();
+    let damaged = |name: &str, row: String| {
+        let copy = d.join(name);
+        std::fs::create_dir_all(&copy).unwrap();
+        std::fs::copy(b.join("sweep.json"), copy.join("sweep.json")).unwrap();
+        let text = original.replace(&last, &row);
+        std::fs::write(copy.join("runs.csv"), text).unwrap();
+        merge(
+            &[a.as_path(), copy.as_path()],
+            &d.join(format!("out-{name}")),
+        )
+        .unwrap_err()
+        .to_string()
+    };
+    let cut = last[..last.len() / 2].to_string();
+    for (name, row, needle) in [
+        // Cut mid-way: too few fields, or an unclosed quote.
+        ("cut", cut, "runs.csv: "),
+        (
+            "extra",
+            format!("{last},1.0"),
+            "fields where the header has",
+        ),
+        (
+            "banana",
+            format!("{},banana", last.rsplit_once(',').unwrap().0),
+            "not a number",
+        ),
+        (
+            "maybe",
+            last.replacen(",ok,", ",maybe,", 1),
+            "status `maybe`",
+        ),
+    ] {
+        let err = damaged(name, row);
+        assert!(err.contains(needle), "{name}: {err}");
+    }
+    // A shard whose sweep.json says it is incomplete.
+    let info = std::fs::read_to_string(b.join("sweep.json")).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&info).unwrap();
+    doc["complete"] = serde_json::json!(false);
+    std::fs::write(b.join("sweep.json"), doc.to_string()).unwrap();
+    let err = merge(&[a.as_path(), b.as_path()], &d.join("out-incomplete"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("incomplete"), "{err}");
+}
