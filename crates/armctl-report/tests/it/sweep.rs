@@ -299,3 +299,37 @@ fn merge_refuses_damaged_rows_incomplete_shards_and_an_input_as_output() {
         .to_string();
     assert!(err.contains("incomplete"), "{err}");
 }
+
+#[test]
+fn two_axes_on_one_value_are_an_input_error() {
+    let d = dir("axes-overlap");
+    files(&d, MC);
+    let axis = |key: &str| {
+        format!("[[axis]]\nkey = \"{key}\"\ndistribution = {{ kind = \"uniform\", low = 0.1, high = 0.2 }}\n")
+    };
+    let head = "base = \"base.toml\"\nseed = 1\nmode = \"random\"\nsamples = 3\n";
+    for (a, b) in [
+        ("friction.mu2", "friction.mu2"),
+        ("plant.q0", "plant.q0[0]"),
+        ("plant.q0[1]", "plant.q0"),
+    ] {
+        std::fs::write(
+            d.join("sweep.toml"),
+            format!("{head}{}{}", axis(a), axis(b)),
+        )
+        .unwrap();
+        let err = Sweep::from_path(&d.join("sweep.toml")).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            err.is_bad_input() && msg.contains("axis[1].key") && msg.contains("already sets"),
+            "{a} {b}: {msg}"
+        );
+    }
+    // Different elements of one array are two values.
+    std::fs::write(
+        d.join("sweep.toml"),
+        format!("{head}{}{}", axis("plant.q0[0]"), axis("plant.q0[1]")),
+    )
+    .unwrap();
+    Sweep::from_path(&d.join("sweep.toml")).unwrap();
+}

@@ -257,6 +257,27 @@ impl Sweep {
                 .map_err(|e| Error::invalid(f("key"), &a.key, e.to_string()))?;
             lookup(&table, &a.key).map_err(|m| Error::invalid(f("key"), &a.key, m))?;
         }
+        // Two axes on one value (the same key, or an array and one of its
+        // elements) would have the second silently win.
+        let within = |outer: &str, inner: &str| {
+            inner.len() > outer.len()
+                && inner.starts_with(outer)
+                && matches!(inner.as_bytes()[outer.len()], b'.' | b'[')
+        };
+        for (j, b) in s.axes.iter().enumerate() {
+            for (i, a) in s.axes[..j].iter().enumerate() {
+                if a.key == b.key || within(&a.key, &b.key) || within(&b.key, &a.key) {
+                    return Err(Error::invalid(
+                        format!("axis[{j}].key"),
+                        &b.key,
+                        format!(
+                            "axis[{i}] already sets `{}`; give each value one axis",
+                            a.key
+                        ),
+                    ));
+                }
+            }
+        }
         let total = self.total_runs_checked()?;
         if total == 0 || total > MAX_RUNS {
             return Err(Error::invalid(
