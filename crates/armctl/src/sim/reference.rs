@@ -2,10 +2,16 @@
 
 use crate::control::ReferenceSample;
 use crate::elementary::sin_cos;
-use crate::error::{require_finite, Result};
+use crate::error::{require_finite, Error, Result};
 use crate::Vector2;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
+
+/// The largest angle a reference may reach (rad), as for `plant.q0`.
+pub const MAX_ANGLE: f64 = 100.0;
+/// The largest angular frequency of a sine term (rad/s): its jerk,
+/// A w^3 <= 1e2 x 1e18, stays finite.
+pub const MAX_FREQUENCY: f64 = 1e6;
 
 /// One term `amplitude * sin(frequency * t + phase)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -50,10 +56,28 @@ impl SineSum {
 
     fn validate(&self) -> Result<()> {
         require_finite("offset", self.offset)?;
+        let mut reach = self.offset.abs();
         for (k, term) in self.terms.iter().enumerate() {
             require_finite(&format!("terms[{k}].amplitude"), term.amplitude)?;
             require_finite(&format!("terms[{k}].frequency"), term.frequency)?;
             require_finite(&format!("terms[{k}].phase"), term.phase)?;
+            if term.frequency.abs() > MAX_FREQUENCY {
+                return Err(Error::invalid(
+                    format!("terms[{k}].frequency"),
+                    term.frequency,
+                    format!("must be at most {MAX_FREQUENCY:e} rad/s in magnitude"),
+                ));
+            }
+            reach += term.amplitude.abs();
+        }
+        if reach > MAX_ANGLE {
+            return Err(Error::invalid(
+                "offset",
+                self.offset,
+                format!(
+                    "abs(offset) + the amplitudes = {reach:e} rad; the reference must stay within {MAX_ANGLE} rad"
+                ),
+            ));
         }
         Ok(())
     }
@@ -167,8 +191,16 @@ impl Reference {
         match self {
             Reference::Paper => Ok(()),
             Reference::Hold(q) => {
-                require_finite("q[0]", q[0])?;
-                require_finite("q[1]", q[1])
+                for (i, x) in q.iter().enumerate() {
+                    if !(x.is_finite() && x.abs() <= MAX_ANGLE) {
+                        return Err(Error::invalid(
+                            format!("q[{i}]"),
+                            x,
+                            format!("must be a finite angle with abs(q) <= {MAX_ANGLE} rad"),
+                        ));
+                    }
+                }
+                Ok(())
             }
             Reference::Sines(j) => {
                 j[0].validate().map_err(|e| e.within("joint1"))?;
