@@ -126,13 +126,7 @@ impl std::fmt::Display for Diverged {
 impl std::error::Error for Diverged {}
 
 fn load(path: &Path) -> anyhow::Result<Scenario> {
-    Scenario::from_path(path).map_err(|e| {
-        if e.is_bad_input() {
-            anyhow::Error::new(BadInput(e.to_string()))
-        } else {
-            anyhow::Error::new(e)
-        }
-    })
+    Scenario::from_path(path).map_err(bad_input)
 }
 
 fn progress_bar(total: f64) -> Option<ProgressBar> {
@@ -241,6 +235,11 @@ fn check(file: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A bad-input error (exit code 2) with this message.
+fn bad_message(message: String) -> anyhow::Error {
+    anyhow::Error::new(BadInput(message))
+}
+
 fn bad_input(e: impl Into<armctl_report::Error>) -> anyhow::Error {
     let e: armctl_report::Error = e.into();
     if e.is_bad_input() {
@@ -269,18 +268,14 @@ fn sweep(
             match parsed {
                 Some((k, n)) if k >= 1 && k <= n => Some((k, n)),
                 _ => {
-                    return Err(anyhow::Error::new(BadInput(format!(
+                    return Err(bad_message(format!(
                         "--shard: `{s}` is not K/N with 1 <= K <= N"
-                    ))))
+                    )))
                 }
             }
         }
     };
-    if threads == Some(0) {
-        return Err(anyhow::Error::new(BadInput(
-            "--threads: must be at least 1".into(),
-        )));
-    }
+    // --threads is checked by run_sweep (1 to 256), before it writes anything.
     let pb = if std::io::stderr().is_terminal() {
         let pb = ProgressBar::new(0);
         pb.set_style(
@@ -365,10 +360,10 @@ fn dynamics(
 ) -> anyhow::Result<()> {
     use nalgebra::DVector;
     if robot.extension().is_some_and(|e| e == "toml") {
-        return Err(anyhow::Error::new(BadInput(format!(
+        return Err(bad_message(format!(
             "{}: ROBOT must be a URDF file (scenario files name the two-link arm only so far)",
             robot.display()
-        ))));
+        )));
     }
     let chain = armctl::plant::SerialChain::from_urdf_file(robot, tip_link).map_err(bad_input)?;
     let n = chain.dof();
@@ -376,16 +371,14 @@ fn dynamics(
     for (flag, given) in ["--q", "--v", "--tau"].iter().zip(state) {
         let values = given.unwrap_or_else(|| vec![0.0; n]);
         if values.len() != n {
-            return Err(anyhow::Error::new(BadInput(format!(
+            return Err(bad_message(format!(
                 "{flag}: {} values given, the arm has {n} joints ({})",
                 values.len(),
                 chain.joint_names().join(", ")
-            ))));
+            )));
         }
         if let Some(x) = values.iter().find(|x| !x.is_finite()) {
-            return Err(anyhow::Error::new(BadInput(format!(
-                "{flag}: {x} is not a finite number"
-            ))));
+            return Err(bad_message(format!("{flag}: {x} is not a finite number")));
         }
         vectors.push(DVector::from_vec(values));
     }
@@ -395,7 +388,7 @@ fn dynamics(
     let gravity = chain.gravity(q);
     let acceleration = chain
         .forward_dynamics(q, v, tau)
-        .map_err(|e| anyhow::Error::new(BadInput(format!("{}: {e}", robot.display()))))?;
+        .map_err(|e| bad_message(format!("{}: {e}", robot.display())))?;
     if !(m
         .iter()
         .chain(&coriolis)
@@ -403,10 +396,10 @@ fn dynamics(
         .chain(&acceleration))
     .all(|x| x.is_finite())
     {
-        return Err(anyhow::Error::new(BadInput(format!(
+        return Err(bad_message(format!(
             "{}: the dynamics at this state are not finite (values too large?)",
             robot.display()
-        ))));
+        )));
     }
     let rows: Vec<Vec<f64>> = (0..n).map(|i| m.row(i).iter().copied().collect()).collect();
     let list = |x: &DVector<f64>| x.iter().copied().collect::<Vec<f64>>();

@@ -136,6 +136,17 @@ impl Error {
             _ => None,
         }
     }
+
+    /// How a scenario file reports this error: "invalid value for `field`:
+    /// value (allowed)" for a parameter's value, else the error's own text.
+    pub(crate) fn scenario_message(&self) -> String {
+        match self.parameter_parts() {
+            Some((field, value, allowed)) => {
+                format!("invalid value for `{field}`: {value} ({allowed})")
+            }
+            None => self.to_string(),
+        }
+    }
 }
 
 /// The value [`Error::OutsideFunnel`] reports for `plant.q0[i]`.

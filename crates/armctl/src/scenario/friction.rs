@@ -109,48 +109,45 @@ impl FrictionSection {
         Ok(Self { table })
     }
 
-    /// Joint i's friction on an arm of n joints: every array must have n
-    /// values (errors name `friction.<key>`).
-    pub fn joint(&self, i: usize, n: usize) -> Result<JointFriction> {
+    /// The section with every array replaced by the value `pick` chooses
+    /// from it (given the key and the array).
+    fn table_at<E>(
+        &self,
+        mut pick: impl FnMut(&str, &[toml::Value]) -> std::result::Result<toml::Value, E>,
+    ) -> std::result::Result<toml::Table, E> {
         let mut table = toml::Table::new();
         for (key, value) in &self.table {
             let value = match value {
-                toml::Value::Array(_) if key == "model" => {
-                    return Err(Error::invalid(
-                        "friction.model",
-                        "an array",
-                        "one model for every joint (its parameters may differ per joint)",
-                    ));
-                }
-                toml::Value::Array(values) => {
-                    if values.len() != n {
-                        return Err(Error::invalid(
-                            format!("friction.{key}"),
-                            format!("an array of {} values", values.len()),
-                            format!("a number for every joint, or an array of one value per joint ({n})"),
-                        ));
-                    }
-                    values[i].clone()
-                }
+                toml::Value::Array(values) => pick(key, values)?,
                 other => other.clone(),
             };
             table.insert(key.clone(), value);
         }
-        let joint: JointFriction = serde_path_to_error::deserialize(toml::Value::Table(table))
-            .map_err(|e| {
-                let path = e.path().to_string();
-                let key = if path == "." {
-                    "friction".to_string()
-                } else {
-                    format!("friction.{path}")
-                };
-                Error::invalid(
-                    key,
-                    "as written",
-                    e.into_inner().message().trim_end().to_string(),
-                )
-            })?;
-        Ok(joint)
+        Ok(table)
+    }
+
+    /// Joint i's friction on an arm of n joints: every array must have n
+    /// values (errors name `friction.<key>`).
+    pub fn joint(&self, i: usize, n: usize) -> Result<JointFriction> {
+        let table = self.table_at(|key, values| {
+            if key == "model" {
+                return Err(Error::invalid(
+                    "friction.model",
+                    "an array",
+                    "one model for every joint (its parameters may differ per joint)",
+                ));
+            }
+            if values.len() != n {
+                return Err(Error::invalid(
+                    format!("friction.{key}"),
+                    format!("an array of {} values", values.len()),
+                    format!("a number for every joint, or an array of one value per joint ({n})"),
+                ));
+            }
+            Ok(values[i].clone())
+        })?;
+        super::read_tree(table, "friction")
+            .map_err(|(key, message)| Error::invalid(key, "as written", message))
     }
 
     /// Every joint's friction model, validated (fields named `friction.<key>`).
@@ -193,31 +190,15 @@ impl<'de> Deserialize<'de> for FrictionSection {
             .unwrap_or(1)
             .max(1);
         for i in 0..longest {
-            let mut table = toml::Table::new();
-            for (key, value) in &section.table {
-                let value = match value {
-                    toml::Value::Array(values) => match values.get(i).or(values.last()) {
-                        Some(v) => v.clone(),
-                        None => {
-                            return Err(D::Error::custom(format!(
-                                "`friction.{key}`: an empty array; give a number or one value per joint"
-                            )))
-                        }
-                    },
-                    other => other.clone(),
-                };
-                table.insert(key.clone(), value);
-            }
-            serde_path_to_error::deserialize::<_, JointFriction>(toml::Value::Table(table))
-                .map_err(|e| {
-                    let path = e.path().to_string();
-                    let key = if path == "." {
-                        "friction".to_string()
-                    } else {
-                        format!("friction.{path}")
-                    };
-                    D::Error::custom(format!("`{key}`: {}", e.into_inner().message().trim_end()))
-                })?;
+            let table = section.table_at(|key, values| {
+                values.get(i).or(values.last()).cloned().ok_or_else(|| {
+                    D::Error::custom(format!(
+                        "`friction.{key}`: an empty array; give a number or one value per joint"
+                    ))
+                })
+            })?;
+            super::read_tree::<JointFriction>(table, "friction")
+                .map_err(|(key, message)| D::Error::custom(format!("`{key}`: {message}")))?;
         }
         Ok(section)
     }

@@ -9,7 +9,25 @@ mod preset;
 pub mod sweep;
 
 pub use friction::{FrictionSection, JointFriction};
-pub use preset::{overlay, FaftpcPreset, FaftpcSection};
+pub use preset::{FaftpcPreset, FaftpcSection};
+
+/// Reads a `T` from a section's TOML tree; an error is (the dotted key under
+/// `section` where reading stopped, what is wrong). The one way the sections
+/// built from trees (the FAFTPC presets, per-joint friction) name a key.
+fn read_tree<T: serde::de::DeserializeOwned>(
+    tree: toml::Table,
+    section: &str,
+) -> std::result::Result<T, (String, String)> {
+    serde_path_to_error::deserialize(toml::Value::Table(tree)).map_err(|e| {
+        let path = e.path().to_string();
+        let key = if path == "." {
+            section.to_string()
+        } else {
+            format!("{section}.{path}")
+        };
+        (key, e.into_inner().message().trim_end().to_string())
+    })
+}
 
 use crate::control::{
     Afsmc, AfsmcGains, ComputedTorque, Controller, CtcGains, Faftpc, PdController, PdGains,
@@ -275,12 +293,7 @@ impl Scenario {
         spec.friction = spec
             .friction
             .resolved(JOINTS)
-            .map_err(|e| match e.parameter_parts() {
-                Some((field, value, allowed)) => {
-                    err(format!("invalid value for `{field}`: {value} ({allowed})"))
-                }
-                None => err(e.to_string()),
-            })?;
+            .map_err(|e| err(e.scenario_message()))?;
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
         }
@@ -293,19 +306,13 @@ impl Scenario {
             spec,
             source: label.into(),
         };
-        scenario.assemble().map_err(|cause| {
-            let message = match cause.parameter_parts() {
-                Some((field, value, allowed)) => {
-                    format!("invalid value for `{field}`: {value} ({allowed})")
-                }
-                None => cause.to_string(),
-            };
-            Error::ScenarioValidation {
+        scenario
+            .assemble()
+            .map_err(|cause| Error::ScenarioValidation {
                 file: label.into(),
-                message,
+                message: cause.scenario_message(),
                 cause: Box::new(cause),
-            }
-        })?;
+            })?;
         // Spell out the baselines' default gains, which follow from the
         // controllers' model.
         let model = scenario.nominal_arm().expect("it assembled");

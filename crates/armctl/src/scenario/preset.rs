@@ -65,16 +65,8 @@ impl FaftpcSection {
             _ => unreachable!("parameters serialise to a table"),
         };
         overlay(&mut tree, overrides);
-        let parameters: FaftpcParameters =
-            serde_path_to_error::deserialize(toml::Value::Table(tree)).map_err(|e| {
-                let path = e.path().to_string();
-                let key = if path == "." {
-                    section.to_string()
-                } else {
-                    format!("{section}.{path}")
-                };
-                format!("`{key}`: {}", e.into_inner().message().trim_end())
-            })?;
+        let parameters: FaftpcParameters = super::read_tree(tree, section)
+            .map_err(|(key, message)| format!("`{key}`: {message}"))?;
         Ok(Self { preset, parameters })
     }
 }
@@ -96,7 +88,7 @@ impl<'de> Deserialize<'de> for FaftpcSection {
 /// else replaces. A mode table (one with a `kind`) given another kind is
 /// replaced whole, since a mode's parameters are its own; a plain string
 /// for a mode table is short for `{ kind = "..." }`.
-pub fn overlay(base: &mut toml::Table, over: toml::Table) {
+pub(crate) fn overlay(base: &mut toml::Table, over: toml::Table) {
     for (key, value) in over {
         let value = match (base.get(&key), value) {
             (Some(toml::Value::Table(b)), toml::Value::String(kind)) if b.contains_key("kind") => {
