@@ -4,6 +4,7 @@
 //! command line); 3 a run diverged (its data up to that point is written).
 
 use anyhow::Context;
+use armctl::plant::{JointSpace, Plant};
 use armctl::scenario::Scenario;
 use armctl_report as report;
 use clap::{Parser, Subcommand};
@@ -366,7 +367,7 @@ fn dynamics(
         )));
     }
     let chain = armctl::plant::SerialChain::from_urdf_file(robot, tip_link).map_err(bad_input)?;
-    let n = chain.dof();
+    let n = chain.joint_count();
     let mut vectors = Vec::new();
     for (flag, given) in ["--q", "--v", "--tau"].iter().zip(state) {
         let values = given.unwrap_or_else(|| vec![0.0; n]);
@@ -387,7 +388,7 @@ fn dynamics(
     let coriolis = chain.coriolis_times_velocity(q, v);
     let gravity = chain.gravity(q);
     let acceleration = chain
-        .forward_dynamics(q, v, tau)
+        .try_forward_dynamics(q, v, tau)
         .map_err(|e| bad_message(format!("{}: {e}", robot.display())))?;
     if !(m
         .iter()

@@ -176,15 +176,14 @@ pub fn friction_ratios(t: &Trace) -> (f64, f64) {
 /// (RMS of the worse joint's error after 2 s, peak abs(tau)) of a trace.
 pub fn error_and_peak_torque(t: &Trace) -> (f64, f64) {
     let after =
-        |i: usize| armctl::metrics::rms(t.rows().iter().filter(|x| x.t >= 2.0).map(|x| x.error(i)));
+        |i: usize| armctl::metrics::rms(t.rows().filter(|x| x.t() >= 2.0).map(|x| x.error(i)));
     (after(0).max(after(1)), peak_torque(t))
 }
 
 /// The largest abs(tau) of either joint over the trace (N m).
 pub fn peak_torque(t: &Trace) -> f64 {
     t.rows()
-        .iter()
-        .map(|x| x.tau[0].abs().max(x.tau[1].abs()))
+        .map(|x| x.tau(0).abs().max(x.tau(1).abs()))
         .fold(0.0, f64::max)
 }
 

@@ -40,7 +40,7 @@ pub struct Diagnostics {
 pub fn diagnostics(scenario: &Scenario) -> armctl::Result<Diagnostics> {
     let p = faftpc_parameters(scenario)?;
     let obs = p.observer;
-    let arm = scenario.arm()?;
+    let arm = scenario.two_link_arm()?;
     let simulation = scenario.assemble()?;
     let reference = simulation.reference();
     let samples = (scenario.spec.duration / REFERENCE_SCAN_STEP).round() as usize;
@@ -50,8 +50,11 @@ pub fn diagnostics(scenario: &Scenario) -> armctl::Result<Diagnostics> {
         let r = reference.sample(k as f64 * REFERENCE_SCAN_STEP);
         jerk = jerk.max(r.jerk.amax());
         let m = arm.mass_matrix(&r.q);
-        let pm = match p.inertia {
-            InertiaGain::Diagonal { p } => Matrix2::new(p[0], 0.0, 0.0, p[1]),
+        let pm = match &p.inertia {
+            InertiaGain::Diagonal { p } => {
+                let p = p.resolve_vec(2, "controller.inertia.p")?;
+                Matrix2::new(p[0], 0.0, 0.0, p[1])
+            }
             InertiaGain::Model {} => m,
         };
         let a = m.try_inverse().map(|mi| mi * pm).unwrap_or(pm);
@@ -88,24 +91,25 @@ pub const MOMENTUM_DIAGNOSTIC_GAIN: f64 = 200.0;
 /// estimate can do where a static map cannot. `arm` is the plant the trace
 /// comes from ([`Scenario::arm`]).
 pub fn momentum_observer_ratio(arm: &TwoLinkArm, trace: &Trace, from: f64) -> [f64; 2] {
-    let rows = trace.rows();
-    if rows.len() < 2 {
+    if trace.len() < 2 || trace.joints() != 2 {
         return [f64::NAN; 2];
     }
-    let ts = rows[1].t - rows[0].t;
-    let Ok(mut obs) = MomentumObserver::new(MOMENTUM_DIAGNOSTIC_GAIN, ts) else {
+    let ts = trace.row(1).t() - trace.row(0).t();
+    let Ok(mut obs) = MomentumObserver::new(armctl::U2, MOMENTUM_DIAGNOSTIC_GAIN, ts) else {
         return [f64::NAN; 2];
     };
     let mut tau = Vector2::zeros();
     let (mut e2, mut f2) = ([0.0; 2], [0.0; 2]);
-    for r in rows {
-        let est = obs.update(arm, &Vector2::from(r.q), &Vector2::from(r.v), &tau);
+    for r in trace.rows() {
+        let q = Vector2::new(r.q(0), r.q(1));
+        let v = Vector2::new(r.v(0), r.v(1));
+        let est = obs.update(arm, &q, &v, &tau);
         // Each step integrates up to this row under the torque held since the previous one.
-        tau = Vector2::from(r.tau);
-        if r.t >= from {
+        tau = Vector2::new(r.tau(0), r.tau(1));
+        if r.t() >= from {
             for i in 0..2 {
-                e2[i] += (r.friction[i] - est[i]).powi(2);
-                f2[i] += r.friction[i].powi(2);
+                e2[i] += (r.friction(i) - est[i]).powi(2);
+                f2[i] += r.friction(i).powi(2);
             }
         }
     }

@@ -172,13 +172,13 @@ pub fn figures(
                 let mut s = overlay(traces, |r| f(r, i));
                 if reference {
                     if let Some((_, t)) = traces.first() {
-                        s.insert(0, Series::dashed("q_d", column(t, |r| r.qd[i]), BLACK));
+                        s.insert(0, Series::dashed("q_d", column(t, |r| r.qd(i)), BLACK));
                     }
                 }
                 if bounds {
                     if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
-                        s.push(Series::dashed("+sigma", column(t, |r| r.sigma), GREY));
-                        s.push(Series::dashed("-sigma", column(t, |r| -r.sigma), GREY));
+                        s.push(Series::dashed("+sigma", column(t, |r| r.sigma()), GREY));
+                        s.push(Series::dashed("-sigma", column(t, |r| -r.sigma()), GREY));
                     }
                 }
                 Panel::new(format!("joint {} {title}", i + 1), unit, s)
@@ -190,7 +190,7 @@ pub fn figures(
             "fig3".into(),
             fig(
                 format!("Fig. 3 tracking performance - {tag}"),
-                per_joint("position", "rad", exp1, &|r, i| r.q[i], false, true),
+                per_joint("position", "rad", exp1, &|r, i| r.q(i), false, true),
             ),
         ));
         out.push((
@@ -211,7 +211,7 @@ pub fn figures(
             "fig5".into(),
             fig(
                 format!("Fig. 5 control input - {tag}"),
-                per_joint("torque", "N m", exp1, &|r, i| r.tau[i], false, false),
+                per_joint("torque", "N m", exp1, &|r, i| r.tau(i), false, false),
             ),
         ));
         for (k, (label, t)) in exp1.iter().enumerate() {
@@ -221,10 +221,10 @@ pub fn figures(
                         format!("joint {} friction", i + 1),
                         "N m",
                         vec![
-                            Series::line("friction F", column(t, |r| r.friction[i]), PALETTE[1]),
+                            Series::line("friction F", column(t, |r| r.friction(i)), PALETTE[1]),
                             Series::line(
                                 "FLS estimate",
-                                column(t, |r| r.friction_est[i]),
+                                column(t, |r| r.friction_est(i)),
                                 PALETTE[0],
                             ),
                         ],
@@ -259,7 +259,7 @@ pub fn figures(
             "fig10".into(),
             fig(
                 format!("Fig. 10 control input, Experiment 2 - {tag_e2}"),
-                per_joint("torque", "N m", exp2, &|r, i| r.tau[i], false, false),
+                per_joint("torque", "N m", exp2, &|r, i| r.tau(i), false, false),
             ),
         ));
     }

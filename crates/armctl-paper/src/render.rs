@@ -255,7 +255,7 @@ fn body(inputs: &ReportInputs) -> String {
 fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
     let mut r = String::new();
     let _ = writeln!(r, "## The repaired design at 1 ms\n");
-    let _ = writeln!(r, "Positions measured only, 1 ms zero-order hold, torque limit ({}, {}) N m on the actuator and in the controller. `docs/MODEL.md` gives each change and its reason.\n", repaired.torque_limit.limit()[0], repaired.torque_limit.limit()[1]);
+    let _ = writeln!(r, "Positions measured only, 1 ms zero-order hold, torque limit ({}, {}) N m on the actuator and in the controller. `docs/MODEL.md` gives each change and its reason.\n", repaired.torque_limit.limit().values()[0], repaired.torque_limit.limit().values()[1]);
     let _ = writeln!(r, "| scenario | status | max abs(e)/sigma | max abs(e) after 2 s (rad) | peak abs(tau) (N m) | chattering (N m/s) | v error (rad/s) | FLS: RMS(F - F_hat)/RMS(F), 10-20 s | best static map of v | momentum observer |");
     let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|");
     for scenario in PaperScenario::ALL {
@@ -267,11 +267,11 @@ fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
             let _ = writeln!(r, "| {id} | {} | | | | | | | | |", run.status());
             continue;
         };
-        let after = |i: usize| max_abs(t.rows().iter().filter(|x| x.t >= 2.0).map(|x| x.error(i)));
-        let peak = |i: usize| max_abs(t.rows().iter().map(|x| x.tau[i]));
+        let after = |i: usize| max_abs(t.rows().filter(|x| x.t() >= 2.0).map(|x| x.error(i)));
+        let peak = |i: usize| max_abs(t.rows().map(|x| x.tau(i)));
         let fls = friction_ratios(t);
         // The observer runs on the model of the arm the run simulated.
-        let mo = match run.scenario().map(|s| s.arm()) {
+        let mo = match run.scenario().map(|s| s.two_link_arm()) {
             Some(Ok(arm)) => momentum_observer_ratio(&arm, t, 10.0),
             _ => [f64::NAN; 2],
         };
@@ -360,8 +360,15 @@ fn exact_vs_printed(runs: &[RunRecord]) -> String {
 /// Every parameter of the printed design with its value and source; the
 /// values come from `p`, the plant's from the text of Section 4.
 pub fn parameter_table(p: &FaftpcParameters) -> String {
-    let diagonal = match p.inertia {
-        InertiaGain::Diagonal { p } => format!("diag({}, {})", p[0], p[1]),
+    let diagonal = match &p.inertia {
+        InertiaGain::Diagonal { p } => format!(
+            "diag({})",
+            p.values()
+                .iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
         InertiaGain::Model {} => "M(q)".into(),
     };
     let (gamma, delta) = match p.switching {

@@ -238,31 +238,34 @@ impl RunRecord {
     pub fn status(&self) -> String {
         match &self.outcome {
             Outcome::Rejected(_) => "rejected".into(),
-            Outcome::Ran { result: r, .. } => match &r.status {
-                RunStatus::Diverged { t, .. } => format!("diverged at {t:.3} s"),
-                RunStatus::Completed => match first_breach(&r.trace) {
-                    Some(0.0) => match r
-                        .trace
-                        .rows()
-                        .iter()
-                        .skip(1)
-                        .find(|x| x.error(0).abs() <= x.sigma && x.error(1).abs() <= x.sigma)
-                    {
-                        Some(x) => match r.trace.rows().iter().find(|y| {
-                            y.t > x.t && (y.error(0).abs() > y.sigma || y.error(1).abs() > y.sigma)
+            Outcome::Ran { result: r, .. } => {
+                match &r.status {
+                    RunStatus::Diverged { t, .. } => format!("diverged at {t:.3} s"),
+                    RunStatus::Completed => match first_breach(&r.trace) {
+                        Some(0.0) => match r.trace.rows().skip(1).find(|x| {
+                            x.error(0).abs() <= x.sigma() && x.error(1).abs() <= x.sigma()
                         }) {
-                            Some(y) => format!(
+                            Some(x) => match r.trace.rows().find(|y| {
+                                y.t() > x.t()
+                                    && (y.error(0).abs() > y.sigma()
+                                        || y.error(1).abs() > y.sigma())
+                            }) {
+                                Some(y) => format!(
                                 "started outside the funnel, entered at {:.3} s, left at {:.3} s",
-                                x.t, y.t
+                                x.t(), y.t()
                             ),
-                            None => format!("started outside the funnel, inside from {:.3} s", x.t),
+                                None => format!(
+                                    "started outside the funnel, inside from {:.3} s",
+                                    x.t()
+                                ),
+                            },
+                            None => "started outside the funnel, never inside".into(),
                         },
-                        None => "started outside the funnel, never inside".into(),
+                        Some(t) => format!("left the funnel at {t:.3} s"),
+                        None => "bounded".into(),
                     },
-                    Some(t) => format!("left the funnel at {t:.3} s"),
-                    None => "bounded".into(),
-                },
-            },
+                }
+            }
         }
     }
 

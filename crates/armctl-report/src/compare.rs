@@ -7,6 +7,7 @@ use crate::{Error, Result};
 use armctl::control::baselines::VelocityChoice;
 use armctl::control::faftpc::{ControlLaw, FrictionLearning, VelocitySource};
 use armctl::control::{AfsmcGains, CtcGains, PdGains, PidGains, SmcGains};
+use armctl::joints::PerJoint;
 use armctl::metrics::{MetricSettings, Metrics};
 use armctl::performance::ErrorMode;
 use armctl::scenario::{ControllerSection, FaftpcPreset, FaftpcSection, Scenario};
@@ -58,7 +59,11 @@ pub fn scenario_for(base: &Scenario, name: &str) -> Result<Scenario> {
         VelocityChoice::Difference
     };
     // Baselines know the actuator's limit (for anti-windup and honesty).
-    let limit = spec.actuator.torque_limit;
+    let limit = spec
+        .actuator
+        .torque_limit
+        .clone()
+        .unwrap_or(PerJoint::all(f64::INFINITY));
     let faftpc = FaftpcSection::from_preset;
     spec.controller = match name {
         "pd" => ControllerSection::Pd(PdGains {
@@ -67,22 +72,22 @@ pub fn scenario_for(base: &Scenario, name: &str) -> Result<Scenario> {
         }),
         "pid" => ControllerSection::Pid(PidGains {
             velocity: vel,
-            torque_limit: limit,
+            torque_limit: limit.clone(),
             ..Default::default()
         }),
         "ctc" => ControllerSection::Ctc(CtcGains {
             velocity: vel,
-            torque_limit: limit,
+            torque_limit: limit.clone(),
             ..Default::default()
         }),
         "smc" => ControllerSection::Smc(SmcGains {
             velocity: vel,
-            torque_limit: limit,
+            torque_limit: limit.clone(),
             ..Default::default()
         }),
         "afsmc" => ControllerSection::Afsmc(AfsmcGains {
             velocity: vel,
-            torque_limit: limit,
+            torque_limit: limit.clone(),
             ..Default::default()
         }),
         "ftsm" => {
@@ -218,11 +223,7 @@ pub fn compare(base: &Scenario, names: &[String], out: &Path) -> Result<Comparis
             }
         })
         .collect();
-    let columns: Vec<String> = Metrics::of(&armctl::sim::Trace::default(), false, &settings)
-        .columns()
-        .into_iter()
-        .map(|(n, _)| n)
-        .collect();
+    let columns: Vec<String> = Metrics::column_names(base.joints());
     // CSV.
     let mut csv = String::from("controller,velocity,status");
     for c in &columns {
@@ -281,7 +282,11 @@ fn render(base: &Scenario, entries: &[Entry], columns: &[String]) -> String {
         r,
         "Every controller runs the same scenario: the same plant and friction, the same sensor ({}), the same actuator (torque limit {:?} N m), the same reference and the same noise seed ({}), at a {} s control period. Metrics are defined in `docs/METRICS.md`; the transient window is the first 2 s. Best value per column in **bold** (among runs that completed). A diverged run's metrics cover the samples up to divergence and are not ranked.\n",
         if base.spec.sensor.velocity { "positions and velocities" } else { "positions only" },
-        base.spec.actuator.torque_limit,
+        base.spec
+            .actuator
+            .torque_limit
+            .as_ref()
+            .map_or(&[f64::INFINITY][..], |l| l.values()),
         base.spec.seed,
         base.spec.sim.control_period
     );
@@ -343,8 +348,8 @@ fn render(base: &Scenario, entries: &[Entry], columns: &[String]) -> String {
         .spec
         .actuator
         .torque_limit
-        .iter()
-        .all(|l| l.is_infinite());
+        .as_ref()
+        .is_none_or(|l| l.values().iter().all(|l| l.is_infinite()));
     let _ = writeln!(r, "{}", reading(entries, columns, unlimited));
     r
 }
@@ -512,7 +517,7 @@ fn write_overlays(entries: &[Entry], out: &Path) -> Result<()> {
                 let mut hi = f64::NEG_INFINITY;
                 for (_, r) in runs.iter().filter(|(_, r)| r.completed()) {
                     for x in r.trace.rows() {
-                        let v = f(x, i);
+                        let v = f(&x, i);
                         if v.is_finite() {
                             lo = lo.min(v);
                             hi = hi.max(v);
@@ -538,5 +543,5 @@ fn write_overlays(entries: &[Entry], out: &Path) -> Result<()> {
         out,
         "errors",
     )?;
-    super::plot::write_figure(&mk("torque", "N m", &|x, i| x.tau[i]), out, "torques")
+    super::plot::write_figure(&mk("torque", "N m", &|x, i| x.tau(i)), out, "torques")
 }

@@ -77,7 +77,7 @@ impl Summary {
         };
         let controller = scenario
             .assemble()
-            .map(|sim| sim.controller().name().to_string())
+            .map(|sim| sim.controller_name().to_string())
             .unwrap_or_default();
         Self {
             scenario: scenario.source.clone(),
@@ -102,7 +102,7 @@ impl Summary {
 
 /// Column `f` of the trace against time.
 pub fn column(trace: &Trace, f: impl Fn(&armctl::sim::TraceRow) -> f64) -> Vec<(f64, f64)> {
-    trace.rows().iter().map(|r| (r.t, f(r))).collect()
+    trace.rows().map(|r| (r.t(), f(&r))).collect()
 }
 
 /// The standard figure of one run: positions against the reference,
@@ -114,10 +114,10 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
             format!("joint {} position", i + 1),
             "rad",
             vec![
-                Series::line(format!("q{}", i + 1), column(trace, |r| r.q[i]), PALETTE[0]),
+                Series::line(format!("q{}", i + 1), column(trace, |r| r.q(i)), PALETTE[0]),
                 Series::dashed(
                     format!("qd{}", i + 1),
-                    column(trace, |r| r.qd[i]),
+                    column(trace, |r| r.qd(i)),
                     PALETTE[1],
                 ),
             ],
@@ -129,15 +129,15 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
             column(trace, |r| r.error(i)),
             PALETTE[0],
         )];
-        if trace.rows().iter().any(|r| r.sigma.is_finite()) {
+        if trace.rows().any(|r| r.sigma().is_finite()) {
             s.push(Series::dashed(
                 "+sigma",
-                column(trace, |r| r.sigma),
+                column(trace, |r| r.sigma()),
                 PALETTE[3],
             ));
             s.push(Series::dashed(
                 "-sigma",
-                column(trace, |r| -r.sigma),
+                column(trace, |r| -r.sigma()),
                 PALETTE[3],
             ));
         }
@@ -149,7 +149,7 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
             "N m",
             vec![Series::line(
                 format!("tau{}", i + 1),
-                column(trace, |r| r.tau[i]),
+                column(trace, |r| r.tau(i)),
                 PALETTE[2],
             )],
         ));
@@ -157,13 +157,13 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
     for i in 0..2 {
         let mut s = vec![Series::line(
             format!("friction{}", i + 1),
-            column(trace, |r| r.friction[i]),
+            column(trace, |r| r.friction(i)),
             PALETTE[1],
         )];
-        if trace.rows().iter().any(|r| r.friction_est[i].is_finite()) {
+        if trace.rows().any(|r| r.friction_est(i).is_finite()) {
             s.push(Series::line(
                 "estimate",
-                column(trace, |r| r.friction_est[i]),
+                column(trace, |r| r.friction_est(i)),
                 PALETTE[0],
             ));
         }

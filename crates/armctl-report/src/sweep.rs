@@ -46,13 +46,7 @@ pub fn header(sweep: &Sweep) -> String {
         h.push_str(&k);
     }
     h.push_str(",status,reason");
-    for (c, _) in Metrics::of(
-        &armctl::sim::Trace::default(),
-        false,
-        &MetricSettings::default(),
-    )
-    .columns()
-    {
+    for c in Metrics::column_names(sweep.base.joints()) {
         h.push(',');
         h.push_str(&c);
     }
@@ -86,11 +80,10 @@ pub fn run_row_with(sweep: &Sweep, index: usize, table: Option<&SampledReference
         row.push_str(&fmt(*v));
     }
     let settings = MetricSettings::default();
-    let ncols = Metrics::of(&armctl::sim::Trace::default(), false, &settings)
-        .columns()
-        .len();
+    let joints = sweep.base.joints();
+    let ncols = Metrics::column_names(joints).len();
     // The metrics are accumulated as the rows come; the trace is not kept.
-    let mut acc = MetricsAccumulator::new(&settings);
+    let mut acc = MetricsAccumulator::new(joints, &settings);
     let run = sweep.scenario(index).and_then(|s| {
         let mut sim = s.assemble()?;
         // No metric uses the energy; a sweep keeps no trace.
@@ -394,16 +387,12 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
         let columns = info.header.split(',').count();
         // status and reason are the two columns after the axes, before the
         // metrics.
-        let metrics = Metrics::of(
-            &armctl::sim::Trace::default(),
-            false,
-            &MetricSettings::default(),
-        )
-        .columns()
-        .len();
-        let status_at = columns
-            .checked_sub(metrics + 2)
-            .filter(|&i| i >= 1)
+        // status and reason follow the axes; the metrics come after them.
+        let status_at = info
+            .header
+            .split(',')
+            .position(|c| c == "status")
+            .filter(|&i| i >= 1 && i + 2 <= columns)
             .ok_or_else(|| {
                 bad(format!(
                     "{}: sweep.json's header has too few columns",

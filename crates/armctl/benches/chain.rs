@@ -3,7 +3,7 @@
 //! Panda to its hand, at a fixed state); `bench/pinocchio/timing.py` times
 //! Pinocchio's `crba`, `rnea` and `aba` on the same state.
 
-use armctl::plant::SerialChain;
+use armctl::plant::{Plant, SerialChain};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
 use std::hint::black_box;

@@ -11,10 +11,11 @@ use std::hint::black_box;
 fn plant(c: &mut Criterion) {
     let mut system = ArmWithFriction::new(
         TwoLinkArm::paper(),
-        [FrictionModel::LuGre(LuGreParameters::default()); 2],
-    );
+        &[FrictionModel::LuGre(LuGreParameters::default()); 2],
+    )
+    .unwrap();
     system.tau = nalgebra::Vector2::new(1.0, -0.5);
-    let mut y = ArmWithFriction::<TwoLinkArm>::initial_state([0.5, 0.4], [0.3, -0.2]);
+    let mut y = system.initial_state(&[0.5, 0.4], &[0.3, -0.2]).unwrap();
     y[4] = 1e-4;
     c.bench_function("plant/rhs", |b| {
         b.iter(|| system.rhs(black_box(0.0), black_box(&y)))

@@ -45,7 +45,9 @@ fn main() {
     let arm = TwoLinkArm::paper();
     let actuator = ActuatorConfig {
         torque_limit: params.torque_limit.limit(),
-    };
+    }
+    .actuator(armctl::U2)
+    .expect("valid limits");
     let mut controller = Faftpc::new(params, arm, 1e-3).expect("valid parameters");
 
     // Shared between the threads: the measured position (plant -> controller)
@@ -60,8 +62,9 @@ fn main() {
         let (position, torque, stop) = (position.clone(), torque.clone(), stop.clone());
         std::thread::spawn(move || {
             let mut system =
-                ArmWithFriction::new(arm, [FrictionModel::LuGre(LuGreParameters::default()); 2]);
-            let mut y = ArmWithFriction::<TwoLinkArm>::initial_state(q0, [0.0, 0.0]);
+                ArmWithFriction::new(arm, &[FrictionModel::LuGre(LuGreParameters::default()); 2])
+                    .unwrap();
+            let mut y = system.initial_state(&q0, &[0.0, 0.0]).unwrap();
             let mut solver = DormandPrince::new(1e-6, 1e-8).expect("valid tolerances");
             // Where the last period ended: the next one's first slope
             // follows from it and the torque change.

@@ -49,7 +49,7 @@ pub mod error;
 pub mod estimation;
 pub mod friction;
 pub mod integrate;
-mod joints;
+pub mod joints;
 pub mod metrics;
 pub mod performance;
 pub mod plant;
@@ -59,7 +59,72 @@ pub mod sim;
 
 pub use error::{Error, Result};
 
-/// Two-vector of joint quantities (rad, rad/s, N m, ...).
+/// Two-vector of joint quantities (rad, rad/s, N m, ...): the joint
+/// vector of the two-link arm ([`JointVector<U2>`]).
 pub type Vector2 = nalgebra::Vector2<f64>;
-/// 2x2 matrix of joint-space quantities.
+/// 2x2 matrix of joint-space quantities ([`JointMatrix<U2>`]).
 pub type Matrix2 = nalgebra::Matrix2<f64>;
+
+pub use nalgebra::{Dyn, U2};
+
+/// A vector of one value per joint (rad, rad/s, N m, ...): on the stack
+/// for the two-link arm (`D = U2`), on the heap for a chain read at run
+/// time (`D = Dyn`).
+pub type JointVector<D> = nalgebra::OVector<f64, D>;
+/// An n x n matrix of joint-space quantities (kg m^2, N m s, ...).
+pub type JointMatrix<D> = nalgebra::OMatrix<f64, D, D>;
+
+/// The number of joints of an arm as a type: [`U2`](type@crate::U2) for the two-link arm
+/// in closed form (everything on the stack, the loops unrolled) and
+/// [`Dyn`] for a chain whose joint count is known at run time. Every
+/// controller, observer and loop is written once, generic over it.
+pub trait JointDim: nalgebra::Dim + Copy + Send + Sync + std::fmt::Debug + 'static {
+    /// The dimension of the plant's state for this many joints: positions,
+    /// velocities and bristle deflections (3 n) and the two work
+    /// integrals (see [`sim::PlantState`]).
+    type State: nalgebra::Dim + Copy + Send + Sync + std::fmt::Debug + 'static;
+    /// The state's dimension value.
+    fn state(self) -> Self::State;
+}
+
+impl JointDim for U2 {
+    type State = nalgebra::U8;
+    #[inline]
+    fn state(self) -> nalgebra::U8 {
+        nalgebra::U8
+    }
+}
+
+impl JointDim for Dyn {
+    type State = Dyn;
+    #[inline]
+    fn state(self) -> Dyn {
+        Dyn(3 * self.0 + 2)
+    }
+}
+
+/// Storage for the vectors and matrices of `D` joints: a bound written
+/// once (`where DefaultAllocator: JointStorage<D>`) that brings nalgebra's
+/// allocators for joint vectors, joint matrices and plant states.
+pub trait JointStorage<D: JointDim>:
+    nalgebra::allocator::Allocator<D>
+    + nalgebra::allocator::Allocator<D, D>
+    + nalgebra::allocator::Allocator<D::State>
+{
+}
+
+impl<D: JointDim, A> JointStorage<D> for A where
+    A: nalgebra::allocator::Allocator<D>
+        + nalgebra::allocator::Allocator<D, D>
+        + nalgebra::allocator::Allocator<D::State>
+{
+}
+
+/// A joint vector of `n` zeros.
+#[inline]
+pub fn joint_zeros<D: JointDim>(n: D) -> JointVector<D>
+where
+    nalgebra::DefaultAllocator: JointStorage<D>,
+{
+    JointVector::<D>::zeros_generic(n, nalgebra::U1)
+}

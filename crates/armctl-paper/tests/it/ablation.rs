@@ -78,13 +78,15 @@ fn restore_named_field(a: Ablation, ablated: &mut FaftpcParameters, base: &Faftp
         }
         Ablation::InertiaDiagonal => {
             assert_eq!(
-                (base.inertia, ablated.inertia),
+                (base.inertia.clone(), ablated.inertia.clone()),
                 (
                     InertiaGain::Model {},
-                    InertiaGain::Diagonal { p: [5.0, 7.0] }
+                    InertiaGain::Diagonal {
+                        p: [5.0, 7.0].into()
+                    }
                 )
             );
-            ablated.inertia = base.inertia;
+            ablated.inertia = base.inertia.clone();
         }
         Ablation::LawPaper => {
             assert_eq!(
@@ -97,16 +99,16 @@ fn restore_named_field(a: Ablation, ablated: &mut FaftpcParameters, base: &Faftp
             assert_eq!(
                 base.torque_limit,
                 TorqueLimit::ScaleFeedback {
-                    limit: [150.0, 75.0]
+                    limit: [150.0, 75.0].into()
                 }
             );
             assert_eq!(
                 ablated.torque_limit,
                 TorqueLimit::Clamp {
-                    limit: [150.0, 75.0]
+                    limit: [150.0, 75.0].into()
                 }
             );
-            ablated.torque_limit = base.torque_limit;
+            ablated.torque_limit = base.torque_limit.clone();
         }
         Ablation::LearningSliding => {
             assert!(matches!(

@@ -42,8 +42,8 @@ fn the_momentum_observer_needs_the_arm_the_trace_comes_from() {
     .scenario()
     .unwrap();
     let trace = run.simulate().unwrap().trace;
-    let own = momentum_observer_ratio(&run.arm().unwrap(), &trace, 10.0);
-    let wrong = momentum_observer_ratio(&heavier_arm().arm().unwrap(), &trace, 10.0);
+    let own = momentum_observer_ratio(&run.two_link_arm().unwrap(), &trace, 10.0);
+    let wrong = momentum_observer_ratio(&heavier_arm().two_link_arm().unwrap(), &trace, 10.0);
     // On its own arm it follows the friction well; on another its estimate
     // is worse than none.
     assert!(own.iter().all(|r| *r < 0.3), "{own:?}");

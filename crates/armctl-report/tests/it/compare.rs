@@ -25,8 +25,7 @@ fn every_baseline_tracks_on_the_frictionless_exact_model_arm() {
         let worst = r
             .trace
             .rows()
-            .iter()
-            .filter(|x| x.t >= 2.0)
+            .filter(|x| x.t() >= 2.0)
             .map(|x| x.error(0).abs().max(x.error(1).abs()))
             .fold(0.0, f64::max);
         assert!(worst < tol, "{name}: max error after 2 s {worst}");
@@ -42,9 +41,8 @@ fn every_controller_sees_the_same_sensor_noise() {
         let r = scenario_for(&b, name).unwrap().simulate().unwrap();
         r.trace
             .rows()
-            .iter()
             .take(300)
-            .map(|x| x.q_meas[0] - x.q[0])
+            .map(|x| x.q_meas(0) - x.q(0))
             .collect()
     };
     let reference = noise("pd");
@@ -91,6 +89,7 @@ fn comparison_writes_every_controller_with_every_metric() {
             .as_ref()
             .unwrap()
             .rms
+            .clone()
     };
     assert!(rms("ctc")[0] < rms("pd")[0] && rms("ctc")[1] < rms("pd")[1]);
     for f in [

@@ -154,7 +154,7 @@ fn streamed_metrics_equal_the_metrics_of_the_kept_trace() {
     for (k, text) in cases.iter().enumerate() {
         let s = Scenario::from_toml_str(text, "case.toml").unwrap();
         let kept = s.simulate().unwrap();
-        let mut acc = MetricsAccumulator::new(&settings);
+        let mut acc = MetricsAccumulator::new(2, &settings);
         let (status, solver) = s
             .assemble()
             .unwrap()

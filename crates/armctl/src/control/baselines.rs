@@ -12,9 +12,11 @@
 use super::{ControlOutput, Controller, HoldLast, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Result};
 use crate::estimation::{Asmo, AsmoParameters};
-use crate::plant::{Plant, TwoLinkArm};
+use crate::joints::PerJoint;
+use crate::plant::{JointSpace, Plant, TwoLinkArm};
 use crate::shaping::saturate;
-use crate::Vector2;
+use crate::{joint_zeros, JointDim, JointStorage, JointVector};
+use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 use serde::{Deserialize, Serialize};
 
 /// How a baseline gets its velocity.
@@ -40,33 +42,39 @@ pub fn common_observer() -> AsmoParameters {
 
 /// A velocity source as chosen.
 #[derive(Debug, Clone)]
-pub struct VelocityEstimator {
+pub struct VelocityEstimator<D: JointDim>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     choice: VelocityChoice,
-    observer: Asmo,
-    last_q: Option<Vector2>,
+    observer: Asmo<D>,
+    last_q: Option<JointVector<D>>,
     period: f64,
 }
 
-impl VelocityEstimator {
-    /// For a control period (s).
-    pub fn new(choice: VelocityChoice, period: f64) -> Result<Self> {
+impl<D: JointDim> VelocityEstimator<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    /// For `joints` joints and a control period (s).
+    pub fn new(joints: D, choice: VelocityChoice, period: f64) -> Result<Self> {
         Ok(Self {
             choice,
-            observer: Asmo::new(common_observer(), period)?,
+            observer: Asmo::new(joints, common_observer(), period)?,
             last_q: None,
             period,
         })
     }
 
     /// The velocity used at this sample (rad/s).
-    pub fn velocity(&mut self, m: &Measurement) -> Vector2 {
-        let diff = self
-            .last_q
-            .map(|p| (m.q - p) / self.period)
-            .unwrap_or_else(Vector2::zeros);
-        self.last_q = Some(m.q);
-        match (self.choice, m.v) {
-            (VelocityChoice::Auto | VelocityChoice::Measured, Some(v)) => v,
+    pub fn velocity(&mut self, m: &Measurement<D>) -> JointVector<D> {
+        let diff = match &self.last_q {
+            Some(p) => (&m.q - p) / self.period,
+            None => joint_zeros(m.q.shape_generic().0),
+        };
+        self.last_q = Some(m.q.clone());
+        match (self.choice, &m.v) {
+            (VelocityChoice::Auto | VelocityChoice::Measured, Some(v)) => v.clone(),
             (VelocityChoice::Difference | VelocityChoice::Auto, _) => diff,
             // The observer runs only when its estimate is used.
             (VelocityChoice::Observer | VelocityChoice::Measured, _) => {
@@ -83,21 +91,52 @@ impl VelocityEstimator {
 }
 
 /// The inertia each joint sees at the home configuration q = 0 with the
-/// other joint free, m_i = 1 / (M(0)^-1)_ii = det M(0) / M_jj(0) (kg m^2;
-/// j the other joint), of the controller's model: the scale of the PD and
-/// PID fair gains (docs/METRICS.md). The smaller of the two sets the
-/// stability limit of independent joint gains.
-pub fn home_joint_inertias(model: &TwoLinkArm) -> [f64; 2] {
-    let m = model.mass_matrix(&Vector2::zeros());
-    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
-    [det / m[(1, 1)], det / m[(0, 0)]]
+/// other joints free, m_i = 1 / (M(0)^-1)_ii (kg m^2), of the controller's
+/// model: the scale of the PD and PID fair gains (docs/METRICS.md). The
+/// smallest sets the stability limit of independent joint gains. For two
+/// joints, det M(0) / M_jj(0) (j the other joint), the closed form.
+pub fn home_joint_inertias<P: Plant>(model: &P) -> JointVector<P::Dof>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    let n = model.dof();
+    let m = model.mass_matrix(&joint_zeros(n));
+    if n.value() == 2 {
+        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+        return JointVector::<P::Dof>::from_iterator_generic(
+            n,
+            U1,
+            [det / m[(1, 1)], det / m[(0, 0)]],
+        );
+    }
+    match m.clone().cholesky() {
+        Some(chol) => {
+            let inv = chol.inverse();
+            JointVector::<P::Dof>::from_iterator_generic(
+                n,
+                U1,
+                (0..n.value()).map(|i| 1.0 / inv[(i, i)]),
+            )
+        }
+        // A singular M(0): the diagonal, an upper bound of each m_i.
+        None => m.diagonal(),
+    }
 }
 
-fn clamp2(tau: Vector2, limit: &[f64; 2]) -> Vector2 {
-    Vector2::new(saturate(tau[0], limit[0]), saturate(tau[1], limit[1]))
+/// Saturates each joint's torque at its limit.
+fn clamp<D: JointDim>(tau: JointVector<D>, limit: &JointVector<D>) -> JointVector<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    tau.zip_map(limit, saturate)
 }
 
-fn check_limit(limit: &[f64; 2]) -> Result<()> {
+/// The torque limit per joint, each > 0 (or inf).
+fn torque_limits<D: JointDim>(limit: &PerJoint, joints: D) -> Result<JointVector<D>>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    let limit = limit.resolve(joints, "torque_limit")?;
     for (i, l) in limit.iter().enumerate() {
         if l.is_nan() || *l <= 0.0 {
             return Err(crate::Error::invalid(
@@ -107,62 +146,93 @@ fn check_limit(limit: &[f64; 2]) -> Result<()> {
             ));
         }
     }
-    Ok(())
+    Ok(limit)
+}
+
+/// Per-joint gains >= 0, one per joint.
+fn gains<D: JointDim>(values: &PerJoint, joints: D, key: &str) -> Result<JointVector<D>>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    let values = values.resolve(joints, key)?;
+    for (i, x) in values.iter().enumerate() {
+        require_nonnegative(&format!("{key}[{i}]"), *x)?;
+    }
+    Ok(values)
 }
 
 /// What differs between the baseline controllers: the law and its state.
 /// Everything else (the velocity source, the hold on non-finite input,
 /// `reset`, the trait) is [`Baseline`]'s, written once.
-pub trait BaselineLaw: Clone + std::fmt::Debug + Send + 'static {
+pub trait BaselineLaw<D: JointDim>: Clone + std::fmt::Debug + 'static
+where
+    DefaultAllocator: JointStorage<D>,
+{
     /// The controller kind's name.
     const NAME: &'static str;
     /// Where the velocity comes from.
     fn velocity_choice(&self) -> VelocityChoice;
     /// The torque (N m) for measured q, velocity v and reference r, within
     /// the law's own torque limit.
-    fn torque(
+    fn torque<P: Plant<Dof = D>>(
         &mut self,
-        model: &TwoLinkArm,
+        model: &P,
         period: f64,
-        q: &Vector2,
-        v: &Vector2,
-        r: &ReferenceSample,
-    ) -> Vector2;
+        q: &JointVector<D>,
+        v: &JointVector<D>,
+        r: &ReferenceSample<D>,
+    ) -> JointVector<D>;
 }
 
-/// A baseline controller: a [`BaselineLaw`] with its velocity source.
+/// A baseline controller: a [`BaselineLaw`] with its velocity source, on
+/// the model `P` of the arm (the two-link arm or a chain).
 #[derive(Debug, Clone)]
-pub struct Baseline<L: BaselineLaw> {
+pub struct Baseline<L, P: Plant = TwoLinkArm>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     law: L,
     initial: L,
-    model: TwoLinkArm,
+    model: P,
     period: f64,
-    velocity: VelocityEstimator,
-    hold: HoldLast,
+    velocity: VelocityEstimator<P::Dof>,
+    hold: HoldLast<P::Dof>,
 }
 
-impl<L: BaselineLaw> Baseline<L> {
-    fn build(law: L, model: TwoLinkArm, period: f64) -> Result<Self> {
+impl<L: BaselineLaw<P::Dof>, P: Plant> Baseline<L, P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    fn build(law: L, model: P, period: f64) -> Result<Self> {
         require_positive("control_period", period)?;
+        let n = model.dof();
         Ok(Self {
-            velocity: VelocityEstimator::new(law.velocity_choice(), period)?,
+            velocity: VelocityEstimator::new(n, law.velocity_choice(), period)?,
             initial: law.clone(),
             law,
             model,
             period,
-            hold: HoldLast::default(),
+            hold: HoldLast::new(n),
         })
     }
 }
 
-impl<L: BaselineLaw> Controller for Baseline<L> {
+impl<L: BaselineLaw<P::Dof>, P: Plant> Controller<P::Dof> for Baseline<L, P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     fn name(&self) -> &'static str {
         L::NAME
     }
     fn period(&self) -> f64 {
         self.period
     }
-    fn update(&mut self, _t: f64, m: &Measurement, r: &ReferenceSample) -> ControlOutput {
+    fn update(
+        &mut self,
+        _t: f64,
+        m: &Measurement<P::Dof>,
+        r: &ReferenceSample<P::Dof>,
+    ) -> ControlOutput<P::Dof> {
         if !HoldLast::usable(m) {
             return ControlOutput::torque(self.hold.last());
         }
@@ -178,32 +248,38 @@ impl<L: BaselineLaw> Controller for Baseline<L> {
         self.velocity.reset();
         self.hold.reset();
     }
-    fn clone_box(&self) -> Box<dyn Controller> {
+    fn clone_box(&self) -> Box<dyn Controller<P::Dof>> {
         Box::new(self.clone())
     }
 }
 
-/// PD gains per joint; a gain not given takes the fair tuning for the
-/// controller's model (see [`PdGains::resolved`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+/// PD gains per joint (a number for every joint or one per joint); a gain
+/// not given takes the fair tuning for the controller's model (see
+/// [`PdGains::resolved`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct PdGains {
     /// Proportional gains (N m/rad).
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "crate::joints::exact_option"
-    )]
-    pub kp: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kp: Option<PerJoint>,
     /// Derivative gains (N m s/rad).
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "crate::joints::exact_option"
-    )]
-    pub kd: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kd: Option<PerJoint>,
     /// Velocity source.
     pub velocity: VelocityChoice,
+}
+
+/// `scale` times each joint's [`home_joint_inertias`].
+fn inertia_scaled<P: Plant>(model: &P, scale: f64) -> PerJoint
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    PerJoint::each(
+        home_joint_inertias(model)
+            .iter()
+            .map(|m| m * scale)
+            .collect::<Vec<_>>(),
+    )
 }
 
 impl PdGains {
@@ -212,11 +288,21 @@ impl PdGains {
     /// kd_i = m_i 2 zeta omega_n with omega_n^2 = 1000 1/s^2,
     /// 2 zeta omega_n = 70 1/s and m = [`home_joint_inertias`] (for the
     /// paper arm kp = (653, 175) N m/rad, kd = (45.7, 12.2) N m s/rad).
-    pub fn resolved(&self, model: &TwoLinkArm) -> Self {
-        let [m1, m2] = home_joint_inertias(model);
+    pub fn resolved<P: Plant>(&self, model: &P) -> Self
+    where
+        DefaultAllocator: JointStorage<P::Dof>,
+    {
         Self {
-            kp: Some(self.kp.unwrap_or([m1 * 1000.0, m2 * 1000.0])),
-            kd: Some(self.kd.unwrap_or([m1 * 70.0, m2 * 70.0])),
+            kp: Some(
+                self.kp
+                    .clone()
+                    .unwrap_or_else(|| inertia_scaled(model, 1000.0)),
+            ),
+            kd: Some(
+                self.kd
+                    .clone()
+                    .unwrap_or_else(|| inertia_scaled(model, 70.0)),
+            ),
             velocity: self.velocity,
         }
     }
@@ -224,47 +310,51 @@ impl PdGains {
 
 /// PD with gravity compensation on a nominal model:
 /// tau = Kp (q_d - q) + Kd (v_d - v) + G0(q).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PdLaw {
-    kp: [f64; 2],
-    kd: [f64; 2],
+#[derive(Debug, Clone, PartialEq)]
+pub struct PdLaw<D: JointDim>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    kp: JointVector<D>,
+    kd: JointVector<D>,
     velocity: VelocityChoice,
 }
 
-impl BaselineLaw for PdLaw {
+impl<D: JointDim> BaselineLaw<D> for PdLaw<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     const NAME: &'static str = "pd";
     fn velocity_choice(&self) -> VelocityChoice {
         self.velocity
     }
-    fn torque(
+    fn torque<P: Plant<Dof = D>>(
         &mut self,
-        model: &TwoLinkArm,
+        model: &P,
         _period: f64,
-        q: &Vector2,
-        v: &Vector2,
-        r: &ReferenceSample,
-    ) -> Vector2 {
-        let (kp, kd) = (Vector2::from(self.kp), Vector2::from(self.kd));
-        kp.component_mul(&(r.q - q)) + kd.component_mul(&(r.v - v)) + model.gravity(q)
+        q: &JointVector<D>,
+        v: &JointVector<D>,
+        r: &ReferenceSample<D>,
+    ) -> JointVector<D> {
+        self.kp.component_mul(&(&r.q - q)) + self.kd.component_mul(&(&r.v - v)) + model.gravity(q)
     }
 }
 
 /// PD with gravity compensation.
-pub type PdController = Baseline<PdLaw>;
+pub type PdController<P = TwoLinkArm> = Baseline<PdLaw<<P as JointSpace>::Dof>, P>;
 
-impl PdController {
-    /// The gains [`PdGains::resolved`] for `model`; validates them (>= 0)
-    /// and the period (> 0).
-    pub fn new(g: PdGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+impl<P: Plant> Baseline<PdLaw<P::Dof>, P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    /// The gains [`PdGains::resolved`] for `model`; validates them (one
+    /// per joint, >= 0) and the period (> 0).
+    pub fn new(g: PdGains, model: P, period: f64) -> Result<Self> {
         let g = g.resolved(&model);
-        let (kp, kd) = (g.kp.unwrap_or_default(), g.kd.unwrap_or_default());
-        for i in 0..2 {
-            require_nonnegative(&format!("kp[{i}]"), kp[i])?;
-            require_nonnegative(&format!("kd[{i}]"), kd[i])?;
-        }
+        let n = model.dof();
         let law = PdLaw {
-            kp,
-            kd,
+            kp: gains(g.kp.as_ref().expect("resolved"), n, "kp")?,
+            kd: gains(g.kd.as_ref().expect("resolved"), n, "kd")?,
             velocity: g.velocity,
         };
         Self::build(law, model, period)
@@ -274,33 +364,20 @@ impl PdController {
 /// PID with gravity compensation and conditional-integration anti-windup;
 /// a gain not given takes the fair tuning for the controller's model (see
 /// [`PidGains::resolved`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PidGains {
     /// N m/rad.
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "crate::joints::exact_option"
-    )]
-    pub kp: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kp: Option<PerJoint>,
     /// N m/(rad s).
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "crate::joints::exact_option"
-    )]
-    pub ki: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ki: Option<PerJoint>,
     /// N m s/rad.
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "crate::joints::exact_option"
-    )]
-    pub kd: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kd: Option<PerJoint>,
     /// The limit the anti-windup respects (N m; inf = none).
-    #[serde(deserialize_with = "crate::joints::exact")]
-    pub torque_limit: [f64; 2],
+    pub torque_limit: PerJoint,
     /// Velocity source.
     pub velocity: VelocityChoice,
 }
@@ -313,7 +390,7 @@ impl Default for PidGains {
             kp: None,
             ki: None,
             kd: None,
-            torque_limit: [f64::INFINITY; 2],
+            torque_limit: PerJoint::all(f64::INFINITY),
             velocity: VelocityChoice::Auto,
         }
     }
@@ -326,54 +403,73 @@ impl PidGains {
     /// (integral time 100/omega_n = 3.2 s: slow enough to keep the PD's
     /// phase margin; 10/omega_n made the loop oscillate with an RMS error
     /// ten times the PD's).
-    pub fn resolved(&self, model: &TwoLinkArm) -> Self {
-        let [m1, m2] = home_joint_inertias(model);
+    pub fn resolved<P: Plant>(&self, model: &P) -> Self
+    where
+        DefaultAllocator: JointStorage<P::Dof>,
+    {
         let wn = 1000f64.sqrt();
+        let ki = PerJoint::each(
+            home_joint_inertias(model)
+                .iter()
+                .map(|m| m * 1000.0 * wn / 100.0)
+                .collect::<Vec<_>>(),
+        );
         Self {
-            kp: Some(self.kp.unwrap_or([m1 * 1000.0, m2 * 1000.0])),
-            ki: Some(
-                self.ki
-                    .unwrap_or([m1 * 1000.0 * wn / 100.0, m2 * 1000.0 * wn / 100.0]),
+            kp: Some(
+                self.kp
+                    .clone()
+                    .unwrap_or_else(|| inertia_scaled(model, 1000.0)),
             ),
-            kd: Some(self.kd.unwrap_or([m1 * 70.0, m2 * 70.0])),
-            ..*self
+            ki: Some(self.ki.clone().unwrap_or(ki)),
+            kd: Some(
+                self.kd
+                    .clone()
+                    .unwrap_or_else(|| inertia_scaled(model, 70.0)),
+            ),
+            ..self.clone()
         }
     }
 }
 
 /// tau = Kp e + Ki integral(e) + Kd (v_d - v) + G(q); the integral stops while
 /// the torque is saturated and the error would push it further.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PidLaw {
-    kp: [f64; 2],
-    ki: [f64; 2],
-    kd: [f64; 2],
-    torque_limit: [f64; 2],
+#[derive(Debug, Clone, PartialEq)]
+pub struct PidLaw<D: JointDim>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    kp: JointVector<D>,
+    ki: JointVector<D>,
+    kd: JointVector<D>,
+    torque_limit: JointVector<D>,
     velocity: VelocityChoice,
-    integral: Vector2,
+    integral: JointVector<D>,
 }
 
-impl BaselineLaw for PidLaw {
+impl<D: JointDim> BaselineLaw<D> for PidLaw<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     const NAME: &'static str = "pid";
     fn velocity_choice(&self) -> VelocityChoice {
         self.velocity
     }
-    fn torque(
+    fn torque<P: Plant<Dof = D>>(
         &mut self,
-        model: &TwoLinkArm,
+        model: &P,
         period: f64,
-        q: &Vector2,
-        v: &Vector2,
-        r: &ReferenceSample,
-    ) -> Vector2 {
-        let e = r.q - q;
-        let de = r.v - v;
+        q: &JointVector<D>,
+        v: &JointVector<D>,
+        r: &ReferenceSample<D>,
+    ) -> JointVector<D> {
+        let e = &r.q - q;
+        let de = &r.v - v;
         let mut tau = model.gravity(q);
-        for i in 0..2 {
+        for i in 0..tau.len() {
             tau[i] += self.kp[i] * e[i] + self.ki[i] * self.integral[i] + self.kd[i] * de[i];
         }
-        let sat = clamp2(tau, &self.torque_limit);
-        for i in 0..2 {
+        let sat = clamp(tau.clone(), &self.torque_limit);
+        for i in 0..tau.len() {
             // Conditional integration: not while saturated in the error's direction.
             let saturated = sat[i] != tau[i] && e[i] * tau[i] > 0.0;
             if !saturated && e[i].is_finite() {
@@ -385,38 +481,31 @@ impl BaselineLaw for PidLaw {
 }
 
 /// PID with gravity compensation and anti-windup.
-pub type PidController = Baseline<PidLaw>;
+pub type PidController<P = TwoLinkArm> = Baseline<PidLaw<<P as JointSpace>::Dof>, P>;
 
-impl PidController {
-    /// The gains [`PidGains::resolved`] for `model`; validates them (>= 0)
-    /// and the limit.
-    pub fn new(g: PidGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+impl<P: Plant> Baseline<PidLaw<P::Dof>, P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    /// The gains [`PidGains::resolved`] for `model`; validates them (one
+    /// per joint, >= 0) and the limit.
+    pub fn new(g: PidGains, model: P, period: f64) -> Result<Self> {
         let g = g.resolved(&model);
-        let (kp, ki, kd) = (
-            g.kp.unwrap_or_default(),
-            g.ki.unwrap_or_default(),
-            g.kd.unwrap_or_default(),
-        );
-        for i in 0..2 {
-            require_nonnegative(&format!("kp[{i}]"), kp[i])?;
-            require_nonnegative(&format!("ki[{i}]"), ki[i])?;
-            require_nonnegative(&format!("kd[{i}]"), kd[i])?;
-        }
-        check_limit(&g.torque_limit)?;
+        let n = model.dof();
         let law = PidLaw {
-            kp,
-            ki,
-            kd,
-            torque_limit: g.torque_limit,
+            kp: gains(g.kp.as_ref().expect("resolved"), n, "kp")?,
+            ki: gains(g.ki.as_ref().expect("resolved"), n, "ki")?,
+            kd: gains(g.kd.as_ref().expect("resolved"), n, "kd")?,
+            torque_limit: torque_limits(&g.torque_limit, n)?,
             velocity: g.velocity,
-            integral: Vector2::zeros(),
+            integral: joint_zeros(n),
         };
         Self::build(law, model, period)
     }
 }
 
 /// Computed torque on the nominal model, no friction compensation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CtcGains {
     /// omega_n^2 (1/s^2).
@@ -424,8 +513,7 @@ pub struct CtcGains {
     /// 2 zeta omega_n (1/s).
     pub kd: f64,
     /// N m; inf = none.
-    #[serde(deserialize_with = "crate::joints::exact")]
-    pub torque_limit: [f64; 2],
+    pub torque_limit: PerJoint,
     /// Velocity source.
     pub velocity: VelocityChoice,
 }
@@ -436,51 +524,68 @@ impl Default for CtcGains {
         Self {
             kp: 1000.0,
             kd: 70.0,
-            torque_limit: [f64::INFINITY; 2],
+            torque_limit: PerJoint::all(f64::INFINITY),
             velocity: VelocityChoice::Auto,
         }
     }
 }
 
 /// tau = M(q) (a_d + kd (v_d - v) + kp e) + C(q, v) v + G(q).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CtcLaw {
-    g: CtcGains,
+#[derive(Debug, Clone, PartialEq)]
+pub struct CtcLaw<D: JointDim>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    kp: f64,
+    kd: f64,
+    torque_limit: JointVector<D>,
+    velocity: VelocityChoice,
 }
 
-impl BaselineLaw for CtcLaw {
+impl<D: JointDim> BaselineLaw<D> for CtcLaw<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     const NAME: &'static str = "ctc";
     fn velocity_choice(&self) -> VelocityChoice {
-        self.g.velocity
+        self.velocity
     }
-    fn torque(
+    fn torque<P: Plant<Dof = D>>(
         &mut self,
-        model: &TwoLinkArm,
+        model: &P,
         _period: f64,
-        q: &Vector2,
-        v: &Vector2,
-        r: &ReferenceSample,
-    ) -> Vector2 {
-        let a = r.a + (r.v - v) * self.g.kd + (r.q - q) * self.g.kp;
-        clamp2(model.inverse_dynamics(q, v, &a), &self.g.torque_limit)
+        q: &JointVector<D>,
+        v: &JointVector<D>,
+        r: &ReferenceSample<D>,
+    ) -> JointVector<D> {
+        let a = &r.a + (&r.v - v) * self.kd + (&r.q - q) * self.kp;
+        clamp(model.inverse_dynamics(q, v, &a), &self.torque_limit)
     }
 }
 
 /// Computed torque.
-pub type ComputedTorque = Baseline<CtcLaw>;
+pub type ComputedTorque<P = TwoLinkArm> = Baseline<CtcLaw<<P as JointSpace>::Dof>, P>;
 
-impl ComputedTorque {
+impl<P: Plant> Baseline<CtcLaw<P::Dof>, P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     /// Validates gains >= 0 and the limit.
-    pub fn new(g: CtcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+    pub fn new(g: CtcGains, model: P, period: f64) -> Result<Self> {
         require_nonnegative("kp", g.kp)?;
         require_nonnegative("kd", g.kd)?;
-        check_limit(&g.torque_limit)?;
-        Self::build(CtcLaw { g }, model, period)
+        let law = CtcLaw {
+            kp: g.kp,
+            kd: g.kd,
+            torque_limit: torque_limits(&g.torque_limit, model.dof())?,
+            velocity: g.velocity,
+        };
+        Self::build(law, model, period)
     }
 }
 
 /// Classical sliding mode with a boundary layer.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SmcGains {
     /// Surface slope lambda (1/s).
@@ -492,8 +597,7 @@ pub struct SmcGains {
     /// Boundary layer phi (rad/s).
     pub boundary: f64,
     /// N m; inf = none.
-    #[serde(deserialize_with = "crate::joints::exact")]
-    pub torque_limit: [f64; 2],
+    pub torque_limit: PerJoint,
     /// Velocity source.
     pub velocity: VelocityChoice,
 }
@@ -507,7 +611,7 @@ impl Default for SmcGains {
             k: 50.0,
             switching: 2.0,
             boundary: 0.05,
-            torque_limit: [f64::INFINITY; 2],
+            torque_limit: PerJoint::all(f64::INFINITY),
             velocity: VelocityChoice::Auto,
         }
     }
@@ -515,53 +619,74 @@ impl Default for SmcGains {
 
 /// s = (v_d - v) + lambda e;
 /// tau = M(q) (a_d + lambda (v_d - v) + k s) + C v + G + K sat(s / phi).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SmcLaw {
-    g: SmcGains,
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmcLaw<D: JointDim>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    lambda: f64,
+    k: f64,
+    switching: f64,
+    boundary: f64,
+    torque_limit: JointVector<D>,
+    velocity: VelocityChoice,
 }
 
-impl BaselineLaw for SmcLaw {
+impl<D: JointDim> BaselineLaw<D> for SmcLaw<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     const NAME: &'static str = "smc";
     fn velocity_choice(&self) -> VelocityChoice {
-        self.g.velocity
+        self.velocity
     }
-    fn torque(
+    fn torque<P: Plant<Dof = D>>(
         &mut self,
-        model: &TwoLinkArm,
+        model: &P,
         _period: f64,
-        q: &Vector2,
-        v: &Vector2,
-        r: &ReferenceSample,
-    ) -> Vector2 {
-        let de = r.v - v;
-        let s = de + (r.q - q) * self.g.lambda;
-        let a = r.a + de * self.g.lambda + s * self.g.k;
+        q: &JointVector<D>,
+        v: &JointVector<D>,
+        r: &ReferenceSample<D>,
+    ) -> JointVector<D> {
+        let de = &r.v - v;
+        let s = &de + (&r.q - q) * self.lambda;
+        let a = &r.a + de * self.lambda + &s * self.k;
         let mut tau = model.inverse_dynamics(q, v, &a);
-        for i in 0..2 {
-            tau[i] += self.g.switching * saturate(s[i] / self.g.boundary, 1.0);
+        for i in 0..tau.len() {
+            tau[i] += self.switching * saturate(s[i] / self.boundary, 1.0);
         }
-        clamp2(tau, &self.g.torque_limit)
+        clamp(tau, &self.torque_limit)
     }
 }
 
 /// Classical sliding mode with a boundary layer.
-pub type SlidingMode = Baseline<SmcLaw>;
+pub type SlidingMode<P = TwoLinkArm> = Baseline<SmcLaw<<P as JointSpace>::Dof>, P>;
 
-impl SlidingMode {
+impl<P: Plant> Baseline<SmcLaw<P::Dof>, P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     /// Validates.
-    pub fn new(g: SmcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+    pub fn new(g: SmcGains, model: P, period: f64) -> Result<Self> {
         require_nonnegative("lambda", g.lambda)?;
         require_nonnegative("k", g.k)?;
         require_nonnegative("switching", g.switching)?;
         require_positive("boundary", g.boundary)?;
-        check_limit(&g.torque_limit)?;
-        Self::build(SmcLaw { g }, model, period)
+        let law = SmcLaw {
+            lambda: g.lambda,
+            k: g.k,
+            switching: g.switching,
+            boundary: g.boundary,
+            torque_limit: torque_limits(&g.torque_limit, model.dof())?,
+            velocity: g.velocity,
+        };
+        Self::build(law, model, period)
     }
 }
 
 /// The textbook adaptive fuzzy sliding-mode controller (NOTES, "The
 /// ancestor controller").
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AfsmcGains {
     /// Lambda (1/s): 10.
@@ -575,8 +700,7 @@ pub struct AfsmcGains {
     /// Adaptation rate of theta' = rate s xi(s): 1.
     pub adaptation_rate: f64,
     /// N m; inf = none.
-    #[serde(deserialize_with = "crate::joints::exact")]
-    pub torque_limit: [f64; 2],
+    pub torque_limit: PerJoint,
     /// Velocity source.
     pub velocity: VelocityChoice,
 }
@@ -590,7 +714,7 @@ impl Default for AfsmcGains {
             model_scale: 0.5,
             initial_weight: 0.1,
             adaptation_rate: 1.0,
-            torque_limit: [f64::INFINITY; 2],
+            torque_limit: PerJoint::all(f64::INFINITY),
             velocity: VelocityChoice::Auto,
         }
     }
@@ -600,48 +724,58 @@ impl Default for AfsmcGains {
 /// qr' = v_d - Lambda e, qr'' = a_d - Lambda e';
 /// tau = M0 qr'' + C0 qr' + G0 - A s - K, K_i = theta_i^T xi(s_i),
 /// xi = mu / (sum mu + 0.001) over the five sets of Eq. 44, theta_i' = s_i xi(s_i).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AfsmcLaw {
-    g: AfsmcGains,
-    theta: [[f64; 5]; 2],
+#[derive(Debug, Clone, PartialEq)]
+pub struct AfsmcLaw<D: JointDim>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    lambda: f64,
+    a: f64,
+    model_scale: f64,
+    adaptation_rate: f64,
+    torque_limit: JointVector<D>,
+    velocity: VelocityChoice,
+    theta: OVector<[f64; 5], D>,
 }
 
-impl AfsmcLaw {
-    fn xi(s: f64) -> [f64; 5] {
-        use std::f64::consts::PI;
-        let centres = [-PI / 6.0, -PI / 12.0, 0.0, PI / 12.0, PI / 6.0];
-        let w = PI / 24.0;
-        let mut mu = [0.0; 5];
-        for (m, c) in mu.iter_mut().zip(centres) {
-            *m = (-((s - c) / w).powi(2)).exp();
-        }
-        let sum: f64 = mu.iter().sum::<f64>() + 0.001;
-        mu.map(|m| m / sum)
+/// The normalised memberships of s in the five sets of Eq. 44.
+fn afsmc_xi(s: f64) -> [f64; 5] {
+    use std::f64::consts::PI;
+    let centres = [-PI / 6.0, -PI / 12.0, 0.0, PI / 12.0, PI / 6.0];
+    let w = PI / 24.0;
+    let mut mu = [0.0; 5];
+    for (m, c) in mu.iter_mut().zip(centres) {
+        *m = (-((s - c) / w).powi(2)).exp();
     }
+    let sum: f64 = mu.iter().sum::<f64>() + 0.001;
+    mu.map(|m| m / sum)
 }
 
-impl BaselineLaw for AfsmcLaw {
+impl<D: JointDim> BaselineLaw<D> for AfsmcLaw<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     const NAME: &'static str = "afsmc";
     fn velocity_choice(&self) -> VelocityChoice {
-        self.g.velocity
+        self.velocity
     }
-    fn torque(
+    fn torque<P: Plant<Dof = D>>(
         &mut self,
-        model: &TwoLinkArm,
+        model: &P,
         period: f64,
-        q: &Vector2,
-        v: &Vector2,
-        r: &ReferenceSample,
-    ) -> Vector2 {
-        let e = q - r.q;
-        let de = v - r.v;
-        let s = de + e * self.g.lambda;
-        let qr_v = r.v - e * self.g.lambda;
-        let qr_a = r.a - de * self.g.lambda;
+        q: &JointVector<D>,
+        v: &JointVector<D>,
+        r: &ReferenceSample<D>,
+    ) -> JointVector<D> {
+        let e = q - &r.q;
+        let de = v - &r.v;
+        let s = &de + &e * self.lambda;
+        let qr_v = &r.v - &e * self.lambda;
+        let qr_a = &r.a - &de * self.lambda;
         let (m, c, g) = model.terms(q, v);
-        let mut tau = (m * qr_a + c * qr_v + g) * self.g.model_scale - s * self.g.a;
-        for i in 0..2 {
-            let xi = Self::xi(s[i]);
+        let mut tau = (m * qr_a + c * qr_v + g) * self.model_scale - &s * self.a;
+        for i in 0..tau.len() {
+            let xi = afsmc_xi(s[i]);
             tau[i] -= self.theta[i]
                 .iter()
                 .zip(&xi)
@@ -649,34 +783,39 @@ impl BaselineLaw for AfsmcLaw {
                 .sum::<f64>();
             if s[i].is_finite() {
                 for (t, x) in self.theta[i].iter_mut().zip(&xi) {
-                    *t += period * self.g.adaptation_rate * s[i] * x;
+                    *t += period * self.adaptation_rate * s[i] * x;
                 }
             }
         }
-        clamp2(tau, &self.g.torque_limit)
+        clamp(tau, &self.torque_limit)
     }
 }
 
 /// The textbook adaptive fuzzy sliding-mode controller.
-pub type Afsmc = Baseline<AfsmcLaw>;
+pub type Afsmc<P = TwoLinkArm> = Baseline<AfsmcLaw<<P as JointSpace>::Dof>, P>;
 
-impl Afsmc {
+impl<P: Plant> Baseline<AfsmcLaw<P::Dof>, P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     /// Validates.
-    pub fn new(g: AfsmcGains, model: TwoLinkArm, period: f64) -> Result<Self> {
+    pub fn new(g: AfsmcGains, model: P, period: f64) -> Result<Self> {
         require_nonnegative("lambda", g.lambda)?;
         require_nonnegative("a", g.a)?;
         require_nonnegative("model_scale", g.model_scale)?;
         require_nonnegative("adaptation_rate", g.adaptation_rate)?;
         crate::error::require_finite("initial_weight", g.initial_weight)?;
-        check_limit(&g.torque_limit)?;
-        Self::build(
-            AfsmcLaw {
-                g,
-                theta: [[g.initial_weight; 5]; 2],
-            },
-            model,
-            period,
-        )
+        let n = model.dof();
+        let law = AfsmcLaw {
+            lambda: g.lambda,
+            a: g.a,
+            model_scale: g.model_scale,
+            adaptation_rate: g.adaptation_rate,
+            torque_limit: torque_limits(&g.torque_limit, n)?,
+            velocity: g.velocity,
+            theta: OVector::from_element_generic(n, U1, [g.initial_weight; 5]),
+        };
+        Self::build(law, model, period)
     }
 }
 
@@ -684,6 +823,7 @@ impl Afsmc {
 mod tests {
     use super::*;
     use crate::plant::PhysicalParameters;
+    use crate::Vector2;
 
     #[test]
     fn fair_gains_follow_the_model() {
@@ -691,35 +831,43 @@ mod tests {
         // arithmetic (the constant the gains once had typed in), within
         // 4e-15 of the floating-point evaluation used now.
         let paper = TwoLinkArm::paper();
-        let [m1, m2] = home_joint_inertias(&paper);
+        let h = home_joint_inertias(&paper);
+        let (m1, m2) = (h[0], h[1]);
         assert!((m1 / (2.22 / 3.4) - 1.0).abs() < 5e-15, "{m1}");
         assert!((m2 / (2.22 / 12.7) - 1.0).abs() < 5e-15, "{m2}");
         let inv = paper.mass_matrix(&Vector2::zeros()).try_inverse().unwrap();
         assert!((m1 * inv[(0, 0)] - 1.0).abs() < 1e-14);
         assert!((m2 * inv[(1, 1)] - 1.0).abs() < 1e-14);
         let g = PdGains::default().resolved(&paper);
-        assert_eq!(g.kp, Some([m1 * 1000.0, m2 * 1000.0]));
-        assert_eq!(g.kd, Some([m1 * 70.0, m2 * 70.0]));
+        assert_eq!(g.kp, Some(PerJoint::each([m1 * 1000.0, m2 * 1000.0])));
+        assert_eq!(g.kd, Some(PerJoint::each([m1 * 70.0, m2 * 70.0])));
         // Another arm: its own M(0).
         let arm = TwoLinkArm::from_physical(&PhysicalParameters::default()).unwrap();
         let inv = arm.mass_matrix(&Vector2::zeros()).try_inverse().unwrap();
-        let [a1, a2] = home_joint_inertias(&arm);
+        let h = home_joint_inertias(&arm);
+        let (a1, a2) = (h[0], h[1]);
         assert!((a1 * inv[(0, 0)] - 1.0).abs() < 1e-14);
         assert!((a2 * inv[(1, 1)] - 1.0).abs() < 1e-14);
         assert!(a1 != m1 && a2 != m2);
         let pid = PidGains::default().resolved(&arm);
-        assert_eq!(pid.kp, Some([a1 * 1000.0, a2 * 1000.0]));
+        assert_eq!(pid.kp, Some(PerJoint::each([a1 * 1000.0, a2 * 1000.0])));
         let wn = 1000f64.sqrt();
         assert_eq!(
             pid.ki,
-            Some([a1 * 1000.0 * wn / 100.0, a2 * 1000.0 * wn / 100.0])
+            Some(PerJoint::each([
+                a1 * 1000.0 * wn / 100.0,
+                a2 * 1000.0 * wn / 100.0
+            ]))
         );
         // Gains given are kept.
         let given = PdGains {
-            kp: Some([1.0, 2.0]),
+            kp: Some(PerJoint::each([1.0, 2.0])),
             ..PdGains::default()
         };
-        assert_eq!(given.resolved(&arm).kp, Some([1.0, 2.0]));
-        assert_eq!(given.resolved(&arm).kd, Some([a1 * 70.0, a2 * 70.0]));
+        assert_eq!(given.resolved(&arm).kp, Some(PerJoint::each([1.0, 2.0])));
+        assert_eq!(
+            given.resolved(&arm).kd,
+            Some(PerJoint::each([a1 * 70.0, a2 * 70.0]))
+        );
     }
 }

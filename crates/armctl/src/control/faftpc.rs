@@ -20,10 +20,12 @@ use super::fuzzy::{FuzzyApproximator, FuzzyBasis, FuzzySets};
 use super::{ControlOutput, Controller, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Error, Result};
 use crate::estimation::{Asmo, AsmoParameters, MomentumObserver, ObserverForm};
+use crate::joints::PerJoint;
 use crate::performance::{ErrorMode, PerformanceFunction, PerformanceParameters};
-use crate::plant::{solve2, Plant, TwoLinkArm};
+use crate::plant::{solve_spd, Plant, TwoLinkArm};
 use crate::shaping::{sign, Fal, Power};
-use crate::{Matrix2, Vector2};
+use crate::{joint_zeros, JointDim, JointMatrix, JointStorage, JointVector};
+use nalgebra::{DefaultAllocator, Dim};
 use serde::{Deserialize, Serialize};
 
 /// Which control law.
@@ -63,14 +65,13 @@ pub enum VelocitySource {
 }
 
 /// What P is.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum InertiaGain {
     /// The constant diagonal P = diag(p) (Eq. 21).
     Diagonal {
-        /// The diagonal (kg m^2): Section 4's (5, 7).
-        #[serde(deserialize_with = "crate::joints::exact")]
-        p: [f64; 2],
+        /// The diagonal (kg m^2), one per joint: Section 4's (5, 7).
+        p: PerJoint,
     },
     /// The nominal inertia matrix M(q) (then Z_hat has no (M - P) z2 term).
     Model {},
@@ -185,7 +186,7 @@ pub enum ObserverInput {
 }
 
 /// How the controller keeps within a torque limit, and the limit.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum TorqueLimit {
     /// No limit in the controller (the actuator may still saturate).
@@ -193,25 +194,23 @@ pub enum TorqueLimit {
     /// Clamp each joint's torque (what a saturating actuator does anyway).
     Clamp {
         /// Per joint (N m, > 0).
-        #[serde(deserialize_with = "crate::joints::exact")]
-        limit: [f64; 2],
+        limit: PerJoint,
     },
     /// Scale the feedback acceleration P (u - a_d) by the largest factor in
     /// [0, 1] that keeps every joint within its limit, then clamp: the
     /// realised acceleration keeps the direction the law asks for.
     ScaleFeedback {
         /// Per joint (N m, > 0).
-        #[serde(deserialize_with = "crate::joints::exact")]
-        limit: [f64; 2],
+        limit: PerJoint,
     },
 }
 
 impl TorqueLimit {
     /// The limit per joint (N m; inf without one).
-    pub fn limit(&self) -> [f64; 2] {
-        match *self {
-            TorqueLimit::None {} => [f64::INFINITY; 2],
-            TorqueLimit::Clamp { limit } | TorqueLimit::ScaleFeedback { limit } => limit,
+    pub fn limit(&self) -> PerJoint {
+        match self {
+            TorqueLimit::None {} => PerJoint::all(f64::INFINITY),
+            TorqueLimit::Clamp { limit } | TorqueLimit::ScaleFeedback { limit } => limit.clone(),
         }
     }
 }
@@ -282,7 +281,9 @@ impl FaftpcParameters {
                 gamma: 0.2,
                 delta: 0.3,
             },
-            inertia: InertiaGain::Diagonal { p: [5.0, 7.0] },
+            inertia: InertiaGain::Diagonal {
+                p: PerJoint::each([5.0, 7.0]),
+            },
             velocity: VelocitySource::Observer,
             observer_input: ObserverInput::None,
             friction_learning: FrictionLearning::Sliding { rate: 0.2 },
@@ -308,7 +309,7 @@ impl FaftpcParameters {
                 momentum_gain: 50.0,
             },
             torque_limit: TorqueLimit::ScaleFeedback {
-                limit: [150.0, 75.0],
+                limit: PerJoint::each([150.0, 75.0]),
             },
             observer: AsmoParameters {
                 form: ObserverForm::Sign,
@@ -346,8 +347,8 @@ impl FaftpcParameters {
             }
             require_positive("switching.delta", delta)?;
         }
-        if let InertiaGain::Diagonal { p } = self.inertia {
-            for (i, x) in p.iter().enumerate() {
+        if let InertiaGain::Diagonal { p } = &self.inertia {
+            for (i, x) in p.values().iter().enumerate() {
                 require_positive(&format!("inertia.p[{i}]"), *x)?;
             }
         }
@@ -368,9 +369,9 @@ impl FaftpcParameters {
             }
         }
         if let TorqueLimit::Clamp { limit } | TorqueLimit::ScaleFeedback { limit } =
-            self.torque_limit
+            &self.torque_limit
         {
-            for (i, l) in limit.iter().enumerate() {
+            for (i, l) in limit.values().iter().enumerate() {
                 if l.is_nan() || *l <= 0.0 {
                     return Err(Error::invalid(
                         format!("torque_limit.limit[{i}]"),
@@ -394,54 +395,66 @@ impl FaftpcParameters {
     }
 }
 
-/// The controller.
+/// The controller, on the nominal model `P` of the arm (the two-link arm or
+/// a chain): every joint's surface, reaching law and fuzzy system, and the
+/// n x n model terms, as the equations say.
 #[derive(Debug, Clone)]
-pub struct Faftpc {
+pub struct Faftpc<P: Plant = TwoLinkArm>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     params: FaftpcParameters,
-    model: TwoLinkArm,
+    model: P,
     period: f64,
     performance: PerformanceFunction,
-    observer: Asmo,
-    fuzzy: [FuzzyApproximator; 2],
-    momentum: MomentumObserver,
+    observer: Asmo<P::Dof>,
+    fuzzy: Vec<FuzzyApproximator>,
+    momentum: MomentumObserver<P::Dof>,
     /// The torque limit per joint (inf without one), read once.
-    limit: [f64; 2],
+    limit: JointVector<P::Dof>,
+    /// P = diag(p) of the diagonal inertia gain, read once.
+    diagonal: Option<JointMatrix<P::Dof>>,
     switching: Fal,
     /// sig^r of Eq. 27 with its fast form chosen once.
     sig_power: Power,
-    last_tau: Vector2,
-    last_fhat: Vector2,
-    last_fls: Vector2,
-    observed: Vector2,
+    last_tau: JointVector<P::Dof>,
+    last_fhat: JointVector<P::Dof>,
+    last_fls: JointVector<P::Dof>,
+    observed: JointVector<P::Dof>,
     started: bool,
     /// sigma(t) at the last update (rad), None before the first.
     bound_in_force: Option<f64>,
 }
 
-/// Diagnostics of one update (for tests and reports).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FaftpcState {
-    /// Sliding variables s.
-    pub s: Vector2,
-    /// Error variables X.
-    pub x: Vector2,
-    /// Friction estimate w^T zeta (N m).
-    pub friction_estimate: Vector2,
-}
-
-impl Faftpc {
-    /// Builds the controller on a nominal model, run every `period` s.
-    pub fn new(params: FaftpcParameters, model: TwoLinkArm, period: f64) -> Result<Self> {
+impl<P: Plant> Faftpc<P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    /// Builds the controller on a nominal model, run every `period` s. Every
+    /// per-joint parameter must have one value per joint of the model.
+    pub fn new(params: FaftpcParameters, model: P, period: f64) -> Result<Self> {
         params.validate()?;
         require_positive("control_period", period)?;
+        let n = model.dof();
         let approx = params.fuzzy_approximator()?;
+        let limit = params
+            .torque_limit
+            .limit()
+            .resolve(n, "torque_limit.limit")?;
+        let diagonal = match &params.inertia {
+            InertiaGain::Diagonal { p } => Some(JointMatrix::<P::Dof>::from_diagonal(
+                &p.resolve(n, "inertia.p")?,
+            )),
+            InertiaGain::Model {} => None,
+        };
         Ok(Self {
             performance: PerformanceFunction::new(params.performance)?,
-            observer: Asmo::new(params.observer, period)?,
-            fuzzy: [approx.clone(), approx],
+            observer: Asmo::new(n, params.observer, period)?,
+            fuzzy: vec![approx; n.value()],
             // The momentum observer runs only with the laws that use it;
             // the bandwidth is unused otherwise.
             momentum: MomentumObserver::new(
+                n,
                 params.friction_learning.momentum_gain().unwrap_or(1.0),
                 period,
             )
@@ -452,14 +465,15 @@ impl Faftpc {
                 Switching::Sign {} => Fal::new(1.0, 1.0),
             },
             sig_power: Power::new(params.r),
-            limit: params.torque_limit.limit(),
+            limit,
+            diagonal,
             params,
             model,
             period,
-            last_tau: Vector2::zeros(),
-            last_fhat: Vector2::zeros(),
-            last_fls: Vector2::zeros(),
-            observed: Vector2::zeros(),
+            last_tau: joint_zeros(n),
+            last_fhat: joint_zeros(n),
+            last_fls: joint_zeros(n),
+            observed: joint_zeros(n),
             started: false,
             bound_in_force: None,
         })
@@ -471,18 +485,18 @@ impl Faftpc {
     }
 
     /// The observer.
-    pub fn observer(&self) -> &Asmo {
+    pub fn observer(&self) -> &Asmo<P::Dof> {
         &self.observer
     }
 
     /// Checks that the initial error lies inside the funnel, which the
     /// barrier mode needs: |q_d(0) - q(0)| < sigma(0) per joint.
-    pub fn check_initial_error(&self, e0: &Vector2) -> Result<()> {
+    pub fn check_initial_error(&self, e0: &JointVector<P::Dof>) -> Result<()> {
         if self.params.error_mode != ErrorMode::Barrier {
             return Ok(());
         }
         let s0 = self.performance.at(0.0).value;
-        for i in 0..2 {
+        for i in 0..e0.len() {
             if e0[i].abs() >= s0 {
                 return Err(Error::OutsideFunnel {
                     joint: i,
@@ -494,19 +508,26 @@ impl Faftpc {
         Ok(())
     }
 
-    fn inertia_gain(&self, m: &Matrix2) -> Matrix2 {
-        match self.params.inertia {
-            InertiaGain::Diagonal { p } => Matrix2::new(p[0], 0.0, 0.0, p[1]),
-            InertiaGain::Model {} => *m,
+    fn inertia_gain(&self, m: &JointMatrix<P::Dof>) -> JointMatrix<P::Dof> {
+        match &self.diagonal {
+            Some(p) => p.clone(),
+            None => m.clone(),
         }
     }
 }
 
 /// The largest lambda in [0, 1] with |ff_i + lambda fb_i| <= limit_i for
 /// every joint where that is possible (0 where the feedforward alone is over).
-pub fn feedback_scale(ff: &Vector2, fb: &Vector2, limit: &[f64; 2]) -> f64 {
+pub fn feedback_scale<D: JointDim>(
+    ff: &JointVector<D>,
+    fb: &JointVector<D>,
+    limit: &JointVector<D>,
+) -> f64
+where
+    DefaultAllocator: JointStorage<D>,
+{
     let mut lambda = 1.0f64;
-    for i in 0..2 {
+    for i in 0..ff.len() {
         let total = ff[i] + fb[i];
         if total.abs() <= limit[i] || fb[i] == 0.0 {
             continue;
@@ -521,7 +542,10 @@ pub fn feedback_scale(ff: &Vector2, fb: &Vector2, limit: &[f64; 2]) -> f64 {
     lambda
 }
 
-impl Controller for Faftpc {
+impl<P: Plant> Controller<P::Dof> for Faftpc<P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     fn name(&self) -> &'static str {
         "faftpc"
     }
@@ -530,44 +554,53 @@ impl Controller for Faftpc {
         self.period
     }
 
-    fn update(&mut self, t: f64, meas: &Measurement, r: &ReferenceSample) -> ControlOutput {
+    fn update(
+        &mut self,
+        t: f64,
+        meas: &Measurement<P::Dof>,
+        r: &ReferenceSample<P::Dof>,
+    ) -> ControlOutput<P::Dof> {
         let p = &self.params;
         let bound = self.performance.at(t);
         self.bound_in_force = Some(bound.value);
         if !meas.q.iter().all(|x| x.is_finite()) {
             // Non-finite measurement: hold the last torque, change no state.
-            return ControlOutput::torque(self.last_tau);
+            return ControlOutput::torque(self.last_tau.clone());
         }
-        let q = meas.q;
+        let q = &meas.q;
+        let n = self.model.dof();
+        let joints = n.value();
         let a_known = match p.observer_input {
-            ObserverInput::None => Vector2::zeros(),
+            ObserverInput::None => joint_zeros(n),
             ObserverInput::Model => {
                 let z1 = self.observer.velocity();
-                let rhs = self.last_tau
-                    - self.model.coriolis(&q, &z1) * z1
-                    - self.model.gravity(&q)
-                    - self.last_fhat;
-                solve2(&self.model.mass_matrix(&q), &rhs)
+                let rhs = &self.last_tau
+                    - self.model.coriolis(q, &z1) * &z1
+                    - self.model.gravity(q)
+                    - &self.last_fhat;
+                solve_spd(&self.model.mass_matrix(q), &rhs)
             }
         };
-        let (v_obs, acc) = self.observer.update_with_input(&q, &a_known);
-        let v = match (p.velocity, meas.v) {
-            (VelocitySource::Measured, Some(v)) if v.iter().all(|x| x.is_finite()) => v,
+        let (v_obs, acc) = self.observer.update_with_input(q, &a_known);
+        let v = match (p.velocity, &meas.v) {
+            (VelocitySource::Measured, Some(v)) if v.iter().all(|x| x.is_finite()) => v.clone(),
             _ => v_obs,
         };
-        let e = r.q - q;
-        let de = r.v - v;
+        let e = &r.q - q;
+        let de = &r.v - &v;
         // One evaluation of the arm's trigonometry for the model terms and,
         // when a momentum observer runs, its momentum and drift.
         let ((m, c, g), momentum_terms) = match p.friction_learning {
-            FrictionLearning::Sliding { .. } => (self.model.terms(&q, &v), Default::default()),
-            _ => self.model.terms_and_momentum(&q, &v),
+            FrictionLearning::Sliding { .. } => {
+                (self.model.terms(q, &v), (joint_zeros(n), joint_zeros(n)))
+            }
+            _ => self.model.terms_and_momentum(q, &v),
         };
         let pm = self.inertia_gain(&m);
-        let mut s = Vector2::zeros();
-        let mut u = Vector2::zeros();
-        let mut gain = Vector2::zeros();
-        for i in 0..2 {
+        let mut s = joint_zeros(n);
+        let mut u = joint_zeros(n);
+        let mut gain = joint_zeros(n);
+        for i in 0..joints {
             let xv = p.error_mode.transform(e[i], de[i], &bound);
             let (sg, dsg) = self.sig_power.sig_with_derivative(xv.x, p.sig_eps);
             s[i] = xv.rate + p.alpha1 * xv.x + p.alpha2 * sg;
@@ -587,8 +620,8 @@ impl Controller for Faftpc {
             };
         }
         // Fuzzy friction estimate.
-        let mut fls = Vector2::zeros();
-        for i in 0..2 {
+        let mut fls = joint_zeros(n);
+        for i in 0..joints {
             let x = [q[i], v[i]];
             let input: &[f64] = match p.fuzzy.inputs {
                 FuzzyInputs::PositionVelocity => &x,
@@ -600,7 +633,7 @@ impl Controller for Faftpc {
         // The momentum observer sees the friction the held torque met (all
         // of it, or, in the composite law, what the fuzzy part missed).
         self.observed = match p.friction_learning {
-            FrictionLearning::Sliding { .. } => Vector2::zeros(),
+            FrictionLearning::Sliding { .. } => joint_zeros(n),
             FrictionLearning::Residual { .. } => {
                 let (p, drift) = momentum_terms;
                 self.momentum.update_with_terms(p, drift, &self.last_tau)
@@ -608,54 +641,54 @@ impl Controller for Faftpc {
             FrictionLearning::Composite { .. } => {
                 let (p, drift) = momentum_terms;
                 self.momentum
-                    .update_with_terms(p, drift, &(self.last_tau - self.last_fls))
+                    .update_with_terms(p, drift, &(&self.last_tau - &self.last_fls))
             }
         };
         let fhat = match p.friction_learning {
-            FrictionLearning::Composite { .. } => fls + self.observed,
-            _ => fls,
+            FrictionLearning::Composite { .. } => &fls + &self.observed,
+            _ => fls.clone(),
         };
-        let z_hat = (m - pm) * acc + c * v + g + fhat;
-        let feedforward = pm * r.a + z_hat;
-        let feedback = pm * (u - r.a);
-        let limit = self.limit;
+        let z_hat = (&m - &pm) * acc + c * &v + g + &fhat;
+        let feedforward = &pm * &r.a + z_hat;
+        let feedback = &pm * (u - &r.a);
+        let limit = &self.limit;
         let scale = match p.torque_limit {
             TorqueLimit::None {} | TorqueLimit::Clamp { .. } => 1.0,
-            TorqueLimit::ScaleFeedback { .. } => feedback_scale(&feedforward, &feedback, &limit),
+            TorqueLimit::ScaleFeedback { .. } => feedback_scale(&feedforward, &feedback, limit),
         };
         let mut tau = feedforward + feedback * scale;
-        for i in 0..2 {
+        for i in 0..joints {
             tau[i] = tau[i].clamp(-limit[i], limit[i]);
         }
         // Adaptation (after the torque, so the estimate used is this sample's).
         match p.friction_learning {
             FrictionLearning::Sliding { rate } => {
-                let pinv_s = solve2(&pm, &s.component_mul(&gain));
-                for i in 0..2 {
+                let pinv_s = solve_spd(&pm, &s.component_mul(&gain));
+                for i in 0..joints {
                     self.fuzzy[i].adapt(rate, pinv_s[i], self.period);
                 }
             }
             FrictionLearning::Residual { rate, .. } => {
                 if self.started {
-                    for i in 0..2 {
+                    for i in 0..joints {
                         self.fuzzy[i].adapt(rate, self.observed[i] - fls[i], self.period);
                     }
                 }
             }
             FrictionLearning::Composite { rate, .. } => {
                 if self.started {
-                    for i in 0..2 {
+                    for i in 0..joints {
                         self.fuzzy[i].adapt(rate, self.observed[i], self.period);
                     }
                 }
             }
         }
-        self.last_fhat = fhat;
+        self.last_fhat = fhat.clone();
         self.last_fls = fls;
         if tau.iter().all(|x| x.is_finite()) {
-            self.last_tau = tau;
+            self.last_tau = tau.clone();
         } else {
-            tau = self.last_tau;
+            tau = self.last_tau.clone();
         }
         self.started = true;
         ControlOutput {
@@ -675,15 +708,15 @@ impl Controller for Faftpc {
             f.reset();
         }
         self.momentum.reset();
-        self.last_tau = Vector2::zeros();
-        self.last_fhat = Vector2::zeros();
-        self.last_fls = Vector2::zeros();
-        self.observed = Vector2::zeros();
+        self.last_tau.fill(0.0);
+        self.last_fhat.fill(0.0);
+        self.last_fls.fill(0.0);
+        self.observed.fill(0.0);
         self.started = false;
         self.bound_in_force = None;
     }
 
-    fn clone_box(&self) -> Box<dyn Controller> {
+    fn clone_box(&self) -> Box<dyn Controller<P::Dof>> {
         Box::new(self.clone())
     }
 }

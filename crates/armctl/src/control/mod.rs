@@ -17,44 +17,78 @@ pub use baselines::{
 pub use faftpc::{Faftpc, FaftpcParameters};
 pub use zero::ZeroTorque;
 
-use crate::Vector2;
+use crate::{joint_zeros, JointDim, JointStorage, JointVector, U2};
+use nalgebra::DefaultAllocator;
 
 /// What the sensor delivers at a sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurement {
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measurement<D: JointDim = U2>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     /// Measured joint positions (rad).
-    pub q: Vector2,
+    pub q: JointVector<D>,
     /// Measured joint velocities (rad/s), if the sensor provides them.
-    pub v: Option<Vector2>,
+    pub v: Option<JointVector<D>>,
 }
 
 /// The reference at a sample, with analytic derivatives.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ReferenceSample {
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceSample<D: JointDim = U2>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     /// Desired position q_d (rad).
-    pub q: Vector2,
+    pub q: JointVector<D>,
     /// Desired velocity (rad/s).
-    pub v: Vector2,
+    pub v: JointVector<D>,
     /// Desired acceleration a_d (rad/s^2).
-    pub a: Vector2,
+    pub a: JointVector<D>,
     /// Desired jerk (rad/s^3).
-    pub jerk: Vector2,
+    pub jerk: JointVector<D>,
+}
+
+impl<D: JointDim> ReferenceSample<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    /// Zero position, velocity, acceleration and jerk for `joints` joints.
+    pub fn zeros(joints: D) -> Self {
+        Self {
+            q: joint_zeros(joints),
+            v: joint_zeros(joints),
+            a: joint_zeros(joints),
+            jerk: joint_zeros(joints),
+        }
+    }
+}
+
+impl Default for ReferenceSample<U2> {
+    fn default() -> Self {
+        Self::zeros(U2)
+    }
 }
 
 /// A controller's output at one sample: the torque and what it knows.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControlOutput {
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlOutput<D: JointDim = U2>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     /// Commanded joint torque (N m), before actuator saturation.
-    pub tau: Vector2,
+    pub tau: JointVector<D>,
     /// The velocity the controller used, if it estimates one (rad/s).
-    pub velocity_estimate: Option<Vector2>,
+    pub velocity_estimate: Option<JointVector<D>>,
     /// The controller's estimate of the friction torque (N m).
-    pub friction_estimate: Option<Vector2>,
+    pub friction_estimate: Option<JointVector<D>>,
 }
 
-impl ControlOutput {
+impl<D: JointDim> ControlOutput<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     /// An output carrying a torque only.
-    pub fn torque(tau: Vector2) -> Self {
+    pub fn torque(tau: JointVector<D>) -> Self {
         Self {
             tau,
             velocity_estimate: None,
@@ -63,19 +97,22 @@ impl ControlOutput {
     }
 }
 
-/// A discrete-time joint-torque controller.
-pub trait Controller: Send {
+/// A discrete-time joint-torque controller for an arm of `D` joints.
+pub trait Controller<D: JointDim = U2>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     /// Short name of the controller kind.
     fn name(&self) -> &'static str;
     /// Sampling period (s).
     fn period(&self) -> f64;
-    /// One update at time `t` (s). Must not allocate.
+    /// One update at time `t` (s). Must not allocate on the two-link arm.
     fn update(
         &mut self,
         t: f64,
-        measurement: &Measurement,
-        reference: &ReferenceSample,
-    ) -> ControlOutput;
+        measurement: &Measurement<D>,
+        reference: &ReferenceSample<D>,
+    ) -> ControlOutput<D>;
     /// The prescribed performance bound sigma(t) (rad, paper Eq. 23) in force
     /// at the last update, for a controller that holds the tracking error
     /// inside one (the FAFTPC); None for the others, and before the first
@@ -86,10 +123,13 @@ pub trait Controller: Send {
     /// Returns to the state right after construction.
     fn reset(&mut self);
     /// A copy of the controller with its current state.
-    fn clone_box(&self) -> Box<dyn Controller>;
+    fn clone_box(&self) -> Box<dyn Controller<D>>;
 }
 
-impl Clone for Box<dyn Controller> {
+impl<D: JointDim> Clone for Box<dyn Controller<D>>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     fn clone(&self) -> Self {
         self.clone_box()
     }
@@ -98,36 +138,52 @@ impl Clone for Box<dyn Controller> {
 /// Holds the last finite torque: what every controller returns when a
 /// measurement is not finite (no state is changed), and what replaces a
 /// non-finite torque. Starts at zero.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct HoldLast {
-    last: Vector2,
+#[derive(Debug, Clone, PartialEq)]
+pub struct HoldLast<D: JointDim = U2>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    last: JointVector<D>,
 }
 
-impl HoldLast {
+impl<D: JointDim> HoldLast<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    /// Zero torque on `joints` joints.
+    pub fn new(joints: D) -> Self {
+        Self {
+            last: joint_zeros(joints),
+        }
+    }
+
     /// Whether the measurement can be used.
     #[inline]
-    pub fn usable(m: &Measurement) -> bool {
+    pub fn usable(m: &Measurement<D>) -> bool {
         m.q.iter().all(|x| x.is_finite())
-            && m.v.map(|v| v.iter().all(|x| x.is_finite())).unwrap_or(true)
+            && m.v
+                .as_ref()
+                .map(|v| v.iter().all(|x| x.is_finite()))
+                .unwrap_or(true)
     }
 
     /// The last finite torque.
     #[inline]
-    pub fn last(&self) -> Vector2 {
-        self.last
+    pub fn last(&self) -> JointVector<D> {
+        self.last.clone()
     }
 
     /// Passes a finite torque (and remembers it), else the last one.
     #[inline]
-    pub fn pass(&mut self, tau: Vector2) -> Vector2 {
+    pub fn pass(&mut self, tau: JointVector<D>) -> JointVector<D> {
         if tau.iter().all(|x| x.is_finite()) {
             self.last = tau;
         }
-        self.last
+        self.last.clone()
     }
 
     /// Back to zero.
     pub fn reset(&mut self) {
-        self.last = Vector2::zeros();
+        self.last.fill(0.0);
     }
 }

@@ -2,7 +2,8 @@
 
 use super::{ControlOutput, Controller, Measurement, ReferenceSample};
 use crate::error::{require_positive, Result};
-use crate::Vector2;
+use crate::{joint_zeros, JointDim, JointStorage};
+use nalgebra::DefaultAllocator;
 
 /// Zero torque (open loop).
 #[derive(Debug, Clone, Copy)]
@@ -18,18 +19,21 @@ impl ZeroTorque {
     }
 }
 
-impl Controller for ZeroTorque {
+impl<D: JointDim> Controller<D> for ZeroTorque
+where
+    DefaultAllocator: JointStorage<D>,
+{
     fn name(&self) -> &'static str {
         "none"
     }
     fn period(&self) -> f64 {
         self.period
     }
-    fn update(&mut self, _t: f64, _m: &Measurement, _r: &ReferenceSample) -> ControlOutput {
-        ControlOutput::torque(Vector2::zeros())
+    fn update(&mut self, _t: f64, m: &Measurement<D>, _r: &ReferenceSample<D>) -> ControlOutput<D> {
+        ControlOutput::torque(joint_zeros(m.q.shape_generic().0))
     }
     fn reset(&mut self) {}
-    fn clone_box(&self) -> Box<dyn Controller> {
+    fn clone_box(&self) -> Box<dyn Controller<D>> {
         Box::new(*self)
     }
 }

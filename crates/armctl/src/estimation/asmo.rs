@@ -23,8 +23,9 @@
 
 use crate::error::{require_nonnegative, require_positive, Result};
 use crate::shaping::{sig_fast, sign, Fal, Power};
-use crate::Vector2;
+use crate::{joint_zeros, JointDim, JointStorage, JointVector, U2};
 use nalgebra::{Complex, Matrix3};
+use nalgebra::{DefaultAllocator, OVector, U1};
 use serde::{Deserialize, Serialize};
 
 /// fal-smoothed (Eq. 15) or pure sliding-mode (Eq. 14) form.
@@ -161,30 +162,36 @@ pub struct JointObserver {
     pub gain: f64,
 }
 
-/// The ASMO for both joints.
+/// The ASMO, one observer per joint.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Asmo {
+pub struct Asmo<D: JointDim = U2>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     params: AsmoParameters,
     period: f64,
-    joints: [JointObserver; 2],
-    last_input: Vector2,
+    joints: OVector<JointObserver, D>,
+    last_input: JointVector<D>,
     started: bool,
     fal: [Fal; 3],
     /// |e|^(2/3) of the sgn form with its fast form chosen once.
     two_thirds: Power,
-    coefficients: [[f64; 3]; 2],
+    coefficients: OVector<[f64; 3], D>,
 }
 
-impl Asmo {
-    /// An observer run every `period` seconds.
-    pub fn new(params: AsmoParameters, period: f64) -> Result<Self> {
+impl<D: JointDim> Asmo<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    /// An observer of `joints` joints run every `period` seconds.
+    pub fn new(joints: D, params: AsmoParameters, period: f64) -> Result<Self> {
         params.validate()?;
         require_positive("control_period", period)?;
         Ok(Self {
             params,
             period,
-            joints: [JointObserver::default(); 2],
-            last_input: Vector2::zeros(),
+            joints: OVector::from_element_generic(joints, U1, JointObserver::default()),
+            last_input: joint_zeros(joints),
             started: false,
             fal: [
                 Fal::new(2.0 / 3.0, params.delta),
@@ -192,7 +199,7 @@ impl Asmo {
                 Fal::new(0.0, params.delta),
             ],
             two_thirds: Power::new(2.0 / 3.0),
-            coefficients: [[0.0; 3]; 2],
+            coefficients: OVector::from_element_generic(joints, U1, [0.0; 3]),
         })
     }
 
@@ -202,32 +209,33 @@ impl Asmo {
     }
 
     /// The joint states.
-    pub fn joints(&self) -> &[JointObserver; 2] {
-        &self.joints
+    pub fn joints(&self) -> &[JointObserver] {
+        self.joints.as_slice()
     }
 
     /// Forgets everything; the next update starts at z0 = q, z1 = z2 = 0.
     pub fn reset(&mut self) {
-        self.joints = [JointObserver::default(); 2];
-        self.last_input = Vector2::zeros();
+        self.joints.fill(JointObserver::default());
+        self.last_input.fill(0.0);
         self.started = false;
     }
 
     /// Velocity estimate (rad/s).
-    pub fn velocity(&self) -> Vector2 {
-        Vector2::new(self.joints[0].z1, self.joints[1].z1)
+    pub fn velocity(&self) -> JointVector<D> {
+        self.joints.map(|j| j.z1)
     }
 
     /// Acceleration estimate (rad/s^2).
-    pub fn acceleration(&self) -> Vector2 {
-        Vector2::new(self.joints[0].z2, self.joints[1].z2)
+    pub fn acceleration(&self) -> JointVector<D> {
+        self.joints.map(|j| j.z2)
     }
 
     /// Takes the position measured now; returns the estimates for now,
     /// (velocity, acceleration), and advances the state to the next sample.
     /// A non-finite measurement leaves the state unchanged.
-    pub fn update(&mut self, q: &Vector2) -> (Vector2, Vector2) {
-        self.update_with_input(q, &Vector2::zeros())
+    pub fn update(&mut self, q: &JointVector<D>) -> (JointVector<D>, JointVector<D>) {
+        let zero = joint_zeros(q.shape_generic().0);
+        self.update_with_input(q, &zero)
     }
 
     /// As [`Self::update`], for a system q'' = a_known + d with a known part
@@ -236,10 +244,14 @@ impl Asmo {
     /// not the closed loop's jerk, must stay below q3 L (Davila, Fridman &
     /// Levant 2005). With a_known = 0 it is Eq. 14-15. The acceleration
     /// returned is a_known + z2.
-    pub fn update_with_input(&mut self, q: &Vector2, a_known: &Vector2) -> (Vector2, Vector2) {
+    pub fn update_with_input(
+        &mut self,
+        q: &JointVector<D>,
+        a_known: &JointVector<D>,
+    ) -> (JointVector<D>, JointVector<D>) {
         if !self.started {
             if q.iter().all(|x| x.is_finite()) {
-                for i in 0..2 {
+                for i in 0..q.len() {
                     self.joints[i].z0 = q[i];
                 }
                 self.started = true;
@@ -247,13 +259,13 @@ impl Asmo {
             return (self.velocity(), self.acceleration());
         }
         if !q.iter().all(|x| x.is_finite()) || !a_known.iter().all(|x| x.is_finite()) {
-            return (self.velocity(), self.acceleration() + self.last_input);
+            return (self.velocity(), self.acceleration() + &self.last_input);
         }
-        self.last_input = *a_known;
+        self.last_input.copy_from(a_known);
         let out = (self.velocity(), self.acceleration() + a_known);
         let p = self.params;
         let tau = self.period;
-        for i in 0..2 {
+        for i in 0..q.len() {
             let j = &mut self.joints[i];
             let e0 = j.z0 - q[i];
             // Eq. 19-20 by intent: the large gain (growing through nu) while
@@ -295,6 +307,7 @@ impl Asmo {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::{Vector2, U2};
 
     fn fixed(form: ObserverForm, gain: f64, delta: f64) -> AsmoParameters {
         AsmoParameters {
@@ -316,7 +329,7 @@ mod tests {
         settle: f64,
         f: impl Fn(f64) -> [f64; 3],
     ) -> (f64, f64) {
-        let mut obs = Asmo::new(p, tau).unwrap();
+        let mut obs = Asmo::new(U2, p, tau).unwrap();
         let (mut ev, mut ea) = (0.0f64, 0.0f64);
         for k in 0..=(duration / tau).round() as usize {
             let t = k as f64 * tau;
@@ -476,7 +489,7 @@ mod tests {
     #[test]
     fn gain_adapts_while_the_error_is_large() {
         let p = AsmoParameters::default();
-        let mut obs = Asmo::new(p, 1e-3).unwrap();
+        let mut obs = Asmo::new(U2, p, 1e-3).unwrap();
         obs.update(&Vector2::zeros());
         obs.update(&Vector2::new(3.0, 0.0));
         assert_eq!(obs.joints()[0].gain, 2.0);
@@ -489,7 +502,7 @@ mod tests {
 
     #[test]
     fn non_finite_measurement_keeps_the_state() {
-        let mut obs = Asmo::new(AsmoParameters::default(), 1e-3).unwrap();
+        let mut obs = Asmo::new(U2, AsmoParameters::default(), 1e-3).unwrap();
         obs.update(&Vector2::new(0.1, 0.2));
         obs.update(&Vector2::new(0.1, 0.2));
         let before = obs.clone();

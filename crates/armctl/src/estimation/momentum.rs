@@ -14,23 +14,31 @@
 
 use crate::error::{require_positive, Result};
 use crate::plant::Plant;
-use crate::Vector2;
+use crate::{joint_zeros, JointDim, JointStorage, JointVector, U2};
+use nalgebra::DefaultAllocator;
 
 /// The observer's state.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MomentumObserver {
+pub struct MomentumObserver<D: JointDim = U2>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     gain: f64,
     period: f64,
-    integral: Vector2,
-    p0: Vector2,
-    estimate: Vector2,
+    integral: JointVector<D>,
+    p0: JointVector<D>,
+    estimate: JointVector<D>,
     /// C^T v - G at the previous sample (None before the first).
-    last_drift: Option<Vector2>,
+    last_drift: Option<JointVector<D>>,
 }
 
-impl MomentumObserver {
-    /// With bandwidth `gain` (1/s, gain x period < 1 for the discrete filter).
-    pub fn new(gain: f64, period: f64) -> Result<Self> {
+impl<D: JointDim> MomentumObserver<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    /// For `joints` joints, with bandwidth `gain` (1/s, gain x period < 1
+    /// for the discrete filter).
+    pub fn new(joints: D, gain: f64, period: f64) -> Result<Self> {
         require_positive("momentum_gain", gain)?;
         require_positive("control_period", period)?;
         if gain * period >= 1.0 {
@@ -43,46 +51,51 @@ impl MomentumObserver {
         Ok(Self {
             gain,
             period,
-            integral: Vector2::zeros(),
-            p0: Vector2::zeros(),
-            estimate: Vector2::zeros(),
+            integral: joint_zeros(joints),
+            p0: joint_zeros(joints),
+            estimate: joint_zeros(joints),
             last_drift: None,
         })
     }
 
     /// Forgets everything.
     pub fn reset(&mut self) {
-        self.integral = Vector2::zeros();
-        self.p0 = Vector2::zeros();
-        self.estimate = Vector2::zeros();
+        self.integral.fill(0.0);
+        self.p0.fill(0.0);
+        self.estimate.fill(0.0);
         self.last_drift = None;
     }
 
     /// Takes q and v now and the torque applied since the last sample;
     /// returns the friction estimate now (N m).
-    pub fn update<P: Plant>(
+    pub fn update<P: Plant<Dof = D>>(
         &mut self,
         model: &P,
-        q: &Vector2,
-        v: &Vector2,
-        tau_prev: &Vector2,
-    ) -> Vector2 {
+        q: &JointVector<D>,
+        v: &JointVector<D>,
+        tau_prev: &JointVector<D>,
+    ) -> JointVector<D> {
         let (p, drift) = model.momentum_terms(q, v);
         self.update_with_terms(p, drift, tau_prev)
     }
 
     /// [`Self::update`] with `model.momentum_terms(q, v)` already computed.
-    pub fn update_with_terms(&mut self, p: Vector2, drift: Vector2, tau_prev: &Vector2) -> Vector2 {
-        match self.last_drift {
-            None => self.p0 = p,
+    pub fn update_with_terms(
+        &mut self,
+        p: JointVector<D>,
+        drift: JointVector<D>,
+        tau_prev: &JointVector<D>,
+    ) -> JointVector<D> {
+        match &self.last_drift {
+            None => self.p0 = p.clone(),
             Some(last_drift) => {
                 // Rectangle rule: the drift at the start of the period.
                 let drive = tau_prev + last_drift;
-                self.integral += (drive - self.estimate) * self.period;
+                self.integral += (drive - &self.estimate) * self.period;
             }
         }
         self.last_drift = Some(drift);
-        self.estimate = (self.p0 - p + self.integral) * self.gain;
-        self.estimate
+        self.estimate = (&self.p0 - p + &self.integral) * self.gain;
+        self.estimate.clone()
     }
 }

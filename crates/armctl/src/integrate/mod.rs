@@ -19,12 +19,16 @@
 //! arm's right-hand side is affine in the held torque).
 
 use crate::error::{Error, Result};
-use nalgebra::SVector;
+use nalgebra::allocator::Allocator;
+use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 
 /// A first-order system y' = f(t, y) of fixed dimension `N`.
-pub trait OdeSystem<const N: usize> {
+pub trait OdeSystem<D: Dim>
+where
+    DefaultAllocator: Allocator<D>,
+{
     /// The right-hand side f(t, y).
-    fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+    fn rhs(&self, t: f64, y: &OVector<f64, D>) -> OVector<f64, D>;
 }
 
 /// A system driven by an input that a sampled-data loop holds constant
@@ -40,13 +44,20 @@ pub trait OdeSystem<const N: usize> {
 // The supertrait is crate-private on purpose: it seals the trait and keeps
 // the hooks out of the public API.
 #[allow(private_bounds)]
-pub trait HeldInputSystem<const N: usize>: HeldInputHooks<N> {}
+pub trait HeldInputSystem<D: Dim>: HeldInputHooks<D>
+where
+    DefaultAllocator: Allocator<D>,
+{
+}
 
 /// The crate-private side of [`HeldInputSystem`]: the input, and the slope
 /// after it changed.
-pub(crate) trait HeldInputHooks<const N: usize>: StepHooks<N> {
+pub(crate) trait HeldInputHooks<D: Dim>: StepHooks<D>
+where
+    DefaultAllocator: Allocator<D>,
+{
     /// The held input (for the arm: the joint torque, N m).
-    type Input: Copy + std::fmt::Debug;
+    type Input: Clone + std::fmt::Debug;
 
     /// The input held now.
     fn input(&self) -> Self::Input;
@@ -58,46 +69,55 @@ pub(crate) trait HeldInputHooks<const N: usize>: StepHooks<N> {
     fn slope_after_input_change(
         &self,
         cache: &Self::StepCache,
-        y: &SVector<f64, N>,
-        slope: &SVector<f64, N>,
+        y: &OVector<f64, D>,
+        slope: &OVector<f64, D>,
         previous: &Self::Input,
-    ) -> SVector<f64, N>;
+    ) -> OVector<f64, D>;
 }
 
 /// What a system computes once at the start of an integration step and
 /// reuses at the step's stages (crate-private; for the arm: the
 /// trigonometry of the configuration).
-pub(crate) trait StepHooks<const N: usize>: OdeSystem<N> {
+pub(crate) trait StepHooks<D: Dim>: OdeSystem<D>
+where
+    DefaultAllocator: Allocator<D>,
+{
     /// The per-step cache; `()` for systems without one.
-    type StepCache: Copy;
+    type StepCache: Clone;
 
     /// The step cache at the step's starting point (t, y).
-    fn step_cache(&self, t: f64, y: &SVector<f64, N>) -> Self::StepCache;
+    fn step_cache(&self, t: f64, y: &OVector<f64, D>) -> Self::StepCache;
 
     /// f(t, y) at a stage of a step whose cache is `cache`: equal to
     /// [`OdeSystem::rhs`] up to rounding.
-    fn rhs_in_step(&self, cache: &Self::StepCache, t: f64, y: &SVector<f64, N>) -> SVector<f64, N>;
+    fn rhs_in_step(&self, cache: &Self::StepCache, t: f64, y: &OVector<f64, D>) -> OVector<f64, D>;
 }
 
 /// Any [`OdeSystem`] seen through [`StepHooks`]: no cache, every stage
 /// evaluated with [`OdeSystem::rhs`].
 struct Plain<'a, S>(&'a S);
 
-impl<const N: usize, S: OdeSystem<N>> OdeSystem<N> for Plain<'_, S> {
+impl<D: Dim, S: OdeSystem<D>> OdeSystem<D> for Plain<'_, S>
+where
+    DefaultAllocator: Allocator<D>,
+{
     #[inline]
-    fn rhs(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+    fn rhs(&self, t: f64, y: &OVector<f64, D>) -> OVector<f64, D> {
         self.0.rhs(t, y)
     }
 }
 
-impl<const N: usize, S: OdeSystem<N>> StepHooks<N> for Plain<'_, S> {
+impl<D: Dim, S: OdeSystem<D>> StepHooks<D> for Plain<'_, S>
+where
+    DefaultAllocator: Allocator<D>,
+{
     type StepCache = ();
 
     #[inline]
-    fn step_cache(&self, _t: f64, _y: &SVector<f64, N>) {}
+    fn step_cache(&self, _t: f64, _y: &OVector<f64, D>) {}
 
     #[inline]
-    fn rhs_in_step(&self, _cache: &(), t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+    fn rhs_in_step(&self, _cache: &(), t: f64, y: &OVector<f64, D>) -> OVector<f64, D> {
         self.0.rhs(t, y)
     }
 }
@@ -105,12 +125,18 @@ impl<const N: usize, S: OdeSystem<N>> StepHooks<N> for Plain<'_, S> {
 /// Where the last control interval of a [`HeldInputSystem`] ended: the
 /// slope there under the input then held (opaque; see
 /// [`Integrator::integrate_interval`]).
-pub struct IntervalEnd<const N: usize, S: HeldInputSystem<N>> {
-    slope: SVector<f64, N>,
+pub struct IntervalEnd<D: Dim, S: HeldInputSystem<D>>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    slope: OVector<f64, D>,
     input: S::Input,
 }
 
-impl<const N: usize, S: HeldInputSystem<N>> std::fmt::Debug for IntervalEnd<N, S> {
+impl<D: Dim, S: HeldInputSystem<D>> std::fmt::Debug for IntervalEnd<D, S>
+where
+    DefaultAllocator: Allocator<D>,
+{
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("IntervalEnd")
             .field("slope", &self.slope)
@@ -133,14 +159,17 @@ pub struct SolverStats {
 /// Something that advances an [`OdeSystem`] from `t0` to exactly `t1`: the
 /// sampled-data loop ([`crate::sim::Simulation`]) is written against this
 /// trait, so another method is another type implementing it.
-pub trait Integrator<const N: usize> {
+pub trait Integrator<D: Dim>
+where
+    DefaultAllocator: Allocator<D>,
+{
     /// Advances `y` from `t0` to `t1` (> t0), evaluating the slope at `t0`.
-    fn integrate<S: OdeSystem<N>>(
+    fn integrate<S: OdeSystem<D>>(
         &mut self,
         system: &S,
         t0: f64,
         t1: f64,
-        y: &mut SVector<f64, N>,
+        y: &mut OVector<f64, D>,
     ) -> Result<()>;
 
     /// One control interval of a sampled-data loop: advances `y` from `t0`
@@ -153,13 +182,13 @@ pub trait Integrator<const N: usize> {
     /// from outside) makes it evaluate. Afterwards `last` holds this
     /// interval's end (`None` after an error). By default this is
     /// [`Self::integrate`], which always evaluates.
-    fn integrate_interval<S: HeldInputSystem<N>>(
+    fn integrate_interval<S: HeldInputSystem<D>>(
         &mut self,
         system: &S,
         t0: f64,
         t1: f64,
-        y: &mut SVector<f64, N>,
-        last: &mut Option<IntervalEnd<N, S>>,
+        y: &mut OVector<f64, D>,
+        last: &mut Option<IntervalEnd<D, S>>,
     ) -> Result<()> {
         *last = None;
         self.integrate(system, t0, t1, y)
@@ -209,29 +238,32 @@ const E7: f64 = -1.0 / 40.0;
 /// Returns the 5th-order solution, the error estimate (5th minus 4th order)
 /// and f(t + h, y_new) (first-same-as-last).
 #[inline]
-fn dopri_step<const N: usize, S: StepHooks<N>>(
+fn dopri_step<D: Dim, S: StepHooks<D>>(
     system: &S,
     cache: &S::StepCache,
     t: f64,
-    y: &SVector<f64, N>,
-    k1: &SVector<f64, N>,
+    y: &OVector<f64, D>,
+    k1: &OVector<f64, D>,
     h: f64,
-) -> (SVector<f64, N>, SVector<f64, N>, SVector<f64, N>) {
-    let f = |t: f64, y: &SVector<f64, N>| system.rhs_in_step(cache, t, y);
+) -> (OVector<f64, D>, OVector<f64, D>, OVector<f64, D>)
+where
+    DefaultAllocator: Allocator<D>,
+{
+    let f = |t: f64, y: &OVector<f64, D>| system.rhs_in_step(cache, t, y);
     let k2 = f(t + C2 * h, &(y + k1 * (h * A21)));
-    let k3 = f(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h));
-    let k4 = f(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
+    let k3 = f(t + C3 * h, &(y + (k1 * A31 + &k2 * A32) * h));
+    let k4 = f(t + C4 * h, &(y + (k1 * A41 + &k2 * A42 + &k3 * A43) * h));
     let k5 = f(
         t + C5 * h,
-        &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
+        &(y + (k1 * A51 + &k2 * A52 + &k3 * A53 + &k4 * A54) * h),
     );
     let k6 = f(
         t + h,
-        &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
+        &(y + (k1 * A61 + &k2 * A62 + &k3 * A63 + &k4 * A64 + &k5 * A65) * h),
     );
-    let y_new = y + (k1 * B1 + k3 * B3 + k4 * B4 + k5 * B5 + k6 * B6) * h;
+    let y_new = y + (k1 * B1 + &k3 * B3 + &k4 * B4 + &k5 * B5 + &k6 * B6) * h;
     let k7 = f(t + h, &y_new);
-    let err = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
+    let err = (k1 * E1 + &k3 * E3 + &k4 * E4 + &k5 * E5 + &k6 * E6 + &k7 * E7) * h;
     (y_new, err, k7)
 }
 
@@ -294,15 +326,18 @@ impl DormandPrince {
     /// (first-same-as-last). `evaluated` says whether `first_slope`
     /// evaluates f (counted in [`SolverStats::rhs_calls`]) or derives the
     /// slope (not counted).
-    fn advance<const N: usize, S: StepHooks<N>>(
+    fn advance<D: Dim, S: StepHooks<D>>(
         &mut self,
         system: &S,
         t0: f64,
         t1: f64,
-        y: &mut SVector<f64, N>,
-        first_slope: impl FnOnce(&S::StepCache, &SVector<f64, N>) -> SVector<f64, N>,
+        y: &mut OVector<f64, D>,
+        first_slope: impl FnOnce(&S::StepCache, &OVector<f64, D>) -> OVector<f64, D>,
         evaluated: bool,
-    ) -> Result<SVector<f64, N>> {
+    ) -> Result<OVector<f64, D>>
+    where
+        DefaultAllocator: Allocator<D>,
+    {
         if t1.is_nan() || t0.is_nan() || t1 <= t0 {
             return Err(Error::Integration {
                 t: t0,
@@ -387,36 +422,42 @@ impl DormandPrince {
     }
 
     #[inline]
-    fn error_norm<const N: usize>(
+    fn error_norm<D: Dim>(
         &self,
-        y0: &SVector<f64, N>,
-        y1: &SVector<f64, N>,
-        err: &SVector<f64, N>,
-    ) -> f64 {
+        y0: &OVector<f64, D>,
+        y1: &OVector<f64, D>,
+        err: &OVector<f64, D>,
+    ) -> f64
+    where
+        DefaultAllocator: Allocator<D>,
+    {
         let mut sum = 0.0;
-        for i in 0..N {
+        for i in 0..y0.len() {
             let sc = self.atol + self.rtol * y0[i].abs().max(y1[i].abs());
             let r = err[i] / sc;
             sum += r * r;
         }
-        (sum / N as f64).sqrt()
+        (sum / y0.len() as f64).sqrt()
     }
 
     /// Initial step size (Hairer, Norsett & Wanner, II.4, "Starting step size").
-    fn initial_step<const N: usize, S: StepHooks<N>>(
+    fn initial_step<D: Dim, S: StepHooks<D>>(
         &mut self,
         system: &S,
         t0: f64,
-        y0: &SVector<f64, N>,
-        f0: &SVector<f64, N>,
-    ) -> f64 {
-        let scaled = |v: &SVector<f64, N>| {
+        y0: &OVector<f64, D>,
+        f0: &OVector<f64, D>,
+    ) -> f64
+    where
+        DefaultAllocator: Allocator<D>,
+    {
+        let scaled = |v: &OVector<f64, D>| {
             let mut s = 0.0;
-            for i in 0..N {
+            for i in 0..y0.len() {
                 let r = v[i] / (self.atol + self.rtol * y0[i].abs());
                 s += r * r;
             }
-            (s / N as f64).sqrt()
+            (s / y0.len() as f64).sqrt()
         };
         let d0 = scaled(y0);
         let d1 = scaled(f0);
@@ -462,13 +503,16 @@ fn next_step_formula(h: f64, en: f64, fac_max: f64, max_step: f64) -> f64 {
     (h * fac).min(max_step)
 }
 
-impl<const N: usize> Integrator<N> for DormandPrince {
-    fn integrate<S: OdeSystem<N>>(
+impl<D: Dim> Integrator<D> for DormandPrince
+where
+    DefaultAllocator: Allocator<D>,
+{
+    fn integrate<S: OdeSystem<D>>(
         &mut self,
         system: &S,
         t0: f64,
         t1: f64,
-        y: &mut SVector<f64, N>,
+        y: &mut OVector<f64, D>,
     ) -> Result<()> {
         let plain = Plain(system);
         self.advance(
@@ -486,13 +530,13 @@ impl<const N: usize> Integrator<N> for DormandPrince {
     /// derives the first slope from its end slope by the input change (not
     /// counted in [`SolverStats::rhs_calls`]): one evaluation of f fewer per
     /// interval.
-    fn integrate_interval<S: HeldInputSystem<N>>(
+    fn integrate_interval<S: HeldInputSystem<D>>(
         &mut self,
         system: &S,
         t0: f64,
         t1: f64,
-        y: &mut SVector<f64, N>,
-        last: &mut Option<IntervalEnd<N, S>>,
+        y: &mut OVector<f64, D>,
+        last: &mut Option<IntervalEnd<D, S>>,
     ) -> Result<()> {
         let evaluated = last.is_none();
         let step = self.advance(
@@ -533,18 +577,21 @@ impl<const N: usize> Integrator<N> for DormandPrince {
 
 /// Integrates with a fixed step `h` (no error control); used to measure the
 /// method's order.
-pub fn integrate_fixed<const N: usize, S: OdeSystem<N>>(
+pub fn integrate_fixed<D: Dim, S: OdeSystem<D>>(
     system: &S,
     t0: f64,
     t1: f64,
     steps: usize,
-    y: &mut SVector<f64, N>,
-) -> SVector<f64, N> {
+    y: &mut OVector<f64, D>,
+) -> OVector<f64, D>
+where
+    DefaultAllocator: Allocator<D>,
+{
     let system = &Plain(system);
     let h = (t1 - t0) / steps as f64;
     let mut t = t0;
     let mut k1 = system.rhs(t, y);
-    let mut last_err = SVector::<f64, N>::zeros();
+    let mut last_err = OVector::<f64, D>::zeros_generic(y.shape_generic().0, U1);
     for _ in 0..steps {
         let (y_new, err, k7) = dopri_step(system, &(), t, y, &k1, h);
         *y = y_new;
@@ -562,7 +609,7 @@ mod tests {
 
     /// y' = y cos t, y(0) = 1: y = exp(sin t).
     struct ExpSin;
-    impl OdeSystem<1> for ExpSin {
+    impl OdeSystem<nalgebra::U1> for ExpSin {
         fn rhs(&self, t: f64, y: &SVector<f64, 1>) -> SVector<f64, 1> {
             SVector::<f64, 1>::new(y[0] * t.cos())
         }
@@ -570,7 +617,7 @@ mod tests {
 
     /// Harmonic oscillator x'' = -w^2 x.
     struct Oscillator(f64);
-    impl OdeSystem<2> for Oscillator {
+    impl OdeSystem<nalgebra::U2> for Oscillator {
         fn rhs(&self, _t: f64, y: &Vector2<f64>) -> Vector2<f64> {
             Vector2::new(y[1], -self.0 * self.0 * y[0])
         }
@@ -678,7 +725,7 @@ mod tests {
     #[test]
     fn non_finite_system_is_an_error_not_a_hang() {
         struct Blowup;
-        impl OdeSystem<1> for Blowup {
+        impl OdeSystem<nalgebra::U1> for Blowup {
             fn rhs(&self, _t: f64, y: &SVector<f64, 1>) -> SVector<f64, 1> {
                 SVector::<f64, 1>::new(y[0] * y[0])
             }

@@ -1,6 +1,6 @@
 //! Numbers computed from a trace.
 
-use crate::sim::Trace;
+use crate::sim::{Trace, TraceRow};
 use serde::Serialize;
 
 /// Root mean square of a slice (NaN when empty).
@@ -47,37 +47,37 @@ mod tests {
 /// Settling time of joint `i` (s): the last time |e_i| exceeds `band`
 /// (0 if it never does; NaN for an empty trace).
 pub fn settling_time(trace: &Trace, i: usize, band: f64) -> f64 {
-    let rows = trace.rows();
-    if rows.is_empty() {
+    if trace.is_empty() {
         return f64::NAN;
     }
-    rows.iter()
+    trace
+        .rows()
         .rev()
         .find(|r| r.error(i).abs() > band)
-        .map(|r| r.t)
+        .map(|r| r.t())
         .unwrap_or(0.0)
 }
 
 /// Chattering index of joint `i`: total variation of tau per second,
 /// sum |tau_{k+1} - tau_k| / (t_end - t_start) (N m/s), over rows with t >= from.
 pub fn torque_variation_rate(trace: &Trace, i: usize, from: f64) -> f64 {
-    let rows: Vec<_> = trace.rows().iter().filter(|r| r.t >= from).collect();
+    let rows: Vec<_> = trace.rows().filter(|r| r.t() >= from).collect();
     if rows.len() < 2 {
         return f64::NAN;
     }
     let tv: f64 = rows
         .windows(2)
-        .map(|w| (w[1].tau[i] - w[0].tau[i]).abs())
+        .map(|w| (w[1].tau(i) - w[0].tau(i)).abs())
         .sum();
-    tv / (rows[rows.len() - 1].t - rows[0].t)
+    tv / (rows[rows.len() - 1].t() - rows[0].t())
 }
 
 /// RMS(friction - estimate) / RMS(friction) of joint `i` over rows with
 /// t >= from (NaN where there is no estimate).
 pub fn friction_error_ratio(trace: &Trace, i: usize, from: f64) -> f64 {
-    let rows: Vec<_> = trace.rows().iter().filter(|r| r.t >= from).collect();
-    let err = rms(rows.iter().map(|r| r.friction[i] - r.friction_est[i]));
-    let f = rms(rows.iter().map(|r| r.friction[i]));
+    let rows: Vec<_> = trace.rows().filter(|r| r.t() >= from).collect();
+    let err = rms(rows.iter().map(|r| r.friction(i) - r.friction_est(i)));
+    let f = rms(rows.iter().map(|r| r.friction(i)));
     err / f
 }
 
@@ -85,19 +85,23 @@ pub fn friction_error_ratio(trace: &Trace, i: usize, from: f64) -> f64 {
 pub fn velocity_estimate_rms(trace: &Trace, i: usize, from: f64) -> f64 {
     rms(trace
         .rows()
-        .iter()
-        .filter(|r| r.t >= from)
-        .map(|r| r.v_est[i] - r.v[i]))
+        .filter(|r| r.t() >= from)
+        .map(|r| r.v_est(i) - r.v(i)))
 }
 
-/// max over both joints of |e_i| / sigma, over rows where the controller
+/// The largest |e_i| of a row (NaN errors ignored, as `f64::max` does).
+fn largest_error(r: &TraceRow) -> f64 {
+    let e = r.error_all();
+    e[1..].iter().fold(e[0].abs(), |m, x| m.max(x.abs()))
+}
+
+/// max over every joint of |e_i| / sigma, over rows where the controller
 /// reported a bound sigma (NaN if it never did).
 pub fn max_error_over_bound(trace: &Trace) -> f64 {
     trace
         .rows()
-        .iter()
-        .filter(|r| r.sigma.is_finite() && r.sigma > 0.0)
-        .map(|r| r.error(0).abs().max(r.error(1).abs()) / r.sigma)
+        .filter(|r| r.sigma().is_finite() && r.sigma() > 0.0)
+        .map(|r| largest_error(&r) / r.sigma())
         .fold(f64::NAN, f64::max)
 }
 
@@ -105,22 +109,21 @@ pub fn max_error_over_bound(trace: &Trace) -> f64 {
 pub fn first_breach(trace: &Trace) -> Option<f64> {
     trace
         .rows()
-        .iter()
-        .find(|r| r.sigma.is_finite() && (r.error(0).abs() > r.sigma || r.error(1).abs() > r.sigma))
-        .map(|r| r.t)
+        .find(|r| r.sigma().is_finite() && r.error_all().iter().any(|e| e.abs() > r.sigma()))
+        .map(|r| r.t())
 }
 
 #[cfg(test)]
 mod trace_metric_tests {
     use super::*;
-    use crate::sim::TraceRow;
+    use crate::sim::trace::RowFields;
 
     fn trace(f: impl Fn(f64) -> (f64, f64)) -> Trace {
-        let mut t = Trace::with_capacity(1001);
+        let mut t = Trace::with_capacity(2, 1001);
         for k in 0..=1000 {
             let time = k as f64 * 1e-3;
             let (e, tau) = f(time);
-            t.push(TraceRow {
+            t.push_fields(RowFields {
                 t: time,
                 q: [0.0, 0.0],
                 v: [0.0; 2],
@@ -186,28 +189,28 @@ mod trace_metric_tests {
 /// each of `bins` equal bins of the true velocity: the best piecewise-constant
 /// map fitted to the very data it is scored on.
 pub fn best_static_map_ratio(trace: &Trace, i: usize, from: f64, bins: usize) -> f64 {
-    let rows: Vec<_> = trace.rows().iter().filter(|r| r.t >= from).collect();
+    let rows: Vec<_> = trace.rows().filter(|r| r.t() >= from).collect();
     if rows.is_empty() || bins == 0 {
         return f64::NAN;
     }
-    let lo = rows.iter().map(|r| r.v[i]).fold(f64::INFINITY, f64::min);
+    let lo = rows.iter().map(|r| r.v(i)).fold(f64::INFINITY, f64::min);
     let hi = rows
         .iter()
-        .map(|r| r.v[i])
+        .map(|r| r.v(i))
         .fold(f64::NEG_INFINITY, f64::max);
     let width = (hi - lo).max(1e-12) / bins as f64;
     let bin = |v: f64| (((v - lo) / width) as usize).min(bins - 1);
     let mut sum = vec![0.0; bins];
     let mut count = vec![0usize; bins];
     for r in &rows {
-        sum[bin(r.v[i])] += r.friction[i];
-        count[bin(r.v[i])] += 1;
+        sum[bin(r.v(i))] += r.friction(i);
+        count[bin(r.v(i))] += 1;
     }
     let err = rms(rows.iter().map(|r| {
-        let b = bin(r.v[i]);
-        r.friction[i] - sum[b] / count[b] as f64
+        let b = bin(r.v(i));
+        r.friction(i) - sum[b] / count[b] as f64
     }));
-    err / rms(rows.iter().map(|r| r.friction[i]))
+    err / rms(rows.iter().map(|r| r.friction(i)))
 }
 
 /// The comparison metrics of docs/METRICS.md, per joint where it applies.
@@ -218,33 +221,33 @@ pub struct Metrics {
     /// Last simulated time (s).
     pub t_end: f64,
     /// RMS of e (rad).
-    pub rms: [f64; 2],
+    pub rms: Vec<f64>,
     /// Integral of abs(e) dt (rad s).
-    pub iae: [f64; 2],
+    pub iae: Vec<f64>,
     /// Integral of e^2 dt (rad^2 s).
-    pub ise: [f64; 2],
+    pub ise: Vec<f64>,
     /// Integral of t abs(e) dt (rad s^2).
-    pub itae: [f64; 2],
+    pub itae: Vec<f64>,
     /// max abs(e) for t >= transient (rad).
-    pub max_error_after_transient: [f64; 2],
+    pub max_error_after_transient: Vec<f64>,
     /// Last exit of abs(e) from the band sigma_inf (s).
-    pub settling_time: [f64; 2],
+    pub settling_time: Vec<f64>,
     /// Time with abs(e) > sigma(t) on any joint (s), sigma the settings' bound.
     pub time_outside_bound: f64,
     /// max abs(e)/sigma(t) over both joints.
     pub worst_bound_ratio: f64,
     /// Integral of tau_i^2 dt (N^2 m^2 s).
-    pub control_energy: [f64; 2],
+    pub control_energy: Vec<f64>,
     /// max abs(tau) (N m).
-    pub peak_torque: [f64; 2],
+    pub peak_torque: Vec<f64>,
     /// Total variation of tau per second, t >= transient (N m/s).
-    pub torque_variation: [f64; 2],
+    pub torque_variation: Vec<f64>,
     /// RMS of tau minus its 5 Hz zero-phase low-pass, t >= transient (N m).
-    pub torque_ripple: [f64; 2],
+    pub torque_ripple: Vec<f64>,
     /// RMS(F - F_hat) (N m), t >= transient; NaN without an estimate.
-    pub friction_estimate_rms: [f64; 2],
+    pub friction_estimate_rms: Vec<f64>,
     /// RMS(v_est - v) (rad/s), t >= transient; NaN without an estimate.
-    pub velocity_estimate_rms: [f64; 2],
+    pub velocity_estimate_rms: Vec<f64>,
 }
 
 /// Settings of [`Metrics::of`].
@@ -295,32 +298,49 @@ pub fn zero_phase_lowpass(x: &[f64], dt: f64, cutoff: f64) -> Vec<f64> {
 impl Metrics {
     /// Computes every metric from the logged samples.
     pub fn of(trace: &Trace, completed: bool, s: &MetricSettings) -> Self {
-        let mut acc = MetricsAccumulator::new(s);
+        let mut acc = MetricsAccumulator::new(trace.joints(), s);
         for r in trace.rows() {
-            acc.push(r);
+            acc.push(&r);
         }
         acc.finish(completed)
     }
 
-    /// (column name, value) pairs in a fixed order, joints as suffixes 1, 2.
+    /// The metric column names of an arm of `joints` joints, in the order
+    /// of [`Self::columns`].
+    pub fn column_names(joints: usize) -> Vec<String> {
+        MetricsAccumulator::new(joints, &MetricSettings::default())
+            .finish(false)
+            .columns()
+            .into_iter()
+            .map(|(name, _)| name)
+            .collect()
+    }
+
+    /// The number of joints.
+    pub fn joints(&self) -> usize {
+        self.rms.len()
+    }
+
+    /// (column name, value) pairs in a fixed order, joints as suffixes 1..n.
     pub fn columns(&self) -> Vec<(String, f64)> {
         let mut out = Vec::new();
-        let mut two = |name: &str, v: [f64; 2]| {
-            out.push((format!("{name}1"), v[0]));
-            out.push((format!("{name}2"), v[1]));
+        let mut each = |name: &str, v: &[f64]| {
+            for (i, x) in v.iter().enumerate() {
+                out.push((format!("{name}{}", i + 1), *x));
+            }
         };
-        two("rms", self.rms);
-        two("iae", self.iae);
-        two("ise", self.ise);
-        two("itae", self.itae);
-        two("max_error_after_transient", self.max_error_after_transient);
-        two("settling_time", self.settling_time);
-        two("control_energy", self.control_energy);
-        two("peak_torque", self.peak_torque);
-        two("torque_variation", self.torque_variation);
-        two("torque_ripple", self.torque_ripple);
-        two("friction_estimate_rms", self.friction_estimate_rms);
-        two("velocity_estimate_rms", self.velocity_estimate_rms);
+        each("rms", &self.rms);
+        each("iae", &self.iae);
+        each("ise", &self.ise);
+        each("itae", &self.itae);
+        each("max_error_after_transient", &self.max_error_after_transient);
+        each("settling_time", &self.settling_time);
+        each("control_energy", &self.control_energy);
+        each("peak_torque", &self.peak_torque);
+        each("torque_variation", &self.torque_variation);
+        each("torque_ripple", &self.torque_ripple);
+        each("friction_estimate_rms", &self.friction_estimate_rms);
+        each("velocity_estimate_rms", &self.velocity_estimate_rms);
         out.push(("time_outside_bound".into(), self.time_outside_bound));
         out.push(("worst_bound_ratio".into(), self.worst_bound_ratio));
         out.push(("t_end".into(), self.t_end));
@@ -339,132 +359,145 @@ impl Metrics {
 pub struct MetricsAccumulator {
     settings: MetricSettings,
     bound: Option<crate::performance::PerformanceFunction>,
+    joints: usize,
     rows: usize,
     first_dt: Option<f64>,
     first_t: Option<f64>,
     last_t: f64,
     // Trapezoid integrals (start as `Iterator::sum` does, at -0).
-    iae: [f64; 2],
-    ise: [f64; 2],
-    itae: [f64; 2],
-    energy: [f64; 2],
+    iae: Vec<f64>,
+    ise: Vec<f64>,
+    itae: Vec<f64>,
+    energy: Vec<f64>,
     outside: f64,
-    rms_sum: [f64; 2],
-    peak: [f64; 2],
-    peak_nan: [bool; 2],
-    settle: [Option<f64>; 2],
+    rms_sum: Vec<f64>,
+    peak: Vec<f64>,
+    peak_nan: Vec<bool>,
+    settle: Vec<Option<f64>>,
     worst: f64,
-    /// (t, e, tau, outside indicator) of the previous row.
-    prev: Option<(f64, [f64; 2], [f64; 2], f64)>,
+    /// t, e, tau and the outside indicator of the previous row (if any).
+    prev: Option<(f64, f64)>,
+    prev_e: Vec<f64>,
+    prev_tau: Vec<f64>,
     // After the transient.
     late: usize,
     late_first_t: f64,
     late_last_t: f64,
-    late_max: [f64; 2],
-    late_max_nan: [bool; 2],
-    variation: [f64; 2],
-    friction_sum: [f64; 2],
-    velocity_sum: [f64; 2],
-    tau_late: [Vec<f64>; 2],
+    late_max: Vec<f64>,
+    late_max_nan: Vec<bool>,
+    variation: Vec<f64>,
+    friction_sum: Vec<f64>,
+    velocity_sum: Vec<f64>,
+    tau_late: Vec<Vec<f64>>,
 }
 
 impl MetricsAccumulator {
-    /// Empty, with the metric settings.
-    pub fn new(s: &MetricSettings) -> Self {
+    /// Empty, for an arm of `joints` joints, with the metric settings.
+    pub fn new(joints: usize, s: &MetricSettings) -> Self {
         Self {
             settings: *s,
             bound: crate::performance::PerformanceFunction::new(s.bound).ok(),
+            joints,
             rows: 0,
             first_dt: None,
             first_t: None,
             last_t: 0.0,
-            iae: [-0.0; 2],
-            ise: [-0.0; 2],
-            itae: [-0.0; 2],
-            energy: [-0.0; 2],
+            iae: vec![-0.0; joints],
+            ise: vec![-0.0; joints],
+            itae: vec![-0.0; joints],
+            energy: vec![-0.0; joints],
             outside: -0.0,
-            rms_sum: [0.0; 2],
-            peak: [0.0; 2],
-            peak_nan: [false; 2],
-            settle: [None; 2],
+            rms_sum: vec![0.0; joints],
+            peak: vec![0.0; joints],
+            peak_nan: vec![false; joints],
+            settle: vec![None; joints],
             worst: f64::NAN,
             prev: None,
+            prev_e: vec![0.0; joints],
+            prev_tau: vec![0.0; joints],
             late: 0,
             late_first_t: f64::NAN,
             late_last_t: f64::NAN,
-            late_max: [0.0; 2],
-            late_max_nan: [false; 2],
-            variation: [-0.0; 2],
-            friction_sum: [0.0; 2],
-            velocity_sum: [0.0; 2],
-            tau_late: [Vec::new(), Vec::new()],
+            late_max: vec![0.0; joints],
+            late_max_nan: vec![false; joints],
+            variation: vec![-0.0; joints],
+            friction_sum: vec![0.0; joints],
+            velocity_sum: vec![0.0; joints],
+            tau_late: vec![Vec::new(); joints],
         }
     }
 
-    /// Takes the next row (rows in time order).
+    /// Takes the next row (rows in time order, of this accumulator's joint
+    /// count).
     // Joint i indexes several per-joint arrays together.
     #[allow(clippy::needless_range_loop)]
-    pub fn push(&mut self, r: &crate::sim::TraceRow) {
+    pub fn push(&mut self, r: &TraceRow) {
+        assert_eq!(r.joints(), self.joints, "a row of another arm");
         let s = &self.settings;
-        let e = [r.error(0), r.error(1)];
-        let sg = self.bound.map(|b| b.at(r.t).value).unwrap_or(f64::NAN);
-        let out = if e[0].abs() > sg || e[1].abs() > sg {
+        let e = r.error_all();
+        let tau = r.tau_all();
+        let t = r.t();
+        let sg = self.bound.map(|b| b.at(t).value).unwrap_or(f64::NAN);
+        let out = if e.iter().any(|x| x.abs() > sg) {
             1.0
         } else {
             0.0
         };
-        self.worst = self.worst.max(e[0].abs().max(e[1].abs()) / sg);
-        for i in 0..2 {
+        self.worst = self.worst.max(largest_error(r) / sg);
+        for i in 0..self.joints {
             self.rms_sum[i] += e[i] * e[i];
             if e[i].abs() > s.band {
-                self.settle[i] = Some(r.t);
+                self.settle[i] = Some(t);
             }
-            if r.tau[i].is_nan() {
+            if tau[i].is_nan() {
                 self.peak_nan[i] = true;
             }
-            self.peak[i] = self.peak[i].max(r.tau[i].abs());
+            self.peak[i] = self.peak[i].max(tau[i].abs());
         }
-        if let Some((pt, pe, ptau, pout)) = self.prev {
-            let dt = r.t - pt;
-            for i in 0..2 {
-                self.iae[i] += 0.5 * (pe[i].abs() + e[i].abs()) * dt;
-                self.ise[i] += 0.5 * (pe[i].powi(2) + e[i].powi(2)) * dt;
-                self.itae[i] += 0.5 * (pt * pe[i].abs() + r.t * e[i].abs()) * dt;
-                self.energy[i] += 0.5 * (ptau[i].powi(2) + r.tau[i].powi(2)) * dt;
+        if let Some((pt, pout)) = self.prev {
+            let dt = t - pt;
+            for i in 0..self.joints {
+                let (pe, ptau) = (self.prev_e[i], self.prev_tau[i]);
+                self.iae[i] += 0.5 * (pe.abs() + e[i].abs()) * dt;
+                self.ise[i] += 0.5 * (pe.powi(2) + e[i].powi(2)) * dt;
+                self.itae[i] += 0.5 * (pt * pe.abs() + t * e[i].abs()) * dt;
+                self.energy[i] += 0.5 * (ptau.powi(2) + tau[i].powi(2)) * dt;
             }
             self.outside += 0.5 * (pout + out) * dt;
         }
         if self.rows == 1 {
-            self.first_dt = self.first_t.map(|t0| r.t - t0);
+            self.first_dt = self.first_t.map(|t0| t - t0);
         }
         if self.rows == 0 {
-            self.first_t = Some(r.t);
+            self.first_t = Some(t);
         }
-        if r.t >= s.transient {
+        if t >= s.transient {
             if self.late == 0 {
-                self.late_first_t = r.t;
+                self.late_first_t = t;
             }
-            for i in 0..2 {
+            for i in 0..self.joints {
                 if e[i].is_nan() {
                     self.late_max_nan[i] = true;
                 }
                 self.late_max[i] = self.late_max[i].max(e[i].abs());
                 if self.late > 0 {
                     let last = self.tau_late[i][self.late - 1];
-                    self.variation[i] += (r.tau[i] - last).abs();
+                    self.variation[i] += (tau[i] - last).abs();
                 }
-                let fe = r.friction[i] - r.friction_est[i];
+                let fe = r.friction(i) - r.friction_est(i);
                 self.friction_sum[i] += fe * fe;
-                let ve = r.v_est[i] - r.v[i];
+                let ve = r.v_est(i) - r.v(i);
                 self.velocity_sum[i] += ve * ve;
-                self.tau_late[i].push(r.tau[i]);
+                self.tau_late[i].push(tau[i]);
             }
             self.late += 1;
-            self.late_last_t = r.t;
+            self.late_last_t = t;
         }
-        self.prev = Some((r.t, e, r.tau, out));
+        self.prev = Some((t, out));
+        self.prev_e.copy_from_slice(e);
+        self.prev_tau.copy_from_slice(tau);
         self.rows += 1;
-        self.last_t = r.t;
+        self.last_t = t;
     }
 
     /// The metrics of the rows pushed; `completed`: whether the run covered
@@ -484,16 +517,16 @@ impl MetricsAccumulator {
             let y = zero_phase_lowpass(x, dt, s.ripple_cutoff);
             rms(x.iter().zip(&y).map(|(a, b)| a - b))
         };
-        let per = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
+        let per = |f: &dyn Fn(usize) -> f64| (0..self.joints).map(f).collect::<Vec<_>>();
         // `integrate` over fewer than two rows is an empty sum (-0), which
         // is what the accumulators hold then.
         Metrics {
             completed,
             t_end: self.last_t,
             rms: per(&|i| mean_sqrt(self.rms_sum[i], self.rows)),
-            iae: self.iae,
-            ise: self.ise,
-            itae: self.itae,
+            iae: self.iae.clone(),
+            ise: self.ise.clone(),
+            itae: self.itae.clone(),
             max_error_after_transient: per(&|i| {
                 if self.late_max_nan[i] {
                     f64::NAN
@@ -514,7 +547,7 @@ impl MetricsAccumulator {
             } else {
                 f64::NAN
             },
-            control_energy: self.energy,
+            control_energy: self.energy.clone(),
             peak_torque: per(&|i| {
                 if self.peak_nan[i] {
                     f64::NAN
@@ -539,39 +572,40 @@ impl MetricsAccumulator {
 #[cfg(test)]
 mod full_metric_tests {
     use super::*;
-    use crate::sim::TraceRow;
+    use crate::sim::trace::RowFields;
 
     /// Integral by the trapezoid rule over the rows' times.
-    fn integrate(rows: &[crate::sim::TraceRow], f: impl Fn(&crate::sim::TraceRow) -> f64) -> f64 {
+    fn integrate(rows: &[TraceRow], f: impl Fn(&TraceRow) -> f64) -> f64 {
         rows.windows(2)
-            .map(|w| 0.5 * (f(&w[0]) + f(&w[1])) * (w[1].t - w[0].t))
+            .map(|w| 0.5 * (f(&w[0]) + f(&w[1])) * (w[1].t() - w[0].t()))
             .sum()
     }
 
     /// The definitions, one pass per metric (the implementation before the
     /// single pass), to check `Metrics::of` against bit for bit.
     fn reference(trace: &Trace, completed: bool, s: &MetricSettings) -> Metrics {
-        let rows = trace.rows();
-        let late: Vec<crate::sim::TraceRow> = rows
+        let rows: Vec<TraceRow> = trace.rows().collect();
+        let rows = &rows[..];
+        let late: Vec<TraceRow> = rows
             .iter()
-            .filter(|r| r.t >= s.transient)
+            .filter(|r| r.t() >= s.transient)
             .copied()
             .collect();
-        let per = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
+        let per = |f: &dyn Fn(usize) -> f64| vec![f(0), f(1)];
         let dt = if rows.len() > 1 {
-            rows[1].t - rows[0].t
+            rows[1].t() - rows[0].t()
         } else {
             1.0
         };
         let ripple = |i: usize| {
-            let x: Vec<f64> = late.iter().map(|r| r.tau[i]).collect();
+            let x: Vec<f64> = late.iter().map(|r| r.tau(i)).collect();
             let y = zero_phase_lowpass(&x, dt, s.ripple_cutoff);
             rms(x.iter().zip(&y).map(|(a, b)| a - b))
         };
         let bound = crate::performance::PerformanceFunction::new(s.bound).ok();
         let sigma = |t: f64| bound.map(|b| b.at(t).value).unwrap_or(f64::NAN);
         let outside = integrate(rows, |r| {
-            let sg = sigma(r.t);
+            let sg = sigma(r.t());
             if r.error(0).abs() > sg || r.error(1).abs() > sg {
                 1.0
             } else {
@@ -580,7 +614,7 @@ mod full_metric_tests {
         });
         let worst = rows
             .iter()
-            .map(|r| r.error(0).abs().max(r.error(1).abs()) / sigma(r.t))
+            .map(|r| r.error(0).abs().max(r.error(1).abs()) / sigma(r.t()))
             .fold(f64::NAN, f64::max);
         Metrics {
             completed,
@@ -588,19 +622,19 @@ mod full_metric_tests {
             rms: per(&|i| rms(rows.iter().map(|r| r.error(i)))),
             iae: per(&|i| integrate(rows, |r| r.error(i).abs())),
             ise: per(&|i| integrate(rows, |r| r.error(i).powi(2))),
-            itae: per(&|i| integrate(rows, |r| r.t * r.error(i).abs())),
+            itae: per(&|i| integrate(rows, |r| r.t() * r.error(i).abs())),
             max_error_after_transient: per(&|i| max_abs(late.iter().map(|r| r.error(i)))),
             settling_time: per(&|i| settling_time(trace, i, s.band)),
             time_outside_bound: outside,
             worst_bound_ratio: if bound.is_some() { worst } else { f64::NAN },
-            control_energy: per(&|i| integrate(rows, |r| r.tau[i].powi(2))),
-            peak_torque: per(&|i| max_abs(rows.iter().map(|r| r.tau[i]))),
+            control_energy: per(&|i| integrate(rows, |r| r.tau(i).powi(2))),
+            peak_torque: per(&|i| max_abs(rows.iter().map(|r| r.tau(i)))),
             torque_variation: per(&|i| torque_variation_rate(trace, i, s.transient)),
             torque_ripple: per(&ripple),
             friction_estimate_rms: per(&|i| {
-                rms(late.iter().map(|r| r.friction[i] - r.friction_est[i]))
+                rms(late.iter().map(|r| r.friction(i) - r.friction_est(i)))
             }),
-            velocity_estimate_rms: per(&|i| rms(late.iter().map(|r| r.v_est[i] - r.v[i]))),
+            velocity_estimate_rms: per(&|i| rms(late.iter().map(|r| r.v_est(i) - r.v(i)))),
         }
     }
 
@@ -619,11 +653,11 @@ mod full_metric_tests {
         // An irregular trace (errors, torques, estimates all varying, a
         // breach, a NaN estimate column) and short and empty traces.
         let rows = |n: usize| {
-            let mut t = Trace::with_capacity(n + 1);
+            let mut t = Trace::with_capacity(2, n + 1);
             for k in 0..=n {
                 let time = k as f64 * 1e-3;
                 let w = (k as f64 * 0.37).sin();
-                t.push(TraceRow {
+                t.push_fields(RowFields {
                     t: time,
                     q: [0.1 * w, -0.2 * w],
                     v: [w, 0.5 * w * w],
@@ -667,17 +701,25 @@ mod full_metric_tests {
             }
         }
         assert!(same_bits(
-            &Metrics::of(&Trace::default(), false, &MetricSettings::default()),
-            &reference(&Trace::default(), false, &MetricSettings::default())
+            &Metrics::of(
+                &Trace::with_capacity(2, 0),
+                false,
+                &MetricSettings::default()
+            ),
+            &reference(
+                &Trace::with_capacity(2, 0),
+                false,
+                &MetricSettings::default()
+            )
         ));
     }
 
     fn trace(f: impl Fn(f64) -> (f64, f64), n: usize, dt: f64) -> Trace {
-        let mut t = Trace::with_capacity(n + 1);
+        let mut t = Trace::with_capacity(2, n + 1);
         for k in 0..=n {
             let time = k as f64 * dt;
             let (e, tau) = f(time);
-            t.push(TraceRow {
+            t.push_fields(RowFields {
                 t: time,
                 q: [0.0; 2],
                 v: [0.0; 2],

@@ -35,8 +35,9 @@
 //!
 //! Units: m, kg, kg m^2, rad (revolute) or m (prismatic), N m or N.
 
+use super::{Configured, JointSpace, Plant};
 use crate::error::{Error, Result};
-use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Unit, Vector3};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Rotation3, Unit, Vector3};
 
 /// What a joint does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -240,11 +241,6 @@ impl SerialChain {
         })
     }
 
-    /// Number of joints n.
-    pub fn dof(&self) -> usize {
-        self.joints.len()
-    }
-
     /// The joints' names, root to tip.
     pub fn joint_names(&self) -> Vec<&str> {
         self.joints.iter().map(|j| j.name.as_str()).collect()
@@ -253,10 +249,10 @@ impl SerialChain {
     fn check(&self, what: &str, x: &DVector<f64>) {
         assert_eq!(
             x.len(),
-            self.dof(),
+            self.joints.len(),
             "{what} has {} entries for a chain of {} joints",
             x.len(),
-            self.dof()
+            self.joints.len()
         );
     }
 
@@ -269,7 +265,7 @@ impl SerialChain {
         a: Option<&DVector<f64>>,
         with_gravity: bool,
     ) -> DVector<f64> {
-        let n = self.dof();
+        let n = self.joints.len();
         let mut poses = Vec::with_capacity(n);
         let mut forces = Vec::with_capacity(n);
         let mut moments = Vec::with_capacity(n);
@@ -329,7 +325,7 @@ impl SerialChain {
     }
 
     /// Inverse dynamics tau = M(q) a + C(q, v) v + G(q) (RNEA).
-    pub fn inverse_dynamics(
+    fn rnea_inverse_dynamics(
         &self,
         q: &DVector<f64>,
         v: &DVector<f64>,
@@ -342,9 +338,9 @@ impl SerialChain {
     }
 
     /// Gravity G(q) = dU/dq (N m).
-    pub fn gravity(&self, q: &DVector<f64>) -> DVector<f64> {
+    fn rnea_gravity(&self, q: &DVector<f64>) -> DVector<f64> {
         self.check("q", q);
-        self.rnea(q, &DVector::zeros(self.dof()), None, true)
+        self.rnea(q, &DVector::zeros(self.joints.len()), None, true)
     }
 
     /// The Coriolis and centripetal forces C(q, v) v.
@@ -364,10 +360,10 @@ impl SerialChain {
     /// The Coriolis matrix of the Christoffel symbols (module docs):
     /// C(q, v) v is [`Self::coriolis_times_velocity`] and Mdot - 2C is
     /// skew-symmetric.
-    pub fn coriolis_matrix(&self, q: &DVector<f64>, v: &DVector<f64>) -> DMatrix<f64> {
+    fn christoffel_matrix(&self, q: &DVector<f64>, v: &DVector<f64>) -> DMatrix<f64> {
         self.check("q", q);
         self.check("v", v);
-        let n = self.dof();
+        let n = self.joints.len();
         let t = v.amax().max(1.0);
         let mut c = DMatrix::zeros(n, n);
         for j in 0..n {
@@ -383,9 +379,9 @@ impl SerialChain {
     }
 
     /// The mass matrix M(q) (CRBA), symmetric positive definite.
-    pub fn mass_matrix(&self, q: &DVector<f64>) -> DMatrix<f64> {
+    fn crba(&self, q: &DVector<f64>) -> DMatrix<f64> {
         self.check("q", q);
-        let n = self.dof();
+        let n = self.joints.len();
         let poses: Vec<Pose> = self
             .joints
             .iter()
@@ -439,8 +435,10 @@ impl SerialChain {
         m
     }
 
-    /// Forward dynamics: a = M(q)^-1 (tau - C(q, v) v - G(q)), by Cholesky.
-    pub fn forward_dynamics(
+    /// Forward dynamics: a = M(q)^-1 (tau - C(q, v) v - G(q)), by
+    /// Cholesky; an error where M(q) is not positive definite (a massless
+    /// joint), where [`Plant::forward_dynamics`] gives NaN.
+    pub fn try_forward_dynamics(
         &self,
         q: &DVector<f64>,
         v: &DVector<f64>,
@@ -448,7 +446,7 @@ impl SerialChain {
     ) -> Result<DVector<f64>> {
         self.check("tau", tau);
         let rhs = tau - self.nonlinear_effects(q, v);
-        let m = self.mass_matrix(q);
+        let m = self.crba(q);
         let chol = m.cholesky().ok_or_else(|| {
             Error::invalid(
                 "q",
@@ -473,15 +471,9 @@ impl SerialChain {
             .collect()
     }
 
-    /// Kinetic energy v^T M(q) v / 2 (J).
-    pub fn kinetic_energy(&self, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
-        self.check("v", v);
-        0.5 * v.dot(&(self.mass_matrix(q) * v))
-    }
-
     /// Potential energy -sum m_i g . x_ci, zero with every centre of mass
     /// at the base frame's origin height (J).
-    pub fn potential_energy(&self, q: &DVector<f64>) -> f64 {
+    fn potential(&self, q: &DVector<f64>) -> f64 {
         self.joint_poses(q)
             .iter()
             .zip(&self.joints)
@@ -490,6 +482,77 @@ impl SerialChain {
                 -j.body.mass * self.gravity.dot(&com)
             })
             .sum()
+    }
+}
+
+impl JointSpace for SerialChain {
+    type Dof = Dyn;
+    #[inline]
+    fn dof(&self) -> Dyn {
+        Dyn(self.joints.len())
+    }
+}
+
+/// The chain through the arm interface: M by CRBA, C v and G by RNEA, the
+/// Coriolis matrix from the Christoffel symbols (both of the trait's
+/// forms), forward dynamics by a Cholesky solve (Featherstone,
+/// *Rigid Body Dynamics Algorithms*, 2008, sec. 5.3, 6.2, 6.5).
+impl Plant for SerialChain {
+    fn mass_matrix(&self, q: &DVector<f64>) -> DMatrix<f64> {
+        self.crba(q)
+    }
+
+    fn coriolis(&self, q: &DVector<f64>, v: &DVector<f64>) -> DMatrix<f64> {
+        self.christoffel_matrix(q, v)
+    }
+
+    fn coriolis_christoffel(&self, q: &DVector<f64>, v: &DVector<f64>) -> DMatrix<f64> {
+        self.christoffel_matrix(q, v)
+    }
+
+    fn gravity(&self, q: &DVector<f64>) -> DVector<f64> {
+        self.rnea_gravity(q)
+    }
+
+    fn potential_energy(&self, q: &DVector<f64>) -> f64 {
+        self.potential(q)
+    }
+
+    fn inverse_dynamics(
+        &self,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        a: &DVector<f64>,
+    ) -> DVector<f64> {
+        self.rnea_inverse_dynamics(q, v, a)
+    }
+}
+
+impl Configured for SerialChain {
+    type Configuration = DVector<f64>;
+
+    fn configuration(&self, q: &DVector<f64>) -> DVector<f64> {
+        q.clone()
+    }
+
+    fn forward_dynamics_at(
+        &self,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        tau: &DVector<f64>,
+    ) -> DVector<f64> {
+        let rhs = tau - self.nonlinear_effects(q, v);
+        match self.crba(q).cholesky() {
+            Some(chol) => chol.solve(&rhs),
+            None => DVector::from_element(self.joints.len(), f64::NAN),
+        }
+    }
+
+    fn mass_solve_at(&self, q: &DVector<f64>, b: &DVector<f64>) -> DVector<f64> {
+        match self.crba(q).cholesky() {
+            Some(chol) => chol.solve(b),
+            None => DVector::from_element(self.joints.len(), f64::NAN),
+        }
     }
 }
 

@@ -22,7 +22,8 @@ pub use chain::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain, STANDARD_
 
 use crate::elementary::sin_cos;
 use crate::error::{require_finite, require_positive, Error, Result};
-use crate::{Matrix2, Vector2};
+use crate::{JointDim, JointMatrix, JointStorage, JointVector, Matrix2, Vector2, U2};
+use nalgebra::{DefaultAllocator, Dim};
 use serde::{Deserialize, Serialize};
 
 /// The lumped parameters (a, b, c, d, e1, e2) of Eq. 40-42.
@@ -161,52 +162,133 @@ impl PhysicalParameters {
     }
 }
 
-/// Rigid-body dynamics of a manipulator, without friction.
+/// The joint space of an arm: how many joints it has, as a type
+/// ([`JointDim`]: [`U2`](type@crate::U2) for the two-link arm, [`Dyn`](crate::Dyn) for a chain read at
+/// run time) and as a value.
+pub trait JointSpace {
+    /// The number of joints as a type.
+    type Dof: JointDim;
+    /// The number of joints as a value (for `Dyn`, it carries n).
+    fn dof(&self) -> Self::Dof;
+    /// n.
+    fn joint_count(&self) -> usize {
+        self.dof().value()
+    }
+}
+
+/// Rigid-body dynamics of a manipulator of n joints, without friction:
+/// M(q) a + C(q, v) v + G(q) = tau (Eq. 1 without F).
 ///
-/// The right-hand side is hot: implementors use fixed-size types and are
-/// used through static dispatch. Implemented by the crate's arms
-/// ([`TwoLinkArm`]); sealed, since the integrator's fast path (a
-/// configuration shared by the evaluations of one integration step) is a
-/// crate-private supertrait.
+/// The right-hand side is hot: implementors are used through static
+/// dispatch, the two-link arm with stack vectors. Implemented by the
+/// crate's arms ([`TwoLinkArm`], [`SerialChain`]); sealed, since the
+/// integrator's fast path (a configuration shared by the evaluations of
+/// one integration step) is a crate-private supertrait.
 // The supertrait is crate-private on purpose: it seals the trait and keeps
 // the fast path out of the public API.
 #[allow(private_bounds)]
-pub trait Plant: Configured {
+pub trait Plant: Configured + Clone + Send + Sync + std::fmt::Debug + 'static
+where
+    DefaultAllocator: JointStorage<Self::Dof>,
+{
     /// Inertia matrix M(q) (kg m^2).
-    fn mass_matrix(&self, q: &Vector2) -> Matrix2;
-    /// Coriolis/centripetal matrix C(q, v) in the paper's form (Eq. 41).
-    fn coriolis(&self, q: &Vector2, v: &Vector2) -> Matrix2;
+    fn mass_matrix(&self, q: &JointVector<Self::Dof>) -> JointMatrix<Self::Dof>;
+    /// Coriolis/centripetal matrix C(q, v) in the arm's own form (for the
+    /// two-link arm the paper's Eq. 41; for a chain the Christoffel form).
+    fn coriolis(
+        &self,
+        q: &JointVector<Self::Dof>,
+        v: &JointVector<Self::Dof>,
+    ) -> JointMatrix<Self::Dof>;
     /// Coriolis/centripetal matrix from the Christoffel symbols, for which
     /// Mdot - 2C is skew-symmetric.
-    fn coriolis_christoffel(&self, q: &Vector2, v: &Vector2) -> Matrix2;
+    fn coriolis_christoffel(
+        &self,
+        q: &JointVector<Self::Dof>,
+        v: &JointVector<Self::Dof>,
+    ) -> JointMatrix<Self::Dof>;
     /// Gravity torque G(q) = dU/dq (N m).
-    fn gravity(&self, q: &Vector2) -> Vector2;
-    /// Potential energy U(q) with U = 0 at q = 0 (J).
-    fn potential_energy(&self, q: &Vector2) -> f64;
+    fn gravity(&self, q: &JointVector<Self::Dof>) -> JointVector<Self::Dof>;
+    /// Potential energy U(q) (J), zero at the arm's reference height.
+    fn potential_energy(&self, q: &JointVector<Self::Dof>) -> f64;
 
     /// Kinetic energy v^T M v / 2 (J).
-    fn kinetic_energy(&self, q: &Vector2, v: &Vector2) -> f64 {
+    fn kinetic_energy(&self, q: &JointVector<Self::Dof>, v: &JointVector<Self::Dof>) -> f64 {
         0.5 * v.dot(&(self.mass_matrix(q) * v))
     }
 
     /// Kinetic plus potential energy (J).
-    fn mechanical_energy(&self, q: &Vector2, v: &Vector2) -> f64 {
+    fn mechanical_energy(&self, q: &JointVector<Self::Dof>, v: &JointVector<Self::Dof>) -> f64 {
         self.kinetic_energy(q, v) + self.potential_energy(q)
     }
 
     /// What a generalised-momentum observer needs at (q, v): the momentum
     /// M(q) v and the drift C(q, v)^T v - G(q) of p' = tau + C^T v - G - F
     /// (C in the Christoffel form).
-    fn momentum_terms(&self, q: &Vector2, v: &Vector2) -> (Vector2, Vector2) {
+    fn momentum_terms(
+        &self,
+        q: &JointVector<Self::Dof>,
+        v: &JointVector<Self::Dof>,
+    ) -> (JointVector<Self::Dof>, JointVector<Self::Dof>) {
         (
             self.mass_matrix(q) * v,
             self.coriolis_christoffel(q, v).transpose() * v - self.gravity(q),
         )
     }
 
+    /// M(q), C(q, v) (the arm's form) and G(q) together, sharing what they
+    /// have in common (for controllers that need all three every sample).
+    #[allow(clippy::type_complexity)]
+    fn terms(
+        &self,
+        q: &JointVector<Self::Dof>,
+        v: &JointVector<Self::Dof>,
+    ) -> (
+        JointMatrix<Self::Dof>,
+        JointMatrix<Self::Dof>,
+        JointVector<Self::Dof>,
+    ) {
+        (self.mass_matrix(q), self.coriolis(q, v), self.gravity(q))
+    }
+
+    /// [`Self::terms`] and [`Self::momentum_terms`] at the same (q, v),
+    /// sharing what they have in common (a controller with a momentum
+    /// observer needs both every sample).
+    #[allow(clippy::type_complexity)]
+    fn terms_and_momentum(
+        &self,
+        q: &JointVector<Self::Dof>,
+        v: &JointVector<Self::Dof>,
+    ) -> (
+        (
+            JointMatrix<Self::Dof>,
+            JointMatrix<Self::Dof>,
+            JointVector<Self::Dof>,
+        ),
+        (JointVector<Self::Dof>, JointVector<Self::Dof>),
+    ) {
+        (self.terms(q, v), self.momentum_terms(q, v))
+    }
+
+    /// Inverse dynamics of the rigid body: M(q) a + C(q, v) v + G(q) (N m).
+    fn inverse_dynamics(
+        &self,
+        q: &JointVector<Self::Dof>,
+        v: &JointVector<Self::Dof>,
+        a: &JointVector<Self::Dof>,
+    ) -> JointVector<Self::Dof> {
+        let (m, c, g) = self.terms(q, v);
+        m * a + c * v + g
+    }
+
     /// Forward dynamics: a = M^-1 (tau - C v - G), where `tau` is the net
-    /// joint torque (actuator minus friction).
-    fn forward_dynamics(&self, q: &Vector2, v: &Vector2, tau: &Vector2) -> Vector2 {
+    /// joint torque (actuator minus friction). NaN where M(q) is singular.
+    fn forward_dynamics(
+        &self,
+        q: &JointVector<Self::Dof>,
+        v: &JointVector<Self::Dof>,
+        tau: &JointVector<Self::Dof>,
+    ) -> JointVector<Self::Dof> {
         self.forward_dynamics_at(&self.configuration(q), v, tau)
     }
 }
@@ -215,18 +297,26 @@ pub trait Plant: Configured {
 /// the dynamics need of a configuration q alone (for the two-link arm: the
 /// sines and cosines), computed once so that it can be shared by several
 /// evaluations and carried to nearby configurations.
-pub(crate) trait Configured {
-    /// The configuration: for the two-link arm, q with its sines and cosines.
-    type Configuration: Copy + Default + std::fmt::Debug;
+pub(crate) trait Configured: JointSpace
+where
+    DefaultAllocator: JointStorage<Self::Dof>,
+{
+    /// The configuration: for the two-link arm, q with its sines and
+    /// cosines; for a chain, q.
+    type Configuration: Clone + std::fmt::Debug;
 
     /// The configuration at q, computed afresh.
-    fn configuration(&self, q: &Vector2) -> Self::Configuration;
+    fn configuration(&self, q: &JointVector<Self::Dof>) -> Self::Configuration;
 
     /// The configuration at q from one computed at a nearby point `base`
     /// (the stages of one integration step stay close to where the step
     /// started); equal to [`Self::configuration`] up to rounding. By default
     /// it is computed afresh.
-    fn configuration_near(&self, base: &Self::Configuration, q: &Vector2) -> Self::Configuration {
+    fn configuration_near(
+        &self,
+        base: &Self::Configuration,
+        q: &JointVector<Self::Dof>,
+    ) -> Self::Configuration {
         let _ = base;
         self.configuration(q)
     }
@@ -236,12 +326,38 @@ pub(crate) trait Configured {
     fn forward_dynamics_at(
         &self,
         config: &Self::Configuration,
-        v: &Vector2,
-        tau: &Vector2,
-    ) -> Vector2;
+        v: &JointVector<Self::Dof>,
+        tau: &JointVector<Self::Dof>,
+    ) -> JointVector<Self::Dof>;
 
-    /// M(q) at a configuration (kg m^2).
-    fn mass_matrix_at(&self, config: &Self::Configuration) -> Matrix2;
+    /// M(q)^-1 b at a configuration: how the accelerations move when the
+    /// torque moves by b.
+    fn mass_solve_at(
+        &self,
+        config: &Self::Configuration,
+        b: &JointVector<Self::Dof>,
+    ) -> JointVector<Self::Dof>;
+}
+
+/// Solves `m x = b` for a symmetric positive definite `m`: by Cramer's rule
+/// for two joints ([`solve2`]'s arithmetic), by Cholesky otherwise; NaN
+/// where `m` is not positive definite.
+#[inline]
+pub fn solve_spd<D: JointDim>(m: &JointMatrix<D>, b: &JointVector<D>) -> JointVector<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    if b.len() == 2 {
+        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+        let mut x = b.clone();
+        x[0] = (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) / det;
+        x[1] = (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) / det;
+        return x;
+    }
+    match m.clone().cholesky() {
+        Some(chol) => chol.solve(b),
+        None => b.map(|_| f64::NAN),
+    }
 }
 
 /// Solves the 2x2 system `m x = b` by Cramer's rule (m is positive definite).
@@ -319,28 +435,6 @@ impl TwoLinkArm {
         0.5 * (tr - (tr * tr - 4.0 * det).max(0.0).sqrt())
     }
 
-    /// M(q), C(q, v) (paper form) and G(q) together, the trigonometry shared
-    /// (for controllers that need all three every sample).
-    #[inline]
-    pub fn terms(&self, q: &Vector2, v: &Vector2) -> (Matrix2, Matrix2, Vector2) {
-        let (m, c, g, _) = self.terms_with(&Angles::of(q), v);
-        (m, c, g)
-    }
-
-    /// [`Self::terms`] and [`Plant::momentum_terms`] at the same (q, v) from
-    /// one evaluation of the trigonometry (a controller with a momentum
-    /// observer needs both every sample).
-    #[inline]
-    pub fn terms_and_momentum(
-        &self,
-        q: &Vector2,
-        v: &Vector2,
-    ) -> ((Matrix2, Matrix2, Vector2), (Vector2, Vector2)) {
-        let (m, c, g, h) = self.terms_with(&Angles::of(q), v);
-        let christoffel = Matrix2::new(h * v[1], h * (v[0] + v[1]), -h * v[0], 0.0);
-        ((m, c, g), (m * v, christoffel.transpose() * v - g))
-    }
-
     /// U(q) with dU/dq = G (Eq. 42), U(0) = 0, from the trigonometry.
     #[inline]
     fn potential_with(&self, angles: &Angles) -> f64 {
@@ -379,13 +473,6 @@ impl TwoLinkArm {
         )
     }
 
-    /// Inverse dynamics of the rigid body: M(q) a + C(q, v) v + G(q) (N m).
-    #[inline]
-    pub fn inverse_dynamics(&self, q: &Vector2, v: &Vector2, a: &Vector2) -> Vector2 {
-        let (m, c, g) = self.terms(q, v);
-        m * a + c * v + g
-    }
-
     /// h(q2) = -c sin q2 + d cos q2 = dM12/dq2, the coefficient of every
     /// velocity product.
     #[inline]
@@ -395,7 +482,34 @@ impl TwoLinkArm {
     }
 }
 
+impl JointSpace for TwoLinkArm {
+    type Dof = U2;
+    #[inline]
+    fn dof(&self) -> U2 {
+        U2
+    }
+}
+
 impl Plant for TwoLinkArm {
+    /// The trigonometry shared.
+    #[inline]
+    fn terms(&self, q: &Vector2, v: &Vector2) -> (Matrix2, Matrix2, Vector2) {
+        let (m, c, g, _) = self.terms_with(&Angles::of(q), v);
+        (m, c, g)
+    }
+
+    /// From one evaluation of the trigonometry.
+    #[inline]
+    fn terms_and_momentum(
+        &self,
+        q: &Vector2,
+        v: &Vector2,
+    ) -> ((Matrix2, Matrix2, Vector2), (Vector2, Vector2)) {
+        let (m, c, g, h) = self.terms_with(&Angles::of(q), v);
+        let christoffel = Matrix2::new(h * v[1], h * (v[0] + v[1]), -h * v[0], 0.0);
+        ((m, c, g), (m * v, christoffel.transpose() * v - g))
+    }
+
     #[inline]
     fn mass_matrix(&self, q: &Vector2) -> Matrix2 {
         let (s2, c2) = sin_cos(q[1]);
@@ -471,8 +585,13 @@ impl Configured for TwoLinkArm {
     }
 
     #[inline]
-    fn mass_matrix_at(&self, config: &ArmConfiguration) -> Matrix2 {
-        self.mass_from(config.angles.s2, config.angles.c2)
+    fn mass_solve_at(&self, config: &ArmConfiguration, d: &Vector2) -> Vector2 {
+        let m = self.mass_from(config.angles.s2, config.angles.c2);
+        let inv_det = 1.0 / (m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]);
+        Vector2::new(
+            (m[(1, 1)] * d[0] - m[(0, 1)] * d[1]) * inv_det,
+            (m[(0, 0)] * d[1] - m[(1, 0)] * d[0]) * inv_det,
+        )
     }
 
     #[inline]

@@ -12,6 +12,7 @@ use crate::error::{Error, Result};
 use crate::friction::{
     CoulombViscousParameters, FrictionModel, LuGreParameters, StribeckParameters,
 };
+use crate::plant::SerialChain;
 use serde::de::Error as _;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
@@ -161,12 +162,62 @@ impl FrictionSection {
             .collect()
     }
 
-    /// The section with every parameter spelled out for an arm of n joints.
-    pub fn resolved(&self, n: usize) -> Result<Self> {
+    /// The section with every parameter spelled out for an arm of n joints;
+    /// `model = "urdf"` becomes Coulomb + viscous with each joint's
+    /// `<dynamics friction damping>` from `urdf` (the scenario's chain).
+    pub fn resolved(&self, n: usize, urdf: Option<&SerialChain>) -> Result<Self> {
+        let section = if self.table.get("model").and_then(|v| v.as_str()) == Some("urdf") {
+            self.urdf_friction(urdf)?
+        } else {
+            self.clone()
+        };
         let joints = (0..n)
-            .map(|i| self.joint(i, n))
+            .map(|i| section.joint(i, n))
             .collect::<Result<Vec<_>>>()?;
         Self::per_joint(&joints)
+    }
+
+    /// `model = "urdf"` as the Coulomb + viscous section it stands for.
+    fn urdf_friction(&self, urdf: Option<&SerialChain>) -> Result<Self> {
+        let chain = urdf.ok_or_else(|| {
+            Error::invalid(
+                "friction.model",
+                "\"urdf\"",
+                "takes each joint's <dynamics friction damping> from the URDF: needs plant.urdf",
+            )
+        })?;
+        let mut table = toml::Table::new();
+        for (key, value) in &self.table {
+            match key.as_str() {
+                "model" => {}
+                "v_reg" => {
+                    table.insert(key.clone(), value.clone());
+                }
+                other => {
+                    return Err(Error::invalid(
+                        format!("friction.{other}"),
+                        value.to_string(),
+                        "with model = \"urdf\" only v_reg may be given: fc and viscous are the URDF's <dynamics friction> and <dynamics damping>",
+                    ))
+                }
+            }
+        }
+        let column = |f: fn(&crate::plant::ChainJoint) -> f64| {
+            toml::Value::Array(
+                chain
+                    .joints
+                    .iter()
+                    .map(|j| toml::Value::Float(f(j)))
+                    .collect(),
+            )
+        };
+        table.insert("model".into(), "coulomb-viscous".into());
+        table.insert("fc".into(), column(|j| j.friction));
+        table.insert("viscous".into(), column(|j| j.damping));
+        table.entry("v_reg").or_insert(toml::Value::Float(
+            CoulombViscousParameters::default().v_reg,
+        ));
+        Ok(Self { table })
     }
 }
 
@@ -180,6 +231,11 @@ impl<'de> Deserialize<'de> for FrictionSection {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
         let table = toml::Table::deserialize(deserializer)?;
         let section = Self { table };
+        // `model = "urdf"` is checked when the arm is known (its keys by
+        // `urdf_friction`).
+        if section.table.get("model").and_then(|v| v.as_str()) == Some("urdf") {
+            return Ok(section);
+        }
         // Everything but the arrays' lengths (which need the arm's joint
         // count) is checked here, where the error can point at the table.
         let longest = section
@@ -226,7 +282,7 @@ mod tests {
         assert_eq!((a.mu0, b.mu0), (2000.0, 2000.0));
         assert_eq!(a.fs, LuGreParameters::default().fs);
         // Resolved: defaults spelled out, numbers where the joints agree.
-        let r = s.resolved(2).unwrap();
+        let r = s.resolved(2, None).unwrap();
         let text = toml::to_string(&r).unwrap();
         assert!(
             text.contains("fc = [1.0, 0.5]")

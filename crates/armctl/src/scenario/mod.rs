@@ -36,19 +36,20 @@ use crate::control::{
 use crate::error::{Error, Result};
 #[cfg(test)]
 use crate::friction::LuGreParameters;
-use crate::plant::{ArmParameters, PhysicalParameters, TwoLinkArm};
+use crate::joints::PerJoint;
+use crate::plant::{ArmParameters, JointSpace, PhysicalParameters, Plant, SerialChain, TwoLinkArm};
 use crate::sim::{
-    ActuatorConfig, ArmWithFriction, Reference, Sensor, SensorConfig, SimResult, SimSettings,
-    Simulation, SineSum,
+    ActuatorConfig, ArmSimulation, ArmWithFriction, QuinticMove, Reference, Sensor, SensorConfig,
+    SimResult, SimSettings, Simulation, SineSum,
 };
-use crate::Vector2;
+use crate::{JointStorage, JointVector};
+use nalgebra::{DefaultAllocator, U1};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Longest simulated time accepted (s).
 pub const MAX_DURATION: f64 = 3600.0;
-/// Joints of the arm the scenarios describe (the two-link arm).
-const JOINTS: usize = 2;
 
 /// Most control samples (trace rows) accepted in one run.
 pub const MAX_SAMPLES: f64 = 2.0e6;
@@ -83,7 +84,7 @@ pub struct ScenarioFile {
     pub sensor: SensorConfig,
     /// Torque limits.
     #[serde(default)]
-    pub actuator: ActuatorConfig,
+    pub actuator: ActuatorSection,
     /// The reference trajectory.
     #[serde(default)]
     pub reference: ReferenceSection,
@@ -106,21 +107,44 @@ pub enum PlantPreset {
     Custom,
 }
 
+/// `[actuator]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSection {
+    /// `|tau_i| <= torque_limit[i]` (N m): one number for every joint or
+    /// one per joint, `inf` for none. Not given: a URDF arm's `<limit
+    /// effort>` (inf where it is 0 or absent), no limit on the two-link arm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_limit: Option<PerJoint>,
+}
+
+fn zero_per_joint() -> PerJoint {
+    PerJoint::all(0.0)
+}
+
 /// `[plant]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlantSection {
-    /// "paper", "physical" or "custom".
+    /// "paper", "physical" or "custom" (the two-link arm).
     #[serde(default)]
     pub preset: PlantPreset,
-    /// Initial positions (rad).
-    #[serde(default)]
-    #[serde(deserialize_with = "crate::joints::exact")]
-    pub q0: [f64; 2],
-    /// Initial velocities (rad/s).
-    #[serde(default)]
-    #[serde(deserialize_with = "crate::joints::exact")]
-    pub v0: [f64; 2],
+    /// A URDF file (relative to the scenario file) describing a serial arm
+    /// of any number of joints, instead of the two-link arm; the resolved
+    /// scenario gives its absolute path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<String>,
+    /// With `urdf`: the last link of the chain to simulate (joints past it
+    /// or off it are locked, their links' inertia lumped into the link they
+    /// hang from); needed where the arm branches.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tip_link: Option<String>,
+    /// Initial positions (rad): one number for every joint or one per joint.
+    #[serde(default = "zero_per_joint")]
+    pub q0: PerJoint,
+    /// Initial velocities (rad/s): one number for every joint or one per joint.
+    #[serde(default = "zero_per_joint")]
+    pub v0: PerJoint,
     /// Physical parameters (preset "physical").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub physical: Option<PhysicalParameters>,
@@ -128,7 +152,7 @@ pub struct PlantSection {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lumped: Option<ArmParameters>,
     /// The model the controllers use: "exact" (this plant's rigid body) or
-    /// "paper" (the paper preset, whatever the plant: model error).
+    /// "paper" (the paper preset, whatever the two-link plant: model error).
     #[serde(default)]
     pub nominal: NominalModel,
 }
@@ -148,8 +172,10 @@ impl Default for PlantSection {
     fn default() -> Self {
         Self {
             preset: PlantPreset::Paper,
-            q0: [0.0; 2],
-            v0: [0.0; 2],
+            urdf: None,
+            tip_link: None,
+            q0: zero_per_joint(),
+            v0: zero_per_joint(),
             physical: None,
             lumped: None,
             nominal: NominalModel::Exact,
@@ -221,23 +247,50 @@ pub enum ReferenceSection {
     Paper {},
     /// A constant set point.
     Hold {
-        /// Positions (rad).
-        #[serde(deserialize_with = "crate::joints::exact")]
-        q: [f64; 2],
+        /// Positions (rad): one number for every joint or one per joint.
+        q: PerJoint,
     },
-    /// Sums of sines per joint.
+    /// Sums of sines per joint: `[[reference.joint]]`, one table per joint.
     Sines {
-        /// Joint 1.
-        joint1: SineSum,
-        /// Joint 2.
-        joint2: SineSum,
+        /// One sum per joint, root to tip.
+        joint: Vec<SineSum>,
     },
+    /// A smooth point-to-point (quintic) move of every joint.
+    Quintic(QuinticMove),
 }
 
 impl Default for ReferenceSection {
     fn default() -> Self {
         ReferenceSection::Paper {}
     }
+}
+
+/// The arm a scenario describes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScenarioArm {
+    /// The two-link arm in closed form.
+    TwoLink(TwoLinkArm),
+    /// A serial chain read from URDF.
+    Chain(Arc<SerialChain>),
+}
+
+impl ScenarioArm {
+    /// The number of joints.
+    pub fn joints(&self) -> usize {
+        match self {
+            ScenarioArm::TwoLink(_) => 2,
+            ScenarioArm::Chain(c) => c.joint_count(),
+        }
+    }
+}
+
+/// What [`Scenario::simulation`] is built from, validated.
+struct Parts {
+    friction: Vec<crate::friction::FrictionModel>,
+    q0: Vec<f64>,
+    v0: Vec<f64>,
+    actuator: ActuatorConfig,
+    reference: Reference,
 }
 
 /// A loaded, validated scenario.
@@ -247,6 +300,8 @@ pub struct Scenario {
     pub spec: ScenarioFile,
     /// Where it came from (for messages).
     pub source: String,
+    /// The URDF chain of `plant.urdf`, read once.
+    chain: Option<Arc<SerialChain>>,
 }
 
 impl Scenario {
@@ -289,39 +344,125 @@ impl Scenario {
         }
         let mut spec: ScenarioFile =
             toml::from_str(text).map_err(|e| err(format!("{}", e).trim_end().to_string()))?;
-        // Spell out the defaults that live in optional tables.
-        spec.friction = spec
-            .friction
-            .resolved(JOINTS)
-            .map_err(|e| err(e.scenario_message()))?;
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
         }
         Self::from_spec(spec, label)
     }
 
-    /// Validates an in-memory scenario (for programs that build or modify one).
+    /// Validates an in-memory scenario (for programs that build or modify
+    /// one); a relative `plant.urdf` is taken relative to the directory of
+    /// `label` (a file's path).
     pub fn from_spec(spec: ScenarioFile, label: &str) -> Result<Self> {
+        let invalid = |cause: Error| Error::ScenarioValidation {
+            file: label.into(),
+            message: cause.scenario_message(),
+            cause: Box::new(cause),
+        };
         let mut scenario = Scenario {
             spec,
             source: label.into(),
+            chain: None,
         };
-        scenario
-            .assemble()
-            .map_err(|cause| Error::ScenarioValidation {
-                file: label.into(),
-                message: cause.scenario_message(),
-                cause: Box::new(cause),
-            })?;
+        scenario.load_chain().map_err(invalid)?;
+        scenario.spell_out().map_err(invalid)?;
+        scenario.assemble().map_err(invalid)?;
         // Spell out the baselines' default gains, which follow from the
         // controllers' model.
-        let model = scenario.nominal_arm().expect("it assembled");
-        match &mut scenario.spec.controller {
-            ControllerSection::Pd(g) => *g = g.resolved(&model),
-            ControllerSection::Pid(g) => *g = g.resolved(&model),
+        let gains = |c: &mut ControllerSection, arm: &ScenarioArm| match (c, arm) {
+            (ControllerSection::Pd(g), ScenarioArm::TwoLink(m)) => *g = g.resolved(m),
+            (ControllerSection::Pd(g), ScenarioArm::Chain(m)) => *g = g.resolved(&**m),
+            (ControllerSection::Pid(g), ScenarioArm::TwoLink(m)) => *g = g.resolved(m),
+            (ControllerSection::Pid(g), ScenarioArm::Chain(m)) => *g = g.resolved(&**m),
             _ => {}
-        }
+        };
+        let model = scenario.nominal_arm().expect("it assembled");
+        gains(&mut scenario.spec.controller, &model);
         Ok(scenario)
+    }
+
+    /// Reads `plant.urdf`, if given, and records its absolute path.
+    fn load_chain(&mut self) -> Result<()> {
+        let p = &self.spec.plant;
+        let Some(urdf) = p.urdf.clone() else {
+            if p.tip_link.is_some() {
+                return Err(Error::invalid(
+                    "plant.tip_link",
+                    format!("{:?}", p.tip_link.as_deref().unwrap_or_default()),
+                    "only with plant.urdf",
+                ));
+            }
+            return Ok(());
+        };
+        if p.preset != PlantPreset::Paper || p.physical.is_some() || p.lumped.is_some() {
+            return Err(Error::invalid(
+                "plant.urdf",
+                format!("{urdf:?}"),
+                "a URDF arm takes no preset, [plant.physical] or [plant.lumped] (those describe the two-link arm)",
+            ));
+        }
+        if p.nominal != NominalModel::Exact {
+            return Err(Error::invalid(
+                "plant.nominal",
+                "\"paper\"",
+                "the paper's model is a two-link arm; a URDF arm's controllers use its own model (\"exact\")",
+            ));
+        }
+        let mut path = PathBuf::from(&urdf);
+        if path.is_relative() {
+            if let Some(dir) = Path::new(&self.source).parent() {
+                path = dir.join(path);
+            }
+        }
+        let path = path.canonicalize().map_err(|e| {
+            Error::invalid(
+                "plant.urdf",
+                format!("{urdf:?}"),
+                format!("cannot read {}: {e}", path.display()),
+            )
+        })?;
+        let chain = SerialChain::from_urdf_file(&path, p.tip_link.as_deref())
+            .map_err(|e| e.within("plant.urdf"))?;
+        if chain.joint_count() > crate::joints::MAX_JOINTS {
+            return Err(Error::invalid(
+                "plant.urdf",
+                format!("{urdf:?}"),
+                format!(
+                    "the chain has {} joints; at most {} are supported",
+                    chain.joint_count(),
+                    crate::joints::MAX_JOINTS
+                ),
+            ));
+        }
+        self.spec.plant.urdf = Some(path.display().to_string());
+        self.chain = Some(Arc::new(chain));
+        Ok(())
+    }
+
+    /// Spells out what depends on the arm: per-joint arrays of n values,
+    /// the friction section, the URDF's torque limits and friction.
+    fn spell_out(&mut self) -> Result<()> {
+        let n = self.joints();
+        let spec = &mut self.spec;
+        spec.plant.q0 = PerJoint::each(spec.plant.q0.resolve_vec(n, "plant.q0")?);
+        spec.plant.v0 = PerJoint::each(spec.plant.v0.resolve_vec(n, "plant.v0")?);
+        let urdf = self.chain.as_deref();
+        spec.friction = spec.friction.resolved(n, urdf)?;
+        let limit = match (&spec.actuator.torque_limit, urdf) {
+            (Some(l), _) => l.resolve_vec(n, "actuator.torque_limit")?,
+            (None, Some(chain)) => chain.joints.iter().map(|j| j.effort_limit).collect(),
+            (None, None) => vec![f64::INFINITY; n],
+        };
+        spec.actuator.torque_limit = Some(PerJoint::each(limit));
+        if let ReferenceSection::Hold { q } = &mut spec.reference {
+            *q = PerJoint::each(q.resolve_vec(n, "reference.q")?);
+        }
+        Ok(())
+    }
+
+    /// The number of joints of the arm.
+    pub fn joints(&self) -> usize {
+        self.chain.as_ref().map_or(2, |c| c.joint_count())
     }
 
     /// The resolved scenario as TOML, every default spelled out.
@@ -344,8 +485,24 @@ impl Scenario {
     }
 
     /// The arm (rigid-body part) of the plant.
-    pub fn arm(&self) -> Result<TwoLinkArm> {
+    pub fn arm(&self) -> Result<ScenarioArm> {
+        match &self.chain {
+            Some(chain) => Ok(ScenarioArm::Chain(chain.clone())),
+            None => self.two_link_arm().map(ScenarioArm::TwoLink),
+        }
+    }
+
+    /// The two-link arm of a scenario without `plant.urdf` (an error naming
+    /// `plant.urdf` for a URDF arm).
+    pub fn two_link_arm(&self) -> Result<TwoLinkArm> {
         let p = &self.spec.plant;
+        if let Some(urdf) = &p.urdf {
+            return Err(Error::invalid(
+                "plant.urdf",
+                format!("{urdf:?}"),
+                "this needs the two-link arm",
+            ));
+        }
         match p.preset {
             PlantPreset::Paper => {
                 if p.physical.is_some() || p.lumped.is_some() {
@@ -390,15 +547,15 @@ impl Scenario {
 
     /// The rigid-body model the controllers are given: the plant's own
     /// (`plant.nominal = "exact"`) or the paper preset's.
-    pub fn nominal_arm(&self) -> Result<TwoLinkArm> {
+    pub fn nominal_arm(&self) -> Result<ScenarioArm> {
         match self.spec.plant.nominal {
             NominalModel::Exact => self.arm(),
-            NominalModel::Paper => Ok(TwoLinkArm::paper()),
+            NominalModel::Paper => Ok(ScenarioArm::TwoLink(TwoLinkArm::paper())),
         }
     }
 
     /// Builds every part of the run, validating every value.
-    pub fn assemble(&self) -> Result<Simulation> {
+    pub fn assemble(&self) -> Result<ArmSimulation> {
         let s = &self.spec;
         let d = s.duration;
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION) {
@@ -465,8 +622,11 @@ impl Scenario {
                 "must be a finite number > 0 (rad/s)",
             ));
         }
-        for i in 0..2 {
-            let q = s.plant.q0[i];
+        let n = self.joints();
+        let q0 = s.plant.q0.resolve_vec(n, "plant.q0")?;
+        let v0 = s.plant.v0.resolve_vec(n, "plant.v0")?;
+        for i in 0..n {
+            let q = q0[i];
             if !(q.is_finite() && q.abs() <= 100.0) {
                 return Err(Error::invalid(
                     format!("plant.q0[{i}]"),
@@ -474,7 +634,7 @@ impl Scenario {
                     "must be a finite angle with |q0| <= 100 rad",
                 ));
             }
-            let v = s.plant.v0[i];
+            let v = v0[i];
             if !(v.is_finite() && v.abs() <= s.sim.max_speed) {
                 return Err(Error::invalid(
                     format!("plant.v0[{i}]"),
@@ -486,46 +646,87 @@ impl Scenario {
                 ));
             }
         }
-        let arm = self.arm()?;
-        let friction = s.friction.models(JOINTS)?;
+        let friction = s.friction.models(n)?;
         s.sensor.validate().map_err(|e| e.within("sensor"))?;
-        s.actuator.validate().map_err(|e| e.within("actuator"))?;
+        let actuator = ActuatorConfig {
+            torque_limit: s
+                .actuator
+                .torque_limit
+                .clone()
+                .unwrap_or(PerJoint::all(f64::INFINITY)),
+        };
+        actuator.validate().map_err(|e| e.within("actuator"))?;
         let reference = match &s.reference {
             ReferenceSection::Paper {} => Reference::Paper,
-            ReferenceSection::Hold { q } => Reference::Hold(*q),
-            ReferenceSection::Sines { joint1, joint2 } => {
-                if joint1.terms.len() + joint2.terms.len() > 1000 {
+            ReferenceSection::Hold { q } => Reference::Hold(q.resolve_vec(n, "reference.q")?),
+            ReferenceSection::Sines { joint } => {
+                if joint.iter().map(|j| j.terms.len()).sum::<usize>() > 1000 {
                     return Err(Error::invalid(
                         "reference",
                         "too many terms",
                         "at most 1000 sine terms",
                     ));
                 }
-                Reference::Sines([joint1.clone(), joint2.clone()])
+                Reference::Sines(joint.clone())
             }
+            ReferenceSection::Quintic(m) => Reference::Quintic(m.clone()),
         };
-        reference.validate().map_err(|e| e.within("reference"))?;
-        let plant_arm = arm;
-        let arm = self.nominal_arm()?;
+        reference.validate(n).map_err(|e| e.within("reference"))?;
+        let parts = Parts {
+            friction,
+            q0,
+            v0,
+            actuator,
+            reference,
+        };
+        Ok(match (self.arm()?, self.nominal_arm()?) {
+            (ScenarioArm::TwoLink(plant), ScenarioArm::TwoLink(model)) => {
+                ArmSimulation::TwoLink(self.simulation(plant, model, parts)?)
+            }
+            (ScenarioArm::Chain(plant), ScenarioArm::Chain(model)) => {
+                ArmSimulation::Chain(self.simulation((*plant).clone(), (*model).clone(), parts)?)
+            }
+            _ => unreachable!("plant.nominal = \"paper\" is refused for a URDF arm"),
+        })
+    }
+
+    /// The run on the arm `plant`, its controller on the model `model`.
+    fn simulation<P: Plant>(&self, plant: P, model: P, parts: Parts) -> Result<Simulation<P>>
+    where
+        DefaultAllocator: JointStorage<P::Dof>,
+    {
+        let s = &self.spec;
+        let ts = s.sim.control_period;
+        let dof = plant.dof();
+        let Parts {
+            friction,
+            q0,
+            v0,
+            actuator,
+            reference,
+        } = parts;
+        let q0v = JointVector::<P::Dof>::from_iterator_generic(dof, U1, q0.iter().copied());
         let in_section = |e: Error| e.within("controller");
-        let controller: Box<dyn Controller> = match &s.controller {
+        let controller: Box<dyn Controller<P::Dof>> = match &s.controller {
             ControllerSection::None {} => Box::new(ZeroTorque::new(ts).map_err(in_section)?),
             ControllerSection::Pd(g) => {
-                Box::new(PdController::new(*g, arm, ts).map_err(in_section)?)
+                Box::new(PdController::new(g.clone(), model, ts).map_err(in_section)?)
             }
             ControllerSection::Pid(g) => {
-                Box::new(PidController::new(*g, arm, ts).map_err(in_section)?)
+                Box::new(PidController::new(g.clone(), model, ts).map_err(in_section)?)
             }
             ControllerSection::Ctc(g) => {
-                Box::new(ComputedTorque::new(*g, arm, ts).map_err(in_section)?)
+                Box::new(ComputedTorque::new(g.clone(), model, ts).map_err(in_section)?)
             }
             ControllerSection::Smc(g) => {
-                Box::new(SlidingMode::new(*g, arm, ts).map_err(in_section)?)
+                Box::new(SlidingMode::new(g.clone(), model, ts).map_err(in_section)?)
             }
-            ControllerSection::Afsmc(g) => Box::new(Afsmc::new(*g, arm, ts).map_err(in_section)?),
+            ControllerSection::Afsmc(g) => {
+                Box::new(Afsmc::new(g.clone(), model, ts).map_err(in_section)?)
+            }
             ControllerSection::Faftpc(f) => {
-                let c = Faftpc::new(f.parameters.clone(), arm, ts).map_err(in_section)?;
-                let e0 = reference.sample(0.0).q - Vector2::from(s.plant.q0);
+                let c = Faftpc::new(f.parameters.clone(), model, ts).map_err(in_section)?;
+                let e0 = reference.sample_for(0.0, dof).q - &q0v;
                 c.check_initial_error(&e0)?;
                 if c.parameters().velocity == crate::control::faftpc::VelocitySource::Measured
                     && !s.sensor.velocity
@@ -540,18 +741,16 @@ impl Scenario {
             }
         };
         let sensor = Sensor::new(s.sensor, s.seed)?;
-        Ok(Simulation::new(
-            ArmWithFriction::new(plant_arm, [friction[0], friction[1]]),
-            ArmWithFriction::<TwoLinkArm>::initial_state(s.plant.q0, s.plant.v0),
-            controller,
-        )
-        .with_sensor(sensor)
-        .with_actuator(s.actuator)
-        .with_reference(reference)
-        .with_settings(self.settings()))
+        let plant = ArmWithFriction::new(plant, &friction)?;
+        let x0 = plant.initial_state(&q0, &v0)?;
+        Ok(Simulation::new(plant, x0, controller)
+            .with_sensor(sensor)
+            .with_actuator(actuator)
+            .with_reference(reference)
+            .with_settings(self.settings()))
     }
 
-    /// Runs the scenario: [`Self::assemble`], then [`Simulation::run`].
+    /// Runs the scenario: [`Self::assemble`], then [`ArmSimulation::run`].
     pub fn simulate(&self) -> Result<SimResult> {
         self.assemble()?.run()
     }
@@ -574,7 +773,7 @@ mod tests {
         );
         assert_eq!(s.spec.sim.control_period, 1e-3);
         assert_eq!(s.spec.reference, ReferenceSection::Paper {});
-        assert_eq!(s.arm().unwrap(), TwoLinkArm::paper());
+        assert_eq!(s.two_link_arm().unwrap(), TwoLinkArm::paper());
     }
 
     #[test]
@@ -616,17 +815,23 @@ mod tests {
             ("duration = \"long\"", "duration"),
             ("duration = 1e-9", "at least one control period"),
             ("[reference]\nkind = \"hold\"\nq = [1e300, 0.0]", "reference.q[0]"),
-            ("[reference]\nkind = \"sines\"\n[reference.joint1]\noffset = 1e308\nterms = []\n[reference.joint2]\noffset = 0.0\nterms = []", "reference.joint1.offset"),
-            ("[reference]\nkind = \"sines\"\n[reference.joint1]\noffset = 0.0\nterms = [{ amplitude = 1e200, frequency = 1.0, phase = 0.0 }]\n[reference.joint2]\noffset = 0.0\nterms = []", "must stay within 100 rad"),
-            ("[reference]\nkind = \"sines\"\n[reference.joint1]\noffset = 0.0\nterms = [{ amplitude = 0.1, frequency = 1e100, phase = 0.0 }]\n[reference.joint2]\noffset = 0.0\nterms = []", "reference.joint1.terms[0].frequency"),
+            ("[reference]\nkind = \"sines\"\n[[reference.joint]]\noffset = 1e308\nterms = []\n[[reference.joint]]\noffset = 0.0\nterms = []", "reference.joint1.offset"),
+            ("[reference]\nkind = \"sines\"\n[[reference.joint]]\noffset = 0.0\nterms = [{ amplitude = 1e200, frequency = 1.0, phase = 0.0 }]\n[[reference.joint]]\noffset = 0.0\nterms = []", "must stay within 100 rad"),
+            ("[reference]\nkind = \"sines\"\n[[reference.joint]]\noffset = 0.0\nterms = [{ amplitude = 0.1, frequency = 1e100, phase = 0.0 }]\n[[reference.joint]]\noffset = 0.0\nterms = []", "reference.joint1.terms[0].frequency"),
+            ("[reference]\nkind = \"sines\"\n[[reference.joint]]\noffset = 0.0\nterms = []", "`reference.joint`: 1 given (must have exactly one per joint: 2)"),
             ("duration = 3000.002\n[sim]\ncontrol_period = 0.01", "whole number of control periods"),
-            ("[plant]\nq0 = [0.1, 0.2, 0.3]", "expected 2 values (one per joint), found 3"),
+            ("[plant]\nq0 = [0.1, 0.2, 0.3]", "`plant.q0`: [0.1, 0.2, 0.3] (must be one number for every joint or exactly 2 values (one per joint); found 3)"),
             ("[plant]\nv0 = [0.1]", "found 1"),
             ("[plant]\nq0 = [0.1, 0.2, \"junk\"]", "q0"),
             ("[actuator]\ntorque_limit = [1.0, 2.0, 3.0]", "torque_limit"),
-            ("[reference]\nkind = \"hold\"\nq = [0.0]", "found 1"),
+            ("[reference]\nkind = \"hold\"\nq = [0.0]", "reference.q"),
+            ("[plant]\ntip_link = \"hand\"", "plant.tip_link"),
+            ("[plant]\nurdf = \"no-such-arm.urdf\"", "plant.urdf"),
+            ("[friction]\nmodel = \"urdf\"", "needs plant.urdf"),
+            ("[controller]\nkind = \"pd\"\nkp = [1.0, 2.0, 3.0, 4.0]", "controller.kp"),
+            ("[actuator]\ntorque_limit = [1.0]", "actuator.torque_limit"),
             ("[controller]\nkind = \"pd\"\nkp = [1.0, 2.0, 3.0]", "found 3"),
-            ("[controller]\nkind = \"faftpc\"\n[controller.inertia]\np = [1.0, 2.0, 3.0]", "`controller.inertia`"),
+            ("[controller]\nkind = \"faftpc\"\n[controller.inertia]\np = [1.0, 2.0, 3.0]", "`controller.inertia.p`: [1.0, 2.0, 3.0] (must be one number for every joint or exactly 2 values"),
             ("[controller]\nkind = \"faftpc\"\nk2 = \"20\"", "`controller.k2`"),
             ("[controller]\nkind = \"faftpc\"\n[controller.switching]\ngamma = 2.0", "controller.switching.gamma"),
             ("[controller]\nkind = \"faftpc\"\n[controller.fuzzy]\ninitial_weight = 9.0\nweight_bound = 5.0", "controller.fuzzy.initial_weight"),
@@ -704,7 +909,7 @@ mod tests {
     #[test]
     fn physical_preset_spells_out_and_uses_consistent_e1() {
         let s = load("[plant]\npreset = \"physical\"\n[plant.physical]\nm1 = 1.0\nl1 = 1.0\nlc1 = 0.5\ni1 = 0.0833333333333\nme = 3.0\nlce = 1.0\nie = 0.4\nde = 0.0\ng = 9.8").unwrap();
-        let arm = s.arm().unwrap();
+        let arm = s.two_link_arm().unwrap();
         assert!((arm.parameters().e1 - 1.0 / 6.0).abs() < 1e-9);
     }
 
@@ -734,7 +939,7 @@ mod tests {
             ))
             .unwrap();
             let given = PidGains {
-                kd: Some([1.0, 2.0]),
+                kd: Some([1.0, 2.0].into()),
                 ..PidGains::default()
             };
             assert_eq!(

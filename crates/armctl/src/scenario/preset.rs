@@ -149,7 +149,12 @@ mod tests {
             "torque_limit = { kind = \"clamp\", limit = [1.0, 2.0] }",
         )
         .unwrap();
-        assert_eq!(p.torque_limit, TorqueLimit::Clamp { limit: [1.0, 2.0] });
+        assert_eq!(
+            p.torque_limit,
+            TorqueLimit::Clamp {
+                limit: [1.0, 2.0].into()
+            }
+        );
         // A new kind does not inherit the old kind's parameters.
         let e = resolve(FaftpcPreset::Repaired, "friction_learning = \"sliding\"").unwrap_err();
         assert!(

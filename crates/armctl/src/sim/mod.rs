@@ -6,154 +6,222 @@
 
 pub mod reference;
 pub mod sensor;
-mod trace;
+pub(crate) mod trace;
 
+pub use reference::QuinticMove;
 pub use reference::{Reference, SampledReference, SineSum, SineTerm};
+pub use sensor::Actuator;
 pub use sensor::{ActuatorConfig, Sensor, SensorConfig};
-pub use trace::{Trace, TraceRow};
+pub use trace::{column_names, Trace, TraceRow};
 
-use crate::control::Controller;
+use crate::control::{ControlOutput, Controller, Measurement, ReferenceSample};
 use crate::error::{Error, Result};
 use crate::friction::{Friction, FrictionModel};
 use crate::integrate::{
     DormandPrince, HeldInputHooks, HeldInputSystem, Integrator, OdeSystem, SolverStats, StepHooks,
 };
-use crate::plant::{Plant, TwoLinkArm};
-use crate::Vector2;
-use nalgebra::SVector;
+use crate::plant::{Plant, SerialChain, TwoLinkArm};
+use crate::{joint_zeros, JointDim, JointStorage, JointVector, U2};
+use nalgebra::{DefaultAllocator, Dim, OVector, U1};
+use trace::Layout;
 
-/// Plant state: `[q1, q2, v1, v2, z1, z2, friction_work, input_work]`:
-/// positions (rad), velocities (rad/s), bristle deflections (rad), and the
-/// work done by friction and by the actuator since t = 0 (J), integrated
-/// alongside so that the energy balance can be checked.
-pub type PlantState = SVector<f64, 8>;
+/// Plant state of an arm of n joints: `[q1..qn, v1..vn, z1..zn,
+/// friction_work, input_work]`: positions (rad), velocities (rad/s),
+/// bristle deflections (rad), and the work done by friction and by the
+/// actuator since t = 0 (J), integrated alongside so that the energy
+/// balance can be checked. For the two-link arm, 8 values on the stack.
+pub type PlantState<D = U2> = OVector<f64, <D as JointDim>::State>;
 
 /// The arm with joint friction under a held torque: the ODE the integrator
 /// sees between two control samples.
 #[derive(Debug, Clone)]
-pub struct ArmWithFriction<P: Plant = TwoLinkArm> {
+pub struct ArmWithFriction<P: Plant = TwoLinkArm>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     /// Rigid-body dynamics.
     pub arm: P,
     /// Friction per joint.
-    pub friction: [FrictionModel; 2],
+    pub friction: OVector<FrictionModel, P::Dof>,
     /// The held actuator torque (N m).
-    pub tau: Vector2,
+    pub tau: JointVector<P::Dof>,
 }
 
-impl<P: Plant> ArmWithFriction<P> {
-    /// Unforced arm.
-    pub fn new(arm: P, friction: [FrictionModel; 2]) -> Self {
-        Self {
-            arm,
-            friction,
-            tau: Vector2::zeros(),
+impl<P: Plant> ArmWithFriction<P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    /// Unforced arm with one friction model per joint (`friction` must have
+    /// one entry per joint).
+    pub fn new(arm: P, friction: &[FrictionModel]) -> Result<Self> {
+        let n = arm.dof();
+        if friction.len() != n.value() {
+            return Err(Error::invalid(
+                "friction",
+                format!("{} models", friction.len()),
+                format!("must have one per joint: {}", n.value()),
+            ));
         }
+        Ok(Self {
+            friction: OVector::from_iterator_generic(n, U1, friction.iter().copied()),
+            tau: joint_zeros(n),
+            arm,
+        })
+    }
+
+    /// Number of joints.
+    #[inline]
+    pub fn joints(&self) -> usize {
+        self.arm.dof().value()
+    }
+
+    /// Positions of a state (rad).
+    #[inline]
+    pub fn positions(&self, y: &PlantState<P::Dof>) -> JointVector<P::Dof> {
+        y.generic_view((0, 0), (self.arm.dof(), U1)).into_owned()
+    }
+
+    /// Velocities of a state (rad/s).
+    #[inline]
+    pub fn velocities(&self, y: &PlantState<P::Dof>) -> JointVector<P::Dof> {
+        y.generic_view((self.joints(), 0), (self.arm.dof(), U1))
+            .into_owned()
     }
 
     /// Friction torque per joint at a state (N m).
     #[inline]
-    pub fn friction_torque(&self, y: &PlantState) -> Vector2 {
-        Vector2::new(
-            self.friction[0].torque(y[2], y[4]),
-            self.friction[1].torque(y[3], y[5]),
-        )
+    pub fn friction_torque(&self, y: &PlantState<P::Dof>) -> JointVector<P::Dof> {
+        let n = self.joints();
+        let mut f = joint_zeros(self.arm.dof());
+        for i in 0..n {
+            f[i] = self.friction[i].torque(y[n + i], y[2 * n + i]);
+        }
+        f
     }
 
     /// Mechanical energy (kinetic + potential) at a state (J).
-    pub fn mechanical_energy(&self, y: &PlantState) -> f64 {
-        let q = Vector2::new(y[0], y[1]);
-        let v = Vector2::new(y[2], y[3]);
-        self.arm.mechanical_energy(&q, &v)
+    pub fn mechanical_energy(&self, y: &PlantState<P::Dof>) -> f64 {
+        self.arm
+            .mechanical_energy(&self.positions(y), &self.velocities(y))
     }
 
-    /// The initial state at rest-free conditions: bristles undeflected.
-    pub fn initial_state(q0: [f64; 2], v0: [f64; 2]) -> PlantState {
-        let mut y = PlantState::zeros();
-        y[0] = q0[0];
-        y[1] = q0[1];
-        y[2] = v0[0];
-        y[3] = v0[1];
-        y
+    /// The initial state: positions `q0` (rad) and velocities `v0` (rad/s),
+    /// one per joint, bristles undeflected, no work done.
+    pub fn initial_state(&self, q0: &[f64], v0: &[f64]) -> Result<PlantState<P::Dof>> {
+        let n = self.joints();
+        for (key, values) in [("q0", q0), ("v0", v0)] {
+            if values.len() != n {
+                return Err(Error::invalid(
+                    key,
+                    format!("{values:?}"),
+                    format!("must have one value per joint: {n}"),
+                ));
+            }
+        }
+        let mut y = PlantState::<P::Dof>::zeros_generic(self.arm.dof().state(), U1);
+        for i in 0..n {
+            y[i] = q0[i];
+            y[n + i] = v0[i];
+        }
+        Ok(y)
     }
 
     /// f(y) with the arm's configuration at q given.
     #[inline]
-    fn rhs_at(&self, config: &P::Configuration, y: &PlantState) -> PlantState {
-        let v = Vector2::new(y[2], y[3]);
-        let (f0, dz0) = self.friction[0].torque_and_rate(v[0], y[4]);
-        let (f1, dz1) = self.friction[1].torque_and_rate(v[1], y[5]);
-        let f = Vector2::new(f0, f1);
-        let a = self.arm.forward_dynamics_at(config, &v, &(self.tau - f));
-        let mut dy = PlantState::zeros();
-        dy[0] = v[0];
-        dy[1] = v[1];
-        dy[2] = a[0];
-        dy[3] = a[1];
-        dy[4] = dz0;
-        dy[5] = dz1;
-        dy[6] = f.dot(&v);
-        dy[7] = self.tau.dot(&v);
+    fn rhs_at(&self, config: &P::Configuration, y: &PlantState<P::Dof>) -> PlantState<P::Dof> {
+        let n = self.joints();
+        let v = self.velocities(y);
+        let mut f = joint_zeros(self.arm.dof());
+        let mut dy = PlantState::<P::Dof>::zeros_generic(self.arm.dof().state(), U1);
+        for i in 0..n {
+            let (fi, dz) = self.friction[i].torque_and_rate(v[i], y[2 * n + i]);
+            f[i] = fi;
+            dy[2 * n + i] = dz;
+        }
+        let a = self.arm.forward_dynamics_at(config, &v, &(&self.tau - &f));
+        for i in 0..n {
+            dy[i] = v[i];
+            dy[n + i] = a[i];
+        }
+        dy[3 * n] = f.dot(&v);
+        dy[3 * n + 1] = self.tau.dot(&v);
         dy
     }
 }
 
-impl<P: Plant> OdeSystem<8> for ArmWithFriction<P> {
+impl<P: Plant> OdeSystem<<P::Dof as JointDim>::State> for ArmWithFriction<P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     #[inline]
-    fn rhs(&self, _t: f64, y: &PlantState) -> PlantState {
-        self.rhs_at(&self.arm.configuration(&Vector2::new(y[0], y[1])), y)
+    fn rhs(&self, _t: f64, y: &PlantState<P::Dof>) -> PlantState<P::Dof> {
+        self.rhs_at(&self.arm.configuration(&self.positions(y)), y)
     }
 }
 
-impl<P: Plant> StepHooks<8> for ArmWithFriction<P> {
+impl<P: Plant> StepHooks<<P::Dof as JointDim>::State> for ArmWithFriction<P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     /// The configuration (trigonometry) at the step's start: the stages
     /// carry it to their own q by rotation (`Configured::configuration_near`).
     type StepCache = P::Configuration;
 
     #[inline]
-    fn step_cache(&self, _t: f64, y: &PlantState) -> P::Configuration {
-        self.arm.configuration(&Vector2::new(y[0], y[1]))
+    fn step_cache(&self, _t: f64, y: &PlantState<P::Dof>) -> P::Configuration {
+        self.arm.configuration(&self.positions(y))
     }
 
     #[inline]
-    fn rhs_in_step(&self, cache: &P::Configuration, _t: f64, y: &PlantState) -> PlantState {
-        let config = self
-            .arm
-            .configuration_near(cache, &Vector2::new(y[0], y[1]));
+    fn rhs_in_step(
+        &self,
+        cache: &P::Configuration,
+        _t: f64,
+        y: &PlantState<P::Dof>,
+    ) -> PlantState<P::Dof> {
+        let config = self.arm.configuration_near(cache, &self.positions(y));
         self.rhs_at(&config, y)
     }
 }
 
-impl<P: Plant> HeldInputHooks<8> for ArmWithFriction<P> {
-    type Input = Vector2;
+impl<P: Plant> HeldInputHooks<<P::Dof as JointDim>::State> for ArmWithFriction<P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    type Input = JointVector<P::Dof>;
 
     #[inline]
-    fn input(&self) -> Vector2 {
-        self.tau
+    fn input(&self) -> JointVector<P::Dof> {
+        self.tau.clone()
     }
 
     /// The right-hand side is affine in the torque, so only the
     /// accelerations, by M(q)^-1 (tau - previous), and the input power
-    /// tau . v change: a fifth of the cost of [`OdeSystem::rhs`].
+    /// tau . v change: a fifth of the cost of [`OdeSystem::rhs`] on the
+    /// two-link arm.
     #[inline]
     fn slope_after_input_change(
         &self,
         config: &P::Configuration,
-        y: &PlantState,
-        slope: &PlantState,
-        previous: &Vector2,
-    ) -> PlantState {
-        let m = self.arm.mass_matrix_at(config);
-        let d = self.tau - previous;
-        let inv_det = 1.0 / (m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]);
-        let mut dy = *slope;
-        dy[2] += (m[(1, 1)] * d[0] - m[(0, 1)] * d[1]) * inv_det;
-        dy[3] += (m[(0, 0)] * d[1] - m[(1, 0)] * d[0]) * inv_det;
-        dy[7] = self.tau[0] * y[2] + self.tau[1] * y[3];
+        y: &PlantState<P::Dof>,
+        slope: &PlantState<P::Dof>,
+        previous: &JointVector<P::Dof>,
+    ) -> PlantState<P::Dof> {
+        let n = self.joints();
+        let da = self.arm.mass_solve_at(config, &(&self.tau - previous));
+        let mut dy = slope.clone();
+        for i in 0..n {
+            dy[n + i] += da[i];
+        }
+        dy[3 * n + 1] = self.tau.dot(&self.velocities(y));
         dy
     }
 }
 
-impl<P: Plant> HeldInputSystem<8> for ArmWithFriction<P> {}
+impl<P: Plant> HeldInputSystem<<P::Dof as JointDim>::State> for ArmWithFriction<P> where
+    DefaultAllocator: JointStorage<P::Dof>
+{
+}
 
 /// Settings of the loop itself.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -266,7 +334,9 @@ impl SimResult {
 /// (run every control period, its torque held in between), the sensor, the
 /// actuator, the reference and the loop's settings. Build one with
 /// [`Self::new`] and the `with_*` methods, or from a scenario file with
-/// [`crate::scenario::Scenario::assemble`]; then [`Self::run`].
+/// [`crate::scenario::Scenario::assemble`]; then [`Self::run`]. Generic
+/// over the arm: the two-link arm in closed form (the default) or a
+/// [`crate::plant::SerialChain`] read from URDF.
 ///
 /// ```
 /// use armctl::control::ZeroTorque;
@@ -274,26 +344,32 @@ impl SimResult {
 /// use armctl::plant::TwoLinkArm;
 /// use armctl::sim::{ArmWithFriction, SimSettings, Simulation};
 ///
-/// let plant = ArmWithFriction::new(TwoLinkArm::paper(), [FrictionModel::None; 2]);
-/// let x0 = ArmWithFriction::<TwoLinkArm>::initial_state([0.5, 0.5], [0.0, 0.0]);
+/// let plant = ArmWithFriction::new(TwoLinkArm::paper(), &[FrictionModel::None; 2]).unwrap();
+/// let x0 = plant.initial_state(&[0.5, 0.5], &[0.0, 0.0]).unwrap();
 /// let mut sim = Simulation::new(plant, x0, Box::new(ZeroTorque::new(1e-3).unwrap()))
 ///     .with_settings(SimSettings { duration: 0.1, ..SimSettings::default() });
 /// let run = sim.run().unwrap();
 /// assert!(run.completed());
 /// assert_eq!(run.trace.len(), 101); // one row per 1 ms sample, t = 0 included
 /// ```
-pub struct Simulation {
-    plant: ArmWithFriction,
-    initial_state: PlantState,
-    controller: Box<dyn Controller>,
-    sensor: Sensor,
+pub struct Simulation<P: Plant = TwoLinkArm>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    plant: ArmWithFriction<P>,
+    initial_state: PlantState<P::Dof>,
+    controller: Box<dyn Controller<P::Dof>>,
+    sensor: Sensor<P::Dof>,
     actuator: ActuatorConfig,
     reference: Reference,
     settings: SimSettings,
     sampled_reference: Option<SampledReference>,
 }
 
-impl std::fmt::Debug for Simulation {
+impl<P: Plant> std::fmt::Debug for Simulation<P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Simulation")
             .field("plant", &self.plant)
@@ -307,30 +383,39 @@ impl std::fmt::Debug for Simulation {
     }
 }
 
-impl Simulation {
+impl<P: Plant> Simulation<P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
     /// The plant from `initial_state` under `controller`, with an exact
-    /// position sensor, no torque limit, the paper's reference (Eq. 43) and
-    /// the default settings (20 s at 1 ms; the controller's period must be
-    /// the settings' control period).
+    /// position sensor, no torque limit, the default settings (20 s at 1 ms;
+    /// the controller's period must be the settings' control period) and
+    /// the paper's reference (Eq. 43) on two joints, else holding the
+    /// initial positions.
     pub fn new(
-        plant: ArmWithFriction,
-        initial_state: PlantState,
-        controller: Box<dyn Controller>,
+        plant: ArmWithFriction<P>,
+        initial_state: PlantState<P::Dof>,
+        controller: Box<dyn Controller<P::Dof>>,
     ) -> Self {
+        let reference = if plant.joints() == 2 {
+            Reference::Paper
+        } else {
+            Reference::Hold(plant.positions(&initial_state).as_slice().to_vec())
+        };
         Self {
             plant,
             initial_state,
             controller,
             sensor: Sensor::new(SensorConfig::default(), 0).expect("the default sensor is valid"),
             actuator: ActuatorConfig::default(),
-            reference: Reference::Paper,
+            reference,
             settings: SimSettings::default(),
             sampled_reference: None,
         }
     }
 
     /// With this sensor.
-    pub fn with_sensor(mut self, sensor: Sensor) -> Self {
+    pub fn with_sensor(mut self, sensor: Sensor<P::Dof>) -> Self {
         self.sensor = sensor;
         self
     }
@@ -354,7 +439,7 @@ impl Simulation {
     }
 
     /// Looking the reference up in `sampled` (made by
-    /// [`Self::sampled_reference`] of a run with the same reference,
+    /// [`Self::sampled_reference`] of a run with the same arm, reference,
     /// duration and control period, such as a sweep's base run) instead of
     /// evaluating it at every sample: the same values bit for bit. Ignored
     /// when this run's reference, duration or control period differ.
@@ -366,22 +451,22 @@ impl Simulation {
     /// This run's reference sampled at its control instants, to share with
     /// other runs through [`Self::with_sampled_reference`].
     pub fn sampled_reference(&self) -> SampledReference {
-        SampledReference::new(&self.reference, &self.settings)
+        SampledReference::new(&self.reference, &self.settings, self.plant.arm.dof())
     }
 
     /// The plant.
-    pub fn plant(&self) -> &ArmWithFriction {
+    pub fn plant(&self) -> &ArmWithFriction<P> {
         &self.plant
     }
 
     /// The initial state.
-    pub fn initial_state(&self) -> &PlantState {
+    pub fn initial_state(&self) -> &PlantState<P::Dof> {
         &self.initial_state
     }
 
     /// The controller (in the state it is in: after a run, where the run
     /// left it).
-    pub fn controller(&self) -> &dyn Controller {
+    pub fn controller(&self) -> &dyn Controller<P::Dof> {
         self.controller.as_ref()
     }
 
@@ -406,8 +491,9 @@ impl Simulation {
     /// then (for a progress bar).
     pub fn run_with_progress(&mut self, progress: &mut dyn FnMut(f64)) -> Result<SimResult> {
         let every = self.settings.log_every.max(1);
-        let mut trace = Trace::with_capacity(self.settings.samples() / every + 2);
-        let (status, solver) = self.run_loop(progress, &mut |row| trace.push(*row))?;
+        let mut trace =
+            Trace::with_capacity(self.plant.joints(), self.settings.samples() / every + 2);
+        let (status, solver) = self.run_loop(progress, &mut |row| trace.push(row))?;
         Ok(SimResult {
             trace,
             status,
@@ -456,28 +542,37 @@ impl Simulation {
     /// control instant t_k, measure, update the controller, hold its
     /// (saturated) torque and integrate to t_{k+1} with
     /// [`Integrator::integrate_interval`].
-    fn run_with_integrator<I: Integrator<8>>(
+    fn run_with_integrator<I: Integrator<<P::Dof as JointDim>::State>>(
         &mut self,
         solver: &mut I,
         progress: &mut dyn FnMut(f64),
         sink: &mut dyn FnMut(&TraceRow),
     ) -> Result<(RunStatus, SolverStats)> {
+        let joints = self.plant.joints();
+        self.reference
+            .validate(joints)
+            .map_err(|e| e.within("reference"))?;
+        let actuator = self
+            .actuator
+            .actuator(self.plant.arm.dof())
+            .map_err(|e| e.within("actuator"))?;
         let Self {
             plant,
             initial_state,
             controller,
             sensor,
-            actuator,
             reference,
             settings,
             sampled_reference,
+            ..
         } = self;
+        let dof = plant.arm.dof();
         let table = sampled_reference
             .as_ref()
-            .and_then(|s| s.table_for(reference, settings));
+            .and_then(|s| s.table_for(reference, settings, joints));
         let n = settings.samples();
         let mut system = plant.clone();
-        let mut y = *initial_state;
+        let mut y = initial_state.clone();
         let every = settings.log_every.max(1);
         let mut status = RunStatus::Completed;
         let mut last_logged = 0.0;
@@ -486,29 +581,47 @@ impl Simulation {
         let mut last = None;
         let clock = settings.clock();
         let sample_time = |k: usize| clock.time(k);
+        let layout = Layout::new(joints);
+        let mut row = vec![0.0; layout.width()];
         for k in 0..=n {
             let t = sample_time(k);
-            let q = Vector2::new(y[0], y[1]);
-            let v = Vector2::new(y[2], y[3]);
-            if let Some(reason) = divergence(&y, settings.max_speed) {
+            if let Some(reason) = divergence(y.as_slice(), joints, settings.max_speed) {
                 status = RunStatus::Diverged { t, reason };
                 break;
             }
+            let q = system.positions(&y);
+            let v = system.velocities(&y);
             let r = match table {
-                Some(table) => table.sample_at(k, t),
-                None => reference.sample(t),
+                Some(table) => table.sample_at(k, t, dof),
+                None => reference.sample_for(t, dof),
             };
             let m = sensor.measure(&q, &v);
             let out = controller.update(t, &m, &r);
             let tau = actuator.apply(&out.tau);
             system.tau = tau;
             if k % every == 0 || k == n {
-                let mut row = TraceRow::new(t, &y, &r, &m, &out, &tau, &system);
-                if settings.mechanical_energy {
-                    row.energy = system.mechanical_energy(&y);
-                }
-                row.sigma = controller.performance_bound().unwrap_or(f64::NAN);
-                sink(&row);
+                let energy = if settings.mechanical_energy {
+                    system.mechanical_energy(&y)
+                } else {
+                    f64::NAN
+                };
+                let sigma = controller.performance_bound().unwrap_or(f64::NAN);
+                fill_row(
+                    &mut row,
+                    layout,
+                    RowSignals {
+                        t,
+                        y: y.as_slice(),
+                        reference: &r,
+                        measurement: &m,
+                        output: &out,
+                        tau: &system.tau,
+                        friction: &system.friction_torque(&y),
+                        sigma,
+                        energy,
+                    },
+                );
+                sink(&TraceRow::from_values(joints, &row));
                 last_logged = t;
             }
             if k == n {
@@ -531,11 +644,141 @@ impl Simulation {
     }
 }
 
-fn divergence(y: &PlantState, max_speed: f64) -> Option<String> {
+/// A run on either kind of arm, as a scenario assembles it
+/// ([`crate::scenario::Scenario::assemble`]): the two-link arm in closed
+/// form or a chain read from URDF. Each variant is a [`Simulation`] with
+/// its own static types; this enum only picks one.
+#[derive(Debug)]
+pub enum ArmSimulation {
+    /// The paper's two-link arm.
+    TwoLink(Simulation<TwoLinkArm>),
+    /// A serial chain (URDF).
+    Chain(Simulation<SerialChain>),
+}
+
+macro_rules! each_arm {
+    ($self:expr, $sim:ident => $body:expr) => {
+        match $self {
+            ArmSimulation::TwoLink($sim) => $body,
+            ArmSimulation::Chain($sim) => $body,
+        }
+    };
+}
+
+impl ArmSimulation {
+    /// [`Simulation::run`].
+    pub fn run(&mut self) -> Result<SimResult> {
+        each_arm!(self, s => s.run())
+    }
+
+    /// [`Simulation::run_with_progress`].
+    pub fn run_with_progress(&mut self, progress: &mut dyn FnMut(f64)) -> Result<SimResult> {
+        each_arm!(self, s => s.run_with_progress(progress))
+    }
+
+    /// [`Simulation::run_into`].
+    pub fn run_into(
+        &mut self,
+        sink: &mut dyn FnMut(&TraceRow),
+    ) -> Result<(RunStatus, SolverStats)> {
+        each_arm!(self, s => s.run_into(sink))
+    }
+
+    /// [`Simulation::sampled_reference`].
+    pub fn sampled_reference(&self) -> SampledReference {
+        each_arm!(self, s => s.sampled_reference())
+    }
+
+    /// [`Simulation::with_sampled_reference`].
+    pub fn with_sampled_reference(self, sampled: &SampledReference) -> Self {
+        match self {
+            ArmSimulation::TwoLink(s) => ArmSimulation::TwoLink(s.with_sampled_reference(sampled)),
+            ArmSimulation::Chain(s) => ArmSimulation::Chain(s.with_sampled_reference(sampled)),
+        }
+    }
+
+    /// [`Simulation::with_settings`].
+    pub fn with_settings(self, settings: SimSettings) -> Self {
+        match self {
+            ArmSimulation::TwoLink(s) => ArmSimulation::TwoLink(s.with_settings(settings)),
+            ArmSimulation::Chain(s) => ArmSimulation::Chain(s.with_settings(settings)),
+        }
+    }
+
+    /// The reference.
+    pub fn reference(&self) -> &Reference {
+        each_arm!(self, s => s.reference())
+    }
+
+    /// The loop settings.
+    pub fn settings(&self) -> &SimSettings {
+        each_arm!(self, s => s.settings())
+    }
+
+    /// The number of joints.
+    pub fn joints(&self) -> usize {
+        each_arm!(self, s => s.plant().joints())
+    }
+
+    /// The controller's name.
+    pub fn controller_name(&self) -> &'static str {
+        each_arm!(self, s => s.controller().name())
+    }
+}
+
+/// What a trace row is made of at one sample.
+struct RowSignals<'a, D: JointDim>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    t: f64,
+    y: &'a [f64],
+    reference: &'a ReferenceSample<D>,
+    measurement: &'a Measurement<D>,
+    output: &'a ControlOutput<D>,
+    tau: &'a JointVector<D>,
+    friction: &'a JointVector<D>,
+    sigma: f64,
+    energy: f64,
+}
+
+/// Writes a row's numbers in the trace's column order (see [`Trace`]).
+fn fill_row<D: JointDim>(row: &mut [f64], layout: Layout, s: RowSignals<'_, D>)
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    use trace::signal;
+    let n = s.tau.len();
+    let optional = |v: &Option<JointVector<D>>, i: usize| v.as_ref().map_or(f64::NAN, |v| v[i]);
+    row[0] = s.t;
+    for i in 0..n {
+        let at = |k: usize| layout.signal(k) + i;
+        row[at(signal::Q)] = s.y[i];
+        row[at(signal::V)] = s.y[n + i];
+        row[at(signal::QD)] = s.reference.q[i];
+        row[at(signal::VD)] = s.reference.v[i];
+        row[at(signal::E)] = s.reference.q[i] - s.y[i];
+        row[at(signal::Q_MEAS)] = s.measurement.q[i];
+        row[at(signal::V_MEAS)] = optional(&s.measurement.v, i);
+        row[at(signal::V_EST)] = optional(&s.output.velocity_estimate, i);
+        row[at(signal::TAU)] = s.tau[i];
+        row[at(signal::FRICTION)] = s.friction[i];
+        row[at(signal::FRICTION_EST)] = optional(&s.output.friction_estimate, i);
+        row[layout.bristle() + i] = s.y[2 * n + i];
+    }
+    row[layout.sigma()] = s.sigma;
+    row[layout.energy()] = s.energy;
+    row[layout.energy() + 1] = s.y[3 * n];
+    row[layout.energy() + 2] = s.y[3 * n + 1];
+}
+
+fn divergence(y: &[f64], joints: usize, max_speed: f64) -> Option<String> {
     if !y.iter().all(|x| x.is_finite()) {
         return Some("non-finite plant state".into());
     }
-    let speed = y[2].abs().max(y[3].abs());
+    let speed = y[joints..2 * joints]
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
     if speed > max_speed {
         return Some(format!(
             "joint speed {speed:.3e} rad/s exceeds sim.max_speed = {max_speed}"
@@ -549,6 +792,7 @@ mod tests {
     use super::*;
     use crate::control::{ControlOutput, Measurement, ReferenceSample};
     use crate::friction::LuGreParameters;
+    use crate::Vector2;
     use proptest::prelude::*;
 
     proptest! {
@@ -559,8 +803,8 @@ mod tests {
             a1 in -150.0f64..150.0, a2 in -75.0f64..75.0, b1 in -150.0f64..150.0, b2 in -75.0f64..75.0,
         ) {
             let lugre = FrictionModel::LuGre(LuGreParameters::default());
-            let mut system = ArmWithFriction::new(TwoLinkArm::paper(), [lugre, lugre]);
-            let mut y = ArmWithFriction::<TwoLinkArm>::initial_state([q1, q2], [v1, v2]);
+            let mut system = ArmWithFriction::new(TwoLinkArm::paper(), &[lugre, lugre]).unwrap();
+            let mut y = system.initial_state(&[q1, q2], &[v1, v2]).unwrap();
             y[4] = z1;
             y[5] = z2;
             y[6] = 3.0;
@@ -606,11 +850,11 @@ mod tests {
     /// 2 s of the arm with LuGre friction under [`Wobble`], from q = (0.2, 0.2).
     fn wobble_run() -> Simulation {
         let lugre = FrictionModel::LuGre(LuGreParameters::default());
-        let plant = ArmWithFriction::new(TwoLinkArm::paper(), [lugre, lugre]);
-        let x0 = ArmWithFriction::<TwoLinkArm>::initial_state([0.2, 0.2], [0.0, 0.0]);
+        let plant = ArmWithFriction::new(TwoLinkArm::paper(), &[lugre, lugre]).unwrap();
+        let x0 = plant.initial_state(&[0.2, 0.2], &[0.0, 0.0]).unwrap();
         Simulation::new(plant, x0, Box::new(Wobble(1e-3)))
             .with_sensor(Sensor::new(SensorConfig::default(), 1).unwrap())
-            .with_reference(Reference::Hold([0.0, 0.0]))
+            .with_reference(Reference::Hold(vec![0.0, 0.0]))
             .with_settings(SimSettings {
                 duration: 2.0,
                 ..Default::default()
@@ -641,10 +885,10 @@ mod tests {
             ReferenceSample::default(),
         );
         let (mut worst_q, mut worst_v) = (0.0f64, 0.0f64);
-        for (k, row) in run.trace.rows().iter().enumerate().take(2000) {
+        for (k, row) in run.trace.rows().enumerate().take(2000) {
             let t = k as f64 / 1000.0;
-            let dq = (row.q[0] - y[0]).abs().max((row.q[1] - y[1]).abs());
-            let dv = (row.v[0] - y[2]).abs().max((row.v[1] - y[3]).abs());
+            let dq = (row.q(0) - y[0]).abs().max((row.q(1) - y[1]).abs());
+            let dv = (row.v(0) - y[2]).abs().max((row.v(1) - y[3]).abs());
             if k <= 200 {
                 // Smooth motion: the same steps, rounding-level differences.
                 assert!(dq < 1e-14 && dv < 1e-13, "t = {t}: {dq:e} {dv:e}");
@@ -679,8 +923,8 @@ mod tests {
         // `integrate_interval`, every first slope evaluated and every stage
         // on the plain right-hand side), run by the unchanged loop.
         struct PlainDormandPrince(DormandPrince);
-        impl Integrator<8> for PlainDormandPrince {
-            fn integrate<S: OdeSystem<8>>(
+        impl Integrator<nalgebra::U8> for PlainDormandPrince {
+            fn integrate<S: OdeSystem<nalgebra::U8>>(
                 &mut self,
                 system: &S,
                 t0: f64,
@@ -690,10 +934,10 @@ mod tests {
                 self.0.integrate(system, t0, t1, y)
             }
             fn reset(&mut self) {
-                Integrator::<8>::reset(&mut self.0);
+                Integrator::<nalgebra::U8>::reset(&mut self.0);
             }
             fn stats(&self) -> SolverStats {
-                Integrator::<8>::stats(&self.0)
+                Integrator::<nalgebra::U8>::stats(&self.0)
             }
         }
         let mut sim = wobble_run();
@@ -703,14 +947,16 @@ mod tests {
         let mut solver =
             PlainDormandPrince(DormandPrince::new(1e-6, 1e-8).unwrap().with_max_step(1e-3));
         let (status, stats) = sim
-            .run_with_integrator(&mut solver, &mut |_| {}, &mut |row| rows.push(*row))
+            .run_with_integrator(&mut solver, &mut |_| {}, &mut |row| {
+                rows.push(row.values().to_vec())
+            })
             .unwrap();
         assert_eq!(status, RunStatus::Completed);
         assert_eq!(rows.len(), fast.trace.len());
         let worst = rows
             .iter()
             .zip(fast.trace.rows())
-            .map(|(a, b)| (a.q[0] - b.q[0]).abs().max((a.q[1] - b.q[1]).abs()))
+            .map(|(a, b)| (a[1] - b.q(0)).abs().max((a[2] - b.q(1)).abs()))
             .fold(0.0, f64::max);
         assert!(worst < 1e-7, "{worst:e}");
         // Every first slope evaluated: one more call per interval.

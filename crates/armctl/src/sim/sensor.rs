@@ -2,7 +2,9 @@
 
 use crate::control::Measurement;
 use crate::error::{require_nonnegative, Error, Result};
-use crate::Vector2;
+use crate::joints::PerJoint;
+use crate::{JointDim, JointStorage, JointVector, U2};
+use nalgebra::DefaultAllocator;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -55,14 +57,20 @@ impl SensorConfig {
 
 /// A sampled sensor: noise, quantisation, delay; seeded, so runs repeat.
 #[derive(Debug, Clone)]
-pub struct Sensor {
+pub struct Sensor<D: JointDim = U2>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     config: SensorConfig,
     seed: u64,
     rng: ChaCha8Rng,
-    queue: VecDeque<Measurement>,
+    queue: VecDeque<Measurement<D>>,
 }
 
-impl Sensor {
+impl<D: JointDim> Sensor<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     /// A sensor whose noise stream is determined by `seed`.
     pub fn new(config: SensorConfig, seed: u64) -> Result<Self> {
         config.validate()?;
@@ -97,20 +105,20 @@ impl Sensor {
     }
 
     /// The measurement delivered now, given the true state now.
-    pub fn measure(&mut self, q: &Vector2, v: &Vector2) -> Measurement {
-        let mut qm = *q;
+    pub fn measure(&mut self, q: &JointVector<D>, v: &JointVector<D>) -> Measurement<D> {
+        let mut qm = q.clone();
         if self.config.position_noise > 0.0 {
-            for i in 0..2 {
+            for i in 0..qm.len() {
                 qm[i] += self.config.position_noise * self.gaussian();
             }
         }
-        for i in 0..2 {
+        for i in 0..qm.len() {
             qm[i] = self.quantise(qm[i]);
         }
         let vm = if self.config.velocity {
-            let mut vm = *v;
+            let mut vm = v.clone();
             if self.config.velocity_noise > 0.0 {
-                for i in 0..2 {
+                for i in 0..vm.len() {
                     vm[i] += self.config.velocity_noise * self.gaussian();
                 }
             }
@@ -126,28 +134,28 @@ impl Sensor {
         if self.queue.is_empty() {
             // Before the first delayed sample arrives, the first one is held.
             for _ in 0..delay {
-                self.queue.push_back(fresh);
+                self.queue.push_back(fresh.clone());
             }
         }
-        self.queue.push_back(fresh);
+        self.queue.push_back(fresh.clone());
         self.queue.pop_front().unwrap_or(fresh)
     }
 }
 
 /// Actuator model: symmetric torque saturation per joint.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActuatorConfig {
-    /// `|tau_i| <= torque_limit[i]` (N m); `inf` for none.
-    #[serde(deserialize_with = "crate::joints::exact")]
-    pub torque_limit: [f64; 2],
+    /// `|tau_i| <= torque_limit[i]` (N m), one number for every joint or
+    /// one per joint; `inf` for none.
+    pub torque_limit: PerJoint,
 }
 
 impl Default for ActuatorConfig {
     /// No limit (the paper states none).
     fn default() -> Self {
         Self {
-            torque_limit: [f64::INFINITY; 2],
+            torque_limit: PerJoint::all(f64::INFINITY),
         }
     }
 }
@@ -155,7 +163,7 @@ impl Default for ActuatorConfig {
 impl ActuatorConfig {
     /// Validates (limits > 0, `inf` allowed).
     pub fn validate(&self) -> Result<()> {
-        for (i, l) in self.torque_limit.iter().enumerate() {
+        for (i, l) in self.torque_limit.values().iter().enumerate() {
             if l.is_nan() || *l <= 0.0 {
                 return Err(Error::invalid(
                     format!("torque_limit[{i}]"),
@@ -167,15 +175,42 @@ impl ActuatorConfig {
         Ok(())
     }
 
-    /// The torque the actuator delivers for a command.
+    /// The actuator of an arm of `joints` joints (the limits must be one
+    /// number or one per joint).
+    pub fn actuator<D: JointDim>(&self, joints: D) -> Result<Actuator<D>>
+    where
+        DefaultAllocator: JointStorage<D>,
+    {
+        self.validate()?;
+        Ok(Actuator {
+            limit: self.torque_limit.resolve(joints, "torque_limit")?,
+        })
+    }
+}
+
+/// The actuator of an arm: its torque limit per joint (N m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Actuator<D: JointDim = U2>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    limit: JointVector<D>,
+}
+
+impl<D: JointDim> Actuator<D>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    /// The torque the actuator delivers for a command: clamped to the
+    /// limit, NaN replaced by 0.
     #[inline]
-    pub fn apply(&self, tau: &Vector2) -> Vector2 {
-        let mut out = *tau;
-        for i in 0..2 {
+    pub fn apply(&self, tau: &JointVector<D>) -> JointVector<D> {
+        let mut out = tau.clone();
+        for i in 0..out.len() {
             out[i] = if out[i].is_nan() {
                 0.0
             } else {
-                out[i].clamp(-self.torque_limit[i], self.torque_limit[i])
+                out[i].clamp(-self.limit[i], self.limit[i])
             };
         }
         out
@@ -185,6 +220,7 @@ impl ActuatorConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Vector2;
 
     #[test]
     fn noise_is_seeded_and_has_the_stated_spread() {
@@ -241,19 +277,36 @@ mod tests {
     #[test]
     fn actuator_saturates_and_rejects_bad_limits() {
         let a = ActuatorConfig {
-            torque_limit: [10.0, 5.0],
-        };
+            torque_limit: PerJoint::each([10.0, 5.0]),
+        }
+        .actuator(U2)
+        .unwrap();
         assert_eq!(a.apply(&Vector2::new(20.0, -7.0)), Vector2::new(10.0, -5.0));
-        assert!(ActuatorConfig {
-            torque_limit: [0.0, 1.0]
+        let nan = a.apply(&Vector2::new(f64::NAN, -7.0));
+        assert_eq!(nan, Vector2::new(0.0, -5.0));
+        for bad in [[0.0, 1.0], [f64::NAN, 1.0], [-1.0, 1.0]] {
+            let cfg = ActuatorConfig {
+                torque_limit: PerJoint::each(bad),
+            };
+            assert!(cfg.validate().is_err() && cfg.actuator(U2).is_err());
         }
-        .validate()
-        .is_err());
-        assert!(ActuatorConfig {
-            torque_limit: [f64::NAN, 1.0]
+        // One number for every joint; a wrong length names the key.
+        let all = ActuatorConfig {
+            torque_limit: PerJoint::all(3.0),
+        };
+        let three = all.actuator(nalgebra::Dyn(3)).unwrap();
+        let out = three.apply(&nalgebra::DVector::from_vec(vec![5.0, -5.0, 1.0]));
+        assert_eq!(out.as_slice(), &[3.0, -3.0, 1.0]);
+        let e = ActuatorConfig {
+            torque_limit: PerJoint::each([1.0, 2.0]),
         }
-        .validate()
-        .is_err());
+        .actuator(nalgebra::Dyn(3))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("torque_limit") && e.contains("exactly 3 values"),
+            "{e}"
+        );
         assert!(ActuatorConfig::default().validate().is_ok());
     }
 }

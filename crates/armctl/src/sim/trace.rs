@@ -1,188 +1,358 @@
 //! The trace of a run: one row per control sample, plotting kept apart.
+//!
+//! A row holds, for an arm of n joints, the columns of `trajectory.csv` in
+//! order: `t`, `q1..qn`, `v1..vn`, `qd1..`, `vd1..`, `e1..`, `q_meas1..`,
+//! `v_meas1..`, `v_est1..`, `tau1..`, `friction1..`, `friction_est1..`,
+//! `sigma`, `z1..zn`, `energy`, `friction_work`, `input_work`: 12 n + 5
+//! numbers, stored row after row in one vector.
 
-use super::{ArmWithFriction, PlantState};
-use crate::control::{ControlOutput, Measurement, ReferenceSample};
-use crate::Vector2;
-use std::io::Write;
+/// The per-joint signals of a row, in column order.
+const PER_JOINT: [&str; 11] = [
+    "q",
+    "v",
+    "qd",
+    "vd",
+    "e",
+    "q_meas",
+    "v_meas",
+    "v_est",
+    "tau",
+    "friction",
+    "friction_est",
+];
 
-/// Everything logged at one control sample. Signals a run does not have
-/// (no velocity sensor, no estimate, no performance bound) are NaN.
+/// Where each signal sits in a row of n joints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Layout {
+    joints: usize,
+}
+
+impl Layout {
+    pub(crate) fn new(joints: usize) -> Self {
+        Self { joints }
+    }
+    /// Numbers per row.
+    #[inline]
+    pub(crate) fn width(&self) -> usize {
+        12 * self.joints + 5
+    }
+    /// Offset of per-joint signal `k` (the index in [`PER_JOINT`]).
+    #[inline]
+    pub(crate) fn signal(&self, k: usize) -> usize {
+        1 + k * self.joints
+    }
+    #[inline]
+    pub(crate) fn sigma(&self) -> usize {
+        1 + 11 * self.joints
+    }
+    #[inline]
+    pub(crate) fn bristle(&self) -> usize {
+        2 + 11 * self.joints
+    }
+    #[inline]
+    pub(crate) fn energy(&self) -> usize {
+        2 + 12 * self.joints
+    }
+}
+
+/// The index of each per-joint signal in [`PER_JOINT`].
+pub(crate) mod signal {
+    pub const Q: usize = 0;
+    pub const V: usize = 1;
+    pub const QD: usize = 2;
+    pub const VD: usize = 3;
+    pub const E: usize = 4;
+    pub const Q_MEAS: usize = 5;
+    pub const V_MEAS: usize = 6;
+    pub const V_EST: usize = 7;
+    pub const TAU: usize = 8;
+    pub const FRICTION: usize = 9;
+    pub const FRICTION_EST: usize = 10;
+}
+
+/// Everything logged at one control sample (a view into a [`Trace`] or
+/// into the loop's row). Signals a run does not have (no velocity sensor,
+/// no estimate, no performance bound) are NaN.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TraceRow {
+pub struct TraceRow<'a> {
+    layout: Layout,
+    values: &'a [f64],
+}
+
+macro_rules! per_joint_accessors {
+    ($($(#[$doc:meta])* $name:ident $all:ident = $k:expr;)*) => {
+        $(
+            $(#[$doc])*
+            #[inline]
+            pub fn $name(&self, joint: usize) -> f64 {
+                assert!(joint < self.layout.joints, "joint {joint} of {}", self.layout.joints);
+                self.values[self.layout.signal($k) + joint]
+            }
+            /// Every joint's value of the same signal, root to tip.
+            #[inline]
+            pub fn $all(&self) -> &'a [f64] {
+                let start = self.layout.signal($k);
+                &self.values[start..start + self.layout.joints]
+            }
+        )*
+    };
+}
+
+impl<'a> TraceRow<'a> {
+    /// A row of an arm of `joints` joints from its numbers in column order.
+    pub fn from_values(joints: usize, values: &'a [f64]) -> Self {
+        let layout = Layout::new(joints);
+        assert_eq!(values.len(), layout.width(), "a row of {joints} joints");
+        Self { layout, values }
+    }
+
+    /// The number of joints.
+    #[inline]
+    pub fn joints(&self) -> usize {
+        self.layout.joints
+    }
+
+    /// The numbers in column order (those of `trajectory.csv`).
+    #[inline]
+    pub fn values(&self) -> &'a [f64] {
+        self.values
+    }
+
     /// Time (s).
-    pub t: f64,
-    /// True positions (rad).
-    pub q: [f64; 2],
-    /// True velocities (rad/s).
-    pub v: [f64; 2],
-    /// Reference position (rad).
-    pub qd: [f64; 2],
-    /// Reference velocity (rad/s).
-    pub vd: [f64; 2],
-    /// Measured positions (rad).
-    pub q_meas: [f64; 2],
-    /// Measured velocities (rad/s).
-    pub v_meas: [f64; 2],
-    /// The controller's velocity estimate (rad/s).
-    pub v_est: [f64; 2],
-    /// Applied torque, held until the next sample (N m).
-    pub tau: [f64; 2],
-    /// True friction torque (N m).
-    pub friction: [f64; 2],
-    /// The controller's friction estimate (N m).
-    pub friction_est: [f64; 2],
+    #[inline]
+    pub fn t(&self) -> f64 {
+        self.values[0]
+    }
+
+    per_joint_accessors! {
+        /// True position (rad).
+        q q_all = signal::Q;
+        /// True velocity (rad/s).
+        v v_all = signal::V;
+        /// Reference position (rad).
+        qd qd_all = signal::QD;
+        /// Reference velocity (rad/s).
+        vd vd_all = signal::VD;
+        /// Tracking error q_d - q (rad).
+        error error_all = signal::E;
+        /// Measured position (rad).
+        q_meas q_meas_all = signal::Q_MEAS;
+        /// Measured velocity (rad/s).
+        v_meas v_meas_all = signal::V_MEAS;
+        /// The controller's velocity estimate (rad/s).
+        v_est v_est_all = signal::V_EST;
+        /// Applied torque, held until the next sample (N m).
+        tau tau_all = signal::TAU;
+        /// True friction torque (N m).
+        friction friction_all = signal::FRICTION;
+        /// The controller's friction estimate (N m).
+        friction_est friction_est_all = signal::FRICTION_EST;
+    }
+
     /// The controller's prescribed performance bound sigma(t) (rad; see
     /// [`crate::control::Controller::performance_bound`]).
-    pub sigma: f64,
-    /// LuGre bristle deflection (rad).
-    pub bristle: [f64; 2],
+    #[inline]
+    pub fn sigma(&self) -> f64 {
+        self.values[self.layout.sigma()]
+    }
+
+    /// LuGre bristle deflection of a joint (rad).
+    #[inline]
+    pub fn bristle(&self, joint: usize) -> f64 {
+        assert!(joint < self.layout.joints);
+        self.values[self.layout.bristle() + joint]
+    }
+
     /// Mechanical energy (J); NaN when the loop was told not to compute it
     /// (`SimSettings::mechanical_energy`).
-    pub energy: f64,
+    #[inline]
+    pub fn energy(&self) -> f64 {
+        self.values[self.layout.energy()]
+    }
+
     /// Work done against friction since t = 0 (J).
-    pub friction_work: f64,
+    #[inline]
+    pub fn friction_work(&self) -> f64 {
+        self.values[self.layout.energy() + 1]
+    }
+
     /// Work done by the actuator since t = 0 (J).
-    pub input_work: f64,
-}
-
-fn arr(v: Option<Vector2>) -> [f64; 2] {
-    v.map(|v| [v[0], v[1]]).unwrap_or([f64::NAN; 2])
-}
-
-impl TraceRow {
-    /// Assembles a row from the loop's values at one sample, with the
-    /// mechanical energy and `sigma` left NaN: the loop fills them in when
-    /// it has them (the energy costs a second evaluation of the arm's
-    /// trigonometry, `sigma` comes from the controller).
-    pub(crate) fn new(
-        t: f64,
-        y: &PlantState,
-        r: &ReferenceSample,
-        m: &Measurement,
-        out: &ControlOutput,
-        tau: &Vector2,
-        system: &ArmWithFriction,
-    ) -> Self {
-        let f = system.friction_torque(y);
-        Self {
-            t,
-            q: [y[0], y[1]],
-            v: [y[2], y[3]],
-            qd: [r.q[0], r.q[1]],
-            vd: [r.v[0], r.v[1]],
-            q_meas: [m.q[0], m.q[1]],
-            v_meas: arr(m.v),
-            v_est: arr(out.velocity_estimate),
-            tau: [tau[0], tau[1]],
-            friction: [f[0], f[1]],
-            friction_est: arr(out.friction_estimate),
-            sigma: f64::NAN,
-            bristle: [y[4], y[5]],
-            energy: f64::NAN,
-            friction_work: y[6],
-            input_work: y[7],
-        }
-    }
-
-    /// Tracking error q_d - q of joint i (rad).
-    pub fn error(&self, i: usize) -> f64 {
-        self.qd[i] - self.q[i]
+    #[inline]
+    pub fn input_work(&self) -> f64 {
+        self.values[self.layout.energy() + 2]
     }
 }
 
-/// The column names of `trajectory.csv`, in order.
-const CSV_HEADER: &str = "t,q1,q2,v1,v2,qd1,qd2,vd1,vd2,e1,e2,q_meas1,q_meas2,v_meas1,v_meas2,v_est1,v_est2,tau1,tau2,friction1,friction2,friction_est1,friction_est2,sigma,z1,z2,energy,friction_work,input_work";
+/// The column names of `trajectory.csv` for an arm of `joints` joints, in
+/// order (for two joints: `t,q1,q2,v1,v2,...,input_work`).
+pub fn column_names(joints: usize) -> Vec<String> {
+    let mut names = vec!["t".to_string()];
+    for signal in PER_JOINT {
+        names.extend((1..=joints).map(|i| format!("{signal}{i}")));
+    }
+    names.push("sigma".into());
+    names.extend((1..=joints).map(|i| format!("z{i}")));
+    names.extend(["energy", "friction_work", "input_work"].map(String::from));
+    names
+}
 
 /// A run's samples.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Trace {
-    rows: Vec<TraceRow>,
+    layout: Layout,
+    values: Vec<f64>,
 }
 
 impl Trace {
-    /// An empty trace with room for `n` rows.
-    pub fn with_capacity(n: usize) -> Self {
+    /// An empty trace of an arm of `joints` joints with room for `rows` rows.
+    pub fn with_capacity(joints: usize, rows: usize) -> Self {
+        let layout = Layout::new(joints);
         Self {
-            rows: Vec::with_capacity(n),
+            layout,
+            values: Vec::with_capacity(rows.saturating_mul(layout.width())),
         }
     }
 
-    /// Appends a row.
-    pub fn push(&mut self, row: TraceRow) {
-        self.rows.push(row);
+    /// The number of joints.
+    pub fn joints(&self) -> usize {
+        self.layout.joints
     }
 
-    /// The rows.
-    pub fn rows(&self) -> &[TraceRow] {
-        &self.rows
+    /// The column names (those of `trajectory.csv`).
+    pub fn column_names(&self) -> Vec<String> {
+        column_names(self.layout.joints)
+    }
+
+    /// Appends a row (of this trace's joint count).
+    pub fn push(&mut self, row: &TraceRow) {
+        assert_eq!(row.layout, self.layout, "a row of another arm");
+        self.values.extend_from_slice(row.values);
+    }
+
+    /// Row `k`.
+    pub fn row(&self, k: usize) -> TraceRow<'_> {
+        let w = self.layout.width();
+        TraceRow {
+            layout: self.layout,
+            values: &self.values[k * w..(k + 1) * w],
+        }
+    }
+
+    /// The rows in order.
+    pub fn rows(
+        &self,
+    ) -> impl DoubleEndedIterator<Item = TraceRow<'_>> + ExactSizeIterator + Clone {
+        let layout = self.layout;
+        self.values
+            .chunks_exact(layout.width())
+            .map(move |values| TraceRow { layout, values })
+    }
+
+    /// The last row, if any.
+    pub fn last(&self) -> Option<TraceRow<'_>> {
+        (!self.is_empty()).then(|| self.row(self.len() - 1))
     }
 
     /// Number of rows.
     pub fn len(&self) -> usize {
-        self.rows.len()
+        self.values.len() / self.layout.width()
     }
 
     /// Whether there are no rows.
     pub fn is_empty(&self) -> bool {
-        self.rows.is_empty()
+        self.values.is_empty()
     }
 
     /// Time of the last row (0 if empty).
     pub fn last_time(&self) -> f64 {
-        self.rows.last().map(|r| r.t).unwrap_or(0.0)
+        self.last().map(|r| r.t()).unwrap_or(0.0)
+    }
+
+    /// One column by name (`"q1"`, `"tau7"`, `"sigma"`), if there is one.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let index = self.column_names().iter().position(|c| c == name)?;
+        Some(self.rows().map(|r| r.values[index]).collect())
     }
 
     /// Writes the CSV: a header of the column names (`t,q1,q2,v1,...`), then
     /// a line per row; floats in Rust's shortest round-trip form, so the file
     /// reads back to the same bits.
-    pub fn write_csv<W: Write>(&self, mut w: W) -> std::io::Result<()> {
-        writeln!(w, "{CSV_HEADER}")?;
-        for r in &self.rows {
-            let vals = [
-                r.t,
-                r.q[0],
-                r.q[1],
-                r.v[0],
-                r.v[1],
-                r.qd[0],
-                r.qd[1],
-                r.vd[0],
-                r.vd[1],
-                r.error(0),
-                r.error(1),
-                r.q_meas[0],
-                r.q_meas[1],
-                r.v_meas[0],
-                r.v_meas[1],
-                r.v_est[0],
-                r.v_est[1],
-                r.tau[0],
-                r.tau[1],
-                r.friction[0],
-                r.friction[1],
-                r.friction_est[0],
-                r.friction_est[1],
-                r.sigma,
-                r.bristle[0],
-                r.bristle[1],
-                r.energy,
-                r.friction_work,
-                r.input_work,
-            ];
-            // zmij prints the shortest string that reads back to the same
-            // bits (as `{:?}` does, several times faster), NaN as "NaN".
-            let mut buf = zmij::Buffer::new();
-            let mut first = true;
-            for v in vals {
-                if !first {
-                    w.write_all(b",")?;
+    pub fn write_csv<W: std::io::Write>(&self, mut w: W) -> std::io::Result<()> {
+        writeln!(w, "{}", self.column_names().join(","))?;
+        // zmij prints the shortest string that reads back to the same bits
+        // (as `{:?}` does, several times faster), NaN as "NaN".
+        let mut buf = zmij::Buffer::new();
+        let mut line = Vec::with_capacity(32 * self.layout.width());
+        for row in self.rows() {
+            line.clear();
+            for (i, v) in row.values.iter().enumerate() {
+                if i > 0 {
+                    line.push(b',');
                 }
-                first = false;
-                w.write_all(buf.format(v).as_bytes())?;
+                line.extend_from_slice(buf.format(*v).as_bytes());
             }
-            w.write_all(b"\n")?;
+            line.push(b'\n');
+            w.write_all(&line)?;
         }
         Ok(())
+    }
+}
+
+/// The old fixed two-joint row, for tests that build traces by hand.
+#[cfg(test)]
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RowFields {
+    pub t: f64,
+    pub q: [f64; 2],
+    pub v: [f64; 2],
+    pub qd: [f64; 2],
+    pub vd: [f64; 2],
+    pub q_meas: [f64; 2],
+    pub v_meas: [f64; 2],
+    pub v_est: [f64; 2],
+    pub tau: [f64; 2],
+    pub friction: [f64; 2],
+    pub friction_est: [f64; 2],
+    pub sigma: f64,
+    pub bristle: [f64; 2],
+    pub energy: f64,
+    pub friction_work: f64,
+    pub input_work: f64,
+}
+
+#[cfg(test)]
+impl RowFields {
+    /// The row's numbers in column order.
+    pub(crate) fn values(&self) -> Vec<f64> {
+        let e = [self.qd[0] - self.q[0], self.qd[1] - self.q[1]];
+        let mut out = vec![self.t];
+        for x in [
+            self.q,
+            self.v,
+            self.qd,
+            self.vd,
+            e,
+            self.q_meas,
+            self.v_meas,
+            self.v_est,
+            self.tau,
+            self.friction,
+            self.friction_est,
+        ] {
+            out.extend(x);
+        }
+        out.push(self.sigma);
+        out.extend(self.bristle);
+        out.extend([self.energy, self.friction_work, self.input_work]);
+        out
+    }
+}
+
+#[cfg(test)]
+impl Trace {
+    /// Appends a two-joint row given by its fields.
+    pub(crate) fn push_fields(&mut self, row: RowFields) {
+        self.push(&TraceRow::from_values(2, &row.values()));
     }
 }
 
@@ -192,7 +362,6 @@ mod tests {
 
     #[test]
     fn csv_floats_read_back_to_the_same_bits() {
-        let mut t = Trace::with_capacity(1);
         let odd = [
             0.1 + 0.2,
             1e-300,
@@ -201,38 +370,48 @@ mod tests {
             f64::MIN_POSITIVE,
             2.5e22,
         ];
-        let mut row = TraceRow {
-            t: odd[0],
-            q: [odd[1], odd[2]],
-            v: [odd[3], odd[4]],
-            qd: [odd[5], 0.0],
-            vd: [0.0; 2],
-            q_meas: [0.0; 2],
-            v_meas: [f64::NAN; 2],
-            v_est: [f64::NAN; 2],
-            tau: [-0.0, 1.0],
-            friction: [0.0; 2],
-            friction_est: [f64::NAN; 2],
-            sigma: f64::INFINITY,
-            bristle: [0.0; 2],
-            energy: 0.0,
-            friction_work: 0.0,
-            input_work: 0.0,
-        };
-        row.energy = 1.0 / 3.0;
-        t.push(row);
+        let mut values = vec![0.0; 29];
+        values[..6].copy_from_slice(&odd);
+        values[13] = f64::NAN;
+        values[23] = f64::INFINITY;
+        values[26] = 1.0 / 3.0;
+        let mut t = Trace::with_capacity(2, 1);
+        t.push(&TraceRow::from_values(2, &values));
         let mut out = Vec::new();
         t.write_csv(&mut out).unwrap();
         let text = String::from_utf8(out).unwrap();
         let line = text.lines().nth(1).unwrap();
         let cells: Vec<f64> = line.split(',').map(|c| c.parse::<f64>().unwrap()).collect();
-        assert_eq!(cells[0].to_bits(), odd[0].to_bits());
-        assert_eq!(cells[1].to_bits(), odd[1].to_bits());
-        assert_eq!(cells[2].to_bits(), odd[2].to_bits());
-        assert_eq!(cells[3].to_bits(), odd[3].to_bits());
-        assert_eq!(cells[4].to_bits(), odd[4].to_bits());
-        assert_eq!(cells[5].to_bits(), odd[5].to_bits());
+        for (i, x) in odd.iter().enumerate() {
+            assert_eq!(cells[i].to_bits(), x.to_bits());
+        }
         assert!(cells[13].is_nan() && cells[23].is_infinite());
         assert_eq!(cells[26].to_bits(), (1.0f64 / 3.0).to_bits());
+    }
+
+    #[test]
+    fn the_columns_follow_one_pattern_for_any_number_of_joints() {
+        let two = column_names(2).join(",");
+        assert_eq!(two, "t,q1,q2,v1,v2,qd1,qd2,vd1,vd2,e1,e2,q_meas1,q_meas2,v_meas1,v_meas2,v_est1,v_est2,tau1,tau2,friction1,friction2,friction_est1,friction_est2,sigma,z1,z2,energy,friction_work,input_work");
+        for n in [1, 3, 7] {
+            let names = column_names(n);
+            let layout = Layout::new(n);
+            assert_eq!(names.len(), layout.width());
+            let values: Vec<f64> = (0..layout.width()).map(|i| i as f64).collect();
+            let row = TraceRow::from_values(n, &values);
+            let at = |name: &str| names.iter().position(|c| c == name).unwrap() as f64;
+            assert_eq!(row.q(n - 1), at(&format!("q{n}")));
+            assert_eq!(row.v_est(0), at("v_est1"));
+            assert_eq!(row.friction_est(n - 1), at(&format!("friction_est{n}")));
+            assert_eq!(
+                row.tau_all(),
+                &values[at("tau1") as usize..at("tau1") as usize + n]
+            );
+            assert_eq!(row.sigma(), at("sigma"));
+            assert_eq!(row.bristle(n - 1), at(&format!("z{n}")));
+            assert_eq!(row.energy(), at("energy"));
+            assert_eq!(row.friction_work(), at("friction_work"));
+            assert_eq!(row.input_work(), at("input_work"));
+        }
     }
 }

@@ -2,7 +2,7 @@
 //! properties every rigid-body model must have.
 
 use armctl::plant::PhysicalParameters;
-use armctl::plant::{Plant, SerialChain, TwoLinkArm, STANDARD_GRAVITY};
+use armctl::plant::{JointSpace, Plant, SerialChain, TwoLinkArm, STANDARD_GRAVITY};
 use nalgebra::{DMatrix, DVector, Vector2};
 use std::path::{Path, PathBuf};
 
@@ -105,7 +105,7 @@ fn arms_agree_with_pinocchio_to_1e9() {
                     &col(&vector(&state["inverse_dynamics"])),
                 ),
                 relative(
-                    &col(&chain.forward_dynamics(&q, &v, &tau).unwrap()),
+                    &col(&chain.try_forward_dynamics(&q, &v, &tau).unwrap()),
                     &col(&vector(&state["forward_dynamics"])),
                 ),
             ];
@@ -143,7 +143,7 @@ fn the_mass_matrix_is_the_rnea_of_unit_accelerations_and_positive_definite() {
     // construction: the two must agree.
     for (name, _, _) in ARMS {
         let chain = arm(name);
-        let n = chain.dof();
+        let n = chain.joint_count();
         for seed in 0..50 {
             let (q, _) = random_state(n, seed);
             let m = chain.mass_matrix(&q);
@@ -167,10 +167,10 @@ fn the_mass_matrix_is_the_rnea_of_unit_accelerations_and_positive_definite() {
 fn mdot_minus_2c_is_skew_symmetric_and_c_v_is_the_coriolis_force() {
     for (name, _, _) in ARMS {
         let chain = arm(name);
-        let n = chain.dof();
+        let n = chain.joint_count();
         for seed in 0..20 {
             let (q, v) = random_state(n, 100 + seed);
-            let c = chain.coriolis_matrix(&q, &v);
+            let c = chain.coriolis_christoffel(&q, &v);
             let cv = chain.coriolis_times_velocity(&q, &v);
             assert!(relative(&col(&(&c * &v)), &col(&cv)) < 1e-12, "{name}");
             // Mdot along v, by central differences (error O(h^2) ~ 1e-10).
@@ -189,10 +189,10 @@ fn forward_and_inverse_dynamics_are_inverses() {
     for (name, _, _) in ARMS {
         let chain = arm(name);
         for seed in 0..20 {
-            let (q, v) = random_state(chain.dof(), 200 + seed);
-            let (a, _) = random_state(chain.dof(), 300 + seed);
+            let (q, v) = random_state(chain.joint_count(), 200 + seed);
+            let (a, _) = random_state(chain.joint_count(), 300 + seed);
             let tau = chain.inverse_dynamics(&q, &v, &a);
-            let back = chain.forward_dynamics(&q, &v, &tau).unwrap();
+            let back = chain.try_forward_dynamics(&q, &v, &tau).unwrap();
             assert!(relative(&col(&back), &col(&a)) < 1e-10, "{name}");
         }
     }
@@ -202,11 +202,11 @@ fn forward_and_inverse_dynamics_are_inverses() {
 fn gravity_is_the_gradient_of_the_potential_energy() {
     for (name, _, _) in ARMS {
         let chain = arm(name);
-        let (q, _) = random_state(chain.dof(), 7);
+        let (q, _) = random_state(chain.joint_count(), 7);
         let g = chain.gravity(&q);
         let h = 1e-6;
-        for i in 0..chain.dof() {
-            let mut e = DVector::zeros(chain.dof());
+        for i in 0..chain.joint_count() {
+            let mut e = DVector::zeros(chain.joint_count());
             e[i] = h;
             let num = (chain.potential_energy(&(&q + &e)) - chain.potential_energy(&(&q - &e)))
                 / (2.0 * h);
@@ -225,7 +225,7 @@ fn energy_is_conserved_without_friction() {
     // 1e-4 s, local error O(h^5)): kinetic plus potential energy stays put.
     for name in ["panda", "ur5"] {
         let chain = arm(name);
-        let n = chain.dof();
+        let n = chain.joint_count();
         let (mut q, mut v) = random_state(n, 11);
         v *= 0.5;
         let tau = DVector::zeros(n);
@@ -233,7 +233,8 @@ fn energy_is_conserved_without_friction() {
             chain.kinetic_energy(q, v) + chain.potential_energy(q)
         };
         let e0 = energy(&q, &v);
-        let f = |q: &DVector<f64>, v: &DVector<f64>| chain.forward_dynamics(q, v, &tau).unwrap();
+        let f =
+            |q: &DVector<f64>, v: &DVector<f64>| chain.try_forward_dynamics(q, v, &tau).unwrap();
         let h = 1e-4;
         let mut scale = 0.0f64;
         for _ in 0..5000 {
@@ -276,7 +277,7 @@ fn the_two_link_urdf_is_the_closed_form_arm() {
         let cv = closed.coriolis(&q2, &v2) * v2;
         let cvc = chain.coriolis_times_velocity(&q, &v);
         let cc = closed.coriolis_christoffel(&q2, &v2);
-        let ccc = chain.coriolis_matrix(&q, &v);
+        let ccc = chain.coriolis_christoffel(&q, &v);
         for i in 0..2 {
             assert!((g[i] - gc[i]).abs() < 1e-12, "G: {g} vs {gc}");
             assert!((cv[i] - cvc[i]).abs() < 1e-12, "C v: {cv} vs {cvc}");
@@ -291,7 +292,7 @@ fn the_two_link_urdf_is_the_closed_form_arm() {
 #[test]
 fn the_chain_to_the_panda_hand_lumps_hand_and_fingers_on_the_flange() {
     let panda = arm("panda");
-    assert_eq!(panda.dof(), 7);
+    assert_eq!(panda.joint_count(), 7);
     let flange = &panda.joints[6];
     // Link 7 (0.73 kg in this URDF) plus hand and fingers.
     assert!(flange.body.mass > 1.0, "{}", flange.body.mass);

@@ -25,8 +25,7 @@ fn surface_run(alpha2: f64) -> armctl::sim::SimResult {
 fn worst_error_after(r: &armctl::sim::SimResult, t0: f64) -> f64 {
     r.trace
         .rows()
-        .iter()
-        .filter(|x| x.t >= t0)
+        .filter(|x| x.t() >= t0)
         .map(|x| x.error(0).abs().max(x.error(1).abs()))
         .fold(0.0, f64::max)
 }
@@ -138,11 +137,11 @@ fn repaired_design_tracks_inside_the_funnel_at_1_ms_from_positions() {
     assert_eq!(r.trace.len(), 20_001);
     for row in r.trace.rows() {
         assert!(
-            row.error(0).abs() < row.sigma && row.error(1).abs() < row.sigma,
+            row.error(0).abs() < row.sigma() && row.error(1).abs() < row.sigma(),
             "t = {}",
-            row.t
+            row.t()
         );
-        assert!(row.tau[0].abs() <= 150.0 && row.tau[1].abs() <= 75.0);
+        assert!(row.tau(0).abs() <= 150.0 && row.tau(1).abs() <= 75.0);
     }
     // The friction estimate: reported, not required (see the report). It is
     // no better than the best static map of the true velocity allows.

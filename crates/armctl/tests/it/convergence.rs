@@ -19,9 +19,8 @@ fn open_loop(rtol: f64, atol: f64) -> SimResult {
 fn max_q_diff(a: &SimResult, b: &SimResult) -> f64 {
     a.trace
         .rows()
-        .iter()
         .zip(b.trace.rows())
-        .map(|(x, y)| (x.q[0] - y.q[0]).abs().max((x.q[1] - y.q[1]).abs()))
+        .map(|(x, y)| (x.q(0) - y.q(0)).abs().max((x.q(1) - y.q(1)).abs()))
         .fold(0.0, f64::max)
 }
 
@@ -47,15 +46,16 @@ fn adaptive_solution_matches_an_independent_fixed_step_solution() {
     let adaptive = open_loop(1e-10, 1e-12);
     let system = ArmWithFriction::new(
         TwoLinkArm::paper(),
-        [armctl::friction::FrictionModel::LuGre(Default::default()); 2],
-    );
-    let mut y = ArmWithFriction::<TwoLinkArm>::initial_state([0.5, 0.5], [0.0, 0.0]);
+        &[armctl::friction::FrictionModel::LuGre(Default::default()); 2],
+    )
+    .unwrap();
+    let mut y = system.initial_state(&[0.5, 0.5], &[0.0, 0.0]).unwrap();
     let mut worst = 0.0f64;
-    for (k, row) in adaptive.trace.rows().iter().enumerate().skip(1) {
+    for (k, row) in adaptive.trace.rows().enumerate().skip(1) {
         integrate_fixed(&system, (k - 1) as f64 * 1e-3, k as f64 * 1e-3, 500, &mut y);
         worst = worst
-            .max((row.q[0] - y[0]).abs())
-            .max((row.q[1] - y[1]).abs());
+            .max((row.q(0) - y[0]).abs())
+            .max((row.q(1) - y[1]).abs());
     }
     assert!(worst < 1e-6, "max |q_adaptive - q_fixed| = {worst:e}");
 }

@@ -26,8 +26,8 @@ fn run(
 
 #[test]
 fn frictionless_unforced_arm_conserves_energy() {
-    let system = ArmWithFriction::new(TwoLinkArm::paper(), [FrictionModel::None; 2]);
-    let y0 = ArmWithFriction::<TwoLinkArm>::initial_state([0.5, 0.5], [1.0, -2.0]);
+    let system = ArmWithFriction::new(TwoLinkArm::paper(), &[FrictionModel::None; 2]).unwrap();
+    let y0 = system.initial_state(&[0.5, 0.5], &[1.0, -2.0]).unwrap();
     let e0 = system.mechanical_energy(&y0);
     let states = run(&system, y0, 10.0, 1e-12, 1e-14);
     let mut worst = 0.0f64;
@@ -44,9 +44,10 @@ fn energy_balance_with_lugre_friction() {
     // E(t) + W_friction(t) = E(0) + W_input(t) (here tau = 0).
     let system = ArmWithFriction::new(
         TwoLinkArm::paper(),
-        [FrictionModel::LuGre(LuGreParameters::default()); 2],
-    );
-    let y0 = ArmWithFriction::<TwoLinkArm>::initial_state([0.5, 0.5], [0.0, 0.0]);
+        &[FrictionModel::LuGre(LuGreParameters::default()); 2],
+    )
+    .unwrap();
+    let y0 = system.initial_state(&[0.5, 0.5], &[0.0, 0.0]).unwrap();
     let e0 = system.mechanical_energy(&y0);
     let states = run(&system, y0, 5.0, 1e-10, 1e-12);
     let last = states.last().unwrap();
@@ -69,8 +70,8 @@ fn dissipated_work_never_decreases_much() {
     // Friction work is not monotone for LuGre (the bristles store and return
     // energy mu0 z^2 / 2), but it is bounded below by minus that storage.
     let p = LuGreParameters::default();
-    let system = ArmWithFriction::new(TwoLinkArm::paper(), [FrictionModel::LuGre(p); 2]);
-    let y0 = ArmWithFriction::<TwoLinkArm>::initial_state([0.5, 0.5], [0.0, 0.0]);
+    let system = ArmWithFriction::new(TwoLinkArm::paper(), &[FrictionModel::LuGre(p); 2]).unwrap();
+    let y0 = system.initial_state(&[0.5, 0.5], &[0.0, 0.0]).unwrap();
     let states = run(&system, y0, 3.0, 1e-10, 1e-12);
     let zmax = p.fs / p.mu0;
     let stored_max = 2.0 * 0.5 * p.kappa * p.mu0 * zmax * zmax;

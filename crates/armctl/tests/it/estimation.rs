@@ -13,11 +13,11 @@ fn recovers_the_friction_of_the_simulated_arm() {
     // sees exact q and v and must track F within its filter lag.
     let arm = TwoLinkArm::paper();
     let lugre = FrictionModel::LuGre(LuGreParameters::default());
-    let mut sys = ArmWithFriction::new(arm, [lugre; 2]);
-    let mut y = ArmWithFriction::<TwoLinkArm>::initial_state([0.1, 0.2], [0.0, 0.0]);
+    let mut sys = ArmWithFriction::new(arm, &[lugre; 2]).unwrap();
+    let mut y = sys.initial_state(&[0.1, 0.2], &[0.0, 0.0]).unwrap();
     let mut solver = DormandPrince::new(1e-9, 1e-11).unwrap();
     let ts = 1e-3;
-    let mut obs = MomentumObserver::new(100.0, ts).unwrap();
+    let mut obs = MomentumObserver::new(armctl::U2, 100.0, ts).unwrap();
     let (mut err2, mut f2) = (0.0, 0.0);
     let mut tau = Vector2::zeros();
     for k in 0..5000 {

@@ -11,7 +11,7 @@ struct Mass<F: Fn(f64, f64) -> f64> {
     force: F,
 }
 
-impl<F: Fn(f64, f64) -> f64> OdeSystem<3> for Mass<F> {
+impl<F: Fn(f64, f64) -> f64> OdeSystem<nalgebra::U3> for Mass<F> {
     fn rhs(&self, t: f64, y: &Vector3<f64>) -> Vector3<f64> {
         let f = self.friction.torque(y[1], y[2]);
         Vector3::new(
@@ -112,7 +112,7 @@ fn frictional_lag_widens_with_frequency() {
             f: FrictionModel,
             w: f64,
         }
-        impl OdeSystem<1> for Bristle {
+        impl OdeSystem<nalgebra::U1> for Bristle {
             fn rhs(&self, t: f64, z: &SVector<f64, 1>) -> SVector<f64, 1> {
                 let v = 1e-3 * ((self.w * t).cos() + 1.5);
                 SVector::<f64, 1>::new(self.f.deflection_rate(v, z[0]))

@@ -114,9 +114,9 @@ fn friction_parameters_may_differ_per_joint() {
     assert!(run.completed());
     let mut moved = 0.0f64;
     for row in run.trace.rows() {
-        assert!((row.friction[0] - 2.0 * row.v[0]).abs() < 1e-12, "{row:?}");
-        assert_eq!(row.friction[1], 0.0);
-        moved = moved.max(row.v[1].abs());
+        assert!((row.friction(0) - 2.0 * row.v(0)).abs() < 1e-12, "{row:?}");
+        assert_eq!(row.friction(1), 0.0);
+        moved = moved.max(row.v(1).abs());
     }
     assert!(moved > 0.1, "{moved}");
     // The resolved file keeps the array and reads back to the same section.

@@ -15,7 +15,7 @@ fn pd_holds_a_set_point_against_gravity() {
     assert!(
         last.error(0).abs() < 1e-3 && last.error(1).abs() < 1e-3,
         "{:?}",
-        last.q
+        last.q_all()
     );
 }
 
@@ -24,8 +24,8 @@ fn one_row_per_sample_and_torque_is_held() {
     let s = load("duration = 0.5\n[controller]\nkind = \"pd\"\n[sim]\ncontrol_period = 0.002\n");
     let r = s.simulate().unwrap();
     assert_eq!(r.trace.len(), 251);
-    for (k, row) in r.trace.rows().iter().enumerate() {
-        assert!((row.t - k as f64 * 0.002).abs() < 1e-15);
+    for (k, row) in r.trace.rows().enumerate() {
+        assert!((row.t() - k as f64 * 0.002).abs() < 1e-15);
     }
 }
 
@@ -52,18 +52,8 @@ fn same_seed_same_bytes_other_seed_other_bytes() {
 fn saturation_limits_the_applied_torque() {
     let s = load("duration = 1.0\n[controller]\nkind = \"pd\"\nkp = [5000.0, 5000.0]\nkd = [50.0, 50.0]\n[actuator]\ntorque_limit = [20.0, 10.0]\n[plant]\nq0 = [0.5, 0.5]\n");
     let r = s.simulate().unwrap();
-    let peak1 = r
-        .trace
-        .rows()
-        .iter()
-        .map(|x| x.tau[0].abs())
-        .fold(0.0, f64::max);
-    let peak2 = r
-        .trace
-        .rows()
-        .iter()
-        .map(|x| x.tau[1].abs())
-        .fold(0.0, f64::max);
+    let peak1 = r.trace.rows().map(|x| x.tau(0).abs()).fold(0.0, f64::max);
+    let peak2 = r.trace.rows().map(|x| x.tau(1).abs()).fold(0.0, f64::max);
     assert!(
         peak1 <= 20.0 && peak2 <= 10.0 && peak1 > 19.0,
         "{peak1} {peak2}"
@@ -94,10 +84,10 @@ fn sigma_is_the_faftpc_bound_and_nan_for_other_controllers() {
         .unwrap();
     assert_eq!(r.trace.len(), 301);
     for row in r.trace.rows() {
-        assert_eq!(row.sigma.to_bits(), bound.at(row.t).value.to_bits());
+        assert_eq!(row.sigma().to_bits(), bound.at(row.t()).value.to_bits());
     }
     let r = load("duration = 0.3\n[controller]\nkind = \"pd\"\n")
         .simulate()
         .unwrap();
-    assert!(r.trace.rows().iter().all(|row| row.sigma.is_nan()));
+    assert!(r.trace.rows().all(|row| row.sigma().is_nan()));
 }
