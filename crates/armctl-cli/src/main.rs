@@ -4,7 +4,7 @@
 //! command line); 3 a run diverged (its data up to that point is written).
 
 use anyhow::Context;
-use armctl::plant::{JointSpace, Plant};
+use armctl::plant::Plant;
 use armctl::scenario::Scenario;
 use armctl_report as report;
 use clap::{Parser, Subcommand};
@@ -81,7 +81,7 @@ enum Command {
     },
     /// Print an arm's rigid-body dynamics at one state, to check a URDF before trusting a simulation.
     Dynamics {
-        /// The arm: a URDF file.
+        /// The arm: a URDF file, or a scenario file (its arm).
         robot: PathBuf,
         /// The chain's last link (needed where the arm branches, e.g. panda_hand).
         #[arg(long)]
@@ -162,15 +162,14 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     let summary = report::write_run(out, &scenario, &result, !no_plots)
         .with_context(|| format!("writing results to {}", out.display()))?;
     let m = &summary.metrics;
+    let joints = |v: &[f64], f: fn(&f64) -> String| v.iter().map(f).collect::<Vec<_>>().join(", ");
     println!(
-        "{}: {} samples, t_end = {} s, RMS error = ({:.3e}, {:.3e}) rad, peak |tau| = ({:.3}, {:.3}) N m -> {}",
+        "{}: {} samples, t_end = {} s, RMS error = ({}) rad, peak |tau| = ({}) N m -> {}",
         file.display(),
         summary.samples,
         summary.t_end,
-        m.rms[0],
-        m.rms[1],
-        m.peak_torque[0],
-        m.peak_torque[1],
+        joints(&m.rms, |x| format!("{x:.3e}")),
+        joints(&m.peak_torque, |x| format!("{x:.3}")),
         out.display()
     );
     if let Some(reason) = summary.reason {
@@ -352,22 +351,48 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
 }
 
 /// `armctl dynamics`: M(q), C(q, v) v, G(q) and the acceleration under tau
-/// (friction left out) of a URDF arm.
+/// (friction left out) of a URDF arm or of a scenario's arm.
 fn dynamics(
     robot: &Path,
     tip_link: Option<&str>,
     state: [Option<Vec<f64>>; 3],
     json: bool,
 ) -> anyhow::Result<()> {
-    use nalgebra::DVector;
+    use armctl::scenario::ScenarioArm;
     if robot.extension().is_some_and(|e| e == "toml") {
-        return Err(bad_message(format!(
-            "{}: ROBOT must be a URDF file (scenario files name the two-link arm only so far)",
-            robot.display()
-        )));
+        if tip_link.is_some() {
+            return Err(bad_message(format!(
+                "--tip-link: {} is a scenario, whose arm is its [plant] section (give plant.tip_link there)",
+                robot.display()
+            )));
+        }
+        let scenario = load(robot)?;
+        return match scenario.arm().map_err(bad_input)? {
+            ScenarioArm::TwoLink(arm) => {
+                let name = format!("two-link arm of {}", robot.display());
+                dynamics_of(&arm, &name, &["joint1", "joint2"], state, json)
+            }
+            ScenarioArm::Chain(chain) => {
+                dynamics_of(&*chain, &chain.name, &chain.joint_names(), state, json)
+            }
+        };
     }
     let chain = armctl::plant::SerialChain::from_urdf_file(robot, tip_link).map_err(bad_input)?;
-    let n = chain.joint_count();
+    dynamics_of(&chain, &chain.name, &chain.joint_names(), state, json)
+}
+
+/// [`dynamics`] of one arm.
+fn dynamics_of<P: Plant>(
+    arm: &P,
+    name: &str,
+    joint_names: &[&str],
+    state: [Option<Vec<f64>>; 3],
+    json: bool,
+) -> anyhow::Result<()>
+where
+    nalgebra::DefaultAllocator: armctl::JointStorage<P::Dof>,
+{
+    let n = arm.joint_count();
     let mut vectors = Vec::new();
     for (flag, given) in ["--q", "--v", "--tau"].iter().zip(state) {
         let values = given.unwrap_or_else(|| vec![0.0; n]);
@@ -375,21 +400,28 @@ fn dynamics(
             return Err(bad_message(format!(
                 "{flag}: {} values given, the arm has {n} joints ({})",
                 values.len(),
-                chain.joint_names().join(", ")
+                joint_names.join(", ")
             )));
         }
         if let Some(x) = values.iter().find(|x| !x.is_finite()) {
             return Err(bad_message(format!("{flag}: {x} is not a finite number")));
         }
-        vectors.push(DVector::from_vec(values));
+        vectors.push(armctl::JointVector::<P::Dof>::from_iterator_generic(
+            arm.dof(),
+            nalgebra::U1,
+            values,
+        ));
     }
     let (q, v, tau) = (&vectors[0], &vectors[1], &vectors[2]);
-    let m = chain.mass_matrix(q);
-    let coriolis = chain.coriolis_times_velocity(q, v);
-    let gravity = chain.gravity(q);
-    let acceleration = chain
-        .try_forward_dynamics(q, v, tau)
-        .map_err(|e| bad_message(format!("{}: {e}", robot.display())))?;
+    let m = arm.mass_matrix(q);
+    let coriolis = arm.coriolis(q, v) * v;
+    let gravity = arm.gravity(q);
+    if m.clone().cholesky().is_none() {
+        return Err(bad_message(format!(
+            "{name}: the mass matrix is not positive definite at this q (a massless joint?)"
+        )));
+    }
+    let acceleration = arm.forward_dynamics(q, v, tau);
     if !(m
         .iter()
         .chain(&coriolis)
@@ -398,16 +430,15 @@ fn dynamics(
     .all(|x| x.is_finite())
     {
         return Err(bad_message(format!(
-            "{}: the dynamics at this state are not finite (values too large?)",
-            robot.display()
+            "{name}: the dynamics at this state are not finite (values too large?)"
         )));
     }
     let rows: Vec<Vec<f64>> = (0..n).map(|i| m.row(i).iter().copied().collect()).collect();
-    let list = |x: &DVector<f64>| x.iter().copied().collect::<Vec<f64>>();
+    let list = |x: &armctl::JointVector<P::Dof>| x.iter().copied().collect::<Vec<f64>>();
     if json {
         let doc = serde_json::json!({
-            "robot": chain.name,
-            "joint_names": chain.joint_names(),
+            "robot": name,
+            "joint_names": joint_names,
             "q": list(q),
             "v": list(v),
             "tau": list(tau),
@@ -425,10 +456,10 @@ fn dynamics(
             .collect::<Vec<_>>()
             .join(" ")
     };
-    println!("{} ({} joints, root to tip)", chain.name, n);
+    println!("{name} ({n} joints, root to tip)");
     println!("{:<24} {:>12} {:>12} {:>12}", "joint", "q", "v", "tau");
-    for (i, name) in chain.joint_names().iter().enumerate() {
-        println!("{name:<24} {:>12.6} {:>12.6} {:>12.6}", q[i], v[i], tau[i]);
+    for (i, joint) in joint_names.iter().enumerate() {
+        println!("{joint:<24} {:>12.6} {:>12.6} {:>12.6}", q[i], v[i], tau[i]);
     }
     println!("\nmass matrix M(q):");
     for row in &rows {

@@ -85,9 +85,10 @@ pub struct ScenarioFile {
     /// Torque limits.
     #[serde(default)]
     pub actuator: ActuatorSection,
-    /// The reference trajectory.
-    #[serde(default)]
-    pub reference: ReferenceSection,
+    /// The reference trajectory: by default the paper's (Eq. 43) on the
+    /// two-link arm, holding `plant.q0` on any other arm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceSection>,
 }
 
 fn default_duration() -> f64 {
@@ -105,6 +106,8 @@ pub enum PlantPreset {
     Physical,
     /// Lumped parameters from `[plant.lumped]`.
     Custom,
+    /// A serial arm from the URDF file `plant.urdf` (implied by `urdf`).
+    Urdf,
 }
 
 /// `[actuator]`.
@@ -126,7 +129,8 @@ fn zero_per_joint() -> PerJoint {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlantSection {
-    /// "paper", "physical" or "custom" (the two-link arm).
+    /// "paper", "physical" or "custom" (the two-link arm), or "urdf" (the
+    /// arm of `urdf`; implied when `urdf` is given).
     #[serde(default)]
     pub preset: PlantPreset,
     /// A URDF file (relative to the scenario file) describing a serial arm
@@ -385,6 +389,13 @@ impl Scenario {
     fn load_chain(&mut self) -> Result<()> {
         let p = &self.spec.plant;
         let Some(urdf) = p.urdf.clone() else {
+            if p.preset == PlantPreset::Urdf {
+                return Err(Error::invalid(
+                    "plant.preset",
+                    "\"urdf\"",
+                    "needs plant.urdf = \"PATH\" (the URDF file, relative to the scenario file)",
+                ));
+            }
             if p.tip_link.is_some() {
                 return Err(Error::invalid(
                     "plant.tip_link",
@@ -394,7 +405,8 @@ impl Scenario {
             }
             return Ok(());
         };
-        if p.preset != PlantPreset::Paper || p.physical.is_some() || p.lumped.is_some() {
+        let preset_given = !matches!(p.preset, PlantPreset::Paper | PlantPreset::Urdf);
+        if preset_given || p.physical.is_some() || p.lumped.is_some() {
             return Err(Error::invalid(
                 "plant.urdf",
                 format!("{urdf:?}"),
@@ -435,6 +447,7 @@ impl Scenario {
             ));
         }
         self.spec.plant.urdf = Some(path.display().to_string());
+        self.spec.plant.preset = PlantPreset::Urdf;
         self.chain = Some(Arc::new(chain));
         Ok(())
     }
@@ -454,8 +467,26 @@ impl Scenario {
             (None, None) => vec![f64::INFINITY; n],
         };
         spec.actuator.torque_limit = Some(PerJoint::each(limit));
-        if let ReferenceSection::Hold { q } = &mut spec.reference {
+        let reference = spec.reference.get_or_insert_with(|| {
+            if n == 2 {
+                ReferenceSection::Paper {}
+            } else {
+                ReferenceSection::Hold {
+                    q: spec.plant.q0.clone(),
+                }
+            }
+        });
+        if let ReferenceSection::Hold { q } = reference {
             *q = PerJoint::each(q.resolve_vec(n, "reference.q")?);
+        }
+        if n != 2 && self.spec.controller == ControllerSection::default() {
+            return Err(Error::invalid(
+                "controller",
+                "the default (the paper's printed FAFTPC)",
+                format!(
+                    "an arm of {n} joints needs a [controller] section: the default design's P = diag(5, 7) is the two-link arm's (kind = \"none\", \"pd\", \"pid\", \"ctc\", \"smc\", \"afsmc\" or \"faftpc\" with its per-joint values)"
+                ),
+            ));
         }
         Ok(())
     }
@@ -542,6 +573,11 @@ impl Scenario {
                 })?;
                 TwoLinkArm::new(lumped).map_err(|e| e.within("plant.lumped"))
             }
+            PlantPreset::Urdf => Err(Error::invalid(
+                "plant.preset",
+                "\"urdf\"",
+                "needs plant.urdf = \"PATH\"",
+            )),
         }
     }
 
@@ -656,7 +692,7 @@ impl Scenario {
                 .unwrap_or(PerJoint::all(f64::INFINITY)),
         };
         actuator.validate().map_err(|e| e.within("actuator"))?;
-        let reference = match &s.reference {
+        let reference = match s.reference.as_ref().unwrap_or(&ReferenceSection::Paper {}) {
             ReferenceSection::Paper {} => Reference::Paper,
             ReferenceSection::Hold { q } => Reference::Hold(q.resolve_vec(n, "reference.q")?),
             ReferenceSection::Sines { joint } => {
@@ -772,7 +808,7 @@ mod tests {
             vec![crate::friction::FrictionModel::LuGre(LuGreParameters::default()); 2]
         );
         assert_eq!(s.spec.sim.control_period, 1e-3);
-        assert_eq!(s.spec.reference, ReferenceSection::Paper {});
+        assert_eq!(s.spec.reference, Some(ReferenceSection::Paper {}));
         assert_eq!(s.two_link_arm().unwrap(), TwoLinkArm::paper());
     }
 

@@ -1,6 +1,7 @@
 //! Integration tests of the armctl library: one test binary, one link step.
 
 mod chain;
+mod chain_sim;
 mod controller;
 mod convergence;
 mod energy;

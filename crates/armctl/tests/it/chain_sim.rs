@@ -1,0 +1,219 @@
+//! Simulations of arms read from URDF: the same loop, controllers and
+//! scenario format as the two-link arm, for n joints.
+
+use armctl::scenario::Scenario;
+use std::path::Path;
+
+/// A scenario given as text, as if it were a file in `scenarios/panda/`
+/// (so that `plant.urdf` paths resolve as in the shipped files).
+fn scenario(text: &str) -> armctl::Result<Scenario> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda/inline.toml");
+    Scenario::from_toml_str(text, &dir.display().to_string())
+}
+
+const PANDA: &str =
+    "[plant]\nurdf = \"../../robots/panda/panda.urdf\"\ntip_link = \"panda_hand\"\n";
+const HOME: &str = "[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]";
+
+#[test]
+fn the_two_link_urdf_simulates_as_the_closed_form_arm() {
+    // robots/two-link is the physical preset with g = 9.81: the same
+    // scenario (PD on a set point, LuGre, 2 s) on both arms agrees to the
+    // integrator's tolerance, though one is the closed form of Eq. 40-42 and
+    // the other CRBA/RNEA on the URDF.
+    let body = "[actuator]\ntorque_limit = [150.0, 75.0]\n[controller]\nkind = \"ctc\"\n[reference]\nkind = \"hold\"\nq = [0.3, -0.2]\n[sim]\nrtol = 1e-10\natol = 1e-12\n";
+    let closed = Scenario::from_toml_str(
+        &format!("duration = 2.0\n[plant]\npreset = \"physical\"\nq0 = [0.1, 0.4]\n[plant.physical]\nm1 = 1.0\nl1 = 1.0\nlc1 = 0.5\ni1 = {}\nme = 3.0\nlce = 1.0\nie = 0.4\nde = 0.0\ng = 9.81\n{body}", 1.0 / 12.0),
+        "closed.toml",
+    )
+    .unwrap();
+    let chain = scenario(&format!(
+        "duration = 2.0\n[plant]\nurdf = \"../../robots/two-link/two-link.urdf\"\nq0 = [0.1, 0.4]\n{body}"
+    ))
+    .unwrap();
+    assert_eq!(chain.joints(), 2);
+    let (a, b) = (closed.simulate().unwrap(), chain.simulate().unwrap());
+    assert!(a.completed() && b.completed());
+    assert_eq!(a.trace.len(), b.trace.len());
+    let mut worst = 0.0f64;
+    for (x, y) in a.trace.rows().zip(b.trace.rows()) {
+        for i in 0..2 {
+            worst = worst.max((x.q(i) - y.q(i)).abs());
+            worst = worst.max((x.tau(i) - y.tau(i)).abs() / 100.0);
+        }
+    }
+    assert!(worst < 1e-8, "{worst:e}");
+    // It moved: the set point is 0.2 and 0.6 rad away (what is left is
+    // the LuGre friction that computed torque does not compensate).
+    let end = b.trace.last().unwrap();
+    assert!(
+        end.error(0).abs() < 0.02 && end.error(1).abs() < 0.02,
+        "{} {}",
+        end.error(0),
+        end.error(1)
+    );
+}
+
+#[test]
+fn the_panda_without_friction_keeps_its_energy() {
+    // Zero torque, no friction: E(t) = E(0) within the integrator's error,
+    // the arm swinging under gravity through large angles.
+    let s = scenario(&format!(
+        "duration = 1.0\n{PANDA}q0 = {HOME}\n[friction]\nmodel = \"none\"\n[controller]\nkind = \"none\"\n[sim]\nrtol = 1e-9\natol = 1e-11\n"
+    ))
+    .unwrap();
+    let r = s.simulate().unwrap();
+    assert!(r.completed());
+    let e0 = r.trace.row(0).energy();
+    let end = r.trace.last().unwrap();
+    let travel = (0..7)
+        .map(|i| (end.q(i) - r.trace.row(0).q(i)).abs())
+        .fold(0.0, f64::max);
+    assert!(travel > 0.5, "the arm should fall: {travel}");
+    let drift = r
+        .trace
+        .rows()
+        .map(|row| (row.energy() - e0).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        drift < 1e-6 * (1.0 + e0.abs()),
+        "drift {drift:e} J of {e0} J"
+    );
+}
+
+#[test]
+fn the_panda_with_lugre_dissipates_what_friction_takes() {
+    // E(t) + W_friction(t) = E(0) + W_input(t), with LuGre on all 7 joints.
+    let s = scenario(&format!(
+        "duration = 0.5\n{PANDA}q0 = {HOME}\n[controller]\nkind = \"none\"\n[sim]\nrtol = 1e-9\natol = 1e-11\n"
+    ))
+    .unwrap();
+    let r = s.simulate().unwrap();
+    assert!(r.completed());
+    let e0 = r.trace.row(0).energy();
+    let mut worst = 0.0f64;
+    for row in r.trace.rows() {
+        let balance = row.energy() + row.friction_work() - row.input_work() - e0;
+        worst = worst.max(balance.abs());
+    }
+    let end = r.trace.last().unwrap();
+    assert!(end.friction_work() > 1e-3, "{}", end.friction_work());
+    assert!(worst < 1e-5 * (1.0 + e0.abs()), "{worst:e}");
+}
+
+#[test]
+fn every_controller_runs_on_the_panda() {
+    // Each controller kind, on its own model of the arm (M, C, G of the
+    // URDF chain), tracks a quintic move for 1 s within the URDF's effort
+    // limits, its torques finite. PD, PID and computed torque, which do not
+    // compensate friction, end 0.17-0.2 rad off on the wrist (fc = 1 N m
+    // against gains scaled by its 0.01 kg m^2 inertia); the designs with a
+    // switching or adaptive term hold the error to hundredths of a radian.
+    let reference = format!(
+        "[reference]\nkind = \"quintic\"\nfrom = {HOME}\nto = [0.3, -0.5, 0.2, -2.0, 0.1, 1.8, 0.5]\nstart = 0.1\nduration = 0.8\n"
+    );
+    for (kind, extra, bound) in [
+        ("pd", "", f64::INFINITY),
+        ("pid", "", f64::INFINITY),
+        ("ctc", "", f64::INFINITY),
+        ("smc", "", 0.05),
+        ("afsmc", "", 0.05),
+        ("faftpc", "preset = \"repaired\"\n[controller.torque_limit]\nkind = \"scale-feedback\"\nlimit = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]\n", 0.1),
+    ] {
+        let s = scenario(&format!(
+            "duration = 1.0\n{PANDA}q0 = {HOME}\n{reference}[controller]\nkind = \"{kind}\"\n{extra}"
+        ))
+        .unwrap_or_else(|e| panic!("{kind}: {e}"));
+        let r = s.simulate().unwrap();
+        assert_eq!(r.trace.joints(), 7);
+        let last = r.trace.last().unwrap();
+        assert!(r.completed(), "{kind}: {:?}", r.status);
+        for row in r.trace.rows() {
+            for i in 0..7 {
+                let limit = if i < 4 { 87.0 } else { 12.0 };
+                assert!(row.tau(i).is_finite() && row.tau(i).abs() <= limit, "{kind}");
+            }
+        }
+        let worst = (0..7).map(|i| last.error(i).abs()).fold(0.0, f64::max);
+        assert!(worst < bound, "{kind}: final error {worst}");
+    }
+}
+
+#[test]
+fn per_joint_values_must_match_the_arm() {
+    for (text, needle) in [
+        (
+            format!("{PANDA}q0 = [0.0, 0.1]\n"),
+            "`plant.q0`: [0.0, 0.1] (must be one number for every joint or exactly 7 values (one per joint); found 2)",
+        ),
+        (
+            format!("{PANDA}[actuator]\ntorque_limit = [1.0, 2.0]\n"),
+            "actuator.torque_limit",
+        ),
+        (
+            format!("{PANDA}[controller]\nkind = \"pd\"\nkp = [1.0, 2.0]\n"),
+            "controller.kp",
+        ),
+        (format!("{PANDA}[reference]\nkind = \"paper\"\n"), "two joints"),
+        (
+            format!("{PANDA}[friction]\nmodel = \"lugre\"\nfc = [1.0, 2.0]\n"),
+            "friction.fc",
+        ),
+        (
+            format!("{PANDA}[friction]\nmodel = \"urdf\"\nfc = 1.0\n"),
+            "only v_reg may be given",
+        ),
+        (format!("{PANDA}nominal = \"paper\"\n"), "plant.nominal"),
+        (PANDA.to_string(), "needs a [controller]"),
+        (
+            "[plant]\nurdf = \"../../robots/panda/panda.urdf\"\n".to_string(),
+            "tip_link",
+        ),
+        (
+            format!("{PANDA}preset = \"custom\"\n"),
+            "a URDF arm takes no preset",
+        ),
+    ] {
+        // Every case but the controller's own has a valid controller.
+        let text = if text.contains("[controller]") || needle.contains("controller") {
+            text
+        } else {
+            format!("{text}[controller]\nkind = \"none\"\n")
+        };
+        let e = scenario(&text).unwrap_err().to_string();
+        assert!(e.contains(needle), "{text}\n{e}");
+    }
+}
+
+#[test]
+fn a_urdf_arm_takes_its_limits_and_joint_friction_from_the_file() {
+    let s = scenario(&format!(
+        "{PANDA}[friction]\nmodel = \"urdf\"\n[controller]\nkind = \"none\"\n"
+    ))
+    .unwrap();
+    let text = s.to_toml();
+    // The Panda's <limit effort>: 87 N m on joints 1-4, 12 on 5-7; its
+    // <dynamics damping = 0.003 friction = 0>, resolved as Coulomb + viscous.
+    assert!(
+        text.contains("torque_limit = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]"),
+        "{text}"
+    );
+    assert!(text.contains("model = \"coulomb-viscous\""), "{text}");
+    assert!(
+        text.contains("viscous = 0.003") && text.contains("fc = 0.0"),
+        "{text}"
+    );
+    assert!(text.contains("preset = \"urdf\""), "{text}");
+    // The resolved file names the URDF by its absolute path, reads back to
+    // the same scenario, and one number applies to every joint.
+    let again = Scenario::from_toml_str(&text, "elsewhere/resolved.toml").unwrap();
+    assert_eq!(again.spec, s.spec);
+    let all = scenario(&format!(
+        "{PANDA}q0 = 0.1\n[actuator]\ntorque_limit = 50.0\n[controller]\nkind = \"pd\"\n"
+    ))
+    .unwrap();
+    assert!(all
+        .to_toml()
+        .contains("q0 = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]"));
+    assert!(all.to_toml().contains("torque_limit = [50.0, 50.0"));
+}
