@@ -4,13 +4,17 @@
 use crate::plot::{Figure, Panel, Series, PALETTE};
 use crate::{column, write_atomic};
 use crate::{Error, Result};
+use armctl::control::baselines::home_joint_inertias;
 use armctl::control::baselines::VelocityChoice;
-use armctl::control::faftpc::{ControlLaw, FrictionLearning, VelocitySource};
+use armctl::control::faftpc::{
+    ControlLaw, FaftpcParameters, FrictionLearning, InertiaGain, TorqueLimit, VelocitySource,
+};
 use armctl::control::{AfsmcGains, CtcGains, PdGains, PidGains, SmcGains};
 use armctl::joints::PerJoint;
 use armctl::metrics::{MetricSettings, Metrics};
 use armctl::performance::ErrorMode;
-use armctl::scenario::{ControllerSection, FaftpcPreset, FaftpcSection, Scenario};
+use armctl::plant::{JointSpace, SerialChain};
+use armctl::scenario::{ControllerSection, FaftpcPreset, FaftpcSection, Scenario, ScenarioArm};
 use armctl::sim::{RunStatus, SimResult};
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -120,10 +124,34 @@ pub fn scenario_for(base: &Scenario, name: &str) -> Result<Scenario> {
             ))
         }
     };
+    if let (ControllerSection::Faftpc(c), ScenarioArm::Chain(chain)) =
+        (&mut spec.controller, base.arm()?)
+    {
+        if chain.joint_count() != 2 {
+            adapt_to_arm(&mut c.parameters, &chain, &spec.actuator.torque_limit);
+        }
+    }
     Ok(Scenario::from_spec(
         spec,
         &format!("{} [{name}]", base.source),
     )?)
+}
+
+/// What [`scenario_for`] changes in a FAFTPC preset on an arm of other
+/// than two joints: P = diag(5, 7) becomes diag(m_i), the home joint
+/// inertias the PD gains use ([`home_joint_inertias`]), and the
+/// controller's torque limit becomes the actuator's (the presets' (150, 75)
+/// N m is the two-link arm's).
+pub const ARM_ADAPTATION: &str = "On this arm the FAFTPC variants take P = diag(m_i), the home joint inertias the PD and PID gains are scaled by, where the printed design has the two-link arm's diag(5, 7), and their own torque limit is the actuator's.";
+
+fn adapt_to_arm(p: &mut FaftpcParameters, chain: &SerialChain, actuator: &Option<PerJoint>) {
+    if let InertiaGain::Diagonal { p: diagonal } = &mut p.inertia {
+        *diagonal = PerJoint::each(home_joint_inertias(chain).as_slice().to_vec());
+    }
+    if let TorqueLimit::Clamp { limit } | TorqueLimit::ScaleFeedback { limit } = &mut p.torque_limit
+    {
+        *limit = actuator.clone().unwrap_or(PerJoint::all(f64::INFINITY));
+    }
 }
 
 /// One row of the comparison.
@@ -290,6 +318,9 @@ fn render(base: &Scenario, entries: &[Entry], columns: &[String]) -> String {
         base.spec.seed,
         base.spec.sim.control_period
     );
+    if base.joints() != 2 {
+        let _ = writeln!(r, "{ARM_ADAPTATION}\n");
+    }
     let _ = writeln!(r, "| controller | what | velocity | status |");
     let _ = writeln!(r, "|---|---|---|---|");
     for e in entries {

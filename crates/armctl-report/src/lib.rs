@@ -106,11 +106,14 @@ pub fn column(trace: &Trace, f: impl Fn(&armctl::sim::TraceRow) -> f64) -> Vec<(
 }
 
 /// The standard figure of one run: positions against the reference,
-/// errors (with +-sigma where defined), torques and friction.
+/// errors (with +-sigma where defined), torques and friction, per joint.
+/// Two joints side by side (each signal a row); more joints one row each
+/// (each signal a column).
 pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
-    let mut panels = Vec::new();
-    for i in 0..2 {
-        panels.push(Panel::new(
+    let n = trace.joints();
+    let with_sigma = trace.rows().any(|r| r.sigma().is_finite());
+    let joint = |i: usize| -> [Panel; 4] {
+        let position = Panel::new(
             format!("joint {} position", i + 1),
             "rad",
             vec![
@@ -121,15 +124,13 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
                     PALETTE[1],
                 ),
             ],
-        ));
-    }
-    for i in 0..2 {
+        );
         let mut s = vec![Series::line(
             format!("e{}", i + 1),
             column(trace, |r| r.error(i)),
             PALETTE[0],
         )];
-        if trace.rows().any(|r| r.sigma().is_finite()) {
+        if with_sigma {
             s.push(Series::dashed(
                 "+sigma",
                 column(trace, |r| r.sigma()),
@@ -141,10 +142,8 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
                 PALETTE[3],
             ));
         }
-        panels.push(Panel::new(format!("joint {} error", i + 1), "rad", s));
-    }
-    for i in 0..2 {
-        panels.push(Panel::new(
+        let error = Panel::new(format!("joint {} error", i + 1), "rad", s);
+        let torque = Panel::new(
             format!("joint {} torque", i + 1),
             "N m",
             vec![Series::line(
@@ -152,9 +151,7 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
                 column(trace, |r| r.tau(i)),
                 PALETTE[2],
             )],
-        ));
-    }
-    for i in 0..2 {
+        );
         let mut s = vec![Series::line(
             format!("friction{}", i + 1),
             column(trace, |r| r.friction(i)),
@@ -167,14 +164,32 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
                 PALETTE[0],
             ));
         }
-        panels.push(Panel::new(format!("joint {} friction", i + 1), "N m", s));
+        let friction = Panel::new(format!("joint {} friction", i + 1), "N m", s);
+        [position, error, torque, friction]
+    };
+    let per_joint: Vec<[Panel; 4]> = (0..n).map(joint).collect();
+    if n == 2 {
+        // Each signal a row, the two joints side by side.
+        let mut panels = Vec::new();
+        for k in 0..4 {
+            for p in &per_joint {
+                panels.push(p[k].clone());
+            }
+        }
+        return Figure {
+            title: title.into(),
+            x_label: "t (s)".into(),
+            panels,
+            columns: 2,
+            size: (1200, 1400),
+        };
     }
     Figure {
         title: title.into(),
         x_label: "t (s)".into(),
-        panels,
-        columns: 2,
-        size: (1200, 1400),
+        panels: per_joint.into_iter().flatten().collect(),
+        columns: 4,
+        size: (1800, 320 * n.max(1) as u32 + 60),
     }
 }
 

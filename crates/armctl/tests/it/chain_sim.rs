@@ -217,3 +217,31 @@ fn a_urdf_arm_takes_its_limits_and_joint_friction_from_the_file() {
         .contains("q0 = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]"));
     assert!(all.to_toml().contains("torque_limit = [50.0, 50.0"));
 }
+
+#[test]
+fn the_shipped_arm_scenarios_hold_the_repaired_design_in_its_funnel() {
+    // scenarios/{panda,ur5}/repaired.toml: a quintic move from positions
+    // only at 1 kHz, inside the paper's prescribed bound at every sample,
+    // and never at an effort limit (the torque stays strictly inside, so
+    // no saturation does the work).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+    for arm in ["panda", "ur5"] {
+        let s = Scenario::from_path(&root.join(arm).join("repaired.toml")).unwrap();
+        let r = s.simulate().unwrap();
+        assert!(r.completed(), "{arm}: {:?}", r.status);
+        let m = armctl::metrics::Metrics::of(&r.trace, true, &Default::default());
+        assert!(m.worst_bound_ratio < 1.0, "{arm}: {}", m.worst_bound_ratio);
+        assert_eq!(m.time_outside_bound, 0.0, "{arm}");
+        let limits = s
+            .spec
+            .actuator
+            .torque_limit
+            .as_ref()
+            .unwrap()
+            .values()
+            .to_vec();
+        for (i, (peak, limit)) in m.peak_torque.iter().zip(&limits).enumerate() {
+            assert!(peak < limit, "{arm} joint {}: {peak} of {limit} N m", i + 1);
+        }
+    }
+}

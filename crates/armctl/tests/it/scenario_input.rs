@@ -82,7 +82,7 @@ proptest! {
 fn every_shipped_scenario_and_sweep_loads() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
     let mut n = 0;
-    for dir in ["basic", "paper", "repaired", "sweeps"] {
+    for dir in ["basic", "paper", "repaired", "sweeps", "panda", "ur5"] {
         for entry in std::fs::read_dir(root.join(dir)).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().and_then(|e| e.to_str()) != Some("toml") {
@@ -97,7 +97,7 @@ fn every_shipped_scenario_and_sweep_loads() {
             n += 1;
         }
     }
-    assert!(n >= 19, "{n}");
+    assert!(n >= 25, "{n}");
 }
 
 #[test]
