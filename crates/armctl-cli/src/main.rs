@@ -144,6 +144,8 @@ fn progress_bar(total: f64) -> Option<ProgressBar> {
 
 fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     let scenario = load(file)?;
+    let owned: Vec<String> = report::RUN_FILES.iter().map(|s| s.to_string()).collect();
+    report::output::check_inputs(out, "run", &owned, &[file]).map_err(bad_input)?;
     let pb = progress_bar(scenario.spec.duration);
     let mut progress = |t: f64| {
         if let Some(pb) = &pb {
@@ -158,7 +160,8 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     if let Some(pb) = &pb {
         pb.finish_and_clear();
     }
-    let summary = report::write_run(out, &scenario, &result, !no_plots)
+    let summary = report::write_run(out, &scenario, &result, !no_plots, &[file])
+        .map_err(bad_input)
         .with_context(|| format!("writing results to {}", out.display()))?;
     let m = &summary.metrics;
     println!(
@@ -184,6 +187,8 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
 
 fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow::Result<()> {
     let scenario = load(file)?;
+    report::output::check_inputs(out, "compare", &report::compare::compare_files(), &[file])
+        .map_err(bad_input)?;
     let names: Vec<String> = controllers
         .unwrap_or_else(|| {
             armctl_report::compare::ALL_CONTROLLERS
@@ -195,7 +200,7 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
         .map(|s| s.trim().to_string())
         .filter(|s| !s.is_empty())
         .collect();
-    let c = armctl_report::compare::compare(&scenario, &names, out).map_err(bad_input)?;
+    let c = armctl_report::compare::compare(&scenario, &names, out, &[file]).map_err(bad_input)?;
     for e in &c.entries {
         println!(
             "{:16} {}",
@@ -245,7 +250,9 @@ fn bad_input(e: impl Into<armctl_report::Error>) -> anyhow::Error {
     if e.is_bad_input() {
         anyhow::Error::new(BadInput(e.to_string()))
     } else {
-        anyhow::Error::new(e)
+        // The message already ends with the cause (`path: cause`); as a
+        // chain, `{:#}` would print the cause twice.
+        anyhow::Error::msg(e.to_string())
     }
 }
 
@@ -336,8 +343,9 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
     } else {
         None
     };
-    let rep =
-        armctl_paper::reproduce(out).with_context(|| format!("writing to {}", out.display()))?;
+    let rep = armctl_paper::reproduce(out)
+        .map_err(|e| anyhow::Error::msg(e.to_string()))
+        .with_context(|| format!("writing to {}", out.display()))?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }

@@ -20,6 +20,241 @@ fn write(dir: &std::path::Path, name: &str, bytes: &[u8]) -> PathBuf {
     p
 }
 
+/// `armctl ARGS` with its files limited to `blocks` of 512 bytes (POSIX
+/// `ulimit -f`): a write past the limit kills it with SIGXFSZ, as a kill
+/// mid-write would; with `full_disk`, SIGXFSZ is ignored and the write fails
+/// with EFBIG instead, as on a full disk.
+fn armctl_limited(blocks: u64, full_disk: bool) -> Command {
+    let mut c = Command::new("sh");
+    let trap = if full_disk { "trap '' XFSZ; " } else { "" };
+    c.arg("-c")
+        .arg(format!("{trap}ulimit -f {blocks}; exec \"$0\" \"$@\""))
+        .arg(env!("CARGO_BIN_EXE_armctl"));
+    c
+}
+
+fn manifest(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap()
+}
+
+/// The names in `dir`, sorted.
+fn names(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_run_directory_is_whole_or_marked_incomplete() {
+    let dir = tmp("whole");
+    let short = write(
+        &dir,
+        "short.toml",
+        b"duration = 0.3\n[controller]\nkind = \"pd\"\n",
+    );
+    // 5 s is about 2.3 MB of trajectory.csv, past the 1 MB limit below.
+    let long = write(
+        &dir,
+        "long.toml",
+        b"duration = 5.0\n[controller]\nkind = \"pd\"\n",
+    );
+    let out = dir.join("out");
+    let ok = armctl()
+        .arg("run")
+        .arg(&short)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(ok.status.success());
+    let m = manifest(&out);
+    assert_eq!(m["complete"], true);
+    assert_eq!(m["files"].as_array().unwrap().len(), 5, "{m}");
+    for f in m["files"].as_array().unwrap() {
+        let len = std::fs::metadata(out.join(f["path"].as_str().unwrap()))
+            .unwrap()
+            .len();
+        assert_eq!(f["bytes"].as_u64(), Some(len), "{f}");
+    }
+    // --no-plots into it: the old plots go.
+    let ok = armctl()
+        .arg("run")
+        .arg(&short)
+        .arg("--out")
+        .arg(&out)
+        .arg("--no-plots")
+        .output()
+        .unwrap();
+    assert!(ok.status.success());
+    assert_eq!(
+        names(&out),
+        [
+            "manifest.json",
+            "scenario.toml",
+            "summary.json",
+            "trajectory.csv"
+        ]
+    );
+    // Killed while writing trajectory.csv (SIGXFSZ): no file of the earlier
+    // run is left beside the new one, the manifest says incomplete, and no
+    // temporary file is left.
+    let killed = armctl_limited(2048, false)
+        .arg("run")
+        .arg(&long)
+        .arg("--out")
+        .arg(&out)
+        .arg("--no-plots")
+        .output()
+        .unwrap();
+    assert_eq!(killed.status.code(), None, "killed by a signal");
+    assert_eq!(names(&out), ["manifest.json", "trajectory.csv"]);
+    assert_eq!(manifest(&out)["complete"], false);
+    // The same on a full disk (the write fails): exit 1 naming the file, the
+    // partial file removed.
+    let full = armctl_limited(2048, true)
+        .arg("run")
+        .arg(&long)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&full.stderr);
+    assert_eq!(full.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("trajectory.csv") && err.contains("File too large"),
+        "{err}"
+    );
+    assert_eq!(err.matches("os error").count(), 1, "the cause once: {err}");
+    assert_eq!(names(&out), ["manifest.json"]);
+    assert_eq!(manifest(&out)["complete"], false);
+}
+
+#[test]
+fn an_output_never_overwrites_an_input() {
+    let dir = tmp("input-out");
+    let text = b"# my notes\nduration = 0.2\n[controller]\nkind = \"pd\"\n";
+    let f = write(&dir, "scenario.toml", text);
+    // `run scenario.toml --out .`, and the same through a path.
+    for (cwd, file, out) in [
+        (
+            dir.clone(),
+            PathBuf::from("scenario.toml"),
+            PathBuf::from("."),
+        ),
+        (std::env::temp_dir(), f.clone(), dir.clone()),
+    ] {
+        let o = armctl()
+            .current_dir(&cwd)
+            .arg("run")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("would overwrite this input file"), "{err}");
+        assert_eq!(std::fs::read(&f).unwrap(), text);
+    }
+    // compare writes no scenario.toml, but comparison.md.
+    let md = write(&dir, "comparison.md", text);
+    let o = armctl()
+        .arg("compare")
+        .arg(&md)
+        .arg("--out")
+        .arg(&dir)
+        .args(["--controllers", "pd"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(std::fs::read(&md).unwrap(), text);
+    assert_eq!(
+        names(&dir),
+        ["comparison.md", "scenario.toml"],
+        "nothing written"
+    );
+    // The resolved file of a run, run again into its own directory.
+    let out = dir.join("out");
+    assert!(armctl()
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap()
+        .status
+        .success());
+    let resolved = std::fs::read(out.join("scenario.toml")).unwrap();
+    let o = armctl()
+        .arg("run")
+        .arg(out.join("scenario.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(std::fs::read(out.join("scenario.toml")).unwrap(), resolved);
+    assert_eq!(
+        manifest(&out)["complete"],
+        true,
+        "the earlier output is untouched"
+    );
+}
+
+#[test]
+fn a_sweep_on_a_full_disk_keeps_whole_rows_and_no_stale_report() {
+    let dir = tmp("sweep-full");
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.3\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"ctc\"\n",
+    );
+    let f = write(&dir, "s.toml", b"base = \"base.toml\"\nmode = \"random\"\nsamples = 300\n[[axis]]\nkey = \"controller.kp\"\ndistribution = { kind = \"uniform\", low = 100.0, high = 900.0 }\n");
+    let out = dir.join("out");
+    let ok = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(ok.status.success());
+    assert!(out.join("report.md").exists());
+    // runs.csv is about 100 KB; 60 blocks are 30 KB.
+    let full = armctl_limited(60, true)
+        .arg("sweep")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&full.stderr);
+    assert_eq!(full.status.code(), Some(1), "{err}");
+    assert!(err.contains("runs.csv"), "{err}");
+    assert_eq!(names(&out), ["manifest.json", "runs.csv", "sweep.json"]);
+    let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert!(csv.ends_with('\n'), "only whole rows are kept");
+    let width = csv.lines().next().unwrap().split(',').count();
+    for (k, row) in csv.lines().skip(1).enumerate() {
+        assert!(row.starts_with(&format!("{k},")) && row.split(',').count() == width);
+    }
+    assert_eq!(manifest(&out)["complete"], false);
+    let info = std::fs::read_to_string(out.join("sweep.json")).unwrap();
+    assert!(info.contains("\"complete\": false"), "{info}");
+    let m = armctl()
+        .arg("merge")
+        .arg(&out)
+        .arg("--out")
+        .arg(dir.join("m"))
+        .output()
+        .unwrap();
+    assert_eq!(m.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&m.stderr).contains("incomplete"));
+}
+
 #[test]
 fn malformed_scenarios_exit_2_naming_the_field() {
     let dir = tmp("bad");
@@ -345,6 +580,10 @@ fn an_interrupted_sweep_keeps_its_finished_rows() {
         b"base = \"base.toml\"\nmode = \"random\"\nsamples = 2000\n[[axis]]\nkey = \"friction.mu2\"\nrelative = true\ndistribution = { kind = \"uniform\", low = 0.5, high = 1.5 }\n",
     );
     let out = dir.join("out");
+    // An earlier report in the directory must not stay beside the
+    // interrupted sweep's rows.
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("report.md"), "an older sweep's report").unwrap();
     let mut child = armctl()
         .arg("sweep")
         .arg(&f)
@@ -383,6 +622,8 @@ fn an_interrupted_sweep_keeps_its_finished_rows() {
     }
     let info = std::fs::read_to_string(out.join("sweep.json")).unwrap();
     assert!(info.contains("\"complete\": false"), "{info}");
+    assert!(!out.join("report.md").exists());
+    assert_eq!(manifest(&out)["complete"], false);
 }
 
 #[test]

@@ -29,7 +29,7 @@ pub use error::{Error, Result};
 pub use runs::{Design, Outcome, Rejection, RunRecord, RunSpec};
 pub use scenarios::{PaperScenario, ScenarioSet};
 
-use armctl_report::write_atomic;
+use armctl_report::OutputDir;
 use figures::FigureFiles;
 use rayon::prelude::*;
 use std::path::Path;
@@ -46,18 +46,22 @@ pub struct Reproduction {
     pub elapsed: Duration,
 }
 
-/// Runs the reproduction and writes everything into `out`.
+/// Runs the reproduction and writes everything into `out`, as an
+/// [`OutputDir`]: the files of an earlier reproduction there go first, and
+/// `manifest.json`, written last, lists every file (those of `compare/` and
+/// `compare-limited/`, which have their own manifests, too).
 pub fn reproduce(out: &Path) -> Result<Reproduction> {
     let started = Instant::now();
     let runs = runs::run_all(&runs::all_specs());
-    write_runs(&runs, out)?;
+    let dir = OutputDir::begin(out, "reproduce", &["report.md".to_string()], &[])?;
+    write_runs(&runs, &dir)?;
     let (fine, fine_bounded) = runs::coarsest_bounded_period(&runs);
     let mut figure_files = Vec::new();
     for set in figures::figure_sets(fine, fine_bounded) {
         let figs = figures::set_figures(&runs, &set);
         figs.par_iter()
             .map(|(name, f)| {
-                armctl_report::plot::write_figure(f, out, &format!("{name}{}", set.suffix))
+                armctl_report::plot::write_figure(f, &dir, &format!("{name}{}", set.suffix))
             })
             .collect::<armctl_report::Result<Vec<()>>>()?;
         figure_files.push(FigureFiles {
@@ -74,9 +78,16 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
         .iter()
         .map(|s| s.to_string())
         .collect();
-    let comparison = armctl_report::compare::compare(&printed, &controllers, &out.join("compare"))?;
-    let limited =
-        armctl_report::compare::compare(&repaired, &controllers, &out.join("compare-limited"))?;
+    let comparison =
+        armctl_report::compare::compare(&printed, &controllers, &out.join("compare"), &[])?;
+    dir.adopt("compare", &comparison.manifest);
+    let limited = armctl_report::compare::compare(
+        &repaired,
+        &controllers,
+        &out.join("compare-limited"),
+        &[],
+    )?;
+    dir.adopt("compare-limited", &limited.manifest);
     let report = render::report(&render::ReportInputs {
         runs: &runs,
         diagnostics: &diagnostics::diagnostics(&printed)?,
@@ -86,7 +97,8 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
         comparison: &comparison.markdown,
         limited_comparison: &limited.markdown,
     });
-    write_atomic(&out.join("report.md"), report.as_bytes())?;
+    dir.write("report.md", report.as_bytes())?;
+    dir.finish()?;
     Ok(Reproduction {
         runs,
         report,
@@ -96,18 +108,21 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
 
 /// Each run's `trajectory.csv` and resolved `scenario.toml` under
 /// `out/runs/<run id>/`; rejected runs have no directory.
-fn write_runs(runs: &[RunRecord], out: &Path) -> Result<()> {
+fn write_runs(runs: &[RunRecord], out: &OutputDir) -> Result<()> {
     runs.par_iter()
         .map(|r| -> Result<()> {
             if let Outcome::Ran { scenario, result } = &r.outcome {
-                let dir = out.join("runs").join(r.spec.id());
+                let dir = format!("runs/{}", r.spec.id());
                 let mut csv = Vec::new();
                 result.trace.write_csv(&mut csv).map_err(|e| Error::Io {
-                    path: dir.display().to_string(),
+                    path: out.dir().join(&dir).display().to_string(),
                     source: e,
                 })?;
-                write_atomic(&dir.join("trajectory.csv"), &csv)?;
-                write_atomic(&dir.join("scenario.toml"), scenario.to_toml().as_bytes())?;
+                out.write(&format!("{dir}/trajectory.csv"), &csv)?;
+                out.write(
+                    &format!("{dir}/scenario.toml"),
+                    scenario.to_toml().as_bytes(),
+                )?;
             }
             Ok(())
         })

@@ -1,8 +1,9 @@
 //! `armctl compare`: one scenario, several controllers, the same sensor,
 //! actuator and noise seed; metrics side by side.
 
+use crate::column;
+use crate::output::{Manifest, OutputDir};
 use crate::plot::{Figure, Panel, Series, PALETTE};
-use crate::{column, write_atomic};
 use crate::{Error, Result};
 use armctl::control::baselines::VelocityChoice;
 use armctl::control::faftpc::{ControlLaw, FrictionLearning, VelocitySource};
@@ -143,6 +144,30 @@ pub struct Comparison {
     pub entries: Vec<Entry>,
     /// The Markdown text.
     pub markdown: String,
+    /// What was written (`manifest.json`).
+    pub manifest: Manifest,
+}
+
+/// The files `armctl compare` writes into its directory (beside the
+/// manifest), whichever controllers it is given.
+pub fn compare_files() -> Vec<String> {
+    let mut files: Vec<String> = [
+        "comparison.csv",
+        "comparison.md",
+        "errors.svg",
+        "errors.png",
+        "torques.svg",
+        "torques.png",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    files.extend(
+        ALL_CONTROLLERS
+            .iter()
+            .map(|n| format!("runs/{n}/trajectory.csv")),
+    );
+    files
 }
 
 fn velocity_label(name: &str, sensor_velocity: bool) -> String {
@@ -156,8 +181,15 @@ fn velocity_label(name: &str, sensor_velocity: bool) -> String {
 }
 
 /// Runs the comparison and writes `comparison.csv`, `comparison.md`,
-/// `errors.svg/png`, `torques.svg/png` and each run's trajectory into `out`.
-pub fn compare(base: &Scenario, names: &[String], out: &Path) -> Result<Comparison> {
+/// `errors.svg/png`, `torques.svg/png` and each run's trajectory into `out`,
+/// then its manifest ([`OutputDir`]; `inputs`, the files the scenario came
+/// from, are never overwritten).
+pub fn compare(
+    base: &Scenario,
+    names: &[String],
+    out: &Path,
+    inputs: &[&Path],
+) -> Result<Comparison> {
     if names.is_empty() {
         return Err(Error::invalid(
             "--controllers",
@@ -252,7 +284,8 @@ pub fn compare(base: &Scenario, names: &[String], out: &Path) -> Result<Comparis
         }
         csv.push('\n');
     }
-    write_atomic(&out.join("comparison.csv"), csv.as_bytes())?;
+    let dir = OutputDir::begin(out, "compare", &compare_files(), inputs)?;
+    dir.write("comparison.csv", csv.as_bytes())?;
     for e in &entries {
         if let Some(r) = &e.result {
             let mut buf = Vec::new();
@@ -260,13 +293,18 @@ pub fn compare(base: &Scenario, names: &[String], out: &Path) -> Result<Comparis
                 path: out.display().to_string(),
                 source: err,
             })?;
-            write_atomic(&out.join("runs").join(&e.name).join("trajectory.csv"), &buf)?;
+            dir.write(&format!("runs/{}/trajectory.csv", e.name), &buf)?;
         }
     }
     let markdown = render(base, &entries, &columns);
-    write_atomic(&out.join("comparison.md"), markdown.as_bytes())?;
-    write_overlays(&entries, out)?;
-    Ok(Comparison { entries, markdown })
+    dir.write("comparison.md", markdown.as_bytes())?;
+    write_overlays(&entries, &dir)?;
+    let manifest = dir.finish()?;
+    Ok(Comparison {
+        entries,
+        markdown,
+        manifest,
+    })
 }
 
 /// The metrics where smaller is better (all but t_end, which is reported).
@@ -487,7 +525,7 @@ fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
     out.join("\n\n")
 }
 
-fn write_overlays(entries: &[Entry], out: &Path) -> Result<()> {
+fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
     let runs: Vec<(&str, &SimResult)> = entries
         .iter()
         .filter_map(|e| e.result.as_ref().map(|r| (e.name.as_str(), r)))

@@ -9,10 +9,12 @@
 
 pub mod compare;
 mod error;
+pub mod output;
 pub mod plot;
 pub mod sweep;
 
 pub use error::{Error, Result};
+pub use output::OutputDir;
 
 use armctl::metrics::{MetricSettings, Metrics};
 use armctl::scenario::Scenario;
@@ -20,24 +22,6 @@ use armctl::sim::{RunStatus, SimResult, Trace};
 use plot::{Figure, Panel, Series, PALETTE};
 use serde::Serialize;
 use std::path::Path;
-
-/// Writes `bytes` to `path` atomically: a temporary name in the same
-/// directory, then a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |e: std::io::Error| Error::Io {
-        path: path.display().to_string(),
-        source: e,
-    };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(io)
-}
 
 /// `summary.json`.
 #[derive(Debug, Serialize)]
@@ -178,34 +162,55 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
     }
 }
 
+/// The files `armctl run` writes into its directory (beside
+/// [`output::MANIFEST`]).
+pub const RUN_FILES: [&str; 5] = [
+    "trajectory.csv",
+    "scenario.toml",
+    "summary.json",
+    "trajectory.svg",
+    "trajectory.png",
+];
+
 /// Writes a run's files into `dir`: `trajectory.csv`, `scenario.toml`,
-/// `summary.json` and (unless `plots` is false) `trajectory.svg`/`.png`.
+/// `summary.json`, (unless `plots` is false) `trajectory.svg`/`.png`, and
+/// last `manifest.json` ([`OutputDir`]: every earlier output's files are
+/// removed first, and a directory where one of `inputs` would be replaced is
+/// refused).
 pub fn write_run(
     dir: &Path,
     scenario: &Scenario,
     result: &SimResult,
     plots: bool,
+    inputs: &[&Path],
 ) -> Result<Summary> {
+    let owned: Vec<String> = RUN_FILES.iter().map(|s| s.to_string()).collect();
+    let out = OutputDir::begin(dir, "run", &owned, inputs)?;
     let mut csv = Vec::with_capacity(result.trace.len() * 400);
     result.trace.write_csv(&mut csv).map_err(|e| Error::Io {
         path: dir.join("trajectory.csv").display().to_string(),
         source: e,
     })?;
-    write_atomic(&dir.join("trajectory.csv"), &csv)?;
+    out.write("trajectory.csv", &csv)?;
     let mut toml =
         String::from("# Fully resolved scenario written by armctl: every default spelled out.\n");
     toml.push_str(&format!("# Source: {}\n", scenario.source));
     toml.push_str(&scenario.to_toml());
-    write_atomic(&dir.join("scenario.toml"), toml.as_bytes())?;
+    out.write("scenario.toml", toml.as_bytes())?;
     let summary = Summary::of(scenario, result);
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    out.write("summary.json", json.as_bytes())?;
     if plots {
         let mut title = scenario.source.clone();
         if !result.completed() {
             title.push_str(" (INCOMPLETE: diverged)");
         }
-        plot::write_figure(&trajectory_figure(&result.trace, &title), dir, "trajectory")?;
+        plot::write_figure(
+            &trajectory_figure(&result.trace, &title),
+            &out,
+            "trajectory",
+        )?;
     }
+    out.finish()?;
     Ok(summary)
 }

@@ -4,10 +4,9 @@
 //! (no system font libraries needed), and the PNG pixel buffer is encoded
 //! with the `png` crate.
 
-use crate::{Error, Result};
+use crate::{Error, OutputDir, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::path::Path;
 use std::sync::Once;
 
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
@@ -398,7 +397,7 @@ pub fn write_heatmap(
     x_label: &str,
     y_label: &str,
     title: &str,
-    dir: &Path,
+    out: &OutputDir,
     stem: &str,
 ) -> Result<()> {
     register_font();
@@ -419,8 +418,8 @@ pub fn write_heatmap(
             message,
         })?;
     }
-    super::write_atomic(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
-    super::write_atomic(&dir.join(format!("{stem}.png")), &encode_png(&buf, size)?)
+    out.write(&format!("{stem}.svg"), svg.as_bytes())?;
+    out.write(&format!("{stem}.png"), &encode_png(&buf, size)?)
 }
 
 fn encode_png(buf: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>> {
@@ -441,13 +440,11 @@ fn encode_png(buf: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>> {
     Ok(png_bytes)
 }
 
-/// Writes `<stem>.svg` and `<stem>.png` atomically.
-pub fn write_figure(fig: &Figure, dir: &Path, stem: &str) -> Result<()> {
-    super::write_atomic(
-        &dir.join(format!("{stem}.svg")),
-        render_svg(fig)?.as_bytes(),
-    )?;
-    super::write_atomic(&dir.join(format!("{stem}.png")), &render_png(fig)?)
+/// Writes `<stem>.svg` and `<stem>.png` into `out` (a path relative to its
+/// directory, which may name a subdirectory).
+pub fn write_figure(fig: &Figure, out: &OutputDir, stem: &str) -> Result<()> {
+    out.write(&format!("{stem}.svg"), render_svg(fig)?.as_bytes())?;
+    out.write(&format!("{stem}.png"), &render_png(fig)?)
 }
 
 #[cfg(test)]

@@ -1,8 +1,8 @@
 //! Running a sweep: parallel, deterministic, shardable; `runs.csv`,
 //! `sweep.json` and the robustness report.
 
+use crate::output::{check_whole, OutputDir};
 use crate::plot::{Figure, Panel, Series, PALETTE};
-use crate::write_atomic;
 use crate::{Error, Result};
 use armctl::metrics::{MetricSettings, Metrics, MetricsAccumulator};
 use armctl::scenario::sweep::{Sweep, SweepMode};
@@ -10,7 +10,7 @@ use armctl::sim::{RunStatus, SampledReference, SimSettings};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// `sweep.json`: what a directory of results holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,13 +29,29 @@ pub struct SweepInfo {
     pub complete: bool,
 }
 
-fn write_info(path: &Path, info: &SweepInfo) -> Result<()> {
-    write_atomic(
-        path,
+fn write_info(out: &OutputDir, info: &SweepInfo) -> Result<()> {
+    out.write(
+        "sweep.json",
         serde_json::to_string_pretty(info)
             .expect("serialises")
             .as_bytes(),
     )
+}
+
+/// The files `armctl sweep` and `armctl merge` write into their directory
+/// (beside the manifest).
+pub fn sweep_files() -> Vec<String> {
+    let mut files = vec![
+        "runs.csv".to_string(),
+        "sweep.json".to_string(),
+        "report.md".to_string(),
+    ];
+    for stem in ["sweep", "heatmap-settling_time", "heatmap-torque_variation"] {
+        for ext in ["svg", "png"] {
+            files.push(format!("{stem}.{ext}"));
+        }
+    }
+    files
 }
 
 /// The runs.csv header for a sweep.
@@ -178,7 +194,10 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
         path: p.display().to_string(),
         source: e,
     };
-    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    // Before anything is written: old runs.csv, report.md and plots go, and
+    // the manifest says incomplete until the end.
+    let inputs = [Path::new(&sweep.source), sweep.base_path.as_path()];
+    let dir = OutputDir::begin(out, "sweep", &sweep_files(), &inputs)?;
     let head = header(sweep);
     let mut info = SweepInfo {
         sweep: sweep.source.clone(),
@@ -188,11 +207,16 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
         header: head.clone(),
         complete: false,
     };
-    let info_path = out.join("sweep.json");
-    write_info(&info_path, &info)?;
+    write_info(&dir, &info)?;
     let csv_path = out.join("runs.csv");
-    let mut file = std::fs::File::create(&csv_path).map_err(|e| io(&csv_path, e))?;
-    writeln!(file, "{head}").map_err(|e| io(&csv_path, e))?;
+    let mut file = dir.create("runs.csv")?;
+    let mut line = head.clone();
+    line.push('\n');
+    if let Err(e) = file.write_all(line.as_bytes()) {
+        let _ = std::fs::remove_file(&csv_path);
+        return Err(io(&csv_path, e));
+    }
+    let header_len = line.len() as u64;
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(t) = opts.threads {
@@ -212,12 +236,15 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
         next: usize,
         pending: std::collections::BTreeMap<usize, String>,
         error: Option<std::io::Error>,
+        // Bytes of runs.csv that hold whole rows.
+        whole: u64,
     }
     let writer = std::sync::Mutex::new(Writer {
         file,
         next: 0,
         pending: std::collections::BTreeMap::new(),
         error: None,
+        whole: header_len,
     });
     // The runs share the base scenario's reference, evaluated once.
     let table = reference_table(sweep);
@@ -251,10 +278,15 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
             .write_all(block.as_bytes())
             .and_then(|_| w.file.flush());
         if let Err(e) = written {
+            // A full disk: cut runs.csv back to its whole rows (a partial
+            // last row would read as a row cut short).
+            let whole = w.whole;
+            let _ = w.file.set_len(whole);
             w.error.get_or_insert(e);
             stop.store(true, Ordering::Relaxed);
             return;
         }
+        w.whole += block.len() as u64;
         (opts.progress)(next, indices.len());
     };
     pool.scope(|s| {
@@ -269,10 +301,11 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
     // Close runs.csv before sweep.json says it is complete.
     drop(w.file);
     info.complete = true;
-    write_info(&info_path, &info)?;
+    write_info(&dir, &info)?;
     if opts.shard.is_none() {
-        write_report(out, sweep.spec.mode == SweepMode::Grid)?;
+        write_report(&dir, sweep.spec.mode == SweepMode::Grid)?;
     }
+    dir.finish()?;
     Ok(info)
 }
 
@@ -357,6 +390,10 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
     let mut infos = Vec::new();
     let mut rows: Vec<Option<String>> = Vec::new();
     for d in dirs {
+        // A shard is whole only if its manifest says so and its files have
+        // the sizes it lists: a runs.csv cut short or grown since is refused.
+        check_whole(d, &["sweep", "merge"], &["runs.csv", "sweep.json"])
+            .map_err(|why| bad(format!("{}: {why}", d.display())))?;
         let text = std::fs::read_to_string(d.join("sweep.json"))
             .map_err(|e| bad(format!("{}: no sweep.json ({e})", d.display())))?;
         let info: SweepInfo = serde_json::from_str(&text)
@@ -412,6 +449,12 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
             })?;
         let csv = std::fs::read_to_string(d.join("runs.csv"))
             .map_err(|e| bad(format!("{}: runs.csv: {e}", d.display())))?;
+        if !csv.ends_with('\n') {
+            return Err(bad(format!(
+                "{}: runs.csv does not end with a line break (its last row is cut short)",
+                d.display()
+            )));
+        }
         let mut lines = csv.lines();
         if lines.next() != Some(info.header.as_str()) {
             return Err(bad(format!(
@@ -462,14 +505,25 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
         csv.push_str(&r);
         csv.push('\n');
     }
-    write_atomic(&out.join("runs.csv"), csv.as_bytes())?;
+    let inputs: Vec<PathBuf> = dirs
+        .iter()
+        .flat_map(|d| {
+            ["runs.csv", "sweep.json", crate::output::MANIFEST]
+                .iter()
+                .map(|f| d.join(f))
+        })
+        .collect();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    let dir = OutputDir::begin(out, "merge", &sweep_files(), &inputs)?;
+    dir.write("runs.csv", csv.as_bytes())?;
     let info = SweepInfo {
         shard: None,
         complete: true,
         ..first
     };
-    write_info(&out.join("sweep.json"), &info)?;
-    write_report(out, false)?;
+    write_info(&dir, &info)?;
+    write_report(&dir, false)?;
+    dir.finish()?;
     Ok(info)
 }
 
@@ -521,9 +575,9 @@ fn quantiles(mut v: Vec<f64>) -> Option<[f64; 5]> {
     Some([v[0], q(0.1), q(0.5), q(0.9), v[v.len() - 1]])
 }
 
-/// Writes `report.md` and its figures from `runs.csv` in `dir`.
-pub fn write_report(dir: &Path, grid: bool) -> Result<()> {
-    let t = read_table(&dir.join("runs.csv"))?;
+/// Writes `report.md` and its figures from `runs.csv` in `out`.
+pub fn write_report(out: &OutputDir, grid: bool) -> Result<()> {
+    let t = read_table(&out.dir().join("runs.csv"))?;
     let col = |name: &str| t.header.iter().position(|h| h == name);
     let status_col = col("status").unwrap_or(0);
     let axes: Vec<String> = t.header[1..status_col].to_vec();
@@ -639,7 +693,7 @@ pub fn write_report(dir: &Path, grid: bool) -> Result<()> {
         columns: 1,
         size: (1000, (320 * rows_needed as u32).max(400)),
     };
-    super::plot::write_figure(&fig, dir, "sweep")?;
+    super::plot::write_figure(&fig, out, "sweep")?;
     let _ = writeln!(r, "\n## Plots\n\n![sweep](sweep.png)\n");
     if grid && axes.len() == 2 {
         for (metric, title) in [
@@ -669,11 +723,11 @@ pub fn write_report(dir: &Path, grid: bool) -> Result<()> {
                 })
                 .collect();
             let stem = format!("heatmap-{metric}");
-            super::plot::write_heatmap(&cells, &axes[0], &axes[1], title, dir, &stem)?;
+            super::plot::write_heatmap(&cells, &axes[0], &axes[1], title, out, &stem)?;
             let _ = writeln!(r, "![{title}]({stem}.png)\n");
         }
     }
-    write_atomic(&dir.join("report.md"), r.as_bytes())
+    out.write("report.md", r.as_bytes())
 }
 
 /// A histogram as a step outline: (x, count) points.

@@ -62,7 +62,7 @@ fn comparison_writes_every_controller_with_every_metric() {
     let _ = std::fs::remove_dir_all(&dir);
     let b = base("duration = 4.0\n[plant]\nq0 = [0.2, 0.2]\n");
     let names: Vec<String> = ALL_CONTROLLERS.iter().map(|s| s.to_string()).collect();
-    let c = compare(&b, &names, &dir).unwrap();
+    let c = compare(&b, &names, &dir, &[]).unwrap();
     assert_eq!(c.entries.len(), 10);
     let csv = std::fs::read_to_string(dir.join("comparison.csv")).unwrap();
     let mut lines = csv.lines();
@@ -122,9 +122,9 @@ fn chattering_rises_with_the_switching_gain() {
 #[test]
 fn unknown_controller_is_an_input_error() {
     let b = base("duration = 1.0\n");
-    let err = compare(&b, &["pd".into(), "lqr".into()], &std::env::temp_dir()).unwrap_err();
+    let err = compare(&b, &["pd".into(), "lqr".into()], &std::env::temp_dir(), &[]).unwrap_err();
     assert!(err.is_bad_input() && err.to_string().contains("lqr"));
-    let err = compare(&b, &["pd".into(), "pd".into()], &std::env::temp_dir()).unwrap_err();
+    let err = compare(&b, &["pd".into(), "pd".into()], &std::env::temp_dir(), &[]).unwrap_err();
     assert!(
         err.is_bad_input() && err.to_string().contains("`pd` twice"),
         "{err}"

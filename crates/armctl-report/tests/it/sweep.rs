@@ -27,6 +27,21 @@ const MC: &str = "base = \"base.toml\"\nseed = 9\nmode = \"random\"\nsamples = 1
 [[axis]]\nkey = \"friction.mu2\"\nrelative = true\ndistribution = { kind = \"uniform\", low = 0.5, high = 1.5 }\n\
 [[axis]]\nkey = \"plant.q0\"\ndistribution = { kind = \"normal\", mean = 0.2, std = 0.05 }\n";
 
+/// Rewrites `d`'s manifest to the sizes its files have now, as if the
+/// damaged files below had been written so: the checks of the rows
+/// themselves must catch them.
+fn reseal(d: &Path) {
+    let mut m = armctl_report::output::read_manifest(d).unwrap();
+    for f in &mut m.files {
+        f.bytes = std::fs::metadata(d.join(&f.path)).unwrap().len();
+    }
+    std::fs::write(
+        d.join("manifest.json"),
+        serde_json::to_string_pretty(&m).unwrap(),
+    )
+    .unwrap();
+}
+
 fn run(s: &Sweep, out: &Path, threads: usize, shard: Option<(usize, usize)>) {
     let opts = SweepOptions {
         threads: Some(threads),
@@ -228,6 +243,7 @@ fn merge_does_not_trust_a_shards_total() {
     for total in [1_000_000_000_000_000_000u64, 1_000_000_000_000] {
         doc["total"] = serde_json::json!(total);
         std::fs::write(d.join("a/sweep.json"), doc.to_string()).unwrap();
+        reseal(&d.join("a"));
         let err = merge(&[d.join("a").as_path()], &d.join("m")).unwrap_err();
         assert!(
             err.is_bad_input() && err.to_string().contains("total"),
@@ -256,9 +272,12 @@ fn merge_refuses_damaged_rows_incomplete_shards_and_an_input_as_output() {
     let damaged = |name: &str, row: String| {
         let copy = d.join(name);
         std::fs::create_dir_all(&copy).unwrap();
-        std::fs::copy(b.join("sweep.json"), copy.join("sweep.json")).unwrap();
+        for f in ["sweep.json", "manifest.json"] {
+            std::fs::copy(b.join(f), copy.join(f)).unwrap();
+        }
         let text = original.replace(&last, &row);
         std::fs::write(copy.join("runs.csv"), text).unwrap();
+        reseal(&copy);
         merge(
             &[a.as_path(), copy.as_path()],
             &d.join(format!("out-{name}")),
@@ -294,10 +313,100 @@ fn merge_refuses_damaged_rows_incomplete_shards_and_an_input_as_output() {
     let mut doc: serde_json::Value = serde_json::from_str(&info).unwrap();
     doc["complete"] = serde_json::json!(false);
     std::fs::write(b.join("sweep.json"), doc.to_string()).unwrap();
+    reseal(&b);
     let err = merge(&[a.as_path(), b.as_path()], &d.join("out-incomplete"))
         .unwrap_err()
         .to_string();
     assert!(err.contains("incomplete"), "{err}");
+}
+
+#[test]
+fn merge_checks_each_shards_manifest() {
+    let d = dir("merge-manifest");
+    let s = files(&d, MC);
+    run(&s, &d.join("a"), 1, Some((1, 2)));
+    run(&s, &d.join("b"), 1, Some((2, 2)));
+    let (a, b) = (d.join("a"), d.join("b"));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["complete"], true);
+    assert_eq!(manifest["command"], "sweep");
+    let csv = std::fs::read_to_string(b.join("runs.csv")).unwrap();
+    let attempt = |what: &str| {
+        merge(&[a.as_path(), b.as_path()], &d.join(format!("out-{what}")))
+            .unwrap_err()
+            .to_string()
+    };
+    // The last row cut short (a full disk, a copy interrupted): the size
+    // differs from the manifest's.
+    std::fs::write(b.join("runs.csv"), &csv[..csv.len() - 7]).unwrap();
+    let e = attempt("cut");
+    assert!(e.contains("runs.csv has") && e.contains("cut short"), "{e}");
+    // Even with a manifest that agrees, a last row without its line break
+    // is not taken.
+    reseal(&b);
+    let e = attempt("cut-sealed");
+    assert!(e.contains("cut short") || e.contains("line break"), "{e}");
+    // A row appended.
+    let last = csv.lines().last().unwrap();
+    std::fs::write(b.join("runs.csv"), format!("{csv}{last}\n")).unwrap();
+    let e = attempt("grown");
+    assert!(e.contains("runs.csv has"), "{e}");
+    // No manifest (interrupted before it, or an older armctl).
+    std::fs::write(b.join("runs.csv"), &csv).unwrap();
+    std::fs::remove_file(b.join("manifest.json")).unwrap();
+    let e = attempt("none");
+    assert!(e.contains("no readable manifest.json"), "{e}");
+    std::fs::write(b.join("manifest.json"), "{\"command\": \"sweep\", \"compl").unwrap();
+    let e = attempt("garbled");
+    assert!(e.contains("does not parse"), "{e}");
+}
+
+#[test]
+fn a_sweep_replaces_an_earlier_output_whole() {
+    let d = dir("replace");
+    let s = files(&d, MC);
+    // A grid with two axes writes heat maps; a later one-axis sweep into the
+    // same directory must not leave them.
+    std::fs::write(
+        d.join("grid.toml"),
+        "base = \"base.toml\"\n[[axis]]\nkey = \"controller.k1\"\nvalues = [4.0, 5.0]\n[[axis]]\nkey = \"controller.k2\"\nvalues = [20.0, 21.0]\n",
+    )
+    .unwrap();
+    let grid = Sweep::from_path(&d.join("grid.toml")).unwrap();
+    let out = d.join("out");
+    run(&grid, &out, 2, None);
+    assert!(out.join("heatmap-settling_time.png").exists());
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    run(&s, &out, 2, None);
+    assert!(!out.join("heatmap-settling_time.png").exists());
+    assert!(
+        out.join("notes.txt").exists(),
+        "a file armctl did not write stays"
+    );
+    let m =
+        armctl_report::output::check_whole(&out, &["sweep"], &["runs.csv", "report.md"]).unwrap();
+    assert_eq!(m.files.len(), 5, "{m:?}");
+    // A shard writes no report: the whole sweep's report.md goes.
+    run(&s, &out, 2, Some((1, 2)));
+    assert!(!out.join("report.md").exists() && !out.join("sweep.png").exists());
+    // A sweep whose file is in its output directory under a name the sweep
+    // writes is refused before anything is touched.
+    std::fs::copy(d.join("sweep.toml"), out.join("report.md")).unwrap();
+    std::fs::copy(d.join("base.toml"), out.join("base.toml")).unwrap();
+    let inside = Sweep::from_path(&out.join("report.md")).unwrap();
+    let opts = SweepOptions {
+        threads: Some(1),
+        shard: None,
+        progress: &|_, _| {},
+    };
+    let before = std::fs::read(out.join("runs.csv")).unwrap();
+    let e = run_sweep(&inside, &out, &opts).unwrap_err();
+    assert!(
+        e.is_bad_input() && e.to_string().contains("would overwrite"),
+        "{e}"
+    );
+    assert_eq!(before, std::fs::read(out.join("runs.csv")).unwrap());
 }
 
 #[test]

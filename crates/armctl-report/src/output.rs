@@ -1,0 +1,425 @@
+//! Output directories that are whole or visibly incomplete.
+//!
+//! Every command that writes a directory (`run`, `compare`, `sweep`,
+//! `merge`, `reproduce`) writes it through an [`OutputDir`]:
+//!
+//! 1. [`OutputDir::begin`] refuses a directory where the output would
+//!    replace one of the command's input files; then it marks the directory
+//!    incomplete (`manifest.json` with `"complete": false`, written before
+//!    anything else is touched) and removes every file of an earlier output
+//!    there: the files the old manifest lists and the names the command
+//!    writes. No old file is left beside new ones (an old `summary.json`
+//!    beside a new `trajectory.csv`, old plots after `--no-plots`, an old
+//!    `report.md` beside a new partial `runs.csv`). Other files in the
+//!    directory are left alone.
+//! 2. Files are written in place through [`OutputDir::write`] (or
+//!    [`OutputDir::create`] for a file written as it grows): no temporary
+//!    files, so none can be left behind by a kill; a file whose writing
+//!    fails (a full disk) is removed.
+//! 3. [`OutputDir::finish`] writes the manifest last, with `"complete":
+//!    true` and every file's path and size.
+//!
+//! A directory is whole if and only if its manifest parses, says complete
+//! and every listed file has the listed size. [`check_whole`] is that check;
+//! `merge` applies it to every shard.
+
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::io::Write as _;
+use std::path::{Component, Path, PathBuf};
+use std::sync::Mutex;
+
+/// The manifest's file name.
+pub const MANIFEST: &str = "manifest.json";
+
+/// `manifest.json`: what an output directory holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// The command that wrote the directory (`run`, `compare`, `sweep`,
+    /// `merge`, `reproduce`).
+    pub command: String,
+    /// Whether every file of the output was written. While false, the files
+    /// listed are those of an earlier output still to be removed, and the
+    /// directory's other files are an unfinished output. (A run that
+    /// diverged writes a complete directory: whether the run completed is
+    /// `summary.json`'s `completed`.)
+    pub complete: bool,
+    /// Every file, relative to the directory (`/`-separated).
+    pub files: Vec<ManifestFile>,
+}
+
+/// One file of a [`Manifest`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManifestFile {
+    /// Path relative to the directory.
+    pub path: String,
+    /// Size in bytes.
+    pub bytes: u64,
+}
+
+/// An output directory being written; see the module documentation.
+#[derive(Debug)]
+pub struct OutputDir {
+    dir: PathBuf,
+    command: String,
+    files: Mutex<Vec<String>>,
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |e| Error::Io {
+        path: path.display().to_string(),
+        source: e,
+    }
+}
+
+/// Whether `rel` is a plain relative path inside a directory (no root, no
+/// `..`), as manifest entries must be.
+fn is_inside(rel: &str) -> bool {
+    !rel.is_empty()
+        && Path::new(rel)
+            .components()
+            .all(|c| matches!(c, Component::Normal(_)))
+}
+
+/// Reads a directory's manifest; None if it is absent or does not parse.
+pub fn read_manifest(dir: &Path) -> Option<Manifest> {
+    let text = std::fs::read_to_string(dir.join(MANIFEST)).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// Checks that `dir` holds a whole output of one of `commands`: its manifest
+/// parses, says complete, names one of them, lists every file of `required`
+/// and every listed file has the listed size. The error says what is wrong.
+pub fn check_whole(
+    dir: &Path,
+    commands: &[&str],
+    required: &[&str],
+) -> std::result::Result<Manifest, String> {
+    let path = dir.join(MANIFEST);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        format!("no readable {MANIFEST} ({e}): the output was not finished (interrupted, a full disk, or written by an armctl without manifests); write it again")
+    })?;
+    let manifest: Manifest = serde_json::from_str(&text).map_err(|e| {
+        format!("{MANIFEST} does not parse ({e}): the output was not finished; write it again")
+    })?;
+    if !manifest.complete {
+        return Err(format!(
+            "{MANIFEST} says the output is incomplete (interrupted or failed); write it again"
+        ));
+    }
+    if !commands.contains(&manifest.command.as_str()) {
+        return Err(format!(
+            "{MANIFEST} says it was written by `armctl {}`, not by {}",
+            manifest.command,
+            commands
+                .iter()
+                .map(|c| format!("`armctl {c}`"))
+                .collect::<Vec<_>>()
+                .join(" or ")
+        ));
+    }
+    for name in required {
+        if !manifest.files.iter().any(|f| f.path == *name) {
+            return Err(format!("{MANIFEST} does not list {name}"));
+        }
+    }
+    for f in &manifest.files {
+        if !is_inside(&f.path) {
+            return Err(format!(
+                "{MANIFEST} lists `{}`, which is not a path inside the directory",
+                f.path
+            ));
+        }
+        let found = std::fs::metadata(dir.join(&f.path)).map(|m| m.len());
+        match found {
+            Ok(n) if n == f.bytes => {}
+            Ok(n) => {
+                return Err(format!(
+                    "{} has {n} bytes where {MANIFEST} says {} (changed or cut short since it was written)",
+                    f.path, f.bytes
+                ))
+            }
+            Err(e) => return Err(format!("{} is listed in {MANIFEST} but {e}", f.path)),
+        }
+    }
+    Ok(manifest)
+}
+
+/// The files an output replaces: those the old manifest lists, the names
+/// the command writes, and the manifest.
+fn stale_files(old: Option<&Manifest>, owned: &[String]) -> Vec<String> {
+    let mut stale: Vec<String> = old
+        .iter()
+        .flat_map(|m| m.files.iter().map(|f| f.path.clone()))
+        .filter(|p| is_inside(p))
+        .collect();
+    for name in owned {
+        if !stale.contains(name) {
+            stale.push(name.clone());
+        }
+    }
+    stale.push(MANIFEST.to_string());
+    stale
+}
+
+/// Refuses (a bad-input error) an output into `dir` that would remove or
+/// replace one of `inputs`.
+fn refuse_inputs(dir: &Path, command: &str, stale: &[String], inputs: &[&Path]) -> Result<()> {
+    let inputs: Vec<(&Path, PathBuf)> = inputs
+        .iter()
+        .filter_map(|p| Some((*p, p.canonicalize().ok()?)))
+        .collect();
+    if inputs.is_empty() {
+        return Ok(());
+    }
+    for name in stale {
+        let Ok(target) = dir.join(name).canonicalize() else {
+            continue;
+        };
+        if let Some((given, _)) = inputs.iter().find(|(_, c)| *c == target) {
+            return Err(Error::Input {
+                file: given.display().to_string(),
+                message: format!(
+                    "--out {} would overwrite this input file ({name} is one of the files `armctl {command}` writes there); give another output directory",
+                    dir.display()
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// What [`OutputDir::begin`] checks first, without touching anything: that
+/// writing `command`'s output into `dir` would not replace one of `inputs`.
+/// For commands that compute for a while before they write.
+pub fn check_inputs(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<()> {
+    let old = read_manifest(dir);
+    refuse_inputs(dir, command, &stale_files(old.as_ref(), owned), inputs)
+}
+
+fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<()> {
+    let path = dir.join(MANIFEST);
+    let mut text = serde_json::to_string_pretty(manifest).expect("a manifest serialises");
+    text.push('\n');
+    // In place, not through a temporary file: a failure (a full disk) or a
+    // kill leaves a manifest that does not parse, which reads as incomplete.
+    std::fs::write(&path, text).map_err(io(&path))
+}
+
+impl OutputDir {
+    /// Starts writing `command`'s output into `dir` (created if needed).
+    ///
+    /// `owned` are the paths (relative to `dir`) the command may write;
+    /// whatever of them exists is removed, with every file the old manifest
+    /// lists. `inputs` are the files the command read: if one of them is
+    /// among the files that would be removed or replaced, nothing is touched
+    /// and the error (a bad-input error) says so.
+    pub fn begin(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<Self> {
+        let old = read_manifest(dir);
+        let stale = stale_files(old.as_ref(), owned);
+        refuse_inputs(dir, command, &stale, inputs)?;
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        // Incomplete from here on, before any old file goes: the manifest
+        // lists the old files still to be removed.
+        write_manifest(
+            dir,
+            &Manifest {
+                command: command.to_string(),
+                complete: false,
+                files: old.map(|m| m.files).unwrap_or_default(),
+            },
+        )?;
+        let mut parents = Vec::new();
+        for name in stale.iter().filter(|n| n.as_str() != MANIFEST) {
+            let path = dir.join(name);
+            match std::fs::symlink_metadata(&path) {
+                Ok(m) if m.is_dir() => {
+                    return Err(Error::Io {
+                        path: path.display().to_string(),
+                        source: std::io::Error::other(
+                            "a directory where the output has a file; remove it or give another output directory",
+                        ),
+                    })
+                }
+                Ok(_) => std::fs::remove_file(&path).map_err(io(&path))?,
+                Err(_) => continue,
+            }
+            if let Some(p) = Path::new(name).parent() {
+                if !p.as_os_str().is_empty() {
+                    parents.push(p.to_path_buf());
+                }
+            }
+        }
+        // Subdirectories emptied above go too (deepest first; a directory
+        // that still holds anything stays).
+        parents.sort_by_key(|p| std::cmp::Reverse(p.components().count()));
+        for p in parents {
+            let mut p = Some(p.as_path());
+            while let Some(d) = p.filter(|d| !d.as_os_str().is_empty()) {
+                if std::fs::remove_dir(dir.join(d)).is_err() {
+                    break;
+                }
+                p = d.parent();
+            }
+        }
+        write_manifest(
+            dir,
+            &Manifest {
+                command: command.to_string(),
+                complete: false,
+                files: Vec::new(),
+            },
+        )?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            command: command.to_string(),
+            files: Mutex::new(Vec::new()),
+        })
+    }
+
+    /// The directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn record(&self, rel: &str) {
+        let mut files = self.files.lock().unwrap_or_else(|e| e.into_inner());
+        if !files.iter().any(|f| f == rel) {
+            files.push(rel.to_string());
+        }
+    }
+
+    /// Creates (or truncates) `rel` for writing as it grows, and lists it in
+    /// the manifest. The caller removes it (or lets [`Self::finish`] not be
+    /// reached) if writing fails.
+    pub fn create(&self, rel: &str) -> Result<std::fs::File> {
+        debug_assert!(is_inside(rel), "{rel}");
+        let path = self.dir.join(rel);
+        if let Some(p) = path.parent() {
+            std::fs::create_dir_all(p).map_err(io(p))?;
+        }
+        let file = std::fs::File::create(&path).map_err(io(&path))?;
+        self.record(rel);
+        Ok(file)
+    }
+
+    /// Writes `bytes` to `rel` (creating subdirectories), and lists it in the
+    /// manifest. If writing fails, the partial file is removed.
+    pub fn write(&self, rel: &str, bytes: &[u8]) -> Result<()> {
+        let path = self.dir.join(rel);
+        let written = self
+            .create(rel)
+            .and_then(|mut f| f.write_all(bytes).map_err(io(&path)));
+        if written.is_err() {
+            let _ = std::fs::remove_file(&path);
+        }
+        written
+    }
+
+    /// Lists in this manifest the files of a finished output written into
+    /// the subdirectory `sub` (a part of this output, such as `reproduce`'s
+    /// comparisons).
+    pub fn adopt(&self, sub: &str, part: &Manifest) {
+        self.record(&format!("{sub}/{MANIFEST}"));
+        for f in &part.files {
+            self.record(&format!("{sub}/{}", f.path));
+        }
+    }
+
+    /// Marks the output whole: the manifest, written last, lists every file
+    /// with its size.
+    pub fn finish(self) -> Result<Manifest> {
+        let mut files = Vec::new();
+        for rel in self.files.into_inner().unwrap_or_else(|e| e.into_inner()) {
+            let path = self.dir.join(&rel);
+            let bytes = std::fs::metadata(&path).map_err(io(&path))?.len();
+            files.push(ManifestFile { path: rel, bytes });
+        }
+        let manifest = Manifest {
+            command: self.command,
+            complete: true,
+            files,
+        };
+        write_manifest(&self.dir, &manifest)?;
+        Ok(manifest)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("armctl-output-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    #[test]
+    fn old_files_go_before_new_ones_come_and_the_manifest_comes_last() {
+        let d = tmp("cycle");
+        let owned = vec!["a.txt".to_string(), "plot.svg".to_string()];
+        let out = OutputDir::begin(&d, "run", &owned, &[]).unwrap();
+        out.write("a.txt", b"first").unwrap();
+        out.write("plot.svg", b"<svg/>").unwrap();
+        out.write("sub/deep.txt", b"x").unwrap();
+        let m = out.finish().unwrap();
+        assert_eq!(m.files.len(), 3);
+        check_whole(&d, &["run"], &["a.txt"]).unwrap();
+        std::fs::write(d.join("notes.txt"), "the user's").unwrap();
+        // A second output without the plot: the old plot and the old
+        // subdirectory go, the user's file stays.
+        let out = OutputDir::begin(&d, "run", &owned, &[]).unwrap();
+        let during = check_whole(&d, &["run"], &[]).unwrap_err();
+        assert!(during.contains("incomplete"), "{during}");
+        assert!(!d.join("plot.svg").exists() && !d.join("sub").exists());
+        assert!(!d.join("a.txt").exists());
+        out.write("a.txt", b"second").unwrap();
+        out.finish().unwrap();
+        assert!(d.join("notes.txt").exists());
+        let m = check_whole(&d, &["run"], &["a.txt"]).unwrap();
+        assert_eq!(m.files.len(), 1);
+        // A file cut short (or grown) afterwards is noticed.
+        std::fs::write(d.join("a.txt"), "secon").unwrap();
+        let e = check_whole(&d, &["run"], &[]).unwrap_err();
+        assert!(e.contains("a.txt has 5 bytes"), "{e}");
+        let e = check_whole(&d, &["sweep"], &[]).unwrap_err();
+        assert!(e.contains("`armctl run`"), "{e}");
+    }
+
+    #[test]
+    fn an_input_among_the_outputs_is_refused_and_nothing_is_touched() {
+        let d = tmp("input");
+        std::fs::create_dir_all(&d).unwrap();
+        let input = d.join("scenario.toml");
+        std::fs::write(&input, "duration = 1.0").unwrap();
+        std::fs::write(d.join("summary.json"), "{}").unwrap();
+        let owned = vec!["scenario.toml".to_string(), "summary.json".to_string()];
+        let e = OutputDir::begin(&d, "run", &owned, &[input.as_path()]).unwrap_err();
+        assert!(e.is_bad_input());
+        assert!(e.to_string().contains("would overwrite"), "{e}");
+        assert!(d.join("summary.json").exists() && !d.join(MANIFEST).exists());
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), "duration = 1.0");
+    }
+
+    #[test]
+    fn manifests_naming_paths_outside_are_not_followed() {
+        let d = tmp("outside");
+        std::fs::create_dir_all(&d).unwrap();
+        let victim = tmp("victim");
+        std::fs::write(&victim, "keep").unwrap();
+        let m = Manifest {
+            command: "run".into(),
+            complete: true,
+            files: vec![ManifestFile {
+                path: format!("../{}", victim.file_name().unwrap().to_string_lossy()),
+                bytes: 4,
+            }],
+        };
+        write_manifest(&d, &m).unwrap();
+        assert!(check_whole(&d, &["run"], &[]).is_err());
+        OutputDir::begin(&d, "run", &[], &[]).unwrap();
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+        let _ = std::fs::remove_file(victim);
+    }
+}
