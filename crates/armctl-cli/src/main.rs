@@ -56,8 +56,8 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out/sweep")]
         out: PathBuf,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
+        /// Worker threads, 1 to 256 (default: all cores).
+        #[arg(long, allow_hyphen_values = true, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Run only part K of N (1-based), e.g. 3/10, for a cluster array job.
         #[arg(long)]
@@ -103,6 +103,17 @@ enum Command {
         /// Scenario file (TOML).
         file: PathBuf,
     },
+}
+
+/// `--threads N`: a whole number in [1, 256] (clap reports anything else
+/// with this message, exit code 2).
+fn parse_threads(s: &str) -> Result<usize, String> {
+    let max = report::sweep::MAX_THREADS;
+    match s.trim().parse::<i128>() {
+        Ok(n) if (1..=max as i128).contains(&n) => Ok(n as usize),
+        Ok(_) => Err(format!("must be in [1, {max}]")),
+        Err(_) => Err(format!("must be a whole number in [1, {max}]")),
+    }
 }
 
 /// Errors that map to exit code 2.
@@ -212,13 +223,13 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
     Ok(())
 }
 
-/// Validates a scenario file, or a sweep file (one with `base` and `[[axis]]`)
-/// together with its base scenario.
+/// Validates a scenario file, or a sweep file (one with `base` or
+/// `[[axis]]`) together with its base scenario.
 fn check(file: &Path) -> anyhow::Result<()> {
     let is_sweep = std::fs::read_to_string(file)
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
-        .map(|t| t.contains_key("base") && t.contains_key("axis"))
+        .map(|t| t.contains_key("base") || t.contains_key("axis"))
         .unwrap_or(false);
     if is_sweep {
         let s = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;

@@ -256,6 +256,93 @@ fn a_sweep_on_a_full_disk_keeps_whole_rows_and_no_stale_report() {
 }
 
 #[test]
+fn the_wrong_kind_of_file_or_argument_says_what_it_is_and_exits_2() {
+    let dir = tmp("kinds");
+    let base = write(
+        &dir,
+        "base.toml",
+        b"duration = 0.2\n[controller]\nkind = \"pd\"\n",
+    );
+    let no_axis = write(&dir, "no-axis.toml", b"base = \"base.toml\"\n");
+    let no_base = write(
+        &dir,
+        "no-base.toml",
+        b"[[axis]]\nkey = \"controller.kp\"\nvalues = [1.0]\n",
+    );
+    let grid = write(&dir, "grid.toml", b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nrange = { start = 1.0, stop = 2.0, steps = 100000000000 }\n[[axis]]\nkey = \"controller.kd\"\nrange = { start = 1.0, stop = 2.0, steps = 100000000000 }\n");
+    let deep = write(
+        &dir,
+        "deep.toml",
+        format!("duration = {}{}\n", "[".repeat(50_000), "]".repeat(50_000)).as_bytes(),
+    );
+    let out = dir.join("out");
+    let cases: Vec<(Vec<&std::ffi::OsStr>, &str)> = vec![
+        (
+            vec!["run".as_ref(), no_axis.as_os_str()],
+            "this is a sweep file (it has `base`), not a scenario: run it with `armctl sweep",
+        ),
+        (
+            vec!["run".as_ref(), no_base.as_os_str()],
+            "this is a sweep file (it has `axis`)",
+        ),
+        (
+            vec!["check".as_ref(), no_axis.as_os_str()],
+            "a sweep needs at least one [[axis]]",
+        ),
+        (
+            vec!["check".as_ref(), no_base.as_os_str()],
+            "`base` is missing",
+        ),
+        (
+            vec!["sweep".as_ref(), base.as_os_str()],
+            "this is a scenario file (it has `duration`), not a sweep: run it with `armctl run",
+        ),
+        (
+            vec!["check".as_ref(), grid.as_os_str()],
+            "100000000000 x 100000000000 values (1.000e22 runs)",
+        ),
+        (
+            vec![
+                "sweep".as_ref(),
+                no_axis.as_os_str(),
+                "--threads".as_ref(),
+                "-1".as_ref(),
+            ],
+            "'-1' for '--threads <THREADS>': must be in [1, 256]",
+        ),
+        (
+            vec![
+                "sweep".as_ref(),
+                no_axis.as_os_str(),
+                "--threads".as_ref(),
+                "two".as_ref(),
+            ],
+            "must be a whole number in [1, 256]",
+        ),
+        (
+            vec!["check".as_ref(), deep.as_os_str()],
+            "deep.toml: TOML error at line 1",
+        ),
+    ];
+    for (args, needle) in cases {
+        let mut cmd = armctl();
+        cmd.args(&args);
+        if args[0] != "check" {
+            cmd.arg("--out").arg(&out);
+        }
+        let o = cmd.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(
+            !err.contains("18446744073709551615") && err.len() < 1000,
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!out.exists(), "nothing written");
+}
+
+#[test]
 fn malformed_scenarios_exit_2_naming_the_field() {
     let dir = tmp("bad");
     let cases: &[(&str, &[u8], &str)] = &[
@@ -272,6 +359,21 @@ fn malformed_scenarios_exit_2_naming_the_field() {
         ("empty.toml", b"", "empty"),
         ("binary.toml", &[0xff, 0x00, 0xfe, 0x12], "UTF-8"),
         ("long.toml", b"duration = 1e7\n", "duration"),
+        (
+            "k2.toml",
+            b"[controller]\nkind = \"faftpc\"\nk2 = \"20\"\n",
+            "`controller.k2` = \"20\" (line 3): invalid type: string \"20\", expected a number",
+        ),
+        (
+            "perf.toml",
+            b"[controller]\nkind = \"faftpc\"\nperformance = 3\n",
+            "kinds: `finite-time` or `exponential`",
+        ),
+        (
+            "fc.toml",
+            b"[friction]\nmodel = \"lugre\"\nfc = [1.0, \"x\"]\n",
+            "`friction.fc[1]` = \"x\"",
+        ),
     ];
     for (name, bytes, needle) in cases {
         let f = write(&dir, name, bytes);

@@ -178,7 +178,11 @@ impl Serialize for FrictionSection {
 
 impl<'de> Deserialize<'de> for FrictionSection {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
-        let table = toml::Table::deserialize(deserializer)?;
+        let mut table = toml::Table::deserialize(deserializer)?;
+        // Every key is optional: the model too (LuGre, Table 1).
+        table
+            .entry("model")
+            .or_insert_with(|| toml::Value::String("lugre".into()));
         let section = Self { table };
         // Everything but the arrays' lengths (which need the arm's joint
         // count) is checked here, where the error can point at the table.

@@ -5,6 +5,7 @@
 //! The format is documented in `docs/SCENARIOS.md`.
 
 mod friction;
+mod locate;
 mod preset;
 pub mod sweep;
 
@@ -72,8 +73,8 @@ pub struct ScenarioFile {
     /// Joint friction (the same model on both joints).
     #[serde(default)]
     pub friction: FrictionSection,
-    /// The controller.
-    #[serde(default)]
+    /// The controller (`kind` defaults to "faftpc").
+    #[serde(default, deserialize_with = "controller_kind_default")]
     pub controller: ControllerSection,
     /// Loop and integrator settings.
     #[serde(default)]
@@ -84,9 +85,46 @@ pub struct ScenarioFile {
     /// Torque limits.
     #[serde(default)]
     pub actuator: ActuatorConfig,
-    /// The reference trajectory.
-    #[serde(default)]
+    /// The reference trajectory (`kind` defaults to "paper").
+    #[serde(default, deserialize_with = "reference_kind_default")]
     pub reference: ReferenceSection,
+}
+
+/// Reads a section chosen by `tag`, which defaults to `default` when the
+/// table leaves it out (every key of a file is optional).
+fn with_default_tag<'de, D: serde::Deserializer<'de>, T: serde::de::DeserializeOwned>(
+    deserializer: D,
+    tag: &str,
+    default: &str,
+) -> std::result::Result<T, D::Error> {
+    use serde::de::Error as _;
+    let mut table = toml::Table::deserialize(deserializer)?;
+    let defaulted = !table.contains_key(tag);
+    if defaulted {
+        table.insert(tag.into(), toml::Value::String(default.into()));
+    }
+    T::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let m = e.message().trim_end();
+        if defaulted {
+            D::Error::custom(format!(
+                "{m} (no `{tag}` given: the default, {tag} = \"{default}\", was read)"
+            ))
+        } else {
+            D::Error::custom(m)
+        }
+    })
+}
+
+fn controller_kind_default<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> std::result::Result<ControllerSection, D::Error> {
+    with_default_tag(deserializer, "kind", "faftpc")
+}
+
+fn reference_kind_default<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> std::result::Result<ReferenceSection, D::Error> {
+    with_default_tag(deserializer, "kind", "paper")
 }
 
 fn default_duration() -> f64 {
@@ -287,8 +325,14 @@ impl Scenario {
                 "the file is empty: a scenario needs at least one key (for example `duration = 20.0`)".into(),
             ));
         }
-        let mut spec: ScenarioFile =
-            toml::from_str(text).map_err(|e| err(format!("{}", e).trim_end().to_string()))?;
+        if let Ok(tree) = text.parse::<toml::Table>() {
+            if let Some(key) = ["base", "axis"].into_iter().find(|k| tree.contains_key(*k)) {
+                return Err(err(format!(
+                    "this is a sweep file (it has `{key}`), not a scenario: run it with `armctl sweep {label}` (`armctl check` checks a sweep file with its base scenario)"
+                )));
+            }
+        }
+        let mut spec: ScenarioFile = locate::from_toml(text).map_err(err)?;
         // Spell out the defaults that live in optional tables.
         spec.friction = spec
             .friction
@@ -626,7 +670,7 @@ mod tests {
             ("[actuator]\ntorque_limit = [1.0, 2.0, 3.0]", "torque_limit"),
             ("[reference]\nkind = \"hold\"\nq = [0.0]", "found 1"),
             ("[controller]\nkind = \"pd\"\nkp = [1.0, 2.0, 3.0]", "found 3"),
-            ("[controller]\nkind = \"faftpc\"\n[controller.inertia]\np = [1.0, 2.0, 3.0]", "`controller.inertia`"),
+            ("[controller]\nkind = \"faftpc\"\n[controller.inertia]\np = [1.0, 2.0, 3.0]", "`controller.inertia.p`"),
             ("[controller]\nkind = \"faftpc\"\nk2 = \"20\"", "`controller.k2`"),
             ("[controller]\nkind = \"faftpc\"\n[controller.switching]\ngamma = 2.0", "controller.switching.gamma"),
             ("[controller]\nkind = \"faftpc\"\n[controller.fuzzy]\ninitial_weight = 9.0\nweight_bound = 5.0", "controller.fuzzy.initial_weight"),
@@ -639,6 +683,129 @@ mod tests {
             let msg = load(text).unwrap_err().to_string();
             assert!(msg.contains(needle), "{text}: {msg}");
         }
+    }
+
+    #[test]
+    fn messages_inside_mode_tables_name_the_key_the_value_and_what_is_allowed() {
+        let faftpc = "[controller]\nkind = \"faftpc\"\n";
+        let sines = |joint1: &str| {
+            format!("[reference]\nkind = \"sines\"\n[reference.joint1]\n{joint1}\n[reference.joint2]\noffset = 0.0\nterms = []\n")
+        };
+        let cases: Vec<(String, &str)> = vec![
+            (format!("{faftpc}k2 = \"20\""), "`controller.k2` = \"20\" (line 3): invalid type: string \"20\", expected a number"),
+            (format!("{faftpc}law = \"bogus\""), "`controller.law` = \"bogus\" (line 3): unknown variant `bogus`, expected `paper` or `exact`"),
+            (format!("{faftpc}error_mode = \"x\""), "`controller.error_mode` = \"x\" (line 3): unknown variant `x`, expected one of `none`, `scaled`, `barrier`"),
+            (format!("{faftpc}inertia = \"x\""), "`controller.inertia` = \"x\" (line 3): unknown variant `x`, expected `diagonal` or `model`"),
+            (format!("{faftpc}torque_limit = {{ kind = \"x\" }}"), "`controller.torque_limit.kind` = \"x\" (line 3): unknown variant `x`, expected one of `none`, `clamp`, `scale-feedback`"),
+            (format!("{faftpc}performance = 3"), "`controller.performance` = 3 (line 3): invalid type: integer `3`, expected a table with `kind` (or the kind's name as a string); kinds: `finite-time` or `exponential`"),
+            (format!("{faftpc}[controller.switching]\ngama = 0.1"), "`controller.switching.gama` = 0.1 (line 4): unknown field `gama`, expected `gamma` or `delta`"),
+            (format!("{faftpc}[controller.switching]\ngamma = \"x\""), "`controller.switching.gamma` = \"x\" (line 4)"),
+            (format!("{faftpc}[controller.switching]\nkind = \"fal\"\ngamma = 0.1\n[controller.inertia]\nkind = \"diagonal\"\np = [1.0, true]"), "`controller.inertia.p[1]` = true (line 8)"),
+            (format!("{faftpc}friction_learning = {{ kind = \"residual\", rate = 1.0 }}"), "`controller.friction_learning.momentum_gain` is missing"),
+            (format!("{faftpc}[controller.observer]\nform = \"x\""), "`controller.observer.form` = \"x\" (line 4): unknown variant `x`, expected `fal` or `sign`"),
+            (format!("{faftpc}[controller.fuzzy]\ninputs = 1"), "`controller.fuzzy.inputs` = 1 (line 4)"),
+            ("[controller]\nkind = \"pd\"\nkp = [1.0, 2.0, 3.0]".into(), "`controller.kp` = [1.0, 2.0, 3.0] (line 3): expected 2 values (one per joint), found 3"),
+            ("[controller]\nkind = \"pd\"\nkp = [1.0, \"x\"]".into(), "`controller.kp[1]` = \"x\" (line 3)"),
+            ("[controller]\nkind = \"pid\"\nvelocity = \"x\"".into(), "`controller.velocity` = \"x\" (line 3): unknown variant `x`, expected one of `auto`, `observer`, `measured`, `difference`"),
+            ("[controller]\nkind = \"smc\"\nkp = 1.0".into(), "`controller.kp` = 1.0 (line 3): unknown field `kp`"),
+            ("[controller]\nkind = \"lqr\"".into(), "`controller.kind` = \"lqr\" (line 2): unknown variant `lqr`, expected one of"),
+            ("[friction]\nmodel = \"lugre\"\nfc = \"2\"".into(), "`friction.fc` = \"2\" (line 3): invalid type: string \"2\", expected a number"),
+            ("[friction]\nmodel = \"lugre\"\nfc = [1.0, \"2\"]".into(), "`friction.fc[1]` = \"2\" (line 3)"),
+            ("[friction]\nmodel = \"stribeck\"\nmu0 = 1.0".into(), "`friction.mu0` = 1.0 (line 3): unknown field `mu0`"),
+            ("[friction]\nmodel = \"dahl\"".into(), "`friction.model` = \"dahl\" (line 2): unknown variant `dahl`"),
+            ("[reference]\nkind = \"hold\"\nq = \"x\"".into(), "`reference.q` = \"x\" (line 3): invalid type: string \"x\", expected an array"),
+            ("[reference]\nkind = \"hold\"".into(), "`reference.q` is missing"),
+            ("[reference]\nkind = \"circle\"".into(), "`reference.kind` = \"circle\" (line 2): unknown variant `circle`, expected one of `paper`, `hold`, `sines`"),
+            (sines("offset = \"x\"\nterms = []"), "`reference.joint1.offset` = \"x\" (line 4)"),
+            (sines("offset = 0.0\nterms = [{ amplitude = 1.0, frequency = 1.0, phase = 0.0 }, { amplitude = 1.0, frequency = \"x\", phase = 0.0 }]"), "`reference.joint1.terms[1].frequency` = \"x\" (line 5)"),
+            (sines("offset = 0.0\nterms = [{ amplitude = 1.0, frequency = 1.0 }]"), "`reference.joint1.terms[0].phase` is missing"),
+            ("[sensor]\ndelay_samples = -1".into(), "`sensor.delay_samples` = -1 (line 2): invalid value: integer `-1`, expected a whole number >= 0"),
+        ];
+        for (text, expected) in cases {
+            let e = load(&text).unwrap_err();
+            assert!(e.is_bad_input());
+            let msg = e.to_string();
+            assert!(
+                msg.starts_with("test.toml: ") && msg.contains(expected),
+                "{text}\n{msg}\nexpected: {expected}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_table_without_its_kind_or_model_takes_the_documented_default() {
+        // Every key is optional: [controller] without kind is the FAFTPC
+        // (paper preset), [friction] without model LuGre, [reference]
+        // without kind Eq. 43; the resolved file names the kind.
+        let s = load("[controller]\nk2 = 30.0\n[friction]\nfc = 0.5\n[reference]\n").unwrap();
+        let ControllerSection::Faftpc(f) = &s.spec.controller else {
+            panic!("{:?}", s.spec.controller)
+        };
+        assert_eq!(f.parameters.k2, 30.0);
+        assert_eq!(f.preset, FaftpcPreset::Paper);
+        let crate::friction::FrictionModel::LuGre(p) = s.spec.friction.models(2).unwrap()[0] else {
+            panic!()
+        };
+        assert_eq!((p.fc, p.fs), (0.5, LuGreParameters::default().fs));
+        assert_eq!(s.spec.reference, ReferenceSection::Paper {});
+        let text = s.to_toml();
+        assert!(
+            text.contains("kind = \"faftpc\"") && text.contains("model = \"lugre\""),
+            "{text}"
+        );
+        // A key of another kind says which kind was read.
+        let e = load("[controller]\nkp = [1.0, 2.0]")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`controller.kp`")
+                && e.contains("no `kind` given: the default, kind = \"faftpc\", was read"),
+            "{e}"
+        );
+        let e = load("[reference]\nq = [0.1, 0.1]").unwrap_err().to_string();
+        assert!(
+            e.contains("`reference.q`") && e.contains("kind = \"paper\""),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_sweep_file_is_told_apart_and_long_lines_are_not_echoed() {
+        for text in [
+            "base = \"s.toml\"",
+            "[[axis]]\nkey = \"friction.fc\"\nvalues = [1.0]",
+        ] {
+            let e = load(text).unwrap_err().to_string();
+            assert!(
+                e.contains("this is a sweep file") && e.contains("armctl sweep"),
+                "{e}"
+            );
+        }
+        for text in [
+            format!("duration = {}{}", "[".repeat(20_000), "]".repeat(20_000)),
+            format!(
+                "duration = 1.0\nx = {}{}",
+                "{ a = ".repeat(5_000),
+                "}".repeat(5_000)
+            ),
+            format!("description = \"{}", "x".repeat(100_000)),
+        ] {
+            let e = load(&text).unwrap_err().to_string();
+            assert!(
+                e.len() < 400,
+                "{} bytes: {}",
+                e.len(),
+                &e[..400.min(e.len())]
+            );
+            assert!(e.contains("line "), "{e}");
+        }
+        let e = load(&format!(
+            "description = {}\nduration = \"x\"",
+            "1".repeat(300)
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.len() < 400 && e.contains("description"), "{e}");
     }
 
     #[test]

@@ -152,8 +152,27 @@ impl Sweep {
                 e.valid_up_to()
             ))
         })?;
-        let spec: SweepFile =
-            toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
+        if let Ok(tree) = text.parse::<toml::Table>() {
+            let scenario_keys = [
+                "duration",
+                "plant",
+                "friction",
+                "controller",
+                "sim",
+                "sensor",
+                "actuator",
+                "reference",
+            ];
+            let is_sweep = tree.contains_key("base") || tree.contains_key("axis");
+            if let Some(key) = scenario_keys.iter().find(|k| tree.contains_key(**k)) {
+                if !is_sweep {
+                    return Err(err(format!(
+                        "this is a scenario file (it has `{key}`), not a sweep: run it with `armctl run {label}`, or sweep it from a sweep file whose `base` names it (docs/SWEEPS.md)"
+                    )));
+                }
+            }
+        }
+        let spec: SweepFile = super::locate::from_toml(text).map_err(err)?;
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
         let base = Scenario::from_path(&base_path)
             .map_err(|e| err(format!("base = {:?}: {e}", spec.base)))?;
@@ -310,12 +329,26 @@ impl Sweep {
                         "only with mode = \"random\"",
                     ));
                 }
-                Ok(self
-                    .spec
-                    .axes
+                let lengths: Vec<usize> = self.spec.axes.iter().map(Self::axis_len).collect();
+                lengths
                     .iter()
-                    .try_fold(1usize, |acc, a| acc.checked_mul(Self::axis_len(a)))
-                    .unwrap_or(usize::MAX))
+                    .try_fold(1usize, |acc, n| acc.checked_mul(*n))
+                    .filter(|&n| n <= MAX_RUNS)
+                    .ok_or_else(|| {
+                        let product: f64 = lengths.iter().map(|&n| n as f64).product();
+                        Error::invalid(
+                            "axis",
+                            format!(
+                                "{} values ({product:.3e} runs)",
+                                lengths
+                                    .iter()
+                                    .map(|n| n.to_string())
+                                    .collect::<Vec<_>>()
+                                    .join(" x ")
+                            ),
+                            format!("a grid has the product of its axes' lengths as runs, at most {MAX_RUNS}"),
+                        )
+                    })
             }
         }
     }

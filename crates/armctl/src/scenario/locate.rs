@@ -1,0 +1,365 @@
+//! Reading a file's TOML with messages that name the key.
+//!
+//! serde loses the path of an error inside an internally tagged enum (a
+//! table chosen by `kind` or `model`): it buffers the table and reads it
+//! again without the path, so toml points at the table's header and names
+//! no key (`[controller] ... invalid type: string "20", expected f64`).
+//! [`from_toml`] reads the file; on a data error it finds the key in the
+//! file's tree: it follows serde's path as far as it goes, then, inside a
+//! table or an array, takes out one entry at a time and sees which one the
+//! error goes with (taking out any other leaves the same error; it tries at
+//! most [`MAX_CHILDREN`] entries per level). The message names the dotted
+//! key, the value as written (shortened), its line, what is wrong and, for a
+//! mode table, the kinds allowed. Syntax errors quote at most one line of
+//! the file, shortened around the column.
+
+use serde::de::DeserializeOwned;
+
+/// Most entries of one table or array the search takes out one by one.
+pub const MAX_CHILDREN: usize = 64;
+
+/// Longest echo of a value or a line of the file, in characters.
+const ECHO: usize = 80;
+
+#[derive(Debug, Clone, PartialEq)]
+enum Seg {
+    Key(String),
+    Index(usize),
+}
+
+fn dotted(path: &[Seg]) -> String {
+    let mut s = String::new();
+    for seg in path {
+        match seg {
+            Seg::Key(k) => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(k);
+            }
+            Seg::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    s
+}
+
+/// `a.b[2].c` as segments.
+fn parse_dotted(key: &str) -> Vec<Seg> {
+    let mut path = Vec::new();
+    for part in key.split('.') {
+        let mut pieces = part.split('[');
+        if let Some(name) = pieces.next().filter(|n| !n.is_empty()) {
+            path.push(Seg::Key(name.to_string()));
+        }
+        for index in pieces {
+            match index.trim_end_matches(']').parse() {
+                Ok(i) => path.push(Seg::Index(i)),
+                Err(_) => return path,
+            }
+        }
+    }
+    path
+}
+
+/// `text` cut to at most `max` characters, with "..." where it was cut.
+pub(crate) fn shorten(text: &str, max: usize) -> String {
+    if text.chars().count() <= max {
+        text.to_string()
+    } else {
+        let head: String = text.chars().take(max.saturating_sub(3)).collect();
+        format!("{head}...")
+    }
+}
+
+/// Deserialises `T` from the tree; on error, its path and message.
+fn attempt<T: DeserializeOwned>(tree: &toml::Table) -> Option<(Vec<Seg>, String)> {
+    let value = toml::Value::Table(tree.clone());
+    match serde_path_to_error::deserialize::<_, T>(value) {
+        Ok(_) => None,
+        Err(e) => {
+            let mut path = Vec::new();
+            for seg in e.path().iter() {
+                match seg {
+                    serde_path_to_error::Segment::Map { key } => path.push(Seg::Key(key.clone())),
+                    serde_path_to_error::Segment::Seq { index } => path.push(Seg::Index(*index)),
+                    _ => break,
+                }
+            }
+            let message = e.into_inner().message().trim_end().to_string();
+            // A section's own reader (the FAFTPC overlay, per-joint
+            // friction) may have put its key in front; the search below
+            // finds the key itself.
+            match message.strip_prefix('`').and_then(|m| m.split_once("`: ")) {
+                Some((key, rest)) => {
+                    let inner = parse_dotted(key);
+                    if inner.len() > path.len() && inner.starts_with(&path) {
+                        path = inner;
+                    }
+                    Some((path, rest.to_string()))
+                }
+                None => Some((path, message)),
+            }
+        }
+    }
+}
+
+fn get<'a>(tree: &'a toml::Table, path: &[Seg]) -> Option<&'a toml::Value> {
+    let (first, rest) = path.split_first()?;
+    let Seg::Key(k) = first else { return None };
+    let mut v = tree.get(k)?;
+    for seg in rest {
+        v = match (seg, v) {
+            (Seg::Key(k), toml::Value::Table(t)) => t.get(k)?,
+            (Seg::Index(i), toml::Value::Array(a)) => a.get(*i)?,
+            _ => return None,
+        };
+    }
+    Some(v)
+}
+
+fn get_mut<'a>(tree: &'a mut toml::Table, path: &[Seg]) -> Option<&'a mut toml::Value> {
+    let (first, rest) = path.split_first()?;
+    let Seg::Key(k) = first else { return None };
+    let mut v = tree.get_mut(k)?;
+    for seg in rest {
+        v = match (seg, v) {
+            (Seg::Key(k), toml::Value::Table(t)) => t.get_mut(k)?,
+            (Seg::Index(i), toml::Value::Array(a)) => a.get_mut(*i)?,
+            _ => return None,
+        };
+    }
+    Some(v)
+}
+
+/// The tree without the entry `child` of the container at `path`.
+fn without(tree: &toml::Table, path: &[Seg], child: &Seg) -> toml::Table {
+    let mut t = tree.clone();
+    let container = if path.is_empty() {
+        None
+    } else {
+        get_mut(&mut t, path)
+    };
+    match (container, child) {
+        (None, Seg::Key(k)) => {
+            t.remove(k);
+        }
+        (Some(toml::Value::Table(c)), Seg::Key(k)) => {
+            c.remove(k);
+        }
+        (Some(toml::Value::Array(a)), Seg::Index(i)) => {
+            a.remove(*i);
+        }
+        _ => {}
+    }
+    t
+}
+
+/// Where in `tree` reading `T` fails: the path and the message.
+fn locate<T: DeserializeOwned>(tree: &toml::Table) -> Option<(Vec<Seg>, String)> {
+    let (given, message) = attempt::<T>(tree)?;
+    // The longest prefix of serde's path that is in the tree.
+    let mut path = Vec::new();
+    for seg in given {
+        path.push(seg);
+        if get(tree, &path).is_none() {
+            path.pop();
+            break;
+        }
+    }
+    let same = |t: &toml::Table| attempt::<T>(t).is_some_and(|(_, m)| m == message);
+    // A missing key is in a table: only a table or an array can hold it
+    // (taking out a number only adds a second missing key).
+    let missing = message.starts_with("missing field");
+    loop {
+        let children: Vec<Seg> = match if path.is_empty() {
+            None
+        } else {
+            get(tree, &path)
+        } {
+            // The top level is a table of sections; serde names those.
+            None => break,
+            Some(toml::Value::Table(t)) => t
+                .iter()
+                // A mode's tag: taking it out is always another error (the
+                // tag's own errors name it already).
+                .filter(|(k, v)| !(matches!(k.as_str(), "kind" | "model") && v.is_str()))
+                .filter(|(_, v)| !missing || v.is_table() || v.is_array())
+                .map(|(k, _)| Seg::Key(k.clone()))
+                .collect(),
+            Some(toml::Value::Array(a)) => (0..a.len())
+                .filter(|&i| !missing || a[i].is_table() || a[i].is_array())
+                .map(Seg::Index)
+                .collect(),
+            Some(_) => break,
+        };
+        if children.is_empty() || children.len() > MAX_CHILDREN {
+            break;
+        }
+        let mut culprits = children
+            .into_iter()
+            .filter(|c| !same(&without(tree, &path, c)));
+        match (culprits.next(), culprits.next()) {
+            (Some(c), None) => path.push(c),
+            _ => break,
+        }
+    }
+    // An unknown kind of a section chosen by its tag: the tag is the key.
+    if let Some(toml::Value::Table(t)) = get(tree, &path) {
+        for tag in ["kind", "model"] {
+            if let Some(toml::Value::String(v)) = t.get(tag) {
+                if message.starts_with(&format!("unknown variant `{v}`")) {
+                    path.push(Seg::Key(tag.into()));
+                    break;
+                }
+            }
+        }
+    }
+    Some((path, message))
+}
+
+/// The line (1-based) of the key or element at `path` in `text`.
+fn line_of(text: &str, path: &[Seg]) -> Option<usize> {
+    let doc = toml::de::DeTable::parse(text).ok()?;
+    let mut table = doc.get_ref();
+    let mut span = None;
+    let mut value: Option<&toml::Spanned<toml::de::DeValue>> = None;
+    for seg in path {
+        match seg {
+            Seg::Key(k) => {
+                if let Some(v) = value {
+                    table = v.get_ref().as_table()?;
+                }
+                let (key, v) = table.iter().find(|(key, _)| key.get_ref() == k)?;
+                span = Some(key.span());
+                value = Some(v);
+            }
+            Seg::Index(i) => {
+                let v = value?.get_ref().as_array()?.get(*i)?;
+                span = Some(v.span());
+                value = Some(v);
+            }
+        }
+    }
+    let start = span?.start.min(text.len());
+    Some(text[..start].matches('\n').count() + 1)
+}
+
+/// serde's words for types, in the words of the file format.
+fn plain(message: &str) -> String {
+    let mut m = message.to_string();
+    for (from, to) in [
+        ("expected f64", "expected a number"),
+        ("expected u64", "expected a whole number >= 0"),
+        (
+            "expected u32",
+            "expected a whole number >= 0 (at most 4294967295)",
+        ),
+        ("expected usize", "expected a whole number >= 0"),
+        ("expected i64", "expected a whole number"),
+        ("expected a sequence", "expected an array"),
+        ("expected a map", "expected a table"),
+    ] {
+        if let Some(rest) = m.strip_suffix(from) {
+            m = format!("{rest}{to}");
+        }
+    }
+    if let Some(at) = m.find("expected internally tagged enum") {
+        m.truncate(at);
+        m.push_str("expected a table with `kind` (or the kind's name as a string)");
+    }
+    if let Some(at) = m.find("expected struct ") {
+        m.truncate(at);
+        m.push_str("expected a table");
+    }
+    m
+}
+
+/// The kinds a mode table at `path` allows, asked of serde by giving it
+/// one that does not exist.
+fn kinds<T: DeserializeOwned>(tree: &toml::Table, path: &[Seg], tag: &str) -> Option<String> {
+    let mut t = tree.clone();
+    let slot = get_mut(&mut t, path)?;
+    let mut probe = toml::Table::new();
+    probe.insert(tag.into(), toml::Value::String("\u{1}".into()));
+    *slot = toml::Value::Table(probe);
+    let (_, m) = attempt::<T>(&t)?;
+    let at = m.find("unknown variant")?;
+    let expected = m[at..].find("expected ")? + "expected ".len();
+    Some(m[at + expected..].to_string())
+}
+
+/// A syntax (or other unlocated) error: its message, line and column, and
+/// the line of the file, shortened around the column.
+fn syntax(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().trim_end();
+    let Some(span) = e.span() else {
+        return message.to_string();
+    };
+    let start = span.start.min(text.len());
+    let line_start = text[..start].rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line_no = text[..start].matches('\n').count() + 1;
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let column = text[line_start..start].chars().count();
+    let chars: Vec<char> = line.chars().collect();
+    let from = column.saturating_sub(ECHO / 2);
+    let to = (from + ECHO).min(chars.len());
+    let mut excerpt: String = chars[from.min(to)..to].iter().collect();
+    if from > 0 {
+        excerpt.insert_str(0, "...");
+    }
+    if to < chars.len() {
+        excerpt.push_str("...");
+    }
+    format!(
+        "TOML error at line {line_no}, column {}: {message}\n  | {excerpt}",
+        column + 1
+    )
+}
+
+/// Reads `T` from TOML text. An error names the dotted key, the value as
+/// written, its line, what is wrong and (for a mode) what is allowed; a
+/// syntax error quotes one shortened line.
+pub(crate) fn from_toml<T: DeserializeOwned>(text: &str) -> Result<T, String> {
+    let first = match toml::from_str::<T>(text) {
+        Ok(v) => return Ok(v),
+        Err(e) => e,
+    };
+    let Ok(tree) = text.parse::<toml::Table>() else {
+        return Err(syntax(text, &first));
+    };
+    let Some((path, message)) = locate::<T>(&tree) else {
+        return Err(syntax(text, &first));
+    };
+    let mut message = plain(&message);
+    let mut path = path;
+    if let Some(field) = message
+        .strip_prefix("missing field `")
+        .and_then(|m| m.strip_suffix('`'))
+    {
+        path.push(Seg::Key(field.to_string()));
+        return Err(format!(
+            "`{}` is missing (it has no default here)",
+            dotted(&path)
+        ));
+    }
+    if path.is_empty() {
+        return Err(message);
+    }
+    let value = get(&tree, &path);
+    if value.is_some_and(|v| !v.is_table()) && message.contains("a table with `kind`") {
+        if let Some(k) = kinds::<T>(&tree, &path, "kind") {
+            message.push_str(&format!("; kinds: {k}"));
+        }
+    }
+    let key = dotted(&path);
+    let value = match value {
+        Some(toml::Value::Table(_)) => "a table".to_string(),
+        Some(toml::Value::Array(a)) if a.len() > 8 => format!("an array of {} values", a.len()),
+        Some(v) => shorten(&v.to_string(), ECHO),
+        None => "missing".to_string(),
+    };
+    let line = line_of(text, &path)
+        .map(|l| format!(" (line {l})"))
+        .unwrap_or_default();
+    Err(format!("`{key}` = {value}{line}: {message}"))
+}
