@@ -479,7 +479,7 @@ impl Scenario {
             return Err(Error::invalid(
                 "duration",
                 d,
-                format!("must be at least one control period ({ts} s)"),
+                format!("must be at least one control period (sim.control_period = {ts} s)"),
             ));
         }
         // Relative rounding of d / ts is about 1e-16; 1e-9 rejects any
@@ -489,7 +489,7 @@ impl Scenario {
             return Err(Error::invalid(
                 "duration",
                 d,
-                format!("must be a whole number of control periods ({ts} s)"),
+                format!("must be a whole number of control periods (sim.control_period = {ts} s)"),
             ));
         }
         if !(s.sim.rtol.is_finite() && (1e-13..=0.1).contains(&s.sim.rtol)) {

@@ -71,9 +71,22 @@ impl SineSum {
             reach += term.amplitude.abs();
         }
         if reach > MAX_ANGLE {
+            // Named by its largest part: the offset or the largest amplitude.
+            let (field, value) = self
+                .terms
+                .iter()
+                .enumerate()
+                .map(|(k, t)| (format!("terms[{k}].amplitude"), t.amplitude))
+                .fold(("offset".to_string(), self.offset), |best, next| {
+                    if next.1.abs() > best.1.abs() {
+                        next
+                    } else {
+                        best
+                    }
+                });
             return Err(Error::invalid(
-                "offset",
-                self.offset,
+                field,
+                value,
                 format!(
                     "abs(offset) + the amplitudes = {reach:e} rad; the reference must stay within {MAX_ANGLE} rad"
                 ),
