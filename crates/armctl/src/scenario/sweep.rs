@@ -140,13 +140,22 @@ pub fn run_seed(seed: u64, index: usize) -> u64 {
 impl Sweep {
     /// Reads and validates a sweep file and its base scenario.
     pub fn from_path(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|e| Error::Scenario {
+            file: path.display().to_string(),
+            message: format!("cannot read the file: {e}"),
+        })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    /// Validates the content of a sweep file (which may be anything) as if
+    /// read from `path`: its `base` is relative to `path`'s directory.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self> {
         let label = path.display().to_string();
         let err = |message: String| Error::Scenario {
             file: label.clone(),
             message,
         };
-        let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read the file: {e}")))?;
-        let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let text = std::str::from_utf8(bytes).map_err(|e| {
             err(format!(
                 "not a UTF-8 text file (invalid byte at offset {})",
                 e.valid_up_to()
@@ -177,7 +186,7 @@ impl Sweep {
         let base = Scenario::from_path(&base_path)
             .map_err(|e| err(format!("base = {:?}: {e}", spec.base)))?;
         let base_text = std::fs::read(&base_path).unwrap_or_default();
-        let fingerprint = fnv1a(&base_text, fnv1a(&bytes, 0xcbf29ce484222325));
+        let fingerprint = fnv1a(&base_text, fnv1a(bytes, 0xcbf29ce484222325));
         let sweep = Sweep {
             spec,
             source: label.clone(),
