@@ -57,8 +57,8 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out/sweep")]
         out: PathBuf,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
+        /// Worker threads, 1 to 256 (default: all cores).
+        #[arg(long, allow_hyphen_values = true, value_parser = parse_threads)]
         threads: Option<usize>,
         /// Run only part K of N (1-based), e.g. 3/10, for a cluster array job.
         #[arg(long)]
@@ -106,6 +106,17 @@ enum Command {
     },
 }
 
+/// `--threads N`: a whole number in [1, 256] (clap reports anything else
+/// with this message, exit code 2).
+fn parse_threads(s: &str) -> Result<usize, String> {
+    let max = report::sweep::MAX_THREADS;
+    match s.trim().parse::<i128>() {
+        Ok(n) if (1..=max as i128).contains(&n) => Ok(n as usize),
+        Ok(_) => Err(format!("must be in [1, {max}]")),
+        Err(_) => Err(format!("must be a whole number in [1, {max}]")),
+    }
+}
+
 /// Errors that map to exit code 2.
 #[derive(Debug)]
 struct BadInput(String);
@@ -145,6 +156,8 @@ fn progress_bar(total: f64) -> Option<ProgressBar> {
 
 fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     let scenario = load(file)?;
+    let owned: Vec<String> = report::RUN_FILES.iter().map(|s| s.to_string()).collect();
+    report::output::check_inputs(out, "run", &owned, &[file]).map_err(bad_input)?;
     let pb = progress_bar(scenario.spec.duration);
     let mut progress = |t: f64| {
         if let Some(pb) = &pb {
@@ -159,7 +172,8 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     if let Some(pb) = &pb {
         pb.finish_and_clear();
     }
-    let summary = report::write_run(out, &scenario, &result, !no_plots)
+    let summary = report::write_run(out, &scenario, &result, !no_plots, &[file])
+        .map_err(bad_input)
         .with_context(|| format!("writing results to {}", out.display()))?;
     let m = &summary.metrics;
     let joints = |v: &[f64], f: fn(&f64) -> String| v.iter().map(f).collect::<Vec<_>>().join(", ");
@@ -184,6 +198,8 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
 
 fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow::Result<()> {
     let scenario = load(file)?;
+    report::output::check_inputs(out, "compare", &report::compare::compare_files(), &[file])
+        .map_err(bad_input)?;
     let names: Vec<String> = controllers
         .unwrap_or_else(|| {
             armctl_report::compare::ALL_CONTROLLERS
@@ -195,7 +211,7 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
         .map(|s| s.trim().to_string())
         .filter(|s| !s.is_empty())
         .collect();
-    let c = armctl_report::compare::compare(&scenario, &names, out).map_err(bad_input)?;
+    let c = armctl_report::compare::compare(&scenario, &names, out, &[file]).map_err(bad_input)?;
     for e in &c.entries {
         println!(
             "{:16} {}",
@@ -207,13 +223,13 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
     Ok(())
 }
 
-/// Validates a scenario file, or a sweep file (one with `base` and `[[axis]]`)
-/// together with its base scenario.
+/// Validates a scenario file, or a sweep file (one with `base` or
+/// `[[axis]]`) together with its base scenario.
 fn check(file: &Path) -> anyhow::Result<()> {
     let is_sweep = std::fs::read_to_string(file)
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
-        .map(|t| t.contains_key("base") && t.contains_key("axis"))
+        .map(|t| t.contains_key("base") || t.contains_key("axis"))
         .unwrap_or(false);
     if is_sweep {
         let s = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;
@@ -245,7 +261,9 @@ fn bad_input(e: impl Into<armctl_report::Error>) -> anyhow::Error {
     if e.is_bad_input() {
         anyhow::Error::new(BadInput(e.to_string()))
     } else {
-        anyhow::Error::new(e)
+        // The message already ends with the cause (`path: cause`); as a
+        // chain, `{:#}` would print the cause twice.
+        anyhow::Error::msg(e.to_string())
     }
 }
 
@@ -336,8 +354,9 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
     } else {
         None
     };
-    let rep =
-        armctl_paper::reproduce(out).with_context(|| format!("writing to {}", out.display()))?;
+    let rep = armctl_paper::reproduce(out)
+        .map_err(|e| anyhow::Error::msg(e.to_string()))
+        .with_context(|| format!("writing to {}", out.display()))?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }

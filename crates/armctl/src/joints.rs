@@ -67,6 +67,15 @@ impl PerJoint {
         Ok(self.resolve(nalgebra::Dyn(n), key)?.as_slice().to_vec())
     }
 
+    /// The dotted key of value `i` as written: `key` for one number,
+    /// `key[i]` for an array (what an error about that value names).
+    pub fn key_of(&self, key: &str, i: usize) -> String {
+        match self {
+            Self::All(_) => key.to_string(),
+            Self::Each(_) => format!("{key}[{i}]"),
+        }
+    }
+
     /// The values as written (one for [`Self::All`]).
     pub fn values(&self) -> &[f64] {
         match self {

@@ -136,11 +136,12 @@ fn torque_limits<D: JointDim>(limit: &PerJoint, joints: D) -> Result<JointVector
 where
     DefaultAllocator: JointStorage<D>,
 {
+    let given = limit;
     let limit = limit.resolve(joints, "torque_limit")?;
     for (i, l) in limit.iter().enumerate() {
         if l.is_nan() || *l <= 0.0 {
             return Err(crate::Error::invalid(
-                format!("torque_limit[{i}]"),
+                given.key_of("torque_limit", i),
                 l,
                 "must be > 0 (or inf)",
             ));
@@ -154,11 +155,11 @@ fn gains<D: JointDim>(values: &PerJoint, joints: D, key: &str) -> Result<JointVe
 where
     DefaultAllocator: JointStorage<D>,
 {
-    let values = values.resolve(joints, key)?;
-    for (i, x) in values.iter().enumerate() {
-        require_nonnegative(&format!("{key}[{i}]"), *x)?;
+    let resolved = values.resolve(joints, key)?;
+    for (i, x) in resolved.iter().enumerate() {
+        require_nonnegative(&values.key_of(key, i), *x)?;
     }
-    Ok(values)
+    Ok(resolved)
 }
 
 /// What differs between the baseline controllers: the law and its state.

@@ -349,7 +349,7 @@ impl FaftpcParameters {
         }
         if let InertiaGain::Diagonal { p } = &self.inertia {
             for (i, x) in p.values().iter().enumerate() {
-                require_positive(&format!("inertia.p[{i}]"), *x)?;
+                require_positive(&p.key_of("inertia.p", i), *x)?;
             }
         }
         match self.friction_learning {
@@ -374,7 +374,7 @@ impl FaftpcParameters {
             for (i, l) in limit.values().iter().enumerate() {
                 if l.is_nan() || *l <= 0.0 {
                     return Err(Error::invalid(
-                        format!("torque_limit.limit[{i}]"),
+                        limit.key_of("torque_limit.limit", i),
                         l,
                         "must be > 0 (or inf)",
                     ));

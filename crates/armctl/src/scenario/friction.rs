@@ -229,7 +229,11 @@ impl Serialize for FrictionSection {
 
 impl<'de> Deserialize<'de> for FrictionSection {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
-        let table = toml::Table::deserialize(deserializer)?;
+        let mut table = toml::Table::deserialize(deserializer)?;
+        // Every key is optional: the model too (LuGre, Table 1).
+        table
+            .entry("model")
+            .or_insert_with(|| toml::Value::String("lugre".into()));
         let section = Self { table };
         // `model = "urdf"` is checked when the arm is known (its keys by
         // `urdf_friction`).

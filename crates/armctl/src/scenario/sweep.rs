@@ -140,25 +140,53 @@ pub fn run_seed(seed: u64, index: usize) -> u64 {
 impl Sweep {
     /// Reads and validates a sweep file and its base scenario.
     pub fn from_path(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|e| Error::Scenario {
+            file: path.display().to_string(),
+            message: format!("cannot read the file: {e}"),
+        })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    /// Validates the content of a sweep file (which may be anything) as if
+    /// read from `path`: its `base` is relative to `path`'s directory.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self> {
         let label = path.display().to_string();
         let err = |message: String| Error::Scenario {
             file: label.clone(),
             message,
         };
-        let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read the file: {e}")))?;
-        let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let text = std::str::from_utf8(bytes).map_err(|e| {
             err(format!(
                 "not a UTF-8 text file (invalid byte at offset {})",
                 e.valid_up_to()
             ))
         })?;
-        let spec: SweepFile =
-            toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
+        if let Ok(tree) = text.parse::<toml::Table>() {
+            let scenario_keys = [
+                "duration",
+                "plant",
+                "friction",
+                "controller",
+                "sim",
+                "sensor",
+                "actuator",
+                "reference",
+            ];
+            let is_sweep = tree.contains_key("base") || tree.contains_key("axis");
+            if let Some(key) = scenario_keys.iter().find(|k| tree.contains_key(**k)) {
+                if !is_sweep {
+                    return Err(err(format!(
+                        "this is a scenario file (it has `{key}`), not a sweep: run it with `armctl run {label}`, or sweep it from a sweep file whose `base` names it (docs/SWEEPS.md)"
+                    )));
+                }
+            }
+        }
+        let spec: SweepFile = super::locate::from_toml(text).map_err(err)?;
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
         let base = Scenario::from_path(&base_path)
             .map_err(|e| err(format!("base = {:?}: {e}", spec.base)))?;
         let base_text = std::fs::read(&base_path).unwrap_or_default();
-        let fingerprint = fnv1a(&base_text, fnv1a(&bytes, 0xcbf29ce484222325));
+        let fingerprint = fnv1a(&base_text, fnv1a(bytes, 0xcbf29ce484222325));
         let sweep = Sweep {
             spec,
             source: label.clone(),
@@ -310,12 +338,26 @@ impl Sweep {
                         "only with mode = \"random\"",
                     ));
                 }
-                Ok(self
-                    .spec
-                    .axes
+                let lengths: Vec<usize> = self.spec.axes.iter().map(Self::axis_len).collect();
+                lengths
                     .iter()
-                    .try_fold(1usize, |acc, a| acc.checked_mul(Self::axis_len(a)))
-                    .unwrap_or(usize::MAX))
+                    .try_fold(1usize, |acc, n| acc.checked_mul(*n))
+                    .filter(|&n| n <= MAX_RUNS)
+                    .ok_or_else(|| {
+                        let product: f64 = lengths.iter().map(|&n| n as f64).product();
+                        Error::invalid(
+                            "axis",
+                            format!(
+                                "{} values ({product:.3e} runs)",
+                                lengths
+                                    .iter()
+                                    .map(|n| n.to_string())
+                                    .collect::<Vec<_>>()
+                                    .join(" x ")
+                            ),
+                            format!("a grid has the product of its axes' lengths as runs, at most {MAX_RUNS}"),
+                        )
+                    })
             }
         }
     }

@@ -72,9 +72,22 @@ impl SineSum {
             reach += term.amplitude.abs();
         }
         if reach > MAX_ANGLE {
+            // Named by its largest part: the offset or the largest amplitude.
+            let (field, value) = self
+                .terms
+                .iter()
+                .enumerate()
+                .map(|(k, t)| (format!("terms[{k}].amplitude"), t.amplitude))
+                .fold(("offset".to_string(), self.offset), |best, next| {
+                    if next.1.abs() > best.1.abs() {
+                        next
+                    } else {
+                        best
+                    }
+                });
             return Err(Error::invalid(
-                "offset",
-                self.offset,
+                field,
+                value,
                 format!(
                     "abs(offset) + the amplitudes = {reach:e} rad; the reference must stay within {MAX_ANGLE} rad"
                 ),
@@ -279,7 +292,7 @@ impl Reference {
     }
 
     /// Validates the numbers for an arm of `joints` joints (fields named
-    /// as in a `[reference]` table, e.g. `joint1.offset`).
+    /// as in a `[reference]` table, e.g. `joint[0].offset`).
     pub fn validate(&self, joints: usize) -> Result<()> {
         let per_joint = |key: &str, found: usize| -> Result<()> {
             if found != joints {
@@ -331,7 +344,7 @@ impl Reference {
                 per_joint("joint", j.len())?;
                 for (i, sum) in j.iter().enumerate() {
                     sum.validate()
-                        .map_err(|e| e.within(&format!("joint{}", i + 1)))?;
+                        .map_err(|e| e.within(&format!("joint[{i}]")))?;
                 }
                 Ok(())
             }

@@ -166,7 +166,7 @@ impl ActuatorConfig {
         for (i, l) in self.torque_limit.values().iter().enumerate() {
             if l.is_nan() || *l <= 0.0 {
                 return Err(Error::invalid(
-                    format!("torque_limit[{i}]"),
+                    self.torque_limit.key_of("torque_limit", i),
                     l,
                     "must be > 0 (N m), or inf for no limit",
                 ));

@@ -10,3 +10,4 @@ mod lugre;
 mod realtime;
 mod scenario_input;
 mod simulation;
+mod validators;
