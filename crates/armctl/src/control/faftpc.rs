@@ -19,7 +19,7 @@
 use super::fuzzy::{FuzzyApproximator, FuzzyBasis, FuzzySets};
 use super::{ControlOutput, Controller, Measurement, ReferenceSample};
 use crate::error::{require_nonnegative, require_positive, Error, Result};
-use crate::estimation::{Asmo, AsmoParameters, MomentumObserver, ObserverForm};
+use crate::estimation::{Asmo, AsmoParameters, Eso, EsoParameters, MomentumObserver, ObserverForm};
 use crate::joints::PerJoint;
 use crate::performance::{ErrorMode, PerformanceFunction, PerformanceParameters};
 use crate::plant::{solve_spd, Plant, TwoLinkArm};
@@ -27,6 +27,10 @@ use crate::shaping::{sign, Fal, Power};
 use crate::{joint_zeros, JointDim, JointMatrix, JointStorage, JointVector};
 use nalgebra::{DefaultAllocator, Dim};
 use serde::{Deserialize, Serialize};
+
+/// The extended-state observer's bandwidth w (1/s) in the presets
+/// (docs/MODEL.md, section 9b, gives the reason).
+pub const ESO_BANDWIDTH: f64 = 300.0;
 
 /// Which control law.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -62,6 +66,9 @@ pub enum VelocitySource {
     Observer,
     /// The sensor's velocity (an ablation; needs `sensor.velocity = true`).
     Measured,
+    /// The extended-state observer's (positions only, the model's
+    /// acceleration as known input; parameters in `eso`).
+    ExtendedState,
 }
 
 /// What P is.
@@ -161,13 +168,21 @@ pub enum FrictionLearning {
         /// Bandwidth of the momentum observer (1/s).
         momentum_gain: f64,
     },
+    /// As `composite` with the extended-state observer (`eso`) in place of
+    /// the momentum observer: the ESO's disturbance gives what the fuzzy
+    /// system misses, F_d = -M(q) d_hat;
+    /// w' = rate F_d zeta, and the estimate is w^T zeta + F_d.
+    Disturbance {
+        /// Rate of the gradient law (1/s per unit basis).
+        rate: f64,
+    },
 }
 
 impl FrictionLearning {
     /// The momentum observer's bandwidth, where the law runs one (1/s).
     pub fn momentum_gain(&self) -> Option<f64> {
         match *self {
-            FrictionLearning::Sliding { .. } => None,
+            FrictionLearning::Sliding { .. } | FrictionLearning::Disturbance { .. } => None,
             FrictionLearning::Residual { momentum_gain, .. }
             | FrictionLearning::Composite { momentum_gain, .. } => Some(momentum_gain),
         }
@@ -255,6 +270,8 @@ pub struct FaftpcParameters {
     pub performance: PerformanceParameters,
     /// The ASMO.
     pub observer: AsmoParameters,
+    /// The extended-state observer (used with `velocity = "extended-state"`).
+    pub eso: EsoParameters,
     /// The fuzzy approximators.
     pub fuzzy: FuzzyParameters,
 }
@@ -290,24 +307,29 @@ impl FaftpcParameters {
             torque_limit: TorqueLimit::None {},
             performance: PerformanceParameters::default(),
             observer: AsmoParameters::default(),
+            eso: EsoParameters {
+                bandwidth: ESO_BANDWIDTH,
+            },
             fuzzy: FuzzyParameters::paper(),
         }
     }
 
     /// The repaired design (docs/MODEL.md, "The repaired controller"):
     /// the paper's structure and gains, with the exact law, P = M(q), the
-    /// sgn-form observer with a gain above the closed loop's jerk, the
-    /// fuzzy weights trained on a momentum observer's friction, and a torque
-    /// limit with direction-keeping feedback scaling.
+    /// velocity and the friction from an extended-state observer with the
+    /// model's acceleration as input (the friction compensated as the fuzzy
+    /// part plus the ESO's residual, the fuzzy weights trained on that
+    /// residual), and a torque limit with direction-keeping feedback
+    /// scaling. The ASMO (sgn form, gains 100 / 200: the previous repaired
+    /// design's observer, still the baselines' common observer) is kept but
+    /// not used.
     pub fn repaired() -> Self {
         let p = Self::paper();
         Self {
             law: ControlLaw::Exact,
             inertia: InertiaGain::Model {},
-            friction_learning: FrictionLearning::Residual {
-                rate: 20.0,
-                momentum_gain: 50.0,
-            },
+            velocity: VelocitySource::ExtendedState,
+            friction_learning: FrictionLearning::Disturbance { rate: 20.0 },
             torque_limit: TorqueLimit::ScaleFeedback {
                 limit: PerJoint::each([150.0, 75.0]),
             },
@@ -324,6 +346,13 @@ impl FaftpcParameters {
             },
             ..p
         }
+    }
+
+    /// Whether the extended-state observer runs: for the velocity, the
+    /// friction estimate or both.
+    pub fn uses_eso(&self) -> bool {
+        self.velocity == VelocitySource::ExtendedState
+            || matches!(self.friction_learning, FrictionLearning::Disturbance { .. })
     }
 
     /// Validates every value. Fields are named by their path in this
@@ -356,6 +385,9 @@ impl FaftpcParameters {
             FrictionLearning::Sliding { rate } => {
                 require_nonnegative("friction_learning.rate", rate)?
             }
+            FrictionLearning::Disturbance { rate } => {
+                require_nonnegative("friction_learning.rate", rate)?
+            }
             FrictionLearning::Residual {
                 rate,
                 momentum_gain,
@@ -383,6 +415,7 @@ impl FaftpcParameters {
         }
         PerformanceFunction::new(self.performance).map_err(|e| e.within("performance"))?;
         self.observer.validate().map_err(|e| e.within("observer"))?;
+        self.eso.validate().map_err(|e| e.within("eso"))?;
         self.fuzzy_approximator().map(|_| ())
     }
 
@@ -408,6 +441,7 @@ where
     period: f64,
     performance: PerformanceFunction,
     observer: Asmo<P::Dof>,
+    eso: Eso<P::Dof>,
     fuzzy: Vec<FuzzyApproximator>,
     momentum: MomentumObserver<P::Dof>,
     /// The torque limit per joint (inf without one), read once.
@@ -421,6 +455,8 @@ where
     last_fhat: JointVector<P::Dof>,
     last_fls: JointVector<P::Dof>,
     observed: JointVector<P::Dof>,
+    /// The ESO's model acceleration over the period now ending (rad/s^2).
+    last_model_acc: JointVector<P::Dof>,
     started: bool,
     /// sigma(t) at the last update (rad), None before the first.
     bound_in_force: Option<f64>,
@@ -450,6 +486,7 @@ where
         Ok(Self {
             performance: PerformanceFunction::new(params.performance)?,
             observer: Asmo::new(n, params.observer, period)?,
+            eso: Eso::new(n, params.eso, period).map_err(|e| e.within("eso"))?,
             fuzzy: vec![approx; n.value()],
             // The momentum observer runs only with the laws that use it;
             // the bandwidth is unused otherwise.
@@ -474,6 +511,7 @@ where
             last_fhat: joint_zeros(n),
             last_fls: joint_zeros(n),
             observed: joint_zeros(n),
+            last_model_acc: joint_zeros(n),
             started: false,
             bound_in_force: None,
         })
@@ -581,17 +619,27 @@ where
                 solve_spd(&self.model.mass_matrix(q), &rhs)
             }
         };
-        let (v_obs, acc) = self.observer.update_with_input(q, &a_known);
-        let v = match (p.velocity, &meas.v) {
-            (VelocitySource::Measured, Some(v)) if v.iter().all(|x| x.is_finite()) => v.clone(),
-            _ => v_obs,
+        let (v_obs, acc_obs) = self.observer.update_with_input(q, &a_known);
+        // The ESO runs only where it is used (its state stays at the start otherwise).
+        let eso_runs = p.uses_eso();
+        let (v_eso, d_eso) = if eso_runs {
+            self.eso.correct(q)
+        } else {
+            (joint_zeros(n), joint_zeros(n))
+        };
+        let (v, acc) = match (p.velocity, &meas.v) {
+            (VelocitySource::Measured, Some(v)) if v.iter().all(|x| x.is_finite()) => {
+                (v.clone(), acc_obs)
+            }
+            (VelocitySource::ExtendedState, _) => (v_eso, &self.last_model_acc + &d_eso),
+            _ => (v_obs, acc_obs),
         };
         let e = &r.q - q;
         let de = &r.v - &v;
         // One evaluation of the arm's trigonometry for the model terms and,
         // when a momentum observer runs, its momentum and drift.
         let ((m, c, g), momentum_terms) = match p.friction_learning {
-            FrictionLearning::Sliding { .. } => {
+            FrictionLearning::Sliding { .. } | FrictionLearning::Disturbance { .. } => {
                 (self.model.terms(q, &v), (joint_zeros(n), joint_zeros(n)))
             }
             _ => self.model.terms_and_momentum(q, &v),
@@ -631,9 +679,12 @@ where
             fls[i] = self.fuzzy[i].evaluate(input);
         }
         // The momentum observer sees the friction the held torque met (all
-        // of it, or, in the composite law, what the fuzzy part missed).
+        // of it, or, in the composite law, what the fuzzy part missed); the
+        // ESO's disturbance is what the model's acceleration (which has the
+        // fuzzy part in it) missed, as a torque: F - w^T zeta = -M d.
         self.observed = match p.friction_learning {
             FrictionLearning::Sliding { .. } => joint_zeros(n),
+            FrictionLearning::Disturbance { .. } => -(&m * &d_eso),
             FrictionLearning::Residual { .. } => {
                 let (p, drift) = momentum_terms;
                 self.momentum.update_with_terms(p, drift, &self.last_tau)
@@ -645,10 +696,12 @@ where
             }
         };
         let fhat = match p.friction_learning {
-            FrictionLearning::Composite { .. } => &fls + &self.observed,
+            FrictionLearning::Composite { .. } | FrictionLearning::Disturbance { .. } => {
+                &fls + &self.observed
+            }
             _ => fls.clone(),
         };
-        let z_hat = (&m - &pm) * acc + c * &v + g + &fhat;
+        let z_hat = (&m - &pm) * acc + &c * &v + &g + &fhat;
         let feedforward = &pm * &r.a + z_hat;
         let feedback = &pm * (u - &r.a);
         let limit = &self.limit;
@@ -675,13 +728,25 @@ where
                     }
                 }
             }
-            FrictionLearning::Composite { rate, .. } => {
+            FrictionLearning::Composite { rate, .. } | FrictionLearning::Disturbance { rate } => {
                 if self.started {
                     for i in 0..joints {
                         self.fuzzy[i].adapt(rate, self.observed[i], self.period);
                     }
                 }
             }
+        }
+        if eso_runs {
+            // The model's acceleration under the torque about to be held,
+            // with the fuzzy part of the friction: the ESO's disturbance is
+            // then what the fuzzy system misses.
+            let applied = if tau.iter().all(|x| x.is_finite()) {
+                &tau
+            } else {
+                &self.last_tau
+            };
+            self.last_model_acc = solve_spd(&m, &(applied - c * &v - &g - &fls));
+            self.eso.predict(&self.last_model_acc);
         }
         self.last_fhat = fhat.clone();
         self.last_fls = fls;
@@ -708,6 +773,8 @@ where
             f.reset();
         }
         self.momentum.reset();
+        self.eso.reset();
+        self.last_model_acc.fill(0.0);
         self.last_tau.fill(0.0);
         self.last_fhat.fill(0.0);
         self.last_fls.fill(0.0);
@@ -718,5 +785,116 @@ where
 
     fn clone_box(&self) -> Box<dyn Controller<P::Dof>> {
         Box::new(self.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain};
+    use nalgebra::{Matrix3, Vector3, U1};
+
+    /// A planar arm of `n` revolute joints about y (gravity in its plane).
+    fn planar_chain(n: usize) -> SerialChain {
+        let joints = (0..n)
+            .map(|i| ChainJoint {
+                name: format!("j{}", i + 1),
+                kind: JointKind::Revolute,
+                axis: Vector3::new(0.0, -1.0, 0.0),
+                origin: Pose {
+                    rotation: Matrix3::identity(),
+                    translation: Vector3::new(if i == 0 { 0.0 } else { 0.4 }, 0.0, 0.0),
+                },
+                body: BodyInertia {
+                    mass: 4.0 - i as f64,
+                    com: Vector3::new(0.2, 0.0, 0.0),
+                    inertia: Matrix3::from_diagonal(&Vector3::new(0.01, 0.1, 0.1)),
+                },
+                effort_limit: f64::INFINITY,
+                velocity_limit: f64::INFINITY,
+                position_limits: (f64::NEG_INFINITY, f64::INFINITY),
+                damping: 0.0,
+                friction: 0.0,
+            })
+            .collect();
+        SerialChain::new("planar", joints).unwrap()
+    }
+
+    /// The repaired preset (with `limit` per joint) on the arm `arm`, written
+    /// once for any joint count: a sampled loop of `samples` periods of 1 ms
+    /// against the arm's own dynamics with a smooth Coulomb and viscous
+    /// friction the model does not know (semi-implicit Euler, 10 steps a
+    /// period), holding q = 0 from q0 = 0.1 rad per joint. Returns the
+    /// largest abs(tau) and the last abs(e) on every joint.
+    fn repaired_loop<P: Plant + Clone>(arm: P, limit: &[f64], samples: usize) -> (f64, f64)
+    where
+        DefaultAllocator: JointStorage<P::Dof>,
+    {
+        let n = arm.dof();
+        let mut params = FaftpcParameters::repaired();
+        params.torque_limit = TorqueLimit::ScaleFeedback {
+            limit: PerJoint::each(limit.to_vec()),
+        };
+        assert!(params.uses_eso());
+        let mut c = Faftpc::new(params, arm.clone(), 1e-3).unwrap();
+        let mut q = JointVector::<P::Dof>::from_element_generic(n, U1, 0.1);
+        let mut v = joint_zeros(n);
+        let r = ReferenceSample::zeros(n);
+        let mut peak = 0.0f64;
+        for k in 0..samples {
+            let meas = Measurement {
+                q: q.clone(),
+                v: None,
+            };
+            let out = c.update(k as f64 * 1e-3, &meas, &r);
+            assert!(
+                out.tau.iter().all(|x| x.is_finite()),
+                "sample {k}: {}",
+                out.tau
+            );
+            for (i, l) in limit.iter().enumerate() {
+                assert!(
+                    out.tau[i].abs() <= *l,
+                    "sample {k}, joint {i}: {}",
+                    out.tau[i]
+                );
+            }
+            let estimates = [out.velocity_estimate, out.friction_estimate];
+            for x in estimates.iter().flatten() {
+                assert!(x.iter().all(|x| x.is_finite()), "sample {k}: {x}");
+            }
+            peak = peak.max(out.tau.amax());
+            for _ in 0..10 {
+                let friction = v.map(|x| 0.5 * (x / 1e-2).tanh() + 0.2 * x);
+                let a = arm.forward_dynamics(&q, &v, &(&out.tau - friction));
+                v += a * 1e-4;
+                q += &v * 1e-4;
+            }
+        }
+        (peak, q.amax())
+    }
+
+    #[test]
+    fn the_repaired_preset_with_the_eso_runs_on_a_three_joint_chain() {
+        // Dyn: the ESO on every joint, the 3 x 3 model terms by Cholesky.
+        let (peak, error) = repaired_loop(planar_chain(3), &[150.0, 75.0, 40.0], 1000);
+        assert!(peak > 0.0 && peak <= 150.0, "{peak}");
+        assert!(error < 0.01, "{error}");
+        // The same code on the two-link arm (U2, stack vectors).
+        let (peak, error) = repaired_loop(TwoLinkArm::paper(), &[150.0, 75.0], 1000);
+        assert!(
+            peak > 0.0 && peak <= 150.0 && error < 0.01,
+            "{peak} {error}"
+        );
+    }
+
+    #[test]
+    fn the_two_link_torque_limit_is_refused_on_three_joints() {
+        // The preset's limit is the two-link arm's: on a chain of another
+        // size it must be given per joint, and the message names the key.
+        let err = Faftpc::new(FaftpcParameters::repaired(), planar_chain(3), 1e-3)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("torque_limit.limit"), "{err}");
     }
 }

@@ -1,7 +1,9 @@
 //! State estimation from sampled positions.
 
 mod asmo;
+mod eso;
 mod momentum;
 
 pub use asmo::{Asmo, AsmoParameters, JointObserver, ObserverForm};
+pub use eso::{current_estimator_gain, joint_model, Eso, EsoParameters, JointEstimate};
 pub use momentum::MomentumObserver;

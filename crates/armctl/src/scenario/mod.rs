@@ -891,15 +891,15 @@ mod tests {
         let mut expected = crate::control::FaftpcParameters::repaired();
         expected.k2 = 30.0;
         expected.switching = crate::control::faftpc::Switching::Sign {};
-        expected.friction_learning = crate::control::faftpc::FrictionLearning::Residual {
-            rate: 7.0,
-            momentum_gain: 50.0,
-        };
+        expected.friction_learning =
+            crate::control::faftpc::FrictionLearning::Disturbance { rate: 7.0 };
         assert_eq!(f.parameters, expected);
         for key in [
             "preset = \"repaired\"",
             "[controller.friction_learning]",
-            "momentum_gain = 50.0",
+            "kind = \"disturbance\"",
+            "[controller.eso]",
+            "bandwidth = 300.0",
             "[controller.fuzzy]",
         ] {
             assert!(text.contains(key), "{key} missing from\n{text}");

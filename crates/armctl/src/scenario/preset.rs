@@ -137,6 +137,15 @@ mod tests {
         let p = resolve(FaftpcPreset::Repaired, "[friction_learning]\nrate = 3.0").unwrap();
         assert_eq!(
             p.friction_learning,
+            FrictionLearning::Disturbance { rate: 3.0 }
+        );
+        let p = resolve(
+            FaftpcPreset::Repaired,
+            "friction_learning = { kind = \"residual\", rate = 3.0, momentum_gain = 50.0 }",
+        )
+        .unwrap();
+        assert_eq!(
+            p.friction_learning,
             FrictionLearning::Residual {
                 rate: 3.0,
                 momentum_gain: 50.0

@@ -143,14 +143,144 @@ fn repaired_design_tracks_inside_the_funnel_at_1_ms_from_positions() {
         );
         assert!(row.tau(0).abs() <= 150.0 && row.tau(1).abs() <= 75.0);
     }
-    // The friction estimate: reported, not required (see the report). It is
-    // no better than the best static map of the true velocity allows.
+    // The friction estimate (fuzzy part plus the ESO's residual) is
+    // dynamic: it beats the best static map of the *true* velocity, which
+    // no static fuzzy system can (issue 14; the goal of 0.3 is scored in
+    // the paper crate's tests).
     for i in 0..2 {
-        let fls = friction_error_ratio(&r.trace, i, 10.0);
+        let estimate = friction_error_ratio(&r.trace, i, 10.0);
         let bound = best_static_map_ratio(&r.trace, i, 10.0, 400);
         assert!(
-            fls.is_finite() && bound <= fls + 1e-9,
-            "joint {i}: {fls} vs {bound}"
+            estimate.is_finite() && estimate < bound,
+            "joint {i}: {estimate} vs {bound}"
         );
     }
+}
+
+/// A planar arm of `n` revolute joints about y (gravity in its plane),
+/// links of 0.4 m and 1 kg with their centres half way, built in code.
+fn planar_chain(n: usize) -> armctl::plant::SerialChain {
+    use armctl::plant::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain};
+    use nalgebra::{Matrix3, Vector3};
+    let joints = (0..n)
+        .map(|i| ChainJoint {
+            name: format!("j{}", i + 1),
+            kind: JointKind::Revolute,
+            axis: Vector3::new(0.0, -1.0, 0.0),
+            origin: Pose {
+                rotation: Matrix3::identity(),
+                translation: Vector3::new(if i == 0 { 0.0 } else { 0.4 }, 0.0, 0.0),
+            },
+            body: BodyInertia {
+                mass: 4.0 - i as f64,
+                com: Vector3::new(0.2, 0.0, 0.0),
+                inertia: Matrix3::from_diagonal(&Vector3::new(0.01, 0.1, 0.1)),
+            },
+            effort_limit: f64::INFINITY,
+            velocity_limit: f64::INFINITY,
+            position_limits: (f64::NEG_INFINITY, f64::INFINITY),
+            damping: 0.0,
+            friction: 0.0,
+        })
+        .collect();
+    SerialChain::new("planar", joints).unwrap()
+}
+
+/// Runs the repaired preset (with one torque limit per joint of the arm) on
+/// any arm `P` under LuGre friction at 1 ms from positions alone, tracking
+/// a sine on every joint; the same code for the two-link arm and a chain.
+fn run_repaired<P: armctl::plant::Plant>(
+    arm: P,
+    limit: &[f64],
+    duration: f64,
+) -> armctl::sim::SimResult
+where
+    nalgebra::DefaultAllocator: armctl::JointStorage<P::Dof>,
+{
+    use armctl::control::faftpc::{TorqueLimit, VelocitySource};
+    use armctl::control::{Faftpc, FaftpcParameters};
+    use armctl::friction::{FrictionModel, LuGreParameters};
+    use armctl::joints::PerJoint;
+    use armctl::sim::{ArmWithFriction, Reference, SimSettings, Simulation, SineSum, SineTerm};
+    let n = nalgebra::Dim::value(&arm.dof());
+    let mut params = FaftpcParameters::repaired();
+    assert_eq!(params.velocity, VelocitySource::ExtendedState);
+    assert!(params.uses_eso());
+    params.torque_limit = TorqueLimit::ScaleFeedback {
+        limit: PerJoint::each(limit.to_vec()),
+    };
+    let controller = Faftpc::new(params, arm.clone(), 1e-3).unwrap();
+    let plant = ArmWithFriction::new(
+        arm,
+        &vec![FrictionModel::LuGre(LuGreParameters::default()); n],
+    )
+    .unwrap();
+    let q0: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64 + 1.0)).collect();
+    let x0 = plant.initial_state(&q0, &vec![0.0; n]).unwrap();
+    let reference = Reference::Sines(
+        (0..n)
+            .map(|i| SineSum {
+                offset: 0.0,
+                terms: vec![SineTerm {
+                    amplitude: 0.2,
+                    frequency: 1.0 + 0.5 * i as f64,
+                    phase: 0.3 * i as f64,
+                }],
+            })
+            .collect(),
+    );
+    Simulation::new(plant, x0, Box::new(controller))
+        .with_reference(reference)
+        .with_settings(SimSettings {
+            duration,
+            ..SimSettings::default()
+        })
+        .run()
+        .unwrap()
+}
+
+#[test]
+fn repaired_design_with_the_eso_runs_on_a_three_joint_chain() {
+    // The n-joint FAFTPC with the ESO on Dyn: the ESO per joint, the model
+    // terms 3 x 3 (Cholesky), the torque limit per joint.
+    let r = run_repaired(planar_chain(3), &[150.0, 75.0, 40.0], 2.0);
+    assert!(r.completed(), "{:?}", r.status);
+    assert_eq!(r.trace.joints(), 3);
+    assert_eq!(r.trace.len(), 2001);
+    for row in r.trace.rows() {
+        for (i, (tau, limit)) in row.tau_all().iter().zip([150.0, 75.0, 40.0]).enumerate() {
+            assert!(
+                tau.is_finite() && tau.abs() <= limit,
+                "t = {}, joint {i}: {tau}",
+                row.t()
+            );
+        }
+        assert!(
+            row.v_est_all().iter().all(|v| v.is_finite()),
+            "t = {}",
+            row.t()
+        );
+        assert!(
+            row.friction_est_all().iter().all(|f| f.is_finite()),
+            "t = {}",
+            row.t()
+        );
+        // Inside the funnel throughout.
+        assert!(
+            row.error_all().iter().all(|e| e.abs() < row.sigma()),
+            "t = {}",
+            row.t()
+        );
+    }
+    // It tracks: after the first half second every joint is within 0.05 rad.
+    let worst = r
+        .trace
+        .rows()
+        .filter(|x| x.t() >= 0.5)
+        .flat_map(|x| x.error_all().iter().map(|e| e.abs()).collect::<Vec<_>>())
+        .fold(0.0, f64::max);
+    assert!(worst < 0.05, "{worst}");
+    // The same generic code on the two-link arm (stack vectors).
+    let two = run_repaired(armctl::plant::TwoLinkArm::paper(), &[150.0, 75.0], 0.2);
+    assert!(two.completed() && two.trace.joints() == 2);
 }
