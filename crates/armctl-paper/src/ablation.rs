@@ -1,23 +1,35 @@
 //! The ablations of the repaired design: each reverts one of its changes
 //! alone, to show which mechanism that change answers.
 
-use armctl::control::faftpc::{ControlLaw, FaftpcParameters, FuzzyInputs, TorqueLimit};
+use armctl::control::faftpc::{
+    ControlLaw, FaftpcParameters, FrictionLearning, FuzzyInputs, TorqueLimit, VelocitySource,
+};
 use armctl::scenario::FaftpcSection;
 
-/// One change of the repaired design, reverted.
+/// One change of the repaired design, reverted (or, for the
+/// no-torque-limit rows, the limit removed).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Ablation {
-    /// The paper's fal observer instead of the sgn-form one.
+    /// The previous repaired design's sgn-form ASMO (gains 100, 200) for the
+    /// velocity instead of the ESO (the ESO still gives the friction).
+    ObserverAsmo,
+    /// The paper's fal observer (gains 1, 2) for the velocity.
     ObserverFal,
-    /// The sgn observer with the low gains (5, 10).
-    ObserverLowGain,
     /// P = diag(5, 7) instead of M(q).
     InertiaDiagonal,
     /// The printed law instead of the exact one.
     LawPaper,
     /// Plain clamping at the torque limit instead of direction-keeping scaling.
     LimitClamp,
-    /// Eq. 37's sliding-variable learning instead of the momentum observer.
+    /// No torque limit, in the controller or on the actuator.
+    NoTorqueLimit,
+    /// The previous repaired design (sgn ASMO velocity, fuzzy weights trained
+    /// by a momentum observer, estimate = the fuzzy map) without a torque
+    /// limit: the divergence of issue 14.
+    PreviousNoTorqueLimit,
+    /// No friction compensation (F_hat = 0; the ESO still gives the velocity).
+    NoFrictionCompensation,
+    /// Eq. 37's sliding-variable learning instead of the ESO's residual.
     LearningSliding,
     /// FLS inputs (q_i, v_i) instead of v_i.
     FlsPositionVelocity,
@@ -25,12 +37,15 @@ pub enum Ablation {
 
 impl Ablation {
     /// Every ablation, in the order of the report's table.
-    pub const ALL: [Ablation; 7] = [
+    pub const ALL: [Ablation; 10] = [
+        Ablation::ObserverAsmo,
         Ablation::ObserverFal,
-        Ablation::ObserverLowGain,
         Ablation::InertiaDiagonal,
         Ablation::LawPaper,
         Ablation::LimitClamp,
+        Ablation::NoTorqueLimit,
+        Ablation::PreviousNoTorqueLimit,
+        Ablation::NoFrictionCompensation,
         Ablation::LearningSliding,
         Ablation::FlsPositionVelocity,
     ];
@@ -38,11 +53,14 @@ impl Ablation {
     /// The name in run ids (`repaired-without-<slug>-...`).
     pub fn slug(self) -> &'static str {
         match self {
+            Ablation::ObserverAsmo => "observer-asmo",
             Ablation::ObserverFal => "observer-fal",
-            Ablation::ObserverLowGain => "observer-low-gain",
             Ablation::InertiaDiagonal => "inertia-diagonal",
             Ablation::LawPaper => "law-paper",
             Ablation::LimitClamp => "limit-clamp",
+            Ablation::NoTorqueLimit => "torque-limit",
+            Ablation::PreviousNoTorqueLimit => "eso-and-torque-limit",
+            Ablation::NoFrictionCompensation => "friction-compensation",
             Ablation::LearningSliding => "learning-sliding",
             Ablation::FlsPositionVelocity => "fls-position-velocity",
         }
@@ -57,15 +75,20 @@ impl Ablation {
     /// What is reverted (the report's first column).
     pub fn what(self) -> &'static str {
         match self {
-            Ablation::ObserverFal => "the paper's fal observer (gains 1, 2)",
-            Ablation::ObserverLowGain => {
-                "the sgn observer with gains 5, 10 (q3 L = 10, above the reference's jerk only)"
+            Ablation::ObserverAsmo => {
+                "the sgn ASMO (gains 100, 200) of the previous design for the velocity instead of the ESO"
             }
+            Ablation::ObserverFal => "the paper's fal observer (gains 1, 2) for the velocity",
             Ablation::InertiaDiagonal => "P = diag(5, 7) instead of M(q)",
             Ablation::LawPaper => "the printed law (ignores sigma's derivatives)",
             Ablation::LimitClamp => "plain clamping at the torque limit",
+            Ablation::NoTorqueLimit => "no torque limit (controller and actuator)",
+            Ablation::PreviousNoTorqueLimit => {
+                "the previous repaired design (sgn ASMO, momentum-trained FLS) with no torque limit"
+            }
+            Ablation::NoFrictionCompensation => "no friction compensation (F_hat = 0)",
             Ablation::LearningSliding => {
-                "Eq. 37 (w' = gamma s P^-1 zeta) instead of the momentum observer"
+                "Eq. 37 (w' = gamma s P^-1 zeta, estimate = FLS) instead of the ESO's residual"
             }
             Ablation::FlsPositionVelocity => "FLS inputs (q_i, v_i), 25 rules, instead of v_i",
         }
@@ -75,10 +98,10 @@ impl Ablation {
     /// diagnostics).
     pub fn mechanism(self) -> &'static str {
         match self {
-            Ablation::ObserverFal => "1: the fal observer is unstable in its linear zone and lags",
-            Ablation::ObserverLowGain => {
-                "1: the gain must bound the closed loop's jerk, not only the reference's"
+            Ablation::ObserverAsmo => {
+                "4: the sgn observer's acceleration state slews at q3 L, far below the loop's acceleration steps"
             }
+            Ablation::ObserverFal => "1: the fal observer is unstable in its linear zone and lags",
             Ablation::InertiaDiagonal => {
                 "2: M^-1 P far from I makes the velocity-loop gain too large for 1 ms"
             }
@@ -88,20 +111,36 @@ impl Ablation {
             Ablation::LimitClamp => {
                 "torque limit: clamping per joint bends the acceleration the law asks for"
             }
-            Ablation::LearningSliding => "claim 3: s stays near 0, so Eq. 37 barely learns",
+            Ablation::NoTorqueLimit => "4: the loop is stable without saturation",
+            Ablation::PreviousNoTorqueLimit => {
+                "4: with the sgn observer only saturation kept the loop bounded"
+            }
+            Ablation::NoFrictionCompensation => "claim 3: what the friction estimate buys",
+            Ablation::LearningSliding => {
+                "claim 3: Eq. 37 drives s to 0, not F_hat to F: nothing makes its map approach the friction"
+            }
             Ablation::FlsPositionVelocity => "friction depends on velocity, not position",
         }
     }
 
-    /// Reverts the change in a FAFTPC section (of the repaired design).
+    /// Whether the run also drops the actuator's torque limit.
+    pub fn unlimited_actuator(self) -> bool {
+        matches!(
+            self,
+            Ablation::NoTorqueLimit | Ablation::PreviousNoTorqueLimit
+        )
+    }
+
+    /// Reverts the change in a FAFTPC section (of the repaired design);
+    /// [`Self::unlimited_actuator`] says whether the actuator changes too.
     pub fn apply(self, section: &mut FaftpcSection) {
         let paper = FaftpcParameters::paper();
         let p = &mut section.parameters;
         match self {
-            Ablation::ObserverFal => p.observer = paper.observer,
-            Ablation::ObserverLowGain => {
-                p.observer.gain_small = 5.0;
-                p.observer.gain_large = 10.0;
+            Ablation::ObserverAsmo => p.velocity = VelocitySource::Observer,
+            Ablation::ObserverFal => {
+                p.velocity = VelocitySource::Observer;
+                p.observer = paper.observer;
             }
             Ablation::InertiaDiagonal => p.inertia = paper.inertia,
             Ablation::LawPaper => p.law = ControlLaw::Paper,
@@ -110,11 +149,27 @@ impl Ablation {
                     limit: p.torque_limit.limit(),
                 }
             }
+            Ablation::NoTorqueLimit => p.torque_limit = TorqueLimit::None {},
+            Ablation::PreviousNoTorqueLimit => {
+                p.velocity = VelocitySource::Observer;
+                p.friction_learning = PREVIOUS_LEARNING;
+                p.torque_limit = TorqueLimit::None {};
+            }
+            Ablation::NoFrictionCompensation => {
+                p.friction_learning = FrictionLearning::Sliding { rate: 0.0 }
+            }
             Ablation::LearningSliding => p.friction_learning = paper.friction_learning,
             Ablation::FlsPositionVelocity => p.fuzzy.inputs = FuzzyInputs::PositionVelocity,
         }
     }
 }
+
+/// The previous repaired design's friction learning: the fuzzy weights
+/// trained by a momentum observer, the estimate the fuzzy map alone.
+pub const PREVIOUS_LEARNING: FrictionLearning = FrictionLearning::Residual {
+    rate: 20.0,
+    momentum_gain: 50.0,
+};
 
 impl std::fmt::Display for Ablation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -140,14 +195,13 @@ mod tests {
     }
 
     #[test]
-    fn low_gain_applies_without_an_observer_table() {
+    fn the_fal_observer_ablation_uses_the_asmo_for_the_velocity() {
         let mut section = FaftpcSection::from_preset(FaftpcPreset::Repaired);
-        Ablation::ObserverLowGain.apply(&mut section);
-        let observer = section.parameters.observer;
-        assert_eq!((observer.gain_small, observer.gain_large), (5.0, 10.0));
-        // The rest of the observer is still the repaired one.
-        let repaired = FaftpcParameters::repaired().observer;
-        assert_eq!(observer.form, repaired.form);
-        assert_eq!(observer.q3, repaired.q3);
+        Ablation::ObserverFal.apply(&mut section);
+        assert_eq!(section.parameters.velocity, VelocitySource::Observer);
+        assert_eq!(
+            section.parameters.observer,
+            FaftpcParameters::paper().observer
+        );
     }
 }

@@ -3,8 +3,8 @@
 //! offline momentum observer that shows what a dynamic friction estimate can do.
 
 use crate::scenarios::faftpc_parameters;
-use armctl::control::faftpc::InertiaGain;
-use armctl::estimation::MomentumObserver;
+use armctl::control::faftpc::{FaftpcParameters, InertiaGain, Switching};
+use armctl::estimation::{current_estimator_gain, joint_model, AsmoParameters, MomentumObserver};
 use armctl::performance::PerformanceFunction;
 use armctl::plant::{Plant, TwoLinkArm};
 use armctl::scenario::Scenario;
@@ -114,4 +114,201 @@ pub fn momentum_observer_ratio(arm: &TwoLinkArm, trace: &Trace, from: f64) -> [f
         }
     }
     [(e2[0] / f2[0]).sqrt(), (e2[1] / f2[1]).sqrt()]
+}
+
+/// The repaired loop linearised and sampled, per joint (mechanism 4).
+///
+/// With P = M(q), the exact law and an exact rigid-body model, every joint
+/// is the double integrator q'' = u - d_hat + d. Linearised about the
+/// reference (after tf, sigma constant; the exact law's sigma cancels), the
+/// law is u = -k_v v_hat - k_p q with c1 = alpha1 + alpha2 r sig_eps^(r-1)
+/// (the surface's largest slope), k_s = k2 + k1 delta^(gamma - 1) (the
+/// reaching law's slope, fal's linear zone), k_v = c1 + k_s, k_p = c1 k_s.
+/// The ZOH plant (q, v) and the ESO's prediction (3 states) make a
+/// 5-state linear discrete system; with the true velocity, 2 states.
+#[derive(Debug, Clone)]
+pub struct SampledLoop {
+    /// Control period (s).
+    pub period: f64,
+    /// ESO bandwidth (1/s).
+    pub bandwidth: f64,
+    /// Position gain k_p (1/s^2).
+    pub kp: f64,
+    /// Velocity gain k_v (1/s).
+    pub kv: f64,
+    /// Eigenvalues of the sampled loop with the ESO.
+    pub eigenvalues: Vec<nalgebra::Complex<f64>>,
+    /// Spectral radius with the ESO (< 1: stable).
+    pub radius: f64,
+    /// Spectral radius with the true velocity.
+    pub radius_true_velocity: f64,
+    /// Spectral radius with the same observer *without* the model's
+    /// acceleration as input (a pure differentiator: it must infer the
+    /// loop's acceleration from the positions, as the ASMO does).
+    pub radius_without_model_input: f64,
+}
+
+/// The linear gains (k_p, k_v) of the exact law about the reference.
+pub fn linear_gains(p: &FaftpcParameters) -> (f64, f64) {
+    let c1 = p.alpha1 + p.alpha2 * p.r * p.sig_eps.powf(p.r - 1.0);
+    let slope = match p.switching {
+        Switching::Fal { gamma, delta } => delta.powf(gamma - 1.0),
+        // sign(s) has no slope; its discrete effect is a chattering of
+        // k1 T per sample, not a gain.
+        Switching::Sign {} => 0.0,
+    };
+    let ks = p.k2 + p.k1 * slope;
+    (c1 * ks, c1 + ks)
+}
+
+/// The sampled loop of `p` at `period` with an ESO of `bandwidth`.
+pub fn sampled_loop(p: &FaftpcParameters, period: f64, bandwidth: f64) -> SampledLoop {
+    let (kp, kv) = linear_gains(p);
+    let (eigenvalues, radius) = loop_eigenvalues(kp, kv, period, bandwidth, true);
+    let (_, radius_without_model_input) = loop_eigenvalues(kp, kv, period, bandwidth, false);
+    let t = period;
+    let true_velocity = nalgebra::Matrix2::new(
+        1.0 - 0.5 * t * t * kp,
+        t - 0.5 * t * t * kv,
+        -t * kp,
+        1.0 - t * kv,
+    );
+    let radius_true_velocity = true_velocity
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
+    SampledLoop {
+        period,
+        bandwidth,
+        kp,
+        kv,
+        eigenvalues,
+        radius,
+        radius_true_velocity,
+        radius_without_model_input,
+    }
+}
+
+/// The smallest observer bandwidth (1/s, to 1 %) for which the sampled loop
+/// without the model input is stable (spectral radius < 1), searched in
+/// [1, 1e5]; None if there is none.
+pub fn minimum_bandwidth_without_model_input(p: &FaftpcParameters, period: f64) -> Option<f64> {
+    let (kp, kv) = linear_gains(p);
+    let stable = |w: f64| loop_eigenvalues(kp, kv, period, w, false).1 < 1.0;
+    let (mut lo, mut hi) = (1.0f64, 1e5f64);
+    if !stable(hi) {
+        return None;
+    }
+    if stable(lo) {
+        return Some(lo);
+    }
+    while hi / lo > 1.01 {
+        let mid = (lo * hi).sqrt();
+        if stable(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
+}
+
+/// Eigenvalues and spectral radius of the 5-state sampled loop; with
+/// `model_input` the ESO is predicted with the model's acceleration and the
+/// law compensates -d_hat, without it the observer is predicted with no
+/// input and nothing is compensated.
+fn loop_eigenvalues(
+    kp: f64,
+    kv: f64,
+    period: f64,
+    bandwidth: f64,
+    model_input: bool,
+) -> (Vec<nalgebra::Complex<f64>>, f64) {
+    let (phi, gamma) = joint_model(period);
+    let k = current_estimator_gain(bandwidth, period);
+    let t = period;
+    // State y = (q, v, xbar1, xbar2, xbar3). At a sample: xhat = xbar +
+    // K (q - xbar1); u = -kv xhat2 - kp q; a = u - xhat3 (the model's
+    // acceleration with the compensation); q'' = a (d = 0: the disturbance
+    // is an input, not a state).
+    // xhat = S y with S the 3 x 5 map.
+    let mut s = nalgebra::SMatrix::<f64, 3, 5>::zeros();
+    for i in 0..3 {
+        s[(i, 0)] = k[i];
+        s[(i, 2 + i)] += 1.0;
+        s[(i, 2)] -= k[i];
+    }
+    // a = c y.
+    let compensation = if model_input { 1.0 } else { 0.0 };
+    let mut c = nalgebra::SMatrix::<f64, 1, 5>::zeros();
+    c[(0, 0)] = -kp;
+    for j in 0..5 {
+        c[(0, j)] += -kv * s[(1, j)] - compensation * s[(2, j)];
+    }
+    let mut a = nalgebra::SMatrix::<f64, 5, 5>::zeros();
+    // Plant.
+    a[(0, 0)] = 1.0;
+    a[(0, 1)] = t;
+    a[(1, 1)] = 1.0;
+    for j in 0..5 {
+        a[(0, j)] += 0.5 * t * t * c[(0, j)];
+        a[(1, j)] += t * c[(0, j)];
+    }
+    // ESO prediction: xbar+ = Phi xhat + Gamma a.
+    let pred = phi * s + gamma * c * compensation;
+    for i in 0..3 {
+        for j in 0..5 {
+            a[(2 + i, j)] = pred[(i, j)];
+        }
+    }
+    let eigenvalues: Vec<_> = a.complex_eigenvalues().iter().copied().collect();
+    let radius = eigenvalues.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    (eigenvalues, radius)
+}
+
+/// What the previous repaired design's sgn-form ASMO could follow, against
+/// what its closed loop asked for, from a run of it (mechanism 4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObserverSlew {
+    /// q3 L at the small gain (rad/s^3): the fastest the acceleration
+    /// state z2 can move (its rate is q3 L sgn(.)).
+    pub slew: f64,
+    /// The largest abs(acceleration) of the first sample over every joint,
+    /// from the logged true velocity (rad/s^2).
+    pub first_acceleration: f64,
+    /// first_acceleration / slew (s): how long z2 needs to reach it.
+    pub catch_up: f64,
+    /// The worse joint's abs(v - v_hat) at 10 ms (rad/s) and abs(v) there.
+    pub velocity_error_10ms: (f64, f64),
+}
+
+/// [`ObserverSlew`] of an ASMO with parameters `obs` on a logged run (of
+/// any number of joints).
+pub fn observer_slew(obs: &AsmoParameters, trace: &Trace) -> Option<ObserverSlew> {
+    if trace.len() < 12 {
+        return None;
+    }
+    let (r0, r1) = (trace.row(0), trace.row(1));
+    let ts = r1.t() - r0.t();
+    let joints = trace.joints();
+    let first_acceleration = (0..joints)
+        .map(|i| ((r1.v(i) - r0.v(i)) / ts).abs())
+        .fold(0.0, f64::max);
+    let slew = obs.q3 * obs.gain_small;
+    let r10 = trace.rows().find(|r| r.t() >= 0.01 - 1e-12)?;
+    let (mut ev, mut v) = (0.0f64, 0.0f64);
+    for i in 0..joints {
+        let e = (r10.v(i) - r10.v_est(i)).abs();
+        if e > ev {
+            ev = e;
+            v = r10.v(i).abs();
+        }
+    }
+    Some(ObserverSlew {
+        slew,
+        first_acceleration,
+        catch_up: first_acceleration / slew,
+        velocity_error_10ms: (ev, v),
+    })
 }

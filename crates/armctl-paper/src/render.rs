@@ -4,9 +4,12 @@
 use crate::ablation::Ablation;
 use crate::claims::{
     chattering, error_and_peak_torque, evaluate_claims, friction_ratios, peak_torque, DesignColumn,
-    Verdict, CLAIMS,
+    Verdict, CLAIMS, FRICTION_TRACKING_CRITERION,
 };
-use crate::diagnostics::{momentum_observer_ratio, Diagnostics, MOMENTUM_DIAGNOSTIC_GAIN};
+use crate::diagnostics::{
+    minimum_bandwidth_without_model_input, momentum_observer_ratio, observer_slew, sampled_loop,
+    Diagnostics, MOMENTUM_DIAGNOSTIC_GAIN,
+};
 use crate::figures::FigureFiles;
 use crate::runs::{coarsest_bounded_period, find, period_label, Design, RunRecord, STUDY_PERIODS};
 use crate::scenarios::PaperScenario;
@@ -234,6 +237,8 @@ fn body(inputs: &ReportInputs) -> String {
     }
     let _ = writeln!(r, "\nThese three mechanisms explain the study: at 1 ms the loop gain alone breaks the sampled loop within a second; at 0.1 ms it holds until tf = 2 s, when the scaling 1/sigma_inf multiplies the gain by {:.0}; at 10 us the loop is effectively continuous, and what remains is the observer's error.\n", d.scaling_after_tf);
 
+    let _ = writeln!(r, "{}", observer_loop_diagnostic(runs, inputs.repaired));
+
     let _ = writeln!(r, "## Figures\n");
     if !fine_bounded {
         let _ = writeln!(r, "The printed design diverges at every studied period; the figures show the data up to divergence.\n");
@@ -256,20 +261,25 @@ fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
     let mut r = String::new();
     let _ = writeln!(r, "## The repaired design at 1 ms\n");
     let _ = writeln!(r, "Positions measured only, 1 ms zero-order hold, torque limit ({}, {}) N m on the actuator and in the controller. `docs/MODEL.md` gives each change and its reason.\n", repaired.torque_limit.limit().values()[0], repaired.torque_limit.limit().values()[1]);
-    let _ = writeln!(r, "| scenario | status | max abs(e)/sigma | max abs(e) after 2 s (rad) | peak abs(tau) (N m) | chattering (N m/s) | v error (rad/s) | FLS: RMS(F - F_hat)/RMS(F), 10-20 s | best static map of v | momentum observer |");
-    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(r, "| scenario | status | max abs(e)/sigma | max abs(e) after 2 s (rad) | peak abs(tau) (N m) | chattering (N m/s) | v error (rad/s) | RMS e after 2 s (mrad) | friction estimate: RMS(F - F_hat)/RMS(F), 10-20 s | best static map of v | momentum observer (offline) |");
+    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut worst_ratio = [0.0f64; 2];
     for scenario in PaperScenario::ALL {
         let id = scenario.id();
         let Some(run) = find(runs, Design::Repaired, 1e-3, false, scenario) else {
             continue;
         };
         let Some(t) = run.trace() else {
-            let _ = writeln!(r, "| {id} | {} | | | | | | | | |", run.status());
+            let _ = writeln!(r, "| {id} | {} | | | | | | | | | |", run.status());
             continue;
         };
         let after = |i: usize| max_abs(t.rows().filter(|x| x.t() >= 2.0).map(|x| x.error(i)));
         let peak = |i: usize| max_abs(t.rows().map(|x| x.tau(i)));
         let fls = friction_ratios(t);
+        worst_ratio[0] = worst_ratio[0].max(fls.0);
+        worst_ratio[1] = worst_ratio[1].max(fls.1);
+        let rms_after =
+            |i: usize| armctl::metrics::rms(t.rows().filter(|x| x.t() >= 2.0).map(|x| x.error(i)));
         // The observer runs on the model of the arm the run simulated.
         let mo = match run.scenario().map(|s| s.two_link_arm()) {
             Some(Ok(arm)) => momentum_observer_ratio(&arm, t, 10.0),
@@ -277,7 +287,7 @@ fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
         };
         let _ = writeln!(
             r,
-            "| {id} | {} | {:.3} | ({:.2e}, {:.2e}) | ({:.1}, {:.1}) | {:.0} | {:.4} | ({:.2}, {:.2}) | ({:.2}, {:.2}) | ({:.2}, {:.2}) |",
+            "| {id} | {} | {:.3} | ({:.2e}, {:.2e}) | ({:.1}, {:.1}) | {:.0} | {:.4} | ({:.3}, {:.3}) | ({:.2}, {:.2}) | ({:.2}, {:.2}) | ({:.2}, {:.2}) |",
             run.status(),
             run.max_error_over_bound(),
             after(0),
@@ -286,6 +296,8 @@ fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
             peak(1),
             chattering(t),
             velocity_estimate_rms(t, 0, 2.0).max(velocity_estimate_rms(t, 1, 2.0)),
+            rms_after(0) * 1e3,
+            rms_after(1) * 1e3,
             fls.0,
             fls.1,
             best_static_map_ratio(t, 0, 10.0, 400),
@@ -294,25 +306,47 @@ fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
             mo[1],
         );
     }
-    let _ = writeln!(r, "\n**Why the fuzzy estimate cannot follow this friction.** With Table 1's values the bristle damping mu1 = sqrt(1e5) is about five times critical for mu0 = 1e3, so at every velocity reversal the term mu1 dz/dt gives a spike of about 10 N m lasting tens of milliseconds: the friction is not a function of velocity there. The column 'best static map of v' is the error of the best piecewise-constant function of the *true* velocity (400 bins, fitted to the very samples it is scored on): no static fuzzy system of velocity can do better, and it is above 0.3 on joint 1. A dynamic estimate does follow it: the column 'momentum observer' is a generalised-momentum observer (bandwidth {MOMENTUM_DIAGNOSTIC_GAIN} 1/s) run on the logged true q, v and torque. In the loop, that observer's velocity input is the ASMO's, whose error times the observer gain feeds torque noise back, so the repaired design uses it only to train the fuzzy weights.\n");
+    let _ = writeln!(r, "\n**The friction estimate.** With Table 1's values the bristle damping mu1 = sqrt(1e5) is about five times critical for mu0 = 1e3, so at every velocity reversal the term mu1 dz/dt gives a spike of 10-16 N m lasting tens of milliseconds: the friction is not a function of velocity there. The column 'best static map of v' is the error of the best piecewise-constant function of the *true* velocity (400 bins, fitted to the very samples it is scored on): no static fuzzy system of velocity can do better. The repaired design's estimate is not static: it is the fuzzy map plus the residual the extended-state observer sees (F_d = -M(q) d_hat, docs/MODEL.md section 9b), in the loop and compensated, from positions only at 1 ms. The column 'momentum observer (offline)' is a generalised-momentum observer (bandwidth {MOMENTUM_DIAGNOSTIC_GAIN} 1/s) run afterwards on the logged *true* q, v and torque: what a dynamic estimate with the true velocity reaches.\n");
+    let met: Vec<String> = (0..2)
+        .filter(|&i| worst_ratio[i] <= FRICTION_TRACKING_CRITERION)
+        .map(|i| format!("joint {}", i + 1))
+        .collect();
+    let missed: Vec<String> = (0..2)
+        .filter(|&i| worst_ratio[i] > FRICTION_TRACKING_CRITERION)
+        .map(|i| format!("joint {} (worst {:.2})", i + 1, worst_ratio[i]))
+        .collect();
+    let _ = writeln!(
+        r,
+        "Goal RMS(F - F_hat)/RMS(F) <= {FRICTION_TRACKING_CRITERION} over 10-20 s in every scenario: {}{}. The estimate's error is the ESO's lag: its disturbance estimate is the friction filtered by (w/(s + w))^3, a delay of about 3/w = {:.0} ms at w = {:.0} 1/s, against spikes that rise and fall within about 20 ms; a larger w shortens the lag but multiplies encoder quantisation by about w^3 in the estimate (docs/MODEL.md, section 9b, gives the measured trade-off).\n",
+        if met.is_empty() { "met on no joint".to_string() } else { format!("met on {}", met.join(" and ")) },
+        if missed.is_empty() { String::new() } else { format!(", not met on {}", missed.join(" and ")) },
+        3e3 / repaired.eso.bandwidth,
+        repaired.eso.bandwidth
+    );
     let _ = writeln!(r, "### Ablations: each change reverted alone\n");
-    let _ = writeln!(r, "| reverted change | answers | scenario | status | max abs(e)/sigma | chattering (N m/s) | FLS ratio (10-20 s) |");
-    let _ = writeln!(r, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(r, "Friction ratio: RMS(F - F_hat)/RMS(F) over 10-20 s; 1 is what F_hat = 0 scores, so a ratio above 1 is an estimate worse than none.\n");
+    let _ = writeln!(r, "| reverted change | answers | scenario | status | max abs(e)/sigma | RMS e after 2 s (mrad) | chattering (N m/s) | friction ratio (10-20 s) |");
+    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|");
     for ablation in Ablation::ALL {
         for run in runs.iter().filter(|x| x.spec.ablation == Some(ablation)) {
-            let (chat, fr) = match run.trace() {
+            let (rms_e, chat, fr) = match run.trace() {
                 Some(t) if run.completed() => {
                     let fls = friction_ratios(t);
+                    let rms_after = |i: usize| {
+                        armctl::metrics::rms(t.rows().filter(|x| x.t() >= 2.0).map(|x| x.error(i)))
+                            * 1e3
+                    };
                     (
+                        format!("({:.3}, {:.3})", rms_after(0), rms_after(1)),
                         format!("{:.0}", chattering(t)),
-                        format!("({:.2}, {:.2})", fls.0, fls.1),
+                        format!("({:.2}, {:.2}){}", fls.0, fls.1, ratio_reading(fls)),
                     )
                 }
-                _ => ("-".into(), "-".into()),
+                _ => ("-".into(), "-".into(), "-".into()),
             };
             let _ = writeln!(
                 r,
-                "| {} | {} | {} | {} | {:.3} | {chat} | {fr} |",
+                "| {} | {} | {} | {} | {:.3} | {rms_e} | {chat} | {fr} |",
                 ablation.what(),
                 ablation.mechanism(),
                 run.spec.scenario.id(),
@@ -322,6 +356,51 @@ fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
         }
     }
     r
+}
+
+/// Mechanism 4: why the previous repaired design needed the torque limit,
+/// and why the ESO does not.
+fn observer_loop_diagnostic(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
+    let mut r = String::new();
+    let statuses = |ablation: Ablation| -> String {
+        runs.iter()
+            .filter(|x| x.spec.ablation == Some(ablation))
+            .map(|x| format!("{} {}", x.spec.scenario.id(), x.status()))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    let _ = writeln!(r, "**4. The observer under the closed loop's acceleration (why the previous repaired design needed its torque limit).** The previous repaired design took its velocity from the sgn-form ASMO (gains 100 / 200). Without the torque limit: {}.", statuses(Ablation::PreviousNoTorqueLimit));
+    let previous = runs.iter().find(|x| {
+        x.spec.ablation == Some(Ablation::PreviousNoTorqueLimit)
+            && x.spec.scenario == PaperScenario::Exp1Q0_2
+    });
+    if let Some(slew) = previous
+        .and_then(|x| x.trace())
+        .and_then(|t| observer_slew(&repaired.observer, t))
+    {
+        let _ = writeln!(r, "Levant's differentiator is exact only while the third derivative of q stays below q3 L: its acceleration state z2 moves at the rate q3 L sgn(.) = {:.0} rad/s^3 at most. On exp1-q0.2 the unlimited law asks, in the first sample, for an acceleration of {:.0} rad/s^2 (the reaching law on the initial error), so z2 needs {:.2} s to catch up, and after 10 ms the velocity estimate is off by {:.2} rad/s with the joint moving at {:.2} rad/s. The law acts on that stale velocity and overshoots; the next reversal asks for a larger acceleration step, which the observer follows more slowly again, and the oscillation grows until the run diverges. With the (150, 75) N m limit every acceleration step is bounded by M(q)^-1 tau_max, so the observer's lag stays short and the saturation caps the growth: that loop was bounded by saturation, not stable by design.", slew.slew, slew.first_acceleration, slew.catch_up, slew.velocity_error_10ms.0, slew.velocity_error_10ms.1);
+    }
+    let period = 1e-3;
+    let l = sampled_loop(repaired, period, repaired.eso.bandwidth);
+    let wmin = minimum_bandwidth_without_model_input(repaired, period);
+    let zc = l.radius_true_velocity;
+    let _ = writeln!(r, "\nLinearised about the reference (P = M(q), the exact law, an exact rigid-body model), each joint is q'' = u - d_hat + d with u = -k_v v_hat - k_p q, k_p = {:.0} 1/s^2, k_v = {:.1} 1/s (the surface's and the reaching law's largest slopes, docs/MODEL.md section 9b). Sampled at 1 ms with the true velocity, the loop's spectral radius is {:.4}. With a linear observer that must infer the loop's acceleration from positions (no model input, as the ASMO), the sampled loop is stable only for observer bandwidths above {} 1/s (the eigenvalues of the 5-state sampled loop). The sgn ASMO answers an acceleration step of size A in about A/(q3 L), slower than 3/w_min whenever A exceeds q3 L x 3/w_min = {} rad/s^2.",
+        l.kp, l.kv, zc,
+        wmin.map(|w| format!("{w:.0}")).unwrap_or_else(|| "no value up to 1e5".into()),
+        wmin.map(|w| format!("{:.1}", repaired.observer.q3 * repaired.observer.gain_small * 3.0 / w)).unwrap_or_else(|| "-".into()));
+    let _ = writeln!(r, "\nThe repaired design's extended-state observer is given the model's acceleration under the torque about to be applied, so the loop's own acceleration does not enter its error: only the friction's rate does. The sampled loop with it has spectral radius {:.4} at w = {:.0} 1/s, the larger of the true-velocity loop's {:.4} and the observer's exp(-w T) = {:.4} (the separation principle, exact here because the rigid-body model is): stable for any bandwidth, with no part for saturation in it. Without the torque limit: {}.\n",
+        l.radius, l.bandwidth, zc, (-l.bandwidth * period).exp(), statuses(Ablation::NoTorqueLimit));
+    r
+}
+
+/// What a pair of friction ratios says against F_hat = 0 (ratio 1).
+fn ratio_reading(fls: (f64, f64)) -> &'static str {
+    match (fls.0 > 1.0, fls.1 > 1.0) {
+        (true, true) => ": worse than no estimate on both joints",
+        (true, false) => ": worse than no estimate on joint 1",
+        (false, true) => ": worse than no estimate on joint 2",
+        (false, false) => "",
+    }
 }
 
 /// What the exact law with the barrier error changes against the printed

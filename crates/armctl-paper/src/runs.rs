@@ -4,6 +4,7 @@
 use crate::ablation::Ablation;
 use crate::scenarios::{not_faftpc, PaperScenario, ScenarioSet};
 use armctl::control::faftpc::{ControlLaw, VelocitySource};
+use armctl::joints::PerJoint;
 use armctl::metrics::{first_breach, max_error_over_bound};
 use armctl::performance::ErrorMode;
 use armctl::scenario::{ControllerSection, Scenario};
@@ -117,6 +118,9 @@ impl RunSpec {
         }
         if let Some(ablation) = self.ablation {
             ablation.apply(c);
+            if ablation.unlimited_actuator() {
+                spec.actuator.torque_limit = Some(PerJoint::all(f64::INFINITY));
+            }
         }
         Scenario::from_spec(spec, &format!("{label} [{}]", self.id()))
     }
@@ -410,7 +414,7 @@ mod tests {
         let specs = all_specs();
         let ids: std::collections::HashSet<_> = specs.iter().map(RunSpec::id).collect();
         assert_eq!(ids.len(), specs.len());
-        assert_eq!(specs.len(), 87);
+        assert_eq!(specs.len(), 96);
     }
 
     #[test]

@@ -2,18 +2,24 @@
 
 use armctl::control::faftpc::{
     ControlLaw, FaftpcParameters, FrictionLearning, FuzzyInputs, InertiaGain, TorqueLimit,
+    VelocitySource,
 };
+use armctl::joints::PerJoint;
 use armctl::scenario::{ControllerSection, Scenario};
+use armctl_paper::ablation::PREVIOUS_LEARNING;
 use armctl_paper::scenarios::faftpc_parameters;
 use armctl_paper::{Ablation, Design, PaperScenario, RunSpec};
 
-/// The slugs of the run ids and the report, as the baseline reproduction has them.
-const SLUGS: [&str; 7] = [
+/// The slugs of the run ids and the report.
+const SLUGS: [&str; 10] = [
+    "observer-asmo",
     "observer-fal",
-    "observer-low-gain",
     "inertia-diagonal",
     "law-paper",
     "limit-clamp",
+    "torque-limit",
+    "eso-and-torque-limit",
+    "friction-compensation",
     "learning-sliding",
     "fls-position-velocity",
 ];
@@ -59,22 +65,17 @@ fn an_unknown_slug_is_rejected() {
 /// `base`, after checking that it differs there as the ablation says.
 fn restore_named_field(a: Ablation, ablated: &mut FaftpcParameters, base: &FaftpcParameters) {
     match a {
+        Ablation::ObserverAsmo => {
+            assert_eq!(base.velocity, VelocitySource::ExtendedState);
+            assert_eq!(ablated.velocity, VelocitySource::Observer);
+            ablated.velocity = base.velocity;
+        }
         Ablation::ObserverFal => {
             assert_eq!(ablated.observer, FaftpcParameters::paper().observer);
             assert_ne!(ablated.observer, base.observer);
+            assert_eq!(ablated.velocity, VelocitySource::Observer);
             ablated.observer = base.observer;
-        }
-        Ablation::ObserverLowGain => {
-            assert_eq!(
-                (ablated.observer.gain_small, ablated.observer.gain_large),
-                (5.0, 10.0)
-            );
-            assert_ne!(
-                (base.observer.gain_small, base.observer.gain_large),
-                (5.0, 10.0)
-            );
-            ablated.observer.gain_small = base.observer.gain_small;
-            ablated.observer.gain_large = base.observer.gain_large;
+            ablated.velocity = base.velocity;
         }
         Ablation::InertiaDiagonal => {
             assert_eq!(
@@ -110,10 +111,29 @@ fn restore_named_field(a: Ablation, ablated: &mut FaftpcParameters, base: &Faftp
             );
             ablated.torque_limit = base.torque_limit.clone();
         }
+        Ablation::NoTorqueLimit => {
+            assert_eq!(ablated.torque_limit, TorqueLimit::None {});
+            ablated.torque_limit = base.torque_limit.clone();
+        }
+        Ablation::PreviousNoTorqueLimit => {
+            assert_eq!(ablated.torque_limit, TorqueLimit::None {});
+            assert_eq!(ablated.velocity, VelocitySource::Observer);
+            assert_eq!(ablated.friction_learning, PREVIOUS_LEARNING);
+            ablated.torque_limit = base.torque_limit.clone();
+            ablated.velocity = base.velocity;
+            ablated.friction_learning = base.friction_learning;
+        }
+        Ablation::NoFrictionCompensation => {
+            assert_eq!(
+                ablated.friction_learning,
+                FrictionLearning::Sliding { rate: 0.0 }
+            );
+            ablated.friction_learning = base.friction_learning;
+        }
         Ablation::LearningSliding => {
             assert!(matches!(
                 base.friction_learning,
-                FrictionLearning::Residual { .. }
+                FrictionLearning::Disturbance { .. }
             ));
             assert_eq!(
                 ablated.friction_learning,
@@ -139,8 +159,19 @@ fn each_ablation_changes_the_field_it_names_and_nothing_else() {
         assert_ne!(parameters, base_parameters, "{a}");
         restore_named_field(a, &mut parameters, &base_parameters);
         assert_eq!(parameters, base_parameters, "{a}");
-        // Outside the controller the scenario is the un-ablated one.
+        // Outside the controller the scenario is the un-ablated one, but for
+        // the actuator's limit where the ablation removes it.
         let mut spec = ablated.spec.clone();
+        if a.unlimited_actuator() {
+            let unlimited = |limit: &Option<PerJoint>| {
+                limit
+                    .as_ref()
+                    .is_some_and(|l| l.values().iter().all(|x| *x == f64::INFINITY))
+            };
+            assert!(unlimited(&spec.actuator.torque_limit), "{a}");
+            assert!(!unlimited(&base.spec.actuator.torque_limit));
+            spec.actuator = base.spec.actuator.clone();
+        }
         spec.controller = ControllerSection::default();
         let mut base_spec = base.spec.clone();
         base_spec.controller = ControllerSection::default();

@@ -49,3 +49,32 @@ fn the_momentum_observer_needs_the_arm_the_trace_comes_from() {
     assert!(own.iter().all(|r| *r < 0.3), "{own:?}");
     assert!(wrong.iter().all(|r| *r > 1.0), "{wrong:?}");
 }
+
+#[test]
+fn the_repaired_sampled_loop_is_stable_with_the_eso() {
+    use armctl::control::faftpc::{FaftpcParameters, ESO_BANDWIDTH};
+    use armctl_paper::diagnostics::sampled_loop;
+    for scenario in PaperScenario::ALL {
+        let s = scenario.load(ScenarioSet::Repaired).unwrap();
+        let p = armctl_paper::scenarios::faftpc_parameters(&s).unwrap();
+        let l = sampled_loop(&p, 1e-3, p.eso.bandwidth);
+        assert!(
+            l.radius < 1.0 && l.radius_true_velocity < 1.0,
+            "{scenario:?}: {l:?}"
+        );
+    }
+    let p = FaftpcParameters::repaired();
+    // With the model input the loop's eigenvalues are the true-velocity
+    // loop's and exp(-w T) (separation): stable for every w.
+    for w in [10.0, 30.0, 100.0, 300.0, 1000.0] {
+        let l = sampled_loop(&p, 1e-3, w);
+        let expected = l.radius_true_velocity.max((-w * 1e-3).exp());
+        assert!((l.radius - expected).abs() < 1e-3, "{w}: {l:?}");
+    }
+    // Without it the observer must be fast enough: about 91 1/s at 1 ms.
+    let wmin = armctl_paper::diagnostics::minimum_bandwidth_without_model_input(&p, 1e-3).unwrap();
+    assert!((80.0..100.0).contains(&wmin), "{wmin}");
+    assert!(sampled_loop(&p, 1e-3, 50.0).radius_without_model_input > 1.0);
+    assert!(sampled_loop(&p, 1e-3, 300.0).radius_without_model_input < 1.0);
+    assert_eq!(p.eso.bandwidth, ESO_BANDWIDTH);
+}

@@ -2,6 +2,7 @@
 
 mod ablation;
 mod diagnostics;
+mod goals;
 mod rejection;
 mod report;
 mod reproduction;
