@@ -223,7 +223,7 @@ pub fn figures(
                         vec![
                             Series::line("friction F", column(t, |r| r.friction(i)), PALETTE[1]),
                             Series::line(
-                                "FLS estimate",
+                                "estimate F_hat",
                                 column(t, |r| r.friction_est(i)),
                                 PALETTE[0],
                             ),
