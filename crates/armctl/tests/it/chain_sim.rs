@@ -245,3 +245,26 @@ fn the_shipped_arm_scenarios_hold_the_repaired_design_in_its_funnel() {
         }
     }
 }
+
+#[test]
+fn the_repaired_presets_extended_state_observer_leaves_the_funnel_on_the_panda() {
+    // A finding, not a goal: the repaired preset as it is (velocity and
+    // friction from the extended-state observer given the model's
+    // acceleration) holds the UR5 inside the funnel but not the Panda, whose
+    // wrist (0.007 kg m^2 against fc = 1 N m of LuGre friction) falls into a
+    // limit cycle once the move ends, with or without the effort limits.
+    // scenarios/panda/repaired.toml therefore runs the preset with its
+    // sgn-form ASMO and momentum-observer learning (docs/MODEL.md, 9b).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+    let text = std::fs::read_to_string(root.join("repaired.toml")).unwrap();
+    let preset = text.replace("velocity = \"observer\"\n", "").replace(
+        "friction_learning = { kind = \"residual\", rate = 20.0, momentum_gain = 50.0 }\n",
+        "",
+    );
+    assert_ne!(preset, text);
+    let s = scenario(&preset).unwrap();
+    let r = s.simulate().unwrap();
+    let m = armctl::metrics::Metrics::of(&r.trace, r.completed(), &Default::default());
+    assert!(m.worst_bound_ratio > 2.0, "{}", m.worst_bound_ratio);
+    assert!(m.time_outside_bound > 1.0, "{}", m.time_outside_bound);
+}
