@@ -167,6 +167,20 @@ impl Default for StribeckParameters {
     }
 }
 
+/// The partial derivatives of one joint's friction at (v, z), for a stiff
+/// integrator's Jacobian ([`FrictionModel::derivatives`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrictionDerivatives {
+    /// dF/dv (N m s/rad).
+    pub torque_v: f64,
+    /// dF/dz (N m/rad).
+    pub torque_z: f64,
+    /// d(dz/dt)/dv (dimensionless).
+    pub rate_v: f64,
+    /// d(dz/dt)/dz (1/s).
+    pub rate_z: f64,
+}
+
 /// A joint's friction model, dispatched statically by `match`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FrictionModel {
@@ -181,6 +195,52 @@ pub enum FrictionModel {
 }
 
 impl FrictionModel {
+    /// The partial derivatives of the torque F(v, z) and of the
+    /// deflection rate g(v, z) = dz/dt, analytic:
+    ///
+    /// - LuGre, with h(v) the Stribeck curve ([`LuGreParameters::stribeck`])
+    ///   and g = v - mu0 |v| z / h: dg/dz = -mu0 |v| / h, dg/dv = 1 - mu0 z
+    ///   (sign(v) / h - |v| h' / h^2) with h' = -2 (v / vs^2) (fs - fc)
+    ///   exp(-(v/vs)^2); dF/dv = kappa (mu1 dg/dv + mu2), dF/dz = kappa (mu0
+    ///   + mu1 dg/dz). At v = 0 the kink of |v| is read as sign(0) = 0.
+    /// - Coulomb + viscous and Stribeck: dF/dv of the regularised law (the
+    ///   linear zone's slope fc / v_reg inside it), no state.
+    pub fn derivatives(&self, v: f64, z: f64) -> FrictionDerivatives {
+        match self {
+            FrictionModel::None => FrictionDerivatives::default(),
+            FrictionModel::CoulombViscous(p) => FrictionDerivatives {
+                torque_v: sat_slope(v, p.v_reg) * p.fc + p.viscous,
+                ..Default::default()
+            },
+            FrictionModel::Stribeck(p) => {
+                let r = v / p.vs;
+                let e = gaussian(r);
+                let curve = p.fc + (p.fs - p.fc) * e;
+                let curve_v = -2.0 * r / p.vs * (p.fs - p.fc) * e;
+                FrictionDerivatives {
+                    torque_v: sat_slope(v, p.v_reg) * curve
+                        + sat(v / p.v_reg) * curve_v
+                        + p.viscous,
+                    ..Default::default()
+                }
+            }
+            FrictionModel::LuGre(p) => {
+                let h = p.stribeck(v);
+                let r = v / p.vs;
+                let h_v = -2.0 * r / p.vs * (p.fs - p.fc) * gaussian(r);
+                let rate_z = -p.mu0 * v.abs() / h;
+                let rate_v =
+                    1.0 - p.mu0 * z * (crate::shaping::sign(v) / h - v.abs() * h_v / (h * h));
+                FrictionDerivatives {
+                    torque_v: p.kappa * (p.mu1 * rate_v + p.mu2),
+                    torque_z: p.kappa * (p.mu0 + p.mu1 * rate_z),
+                    rate_v,
+                    rate_z,
+                }
+            }
+        }
+    }
+
     /// Validates the parameters (fields named as in the parameters, e.g.
     /// `mu0`; a scenario prefixes its section with [`crate::Error::within`]).
     pub fn validate(&self) -> Result<()> {
@@ -215,6 +275,16 @@ impl FrictionModel {
 #[inline]
 fn sat(x: f64) -> f64 {
     x.clamp(-1.0, 1.0)
+}
+
+/// d sat(v / v_reg) / dv: 1 / v_reg inside the linear zone, 0 outside.
+#[inline]
+fn sat_slope(v: f64, v_reg: f64) -> f64 {
+    if v.abs() < v_reg {
+        1.0 / v_reg
+    } else {
+        0.0
+    }
 }
 
 impl Friction for FrictionModel {
@@ -321,6 +391,31 @@ mod tests {
                 let (t, r) = f.torque_and_rate(v, z);
                 prop_assert_eq!(t, f.torque(v, z));
                 prop_assert_eq!(r, f.deflection_rate(v, z));
+            }
+        }
+
+        #[test]
+        fn derivatives_are_the_finite_differences(v in -0.05f64..0.05, z in -1.5e-3f64..1.5e-3) {
+            // Away from the kinks (v = 0 for |v|, v = +-v_reg for sat).
+            prop_assume!(v.abs() > 2e-5 && (v.abs() - 1e-3).abs() > 2e-5 && (v.abs() - 1e-4).abs() > 2e-5);
+            for f in [
+                FrictionModel::None,
+                FrictionModel::CoulombViscous(CoulombViscousParameters::default()),
+                FrictionModel::Stribeck(StribeckParameters::default()),
+                FrictionModel::LuGre(LuGreParameters::default()),
+            ] {
+                let d = f.derivatives(v, z);
+                let (hv, hz) = (1e-7 * v.abs().max(1e-4), 1e-9);
+                let fd = |a: f64, b: f64, h: f64| (a - b) / (2.0 * h);
+                let (tp, rp) = f.torque_and_rate(v + hv, z);
+                let (tm, rm) = f.torque_and_rate(v - hv, z);
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-5 * (1.0 + b.abs());
+                prop_assert!(close(d.torque_v, fd(tp, tm, hv)), "{:?} dF/dv {} vs {}", f, d.torque_v, fd(tp, tm, hv));
+                prop_assert!(close(d.rate_v, fd(rp, rm, hv)), "{:?} dg/dv {} vs {}", f, d.rate_v, fd(rp, rm, hv));
+                let (tp, rp) = f.torque_and_rate(v, z + hz);
+                let (tm, rm) = f.torque_and_rate(v, z - hz);
+                prop_assert!(close(d.torque_z, fd(tp, tm, hz)), "{:?} dF/dz {} vs {}", f, d.torque_z, fd(tp, tm, hz));
+                prop_assert!(close(d.rate_z, fd(rp, rm, hz)), "{:?} dg/dz {} vs {}", f, d.rate_z, fd(rp, rm, hz));
             }
         }
 
