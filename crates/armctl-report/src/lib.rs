@@ -58,6 +58,9 @@ pub struct Summary {
     pub plant: String,
     /// Controller kind.
     pub controller: String,
+    /// Integrator: the method used ("dormand-prince" or "rosenbrock";
+    /// `[sim] method = "auto"` resolved, see docs/SCENARIOS.md).
+    pub solver_method: String,
     /// Integrator: accepted steps.
     pub solver_steps: u64,
     /// Integrator: rejected steps.
@@ -75,9 +78,14 @@ impl Summary {
             RunStatus::Completed => ("completed".to_string(), None),
             RunStatus::Diverged { reason, .. } => ("diverged".to_string(), Some(reason.clone())),
         };
-        let controller = scenario
+        let (controller, solver_method) = scenario
             .assemble()
-            .map(|sim| sim.controller_name().to_string())
+            .map(|sim| {
+                (
+                    sim.controller_name().to_string(),
+                    sim.integration_method().name().to_string(),
+                )
+            })
             .unwrap_or_default();
         Self {
             scenario: scenario.source.clone(),
@@ -88,6 +96,7 @@ impl Summary {
             samples: result.trace.len(),
             plant: format!("{:?}", scenario.spec.plant.preset).to_lowercase(),
             controller,
+            solver_method,
             solver_steps: result.solver.accepted,
             solver_rejected: result.solver.rejected,
             solver_rhs_calls: result.solver.rhs_calls,

@@ -9,18 +9,80 @@
 //! because the crates at hand either cannot stop and resume cheaply or pull
 //! a second nalgebra (see `docs/MODEL.md`).
 //!
+//! [`Rosenbrock`] is a linearly implicit Rosenbrock-W method of order 3
+//! with an embedded method of order 2 (ROS34PW2, Rang & Angermann 2005) for
+//! stiff systems, such as a light distal link against LuGre's bristle
+//! damping; it solves with the system's structured Jacobian (for the arm:
+//! the friction's analytic derivatives and the mass matrix) and, being a
+//! W-method, keeps its order with that approximation.
+//!
 //! The sampled-data loop sees a method only through [`Integrator`]: it
 //! calls [`Integrator::integrate_interval`] once per control period on a
-//! [`HeldInputSystem`], so another method (a stiff Rosenbrock method, say)
-//! is another type implementing the trait. Dormand-Prince's implementation
+//! [`HeldInputSystem`], so another method is another type implementing
+//! the trait; [`IntegrationMethod`] names the methods a scenario can pick. Dormand-Prince's implementation
 //! keeps what the loop's speed rests on: the step size carried from
 //! interval to interval, exact stops at the control instants, and each
 //! interval's first slope derived from the last interval's end slope (the
 //! arm's right-hand side is affine in the held torque).
 
+mod rosenbrock;
+
+pub use rosenbrock::Rosenbrock;
+pub(crate) use rosenbrock::{lu_in_place, lu_solve};
+
 use crate::error::{Error, Result};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
+use serde::{Deserialize, Serialize};
+
+/// Which integration method a run uses (`[sim] method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IntegrationMethod {
+    /// Dormand-Prince unless the plant is stiff at the control period:
+    /// see [`crate::sim::ArmWithFriction::stiffness`] and
+    /// [`AUTO_STIFFNESS_THRESHOLD`].
+    #[default]
+    Auto,
+    /// [`DormandPrince`], explicit 5(4).
+    DormandPrince,
+    /// [`Rosenbrock`], linearly implicit ROS34PW2, 3(2).
+    Rosenbrock,
+}
+
+impl IntegrationMethod {
+    /// The name as a scenario spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegrationMethod::Auto => "auto",
+            IntegrationMethod::DormandPrince => "dormand-prince",
+            IntegrationMethod::Rosenbrock => "rosenbrock",
+        }
+    }
+
+    /// The method `Auto` picks for a plant whose stiffness estimate is
+    /// `stiffness` (1/s) at control period `control_period` (s): Rosenbrock
+    /// when their product exceeds [`AUTO_STIFFNESS_THRESHOLD`], else
+    /// Dormand-Prince. Other methods are returned as they are.
+    pub fn resolve(self, stiffness: f64, control_period: f64) -> IntegrationMethod {
+        match self {
+            IntegrationMethod::Auto if stiffness * control_period > AUTO_STIFFNESS_THRESHOLD => {
+                IntegrationMethod::Rosenbrock
+            }
+            IntegrationMethod::Auto => IntegrationMethod::DormandPrince,
+            other => other,
+        }
+    }
+}
+
+/// `method = "auto"` picks [`Rosenbrock`] when the plant's stiffness
+/// estimate lambda (1/s) times the control period exceeds this. Dormand-
+/// Prince's stability region reaches about 3.3 on the negative real axis,
+/// so at lambda Ts = 10 it needs at least three steps (18 right-hand
+/// sides) a sample for stability alone, where Rosenbrock, stable for any
+/// step, needs one of four right-hand sides and a factorisation. The
+/// two-link arm with the paper's LuGre is near lambda Ts = 0.4 at 1 ms.
+pub const AUTO_STIFFNESS_THRESHOLD: f64 = 10.0;
 
 /// A first-order system y' = f(t, y) of fixed dimension `N`.
 pub trait OdeSystem<D: Dim>
@@ -52,7 +114,7 @@ where
 
 /// The crate-private side of [`HeldInputSystem`]: the input, and the slope
 /// after it changed.
-pub(crate) trait HeldInputHooks<D: Dim>: StepHooks<D>
+pub(crate) trait HeldInputHooks<D: Dim>: JacobianHooks<D>
 where
     DefaultAllocator: Allocator<D>,
 {
@@ -93,6 +155,49 @@ where
     fn rhs_in_step(&self, cache: &Self::StepCache, t: f64, y: &OVector<f64, D>) -> OVector<f64, D>;
 }
 
+/// What a linearly implicit method needs of a system (crate-private): an
+/// approximation J of df/dy, cheap to form and to solve with thanks to its
+/// structure (for the arm: see `ArmWithFriction`'s implementation and
+/// `docs/MODEL.md`), and solutions of (s I - J) x = b for a shift s > 0.
+/// A W-method ([`Rosenbrock`]) keeps its order whatever J is; how close J
+/// is to df/dy decides its stability on stiff problems.
+pub(crate) trait JacobianHooks<D: Dim>: StepHooks<D>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    /// J at a point.
+    type Jacobian;
+    /// s I - J factored for one shift s.
+    type Factor;
+
+    /// J at (t, y), where `cache` is the step cache and `slope` = f(t, y).
+    fn jacobian(
+        &self,
+        cache: &Self::StepCache,
+        t: f64,
+        y: &OVector<f64, D>,
+        slope: &OVector<f64, D>,
+    ) -> Self::Jacobian;
+
+    /// Right-hand sides that [`Self::jacobian`] evaluates (finite
+    /// differences: the dimension; analytic: 0).
+    fn jacobian_rhs_calls(&self, dim: usize) -> u64 {
+        let _ = dim;
+        0
+    }
+
+    /// s I - J factored, or `None` if it is singular.
+    fn factor(&self, jacobian: &Self::Jacobian, shift: f64) -> Option<Self::Factor>;
+
+    /// x with (s I - J) x = b, for the J and s of `factor`.
+    fn solve(
+        &self,
+        jacobian: &Self::Jacobian,
+        factor: &Self::Factor,
+        b: &OVector<f64, D>,
+    ) -> OVector<f64, D>;
+}
+
 /// Any [`OdeSystem`] seen through [`StepHooks`]: no cache, every stage
 /// evaluated with [`OdeSystem::rhs`].
 struct Plain<'a, S>(&'a S);
@@ -119,6 +224,71 @@ where
     #[inline]
     fn rhs_in_step(&self, _cache: &(), t: f64, y: &OVector<f64, D>) -> OVector<f64, D> {
         self.0.rhs(t, y)
+    }
+}
+
+/// Any [`OdeSystem`] seen through [`JacobianHooks`]: J by forward
+/// differences (one evaluation of f per component), dense, solved by LU.
+impl<D: Dim, S: OdeSystem<D>> JacobianHooks<D> for Plain<'_, S>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    type Jacobian = nalgebra::DMatrix<f64>;
+    type Factor = nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>;
+
+    fn jacobian(
+        &self,
+        _cache: &(),
+        t: f64,
+        y: &OVector<f64, D>,
+        slope: &OVector<f64, D>,
+    ) -> nalgebra::DMatrix<f64> {
+        let n = y.len();
+        let mut j = nalgebra::DMatrix::zeros(n, n);
+        let mut yp = y.clone();
+        for c in 0..n {
+            let delta = f64::EPSILON.sqrt() * y[c].abs().max(1e-5);
+            yp[c] = y[c] + delta;
+            let delta = yp[c] - y[c];
+            let fp = self.0.rhs(t, &yp);
+            for r in 0..n {
+                j[(r, c)] = (fp[r] - slope[r]) / delta;
+            }
+            yp[c] = y[c];
+        }
+        j
+    }
+
+    fn jacobian_rhs_calls(&self, dim: usize) -> u64 {
+        dim as u64
+    }
+
+    fn factor(&self, jacobian: &nalgebra::DMatrix<f64>, shift: f64) -> Option<Self::Factor> {
+        let n = jacobian.nrows();
+        let m = nalgebra::DMatrix::identity(n, n) * shift - jacobian;
+        let lu = m.lu();
+        lu.is_invertible().then_some(lu)
+    }
+
+    fn solve(
+        &self,
+        _jacobian: &nalgebra::DMatrix<f64>,
+        factor: &Self::Factor,
+        b: &OVector<f64, D>,
+    ) -> OVector<f64, D> {
+        let mut out = b.clone();
+        out.copy_from_slice(&dense_solve(factor, b.as_slice()));
+        out
+    }
+}
+
+/// x with LU x = b (NaN if singular); outside the generic code, whose
+/// allocator bounds would steer the solver's type inference.
+fn dense_solve(lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>, b: &[f64]) -> Vec<f64> {
+    let rhs = nalgebra::DVector::<f64>::from_column_slice(b);
+    match lu.solve(&rhs) {
+        Some(x) => x.as_slice().to_vec(),
+        None => vec![f64::NAN; b.len()],
     }
 }
 
@@ -154,6 +324,10 @@ pub struct SolverStats {
     pub rejected: u64,
     /// Right-hand-side evaluations.
     pub rhs_calls: u64,
+    /// Jacobian evaluations (0 for explicit methods).
+    pub jacobians: u64,
+    /// Factorisations of the stage matrix (0 for explicit methods).
+    pub factorizations: u64,
 }
 
 /// Something that advances an [`OdeSystem`] from `t0` to exactly `t1`: the
@@ -431,13 +605,7 @@ impl DormandPrince {
     where
         DefaultAllocator: Allocator<D>,
     {
-        let mut sum = 0.0;
-        for i in 0..y0.len() {
-            let sc = self.atol + self.rtol * y0[i].abs().max(y1[i].abs());
-            let r = err[i] / sc;
-            sum += r * r;
-        }
-        (sum / y0.len() as f64).sqrt()
+        error_norm(self.rtol, self.atol, y0, y1, err)
     }
 
     /// Initial step size (Hairer, Norsett & Wanner, II.4, "Starting step size").
@@ -451,31 +619,72 @@ impl DormandPrince {
     where
         DefaultAllocator: Allocator<D>,
     {
-        let scaled = |v: &OVector<f64, D>| {
-            let mut s = 0.0;
-            for i in 0..y0.len() {
-                let r = v[i] / (self.atol + self.rtol * y0[i].abs());
-                s += r * r;
-            }
-            (s / y0.len() as f64).sqrt()
-        };
-        let d0 = scaled(y0);
-        let d1 = scaled(f0);
-        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        let f1 = system.rhs(t0 + h0, &(y0 + f0 * h0));
-        self.stats.rhs_calls += 1;
-        let d2 = scaled(&(f1 - f0)) / h0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).powf(1.0 / 5.0)
-        };
-        (100.0 * h0).min(h1)
+        let (h, calls) = initial_step(system, t0, y0, f0, self.rtol, self.atol, 1.0 / 5.0);
+        self.stats.rhs_calls += calls;
+        h
     }
+}
+
+/// The error norm of an embedded method: the root mean square of
+/// err_i / (atol + rtol max(|y0_i|, |y1_i|)); a step is accepted at <= 1.
+#[inline]
+fn error_norm<D: Dim>(
+    rtol: f64,
+    atol: f64,
+    y0: &OVector<f64, D>,
+    y1: &OVector<f64, D>,
+    err: &OVector<f64, D>,
+) -> f64
+where
+    DefaultAllocator: Allocator<D>,
+{
+    let mut sum = 0.0;
+    for i in 0..y0.len() {
+        let sc = atol + rtol * y0[i].abs().max(y1[i].abs());
+        let r = err[i] / sc;
+        sum += r * r;
+    }
+    (sum / y0.len() as f64).sqrt()
+}
+
+/// Initial step size (Hairer, Norsett & Wanner, II.4, "Starting step
+/// size") for a method whose local error estimate is of order
+/// h^(1/exponent); returns the step and the right-hand sides it evaluated.
+fn initial_step<D: Dim, S: StepHooks<D>>(
+    system: &S,
+    t0: f64,
+    y0: &OVector<f64, D>,
+    f0: &OVector<f64, D>,
+    rtol: f64,
+    atol: f64,
+    exponent: f64,
+) -> (f64, u64)
+where
+    DefaultAllocator: Allocator<D>,
+{
+    let scaled = |v: &OVector<f64, D>| {
+        let mut s = 0.0;
+        for i in 0..y0.len() {
+            let r = v[i] / (atol + rtol * y0[i].abs());
+            s += r * r;
+        }
+        (s / y0.len() as f64).sqrt()
+    };
+    let d0 = scaled(y0);
+    let d1 = scaled(f0);
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
+    let f1 = system.rhs(t0 + h0, &(y0 + f0 * h0));
+    let d2 = scaled(&(f1 - f0)) / h0;
+    let h1 = if d1.max(d2) <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / d1.max(d2)).powf(exponent)
+    };
+    ((100.0 * h0).min(h1), 1)
 }
 
 /// The step after an accepted step `h` with error norm `en` (< 1):

@@ -36,6 +36,7 @@ use crate::control::{
 use crate::error::{Error, Result};
 #[cfg(test)]
 use crate::friction::LuGreParameters;
+use crate::integrate::IntegrationMethod;
 use crate::joints::PerJoint;
 use crate::plant::{ArmParameters, JointSpace, PhysicalParameters, Plant, SerialChain, TwoLinkArm};
 use crate::sim::{
@@ -224,6 +225,8 @@ pub struct SimSection {
     pub max_speed: f64,
     /// Write one trajectory row every this many control periods.
     pub log_every: usize,
+    /// "auto" (the default), "dormand-prince" or "rosenbrock".
+    pub method: IntegrationMethod,
 }
 
 impl Default for SimSection {
@@ -235,6 +238,7 @@ impl Default for SimSection {
             atol: s.atol,
             max_speed: s.max_speed,
             log_every: s.log_every,
+            method: s.method,
         }
     }
 }
@@ -481,6 +485,7 @@ impl Scenario {
             max_speed: s.max_speed,
             log_every: s.log_every,
             mechanical_energy: true,
+            method: s.method,
         }
     }
 

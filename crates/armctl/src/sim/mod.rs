@@ -16,12 +16,13 @@ pub use trace::{column_names, Trace, TraceRow};
 
 use crate::control::{ControlOutput, Controller, Measurement, ReferenceSample};
 use crate::error::{Error, Result};
-use crate::friction::{Friction, FrictionModel};
+use crate::friction::{Friction, FrictionDerivatives, FrictionModel};
 use crate::integrate::{
-    DormandPrince, HeldInputHooks, HeldInputSystem, Integrator, OdeSystem, SolverStats, StepHooks,
+    lu_in_place, lu_solve, DormandPrince, HeldInputHooks, HeldInputSystem, IntegrationMethod,
+    Integrator, JacobianHooks, OdeSystem, Rosenbrock, SolverStats, StepHooks,
 };
 use crate::plant::{Plant, SerialChain, TwoLinkArm};
-use crate::{joint_zeros, JointDim, JointStorage, JointVector, U2};
+use crate::{joint_zeros, JointDim, JointMatrix, JointStorage, JointVector, U2};
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 use trace::Layout;
 
@@ -126,6 +127,30 @@ where
         Ok(y)
     }
 
+    /// An estimate of how stiff the arm is at state `y` (1/s): the largest
+    /// over joints of (M(q)^-1)_ii dF_i/dv and sqrt((M(q)^-1)_ii dF_i/dz),
+    /// the friction's derivatives taken at rest (v = 0, z = 0), where its
+    /// damping is largest (LuGre: kappa (mu1 + mu2) and kappa mu0). The
+    /// first is the decay rate of a joint whose bristles damp it, the
+    /// second the frequency of its bristle spring. `[sim] method = "auto"`
+    /// compares it, times the control period, with
+    /// [`crate::integrate::AUTO_STIFFNESS_THRESHOLD`].
+    pub fn stiffness(&self, y: &PlantState<P::Dof>) -> f64 {
+        let n = self.joints();
+        let config = self.arm.configuration(&self.positions(y));
+        let mut worst = 0.0f64;
+        for i in 0..n {
+            let mut e = joint_zeros(self.arm.dof());
+            e[i] = 1.0;
+            let compliance = self.arm.mass_solve_at(&config, &e)[i];
+            let d = self.friction[i].derivatives(0.0, 0.0);
+            worst = worst
+                .max(compliance * d.torque_v)
+                .max((compliance * d.torque_z).max(0.0).sqrt());
+        }
+        worst
+    }
+
     /// f(y) with the arm's configuration at q given.
     #[inline]
     fn rhs_at(&self, config: &P::Configuration, y: &PlantState<P::Dof>) -> PlantState<P::Dof> {
@@ -181,6 +206,108 @@ where
     ) -> PlantState<P::Dof> {
         let config = self.arm.configuration_near(cache, &self.positions(y));
         self.rhs_at(&config, y)
+    }
+}
+
+/// The arm's structured Jacobian at a point (see the [`JacobianHooks`]
+/// implementation): M(q) and each joint's friction derivatives.
+#[derive(Debug, Clone)]
+pub(crate) struct ArmJacobian<D: JointDim>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    mass: JointMatrix<D>,
+    friction: OVector<FrictionDerivatives, D>,
+}
+
+/// s I - J of the arm, reduced to joint space and factored.
+#[derive(Debug, Clone)]
+pub(crate) struct ArmFactor<D: JointDim>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    shift: f64,
+    /// LU of s M + diag(dF/dv + dF/dz dg/dv / (s - dg/dz)).
+    lu: JointMatrix<D>,
+    perm: OVector<usize, D>,
+    /// 1 / (s - dg/dz) per joint.
+    z_scale: JointVector<D>,
+}
+
+/// J = df/dy without the derivatives of gravity and of the Coriolis and
+/// centripetal terms (slow next to the friction's): with F(v, z) and
+/// g(v, z) = dz/dt per joint, dq'/dv = I, dv'/dv = -M^-1 diag(dF/dv),
+/// dv'/dz = -M^-1 diag(dF/dz), dz'/dv = diag(dg/dv), dz'/dz = diag(dg/dz),
+/// and zero rows for the two work integrals (nothing depends on them).
+/// (s I - J) x = b then reduces to one n x n system for the velocities,
+/// (s M + diag(dF/dv + dF/dz dg/dv / (s - dg/dz))) x_v
+///   = M b_v - diag(dF/dz / (s - dg/dz)) b_z,
+/// and x_z = (b_z + dg/dv x_v) / (s - dg/dz), x_q = (b_q + x_v) / s,
+/// x_w = b_w / s. The matrix is not always positive definite (the Stribeck
+/// curve's negative slope makes dF/dv < 0), so it is solved by LU.
+impl<P: Plant> JacobianHooks<<P::Dof as JointDim>::State> for ArmWithFriction<P>
+where
+    DefaultAllocator: JointStorage<P::Dof>,
+{
+    type Jacobian = ArmJacobian<P::Dof>;
+    type Factor = ArmFactor<P::Dof>;
+
+    fn jacobian(
+        &self,
+        _cache: &P::Configuration,
+        _t: f64,
+        y: &PlantState<P::Dof>,
+        _slope: &PlantState<P::Dof>,
+    ) -> ArmJacobian<P::Dof> {
+        let n = self.joints();
+        ArmJacobian {
+            mass: self.arm.mass_matrix(&self.positions(y)),
+            friction: OVector::from_fn_generic(self.arm.dof(), U1, |i, _| {
+                self.friction[i].derivatives(y[n + i], y[2 * n + i])
+            }),
+        }
+    }
+
+    fn factor(&self, jac: &ArmJacobian<P::Dof>, shift: f64) -> Option<ArmFactor<P::Dof>> {
+        let n = self.joints();
+        let mut lu = &jac.mass * shift;
+        let mut z_scale = joint_zeros(self.arm.dof());
+        for i in 0..n {
+            let d = jac.friction[i];
+            z_scale[i] = 1.0 / (shift - d.rate_z);
+            lu[(i, i)] += d.torque_v + d.torque_z * d.rate_v * z_scale[i];
+        }
+        let mut perm = OVector::<usize, P::Dof>::from_element_generic(self.arm.dof(), U1, 0);
+        lu_in_place(&mut lu, &mut perm).then_some(ArmFactor {
+            shift,
+            lu,
+            perm,
+            z_scale,
+        })
+    }
+
+    fn solve(
+        &self,
+        jac: &ArmJacobian<P::Dof>,
+        f: &ArmFactor<P::Dof>,
+        b: &PlantState<P::Dof>,
+    ) -> PlantState<P::Dof> {
+        let n = self.joints();
+        let bv = self.velocities(b);
+        let mut xv = &jac.mass * bv;
+        for i in 0..n {
+            xv[i] -= jac.friction[i].torque_z * f.z_scale[i] * b[2 * n + i];
+        }
+        lu_solve(&f.lu, &f.perm, &mut xv);
+        let mut x = b.clone();
+        for i in 0..n {
+            x[i] = (b[i] + xv[i]) / f.shift;
+            x[n + i] = xv[i];
+            x[2 * n + i] = (b[2 * n + i] + jac.friction[i].rate_v * xv[i]) * f.z_scale[i];
+        }
+        x[3 * n] = b[3 * n] / f.shift;
+        x[3 * n + 1] = b[3 * n + 1] / f.shift;
+        x
     }
 }
 
@@ -243,10 +370,13 @@ pub struct SimSettings {
     /// of the arm's trigonometry per row). A sweep, which keeps only
     /// metrics and none of them uses it, turns it off: the rows carry NaN.
     pub mechanical_energy: bool,
+    /// The integration method (`Auto`: see [`IntegrationMethod::resolve`]).
+    pub method: IntegrationMethod,
 }
 
 impl Default for SimSettings {
-    /// 20 s, 1 ms, rtol = 1e-6, atol = 1e-8, divergence above 1e3 rad/s.
+    /// 20 s, 1 ms, rtol = 1e-6, atol = 1e-8, divergence above 1e3 rad/s,
+    /// the method chosen automatically.
     fn default() -> Self {
         Self {
             duration: 20.0,
@@ -256,6 +386,7 @@ impl Default for SimSettings {
             max_speed: 1e3,
             log_every: 1,
             mechanical_energy: true,
+            method: IntegrationMethod::Auto,
         }
     }
 }
@@ -512,8 +643,17 @@ where
         self.run_loop(&mut |_| {}, sink)
     }
 
-    /// The loop with the settings' integrator: Dormand-Prince 5(4) at the
-    /// settings' tolerances, its step capped at the control period.
+    /// The method the run uses: the settings' one, `Auto` resolved from
+    /// the plant's stiffness at the initial state
+    /// ([`ArmWithFriction::stiffness`]) and the control period.
+    pub fn integration_method(&self) -> IntegrationMethod {
+        let s = &self.settings;
+        s.method
+            .resolve(self.plant.stiffness(&self.initial_state), s.control_period)
+    }
+
+    /// The loop with the settings' integrator ([`Self::integration_method`])
+    /// at the settings' tolerances, its step capped at the control period.
     fn run_loop(
         &mut self,
         progress: &mut dyn FnMut(f64),
@@ -521,8 +661,17 @@ where
     ) -> Result<(RunStatus, SolverStats)> {
         self.check_period()?;
         let s = &self.settings;
-        let mut solver = DormandPrince::new(s.rtol, s.atol)?.with_max_step(s.control_period);
-        self.run_with_integrator(&mut solver, progress, sink)
+        match self.integration_method() {
+            IntegrationMethod::Rosenbrock => {
+                let mut solver = Rosenbrock::new(s.rtol, s.atol)?.with_max_step(s.control_period);
+                self.run_with_integrator(&mut solver, progress, sink)
+            }
+            _ => {
+                let mut solver =
+                    DormandPrince::new(s.rtol, s.atol)?.with_max_step(s.control_period);
+                self.run_with_integrator(&mut solver, progress, sink)
+            }
+        }
     }
 
     fn check_period(&self) -> Result<()> {
@@ -723,6 +872,11 @@ impl ArmSimulation {
     /// The controller's name.
     pub fn controller_name(&self) -> &'static str {
         each_arm!(self, s => s.controller().name())
+    }
+
+    /// [`Simulation::integration_method`].
+    pub fn integration_method(&self) -> IntegrationMethod {
+        each_arm!(self, s => s.integration_method())
     }
 }
 

@@ -9,3 +9,4 @@ mod lugre;
 mod realtime;
 mod scenario_input;
 mod simulation;
+mod stiff;
