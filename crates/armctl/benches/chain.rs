@@ -2,6 +2,10 @@
 //! `plant/panda_inverse_dynamics`, `plant/panda_forward_dynamics` (the
 //! Panda to its hand, at a fixed state); `bench/pinocchio/timing.py` times
 //! Pinocchio's `crba`, `rnea` and `aba` on the same state.
+//! `simulate/panda_open_loop`: the 1 s open loop of
+//! `bench/pinocchio/panda_open_loop.toml` (LuGre on every joint, zero
+//! torque, rtol 1e-8, `method = "auto"`, i.e. Rosenbrock), no files;
+//! `bench/pinocchio/panda_open_loop.py` is its SciPy peer.
 
 use armctl::plant::{Plant, SerialChain};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -26,5 +30,23 @@ fn chain(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, chain);
+fn open_loop(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../bench/pinocchio/panda_open_loop.toml");
+    let scenario = armctl::scenario::Scenario::from_path(&path).unwrap();
+    let mut group = c.benchmark_group("simulate");
+    group.sample_size(10);
+    group.bench_function("panda_open_loop", |b| {
+        b.iter(|| {
+            let mut sim = scenario.assemble().unwrap();
+            let run = sim.run_into(&mut |row| {
+                black_box(row);
+            });
+            black_box(run.unwrap())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, chain, open_loop);
 criterion_main!(benches);

@@ -105,6 +105,13 @@ fn dormand_prince_agrees_and_needs_three_times_the_work() {
 fn auto_picks_rosenbrock_for_the_panda_and_dormand_prince_for_the_two_link_arm() {
     let sim = panda(IntegrationMethod::Auto, 1e-8, 1e-10);
     assert_eq!(sim.integration_method(), IntegrationMethod::Rosenbrock);
+    if let ArmSimulation::Chain(s) = &sim {
+        // Joint 7's bristle damping: lambda Ts near 45 at 1 ms.
+        let lambda_ts = s.plant().stiffness(s.initial_state()) * s.settings().control_period;
+        assert!((30.0..60.0).contains(&lambda_ts), "{lambda_ts}");
+    } else {
+        panic!("the Panda is a chain");
+    }
     // Every shipped two-link scenario stays on Dormand-Prince (their
     // results must not move), with a wide margin on the estimate.
     let mut n = 0;
