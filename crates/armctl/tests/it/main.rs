@@ -10,4 +10,5 @@ mod lugre;
 mod realtime;
 mod scenario_input;
 mod simulation;
+mod stiff;
 mod validators;
