@@ -45,6 +45,22 @@ fn open_loop(c: &mut Criterion) {
             black_box(run.unwrap())
         })
     });
+    // The 20 s closed loop: scenarios/panda/repaired.toml held for 20 s.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/panda/repaired.toml");
+    let mut repaired = armctl::scenario::Scenario::from_path(&path).unwrap();
+    repaired.spec.duration = 20.0;
+    let repaired =
+        armctl::scenario::Scenario::from_spec(repaired.spec, &path.display().to_string()).unwrap();
+    group.bench_function("panda_20s_repaired", |b| {
+        b.iter(|| {
+            let mut sim = repaired.assemble().unwrap();
+            let run = sim.run_into(&mut |row| {
+                black_box(row);
+            });
+            black_box(run.unwrap())
+        })
+    });
     group.finish();
 }
 
