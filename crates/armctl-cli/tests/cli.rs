@@ -799,3 +799,70 @@ fn dynamics_prints_the_arm_at_a_state_and_rejects_wrong_lengths() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.urdf"));
 }
+
+#[test]
+fn dynamics_takes_a_scenario_and_run_takes_a_urdf_arm() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    // A scenario's arm: the paper arm at q = 0 (M(0) = [12.7, 6.4; 6.4, 3.4]).
+    let paper = format!("{root}/scenarios/paper/exp1-q0.toml");
+    let out = armctl()
+        .args(["dynamics", &paper, "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        doc["mass_matrix"],
+        serde_json::json!([[12.7, 6.4], [6.4, 3.4]])
+    );
+    // The Panda of a scenario, its tip link from the file; --tip-link is
+    // refused beside a scenario.
+    let panda = format!("{root}/scenarios/panda/open-loop.toml");
+    let out = armctl()
+        .args(["dynamics", &panda, "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["joint_names"][6], "panda_joint7");
+    let out = armctl()
+        .args(["dynamics", &panda, "--tip-link", "panda_hand"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--tip-link"));
+    // A run of the Panda writes 12 n + 5 = 89 columns and prints every joint.
+    let dir = tmp("panda-run");
+    let out = armctl()
+        .args(["run", &panda, "--no-plots", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(stdout.matches(" N m").count(), 1, "{stdout}");
+    assert!(
+        stdout.contains("peak |tau| = (0.000, 0.000, 0.000, 0.000, 0.000, 0.000, 0.000)"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert_eq!(header.split(',').count(), 89);
+    assert!(header.contains("tau7") && header.contains("z7"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["solver_method"], "rosenbrock");
+    assert_eq!(summary["plant"], "urdf");
+}
