@@ -354,15 +354,28 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
             )));
         }
     }
-    let mut infos = Vec::new();
+    let mut infos: Vec<SweepInfo> = Vec::new();
     let mut rows: Vec<Option<String>> = Vec::new();
+    // Shards that are absent or unfinished: every one is named, together,
+    // after the others are checked.
+    let mut unfinished: Vec<String> = Vec::new();
+    // The shard (k, n) of every directory with a sweep.json, finished or not.
+    let mut seen: Vec<Option<(usize, usize)>> = Vec::new();
+    let mut first_dir = Path::new("");
     for d in dirs {
-        let text = std::fs::read_to_string(d.join("sweep.json"))
-            .map_err(|e| bad(format!("{}: no sweep.json ({e})", d.display())))?;
+        let text = match std::fs::read_to_string(d.join("sweep.json")) {
+            Ok(t) => t,
+            Err(e) => {
+                unfinished.push(format!(
+                    "{}: no sweep.json ({e}): the shard never ran, or failed or was cancelled before it started",
+                    d.display()
+                ));
+                continue;
+            }
+        };
         let info: SweepInfo = serde_json::from_str(&text)
             .map_err(|e| bad(format!("{}: sweep.json: {e}", d.display())))?;
         if let Some(first) = infos.first() {
-            let first: &SweepInfo = first;
             if first.fingerprint != info.fingerprint
                 || first.header != info.header
                 || first.total != info.total
@@ -370,10 +383,11 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
                 return Err(bad(format!(
                     "{} is a shard of another sweep than {}",
                     d.display(),
-                    dirs[0].display()
+                    first_dir.display()
                 )));
             }
         } else {
+            first_dir = d;
             // Never allocate from an unchecked number read from a file.
             if info.total > armctl::scenario::sweep::MAX_RUNS {
                 return Err(bad(format!(
@@ -385,11 +399,20 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
             }
             rows = vec![None; info.total];
         }
+        seen.push(info.shard);
         if !info.complete {
-            return Err(bad(format!(
-                "{}: sweep.json says the shard is incomplete (interrupted?); run it again",
-                d.display()
-            )));
+            unfinished.push(match info.shard {
+                Some((k, n)) => format!(
+                    "{}: shard {k}/{n} is incomplete (its sweep.json says complete: false: interrupted, failed or cancelled)",
+                    d.display()
+                ),
+                None => format!(
+                    "{}: the sweep is incomplete (its sweep.json says complete: false: interrupted?)",
+                    d.display()
+                ),
+            });
+            infos.push(info);
+            continue;
         }
         let columns = info.header.split(',').count();
         // status and reason are the two columns after the axes, before the
@@ -438,6 +461,36 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
             rows[idx] = Some(line.to_string());
         }
         infos.push(info);
+    }
+    // Shards of one division into n that no directory holds, named first.
+    let mut absent = Vec::new();
+    let ns: Vec<usize> = seen.iter().flatten().map(|&(_, n)| n).collect();
+    if let Some(&n) = ns.first() {
+        if ns.len() == seen.len() && ns.iter().all(|&m| m == n) {
+            for k in 1..=n {
+                if !seen.contains(&Some((k, n))) {
+                    let runs = (0..rows.len()).filter(|i| i % n == k - 1).count();
+                    absent.push(format!(
+                        "shard {k}/{n} is missing (no directory given has its {runs} runs)"
+                    ));
+                }
+            }
+        }
+    }
+    if !absent.is_empty() || !unfinished.is_empty() {
+        absent.append(&mut unfinished);
+        const SHOWN: usize = 10;
+        let more = match absent.len().saturating_sub(SHOWN) {
+            0 => String::new(),
+            m => format!("; and {m} more"),
+        };
+        absent.truncate(SHOWN);
+        return Err(bad(format!(
+            "cannot merge: {}{more}. Run the missing or incomplete shards again \
+             (`armctl sweep FILE --shard K/N --out DIR`; under Slurm \
+             `armctl sweep FILE --slurm N --resume DIR --submit`), then merge",
+            absent.join("; ")
+        )));
     }
     let first = infos
         .first()

@@ -333,3 +333,50 @@ fn two_axes_on_one_value_are_an_input_error() {
     .unwrap();
     Sweep::from_path(&d.join("sweep.toml")).unwrap();
 }
+
+#[test]
+fn merge_names_every_missing_or_incomplete_shard() {
+    let d = dir("merge-named");
+    let s = files(&d, MC);
+    for k in [1, 3] {
+        run(&s, &d.join(format!("s{k}")), 1, Some((k, 4)));
+    }
+    // Shard 4 started but did not finish (cancelled, out of time).
+    run(&s, &d.join("s4"), 1, Some((4, 4)));
+    let info = std::fs::read_to_string(d.join("s4/sweep.json")).unwrap();
+    std::fs::write(
+        d.join("s4/sweep.json"),
+        info.replace("\"complete\": true", "\"complete\": false"),
+    )
+    .unwrap();
+    // As a Slurm merge job names them: shard 2's directory was never made.
+    let dirs: Vec<PathBuf> = (1..=4).map(|k| d.join(format!("s{k}"))).collect();
+    let refs: Vec<&Path> = dirs.iter().map(|p| p.as_path()).collect();
+    let err = merge(&refs, &d.join("m")).unwrap_err();
+    let text = err.to_string();
+    assert!(err.is_bad_input(), "{text}");
+    for needle in [
+        "shard 2/4 is missing (no directory given has its 3 runs)",
+        &format!("{}: no sweep.json", d.join("s2").display()),
+        &format!("{}: shard 4/4 is incomplete", d.join("s4").display()),
+        "--resume DIR",
+    ] {
+        assert!(text.contains(needle), "{needle:?} not in {text}");
+    }
+    assert!(
+        !text.contains("shard 1/4") && !text.contains("shard 3/4"),
+        "{text}"
+    );
+    assert!(!d.join("m/runs.csv").exists());
+    // Given only the shards there (a glob), the absent ones are still named.
+    let err = merge(
+        &[d.join("s1").as_path(), d.join("s3").as_path()],
+        &d.join("m"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("shard 2/4 is missing") && err.contains("shard 4/4 is missing"),
+        "{err}"
+    );
+}
