@@ -12,6 +12,8 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod slurm;
+
 #[derive(Parser)]
 #[command(
     name = "armctl",
@@ -49,19 +51,47 @@ enum Command {
         #[arg(long, value_delimiter = ',')]
         controllers: Option<Vec<String>>,
     },
-    /// Run a sweep (grid or Monte Carlo) in parallel: runs.csv, sweep.json, report.md.
+    /// Run a sweep (grid or Monte Carlo) in parallel: runs.csv, sweep.json, report.md;
+    /// or, with --slurm N, write (and with --submit submit) a Slurm job array for it.
     Sweep {
         /// Sweep file (TOML).
         file: PathBuf,
-        /// Output directory.
+        /// Output directory (with --slurm: the sweep's directory, holding
+        /// slurm/, shards/ and, after the merge job, runs.csv).
         #[arg(long, default_value = "out/sweep")]
         out: PathBuf,
-        /// Worker threads (default: all cores).
+        /// Worker threads (default: all cores; with --slurm: CPUs per array task, default 1).
         #[arg(long)]
         threads: Option<usize>,
         /// Run only part K of N (1-based), e.g. 3/10, for a cluster array job.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "slurm")]
         shard: Option<String>,
+        /// Instead of running, write Slurm job scripts to OUT/slurm: an array of
+        /// N tasks, one shard each, and a merge job after it.
+        #[arg(long, value_name = "N")]
+        slurm: Option<usize>,
+        /// Submit both jobs with sbatch and print their ids.
+        #[arg(long, requires = "slurm")]
+        submit: bool,
+        /// With --submit: submit the array held (release it with `scontrol release ID`).
+        #[arg(long, requires = "submit")]
+        hold: bool,
+        /// The Slurm sweep in DIR (written by --slurm N --out DIR): resubmit only
+        /// the shards that are missing or incomplete, then the merge.
+        #[arg(long, value_name = "DIR", requires = "slurm", conflicts_with = "out")]
+        resume: Option<PathBuf>,
+        /// sbatch --partition for both jobs.
+        #[arg(long, requires = "slurm")]
+        partition: Option<String>,
+        /// sbatch --time for both jobs (e.g. 30, 2:00:00, 1-12:00:00).
+        #[arg(long, requires = "slurm")]
+        time: Option<String>,
+        /// sbatch --mem for both jobs (e.g. 4G; default unit M).
+        #[arg(long, requires = "slurm")]
+        mem: Option<String>,
+        /// sbatch --account for both jobs.
+        #[arg(long, requires = "slurm")]
+        account: Option<String>,
     },
     /// Join shard directories into the runs.csv the whole sweep writes.
     Merge {
@@ -456,6 +486,38 @@ fn main() -> ExitCode {
             out,
             threads,
             shard,
+            slurm: Some(tasks),
+            submit,
+            hold,
+            resume,
+            partition,
+            time,
+            mem,
+            account,
+        } => {
+            // clap keeps --shard out (conflicts_with).
+            debug_assert!(shard.is_none());
+            let args = slurm::SlurmArgs {
+                tasks,
+                resume,
+                submit,
+                hold,
+                opts: armctl_report::slurm::SbatchOptions {
+                    cpus_per_task: threads,
+                    partition,
+                    time,
+                    mem,
+                    account,
+                },
+            };
+            slurm::slurm(&file, &out, args)
+        }
+        Command::Sweep {
+            file,
+            out,
+            threads,
+            shard,
+            ..
         } => sweep(&file, &out, threads, shard.as_deref()),
         Command::Merge { dirs, out } => merge(&dirs, &out),
         Command::Compare {

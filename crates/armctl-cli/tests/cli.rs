@@ -456,3 +456,395 @@ fn dynamics_prints_the_arm_at_a_state_and_rejects_wrong_lengths() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.urdf"));
 }
+
+/// A small sweep of 7 runs for the Slurm tests: (directory, sweep file).
+fn slurm_sweep(name: &str) -> (PathBuf, PathBuf) {
+    let dir = tmp(name);
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.3\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"ctc\"\n",
+    );
+    let f = write(
+        &dir,
+        "mc.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0]\n",
+    );
+    (dir, f)
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// Runs a job script as Slurm would run array task `task` (None: the merge job).
+fn run_job(script: &std::path::Path, task: Option<usize>) -> std::process::Output {
+    let mut c = Command::new("bash");
+    c.arg(script).env("SLURM_CPUS_PER_TASK", "1");
+    if let Some(t) = task {
+        c.env("SLURM_ARRAY_TASK_ID", t.to_string());
+    }
+    c.output().unwrap()
+}
+
+#[test]
+fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
+    let (dir, f) = slurm_sweep("slurm-scripts");
+    let whole = dir.join("whole");
+    let out = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .arg("--out")
+        .arg(&whole)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let job = dir.join("job");
+    let out = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "3", "--out"])
+        .arg(&job)
+        .args([
+            "--threads",
+            "2",
+            "--partition",
+            "short",
+            "--time",
+            "1:00:00",
+        ])
+        .args(["--mem", "2G", "--account", "proj"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("an array of 3 tasks"), "{stdout}");
+    assert!(stdout.contains("--resume"), "{stdout}");
+    let array = job.join("slurm/sweep.sbatch");
+    let merge = job.join("slurm/merge.sbatch");
+    let script = std::fs::read_to_string(&array).unwrap();
+    let exe = std::fs::canonicalize(env!("CARGO_BIN_EXE_armctl")).unwrap();
+    let sweep_file = std::fs::canonicalize(&f).unwrap();
+    for line in [
+        "#SBATCH --array=0-2".to_string(),
+        "#SBATCH --cpus-per-task=2".into(),
+        "#SBATCH --partition=short".into(),
+        "#SBATCH --time=1:00:00".into(),
+        "#SBATCH --mem=2G".into(),
+        "#SBATCH --account=proj".into(),
+        "#SBATCH --job-name=armctl-mc".into(),
+        format!("#SBATCH --output={}/slurm/logs/%x-%A_%a.out", job.display()),
+        format!("ARMCTL={}", exe.display()),
+        format!("SWEEP={}", sweep_file.display()),
+        "K=$((SLURM_ARRAY_TASK_ID + 1))".into(),
+    ] {
+        assert!(
+            script.lines().any(|l| l == line),
+            "{line:?} not in\n{script}"
+        );
+    }
+    assert!(job.join("slurm/logs").is_dir());
+    // bash accepts both scripts.
+    for s in [&array, &merge] {
+        let st = Command::new("bash").arg("-n").arg(s).status().unwrap();
+        assert!(st.success(), "{}", s.display());
+    }
+    // Tasks 0 and 2 run; task 1 (shard 2) never does.
+    for t in [0, 2] {
+        let o = run_job(&array, Some(t));
+        assert!(o.status.success(), "task {t}: {}", text(&o.stderr));
+    }
+    let o = run_job(&merge, None);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    assert!(err.contains("shard 2/3 is missing"), "{err}");
+    assert!(
+        err.contains(&format!("{}/shards/2: no sweep.json", job.display())),
+        "{err}"
+    );
+    // --resume lists it and what it would submit.
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "3", "--resume"])
+        .arg(&job)
+        .output()
+        .unwrap();
+    let stdout = text(&o.stdout);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(stdout.contains("2 of 3 shards complete"), "{stdout}");
+    assert!(stdout.contains("shard 2/3: missing"), "{stdout}");
+    assert!(stdout.contains("--array=1 "), "{stdout}");
+    let o = run_job(&array, Some(1));
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = run_job(&merge, None);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(
+        std::fs::read(whole.join("runs.csv")).unwrap(),
+        std::fs::read(job.join("runs.csv")).unwrap()
+    );
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "3", "--resume"])
+        .arg(&job)
+        .output()
+        .unwrap();
+    assert!(
+        text(&o.stdout).contains("nothing to resubmit"),
+        "{}",
+        text(&o.stdout)
+    );
+}
+
+#[test]
+fn slurm_options_out_of_range_exit_2_naming_the_option_and_value() {
+    let (dir, f) = slurm_sweep("slurm-bad");
+    let job = dir.join("job");
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "2", "--out"])
+        .arg(&job)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let other = write(
+        &dir,
+        "other.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [1.0, 2.0]\n",
+    );
+    let j = job.to_str().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["--slurm", "0"], "`--slurm` = 0"),
+        (&["--slurm", "8"], "`--slurm` = 8"),
+        (&["--slurm", "-1"], "-1"),
+        (&["--slurm", "two"], "'two'"),
+        (&["--slurm", "2", "--time", "90min"], "`--time` = `90min`"),
+        (&["--slurm", "2", "--mem", "2GB"], "`--mem` = `2GB`"),
+        (
+            &["--slurm", "2", "--partition", "a b"],
+            "`--partition` = `a b`",
+        ),
+        (
+            &["--slurm", "2", "--account", "$(id)"],
+            "`--account` = `$(id)`",
+        ),
+        (&["--slurm", "2", "--threads", "0"], "`--threads` = 0"),
+        (&["--slurm", "2", "--threads", "999"], "`--threads` = 999"),
+        (&["--slurm", "2", "--shard", "1/2"], "--shard"),
+        (&["--submit"], "--slurm"),
+        (&["--slurm", "2", "--hold"], "--submit"),
+        (
+            &["--slurm", "2", "--out", j],
+            "already holds the job scripts",
+        ),
+        (&["--slurm", "3", "--resume", j], "--slurm 3: "),
+        (
+            &["--slurm", "2", "--resume", "/nonexistent"],
+            "/nonexistent",
+        ),
+        (&["--slurm", "2", "--resume", j, "--out", j], "--out"),
+    ];
+    for (args, needle) in cases {
+        let o = armctl().arg("sweep").arg(&f).args(*args).output().unwrap();
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {needle:?} not in {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    // Another sweep file, or the same file changed, is refused on --resume.
+    let o = armctl()
+        .arg("sweep")
+        .arg(&other)
+        .args(["--slurm", "2", "--resume", j])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("its job scripts run the sweep"),
+        "{}",
+        text(&o.stderr)
+    );
+    std::fs::write(
+        &f,
+        std::fs::read_to_string(&f)
+            .unwrap()
+            .replace("700.0", "800.0"),
+    )
+    .unwrap();
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "2", "--resume", j])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("changed"), "{}", text(&o.stderr));
+}
+
+/// Fake `sbatch`, `squeue` and `scancel` that log their arguments: sbatch
+/// prints ids from 101 on (`ID;cluster`, as --parsable does on a
+/// multi-cluster set-up), squeue prints `queue-ID` from the fake's
+/// directory if there is one.
+fn fake_slurm(dir: &std::path::Path) -> PathBuf {
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    std::fs::write(dir.join("next"), "101\n").unwrap();
+    let scripts = [
+        (
+            "sbatch",
+            "echo \"sbatch $*\" >> \"$FAKE/log\"\n\
+             if [ -f \"$FAKE/fail\" ]; then cat \"$FAKE/fail\" >&2; exit 1; fi\n\
+             n=$(cat \"$FAKE/next\"); echo $((n + 1)) > \"$FAKE/next\"; echo \"$n;test\"\n",
+        ),
+        (
+            "squeue",
+            "echo \"squeue $*\" >> \"$FAKE/log\"\n\
+             prev=; for a in \"$@\"; do [ \"$prev\" = -j ] && id=$a; prev=$a; done\n\
+             [ -f \"$FAKE/queue-$id\" ] && cat \"$FAKE/queue-$id\"; exit 0\n",
+        ),
+        ("scancel", "echo \"scancel $*\" >> \"$FAKE/log\"\n"),
+    ];
+    for (name, body) in scripts {
+        let p = bin.join(name);
+        std::fs::write(&p, format!("#!/bin/sh\n{body}")).unwrap();
+        Command::new("chmod").arg("+x").arg(&p).status().unwrap();
+    }
+    bin
+}
+
+#[test]
+fn slurm_submit_runs_sbatch_for_the_array_then_the_merge_and_resume_resubmits_the_rest() {
+    let (dir, f) = slurm_sweep("slurm-submit");
+    let fake = dir.join("fake");
+    let bin = fake_slurm(&fake);
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap());
+    let sweep = |args: &[&str]| {
+        armctl()
+            .arg("sweep")
+            .arg(&f)
+            .args(args)
+            .env("PATH", &path)
+            .env("FAKE", &fake)
+            .output()
+            .unwrap()
+    };
+    let log = || std::fs::read_to_string(fake.join("log")).unwrap_or_default();
+    let job = dir.join("job");
+    let j = job.to_str().unwrap();
+    let o = sweep(&["--slurm", "3", "--out", j, "--submit", "--hold"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    assert!(
+        stdout.contains("array job 101: tasks 0-2 (shards 1-3 of 3)"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("merge job 102: after every task of 101"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("scontrol release 101"), "{stdout}");
+    assert_eq!(
+        log(),
+        format!(
+            "sbatch --parsable --hold {j}/slurm/sweep.sbatch\n\
+             sbatch --parsable --dependency=afterok:101 {j}/slurm/merge.sbatch\n"
+        )
+    );
+    assert_eq!(
+        std::fs::read_to_string(job.join("slurm/submitted")).unwrap(),
+        "array 101 0-2\nmerge 102 afterok:101\n"
+    );
+    // Shard 1 finished; shards 2 and 3 were cancelled.
+    let o = run_job(&job.join("slurm/sweep.sbatch"), Some(0));
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    // While a task of the array is in the queue, resume refuses.
+    std::fs::write(fake.join("queue-101"), "101_2 PENDING\n").unwrap();
+    let o = sweep(&["--slurm", "3", "--resume", j, "--submit"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("101_2 PENDING"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(!log().contains("scancel"));
+    // Once it has left, the merge job that can never run is cancelled, and
+    // the two missing shards are resubmitted with the options given.
+    std::fs::remove_file(fake.join("queue-101")).unwrap();
+    std::fs::write(fake.join("queue-102"), "PENDING DependencyNeverSatisfied\n").unwrap();
+    std::fs::write(fake.join("log"), "").unwrap();
+    let o = sweep(&[
+        "--slurm", "3", "--resume", j, "--submit", "--time", "2:00:00",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    assert!(stdout.contains("1 of 3 shards complete"), "{stdout}");
+    assert!(stdout.contains("cancelled merge job 102"), "{stdout}");
+    assert!(
+        stdout.contains("array job 103: tasks 1-2 (shards 2, 3 of 3)"),
+        "{stdout}"
+    );
+    let calls: Vec<String> = log().lines().map(String::from).collect();
+    assert_eq!(
+        calls[calls.len() - 3..],
+        [
+            "scancel 102".to_string(),
+            format!("sbatch --parsable --array=1-2 --time=2:00:00 {j}/slurm/sweep.sbatch"),
+            format!(
+                "sbatch --parsable --dependency=afterok:103 --time=2:00:00 {j}/slurm/merge.sbatch"
+            ),
+        ]
+    );
+    std::fs::remove_file(fake.join("queue-102")).unwrap();
+    // All shards done but no merge: the merge job alone.
+    for t in [1, 2] {
+        assert!(run_job(&job.join("slurm/sweep.sbatch"), Some(t))
+            .status
+            .success());
+    }
+    std::fs::write(fake.join("log"), "").unwrap();
+    let o = sweep(&["--slurm", "3", "--resume", j, "--submit"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        log().ends_with(&format!("sbatch --parsable {j}/slurm/merge.sbatch\n")),
+        "{}",
+        log()
+    );
+    assert!(
+        text(&o.stdout).contains("merge job 105"),
+        "{}",
+        text(&o.stdout)
+    );
+    // sbatch refusing is exit 1 with its message; no sbatch at all says so.
+    std::fs::write(
+        fake.join("fail"),
+        "sbatch: error: invalid partition specified: nope\n",
+    )
+    .unwrap();
+    let other = dir.join("job2");
+    let o = sweep(&["--slurm", "3", "--out", other.to_str().unwrap(), "--submit"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("invalid partition specified"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "3", "--out"])
+        .arg(dir.join("job3"))
+        .arg("--submit")
+        .env("PATH", dir.join("empty"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("sbatch not found"),
+        "{}",
+        text(&o.stderr)
+    );
+    // The scripts are written all the same, for submission by hand.
+    assert!(dir.join("job3/slurm/sweep.sbatch").is_file());
+}

@@ -10,6 +10,7 @@
 pub mod compare;
 mod error;
 pub mod plot;
+pub mod slurm;
 pub mod sweep;
 
 pub use error::{Error, Result};
