@@ -549,6 +549,14 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
         let st = Command::new("bash").arg("-n").arg(s).status().unwrap();
         assert!(st.success(), "{}", s.display());
     }
+    // Outside an array job, the script says what is wrong.
+    let o = Command::new("bash").arg(&array).output().unwrap();
+    assert!(!o.status.success());
+    assert!(
+        text(&o.stderr).contains("SLURM_ARRAY_TASK_ID: is not set"),
+        "{}",
+        text(&o.stderr)
+    );
     // Tasks 0 and 2 run; task 1 (shard 2) never does.
     for t in [0, 2] {
         let o = run_job(&array, Some(t));

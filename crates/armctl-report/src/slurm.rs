@@ -404,6 +404,7 @@ impl SlurmJob {
              OUT={}\n\
              N={n}\n\
              \n\
+             : \"${{SLURM_ARRAY_TASK_ID:?is not set: submit this script with sbatch, as an array job}}\"\n\
              K=$((SLURM_ARRAY_TASK_ID + 1))\n\
              THREADS=${{SLURM_CPUS_PER_TASK:-1}}\n\
              echo \"armctl shard $K/$N of $SWEEP on $(hostname) with $THREADS threads\"\n\
