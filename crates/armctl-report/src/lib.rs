@@ -11,6 +11,7 @@ pub mod compare;
 mod error;
 pub mod output;
 pub mod plot;
+pub mod slurm;
 pub mod sweep;
 
 pub use error::{Error, Result};
