@@ -151,6 +151,7 @@ impl Rejection {
                 joint,
                 initial_error,
                 sigma0,
+                ..
             } => Rejection::OutsideFunnel {
                 joint: *joint,
                 initial_error: *initial_error,

@@ -327,10 +327,14 @@ impl OutputDir {
     }
 
     /// Marks the output whole: the manifest, written last, lists every file
-    /// with its size.
+    /// with its size, sorted by path (so that the manifest of a parallel
+    /// command is the same bytes whatever order its files were written in).
     pub fn finish(self) -> Result<Manifest> {
         let mut files = Vec::new();
-        for rel in self.files.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        let mut written = self.files.into_inner().unwrap_or_else(|e| e.into_inner());
+        written.sort();
+        written.dedup();
+        for rel in written {
             let path = self.dir.join(&rel);
             let bytes = std::fs::metadata(&path).map_err(io(&path))?.len();
             files.push(ManifestFile { path: rel, bytes });
@@ -353,6 +357,19 @@ mod tests {
         let d = std::env::temp_dir().join(format!("armctl-output-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         d
+    }
+
+    #[test]
+    fn the_manifest_lists_files_by_path_whatever_the_order_they_came_in() {
+        let d = tmp("order");
+        let out = OutputDir::begin(&d, "run", &[], &[]).unwrap();
+        for name in ["z.txt", "a/b.txt", "m.txt", "a/a.txt"] {
+            out.write(name, name.as_bytes()).unwrap();
+        }
+        let m = out.finish().unwrap();
+        let paths: Vec<&str> = m.files.iter().map(|f| f.path.as_str()).collect();
+        assert_eq!(paths, ["a/a.txt", "a/b.txt", "m.txt", "z.txt"]);
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]

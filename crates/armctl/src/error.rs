@@ -46,10 +46,12 @@ pub enum Error {
     },
     /// The barrier error mode cannot start from an initial error outside the
     /// funnel: |q_d(0) - q(0)| >= sigma(0) on a joint.
-    #[error("invalid parameter `plant.q0[{joint}]` = {}: {}", outside_funnel_value(*initial_error), outside_funnel_allowed(*sigma0))]
+    #[error("invalid parameter `plant.q0[{joint}]` = {}: {}", outside_funnel_value(*position, *initial_error), outside_funnel_allowed(*sigma0))]
     OutsideFunnel {
         /// The first joint outside (0-based).
         joint: usize,
+        /// Its initial position q(0) (rad), as `plant.q0` gives it.
+        position: f64,
         /// Its initial error q_d(0) - q(0) (rad).
         initial_error: f64,
         /// The funnel's initial half-width sigma(0) (rad).
@@ -126,11 +128,12 @@ impl Error {
             } => Some((field.clone(), value.clone(), allowed.clone())),
             Error::OutsideFunnel {
                 joint,
+                position,
                 initial_error,
                 sigma0,
             } => Some((
                 format!("plant.q0[{joint}]"),
-                outside_funnel_value(*initial_error),
+                outside_funnel_value(*position, *initial_error),
                 outside_funnel_allowed(*sigma0),
             )),
             _ => None,
@@ -150,8 +153,8 @@ impl Error {
 }
 
 /// The value [`Error::OutsideFunnel`] reports for `plant.q0[i]`.
-fn outside_funnel_value(initial_error: f64) -> String {
-    format!("{} (initial error {initial_error:.4} rad)", -initial_error)
+fn outside_funnel_value(position: f64, initial_error: f64) -> String {
+    format!("{position} (initial error q_d(0) - q0 = {initial_error:.4} rad)")
 }
 
 /// What [`Error::OutsideFunnel`] says is allowed, and what to do instead.

@@ -528,17 +528,24 @@ where
     }
 
     /// Checks that the initial error lies inside the funnel, which the
-    /// barrier mode needs: |q_d(0) - q(0)| < sigma(0) per joint.
-    pub fn check_initial_error(&self, e0: &JointVector<P::Dof>) -> Result<()> {
+    /// barrier mode needs: |q_d(0) - q(0)| < sigma(0) per joint, for the
+    /// initial positions `q0` and the reference's positions `qd0` at t = 0.
+    pub fn check_initial_error(
+        &self,
+        q0: &JointVector<P::Dof>,
+        qd0: &JointVector<P::Dof>,
+    ) -> Result<()> {
         if self.params.error_mode != ErrorMode::Barrier {
             return Ok(());
         }
         let s0 = self.performance.at(0.0).value;
-        for i in 0..e0.len() {
-            if e0[i].abs() >= s0 {
+        for i in 0..q0.len() {
+            let e0 = qd0[i] - q0[i];
+            if e0.abs() >= s0 {
                 return Err(Error::OutsideFunnel {
                     joint: i,
-                    initial_error: e0[i],
+                    position: q0[i],
+                    initial_error: e0,
                     sigma0: s0,
                 });
             }

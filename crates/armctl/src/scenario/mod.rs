@@ -816,8 +816,7 @@ impl Scenario {
             }
             ControllerSection::Faftpc(f) => {
                 let c = Faftpc::new(f.parameters.clone(), model, ts).map_err(in_section)?;
-                let e0 = reference.sample_for(0.0, dof).q - &q0v;
-                c.check_initial_error(&e0)?;
+                c.check_initial_error(&q0v, &reference.sample_for(0.0, dof).q)?;
                 if c.parameters().velocity == crate::control::faftpc::VelocitySource::Measured
                     && !s.sensor.velocity
                 {

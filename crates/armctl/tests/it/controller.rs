@@ -85,10 +85,22 @@ fn the_rejection_outside_the_funnel_keeps_its_structure_and_its_text() {
         "exp2.toml",
     )
     .unwrap_err();
-    // The text the CLI has always printed for this file.
+    // The position named is q0's own, not q0 minus the reference: on
+    // joint 2 the paper's reference starts at 0.004 rad.
+    let joint2 = Scenario::from_toml_str(
+        "[plant]\nq0 = [0.0, 0.8]\n[controller]\nkind = \"faftpc\"\nerror_mode = \"barrier\"\n",
+        "b.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        joint2.contains("`plant.q0[1]`: 0.8 (initial error q_d(0) - q0 = -0.7960 rad)"),
+        "{joint2}"
+    );
+    // The text the CLI prints for this file.
     assert_eq!(
         err.to_string(),
-        "exp2.toml: invalid value for `plant.q0[0]`: 0.8 (initial error -0.8000 rad) (controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = 0.7167 rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0)"
+        "exp2.toml: invalid value for `plant.q0[0]`: 0.8 (initial error q_d(0) - q0 = -0.8000 rad) (controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = 0.7167 rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0)"
     );
     assert!(err.is_bad_input());
     let armctl::Error::ScenarioValidation { cause, .. } = err else {
@@ -96,6 +108,7 @@ fn the_rejection_outside_the_funnel_keeps_its_structure_and_its_text() {
     };
     let armctl::Error::OutsideFunnel {
         joint,
+        position,
         initial_error,
         sigma0,
     } = *cause
@@ -103,12 +116,13 @@ fn the_rejection_outside_the_funnel_keeps_its_structure_and_its_text() {
         panic!("{cause:?}");
     };
     assert_eq!(joint, 0);
+    assert_eq!(position, 0.8);
     assert!((initial_error + 0.8).abs() < 1e-12, "{initial_error}");
     assert!((sigma0 - 0.7167).abs() < 1e-4, "{sigma0}");
     // Alone, it reads as the invalid parameter it is.
     assert_eq!(
-        armctl::Error::OutsideFunnel { joint, initial_error, sigma0 }.to_string(),
-        format!("invalid parameter `plant.q0[0]` = 0.8 (initial error -0.8000 rad): controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = {sigma0:.4} rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0")
+        armctl::Error::OutsideFunnel { joint, position, initial_error, sigma0 }.to_string(),
+        format!("invalid parameter `plant.q0[0]` = 0.8 (initial error q_d(0) - q0 = -0.8000 rad): controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = {sigma0:.4} rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0")
     );
 }
 
