@@ -575,22 +575,9 @@ impl DormandPrince {
                 h = h_try * fac;
                 last_rejected = true;
             }
-            if h < 1e-14 * t.abs().max(1.0) {
+            if let Err(e) = check_progress(t, h, steps, self.max_steps_per_call) {
                 self.h = None;
-                return Err(Error::Integration {
-                    t,
-                    reason: format!("step size collapsed to {h:e} s"),
-                });
-            }
-            if steps > self.max_steps_per_call {
-                self.h = None;
-                return Err(Error::Integration {
-                    t,
-                    reason: format!(
-                        "more than {} steps between two samples",
-                        self.max_steps_per_call
-                    ),
-                });
+                return Err(e);
             }
         }
     }
@@ -685,6 +672,25 @@ where
         (0.01 / d1.max(d2)).powf(exponent)
     };
     ((100.0 * h0).min(h1), 1)
+}
+
+/// Why an adaptive method cannot go on at time `t` with the step `h` after
+/// `steps` attempts in this call (at most `max_steps`), if it cannot: the
+/// step has collapsed below rounding, or the call has taken too many steps.
+pub(crate) fn check_progress(t: f64, h: f64, steps: u64, max_steps: u64) -> Result<()> {
+    if h < 1e-14 * t.abs().max(1.0) {
+        return Err(Error::Integration {
+            t,
+            reason: format!("step size collapsed to {h:e} s"),
+        });
+    }
+    if steps > max_steps {
+        return Err(Error::Integration {
+            t,
+            reason: format!("more than {max_steps} steps between two samples"),
+        });
+    }
+    Ok(())
 }
 
 /// The step after an accepted step `h` with error norm `en` (< 1):

@@ -23,8 +23,8 @@
 #![allow(clippy::excessive_precision)]
 
 use super::{
-    error_norm, initial_step, HeldInputSystem, Integrator, IntervalEnd, JacobianHooks, OdeSystem,
-    Plain, SolverStats,
+    check_progress, error_norm, initial_step, HeldInputSystem, Integrator, IntervalEnd,
+    JacobianHooks, OdeSystem, Plain, SolverStats,
 };
 use crate::error::{Error, Result};
 use nalgebra::allocator::Allocator;
@@ -304,22 +304,9 @@ impl Rosenbrock {
                     self.h = Some(h);
                     return Ok(());
                 }
-                if h < 1e-14 * t.abs().max(1.0) {
+                if let Err(e) = check_progress(t, h, steps, self.max_steps_per_call) {
                     self.h = None;
-                    return Err(Error::Integration {
-                        t,
-                        reason: format!("step size collapsed to {h:e} s"),
-                    });
-                }
-                if steps > self.max_steps_per_call {
-                    self.h = None;
-                    return Err(Error::Integration {
-                        t,
-                        reason: format!(
-                            "more than {} steps between two samples",
-                            self.max_steps_per_call
-                        ),
-                    });
+                    return Err(e);
                 }
                 if accepted {
                     t += h_try;
