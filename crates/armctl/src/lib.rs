@@ -51,6 +51,7 @@ pub mod friction;
 pub mod integrate;
 pub mod joints;
 pub mod metrics;
+pub mod optimize;
 pub mod performance;
 pub mod plant;
 pub mod scenario;

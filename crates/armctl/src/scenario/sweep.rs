@@ -469,7 +469,9 @@ fn parts(key: &str) -> std::result::Result<Vec<(String, Option<usize>)>, String>
         .collect()
 }
 
-fn lookup<'a>(v: &'a toml::Value, key: &str) -> std::result::Result<&'a toml::Value, String> {
+/// The number (or list of numbers) at dotted `key` (`a.b[1].c`) of a
+/// scenario as a TOML value, or why there is none.
+pub fn lookup<'a>(v: &'a toml::Value, key: &str) -> std::result::Result<&'a toml::Value, String> {
     let mut cur = v;
     for (name, idx) in parts(key)? {
         cur = cur.get(&name).ok_or_else(|| format!("the scenario has no key `{name}` here (a typo, or a table that its preset does not have)"))?;
@@ -486,7 +488,9 @@ fn lookup<'a>(v: &'a toml::Value, key: &str) -> std::result::Result<&'a toml::Va
     }
 }
 
-fn set(
+/// Sets the number at dotted `key` of a scenario as a TOML value to `value`
+/// (times the value there if `relative`); a list takes it in every element.
+pub fn set(
     v: &mut toml::Value,
     key: &str,
     value: f64,

@@ -1,0 +1,123 @@
+//! Derivative-free minimisation for tuning controllers: a CMA-ES
+//! ([`CmaEs`]) on the unit box, and the map between a parameter's own range
+//! and the box ([`Scale`], [`Bound`]). No file I/O and no threads: the
+//! caller evaluates each generation's points however it likes (in parallel)
+//! and hands back their costs in order, so that the result depends only on
+//! the seed and the costs, not on the scheduling.
+//!
+//! Why a CMA-ES of our own: argmin 0.11 has none and its nalgebra backends
+//! stop at 0.34; the `cmaes` crate pulls nalgebra 0.33 and rand 0.8 (a
+//! second nalgebra in the build). This one is Hansen's (2016) tutorial
+//! algorithm with positive recombination weights, about 200 lines on
+//! nalgebra 0.35, drawing from one ChaCha8 stream per generation.
+
+mod cmaes;
+
+pub use cmaes::{best, minimize, CmaEs, CmaSettings, Evaluation, Generation};
+
+use crate::error::{Error, Result};
+
+/// How a parameter maps to the unit interval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    /// u = (x - low) / (high - low).
+    Linear,
+    /// u = (ln x - ln low) / (ln high - ln low); needs 0 < low.
+    Log,
+}
+
+impl Scale {
+    /// The name used in files: `linear` or `log`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scale::Linear => "linear",
+            Scale::Log => "log",
+        }
+    }
+}
+
+/// A parameter's bounds and scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// Smallest value.
+    pub low: f64,
+    /// Largest value.
+    pub high: f64,
+    /// Linear or logarithmic.
+    pub scale: Scale,
+}
+
+impl Bound {
+    /// Checked bounds: finite, low < high, and 0 < low for a log scale.
+    /// `field` names the parameter in the error.
+    pub fn new(field: &str, low: f64, high: f64, scale: Scale) -> Result<Self> {
+        if !(low.is_finite() && high.is_finite() && low < high) {
+            return Err(Error::invalid(
+                field,
+                format!("[{low}, {high}]"),
+                "finite bounds with low < high",
+            ));
+        }
+        if scale == Scale::Log && low <= 0.0 {
+            return Err(Error::invalid(
+                field,
+                format!("[{low}, {high}] on a log scale"),
+                "a log scale needs 0 < low",
+            ));
+        }
+        Ok(Self { low, high, scale })
+    }
+
+    /// The parameter's value at `u` in [0, 1] (clamped), exactly `low` at 0
+    /// and `high` at 1.
+    pub fn from_unit(&self, u: f64) -> f64 {
+        let u = u.clamp(0.0, 1.0);
+        if u == 0.0 {
+            return self.low;
+        }
+        if u == 1.0 {
+            return self.high;
+        }
+        let x = match self.scale {
+            Scale::Linear => self.low + (self.high - self.low) * u,
+            Scale::Log => (self.low.ln() + (self.high.ln() - self.low.ln()) * u).exp(),
+        };
+        x.clamp(self.low, self.high)
+    }
+
+    /// Where `x` lies in the unit interval (clamped to [0, 1]).
+    pub fn to_unit(&self, x: f64) -> f64 {
+        let u = match self.scale {
+            Scale::Linear => (x - self.low) / (self.high - self.low),
+            Scale::Log => {
+                (x.max(f64::MIN_POSITIVE).ln() - self.low.ln()) / (self.high.ln() - self.low.ln())
+            }
+        };
+        if u.is_nan() {
+            0.5
+        } else {
+            u.clamp(0.0, 1.0)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounds_map_both_ways() {
+        let b = Bound::new("k", 1.0, 1000.0, Scale::Log).unwrap();
+        assert_eq!(b.from_unit(0.0), 1.0);
+        assert_eq!(b.from_unit(1.0), 1000.0);
+        assert!((b.from_unit(0.5) - 1000f64.sqrt()).abs() < 1e-9);
+        assert!((b.to_unit(10.0) - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(b.to_unit(1e9), 1.0);
+        let l = Bound::new("k", -1.0, 1.0, Scale::Linear).unwrap();
+        assert_eq!(l.from_unit(0.75), 0.5);
+        assert_eq!(l.to_unit(0.0), 0.5);
+        assert!(Bound::new("k", 0.0, 1.0, Scale::Log).is_err());
+        assert!(Bound::new("k", 2.0, 1.0, Scale::Linear).is_err());
+        assert!(Bound::new("k", 0.0, f64::INFINITY, Scale::Linear).is_err());
+    }
+}
