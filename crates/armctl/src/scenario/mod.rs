@@ -8,6 +8,7 @@ mod friction;
 mod locate;
 mod preset;
 pub mod sweep;
+pub mod tuning;
 
 pub use friction::{FrictionSection, JointFriction};
 pub use preset::{FaftpcPreset, FaftpcSection};

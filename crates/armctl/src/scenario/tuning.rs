@@ -1,0 +1,692 @@
+//! Tuning files (`armctl tune`): training and held-out cases, the
+//! parameters to tune per controller, and the objective. `docs/TUNING.md`
+//! documents the format; this module reads and checks it and computes the
+//! cost of a run from its [`Metrics`]. Running the tuning is the report
+//! crate's.
+
+use super::sweep::{lookup, set};
+use super::Scenario;
+use crate::error::{Error, Result};
+use crate::metrics::Metrics;
+use crate::optimize::{Bound, Scale};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Linear or log scale, as written in a tuning file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScaleName {
+    /// Uniform in the value.
+    Linear,
+    /// Uniform in the logarithm (0 < low).
+    #[default]
+    Log,
+}
+
+impl From<ScaleName> for Scale {
+    fn from(s: ScaleName) -> Scale {
+        match s {
+            ScaleName::Linear => Scale::Linear,
+            ScaleName::Log => Scale::Log,
+        }
+    }
+}
+
+/// One parameter to tune: a dotted key of the controller's scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSpec {
+    /// Dotted key, e.g. `controller.kp[0]` or `controller.alpha1`; a key
+    /// naming a list sets every element.
+    pub key: String,
+    /// Smallest value.
+    pub low: f64,
+    /// Largest value.
+    pub high: f64,
+    /// `log` (the default) or `linear`.
+    #[serde(default)]
+    pub scale: ScaleName,
+}
+
+impl ParameterSpec {
+    /// The checked bounds; `field` names the entry in errors.
+    pub fn bound(&self, field: &str) -> Result<Bound> {
+        Bound::new(field, self.low, self.high, self.scale.into())
+    }
+}
+
+/// One training or held-out case: a scenario file with changes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseSpec {
+    /// Short name for the report.
+    pub name: String,
+    /// The scenario file, relative to the tuning file.
+    pub scenario: String,
+    /// Values to set: dotted key = a number, or a list of numbers (one per element).
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+    /// Values to multiply: dotted key = factor.
+    #[serde(default)]
+    pub scale: BTreeMap<String, f64>,
+}
+
+/// One weighted term of the objective.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Term {
+    /// A metric of docs/METRICS.md ([`OBJECTIVE_METRICS`]); per-joint metrics
+    /// are averaged over the joints.
+    pub metric: String,
+    /// Its weight (>= 0).
+    pub weight: f64,
+}
+
+/// The constraints, as penalties added to the cost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Constraints {
+    /// A run that did not complete costs `diverged (2 - t_end / duration)`
+    /// and its terms are not counted; a scenario the parameters make
+    /// invalid costs `2 diverged`.
+    pub diverged: f64,
+    /// Per second outside the funnel (`time_outside_bound`), for the
+    /// designs that have a funnel (the FAFTPC variants).
+    pub funnel: f64,
+    /// Apply the funnel penalty to every controller, not only to the
+    /// designs that have one.
+    pub funnel_for_all: bool,
+    /// The torque limit per joint (N m); none: no torque penalty.
+    pub torque_limit: Option<Vec<f64>>,
+    /// Per unit of relative excess: `torque sum_i max(0, peak_i / limit_i - 1)`.
+    pub torque: f64,
+}
+
+impl Default for Constraints {
+    /// diverged 1000, funnel 10 per s, no torque limit, torque 10.
+    fn default() -> Self {
+        Self {
+            diverged: 1000.0,
+            funnel: 10.0,
+            funnel_for_all: false,
+            torque_limit: None,
+            torque: 10.0,
+        }
+    }
+}
+
+/// The objective: weighted metrics plus constraint penalties, averaged over
+/// the training cases.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Objective {
+    /// The weighted metrics.
+    pub terms: Vec<Term>,
+    /// The penalties.
+    #[serde(default)]
+    pub constraints: Constraints,
+}
+
+/// The metrics an objective may use: those every controller has.
+pub const OBJECTIVE_METRICS: [&str; 12] = [
+    "rms",
+    "iae",
+    "ise",
+    "itae",
+    "max_error_after_transient",
+    "settling_time",
+    "control_energy",
+    "peak_torque",
+    "torque_variation",
+    "torque_ripple",
+    "time_outside_bound",
+    "worst_bound_ratio",
+];
+
+/// Metric `name` of `m` ([`OBJECTIVE_METRICS`]), per-joint ones averaged
+/// over the joints.
+pub fn metric_value(m: &Metrics, name: &str) -> Option<f64> {
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    Some(match name {
+        "rms" => mean(&m.rms),
+        "iae" => mean(&m.iae),
+        "ise" => mean(&m.ise),
+        "itae" => mean(&m.itae),
+        "max_error_after_transient" => mean(&m.max_error_after_transient),
+        "settling_time" => mean(&m.settling_time),
+        "control_energy" => mean(&m.control_energy),
+        "peak_torque" => mean(&m.peak_torque),
+        "torque_variation" => mean(&m.torque_variation),
+        "torque_ripple" => mean(&m.torque_ripple),
+        "time_outside_bound" => m.time_outside_bound,
+        "worst_bound_ratio" => m.worst_bound_ratio,
+        _ => return None,
+    })
+}
+
+/// A cost and its parts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cost {
+    /// The sum of the parts.
+    pub total: f64,
+    /// Each term, weighted, in the objective's order.
+    pub terms: Vec<f64>,
+    /// The penalty for not completing.
+    pub diverged: f64,
+    /// The funnel penalty.
+    pub funnel: f64,
+    /// The torque penalty.
+    pub torque: f64,
+}
+
+impl Cost {
+    /// The part-by-part mean of several costs (the cost over the training cases).
+    pub fn mean(costs: &[Cost]) -> Cost {
+        let n = costs.len().max(1) as f64;
+        let k = costs.first().map_or(0, |c| c.terms.len());
+        let avg = |f: &dyn Fn(&Cost) -> f64| costs.iter().map(f).sum::<f64>() / n;
+        Cost {
+            total: avg(&|c| c.total),
+            terms: (0..k).map(|i| avg(&|c| c.terms[i])).collect(),
+            diverged: avg(&|c| c.diverged),
+            funnel: avg(&|c| c.funnel),
+            torque: avg(&|c| c.torque),
+        }
+    }
+}
+
+impl Objective {
+    /// The cost of a run that was not even started (its scenario invalid).
+    pub fn rejected(&self) -> Cost {
+        let d = 2.0 * self.constraints.diverged;
+        Cost {
+            total: d,
+            terms: vec![0.0; self.terms.len()],
+            diverged: d,
+            funnel: 0.0,
+            torque: 0.0,
+        }
+    }
+
+    /// The torque penalty's raw excess: sum_i max(0, peak_i / limit_i - 1)
+    /// (0 without a limit).
+    pub fn torque_excess(&self, m: &Metrics) -> f64 {
+        match &self.constraints.torque_limit {
+            None => 0.0,
+            Some(l) => m
+                .peak_torque
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let lim = l[i.min(l.len() - 1)];
+                    (p / lim - 1.0).max(0.0)
+                })
+                .sum(),
+        }
+    }
+
+    /// The cost of one run of `duration` s; `has_funnel`: the design has a
+    /// funnel (the funnel penalty applies).
+    pub fn cost(&self, m: &Metrics, duration: f64, has_funnel: bool) -> Cost {
+        let c = &self.constraints;
+        if !m.completed {
+            let frac = if duration > 0.0 {
+                (m.t_end / duration).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let d = c.diverged * (2.0 - frac);
+            return Cost {
+                total: d,
+                terms: vec![0.0; self.terms.len()],
+                diverged: d,
+                funnel: 0.0,
+                torque: 0.0,
+            };
+        }
+        let terms: Vec<f64> = self
+            .terms
+            .iter()
+            .map(|t| t.weight * metric_value(m, &t.metric).unwrap_or(f64::NAN))
+            .collect();
+        let funnel = if has_funnel || c.funnel_for_all {
+            c.funnel * m.time_outside_bound
+        } else {
+            0.0
+        };
+        let torque = c.torque * self.torque_excess(m);
+        let total = terms.iter().sum::<f64>() + funnel + torque;
+        Cost {
+            total,
+            terms,
+            diverged: 0.0,
+            funnel,
+            torque,
+        }
+    }
+}
+
+/// The tuning file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TuningFile {
+    /// Free text for the report.
+    #[serde(default)]
+    pub description: String,
+    /// Seeds the optimiser (the same for every controller).
+    #[serde(default)]
+    pub seed: u64,
+    /// Evaluations per controller when `--budget` is not given.
+    #[serde(default)]
+    pub budget: Option<usize>,
+    /// Controllers when `--controllers` is not given (`armctl compare`'s names).
+    #[serde(default)]
+    pub controllers: Vec<String>,
+    /// CMA-ES initial step size in unit-box coordinates (default 0.3).
+    #[serde(default = "default_sigma0")]
+    pub sigma0: f64,
+    /// CMA-ES points per generation (default 4 + floor(3 ln n)).
+    #[serde(default)]
+    pub population: Option<usize>,
+    /// The training cases (at least one).
+    pub train: Vec<CaseSpec>,
+    /// The held-out cases.
+    #[serde(default)]
+    pub test: Vec<CaseSpec>,
+    /// The objective.
+    pub objective: Objective,
+    /// Parameters per controller, replacing that controller's defaults.
+    #[serde(default)]
+    pub parameters: BTreeMap<String, Vec<ParameterSpec>>,
+}
+
+fn default_sigma0() -> f64 {
+    0.3
+}
+
+/// A case with its scenario loaded and changed.
+#[derive(Debug, Clone)]
+pub struct Case {
+    /// Its name.
+    pub name: String,
+    /// The scenario file as written in the tuning file.
+    pub file: String,
+    /// The scenario, changes applied.
+    pub scenario: Scenario,
+}
+
+/// A loaded, checked tuning file.
+#[derive(Debug, Clone)]
+pub struct Tuning {
+    /// The file's content.
+    pub spec: TuningFile,
+    /// The file's path (for messages).
+    pub source: String,
+    /// The training cases.
+    pub train: Vec<Case>,
+    /// The held-out cases.
+    pub test: Vec<Case>,
+}
+
+/// Sets dotted `key` of a scenario tree to a number, or element by element
+/// to a list of numbers.
+pub fn set_value(
+    tree: &mut toml::Value,
+    key: &str,
+    value: &toml::Value,
+) -> std::result::Result<(), String> {
+    lookup(tree, key)?;
+    let num = |v: &toml::Value| {
+        v.as_float()
+            .or(v.as_integer().map(|i| i as f64))
+            .filter(|x| x.is_finite())
+    };
+    match value {
+        toml::Value::Array(items) => {
+            let len = lookup(tree, key)?.as_array().map(|a| a.len());
+            if len != Some(items.len()) {
+                return Err(format!(
+                    "a list of {} numbers for a value with {}",
+                    items.len(),
+                    len.map_or("one number".into(), |n| format!("{n} elements"))
+                ));
+            }
+            for (i, x) in items.iter().enumerate() {
+                let x = num(x).ok_or("a list of finite numbers")?;
+                set(tree, &format!("{key}[{i}]"), x, false)?;
+            }
+            Ok(())
+        }
+        v => set(
+            tree,
+            key,
+            num(v).ok_or("a finite number or a list of them")?,
+            false,
+        ),
+    }
+}
+
+/// The number at dotted `key` of a scenario tree (the first element of a list).
+pub fn get_value(tree: &toml::Value, key: &str) -> std::result::Result<f64, String> {
+    let v = lookup(tree, key)?;
+    let first = match v {
+        toml::Value::Array(a) => a.first().ok_or("an empty list")?,
+        x => x,
+    };
+    first
+        .as_float()
+        .or(first.as_integer().map(|i| i as f64))
+        .ok_or_else(|| "is not a number".into())
+}
+
+impl Tuning {
+    /// Reads and checks a tuning file and its scenarios (relative to it).
+    pub fn from_path(path: &Path) -> Result<Self> {
+        let label = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| Error::Scenario {
+            file: label.clone(),
+            message: format!("cannot read the file: {e}"),
+        })?;
+        let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        Self::from_bytes(&bytes, &label, &|rel: &str| {
+            Scenario::from_path(&dir.join(rel))
+        })
+    }
+
+    /// Checks a tuning file's content (labelled `label` in messages);
+    /// `load` reads a case's scenario from its path as written.
+    pub fn from_bytes(
+        bytes: &[u8],
+        label: &str,
+        load: &dyn Fn(&str) -> Result<Scenario>,
+    ) -> Result<Self> {
+        let err = |message: String| Error::Scenario {
+            file: label.to_string(),
+            message,
+        };
+        let invalid = |field: &str, value: &dyn std::fmt::Display, allowed: &str| {
+            err(format!("invalid value for `{field}`: {value} ({allowed})"))
+        };
+        let text = std::str::from_utf8(bytes).map_err(|e| {
+            err(format!(
+                "not a UTF-8 text file (invalid byte at offset {})",
+                e.valid_up_to()
+            ))
+        })?;
+        let spec: TuningFile = super::locate::from_toml(text).map_err(err)?;
+        if spec.train.is_empty() {
+            return Err(invalid("train", &"none", "at least one [[train]] case"));
+        }
+        if !(spec.sigma0 > 0.0 && spec.sigma0 <= 1.0) {
+            return Err(invalid("sigma0", &spec.sigma0, "0 < sigma0 <= 1"));
+        }
+        if let Some(p) = spec.population {
+            if p < 2 {
+                return Err(invalid("population", &p, "at least 2"));
+            }
+        }
+        if let Some(b) = spec.budget {
+            if b == 0 {
+                return Err(invalid("budget", &b, "at least 1 evaluation"));
+            }
+        }
+        let o = &spec.objective;
+        if o.terms.is_empty() {
+            return Err(invalid(
+                "objective.terms",
+                &"[]",
+                "at least one { metric, weight }",
+            ));
+        }
+        for (k, t) in o.terms.iter().enumerate() {
+            if !OBJECTIVE_METRICS.contains(&t.metric.as_str()) {
+                return Err(invalid(
+                    &format!("objective.terms[{k}].metric"),
+                    &format!("{:?}", t.metric),
+                    &format!("one of {}", OBJECTIVE_METRICS.join(", ")),
+                ));
+            }
+            if !(t.weight.is_finite() && t.weight >= 0.0) {
+                return Err(invalid(
+                    &format!("objective.terms[{k}].weight"),
+                    &t.weight,
+                    "a finite number >= 0",
+                ));
+            }
+        }
+        let c = &o.constraints;
+        for (name, v) in [
+            ("diverged", c.diverged),
+            ("funnel", c.funnel),
+            ("torque", c.torque),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(
+                    &format!("objective.constraints.{name}"),
+                    &v,
+                    "a finite number >= 0",
+                ));
+            }
+        }
+        if let Some(l) = &c.torque_limit {
+            if l.is_empty() || l.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+                return Err(invalid(
+                    "objective.constraints.torque_limit",
+                    &format!("{l:?}"),
+                    "one positive finite number per joint",
+                ));
+            }
+        }
+        for (name, params) in &spec.parameters {
+            if params.is_empty() {
+                return Err(invalid(
+                    &format!("parameters.{name}"),
+                    &"[]",
+                    "at least one parameter, or leave the controller out for its defaults",
+                ));
+            }
+            for (k, p) in params.iter().enumerate() {
+                let field = format!("parameters.{name}[{k}]");
+                p.bound(&field).map_err(|e| match e {
+                    Error::InvalidParameter {
+                        field,
+                        value,
+                        allowed,
+                    } => err(format!("invalid value for `{field}`: {value} ({allowed})")),
+                    other => other,
+                })?;
+                if params[..k].iter().any(|q| q.key == p.key) {
+                    return Err(invalid(
+                        &format!("{field}.key"),
+                        &format!("{:?}", p.key),
+                        "each key once",
+                    ));
+                }
+            }
+        }
+        let load_cases = |section: &str, cases: &[CaseSpec]| -> Result<Vec<Case>> {
+            let mut out: Vec<Case> = Vec::new();
+            for (k, cs) in cases.iter().enumerate() {
+                let field = |n: &str| format!("{section}[{k}].{n}");
+                if cs.name.trim().is_empty() || out.iter().any(|c| c.name == cs.name) {
+                    return Err(invalid(
+                        &field("name"),
+                        &format!("{:?}", cs.name),
+                        &format!("a non-empty name, unique within [[{section}]]"),
+                    ));
+                }
+                let base = load(&cs.scenario).map_err(|e| {
+                    err(format!("`{}` = {:?}: {e}", field("scenario"), cs.scenario))
+                })?;
+                let mut tree = toml::Value::try_from(&base.spec)
+                    .map_err(|e| err(format!("{}: {e}", field("scenario"))))?;
+                for (key, v) in &cs.set {
+                    set_value(&mut tree, key, v)
+                        .map_err(|m| invalid(&format!("{}.\"{key}\"", field("set")), v, &m))?;
+                }
+                for (key, f) in &cs.scale {
+                    let r = if f.is_finite() {
+                        lookup(&tree, key)
+                            .map(|_| ())
+                            .and_then(|_| set(&mut tree, key, *f, true))
+                    } else {
+                        Err("a finite factor".into())
+                    };
+                    r.map_err(|m| invalid(&format!("{}.\"{key}\"", field("scale")), f, &m))?;
+                }
+                let text = toml::to_string(&tree).map_err(|e| err(e.to_string()))?;
+                let scenario =
+                    Scenario::from_toml_str(&text, &format!("{label} [{section} {}]", cs.name))
+                        .map_err(|e| err(format!("{section} case {:?}: {e}", cs.name)))?;
+                out.push(Case {
+                    name: cs.name.clone(),
+                    file: cs.scenario.clone(),
+                    scenario,
+                });
+            }
+            Ok(out)
+        };
+        let train = load_cases("train", &spec.train)?;
+        let test = load_cases("test", &spec.test)?;
+        let joints = train[0].scenario.joints();
+        if let Some(l) = &c.torque_limit {
+            if l.len() != 1 && l.len() != joints {
+                return Err(invalid(
+                    "objective.constraints.torque_limit",
+                    &format!("{l:?}"),
+                    &format!("one number, or one per joint ({joints})"),
+                ));
+            }
+        }
+        if let Some(c) = train
+            .iter()
+            .chain(&test)
+            .find(|c| c.scenario.joints() != joints)
+        {
+            return Err(err(format!(
+                "case {:?} has {} joints, the first training case {joints}: every case needs the same arm's joint count",
+                c.name,
+                c.scenario.joints()
+            )));
+        }
+        Ok(Tuning {
+            spec,
+            source: label.to_string(),
+            train,
+            test,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(_: &str) -> Result<Scenario> {
+        Scenario::from_toml_str("duration = 1.0\n[plant]\nq0 = [0.1, 0.2]\n", "base")
+    }
+
+    const GOOD: &str = r#"
+seed = 3
+[[train]]
+name = "a"
+scenario = "base.toml"
+set = { "plant.q0" = [0.3, 0.4], "friction.fs" = 2.0 }
+scale = { "friction.mu2" = 2.0 }
+[objective]
+terms = [{ metric = "rms", weight = 1.0 }]
+constraints = { torque_limit = [150.0, 75.0] }
+[[parameters.pd]]
+key = "controller.kp[0]"
+low = 1.0
+high = 10.0
+"#;
+
+    #[test]
+    fn a_good_file_loads_with_its_changes() {
+        let t = Tuning::from_bytes(GOOD.as_bytes(), "t.toml", &load).unwrap();
+        let s = &t.train[0].scenario.spec;
+        let tree = toml::Value::try_from(s).unwrap();
+        assert_eq!(get_value(&tree, "plant.q0[1]").unwrap(), 0.4);
+        assert_eq!(get_value(&tree, "friction.fs").unwrap(), 2.0);
+        assert_eq!(t.spec.parameters["pd"][0].scale, ScaleName::Log);
+        assert_eq!(t.spec.sigma0, 0.3);
+    }
+
+    #[test]
+    fn errors_name_the_file_the_key_and_the_value() {
+        let cases = [
+            (GOOD.replace("seed = 3", "seed = 3\nbudgett = 4"), "budgett"),
+            (
+                GOOD.replace("\"rms\"", "\"rmss\""),
+                "objective.terms[0].metric",
+            ),
+            (
+                GOOD.replace("high = 10.0", "high = 0.5"),
+                "parameters.pd[0]",
+            ),
+            (GOOD.replace("low = 1.0", "low = -1.0"), "parameters.pd[0]"),
+            (
+                GOOD.replace("\"friction.fs\"", "\"friction.fss\""),
+                "train[0].set.\"friction.fss\"",
+            ),
+            (
+                GOOD.replace("weight = 1.0", "weight = -1.0"),
+                "objective.terms[0].weight",
+            ),
+            (
+                GOOD.replace(
+                    "torque_limit = [150.0, 75.0]",
+                    "torque_limit = [150.0, 75.0, 1.0]",
+                ),
+                "objective.constraints.torque_limit",
+            ),
+            (
+                GOOD.replace("[0.3, 0.4]", "[0.3]"),
+                "train[0].set.\"plant.q0\"",
+            ),
+        ];
+        for (text, key) in cases {
+            let e = Tuning::from_bytes(text.as_bytes(), "t.toml", &load)
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("t.toml"), "{e}");
+            assert!(e.contains(key), "{key}: {e}");
+            assert!(Error::Scenario {
+                file: String::new(),
+                message: String::new()
+            }
+            .is_bad_input());
+        }
+    }
+
+    #[test]
+    fn costs_add_terms_and_penalties() {
+        let t = Tuning::from_bytes(GOOD.as_bytes(), "t.toml", &load).unwrap();
+        let o = &t.spec.objective;
+        let mut m = Metrics {
+            completed: true,
+            t_end: 1.0,
+            rms: vec![0.1, 0.3],
+            peak_torque: vec![300.0, 10.0],
+            time_outside_bound: 0.5,
+            ..metrics_template()
+        };
+        let c = o.cost(&m, 1.0, true);
+        assert!((c.terms[0] - 0.2).abs() < 1e-12);
+        assert!((c.funnel - 5.0).abs() < 1e-12);
+        assert!((c.torque - 10.0).abs() < 1e-12);
+        assert!((c.total - 15.2).abs() < 1e-12);
+        assert_eq!(o.cost(&m, 1.0, false).funnel, 0.0);
+        m.completed = false;
+        m.t_end = 0.25;
+        assert_eq!(o.cost(&m, 1.0, true).total, 1750.0);
+        assert_eq!(o.rejected().total, 2000.0);
+    }
+
+    fn metrics_template() -> Metrics {
+        let s = load("").unwrap().simulate().unwrap();
+        Metrics::of(&s.trace, true, &Default::default())
+    }
+}
