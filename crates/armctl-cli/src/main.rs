@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod slurm;
+mod tune;
 
 #[derive(Parser)]
 #[command(
@@ -51,6 +52,27 @@ enum Command {
         /// Comma-separated controllers (default: all).
         #[arg(long, value_delimiter = ',')]
         controllers: Option<Vec<String>>,
+        /// A directory written by `armctl tune`: its controllers take their tuned gains.
+        #[arg(long, value_name = "DIR")]
+        tuned: Option<PathBuf>,
+    },
+    /// Tune controllers with the same CMA-ES budget on a tuning file's training
+    /// cases and test them on its held-out cases (docs/TUNING.md).
+    Tune {
+        /// Tuning file (TOML).
+        file: PathBuf,
+        /// Comma-separated controllers (default: the file's `controllers`).
+        #[arg(long, value_delimiter = ',')]
+        controllers: Option<Vec<String>>,
+        /// Evaluations per controller (default: the file's `budget`).
+        #[arg(long)]
+        budget: Option<usize>,
+        /// Worker threads, 1 to 256 (default: all cores); the results do not depend on it.
+        #[arg(long, allow_hyphen_values = true, value_parser = parse_threads)]
+        threads: Option<usize>,
+        /// Output directory.
+        #[arg(long, default_value = "out/tune")]
+        out: PathBuf,
     },
     /// Run a sweep (grid or Monte Carlo) in parallel: runs.csv, sweep.json, report.md;
     /// or, with --slurm N, write (and with --submit submit) a Slurm job array for it.
@@ -226,8 +248,17 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow::Result<()> {
+fn compare(
+    file: &Path,
+    out: &Path,
+    controllers: Option<Vec<String>>,
+    tuned: Option<&Path>,
+) -> anyhow::Result<()> {
     let scenario = load(file)?;
+    let tuned = tuned
+        .map(report::tune::TunedGains::read)
+        .transpose()
+        .map_err(bad_input)?;
     report::output::check_inputs(out, "compare", &report::compare::compare_files(), &[file])
         .map_err(bad_input)?;
     let names: Vec<String> = controllers
@@ -241,7 +272,8 @@ fn compare(file: &Path, out: &Path, controllers: Option<Vec<String>>) -> anyhow:
         .map(|s| s.trim().to_string())
         .filter(|s| !s.is_empty())
         .collect();
-    let c = armctl_report::compare::compare(&scenario, &names, out, &[file]).map_err(bad_input)?;
+    let c = armctl_report::compare::compare_with(&scenario, &names, out, &[file], tuned.as_ref())
+        .map_err(bad_input)?;
     for e in &c.entries {
         println!(
             "{:16} {}",
@@ -575,7 +607,15 @@ fn main() -> ExitCode {
             file,
             out,
             controllers,
-        } => compare(&file, &out, controllers),
+            tuned,
+        } => compare(&file, &out, controllers, tuned.as_deref()),
+        Command::Tune {
+            file,
+            controllers,
+            budget,
+            threads,
+            out,
+        } => tune::tune(&file, &out, controllers, budget, threads),
         Command::Check { file } => check(&file),
         Command::Dynamics {
             robot,

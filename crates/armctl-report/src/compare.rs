@@ -223,6 +223,18 @@ pub fn compare(
     out: &Path,
     inputs: &[&Path],
 ) -> Result<Comparison> {
+    compare_with(base, names, out, inputs, None)
+}
+
+/// [`compare`], the controllers `tuned` has values for taking them
+/// (`armctl compare --tuned DIR`, [`crate::tune::TunedGains`]).
+pub fn compare_with(
+    base: &Scenario,
+    names: &[String],
+    out: &Path,
+    inputs: &[&Path],
+    tuned: Option<&crate::tune::TunedGains>,
+) -> Result<Comparison> {
     if names.is_empty() {
         return Err(Error::invalid(
             "--controllers",
@@ -256,7 +268,10 @@ pub fn compare(
         .par_iter()
         .map(|name| {
             let velocity = velocity_label(name, base.spec.sensor.velocity);
-            match scenario_for(base, name).and_then(|s| Ok(s.simulate()?)) {
+            match scenario_for(base, name)
+                .and_then(|s| crate::tune::with_tuned(tuned, name, s))
+                .and_then(|s| Ok(s.simulate()?))
+            {
                 Ok(r) => {
                     let status = match &r.status {
                         RunStatus::Completed => "completed".to_string(),
@@ -325,7 +340,7 @@ pub fn compare(
             dir.write(&format!("runs/{}/trajectory.csv", e.name), &buf)?;
         }
     }
-    let markdown = render(base, &entries, &columns);
+    let markdown = crate::tune::note_tuned(render(base, &entries, &columns), tuned);
     dir.write("comparison.md", markdown.as_bytes())?;
     write_overlays(&entries, &dir)?;
     let manifest = dir.finish()?;

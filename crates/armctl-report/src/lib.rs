@@ -13,6 +13,7 @@ pub mod output;
 pub mod plot;
 pub mod slurm;
 pub mod sweep;
+pub mod tune;
 
 pub use error::{Error, Result};
 pub use output::OutputDir;

@@ -1,0 +1,92 @@
+//! `armctl tune`.
+
+use super::{bad_input, bad_message};
+use armctl_report as report;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// Tunes the controllers of a tuning file and writes the outputs to `out`.
+pub fn tune(
+    file: &Path,
+    out: &Path,
+    controllers: Option<Vec<String>>,
+    budget: Option<usize>,
+    threads: Option<usize>,
+) -> anyhow::Result<()> {
+    let tuning = armctl::scenario::tuning::Tuning::from_path(file).map_err(bad_input)?;
+    let names: Vec<String> = controllers
+        .unwrap_or_else(|| tuning.spec.controllers.clone())
+        .into_iter()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect();
+    let Some(budget) = budget.or(tuning.spec.budget) else {
+        return Err(bad_message(format!(
+            "--budget: not given, and {} has no `budget`",
+            file.display()
+        )));
+    };
+    // Every input the tuning read is protected from the output's clean-up.
+    let dir = file.parent().unwrap_or(Path::new("."));
+    let mut inputs: Vec<PathBuf> = vec![file.to_path_buf()];
+    for c in tuning.spec.train.iter().chain(&tuning.spec.test) {
+        inputs.push(dir.join(&c.scenario));
+    }
+    let refs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
+    report::output::check_inputs(out, "tune", &report::tune::tune_files(), &refs)
+        .map_err(bad_input)?;
+    let pb = if std::io::stderr().is_terminal() {
+        let pb = ProgressBar::new(0);
+        pb.set_style(
+            ProgressStyle::with_template(
+                "[{bar:40}] {pos}/{len} evaluations, {per_sec}, ETA {eta}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        Some(pb)
+    } else {
+        None
+    };
+    let progress = |done: usize, total: usize| {
+        if let Some(pb) = &pb {
+            pb.set_length(total as u64);
+            pb.set_position(done as u64);
+        }
+    };
+    let start = std::time::Instant::now();
+    let opts = report::tune::TuneOptions {
+        controllers: names,
+        budget,
+        threads,
+        progress: &progress,
+    };
+    let outcome = report::tune::tune(&tuning, out, &opts, &refs).map_err(bad_input)?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    for t in &outcome.tuned {
+        let test = if t.test.is_empty() {
+            String::new()
+        } else {
+            format!(
+                ", held-out {:.4}",
+                t.test.iter().map(|r| r.cost.total).sum::<f64>() / t.test.len() as f64
+            )
+        };
+        println!(
+            "{:16} cost: rule {:.4}, tuned {:.4}{test}",
+            t.name,
+            t.records[0].cost.total,
+            report::tune::train_cost(t)
+        );
+    }
+    println!(
+        "{} evaluations in {:.1} s -> {}",
+        budget * outcome.tuned.len(),
+        start.elapsed().as_secs_f64(),
+        out.join("report.md").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,562 @@
+//! `armctl tune`: every controller tuned by the same CMA-ES, with the same
+//! budget, seed and objective, on the training cases of a tuning file
+//! ([`armctl::scenario::tuning`]), then run on the held-out cases.
+//! `docs/TUNING.md` documents it.
+//!
+//! Writes `tuned/<controller>.toml` (the first training case with the
+//! tuned values, a complete scenario), `tuned.json` (the tuned values by
+//! key, read by `armctl compare --tuned`), `tuning.csv` (one row per
+//! evaluation), `convergence-<controller>.svg/png` and `report.md`, then
+//! the manifest. The results are the same bytes for any thread count: each
+//! generation's points come from the seed alone, and their costs are
+//! gathered in order.
+
+mod defaults;
+mod render;
+
+pub use defaults::{default_parameters, has_funnel};
+pub use render::train_cost;
+
+use crate::compare::{scenario_for, ALL_CONTROLLERS};
+use crate::output::{Manifest, OutputDir};
+use crate::sweep::MAX_THREADS;
+use crate::{Error, Result};
+use armctl::metrics::{MetricSettings, Metrics};
+use armctl::optimize::{self, Bound, CmaSettings, Evaluation};
+use armctl::scenario::tuning::{get_value, set_value, Cost, ParameterSpec, Tuning};
+use armctl::scenario::Scenario;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// Options of [`tune`].
+pub struct TuneOptions<'a> {
+    /// Controllers to tune (`armctl compare`'s names).
+    pub controllers: Vec<String>,
+    /// Evaluations per controller.
+    pub budget: usize,
+    /// Worker threads (None: all cores).
+    pub threads: Option<usize>,
+    /// Called after each batch of evaluations with (done, total) over all controllers.
+    pub progress: &'a (dyn Fn(usize, usize) + Sync),
+}
+
+/// One parameter of a controller's problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Parameter {
+    /// Dotted key.
+    pub key: String,
+    /// Bounds and scale.
+    pub bound: Bound,
+    /// The value in the controller's scenario before tuning (its rule).
+    pub rule: f64,
+}
+
+/// One run of a controller on one case.
+#[derive(Debug, Clone)]
+pub struct CaseRun {
+    /// The case's name.
+    pub case: String,
+    /// Its cost under the objective.
+    pub cost: Cost,
+    /// Its metrics (None if the scenario was rejected).
+    pub metrics: Option<Metrics>,
+    /// "completed", "diverged at t s" or "rejected: ...".
+    pub status: String,
+}
+
+/// One evaluation with its cost's parts.
+#[derive(Debug, Clone)]
+pub struct Record {
+    /// The evaluation (unit-box point, generation, cost).
+    pub evaluation: Evaluation,
+    /// The parameter values.
+    pub values: Vec<f64>,
+    /// The cost's parts (the mean over the training cases).
+    pub cost: Cost,
+}
+
+/// A tuned controller.
+#[derive(Debug, Clone)]
+pub struct Tuned {
+    /// Its name.
+    pub name: String,
+    /// Its parameters.
+    pub parameters: Vec<Parameter>,
+    /// The best values found.
+    pub values: Vec<f64>,
+    /// Every evaluation, in order (the first is the rule's values).
+    pub records: Vec<Record>,
+    /// The tuned values on each training case.
+    pub train: Vec<CaseRun>,
+    /// The tuned values on each held-out case.
+    pub test: Vec<CaseRun>,
+    /// The rule's values on each held-out case.
+    pub test_rule: Vec<CaseRun>,
+}
+
+/// What [`tune`] returns.
+#[derive(Debug, Clone)]
+pub struct TuneOutcome {
+    /// One per controller, in the order given.
+    pub tuned: Vec<Tuned>,
+    /// `report.md`.
+    pub report: String,
+    /// The manifest written.
+    pub manifest: Manifest,
+}
+
+/// The files `armctl tune` may write (beside the manifest).
+pub fn tune_files() -> Vec<String> {
+    let mut f: Vec<String> = ["report.md", "tuning.csv", "tuned.json"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for n in ALL_CONTROLLERS {
+        f.push(format!("tuned/{n}.toml"));
+        f.push(format!("convergence-{n}.svg"));
+        f.push(format!("convergence-{n}.png"));
+    }
+    f
+}
+
+/// A controller's problem: its scenario on each training case as a TOML
+/// tree, and its parameters.
+struct Problem {
+    name: String,
+    parameters: Vec<Parameter>,
+    train: Vec<toml::Value>,
+    test: Vec<toml::Value>,
+}
+
+fn tree_of(s: &Scenario) -> Result<toml::Value> {
+    toml::Value::try_from(&s.spec).map_err(|e| Error::Input {
+        file: s.source.clone(),
+        message: e.to_string(),
+    })
+}
+
+impl Problem {
+    fn new(tuning: &Tuning, name: &str) -> Result<Self> {
+        let bad = |message: String| Error::Input {
+            file: tuning.source.clone(),
+            message,
+        };
+        let trees = |cases: &[armctl::scenario::tuning::Case]| -> Result<Vec<toml::Value>> {
+            cases
+                .iter()
+                .map(|c| tree_of(&scenario_for(&c.scenario, name)?))
+                .collect()
+        };
+        let train = trees(&tuning.train)?;
+        let test = trees(&tuning.test)?;
+        let (specs, origin): (Vec<ParameterSpec>, String) = match tuning.spec.parameters.get(name) {
+            Some(p) => (p.clone(), format!("parameters.{name}")),
+            None => (
+                default_parameters(name),
+                format!("the default parameters of {name} (docs/TUNING.md)"),
+            ),
+        };
+        let mut parameters = Vec::new();
+        for (k, p) in specs.iter().enumerate() {
+            let field = format!("{origin}[{k}]");
+            let bound = p.bound(&field)?;
+            let rule = get_value(&train[0], &p.key).map_err(|m| {
+                bad(format!(
+                    "invalid value for `{field}.key`: {:?} ({m}; the key is read in {name}'s scenario, `armctl run` writes one in full)",
+                    p.key
+                ))
+            })?;
+            parameters.push(Parameter {
+                key: p.key.clone(),
+                bound,
+                rule,
+            });
+        }
+        Ok(Self {
+            name: name.to_string(),
+            parameters,
+            train,
+            test,
+        })
+    }
+
+    /// The scenario of `tree` with `values` at the parameters' keys.
+    fn scenario(&self, tree: &toml::Value, values: &[f64], label: &str) -> Result<Scenario> {
+        let mut t = tree.clone();
+        for (p, v) in self.parameters.iter().zip(values) {
+            set_value(&mut t, &p.key, &toml::Value::Float(*v))
+                .map_err(|m| Error::invalid(&p.key, v, m))?;
+        }
+        let text = toml::to_string(&t).map_err(|e| Error::Input {
+            file: label.to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(Scenario::from_toml_str(&text, label)?)
+    }
+
+    fn run(&self, tuning: &Tuning, tree: &toml::Value, values: &[f64], case: &str) -> CaseRun {
+        let o = &tuning.spec.objective;
+        let label = format!("{} [{} on {case}]", tuning.source, self.name);
+        let funnel = has_funnel(&self.name);
+        match self
+            .scenario(tree, values, &label)
+            .and_then(|s| Ok((s.spec.duration, s.simulate()?)))
+        {
+            Ok((duration, r)) => {
+                let m = Metrics::of(&r.trace, r.completed(), &MetricSettings::default());
+                let status = match &r.status {
+                    armctl::sim::RunStatus::Completed => "completed".to_string(),
+                    armctl::sim::RunStatus::Diverged { t, .. } => format!("diverged at {t:.3} s"),
+                };
+                CaseRun {
+                    case: case.to_string(),
+                    cost: o.cost(&m, duration, funnel),
+                    metrics: Some(m),
+                    status,
+                }
+            }
+            Err(e) => CaseRun {
+                case: case.to_string(),
+                cost: o.rejected(),
+                metrics: None,
+                status: format!("rejected: {e}"),
+            },
+        }
+    }
+
+    fn values(&self, point: &nalgebra::DVector<f64>) -> Vec<f64> {
+        self.parameters
+            .iter()
+            .zip(point.iter())
+            .map(|(p, u)| p.bound.from_unit(*u))
+            .collect()
+    }
+}
+
+/// Checks the controllers' names and the budget.
+fn check_options(opts: &TuneOptions) -> Result<()> {
+    if opts.controllers.is_empty() {
+        return Err(Error::invalid(
+            "--controllers",
+            "",
+            "at least one controller (or `controllers = [...]` in the tuning file)",
+        ));
+    }
+    for (i, n) in opts.controllers.iter().enumerate() {
+        if !ALL_CONTROLLERS.contains(&n.as_str()) {
+            return Err(Error::invalid(
+                "--controllers",
+                n,
+                format!("known controllers: {}", ALL_CONTROLLERS.join(", ")),
+            ));
+        }
+        if opts.controllers[..i].contains(n) {
+            return Err(Error::invalid(
+                "--controllers",
+                opts.controllers.join(","),
+                format!("lists `{n}` twice; name each controller once"),
+            ));
+        }
+    }
+    if opts.budget == 0 {
+        return Err(Error::invalid(
+            "--budget",
+            0,
+            "at least 1 evaluation per controller",
+        ));
+    }
+    if let Some(t) = opts.threads {
+        if !(1..=MAX_THREADS).contains(&t) {
+            return Err(Error::invalid(
+                "--threads",
+                t,
+                format!("must be in [1, {MAX_THREADS}]"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Tunes the controllers (nothing written).
+pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
+    check_options(opts)?;
+    // Every problem is built (and every key checked) before any run.
+    let problems: Vec<Problem> = opts
+        .controllers
+        .iter()
+        .map(|n| Problem::new(tuning, n))
+        .collect::<Result<_>>()?;
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = opts.threads {
+        pool = pool.num_threads(t);
+    }
+    let pool = pool
+        .build()
+        .map_err(|e| Error::invalid("--threads", opts.threads.unwrap_or(0), e.to_string()))?;
+    let settings = CmaSettings {
+        seed: tuning.spec.seed,
+        sigma0: tuning.spec.sigma0,
+        population: tuning.spec.population,
+    };
+    let total = opts.budget * problems.len();
+    let mut done = 0usize;
+    let mut out = Vec::new();
+    for p in &problems {
+        let x0: Vec<f64> = p
+            .parameters
+            .iter()
+            .map(|q| q.bound.to_unit(q.rule))
+            .collect();
+        let mut costs: Vec<(Vec<f64>, Cost)> = Vec::new();
+        let evals = optimize::minimize(&x0, &settings, opts.budget, |points| {
+            let jobs: Vec<(usize, usize)> = (0..points.len())
+                .flat_map(|i| (0..p.train.len()).map(move |c| (i, c)))
+                .collect();
+            let runs: Vec<Cost> = pool.install(|| {
+                jobs.par_iter()
+                    .map(|&(i, c)| {
+                        let v = p.values(&points[i]);
+                        p.run(tuning, &p.train[c], &v, &tuning.train[c].name).cost
+                    })
+                    .collect()
+            });
+            let per_point: Vec<Cost> = runs.chunks(p.train.len()).map(Cost::mean).collect();
+            let totals = per_point.iter().map(|c| c.total).collect();
+            for (pt, c) in points.iter().zip(per_point) {
+                costs.push((p.values(pt), c));
+            }
+            done += points.len();
+            (opts.progress)(done, total);
+            totals
+        })?;
+        let records: Vec<Record> = evals
+            .into_iter()
+            .zip(costs)
+            .map(|(evaluation, (values, cost))| Record {
+                evaluation,
+                values,
+                cost,
+            })
+            .collect();
+        let best = optimize::best(
+            &records
+                .iter()
+                .map(|r| r.evaluation.clone())
+                .collect::<Vec<_>>(),
+        )
+        .map(|b| b.point.clone())
+        .expect("a budget of at least one");
+        let values = p.values(&best);
+        let rule: Vec<f64> = p.parameters.iter().map(|q| q.rule).collect();
+        let (train, test, test_rule) = pool.install(|| {
+            let on =
+                |trees: &[toml::Value], cases: &[armctl::scenario::tuning::Case], v: &[f64]| {
+                    trees
+                        .par_iter()
+                        .zip(cases)
+                        .map(|(t, c)| p.run(tuning, t, v, &c.name))
+                        .collect::<Vec<_>>()
+                };
+            (
+                on(&p.train, &tuning.train, &values),
+                on(&p.test, &tuning.test, &values),
+                on(&p.test, &tuning.test, &rule),
+            )
+        });
+        out.push(Tuned {
+            name: p.name.clone(),
+            parameters: p.parameters.clone(),
+            values,
+            records,
+            train,
+            test,
+            test_rule,
+        });
+    }
+    Ok(out)
+}
+
+/// The tuned scenario of a controller: its first training case with the
+/// tuned values.
+pub fn tuned_scenario(tuning: &Tuning, t: &Tuned) -> Result<Scenario> {
+    let p = Problem::new(tuning, &t.name)?;
+    p.scenario(
+        &p.train[0],
+        &t.values,
+        &format!("{} [{} tuned]", tuning.source, t.name),
+    )
+}
+
+/// Tunes the controllers and writes the outputs into `out` (the manifest
+/// last; `inputs`, the files read, are never overwritten).
+pub fn tune(
+    tuning: &Tuning,
+    out: &Path,
+    opts: &TuneOptions,
+    inputs: &[&Path],
+) -> Result<TuneOutcome> {
+    check_options(opts)?;
+    crate::output::check_inputs(out, "tune", &tune_files(), inputs)?;
+    let tuned = tune_only(tuning, opts)?;
+    let dir = OutputDir::begin(out, "tune", &tune_files(), inputs)?;
+    let mut json = serde_json::Map::new();
+    for t in &tuned {
+        let s = tuned_scenario(tuning, t)?;
+        let mut text = format!(
+            "# Written by `armctl tune` from {}: {} with its tuned parameters\n# (budget {} evaluations, seed {}, cost on the training cases {:?}):\n",
+            tuning.source,
+            t.name,
+            opts.budget,
+            tuning.spec.seed,
+            render::train_cost(t)
+        );
+        for (p, v) in t.parameters.iter().zip(&t.values) {
+            text.push_str(&format!("#   {} = {v:?} (rule {:?})\n", p.key, p.rule));
+        }
+        text.push_str("# Every default spelled out; `armctl run` and `armctl check` accept it.\n");
+        text.push_str(&s.to_toml());
+        dir.write(&format!("tuned/{}.toml", t.name), text.as_bytes())?;
+        let params: Vec<serde_json::Value> = t
+            .parameters
+            .iter()
+            .zip(&t.values)
+            .map(|(p, v)| serde_json::json!({ "key": p.key, "value": v }))
+            .collect();
+        json.insert(t.name.clone(), serde_json::Value::Array(params));
+        crate::plot::write_figure(
+            &render::convergence(t),
+            &dir,
+            &format!("convergence-{}", t.name),
+        )?;
+    }
+    let doc = serde_json::json!({
+        "tuning_file": tuning.source,
+        "budget": opts.budget,
+        "seed": tuning.spec.seed,
+        "controllers": json,
+    });
+    let mut text = serde_json::to_string_pretty(&doc).expect("json");
+    text.push('\n');
+    dir.write("tuned.json", text.as_bytes())?;
+    dir.write("tuning.csv", render::csv(tuning, &tuned).as_bytes())?;
+    let report = render::report(tuning, &tuned, opts.budget);
+    dir.write("report.md", report.as_bytes())?;
+    let manifest = dir.finish()?;
+    Ok(TuneOutcome {
+        tuned,
+        report,
+        manifest,
+    })
+}
+
+/// The tuned values of a tuned directory (its `tuned.json`), for `armctl
+/// compare --tuned`.
+#[derive(Debug, Clone)]
+pub struct TunedGains {
+    /// The directory.
+    pub dir: String,
+    /// The tuning file it came from.
+    pub tuning_file: String,
+    /// Per controller, its (key, value) pairs.
+    pub controllers: Vec<(String, Vec<(String, f64)>)>,
+}
+
+impl TunedGains {
+    /// Reads `dir/tuned.json` (written by `armctl tune`).
+    pub fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join("tuned.json");
+        let label = path.display().to_string();
+        let bad = |message: String| Error::Input {
+            file: label.clone(),
+            message,
+        };
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            bad(format!(
+                "cannot read it ({e}): --tuned takes a directory written by `armctl tune`"
+            ))
+        })?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+        let mut controllers = Vec::new();
+        let map = v["controllers"]
+            .as_object()
+            .ok_or_else(|| bad("no `controllers` object".into()))?;
+        for (name, params) in map {
+            let list = params
+                .as_array()
+                .ok_or_else(|| bad(format!("controllers.{name}: not a list")))?;
+            let mut kv = Vec::new();
+            for p in list {
+                match (p["key"].as_str(), p["value"].as_f64()) {
+                    (Some(k), Some(x)) => kv.push((k.to_string(), x)),
+                    _ => {
+                        return Err(bad(format!(
+                            "controllers.{name}: an entry without key and value"
+                        )))
+                    }
+                }
+            }
+            controllers.push((name.clone(), kv));
+        }
+        Ok(Self {
+            dir: dir.display().to_string(),
+            tuning_file: v["tuning_file"].as_str().unwrap_or("").to_string(),
+            controllers,
+        })
+    }
+
+    /// The controllers with tuned values.
+    pub fn names(&self) -> Vec<&str> {
+        self.controllers.iter().map(|(n, _)| n.as_str()).collect()
+    }
+
+    /// `scenario` (controller `name`'s, from [`scenario_for`]) with the tuned
+    /// values, if `name` was tuned.
+    pub fn apply(&self, name: &str, scenario: Scenario) -> Result<Scenario> {
+        let Some((_, kv)) = self.controllers.iter().find(|(n, _)| n == name) else {
+            return Ok(scenario);
+        };
+        let mut t = tree_of(&scenario)?;
+        for (k, v) in kv {
+            set_value(&mut t, k, &toml::Value::Float(*v)).map_err(|m| Error::Input {
+                file: format!("{}/tuned.json", self.dir),
+                message: format!("controllers.{name}: `{k}` = {v}: {m}"),
+            })?;
+        }
+        let text = toml::to_string(&t).map_err(|e| Error::Input {
+            file: scenario.source.clone(),
+            message: e.to_string(),
+        })?;
+        Ok(Scenario::from_toml_str(
+            &text,
+            &format!("{} (tuned)", scenario.source),
+        )?)
+    }
+
+    /// A line for the comparison saying which gains are tuned.
+    pub fn note(&self) -> String {
+        format!(
+            "Tuned gains from `{}` (armctl tune on `{}`) for: {}; the others keep their rule's gains.",
+            self.dir,
+            self.tuning_file,
+            self.names().join(", ")
+        )
+    }
+}
+
+/// `scenario` with `tuned`'s values for controller `name`, if any (the
+/// hook of [`crate::compare::compare_with`]).
+pub fn with_tuned(tuned: Option<&TunedGains>, name: &str, scenario: Scenario) -> Result<Scenario> {
+    match tuned {
+        Some(t) => t.apply(name, scenario),
+        None => Ok(scenario),
+    }
+}
+
+/// A comparison's Markdown with [`TunedGains::note`] after its title.
+pub fn note_tuned(markdown: String, tuned: Option<&TunedGains>) -> String {
+    match (tuned, markdown.split_once("\n\n")) {
+        (Some(t), Some((title, rest))) => format!("{title}\n\n{}\n\n{rest}", t.note()),
+        _ => markdown,
+    }
+}
