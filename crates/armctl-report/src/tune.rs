@@ -307,24 +307,31 @@ pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
             .iter()
             .map(|q| q.bound.to_unit(q.rule))
             .collect();
+        let rule: Vec<f64> = p.parameters.iter().map(|q| q.rule).collect();
         let mut costs: Vec<(Vec<f64>, Cost)> = Vec::new();
+        // The first batch is the start alone: the rule's values exactly
+        // (not through the unit box and back).
+        let mut first = true;
         let evals = optimize::minimize(&x0, &settings, opts.budget, |points| {
+            let values: Vec<Vec<f64>> = if std::mem::take(&mut first) {
+                vec![rule.clone()]
+            } else {
+                points.iter().map(|pt| p.values(pt)).collect()
+            };
             let jobs: Vec<(usize, usize)> = (0..points.len())
                 .flat_map(|i| (0..p.train.len()).map(move |c| (i, c)))
                 .collect();
             let runs: Vec<Cost> = pool.install(|| {
                 jobs.par_iter()
                     .map(|&(i, c)| {
-                        let v = p.values(&points[i]);
-                        p.run(tuning, &p.train[c], &v, &tuning.train[c].name).cost
+                        p.run(tuning, &p.train[c], &values[i], &tuning.train[c].name)
+                            .cost
                     })
                     .collect()
             });
             let per_point: Vec<Cost> = runs.chunks(p.train.len()).map(Cost::mean).collect();
             let totals = per_point.iter().map(|c| c.total).collect();
-            for (pt, c) in points.iter().zip(per_point) {
-                costs.push((p.values(pt), c));
-            }
+            costs.extend(values.into_iter().zip(per_point));
             done += points.len();
             (opts.progress)(done, total);
             totals
@@ -346,8 +353,11 @@ pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
         )
         .map(|b| b.point.clone())
         .expect("a budget of at least one");
-        let values = p.values(&best);
-        let rule: Vec<f64> = p.parameters.iter().map(|q| q.rule).collect();
+        let values = records
+            .iter()
+            .find(|r| r.evaluation.point == best)
+            .map(|r| r.values.clone())
+            .expect("the best is an evaluation");
         let (train, test, test_rule) = pool.install(|| {
             let on =
                 |trees: &[toml::Value], cases: &[armctl::scenario::tuning::Case], v: &[f64]| {
@@ -401,7 +411,11 @@ pub fn tune(
     let dir = OutputDir::begin(out, "tune", &tune_files(), inputs)?;
     let mut json = serde_json::Map::new();
     for t in &tuned {
-        let s = tuned_scenario(tuning, t)?;
+        let mut s = tuned_scenario(tuning, t)?;
+        s.spec.description = format!(
+            "{} tuned by armctl tune on {} (case {})",
+            t.name, tuning.source, tuning.train[0].name
+        );
         let mut text = format!(
             "# Written by `armctl tune` from {}: {} with its tuned parameters\n# (budget {} evaluations, seed {}, cost on the training cases {:?}):\n",
             tuning.source,

@@ -1,0 +1,173 @@
+//! `armctl tune`: the same bytes for any thread count, parameters within
+//! their bounds, the tuned scenario accepted, the rule's values first.
+
+use armctl::scenario::tuning::Tuning;
+use armctl::scenario::Scenario;
+use armctl_report::tune::{tune, TuneOptions};
+use std::path::{Path, PathBuf};
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("armctl-tune-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A small tuning file (3 s runs) with a training and a held-out case.
+fn tuning(d: &Path) -> Tuning {
+    std::fs::write(
+        d.join("base.toml"),
+        "duration = 3.0\n[plant]\nq0 = [0.2, 0.2]\n[sim]\ncontrol_period = 0.002\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("tune.toml"),
+        r#"
+seed = 5
+[[train]]
+name = "train"
+scenario = "base.toml"
+[[test]]
+name = "friction"
+scenario = "base.toml"
+scale = { "friction.fs" = 1.5 }
+[objective]
+terms = [{ metric = "rms", weight = 100.0 }, { metric = "torque_variation", weight = 0.001 }]
+constraints = { torque_limit = [150.0, 75.0] }
+[[parameters.ctc]]
+key = "controller.kp"
+low = 100.0
+high = 3000.0
+[[parameters.ctc]]
+key = "controller.kd"
+low = 5.0
+high = 200.0
+scale = "linear"
+"#,
+    )
+    .unwrap();
+    Tuning::from_path(&d.join("tune.toml")).unwrap()
+}
+
+fn files(out: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    for name in [
+        "tuning.csv",
+        "report.md",
+        "tuned.json",
+        "tuned/ctc.toml",
+        "tuned/pd.toml",
+    ] {
+        v.push((name.to_string(), std::fs::read(out.join(name)).unwrap()));
+    }
+    v
+}
+
+#[test]
+fn the_outputs_are_the_same_bytes_for_any_thread_count() {
+    let d = dir("threads");
+    let t = tuning(&d);
+    let run = |threads: usize| {
+        let out = d.join(format!("out{threads}"));
+        let opts = TuneOptions {
+            controllers: vec!["ctc".into(), "pd".into()],
+            budget: 13,
+            threads: Some(threads),
+            progress: &|_, _| {},
+        };
+        let o = tune(&t, &out, &opts, &[]).unwrap();
+        (o, files(&out))
+    };
+    let (one, a) = run(1);
+    let (_, b) = run(2);
+    let (_, c) = run(3);
+    assert_eq!(a, b);
+    assert_eq!(a, c);
+    // The same budget for every controller, the rule's values first.
+    for t in &one.tuned {
+        assert_eq!(t.records.len(), 13, "{}", t.name);
+        assert_eq!(t.records[0].evaluation.generation, 0);
+        let rule: Vec<f64> = t.parameters.iter().map(|p| p.rule).collect();
+        assert_eq!(t.records[0].values, rule, "{}", t.name);
+        // The best is never worse than the rule's values.
+        let best = t
+            .records
+            .iter()
+            .map(|r| r.cost.total)
+            .fold(f64::INFINITY, f64::min);
+        assert!(best <= t.records[0].cost.total);
+        assert_eq!(best, armctl_report::tune::train_cost(t), "{}", t.name);
+    }
+    let csv = String::from_utf8(a[0].1.clone()).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 13);
+    // The manifest lists what was written.
+    let m = std::fs::read_to_string(d.join("out1/manifest.json")).unwrap();
+    assert!(
+        m.contains("\"complete\": true") && m.contains("tuned/ctc.toml"),
+        "{m}"
+    );
+}
+
+#[test]
+fn parameters_stay_within_their_bounds_and_the_tuned_file_runs() {
+    let d = dir("bounds");
+    let t = tuning(&d);
+    let out = d.join("out");
+    let opts = TuneOptions {
+        controllers: vec!["ctc".into()],
+        budget: 30,
+        threads: None,
+        progress: &|_, _| {},
+    };
+    let o = tune(&t, &out, &opts, &[]).unwrap();
+    let ctc = &o.tuned[0];
+    assert_eq!(ctc.parameters[0].rule, 1000.0);
+    assert_eq!(ctc.parameters[1].rule, 70.0);
+    for r in &ctc.records {
+        for (p, v) in ctc.parameters.iter().zip(&r.values) {
+            assert!(p.bound.low <= *v && *v <= p.bound.high, "{} = {v}", p.key);
+        }
+    }
+    // The tuned scenario is a complete scenario with the tuned values.
+    let s = Scenario::from_path(&out.join("tuned/ctc.toml")).unwrap();
+    let text = s.to_toml();
+    assert!(
+        text.contains(&format!("kp = {:?}", ctc.values[0])),
+        "{text}"
+    );
+    let r = s.simulate().unwrap();
+    assert!(r.completed());
+    // The held-out case ran with the tuned values.
+    assert_eq!(ctc.test.len(), 1);
+    assert_eq!(ctc.test[0].case, "friction");
+    assert!(o.report.contains("## Held-out cases"));
+}
+
+#[test]
+fn a_key_the_controller_does_not_have_is_refused_before_any_run() {
+    let d = dir("badkey");
+    let mut t = tuning(&d);
+    t.spec.parameters.get_mut("ctc").unwrap()[0].key = "controller.kpp".into();
+    let opts = TuneOptions {
+        controllers: vec!["ctc".into()],
+        budget: 5,
+        threads: Some(1),
+        progress: &|_, _| {},
+    };
+    let e = tune(&t, &d.join("out"), &opts, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("parameters.ctc[0].key") && e.contains("controller.kpp"),
+        "{e}"
+    );
+    assert!(!d.join("out").exists());
+    let opts = TuneOptions {
+        controllers: vec!["lqr".into()],
+        ..opts
+    };
+    let e = tune(&t, &d.join("out"), &opts, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--controllers") && e.contains("lqr"), "{e}");
+}
