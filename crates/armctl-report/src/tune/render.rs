@@ -65,13 +65,15 @@ pub fn csv(tuning: &Tuning, tuned: &[Tuned]) -> String {
     s
 }
 
-/// Cost against evaluations, with the best so far.
+/// log10 of the cost against evaluations, with the best so far and the
+/// rule's values (costs span decades: penalised runs cost 10^2 to 10^3).
 pub fn convergence(t: &Tuned) -> Figure {
+    let lg = |c: f64| c.max(1e-12).log10();
     let pts: Vec<(f64, f64)> = t
         .records
         .iter()
         .enumerate()
-        .map(|(i, r)| ((i + 1) as f64, r.cost.total))
+        .map(|(i, r)| ((i + 1) as f64, lg(r.cost.total)))
         .collect();
     let mut best = f64::INFINITY;
     let line: Vec<(f64, f64)> = pts
@@ -83,15 +85,10 @@ pub fn convergence(t: &Tuned) -> Figure {
             (x, best)
         })
         .collect();
-    let mut sorted: Vec<f64> = pts.iter().map(|p| p.1).filter(|c| c.is_finite()).collect();
-    sorted.sort_by(f64::total_cmp);
     let rule = pts.first().map_or(f64::NAN, |p| p.1);
-    let mut panel = Panel::new(
-        format!(
-            "{}: cost of each evaluation (points above the range are off the scale)",
-            t.name
-        ),
-        "cost",
+    let panel = Panel::new(
+        format!("{}: cost of each evaluation", t.name),
+        "log10(cost)",
         vec![
             Series::points("evaluation", pts.clone(), PALETTE[0]),
             Series::line("best so far", line, PALETTE[1]),
@@ -102,13 +99,6 @@ pub fn convergence(t: &Tuned) -> Figure {
             ),
         ],
     );
-    if let (Some(lo), Some(q)) = (sorted.first(), sorted.get(sorted.len() * 3 / 4)) {
-        let hi = q.max(rule).min(*sorted.last().unwrap_or(q));
-        if hi > *lo {
-            let pad = 0.05 * (hi - lo);
-            panel.y_range = Some((lo - pad, hi + pad));
-        }
-    }
     Figure {
         title: format!("armctl tune: convergence of {}", t.name),
         x_label: "evaluation".into(),
