@@ -1,0 +1,196 @@
+//! `armctl tune` and `armctl compare --tuned` end to end on a tiny budget.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn armctl() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_armctl"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("armctl-cli-tune-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const TUNING: &str = r#"
+seed = 2
+budget = 6
+controllers = ["ctc", "smc"]
+[[train]]
+name = "short"
+scenario = "base.toml"
+[[test]]
+name = "noise"
+scenario = "base.toml"
+set = { "sensor.position_noise" = 1e-4 }
+[objective]
+terms = [{ metric = "rms", weight = 100.0 }]
+constraints = { torque_limit = [150.0, 75.0] }
+"#;
+
+fn setup(d: &Path) -> PathBuf {
+    std::fs::write(
+        d.join("base.toml"),
+        "duration = 2.5\n[plant]\nq0 = [0.2, 0.2]\n[sim]\ncontrol_period = 0.002\n",
+    )
+    .unwrap();
+    let f = d.join("tune.toml");
+    std::fs::write(&f, TUNING).unwrap();
+    f
+}
+
+#[test]
+fn tune_writes_its_files_and_compare_takes_the_tuned_gains() {
+    let d = tmp("e2e");
+    let file = setup(&d);
+    let out = d.join("out");
+    let o = armctl()
+        .args(["tune", file.to_str().unwrap(), "--threads", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout.contains("12 evaluations"), "{stdout}");
+    for f in [
+        "report.md",
+        "tuning.csv",
+        "tuned.json",
+        "tuned/ctc.toml",
+        "tuned/smc.toml",
+        "convergence-ctc.png",
+        "convergence-smc.svg",
+        "manifest.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let csv = std::fs::read_to_string(out.join("tuning.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 13);
+    // The tuned files are scenarios run and check accept.
+    let c = armctl()
+        .args(["check", out.join("tuned/smc.toml").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(c.status.success(), "{}", String::from_utf8_lossy(&c.stderr));
+    // compare --tuned runs smc with its tuned gains: the same metrics as the tuned file's run.
+    let cmp = d.join("cmp");
+    let c = armctl()
+        .args([
+            "compare",
+            d.join("base.toml").to_str().unwrap(),
+            "--controllers",
+            "pd,smc",
+            "--tuned",
+        ])
+        .arg(&out)
+        .arg("--out")
+        .arg(&cmp)
+        .output()
+        .unwrap();
+    assert!(c.status.success(), "{}", String::from_utf8_lossy(&c.stderr));
+    let md = std::fs::read_to_string(cmp.join("comparison.md")).unwrap();
+    assert!(
+        md.contains("Tuned gains from") && md.contains("for: ctc, smc"),
+        "{md}"
+    );
+    let run = d.join("run");
+    let r = armctl()
+        .args([
+            "run",
+            out.join("tuned/smc.toml").to_str().unwrap(),
+            "--no-plots",
+            "--out",
+        ])
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let rms1 = summary["metrics"]["rms"][0].as_f64().unwrap();
+    let table = std::fs::read_to_string(cmp.join("comparison.csv")).unwrap();
+    let smc = table.lines().find(|l| l.starts_with("smc,")).unwrap();
+    assert!(
+        smc.contains(&format!(",{rms1:?},")),
+        "{rms1:?} not in {smc}"
+    );
+    // A directory without tuned.json is refused (exit code 2).
+    let c = armctl()
+        .args(["compare", d.join("base.toml").to_str().unwrap(), "--tuned"])
+        .arg(&d)
+        .arg("--out")
+        .arg(d.join("cmp2"))
+        .output()
+        .unwrap();
+    assert_eq!(c.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&c.stderr).contains("tuned.json"));
+}
+
+#[test]
+fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
+    let d = tmp("bad");
+    let file = setup(&d);
+    let cases = [
+        (TUNING.replace("seed = 2", "seed = 2\nsigma = 0.2"), "sigma"),
+        (
+            TUNING.replace("\"rms\"", "\"rms_error\""),
+            "objective.terms[0].metric",
+        ),
+        (
+            TUNING.replace("\"sensor.position_noise\"", "\"sensor.position_nois\""),
+            "test[0].set.\"sensor.position_nois\"",
+        ),
+        (
+            format!(
+                "{TUNING}[[parameters.smc]]\nkey = \"controller.lambda\"\nlow = 0.0\nhigh = 5.0\n"
+            ),
+            "parameters.smc[0]",
+        ),
+        (
+            format!(
+                "{TUNING}[[parameters.smc]]\nkey = \"controller.lambdaa\"\nlow = 1.0\nhigh = 5.0\n"
+            ),
+            "parameters.smc[0].key",
+        ),
+    ];
+    for (text, key) in cases {
+        std::fs::write(&file, text).unwrap();
+        let o = armctl()
+            .args(["tune", file.to_str().unwrap(), "--out"])
+            .arg(d.join("out"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(
+            err.contains(key) && err.contains("tune.toml"),
+            "{key}: {err}"
+        );
+        assert!(!d.join("out").exists(), "{key}");
+    }
+    // Command-line errors too.
+    std::fs::write(&file, TUNING).unwrap();
+    for (args, key) in [
+        (vec!["--controllers", "ctc,lqr"], "lqr"),
+        (vec!["--budget", "0"], "--budget"),
+        (vec!["--threads", "0"], "--threads"),
+    ] {
+        let o = armctl()
+            .arg("tune")
+            .arg(&file)
+            .args(&args)
+            .arg("--out")
+            .arg(d.join("out"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains(key), "{key}: {err}");
+    }
+}
