@@ -171,3 +171,45 @@ fn a_key_the_controller_does_not_have_is_refused_before_any_run() {
         .to_string();
     assert!(e.contains("--controllers") && e.contains("lqr"), "{e}");
 }
+
+#[test]
+fn every_controllers_default_parameters_exist_and_start_within_their_bounds() {
+    let d = dir("defaults");
+    std::fs::write(
+        d.join("base.toml"),
+        "duration = 0.3\n[plant]\nq0 = [0.2, 0.2]\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("tune.toml"),
+        "[[train]]\nname = \"a\"\nscenario = \"base.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n",
+    )
+    .unwrap();
+    let t = Tuning::from_path(&d.join("tune.toml")).unwrap();
+    let all: Vec<String> = armctl_report::compare::ALL_CONTROLLERS
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let opts = TuneOptions {
+        controllers: all.clone(),
+        budget: 1,
+        threads: None,
+        progress: &|_, _| {},
+    };
+    let tuned = armctl_report::tune::tune_only(&t, &opts).unwrap();
+    for (name, t) in all.iter().zip(&tuned) {
+        let defaults = armctl_report::tune::default_parameters(name);
+        assert!(!defaults.is_empty(), "{name}");
+        assert_eq!(t.parameters.len(), defaults.len(), "{name}");
+        for p in &t.parameters {
+            assert!(
+                p.bound.low <= p.rule && p.rule <= p.bound.high,
+                "{name}: {} = {} outside [{}, {}]",
+                p.key,
+                p.rule,
+                p.bound.low,
+                p.bound.high
+            );
+        }
+    }
+}
