@@ -23,6 +23,7 @@ pub mod figures;
 pub mod render;
 pub mod runs;
 pub mod scenarios;
+pub mod tuned;
 
 pub use ablation::Ablation;
 pub use error::{Error, Result};
@@ -97,6 +98,7 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
         comparison: &comparison.markdown,
         limited_comparison: &limited.markdown,
     });
+    let report = format!("{report}\n{}", tuned::section(&tuned::run(out, &dir)?));
     dir.write("report.md", report.as_bytes())?;
     dir.finish()?;
     Ok(Reproduction {

@@ -360,6 +360,15 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
             .collect::<Vec<_>>()
             .join(", ")
     ));
+    if let Some(r) = test
+        .iter()
+        .min_by(|a, b| a.rule_cost.total_cmp(&b.rule_cost))
+    {
+        out.push(format!(
+            "With their rule's values instead, the lowest mean held-out cost is {}'s ({:.3}).",
+            r.name, r.rule_cost
+        ));
+    }
     let better: Vec<String> = test
         .iter()
         .filter(|x| x.cost < x.rule_cost)
@@ -451,6 +460,18 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
                 ranked.iter().position(|x| x.name == me.name).unwrap_or(0) + 1,
                 ranked.len()
             ));
+            if let Some(c) = (0..tuning.test.len())
+                .max_by(|&a, &b| t.test[a].cost.total.total_cmp(&t.test[b].cost.total))
+            {
+                let (lo, by) = tuned
+                    .iter()
+                    .map(|u| (u.test[c].cost.total, u.name.as_str()))
+                    .fold((f64::INFINITY, ""), |a, x| if x.0 < a.0 { x } else { a });
+                out.push(format!(
+                    "Its highest held-out cost is on {} ({:.3}; the lowest there: {by}, {lo:.3}).",
+                    tuning.test[c].name, t.test[c].cost.total
+                ));
+            }
             if me.completed == me.total {
                 let mut wins = Vec::new();
                 let mut losses = Vec::new();
