@@ -467,10 +467,17 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
                     .iter()
                     .map(|u| (u.test[c].cost.total, u.name.as_str()))
                     .fold((f64::INFINITY, ""), |a, x| if x.0 < a.0 { x } else { a });
-                out.push(format!(
-                    "Its highest held-out cost is on {} ({:.3}; the lowest there: {by}, {lo:.3}).",
-                    tuning.test[c].name, t.test[c].cost.total
-                ));
+                out.push(if by == t.name {
+                    format!(
+                        "Its highest held-out cost is on {} ({:.3}, still the lowest there).",
+                        tuning.test[c].name, t.test[c].cost.total
+                    )
+                } else {
+                    format!(
+                        "Its highest held-out cost is on {} ({:.3}; the lowest there: {by}, {lo:.3}).",
+                        tuning.test[c].name, t.test[c].cost.total
+                    )
+                });
             }
             if me.completed == me.total {
                 let mut wins = Vec::new();

@@ -213,3 +213,25 @@ fn every_controllers_default_parameters_exist_and_start_within_their_bounds() {
         }
     }
 }
+
+#[test]
+fn the_shipped_tuning_files_load() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/tune");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        let text = std::fs::read_to_string(&p).unwrap();
+        if text.contains("[objective]") {
+            let t = Tuning::from_path(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            assert!(
+                !t.test.is_empty() && t.spec.budget.is_some(),
+                "{}",
+                p.display()
+            );
+            n += 1;
+        } else {
+            Scenario::from_path(&p).unwrap();
+        }
+    }
+    assert!(n >= 2, "{n} tuning files");
+}
