@@ -130,6 +130,26 @@ fn tune_writes_its_files_and_compare_takes_the_tuned_gains() {
         .unwrap();
     assert_eq!(c.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&c.stderr).contains("tuned.json"));
+    // So is a tuning whose manifest says it is incomplete.
+    let m = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    std::fs::write(
+        out.join("manifest.json"),
+        m.replace("\"complete\": true", "\"complete\": false"),
+    )
+    .unwrap();
+    let c = armctl()
+        .args(["compare", d.join("base.toml").to_str().unwrap(), "--tuned"])
+        .arg(&out)
+        .arg("--out")
+        .arg(d.join("cmp3"))
+        .output()
+        .unwrap();
+    assert_eq!(c.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&c.stderr).contains("incomplete"),
+        "{}",
+        String::from_utf8_lossy(&c.stderr)
+    );
 }
 
 #[test]

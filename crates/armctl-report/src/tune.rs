@@ -484,6 +484,12 @@ impl TunedGains {
             file: label.clone(),
             message,
         };
+        // Only a finished tuning: its manifest complete and listing tuned.json.
+        crate::output::check_whole(dir, &["tune"], &["tuned.json"]).map_err(|m| {
+            bad(format!(
+                "--tuned takes a directory written by `armctl tune` (its tuned.json): {m}"
+            ))
+        })?;
         let text = std::fs::read_to_string(&path).map_err(|e| {
             bad(format!(
                 "cannot read it ({e}): --tuned takes a directory written by `armctl tune`"
