@@ -213,16 +213,12 @@ fn velocity_label(name: &str, sensor_velocity: bool) -> String {
     }
 }
 
-/// Runs the comparison and writes `comparison.csv`, `comparison.md`,
-/// `errors.svg/png`, `torques.svg/png` and each run's trajectory into `out`,
-/// then its manifest ([`OutputDir`]; `inputs`, the files the scenario came
-/// from, are never overwritten).
-pub fn compare(
-    base: &Scenario,
-    names: &[String],
-    out: &Path,
-    inputs: &[&Path],
-) -> Result<Comparison> {
+/// The runs of a comparison without writing anything: `names` checked as
+/// [`compare`] checks them (at least one, each once, each one of
+/// [`ALL_CONTROLLERS`]; else a bad-input error naming `--controllers`),
+/// then one [`Entry`] per name, in that order, run in parallel. [`compare`]
+/// writes exactly these entries; the Python package returns them.
+pub fn run_entries(base: &Scenario, names: &[String]) -> Result<Vec<Entry>> {
     if names.is_empty() {
         return Err(Error::invalid(
             "--controllers",
@@ -283,6 +279,20 @@ pub fn compare(
             }
         })
         .collect();
+    Ok(entries)
+}
+
+/// Runs the comparison and writes `comparison.csv`, `comparison.md`,
+/// `errors.svg/png`, `torques.svg/png` and each run's trajectory into `out`,
+/// then its manifest ([`OutputDir`]; `inputs`, the files the scenario came
+/// from, are never overwritten).
+pub fn compare(
+    base: &Scenario,
+    names: &[String],
+    out: &Path,
+    inputs: &[&Path],
+) -> Result<Comparison> {
+    let entries = run_entries(base, names)?;
     let columns: Vec<String> = Metrics::column_names(base.joints());
     // CSV.
     let mut csv = String::from("controller,velocity,status");
@@ -613,4 +623,42 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
         "errors",
     )?;
     super::plot::write_figure(&mk("torque", "N m", &|x, i| x.tau(i)), out, "torques")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_entries_runs_the_names_in_order_and_checks_them_as_compare_does() {
+        let base = Scenario::from_toml_str("duration = 0.05\n", "inline.toml").unwrap();
+        let names = vec!["pid".to_string(), "pd".to_string()];
+        let entries = run_entries(&base, &names).unwrap();
+        let got: Vec<&str> = entries.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(got, ["pid", "pd"]);
+        for e in &entries {
+            assert_eq!(e.status, "completed", "{}", e.name);
+            let r = e.result.as_ref().unwrap();
+            assert_eq!(r.trace.len(), 51);
+            // The entry's metrics are those of its own trace.
+            let m = Metrics::of(&r.trace, true, &MetricSettings::default());
+            assert_eq!(
+                format!("{:?}", e.metrics.as_ref().unwrap()),
+                format!("{m:?}")
+            );
+        }
+        for (bad, says) in [
+            (vec![], "needs at least one controller"),
+            (vec!["pd".to_string(), "pd".to_string()], "lists `pd` twice"),
+            (vec!["lqr".to_string()], "known controllers: pd, pid"),
+        ] {
+            let e = run_entries(&base, &bad).unwrap_err();
+            assert!(e.is_bad_input(), "{e}");
+            let text = e.to_string();
+            assert!(
+                text.contains("--controllers") && text.contains(says),
+                "{text}"
+            );
+        }
+    }
 }
