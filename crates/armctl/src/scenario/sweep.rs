@@ -417,6 +417,28 @@ impl Sweep {
     }
 }
 
+/// `base` with values set by dotted keys, as a sweep's axes set them
+/// (`controller.k1`, `friction.fs`, `plant.q0[1]`; a key naming a list of
+/// numbers sets every element), then validated as a file is
+/// ([`Scenario::from_toml_str`], labelled with `base`'s source). A key that
+/// names no number of the resolved scenario is an error naming the key,
+/// with the message a sweep axis gets.
+pub fn with_overrides(base: &Scenario, overrides: &[(String, f64)]) -> Result<Scenario> {
+    let mut table = toml::Value::try_from(&base.spec).map_err(|e| Error::Scenario {
+        file: base.source.clone(),
+        message: e.to_string(),
+    })?;
+    for (key, value) in overrides {
+        lookup(&table, key).map_err(|m| Error::invalid(key, value, m))?;
+        set(&mut table, key, *value, false).map_err(|m| Error::invalid(key, value, m))?;
+    }
+    let text = toml::to_string(&table).map_err(|e| Error::Scenario {
+        file: base.source.clone(),
+        message: e.to_string(),
+    })?;
+    Scenario::from_toml_str(&text, &base.source)
+}
+
 fn grid_value(a: &AxisSpec, i: usize) -> f64 {
     if let Some(v) = &a.values {
         return v[i];
@@ -527,6 +549,32 @@ fn set(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overrides_set_dotted_keys_and_are_validated_like_a_file() {
+        let base =
+            Scenario::from_toml_str("duration = 0.1\n[controller]\nkind = \"pd\"\n", "base.toml")
+                .unwrap();
+        let s = with_overrides(
+            &base,
+            &[("friction.fs".into(), 2.0), ("plant.q0[1]".into(), 0.25)],
+        )
+        .unwrap();
+        let t = s.to_toml();
+        assert!(t.contains("fs = 2.0"), "{t}");
+        assert_eq!(s.spec.plant.q0.values()[1], 0.25);
+        assert_eq!(s.source, "base.toml");
+        // Nothing else changes: no overrides give the base back.
+        assert_eq!(
+            with_overrides(&base, &[]).unwrap().to_toml(),
+            base.to_toml()
+        );
+        let e = with_overrides(&base, &[("controller.nope".into(), 1.0)]).unwrap_err();
+        assert!(e.to_string().contains("controller.nope"), "{e}");
+        assert!(e.to_string().contains("no key `nope`"), "{e}");
+        let e = with_overrides(&base, &[("duration".into(), -1.0)]).unwrap_err();
+        assert!(e.to_string().contains("duration"), "{e}");
+    }
 
     fn axis(dist: Distribution) -> AxisSpec {
         AxisSpec {
