@@ -23,7 +23,7 @@ use armctl::scenario::{Scenario as CoreScenario, ScenarioArm};
 use armctl::sim::{Actuator, ActuatorConfig, ArmSimulation, Reference, SimResult};
 use armctl::{JointDim, JointStorage, JointVector};
 use nalgebra::{DefaultAllocator, U1};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -111,11 +111,10 @@ pub struct Scenario {
 impl Scenario {
     /// Reads and validates a scenario file (TOML).
     #[staticmethod]
-    fn from_file(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        let inner = py
-            .detach(|| CoreScenario::from_path(&path))
-            .map_err(py_err)?;
-        Ok(Self { inner })
+    fn from_file(py: Python<'_>, path: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self {
+            inner: scenario_arg(py, path)?,
+        })
     }
 
     /// Parses and validates TOML text; `label` names it in messages, and a
@@ -991,19 +990,24 @@ fn map1<'py>(py: Python<'py>, x: &Bound<'py, PyAny>, name: &str, f: impl Fn(f64)
 /// Applies `f` elementwise to two broadcast-compatible arrays or numbers.
 fn map2<'py>(py: Python<'py>, x: &Bound<'py, PyAny>, y: &Bound<'py, PyAny>, f: impl Fn(f64, f64) -> f64) -> PyResult<Bound<'py, PyAny>> {
     let np = PyModule::import(py, "numpy")?;
-    let b = np.call_method1("broadcast_arrays", (np.call_method1("asarray", (x, "float64"))?, np.call_method1("asarray", (y, "float64"))?))?;
-    let xa = np.call_method1("ascontiguousarray", (b.get_item(0)?,))?;
-    let ya = np.call_method1("ascontiguousarray", (b.get_item(1)?,))?;
-    let xa = xa.extract::<numpy::PyReadonlyArrayDyn<'py, f64>>()?;
-    let ya = ya.extract::<numpy::PyReadonlyArrayDyn<'py, f64>>()?;
-    let xs = xa.as_array();
-    let ys = ya.as_array();
-    let values: Vec<f64> = xs.iter().zip(ys.iter()).map(|(a, b)| f(*a, *b)).collect();
-    let shape: Vec<usize> = xs.shape().to_vec();
-    let out = PyArray1::from_vec(py, values).reshape(shape)?;
-    if out.ndim() == 0 {
-        return Ok(out.call_method0("item")?);
+    let b = np.call_method1(
+        "broadcast_arrays",
+        (
+            np.call_method1("asarray", (x, "float64"))?,
+            np.call_method1("asarray", (y, "float64"))?,
+        ),
+    )?;
+    let shape: Vec<usize> = b.get_item(0)?.getattr("shape")?.extract()?;
+    let flat = |a: Bound<'py, PyAny>| -> PyResult<Vec<f64>> {
+        np.call_method1("ravel", (a,))?.extract::<Vec<f64>>()
+    };
+    let xs = flat(b.get_item(0)?)?;
+    let ys = flat(b.get_item(1)?)?;
+    let values: Vec<f64> = xs.iter().zip(&ys).map(|(a, b)| f(*a, *b)).collect();
+    if shape.is_empty() {
+        return Ok(values[0].into_pyobject(py)?.into_any());
     }
+    let out = PyArray1::from_vec(py, values).reshape(shape)?;
     Ok(out.into_any())
 }
 

@@ -1,0 +1,82 @@
+"""Benchmarks of the Python package (docs/PERFORMANCE.md, "Python"):
+
+1. Controller.update per call from Python: the repaired FAFTPC of the 20 s
+   scenario, replaying its run's measurements (one call per 1 ms sample);
+2. armctl.run of the 20 s repaired scenario (scenarios/repaired/exp1-q0.2.toml)
+   against the CLI: the CLI's own simulation time is measured as the wall
+   time of `armctl run --no-plots` minus that of writing its files, i.e. we
+   time `armctl run --no-plots` whole and the Python call whole, and report
+   both (the Python call builds the NumPy columns and the summary instead
+   of writing trajectory.csv).
+
+    python bench/python/bench.py [--cli target/release/armctl] [--repeat 7]
+
+Best of --repeat for each; run from the repository root.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import armctl
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "scenarios/repaired/exp1-q0.2.toml"
+
+
+def best(f, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--cli", default=str(ROOT / "target/release/armctl"))
+    parser.add_argument("--repeat", type=int, default=7)
+    args = parser.parse_args()
+    print(f"{platform.platform()}, Python {platform.python_version()}, numpy {np.__version__}, armctl {armctl.__version__}")
+
+    scenario = armctl.Scenario.from_file(SCENARIO)
+    run = armctl.run(scenario)
+    tr = run.trajectory
+    t = tr["t"]
+    q = np.stack([tr["q_meas1"], tr["q_meas2"]], axis=1)
+    c = armctl.Controller.from_scenario(scenario)
+
+    def replay():
+        c.reset()
+        update = c.update
+        for k in range(len(t)):
+            update(t[k], q[k])
+
+    per_call = best(replay, args.repeat) / len(t)
+    empty_loop = best(lambda: [None for k in range(len(t)) if (t[k], q[k])], args.repeat) / len(t)
+    print(f"Controller.update: {per_call * 1e6:.2f} us per call ({len(t)} calls; the Python loop and indexing alone {empty_loop * 1e6:.2f} us)")
+
+    py_run = best(lambda: armctl.run(scenario), args.repeat)
+    with tempfile.TemporaryDirectory() as out:
+        cli_run = best(
+            lambda: subprocess.run([args.cli, "run", str(SCENARIO), "--out", out, "--no-plots"], check=True, capture_output=True),
+            args.repeat,
+        )
+        cli_check = best(
+            lambda: subprocess.run([args.cli, "check", str(SCENARIO)], check=True, capture_output=True), args.repeat
+        )
+    print(f"armctl.run (20 s repaired): {py_run * 1e3:.1f} ms")
+    print(f"armctl run --no-plots: {cli_run * 1e3:.1f} ms whole; process start + load + check alone (armctl check) {cli_check * 1e3:.1f} ms")
+    print(f"ratio Python / CLI (whole): {py_run / cli_run:.3f}; Python / (CLI - check): {py_run / (cli_run - cli_check):.3f}")
+
+
+if __name__ == "__main__":
+    main()
