@@ -61,7 +61,7 @@ def test_arm_equals_armctl_dynamics(cli, root, monkeypatch, robot, q, v, tau):
     np.testing.assert_allclose(arm.inverse_dynamics(q, v, a), tau, rtol=1e-9, atol=1e-9)
     with pytest.raises(ValueError, match=f"q: 1 values given, the arm has {len(q)} joints"):
         arm.gravity([0.0])
-    with pytest.raises(ValueError, match="q: nan is not a finite number"):
+    with pytest.raises(ValueError, match="q: NaN is not a finite number"):
         arm.gravity([float("nan")] * len(q))
 
 

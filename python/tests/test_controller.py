@@ -25,7 +25,7 @@ velocity = "measured"
 
 CASES = [
     "scenarios/repaired/exp1-q0.2.toml",  # FAFTPC: ASMO velocity, fuzzy friction, sigma
-    "scenarios/paper/exp1-q0.5.toml",  # the printed design
+    "scenarios/paper/exp1-q0.5.toml",  # the printed design, up to its divergence
     "scenarios/ur5/repaired.toml",  # 6 joints, torque limits
     "noisy-pid",  # measured velocity with noise, delay and saturation
 ]
@@ -43,7 +43,8 @@ def test_replaying_the_measurements_gives_the_cli_torques(cli, root, tmp_path, m
         path.write_text(NOISY_PID)
         case = str(path)
     out = tmp_path / "cli"
-    run_cli(cli, "run", case, "--out", out, "--no-plots")
+    p = run_cli(cli, "run", case, "--out", out, "--no-plots", check=False)
+    assert p.returncode in (0, 3), p.stderr  # 3: diverged, its samples up to then
     _, cells = read_csv_columns(out / "trajectory.csv")
     scenario = armctl.Scenario.from_file(case)
     c = armctl.Controller.from_scenario(scenario)
@@ -94,7 +95,7 @@ def test_bad_measurements_are_value_errors(root):
         c.update(0.0, [0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="measures no velocity"):
         c.update(0.0, [0.0, 0.0], [0.0, 0.0])
-    with pytest.raises(ValueError, match="t: nan is not a finite number"):
+    with pytest.raises(ValueError, match="t: NaN is not a finite number"):
         c.update(float("nan"), [0.0, 0.0])
     pid = armctl.Controller.from_scenario(armctl.Scenario.from_toml(NOISY_PID))
     with pytest.raises(ValueError, match="measures velocity"):

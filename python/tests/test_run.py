@@ -10,23 +10,24 @@ from conftest import assert_same_bits, float_column, read_csv_columns, read_json
 
 SCENARIOS = [
     "scenarios/repaired/exp1-q0.2.toml",  # the 20 s repaired run, FAFTPC
-    "scenarios/paper/exp2-case1.toml",  # the printed design
+    "scenarios/paper/exp2-case1.toml",  # the printed design (it diverges)
     "scenarios/basic/open-loop.toml",  # no controller
     "scenarios/ur5/open-loop.toml",  # a URDF chain of 6 joints
 ]
 
 
-def cli_run(cli, root, tmp_path, scenario, expect=0):
+def cli_run(cli, tmp_path, scenario):
+    """`armctl run` of the scenario; its exit code: 0, or 3 if it diverged."""
     out = tmp_path / "cli"
     p = run_cli(cli, "run", scenario, "--out", out, "--no-plots", check=False)
-    assert p.returncode == expect, p.stderr
-    return out
+    assert p.returncode in (0, 3), p.stderr
+    return out, p.returncode
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_run_equals_the_cli_column_by_column(cli, root, tmp_path, monkeypatch, scenario):
     monkeypatch.chdir(root)  # the CLI and the package get the same relative path
-    out = cli_run(cli, root, tmp_path, scenario)
+    out, code = cli_run(cli, tmp_path, scenario)
     run = armctl.run(scenario)
     header, cells = read_csv_columns(out / "trajectory.csv")
     assert run.columns == header
@@ -36,7 +37,7 @@ def test_run_equals_the_cli_column_by_column(cli, root, tmp_path, monkeypatch, s
         assert column.dtype == np.float64 and column.ndim == 1
         assert_same_bits(column, float_column(cells[name]), name)
     assert run.summary == read_json(out / "summary.json")
-    assert run.completed is True and run.summary["completed"] is True
+    assert run.completed is (code == 0) and run.summary["completed"] is run.completed
     assert len(run) == run.summary["samples"]
     # scenario.toml is the resolved file after its two comment lines.
     written = (out / "scenario.toml").read_text().split("\n", 2)[2]
