@@ -11,6 +11,8 @@
 //!
 //! Long calls (a run, a sweep, a comparison) release the GIL.
 
+#![warn(missing_docs)]
+
 use armctl::control::{ControlOutput, Controller as CoreController, Measurement};
 use armctl::friction::{
     CoulombViscousParameters, Friction, FrictionModel, LuGreParameters, StribeckParameters,
@@ -57,8 +59,11 @@ fn floats(x: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     if let Ok(v) = x.extract::<f64>() {
         return Ok(vec![v]);
     }
-    x.extract::<Vec<f64>>()
-        .map_err(|_| bad(format!("{name}: expected a 1-D array or a sequence of numbers")))
+    x.extract::<Vec<f64>>().map_err(|_| {
+        bad(format!(
+            "{name}: expected a 1-D array or a sequence of numbers"
+        ))
+    })
 }
 
 /// `values` as the joint vector of an arm of `dof` joints; `name` and the
@@ -199,7 +204,10 @@ fn scenario_arg(py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<CoreScenario> 
     let path: PathBuf = x.extract().map_err(|_| {
         pyo3::exceptions::PyTypeError::new_err(format!(
             "expected an armctl.Scenario or the path of a scenario file, got {}",
-            x.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+            x.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
         ))
     })?;
     if let Ok(text) = x.extract::<String>() {
@@ -389,7 +397,13 @@ where
 
     /// One sample: the scenario's reference at t, the controller's update,
     /// the actuator's limit; the torque applied.
-    fn update(&mut self, t: f64, q: &[f64], v: Option<&[f64]>, names: &dyn Fn() -> Vec<String>) -> PyResult<&JointVector<D>> {
+    fn update(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        v: Option<&[f64]>,
+        names: &dyn Fn() -> Vec<String>,
+    ) -> PyResult<&JointVector<D>> {
         let q = joint_vector(self.dof, q, "q", names)?;
         let v = v
             .map(|v| joint_vector(self.dof, v, "v", names))
@@ -669,9 +683,9 @@ fn sweep<'py>(
         if let Some(t) = threads {
             pool = pool.num_threads(t as usize);
         }
-        let pool = pool
-            .build()
-            .map_err(|e| armctl_report::Error::invalid("--threads", threads.unwrap_or(0), e.to_string()))?;
+        let pool = pool.build().map_err(|e| {
+            armctl_report::Error::invalid("--threads", threads.unwrap_or(0), e.to_string())
+        })?;
         let table = armctl_report::sweep::reference_table(&sweep);
         let done = AtomicUsize::new(0);
         let rows: Vec<String> = pool.install(|| {
@@ -699,7 +713,11 @@ fn sweep<'py>(
     for line in &rows {
         let fields = split_row(line, status_at)
             .filter(|f| f.len() == names.len())
-            .ok_or_else(|| PyRuntimeError::new_err(format!("a row of the sweep does not match its header: {line}")))?;
+            .ok_or_else(|| {
+                PyRuntimeError::new_err(format!(
+                    "a row of the sweep does not match its header: {line}"
+                ))
+            })?;
         for (c, f) in table.iter_mut().zip(fields) {
             c.push(f);
         }
@@ -739,7 +757,13 @@ fn compare<'py>(
         .filter(|s| !s.is_empty())
         .collect();
     let base = &scenario;
-    type Done = (String, String, String, Option<Vec<(String, f64)>>, Option<(Vec<String>, Vec<Vec<f64>>, String, bool)>);
+    type Done = (
+        String,
+        String,
+        String,
+        Option<Vec<(String, f64)>>,
+        Option<(Vec<String>, Vec<Vec<f64>>, String, bool)>,
+    );
     let done: Vec<Done> = py
         .detach(|| -> armctl_report::Result<Vec<Done>> {
             let entries = run_entries(base, &names)?;
@@ -754,7 +778,13 @@ fn compare<'py>(
                         }
                         None => None,
                     };
-                    Ok((e.name, e.velocity, e.status, e.metrics.map(|m| m.columns()), run))
+                    Ok((
+                        e.name,
+                        e.velocity,
+                        e.status,
+                        e.metrics.map(|m| m.columns()),
+                        run,
+                    ))
                 })
                 .collect()
         })
@@ -828,7 +858,12 @@ where
 }
 
 impl Arm {
-    fn vector<P: Plant>(&self, arm: &P, x: &Bound<'_, PyAny>, name: &str) -> PyResult<JointVector<P::Dof>>
+    fn vector<P: Plant>(
+        &self,
+        arm: &P,
+        x: &Bound<'_, PyAny>,
+        name: &str,
+    ) -> PyResult<JointVector<P::Dof>>
     where
         DefaultAllocator: JointStorage<P::Dof>,
     {
@@ -847,7 +882,10 @@ impl Arm {
     #[pyo3(signature = (path, tip_link = None))]
     fn from_urdf(path: PathBuf, tip_link: Option<&str>) -> PyResult<Self> {
         let chain = SerialChain::from_urdf_file(&path, tip_link).map_err(py_err)?;
-        Ok(Self::of(ScenarioArm::Chain(Arc::new(chain)), &path.display().to_string()))
+        Ok(Self::of(
+            ScenarioArm::Chain(Arc::new(chain)),
+            &path.display().to_string(),
+        ))
     }
 
     /// The arm of a scenario (its `[plant]` section).
@@ -877,7 +915,11 @@ impl Arm {
     }
 
     /// The mass matrix M(q) (n x n, kg m^2).
-    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn mass_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         each_arm!(self, a => {
             let q = self.vector(a, q, "q")?;
             matrix_to_py(py, &a.mass_matrix(&q))
@@ -886,7 +928,12 @@ impl Arm {
 
     /// The Coriolis and centrifugal matrix C(q, v) (n x n); C(q, v) @ v is
     /// the vector `armctl dynamics` prints.
-    fn coriolis<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, v: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn coriolis<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         each_arm!(self, a => {
             let q = self.vector(a, q, "q")?;
             let v = self.vector(a, v, "v")?;
@@ -895,7 +942,11 @@ impl Arm {
     }
 
     /// The gravity torques G(q) (N m).
-    fn gravity<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn gravity<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         each_arm!(self, a => {
             let q = self.vector(a, q, "q")?;
             Ok(vector_to_py(py, &a.gravity(&q)))
@@ -970,7 +1021,12 @@ impl Arm {
 // ---------------------------------------------------------------- friction
 
 /// Applies `f` elementwise to an array or a number, returning the same kind.
-fn map1<'py>(py: Python<'py>, x: &Bound<'py, PyAny>, name: &str, f: impl Fn(f64) -> f64) -> PyResult<Bound<'py, PyAny>> {
+fn map1<'py>(
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+    name: &str,
+    f: impl Fn(f64) -> f64,
+) -> PyResult<Bound<'py, PyAny>> {
     if let Ok(v) = x.extract::<f64>() {
         if !x.hasattr("shape")? || x.getattr("shape")?.len()? == 0 {
             return Ok(f(v).into_pyobject(py)?.into_any());
@@ -980,7 +1036,8 @@ fn map1<'py>(py: Python<'py>, x: &Bound<'py, PyAny>, name: &str, f: impl Fn(f64)
         .extract::<numpy::PyReadonlyArrayDyn<'py, f64>>()
         .or_else(|_| {
             let np = PyModule::import(py, "numpy")?;
-            np.call_method1("asarray", (x, "float64"))?.extract::<numpy::PyReadonlyArrayDyn<'py, f64>>()
+            np.call_method1("asarray", (x, "float64"))?
+                .extract::<numpy::PyReadonlyArrayDyn<'py, f64>>()
         })
         .map_err(|_| bad(format!("{name}: expected a number or an array of numbers")))?;
     let out = a.as_array().mapv(f);
@@ -988,7 +1045,12 @@ fn map1<'py>(py: Python<'py>, x: &Bound<'py, PyAny>, name: &str, f: impl Fn(f64)
 }
 
 /// Applies `f` elementwise to two broadcast-compatible arrays or numbers.
-fn map2<'py>(py: Python<'py>, x: &Bound<'py, PyAny>, y: &Bound<'py, PyAny>, f: impl Fn(f64, f64) -> f64) -> PyResult<Bound<'py, PyAny>> {
+fn map2<'py>(
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+    y: &Bound<'py, PyAny>,
+    f: impl Fn(f64, f64) -> f64,
+) -> PyResult<Bound<'py, PyAny>> {
     let np = PyModule::import(py, "numpy")?;
     let b = np.call_method1(
         "broadcast_arrays",
@@ -1039,6 +1101,9 @@ fn held_response(p: &LuGreParameters, t: &[f64], v: &[f64], z0: f64) -> (Vec<f64
     (torque, zs)
 }
 
+/// Two NumPy arrays (a LuGre response: the torque and the deflection).
+type TwoArrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 macro_rules! friction_class {
     ($name:ident, $doc:literal, { $($extra:tt)* }) => {
         #[doc = $doc]
@@ -1081,18 +1146,37 @@ friction_class!(LuGre, "LuGre friction (paper Eq. 7-9).", {
     #[new]
     #[pyo3(signature = (fc = 1.0, fs = 1.5, mu0 = 1e3, mu1 = 1e5f64.sqrt(), mu2 = 0.4, vs = 1e-3, kappa = 1.0))]
     fn new(fc: f64, fs: f64, mu0: f64, mu1: f64, mu2: f64, vs: f64, kappa: f64) -> PyResult<Self> {
-        let p = LuGreParameters { fc, fs, mu0, mu1, mu2, vs, kappa };
-        Ok(Self { model: validated(FrictionModel::LuGre(p))? })
+        let p = LuGreParameters {
+            fc,
+            fs,
+            mu0,
+            mu1,
+            mu2,
+            vs,
+            kappa,
+        };
+        Ok(Self {
+            model: validated(FrictionModel::LuGre(p))?,
+        })
     }
 
     /// The bristle deflection in steady sliding at `v` (rad), elementwise.
-    fn steady_state_deflection<'py>(&self, py: Python<'py>, v: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    fn steady_state_deflection<'py>(
+        &self,
+        py: Python<'py>,
+        v: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let m = self.model;
         map1(py, v, "v", move |v| m.steady_state_deflection(v))
     }
 
     /// dz/dt at velocity `v` and deflection `z` (rad/s), elementwise.
-    fn deflection_rate<'py>(&self, py: Python<'py>, v: &Bound<'py, PyAny>, z: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    fn deflection_rate<'py>(
+        &self,
+        py: Python<'py>,
+        v: &Bound<'py, PyAny>,
+        z: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let m = self.model;
         map2(py, v, z, move |v, z| m.deflection_rate(v, z))
     }
@@ -1106,11 +1190,15 @@ friction_class!(LuGre, "LuGre friction (paper Eq. 7-9).", {
         t: &Bound<'py, PyAny>,
         v: &Bound<'py, PyAny>,
         z0: f64,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> PyResult<TwoArrays<'py>> {
         let t = floats(t, "t")?;
         let v = floats(v, "v")?;
         if t.len() != v.len() {
-            return Err(bad(format!("t and v: {} and {} samples; give one velocity per time", t.len(), v.len())));
+            return Err(bad(format!(
+                "t and v: {} and {} samples; give one velocity per time",
+                t.len(),
+                v.len()
+            )));
         }
         finite(&t, "t")?;
         finite(&v, "v")?;
@@ -1118,7 +1206,12 @@ friction_class!(LuGre, "LuGre friction (paper Eq. 7-9).", {
             return Err(bad(format!("z0: {z0} is not a finite number")));
         }
         if let Some(k) = (1..t.len()).find(|&k| t[k] <= t[k - 1]) {
-            return Err(bad(format!("t: must increase strictly (t[{k}] = {} after t[{}] = {})", t[k], k - 1, t[k - 1])));
+            return Err(bad(format!(
+                "t: must increase strictly (t[{k}] = {} after t[{}] = {})",
+                t[k],
+                k - 1,
+                t[k - 1]
+            )));
         }
         let FrictionModel::LuGre(p) = self.model else {
             unreachable!("a LuGre holds a LuGre model")
@@ -1130,40 +1223,67 @@ friction_class!(LuGre, "LuGre friction (paper Eq. 7-9).", {
     /// The parameters as a dict.
     #[getter]
     fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let FrictionModel::LuGre(p) = self.model else { unreachable!() };
+        let FrictionModel::LuGre(p) = self.model else {
+            unreachable!()
+        };
         let d = PyDict::new(py);
-        for (k, v) in [("fc", p.fc), ("fs", p.fs), ("mu0", p.mu0), ("mu1", p.mu1), ("mu2", p.mu2), ("vs", p.vs), ("kappa", p.kappa)] {
+        for (k, v) in [
+            ("fc", p.fc),
+            ("fs", p.fs),
+            ("mu0", p.mu0),
+            ("mu1", p.mu1),
+            ("mu2", p.mu2),
+            ("vs", p.vs),
+            ("kappa", p.kappa),
+        ] {
             d.set_item(k, v)?;
         }
         Ok(d)
     }
 });
-friction_class!(CoulombViscous, "Coulomb + viscous friction, regularised at v = 0.", {
-    /// Coulomb + viscous with Table 1's fc and mu2 by default.
-    #[new]
-    #[pyo3(signature = (fc = 1.0, viscous = 0.4, v_reg = 1e-3))]
-    fn new(fc: f64, viscous: f64, v_reg: f64) -> PyResult<Self> {
-        let p = CoulombViscousParameters { fc, viscous, v_reg };
-        Ok(Self { model: validated(FrictionModel::CoulombViscous(p))? })
+friction_class!(
+    CoulombViscous,
+    "Coulomb + viscous friction, regularised at v = 0.",
+    {
+        /// Coulomb + viscous with Table 1's fc and mu2 by default.
+        #[new]
+        #[pyo3(signature = (fc = 1.0, viscous = 0.4, v_reg = 1e-3))]
+        fn new(fc: f64, viscous: f64, v_reg: f64) -> PyResult<Self> {
+            let p = CoulombViscousParameters { fc, viscous, v_reg };
+            Ok(Self {
+                model: validated(FrictionModel::CoulombViscous(p))?,
+            })
+        }
     }
-});
-friction_class!(Stribeck, "Static Stribeck friction, regularised at v = 0.", {
-    /// Static Stribeck with Table 1's values by default.
-    #[new]
-    #[pyo3(signature = (fc = 1.0, fs = 1.5, vs = 1e-3, viscous = 0.4, v_reg = 1e-4))]
-    fn new(fc: f64, fs: f64, vs: f64, viscous: f64, v_reg: f64) -> PyResult<Self> {
-        let p = StribeckParameters { fc, fs, vs, viscous, v_reg };
-        Ok(Self { model: validated(FrictionModel::Stribeck(p))? })
+);
+friction_class!(
+    Stribeck,
+    "Static Stribeck friction, regularised at v = 0.",
+    {
+        /// Static Stribeck with Table 1's values by default.
+        #[new]
+        #[pyo3(signature = (fc = 1.0, fs = 1.5, vs = 1e-3, viscous = 0.4, v_reg = 1e-4))]
+        fn new(fc: f64, fs: f64, vs: f64, viscous: f64, v_reg: f64) -> PyResult<Self> {
+            let p = StribeckParameters {
+                fc,
+                fs,
+                vs,
+                viscous,
+                v_reg,
+            };
+            Ok(Self {
+                model: validated(FrictionModel::Stribeck(p))?,
+            })
+        }
     }
-});
+);
 
 fn validated(model: FrictionModel) -> PyResult<FrictionModel> {
-    model.validate().map_err(|e| bad(format!("friction: {e}")))?;
+    model
+        .validate()
+        .map_err(|e| bad(format!("friction: {e}")))?;
     Ok(model)
 }
-
-
-
 
 /// The native module.
 #[pymodule]
