@@ -3,15 +3,15 @@
 1. Controller.update per call from Python: the repaired FAFTPC of the 20 s
    scenario, replaying its run's measurements (one call per 1 ms sample);
 2. armctl.run of the 20 s repaired scenario (scenarios/repaired/exp1-q0.2.toml)
-   against the CLI: the CLI's own simulation time is measured as the wall
-   time of `armctl run --no-plots` minus that of writing its files, i.e. we
-   time `armctl run --no-plots` whole and the Python call whole, and report
-   both (the Python call builds the NumPy columns and the summary instead
-   of writing trajectory.csv).
+   against the CLI's simulation time: what `armctl run` computes before it
+   writes its files (assemble, run, summary), timed inside Rust in the same
+   process (armctl._armctl._time_simulation), the two interleaved so that
+   both see the same phase of a shared machine; and, for scale, the whole
+   `armctl run --no-plots` process, which also writes trajectory.csv.
 
     python bench/python/bench.py [--cli target/release/armctl] [--repeat 7]
 
-Best of --repeat for each; run from the repository root.
+Best of --repeat for each; run from anywhere.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import armctl
+from armctl._armctl import _time_simulation
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios/repaired/exp1-q0.2.toml"
@@ -64,19 +65,22 @@ def main() -> None:
     empty_loop = best(lambda: [None for k in range(len(t)) if (t[k], q[k])], args.repeat) / len(t)
     print(f"Controller.update: {per_call * 1e6:.2f} us per call ({len(t)} calls; the Python loop and indexing alone {empty_loop * 1e6:.2f} us)")
 
-    py_run = best(lambda: armctl.run(scenario), args.repeat)
+    py_times, rust_times = [], []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        armctl.run(scenario)
+        py_times.append(time.perf_counter() - t0)
+        rust_times.append(_time_simulation(scenario, 1))
+    py_run, rust_run = min(py_times), min(rust_times)
     with tempfile.TemporaryDirectory() as out:
         cli_run = best(
             lambda: subprocess.run([args.cli, "run", str(SCENARIO), "--out", out, "--no-plots"], check=True, capture_output=True),
             args.repeat,
         )
-        cli_check = best(
-            lambda: subprocess.run([args.cli, "check", str(SCENARIO)], check=True, capture_output=True), args.repeat
-        )
-    print(f"armctl.run (20 s repaired): {py_run * 1e3:.1f} ms")
-    print(f"armctl run --no-plots: {cli_run * 1e3:.1f} ms whole; process start + load + check alone (armctl check) {cli_check * 1e3:.1f} ms")
-    print(f"ratio Python / CLI (whole): {py_run / cli_run:.3f}; Python / (CLI - check): {py_run / (cli_run - cli_check):.3f}")
-
+    print(f"armctl.run (20 s repaired, 20001 samples): {py_run * 1e3:.1f} ms")
+    print(f"the CLI's simulation (assemble + run + summary, in Rust): {rust_run * 1e3:.1f} ms")
+    print(f"ratio armctl.run / simulation: {py_run / rust_run:.3f}")
+    print(f"armctl run --no-plots, whole process (writes trajectory.csv): {cli_run * 1e3:.1f} ms")
 
 if __name__ == "__main__":
     main()

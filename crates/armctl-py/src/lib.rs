@@ -277,19 +277,20 @@ fn summary_json(scenario: &CoreScenario, result: &SimResult) -> String {
     serde_json::to_string_pretty(&summary).expect("a summary serialises")
 }
 
-/// The trace's columns (one vector per column of `trajectory.csv`).
-fn trace_columns(result: &SimResult) -> (Vec<String>, Vec<Vec<f64>>) {
+/// The trace's columns, one after the other in one buffer (column `c` is
+/// `[c * rows, (c + 1) * rows)`), and the column names of `trajectory.csv`.
+/// One allocation instead of one per column: the page faults and the
+/// allocator's work on a 20 s run were a tenth of its simulation time.
+fn trace_columns(result: &SimResult) -> (Vec<String>, Vec<f64>) {
     let names = result.trace.column_names();
-    let mut columns: Vec<Vec<f64>> = names
-        .iter()
-        .map(|_| Vec::with_capacity(result.trace.len()))
-        .collect();
-    for row in result.trace.rows() {
-        for (c, v) in columns.iter_mut().zip(row.values()) {
-            c.push(*v);
+    let rows = result.trace.len();
+    let mut buffer = vec![0.0; names.len() * rows];
+    for (k, row) in result.trace.rows().enumerate() {
+        for (c, v) in row.values().iter().enumerate() {
+            buffer[c * rows + k] = *v;
         }
     }
-    (names, columns)
+    (names, buffer)
 }
 
 /// A [`Run`] from a finished simulation (the GIL held only to build the
@@ -297,13 +298,16 @@ fn trace_columns(result: &SimResult) -> (Vec<String>, Vec<Vec<f64>>) {
 fn make_run(
     py: Python<'_>,
     names: Vec<String>,
-    columns: Vec<Vec<f64>>,
+    buffer: Vec<f64>,
     json: &str,
     completed: bool,
 ) -> PyResult<Run> {
+    let rows = buffer.len() / names.len().max(1);
+    // Each column a contiguous 1-D view of one (columns x rows) array.
+    let all = PyArray1::from_vec(py, buffer).reshape([names.len(), rows])?;
     let trajectory = PyDict::new(py);
-    for (name, column) in names.iter().zip(columns) {
-        trajectory.set_item(name, PyArray1::from_vec(py, column))?;
+    for (c, name) in names.iter().enumerate() {
+        trajectory.set_item(name, all.get_item(c)?)?;
     }
     Ok(Run {
         trajectory: trajectory.unbind(),
@@ -360,6 +364,26 @@ fn run(py: Python<'_>, scenario: &Bound<'_, PyAny>, progress: Option<Py<PyAny>>)
     raise_kept(failed)?;
     let (names, columns, json, completed) = out.map_err(py_err)?;
     make_run(py, names, columns, &json, completed)
+}
+
+/// For the benchmark (bench/python/bench.py): the best of `repeat` wall
+/// times (s) of what `armctl run` computes before it writes its files (the
+/// scenario assembled, run, and its summary), inside Rust, without the GIL.
+#[pyfunction]
+#[pyo3(signature = (scenario, repeat = 5))]
+fn _time_simulation(py: Python<'_>, scenario: &Bound<'_, PyAny>, repeat: usize) -> PyResult<f64> {
+    let scenario = scenario_arg(py, scenario)?;
+    py.detach(|| {
+        let mut best = f64::INFINITY;
+        for _ in 0..repeat.max(1) {
+            let start = std::time::Instant::now();
+            let result = scenario.assemble()?.run()?;
+            std::hint::black_box(summary_json(&scenario, &result));
+            best = best.min(start.elapsed().as_secs_f64());
+        }
+        Ok::<_, armctl::Error>(best)
+    })
+    .map_err(py_err)
 }
 
 // -------------------------------------------------------------- Controller
@@ -762,7 +786,7 @@ fn compare<'py>(
         String,
         String,
         Option<Vec<(String, f64)>>,
-        Option<(Vec<String>, Vec<Vec<f64>>, String, bool)>,
+        Option<(Vec<String>, Vec<f64>, String, bool)>,
     );
     let done: Vec<Done> = py
         .detach(|| -> armctl_report::Result<Vec<Done>> {
@@ -1299,6 +1323,7 @@ fn _armctl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(metric_names, m)?)?;
+    m.add_function(wrap_pyfunction!(_time_simulation, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
