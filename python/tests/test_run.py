@@ -91,3 +91,29 @@ def test_progress_only_when_asked(capfd):
     assert seen and seen[-1] == 2.5 and seen == sorted(seen)
     armctl.run(s, progress=True)
     assert "s simulated" in capfd.readouterr().err
+
+
+def test_a_run_releases_the_gil(root):
+    """Another Python thread keeps running while a run goes on: with the GIL
+    held it could not take a step between the run's start and its end."""
+    import threading
+    import time
+
+    s = armctl.Scenario.from_file(root / "scenarios/repaired/exp1-q0.2.toml")
+    span = []
+
+    def work():
+        start = time.perf_counter()  # this thread holds the GIL here
+        run = armctl.run(s)
+        span.extend([start, time.perf_counter(), run.completed])
+
+    t = threading.Thread(target=work)
+    stamps = []
+    t.start()
+    while t.is_alive():
+        stamps.append(time.perf_counter())
+    t.join()
+    start, end, completed = span
+    assert completed
+    during = [x for x in stamps if start < x < end]
+    assert len(during) > 100, (len(during), end - start)

@@ -195,3 +195,6 @@ def sweep(
 def compare(scenario: Union[Scenario, _PathLike], controllers: Optional[List[str]] = None) -> Dict[str, Dict[str, Any]]: ...
 def metric_names(joints: int) -> List[str]:
     """The metric columns of runs.csv and comparison.csv for an arm of ``joints`` joints."""
+def _time_simulation(scenario: Union[Scenario, _PathLike], repeat: int = 5) -> float:
+    """For bench/python/bench.py: the best wall time (s) of what `armctl run`
+    computes before writing files (assemble, run, summary), inside Rust."""
