@@ -72,6 +72,7 @@ def main() -> None:
         py_times.append(time.perf_counter() - t0)
         rust_times.append(_time_simulation(scenario, 1))
     py_run, rust_run = min(py_times), min(rust_times)
+    py_med, rust_med = float(np.median(py_times)), float(np.median(rust_times))
     with tempfile.TemporaryDirectory() as out:
         cli_run = best(
             lambda: subprocess.run([args.cli, "run", str(SCENARIO), "--out", out, "--no-plots"], check=True, capture_output=True),
@@ -79,7 +80,7 @@ def main() -> None:
         )
     print(f"armctl.run (20 s repaired, 20001 samples): {py_run * 1e3:.1f} ms")
     print(f"the CLI's simulation (assemble + run + summary, in Rust): {rust_run * 1e3:.1f} ms")
-    print(f"ratio armctl.run / simulation: {py_run / rust_run:.3f}")
+    print(f"ratio armctl.run / simulation: {py_run / rust_run:.3f} (best of {args.repeat}); medians {py_med * 1e3:.1f} / {rust_med * 1e3:.1f} ms = {py_med / rust_med:.3f}")
     print(f"armctl run --no-plots, whole process (writes trajectory.csv): {cli_run * 1e3:.1f} ms")
 
 if __name__ == "__main__":

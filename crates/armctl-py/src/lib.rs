@@ -646,9 +646,10 @@ impl Controller {
 
 // ------------------------------------------------------------ sweep, compare
 
-/// `header` split into its columns, and each of `rows` (as
-/// `armctl_report::sweep::run_row_with` writes them: numbers, the status,
-/// the quoted reason, numbers) split into fields.
+/// One row of `runs.csv` as `armctl_report::sweep::run_row_with` writes it
+/// (the index and the axis values, the status at field `status_at`, the
+/// quoted reason, which holds no quote, then the metrics) split into its
+/// fields, the reason unquoted; None if it is not of that form.
 fn split_row(line: &str, status_at: usize) -> Option<Vec<String>> {
     let mut fields: Vec<String> = Vec::new();
     let mut rest = line;
@@ -1097,7 +1098,7 @@ fn map2<'py>(
     Ok(out.into_any())
 }
 
-/// A friction law and the Python-facing methods every law has.
+/// The friction torque of `m` at (v, z).
 fn model_torque(m: &FrictionModel, v: f64, z: f64) -> f64 {
     m.torque(v, z)
 }
