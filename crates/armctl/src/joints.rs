@@ -76,6 +76,22 @@ impl PerJoint {
         }
     }
 
+    /// Checks torque limits as written: every value > 0 (N m) or inf for
+    /// no limit; an error names `key` (with the index for an array). The
+    /// one check of the controllers' and the actuator's limits.
+    pub fn require_torque_limits(&self, key: &str) -> Result<()> {
+        for (i, l) in self.values().iter().enumerate() {
+            if l.is_nan() || *l <= 0.0 {
+                return Err(Error::invalid(
+                    self.key_of(key, i),
+                    l,
+                    "must be > 0 (N m), or inf for no limit",
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The values as written (one for [`Self::All`]).
     pub fn values(&self) -> &[f64] {
         match self {

@@ -136,18 +136,9 @@ fn torque_limits<D: JointDim>(limit: &PerJoint, joints: D) -> Result<JointVector
 where
     DefaultAllocator: JointStorage<D>,
 {
-    let given = limit;
-    let limit = limit.resolve(joints, "torque_limit")?;
-    for (i, l) in limit.iter().enumerate() {
-        if l.is_nan() || *l <= 0.0 {
-            return Err(crate::Error::invalid(
-                given.key_of("torque_limit", i),
-                l,
-                "must be > 0 (or inf)",
-            ));
-        }
-    }
-    Ok(limit)
+    let resolved = limit.resolve(joints, "torque_limit")?;
+    limit.require_torque_limits("torque_limit")?;
+    Ok(resolved)
 }
 
 /// Per-joint gains >= 0, one per joint.

@@ -403,15 +403,7 @@ impl FaftpcParameters {
         if let TorqueLimit::Clamp { limit } | TorqueLimit::ScaleFeedback { limit } =
             &self.torque_limit
         {
-            for (i, l) in limit.values().iter().enumerate() {
-                if l.is_nan() || *l <= 0.0 {
-                    return Err(Error::invalid(
-                        limit.key_of("torque_limit.limit", i),
-                        l,
-                        "must be > 0 (or inf)",
-                    ));
-                }
-            }
+            limit.require_torque_limits("torque_limit.limit")?;
         }
         PerformanceFunction::new(self.performance).map_err(|e| e.within("performance"))?;
         self.observer.validate().map_err(|e| e.within("observer"))?;

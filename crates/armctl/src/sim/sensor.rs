@@ -163,16 +163,7 @@ impl Default for ActuatorConfig {
 impl ActuatorConfig {
     /// Validates (limits > 0, `inf` allowed).
     pub fn validate(&self) -> Result<()> {
-        for (i, l) in self.torque_limit.values().iter().enumerate() {
-            if l.is_nan() || *l <= 0.0 {
-                return Err(Error::invalid(
-                    self.torque_limit.key_of("torque_limit", i),
-                    l,
-                    "must be > 0 (N m), or inf for no limit",
-                ));
-            }
-        }
-        Ok(())
+        self.torque_limit.require_torque_limits("torque_limit")
     }
 
     /// The actuator of an arm of `joints` joints (the limits must be one
