@@ -173,7 +173,7 @@ fn repaired_design_tracks_inside_the_funnel_at_1_ms_from_positions() {
 
 /// A planar arm of `n` revolute joints about y (gravity in its plane),
 /// links of 0.4 m and 1 kg with their centres half way, built in code.
-fn planar_chain(n: usize) -> armctl::plant::SerialChain {
+pub(crate) fn planar_chain(n: usize) -> armctl::plant::SerialChain {
     use armctl::plant::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain};
     use nalgebra::{Matrix3, Vector3};
     let joints = (0..n)
@@ -297,4 +297,92 @@ fn repaired_design_with_the_eso_runs_on_a_three_joint_chain() {
     // The same generic code on the two-link arm (stack vectors).
     let two = run_repaired(armctl::plant::TwoLinkArm::paper(), &[150.0, 75.0], 0.2);
     assert!(two.completed() && two.trace.joints() == 2);
+}
+
+/// The repaired preset (with `limit` per joint) on the arm `arm`, written
+/// once for any joint count: a sampled loop of `samples` periods of 1 ms
+/// against the arm's own dynamics with a smooth Coulomb and viscous
+/// friction the model does not know (semi-implicit Euler, 10 steps a
+/// period), holding q = 0 from q0 = 0.1 rad per joint. Returns the
+/// largest abs(tau) and the last abs(e) on every joint.
+fn repaired_loop<P: armctl::plant::Plant + Clone>(
+    arm: P,
+    limit: &[f64],
+    samples: usize,
+) -> (f64, f64)
+where
+    nalgebra::DefaultAllocator: armctl::JointStorage<P::Dof>,
+{
+    use armctl::control::faftpc::TorqueLimit;
+    use armctl::control::{Controller, Faftpc, FaftpcParameters, Measurement, ReferenceSample};
+    use armctl::joints::PerJoint;
+    use armctl::{joint_zeros, JointVector};
+    use nalgebra::U1;
+    let n = arm.dof();
+    let mut params = FaftpcParameters::repaired();
+    params.torque_limit = TorqueLimit::ScaleFeedback {
+        limit: PerJoint::each(limit.to_vec()),
+    };
+    assert!(params.uses_eso());
+    let mut c = Faftpc::new(params, arm.clone(), 1e-3).unwrap();
+    let mut q = JointVector::<P::Dof>::from_element_generic(n, U1, 0.1);
+    let mut v = joint_zeros(n);
+    let r = ReferenceSample::zeros(n);
+    let mut peak = 0.0f64;
+    for k in 0..samples {
+        let meas = Measurement {
+            q: q.clone(),
+            v: None,
+        };
+        let out = c.update(k as f64 * 1e-3, &meas, &r);
+        assert!(
+            out.tau.iter().all(|x| x.is_finite()),
+            "sample {k}: {}",
+            out.tau
+        );
+        for (i, l) in limit.iter().enumerate() {
+            assert!(
+                out.tau[i].abs() <= *l,
+                "sample {k}, joint {i}: {}",
+                out.tau[i]
+            );
+        }
+        let estimates = [out.velocity_estimate, out.friction_estimate];
+        for x in estimates.iter().flatten() {
+            assert!(x.iter().all(|x| x.is_finite()), "sample {k}: {x}");
+        }
+        peak = peak.max(out.tau.amax());
+        for _ in 0..10 {
+            let friction = v.map(|x| 0.5 * (x / 1e-2).tanh() + 0.2 * x);
+            let a = arm.forward_dynamics(&q, &v, &(&out.tau - friction));
+            v += a * 1e-4;
+            q += &v * 1e-4;
+        }
+    }
+    (peak, q.amax())
+}
+
+#[test]
+fn the_repaired_preset_with_the_eso_runs_on_a_three_joint_chain() {
+    // Dyn: the ESO on every joint, the 3 x 3 model terms by Cholesky.
+    let (peak, error) = repaired_loop(planar_chain(3), &[150.0, 75.0, 40.0], 1000);
+    assert!(peak > 0.0 && peak <= 150.0, "{peak}");
+    assert!(error < 0.01, "{error}");
+    // The same code on the two-link arm (U2, stack vectors).
+    let (peak, error) = repaired_loop(armctl::plant::TwoLinkArm::paper(), &[150.0, 75.0], 1000);
+    assert!(
+        peak > 0.0 && peak <= 150.0 && error < 0.01,
+        "{peak} {error}"
+    );
+}
+
+#[test]
+fn the_two_link_torque_limit_is_refused_on_three_joints() {
+    // The preset's limit is the two-link arm's: on a chain of another
+    // size it must be given per joint, and the message names the key.
+    use armctl::control::{Faftpc, FaftpcParameters};
+    let err = Faftpc::new(FaftpcParameters::repaired(), planar_chain(3), 1e-3)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("torque_limit.limit"), "{err}");
 }
