@@ -814,6 +814,17 @@ macro_rules! each_arm {
     };
 }
 
+/// `each_arm!` for a method that consumes the simulation and returns it
+/// changed: the same arm back.
+macro_rules! map_arm {
+    ($self:expr, $sim:ident => $body:expr) => {
+        match $self {
+            ArmSimulation::TwoLink($sim) => ArmSimulation::TwoLink($body),
+            ArmSimulation::Chain($sim) => ArmSimulation::Chain($body),
+        }
+    };
+}
+
 impl ArmSimulation {
     /// [`Simulation::run`].
     pub fn run(&mut self) -> Result<SimResult> {
@@ -840,18 +851,12 @@ impl ArmSimulation {
 
     /// [`Simulation::with_sampled_reference`].
     pub fn with_sampled_reference(self, sampled: &SampledReference) -> Self {
-        match self {
-            ArmSimulation::TwoLink(s) => ArmSimulation::TwoLink(s.with_sampled_reference(sampled)),
-            ArmSimulation::Chain(s) => ArmSimulation::Chain(s.with_sampled_reference(sampled)),
-        }
+        map_arm!(self, s => s.with_sampled_reference(sampled))
     }
 
     /// [`Simulation::with_settings`].
     pub fn with_settings(self, settings: SimSettings) -> Self {
-        match self {
-            ArmSimulation::TwoLink(s) => ArmSimulation::TwoLink(s.with_settings(settings)),
-            ArmSimulation::Chain(s) => ArmSimulation::Chain(s.with_settings(settings)),
-        }
+        map_arm!(self, s => s.with_settings(settings))
     }
 
     /// The reference.
