@@ -7,11 +7,13 @@ fn armctl() -> Command {
     Command::new(env!("CARGO_BIN_EXE_armctl"))
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("armctl-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+#[path = "../../armctl-report/tests/it/tmp.rs"]
+mod tmp;
+use tmp::TestDir;
+
+/// `armctl-cli-PID-NAME` in the temp directory, removed when dropped.
+fn tmp(name: &str) -> TestDir {
+    TestDir::new("cli", name)
 }
 
 fn write(dir: &std::path::Path, name: &str, bytes: &[u8]) -> PathBuf {
@@ -868,7 +870,7 @@ fn dynamics_takes_a_scenario_and_run_takes_a_urdf_arm() {
 }
 
 /// A small sweep of 7 runs for the Slurm tests: (directory, sweep file).
-fn slurm_sweep(name: &str) -> (PathBuf, PathBuf) {
+fn slurm_sweep(name: &str) -> (TestDir, PathBuf) {
     let dir = tmp(name);
     write(
         &dir,

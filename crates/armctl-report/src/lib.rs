@@ -14,6 +14,11 @@ pub mod plot;
 pub mod slurm;
 pub mod sweep;
 
+/// Scratch directories of the unit tests, removed when dropped.
+#[cfg(test)]
+#[path = "../tests/it/tmp.rs"]
+mod test_dir;
+
 pub use error::{Error, Result};
 pub use output::OutputDir;
 

@@ -353,10 +353,8 @@ impl OutputDir {
 mod tests {
     use super::*;
 
-    fn tmp(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("armctl-output-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        d
+    fn tmp(name: &str) -> crate::test_dir::TestDir {
+        crate::test_dir::TestDir::absent("output", name)
     }
 
     #[test]

@@ -818,8 +818,7 @@ mod tests {
 
     #[test]
     fn shard_states_and_the_shards_to_resubmit() {
-        let d = std::env::temp_dir().join(format!("armctl-slurm-unit-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
+        let d = crate::test_dir::TestDir::absent("slurm-unit", "shards");
         let j = job(d.to_str().unwrap());
         let info = |k: usize, complete: bool| SweepInfo {
             sweep: "s.toml".into(),

@@ -56,8 +56,7 @@ fn every_controller_sees_the_same_sensor_noise() {
 
 #[test]
 fn comparison_writes_every_controller_with_every_metric() {
-    let dir = std::env::temp_dir().join(format!("armctl-compare-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = crate::tmp::TestDir::absent("compare", "all");
     let b = base("duration = 4.0\n[plant]\nq0 = [0.2, 0.2]\n");
     let names: Vec<String> = ALL_CONTROLLERS.iter().map(|s| s.to_string()).collect();
     let c = compare(&b, &names, &dir, &[]).unwrap();

@@ -3,6 +3,7 @@
 //! input panics, and every rejection is an input error with a message.
 
 use crate::checks;
+use crate::tmp::TestDir;
 use std::path::PathBuf;
 
 fn corpus(target: &str) -> PathBuf {
@@ -16,10 +17,13 @@ fn the_scenario_corpus_loads_or_is_refused_with_a_message() {
 
 #[test]
 fn the_sweep_corpus_loads_or_is_refused_with_a_message() {
+    // The checks' scratch directory (`armctl-fuzz-PID-sweep`), removed after.
+    let _scratch = TestDir::absent("fuzz", "sweep");
     assert!(checks::replay(&corpus("sweep"), checks::sweep) >= 100);
 }
 
 #[test]
 fn the_merge_corpus_merges_whole_or_is_refused_writing_nothing() {
+    let _scratch = TestDir::absent("fuzz", "merge");
     assert!(checks::replay(&corpus("merge"), checks::merge) >= 100);
 }

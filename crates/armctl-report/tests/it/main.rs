@@ -3,6 +3,7 @@
 mod compare;
 mod fuzz_corpus;
 mod sweep;
+mod tmp;
 
 /// The fuzz targets' checks (`fuzz/`, not a workspace member), replayed on
 /// the committed corpus by `fuzz_corpus`.

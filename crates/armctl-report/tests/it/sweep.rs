@@ -1,16 +1,15 @@
 //! Sweeps: determinism across threads and shards, merging, failures recorded.
 
+use crate::tmp::TestDir;
 use armctl::scenario::sweep::Sweep;
 use armctl_report::sweep::{
     merge, reference_table, run_row, run_row_with, run_sweep, SweepOptions,
 };
 use std::path::{Path, PathBuf};
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("armctl-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// `armctl-sweep-PID-NAME` in the temp directory, removed when dropped.
+fn dir(name: &str) -> TestDir {
+    TestDir::new("sweep", name)
 }
 
 fn files(d: &Path, sweep: &str) -> Sweep {
