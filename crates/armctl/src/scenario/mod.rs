@@ -344,6 +344,32 @@ struct Parts {
     reference: Reference,
 }
 
+/// URDF chains already read, by canonical path and tip link: a sweep reads
+/// its base scenario's URDF once and shares the chain, read-only, with the
+/// scenarios of all its runs on every thread (a run cannot change the
+/// file: the axes set numbers).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ChainCache {
+    chains: Arc<Vec<ChainEntry>>,
+}
+
+/// One URDF chain read: (canonical path, tip link, chain).
+type ChainEntry = (PathBuf, Option<String>, Arc<SerialChain>);
+
+impl ChainCache {
+    /// The chain read from `path` (canonical) to `tip_link`, if read.
+    fn get(&self, path: &Path, tip_link: Option<&str>) -> Option<Arc<SerialChain>> {
+        self.chains
+            .iter()
+            .find(|(p, tip, _)| p == path && tip.as_deref() == tip_link)
+            .map(|(_, _, chain)| chain.clone())
+    }
+
+    fn insert(&mut self, path: PathBuf, tip_link: Option<String>, chain: Arc<SerialChain>) {
+        Arc::make_mut(&mut self.chains).push((path, tip_link, chain));
+    }
+}
+
 /// A loaded, validated scenario.
 #[derive(Debug, Clone)]
 pub struct Scenario {
@@ -380,6 +406,16 @@ impl Scenario {
 
     /// Parses and validates TOML text.
     pub fn from_toml_str(text: &str, label: &str) -> Result<Self> {
+        Self::from_toml_str_cached(text, label, &ChainCache::default())
+    }
+
+    /// [`Self::from_toml_str`], taking a URDF chain from `chains` where it
+    /// holds the file and tip link already (a sweep's runs).
+    pub(crate) fn from_toml_str_cached(
+        text: &str,
+        label: &str,
+        chains: &ChainCache,
+    ) -> Result<Self> {
         let err = |message: String| Error::Scenario {
             file: label.into(),
             message,
@@ -404,13 +440,17 @@ impl Scenario {
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
         }
-        Self::from_spec(spec, label)
+        Self::from_spec_cached(spec, label, chains)
     }
 
     /// Validates an in-memory scenario (for programs that build or modify
     /// one); a relative `plant.urdf` is taken relative to the directory of
     /// `label` (a file's path).
     pub fn from_spec(spec: ScenarioFile, label: &str) -> Result<Self> {
+        Self::from_spec_cached(spec, label, &ChainCache::default())
+    }
+
+    fn from_spec_cached(spec: ScenarioFile, label: &str, chains: &ChainCache) -> Result<Self> {
         let invalid = |cause: Error| Error::ScenarioValidation {
             file: label.into(),
             message: cause.scenario_message(),
@@ -421,7 +461,7 @@ impl Scenario {
             source: label.into(),
             chain: None,
         };
-        scenario.load_chain().map_err(invalid)?;
+        scenario.load_chain(chains).map_err(invalid)?;
         scenario.spell_out().map_err(invalid)?;
         scenario.assemble().map_err(invalid)?;
         // Spell out the baselines' default gains, which follow from the
@@ -438,8 +478,9 @@ impl Scenario {
         Ok(scenario)
     }
 
-    /// Reads `plant.urdf`, if given, and records its absolute path.
-    fn load_chain(&mut self) -> Result<()> {
+    /// Reads `plant.urdf`, if given (or takes its chain from `chains`), and
+    /// records its absolute path.
+    fn load_chain(&mut self, chains: &ChainCache) -> Result<()> {
         let p = &self.spec.plant;
         let Some(urdf) = p.urdf.clone() else {
             if p.preset == PlantPreset::Urdf {
@@ -486,8 +527,13 @@ impl Scenario {
                 format!("cannot read {}: {e}", path.display()),
             )
         })?;
-        let chain = SerialChain::from_urdf_file(&path, p.tip_link.as_deref())
-            .map_err(|e| e.within("plant.urdf"))?;
+        let chain = match chains.get(&path, p.tip_link.as_deref()) {
+            Some(chain) => chain,
+            None => Arc::new(
+                SerialChain::from_urdf_file(&path, p.tip_link.as_deref())
+                    .map_err(|e| e.within("plant.urdf"))?,
+            ),
+        };
         if chain.joint_count() > crate::joints::MAX_JOINTS {
             return Err(Error::invalid(
                 "plant.urdf",
@@ -501,8 +547,21 @@ impl Scenario {
         }
         self.spec.plant.urdf = Some(path.display().to_string());
         self.spec.plant.preset = PlantPreset::Urdf;
-        self.chain = Some(Arc::new(chain));
+        self.chain = Some(chain);
         Ok(())
+    }
+
+    /// The URDF chains this scenario read, for [`Self::from_toml_str_cached`].
+    pub(crate) fn chain_cache(&self) -> ChainCache {
+        let mut cache = ChainCache::default();
+        if let (Some(chain), Some(path)) = (&self.chain, &self.spec.plant.urdf) {
+            cache.insert(
+                PathBuf::from(path),
+                self.spec.plant.tip_link.clone(),
+                chain.clone(),
+            );
+        }
+        cache
     }
 
     /// Spells out what depends on the arm: per-joint arrays of n values,
@@ -1123,6 +1182,15 @@ mod tests {
         let s = load("[plant]\npreset = \"physical\"\n[plant.physical]\nm1 = 1.0\nl1 = 1.0\nlc1 = 0.5\ni1 = 0.0833333333333\nme = 3.0\nlce = 1.0\nie = 0.4\nde = 0.0\ng = 9.8").unwrap();
         let arm = s.two_link_arm().unwrap();
         assert!((arm.parameters().e1 - 1.0 / 6.0).abs() < 1e-9);
+    }
+
+    /// The field an invalid-parameter message names, or None.
+    fn named_field(err: &Error) -> Option<String> {
+        match err {
+            Error::InvalidParameter { field, .. } => Some(field.clone()),
+            Error::ScenarioValidation { cause, .. } => named_field(cause),
+            _ => None,
+        }
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Sweep files: a base scenario, axes over any scenario value, a grid or
 //! random samples, a seed. `docs/SWEEPS.md` documents the format.
 
-use super::Scenario;
+use super::{ChainCache, Scenario};
 use crate::error::{Error, Result};
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -119,6 +119,8 @@ pub struct Sweep {
     /// An identifier of the sweep's content (file and base), so that merged
     /// shards are known to belong together.
     pub fingerprint: u64,
+    /// The base's URDF chain, read once for every run.
+    chains: ChainCache,
 }
 
 fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
@@ -190,6 +192,7 @@ impl Sweep {
         let sweep = Sweep {
             spec,
             source: label.clone(),
+            chains: base.chain_cache(),
             base,
             base_path,
             fingerprint,
@@ -413,7 +416,11 @@ impl Sweep {
             file: self.source.clone(),
             message: e.to_string(),
         })?;
-        Scenario::from_toml_str(&text, &format!("{} [run {index}]", self.source))
+        Scenario::from_toml_str_cached(
+            &text,
+            &format!("{} [run {index}]", self.source),
+            &self.chains,
+        )
     }
 }
 
@@ -580,6 +587,29 @@ mod tests {
             (m - 0.5 * (lo + hi)).abs() < 0.05 && (v - (hi - lo).powi(2) / 12.0).abs() < 0.1,
             "{m} {v}"
         );
+    }
+
+    #[test]
+    fn a_sweep_reads_its_urdf_once_for_every_run() {
+        use std::sync::Arc;
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        let sweep = "base = \"open-loop.toml\"\n[[axis]]\nkey = \"plant.q0[1]\"\nvalues = [0.1, 0.2, 0.3]\n";
+        let s = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml")).unwrap();
+        let base = s.base.chain.clone().expect("a URDF arm");
+        for i in 0..s.total_runs() {
+            let run = s.scenario(i).unwrap();
+            let chain = run.chain.clone().expect("a URDF arm");
+            assert!(Arc::ptr_eq(&chain, &base), "run {i} read the URDF again");
+            assert_eq!(run.spec.plant.q0.values()[1], [0.1, 0.2, 0.3][i]);
+        }
+        // The same scenario without the cache reads the file: an equal chain.
+        let text = toml::to_string(&s.scenario(0).unwrap().spec).unwrap();
+        let fresh = Scenario::from_toml_str(&text, "fresh")
+            .unwrap()
+            .chain
+            .unwrap();
+        assert!(!Arc::ptr_eq(&fresh, &base));
+        assert_eq!(format!("{fresh:?}"), format!("{base:?}"));
     }
 
     #[test]
