@@ -162,6 +162,70 @@ impl PhysicalParameters {
     }
 }
 
+impl PhysicalParameters {
+    /// An error of the lumped parameters derived from these, restated for
+    /// the physical parameter that decides it: `b <= 0` and a singular
+    /// M(q) need a point-mass end link (`ie = 0`) on a link 1 or end link
+    /// without inertia, so `ie` is named; a lumped value that overflowed
+    /// names the largest physical value in its formula (`l1` for e2 = g / l1).
+    fn physical_error(&self, e: Error) -> Error {
+        let Error::InvalidParameter { field, allowed, .. } = e else {
+            return e;
+        };
+        let (key, value, formula) = match field.as_str() {
+            "b" => ("ie", self.ie, "b = ie + me lce^2"),
+            "a" if allowed.contains("positive definite") => (
+                "ie",
+                self.ie,
+                "det M >= (i1 + m1 lc1^2)(ie + me lce^2) + me l1^2 ie",
+            ),
+            "e2" => ("l1", self.l1, "e2 = g / l1"),
+            lumped => {
+                let (formula, fields): (&str, &[(&str, f64)]) = match lumped {
+                    "a" => (
+                        "a = i1 + m1 lc1^2 + ie + me lce^2 + me l1^2",
+                        &[
+                            ("i1", self.i1),
+                            ("m1", self.m1),
+                            ("lc1", self.lc1),
+                            ("ie", self.ie),
+                            ("me", self.me),
+                            ("lce", self.lce),
+                            ("l1", self.l1),
+                        ],
+                    ),
+                    "c" | "d" => (
+                        "c + i d = me l1 lce e^(i de)",
+                        &[("me", self.me), ("l1", self.l1), ("lce", self.lce)],
+                    ),
+                    _ => (
+                        "e1 = m1 l1 lc1 - i1 - m1 lc1^2",
+                        &[
+                            ("m1", self.m1),
+                            ("l1", self.l1),
+                            ("lc1", self.lc1),
+                            ("i1", self.i1),
+                        ],
+                    ),
+                };
+                let (key, value) = fields.iter().copied().fold(fields[0], |best, f| {
+                    if f.1.abs() > best.1.abs() {
+                        f
+                    } else {
+                        best
+                    }
+                });
+                (key, value, formula)
+            }
+        };
+        Error::invalid(
+            key,
+            value,
+            format!("{formula}, of the lumped parameters derived from [plant.physical]: {allowed}"),
+        )
+    }
+}
+
 /// The joint space of an arm: how many joints it has, as a type
 /// ([`JointDim`]: [`U2`](type@crate::U2) for the two-link arm, [`Dyn`](crate::Dyn) for a chain read at
 /// run time) and as a value.
@@ -413,8 +477,10 @@ impl TwoLinkArm {
     }
 
     /// From physical link parameters (see [`PhysicalParameters::to_lumped`]).
+    /// An error names a physical parameter (`ie`, `l1`, ...), never a
+    /// lumped one: those are not keys of the physical table.
     pub fn from_physical(p: &PhysicalParameters) -> Result<Self> {
-        Self::new(p.to_lumped()?)
+        Self::new(p.to_lumped()?).map_err(|e| p.physical_error(e))
     }
 
     /// The lumped parameters.

@@ -1193,6 +1193,94 @@ mod tests {
         }
     }
 
+    /// The field an invalid-parameter message names, or None.
+    fn named_field(err: &Error) -> Option<String> {
+        match err {
+            Error::InvalidParameter { field, .. } => Some(field.clone()),
+            Error::ScenarioValidation { cause, .. } => named_field(cause),
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn a_long_unknown_key_is_quoted_shortened() {
+        // Found by the sweep fuzz target: an unknown key of 1200 bytes was
+        // echoed whole (twice) in the message.
+        let key = "W".repeat(5000);
+        for text in [
+            format!("{key} = 1.0\n"),
+            format!("[controller]\nkind = \"pd\"\n{key} = 1.0\n"),
+            format!("[plant]\n{key} = 1.0\n"),
+        ] {
+            let err = load(&text).unwrap_err().to_string();
+            assert!(
+                err.len() < 1000 && err.contains("WWW..."),
+                "{} bytes: {}",
+                err.len(),
+                &err[..200]
+            );
+        }
+    }
+
+    #[test]
+    fn arm_errors_name_keys_of_their_own_table() {
+        // Issue 15: the physical arm's lumped-stage errors named
+        // `plant.physical.a`, not a key of [plant.physical].
+        let physical = |fields: &str| {
+            let mut values = vec![
+                ("m1", "1.0"),
+                ("l1", "1.0"),
+                ("lc1", "0.5"),
+                ("i1", "0.1"),
+                ("me", "3.0"),
+                ("lce", "1.0"),
+                ("ie", "0.4"),
+                ("de", "0.0"),
+                ("g", "9.8"),
+            ];
+            for pair in fields.split(',') {
+                let (k, v) = pair.split_once('=').unwrap();
+                values.iter_mut().find(|(key, _)| *key == k).unwrap().1 = v;
+            }
+            let table: String = values.iter().map(|(k, v)| format!("{k} = {v}\n")).collect();
+            format!("[plant]\npreset = \"physical\"\n[plant.physical]\n{table}")
+        };
+        for (change, key, value) in [
+            // b = ie + me lce^2 = 0.
+            ("ie=0.0,lce=0.0", "plant.physical.ie", 0.0),
+            // Link 1 without inertia and a point-mass end: M(q) singular.
+            ("ie=0.0,i1=0.0,lc1=0.0", "plant.physical.ie", 0.0),
+            // Overflow of a lumped value: the largest term's key.
+            ("m1=1e300,lc1=1e200", "plant.physical.m1", 1e300),
+            ("me=1e300,l1=1e300", "plant.physical.me", 1e300),
+            // e2 = g / l1 overflows for a subnormal l1.
+            ("l1=1e-320", "plant.physical.l1", 1e-320),
+            // Checked on the physical value itself.
+            ("m1=-1.0", "plant.physical.m1", -1.0),
+        ] {
+            let err = load(&physical(change)).unwrap_err();
+            assert_eq!(named_field(&err).as_deref(), Some(key), "{change}: {err}");
+            assert!(
+                err.to_string().contains(&format!("{key}`: {value}")),
+                "{change}: {err}"
+            );
+        }
+        // The lumped arm's errors name its keys, a to e2.
+        let lumped = |a: &str, b: &str, e2: &str| {
+            format!(
+                "[plant]\npreset = \"custom\"\n[plant.lumped]\na = {a}\nb = {b}\nc = 3.0\nd = 0.0\ne1 = 0.0\ne2 = {e2}"
+            )
+        };
+        for (text, key) in [
+            (lumped("1.0", "3.4", "9.8"), "plant.lumped.a"),
+            (lumped("6.7", "0.0", "9.8"), "plant.lumped.b"),
+            (lumped("6.7", "3.4", "inf"), "plant.lumped.e2"),
+        ] {
+            let err = load(&text).unwrap_err();
+            assert_eq!(named_field(&err).as_deref(), Some(key), "{text}: {err}");
+        }
+    }
+
     #[test]
     fn baseline_gains_are_spelled_out_for_the_controllers_model() {
         use crate::control::{PdGains, PidGains};
