@@ -271,7 +271,19 @@ fn plain(message: &str) -> String {
         m.truncate(at);
         m.push_str("expected a table");
     }
-    m
+    // A name quoted from the file (an unknown key of any length) is
+    // shortened like a value: the message never echoes the input whole.
+    m.split('`')
+        .enumerate()
+        .map(|(i, part)| {
+            if i % 2 == 1 {
+                shorten(part, ECHO)
+            } else {
+                part.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("`")
 }
 
 /// The kinds a mode table at `path` allows, asked of serde by giving it
@@ -339,7 +351,7 @@ pub(crate) fn from_toml<T: DeserializeOwned>(text: &str) -> Result<T, String> {
         path.push(Seg::Key(field.to_string()));
         return Err(format!(
             "`{}` is missing (it has no default here)",
-            dotted(&path)
+            shorten(&dotted(&path), ECHO)
         ));
     }
     if path.is_empty() {
@@ -351,7 +363,7 @@ pub(crate) fn from_toml<T: DeserializeOwned>(text: &str) -> Result<T, String> {
             message.push_str(&format!("; kinds: {k}"));
         }
     }
-    let key = dotted(&path);
+    let key = shorten(&dotted(&path), ECHO);
     let value = match value {
         Some(toml::Value::Table(_)) => "a table".to_string(),
         Some(toml::Value::Array(a)) if a.len() > 8 => format!("an array of {} values", a.len()),

@@ -1193,15 +1193,6 @@ mod tests {
         }
     }
 
-    /// The field an invalid-parameter message names, or None.
-    fn named_field(err: &Error) -> Option<String> {
-        match err {
-            Error::InvalidParameter { field, .. } => Some(field.clone()),
-            Error::ScenarioValidation { cause, .. } => named_field(cause),
-            _ => None,
-        }
-    }
-
     #[test]
     fn a_long_unknown_key_is_quoted_shortened() {
         // Found by the sweep fuzz target: an unknown key of 1200 bytes was
