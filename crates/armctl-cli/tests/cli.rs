@@ -16,6 +16,14 @@ fn tmp(name: &str) -> TestDir {
     TestDir::new("cli", name)
 }
 
+/// Runs `cmd` and checks that it exits with `code`; returns its stderr.
+fn exits(code: i32, cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(code), "{err}");
+    err
+}
+
 fn write(dir: &std::path::Path, name: &str, bytes: &[u8]) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, bytes).unwrap();
@@ -148,30 +156,29 @@ fn an_output_never_overwrites_an_input() {
         ),
         (std::env::temp_dir(), f.clone(), dir.clone()),
     ] {
-        let o = armctl()
-            .current_dir(&cwd)
-            .arg("run")
-            .arg(&file)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{err}");
+        let err = exits(
+            2,
+            armctl()
+                .current_dir(&cwd)
+                .arg("run")
+                .arg(&file)
+                .arg("--out")
+                .arg(&out),
+        );
         assert!(err.contains("would overwrite this input file"), "{err}");
         assert_eq!(std::fs::read(&f).unwrap(), text);
     }
     // compare writes no scenario.toml, but comparison.md.
     let md = write(&dir, "comparison.md", text);
-    let o = armctl()
-        .arg("compare")
-        .arg(&md)
-        .arg("--out")
-        .arg(&dir)
-        .args(["--controllers", "pd"])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
+    exits(
+        2,
+        armctl()
+            .arg("compare")
+            .arg(&md)
+            .arg("--out")
+            .arg(&dir)
+            .args(["--controllers", "pd"]),
+    );
     assert_eq!(std::fs::read(&md).unwrap(), text);
     assert_eq!(
         names(&dir),
@@ -190,14 +197,14 @@ fn an_output_never_overwrites_an_input() {
         .status
         .success());
     let resolved = std::fs::read(out.join("scenario.toml")).unwrap();
-    let o = armctl()
-        .arg("run")
-        .arg(out.join("scenario.toml"))
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
+    exits(
+        2,
+        armctl()
+            .arg("run")
+            .arg(out.join("scenario.toml"))
+            .arg("--out")
+            .arg(&out),
+    );
     assert_eq!(std::fs::read(out.join("scenario.toml")).unwrap(), resolved);
     assert_eq!(
         manifest(&out)["complete"],
@@ -246,15 +253,15 @@ fn a_sweep_on_a_full_disk_keeps_whole_rows_and_no_stale_report() {
     assert_eq!(manifest(&out)["complete"], false);
     let info = std::fs::read_to_string(out.join("sweep.json")).unwrap();
     assert!(info.contains("\"complete\": false"), "{info}");
-    let m = armctl()
-        .arg("merge")
-        .arg(&out)
-        .arg("--out")
-        .arg(dir.join("m"))
-        .output()
-        .unwrap();
-    assert_eq!(m.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&m.stderr).contains("incomplete"));
+    let err = exits(
+        2,
+        armctl()
+            .arg("merge")
+            .arg(&out)
+            .arg("--out")
+            .arg(dir.join("m")),
+    );
+    assert!(err.contains("incomplete"));
 }
 
 #[test]
@@ -397,12 +404,7 @@ fn malformed_scenarios_exit_2_naming_the_field() {
             assert!(!stderr.contains("panicked"), "{stderr}");
         }
     }
-    let out = armctl()
-        .arg("check")
-        .arg(dir.join("missing.toml"))
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    exits(2, armctl().arg("check").arg(dir.join("missing.toml")));
 }
 
 #[test]
@@ -591,16 +593,16 @@ fn compare_writes_the_table_and_rejects_unknown_controllers() {
     );
     let csv = std::fs::read_to_string(dir.join("out/comparison.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4);
-    let out = armctl()
-        .args(["compare"])
-        .arg(&f)
-        .arg("--out")
-        .arg(dir.join("bad"))
-        .args(["--controllers", "pd,lqr"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("lqr"));
+    let err = exits(
+        2,
+        armctl()
+            .args(["compare"])
+            .arg(&f)
+            .arg("--out")
+            .arg(dir.join("bad"))
+            .args(["--controllers", "pd,lqr"]),
+    );
+    assert!(err.contains("lqr"));
 }
 
 #[test]
@@ -654,24 +656,24 @@ fn sweep_and_merge_from_the_command_line() {
         std::fs::read(whole.join("runs.csv")).unwrap(),
         std::fs::read(dir.join("m/runs.csv")).unwrap()
     );
-    let out = armctl()
-        .arg("sweep")
-        .arg(&f)
-        .arg("--out")
-        .arg(dir.join("bad"))
-        .args(["--shard", "3/2"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let out = armctl()
-        .arg("merge")
-        .arg(dir.join("s1"))
-        .arg("--out")
-        .arg(dir.join("m2"))
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
+    exits(
+        2,
+        armctl()
+            .arg("sweep")
+            .arg(&f)
+            .arg("--out")
+            .arg(dir.join("bad"))
+            .args(["--shard", "3/2"]),
+    );
+    let err = exits(
+        2,
+        armctl()
+            .arg("merge")
+            .arg(dir.join("s1"))
+            .arg("--out")
+            .arg(dir.join("m2")),
+    );
+    assert!(err.contains("missing"));
 }
 
 #[test]
@@ -773,20 +775,12 @@ fn dynamics_prints_the_arm_at_a_state_and_rejects_wrong_lengths() {
         (vec!["--q", "1,2", "--q", "3,4"], "--q"),
         (vec!["--q", "1e200,0", "--v", "1e200,0"], "not finite"),
     ] {
-        let out = armctl()
-            .arg("dynamics")
-            .arg(&urdf)
-            .args(&args)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        let err = exits(2, armctl().arg("dynamics").arg(&urdf).args(&args));
         assert!(err.contains(needle), "{args:?}: {err}");
     }
     let panda = format!("{root}/robots/panda/panda.urdf");
-    let out = armctl().args(["dynamics", &panda]).output().unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("tip_link"));
+    let err = exits(2, armctl().args(["dynamics", &panda]));
+    assert!(err.contains("tip_link"));
     let out = armctl()
         .args(["dynamics", &panda, "--tip-link", "panda_hand", "--json"])
         .output()
@@ -794,12 +788,8 @@ fn dynamics_prints_the_arm_at_a_state_and_rejects_wrong_lengths() {
     assert!(out.status.success());
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["joint_names"].as_array().unwrap().len(), 7);
-    let out = armctl()
-        .args(["dynamics", "/nonexistent.urdf"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.urdf"));
+    let err = exits(2, armctl().args(["dynamics", "/nonexistent.urdf"]));
+    assert!(err.contains("/nonexistent.urdf"));
 }
 
 #[test]
@@ -835,12 +825,11 @@ fn dynamics_takes_a_scenario_and_run_takes_a_urdf_arm() {
     );
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["joint_names"][6], "panda_joint7");
-    let out = armctl()
-        .args(["dynamics", &panda, "--tip-link", "panda_hand"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--tip-link"));
+    let err = exits(
+        2,
+        armctl().args(["dynamics", &panda, "--tip-link", "panda_hand"]),
+    );
+    assert!(err.contains("--tip-link"));
     // A run of the Panda writes 12 n + 5 = 89 columns and prints every joint.
     let dir = tmp("panda-run");
     let out = armctl()
@@ -1073,25 +1062,19 @@ fn slurm_options_out_of_range_exit_2_naming_the_option_and_value() {
         (&["--slurm", "2", "--resume", j, "--out", j], "--out"),
     ];
     for (args, needle) in cases {
-        let o = armctl().arg("sweep").arg(&f).args(*args).output().unwrap();
-        let err = text(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        let err = exits(2, armctl().arg("sweep").arg(&f).args(*args));
         assert!(err.contains(needle), "{args:?}: {needle:?} not in {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
     // Another sweep file, or the same file changed, is refused on --resume.
-    let o = armctl()
-        .arg("sweep")
-        .arg(&other)
-        .args(["--slurm", "2", "--resume", j])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        text(&o.stderr).contains("its job scripts run the sweep"),
-        "{}",
-        text(&o.stderr)
+    let err = exits(
+        2,
+        armctl()
+            .arg("sweep")
+            .arg(&other)
+            .args(["--slurm", "2", "--resume", j]),
     );
+    assert!(err.contains("its job scripts run the sweep"), "{}", err);
     std::fs::write(
         &f,
         std::fs::read_to_string(&f)
@@ -1099,14 +1082,14 @@ fn slurm_options_out_of_range_exit_2_naming_the_option_and_value() {
             .replace("700.0", "800.0"),
     )
     .unwrap();
-    let o = armctl()
-        .arg("sweep")
-        .arg(&f)
-        .args(["--slurm", "2", "--resume", j])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o.stderr).contains("changed"), "{}", text(&o.stderr));
+    let err = exits(
+        2,
+        armctl()
+            .arg("sweep")
+            .arg(&f)
+            .args(["--slurm", "2", "--resume", j]),
+    );
+    assert!(err.contains("changed"), "{}", err);
 }
 
 /// Fake `sbatch`, `squeue` and `scancel` that log their arguments: sbatch
