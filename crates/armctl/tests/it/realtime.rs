@@ -111,6 +111,170 @@ fn updates_do_not_allocate() {
     }
 }
 
+/// Every controller kind of `compare` (and every FAFTPC variant: the
+/// printed, exact and true-velocity designs, the repaired one with the ESO,
+/// with momentum-observer residual and composite learning, with the model
+/// as the observer's input, clamped) on the Panda to its hand (`Dyn`).
+fn every_controller_on_a_panda() -> Vec<(&'static str, Box<dyn Controller<armctl::Dyn>>)> {
+    use armctl::control::baselines::home_joint_inertias;
+    use armctl::control::faftpc::{
+        ControlLaw, FrictionLearning, InertiaGain, ObserverInput, TorqueLimit, VelocitySource,
+    };
+    use armctl::joints::PerJoint;
+    use armctl::plant::SerialChain;
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/panda/panda.urdf");
+    let arm = SerialChain::from_urdf_file(&path, Some("panda_hand")).unwrap();
+    let ts = 1e-3;
+    let home = PerJoint::each(home_joint_inertias(&arm).as_slice().to_vec());
+    let limit = PerJoint::all(87.0);
+    let faftpc = |f: &dyn Fn(&mut FaftpcParameters)| -> Box<dyn Controller<armctl::Dyn>> {
+        let mut p = FaftpcParameters::paper();
+        p.inertia = InertiaGain::Diagonal { p: home.clone() };
+        f(&mut p);
+        Box::new(Faftpc::new(p, arm.clone(), ts).unwrap())
+    };
+    let repaired = |f: &dyn Fn(&mut FaftpcParameters)| -> Box<dyn Controller<armctl::Dyn>> {
+        let mut p = FaftpcParameters::repaired();
+        p.torque_limit = TorqueLimit::ScaleFeedback {
+            limit: limit.clone(),
+        };
+        f(&mut p);
+        Box::new(Faftpc::new(p, arm.clone(), ts).unwrap())
+    };
+    let observer = PdGains {
+        velocity: VelocityChoice::Observer,
+        ..Default::default()
+    };
+    vec![
+        ("none", Box::new(ZeroTorque::new(ts).unwrap())),
+        (
+            "pd",
+            Box::new(PdController::new(PdGains::default(), arm.clone(), ts).unwrap()),
+        ),
+        (
+            "pd-observer",
+            Box::new(PdController::new(observer, arm.clone(), ts).unwrap()),
+        ),
+        (
+            "pid",
+            Box::new(PidController::new(PidGains::default(), arm.clone(), ts).unwrap()),
+        ),
+        (
+            "ctc",
+            Box::new(ComputedTorque::new(CtcGains::default(), arm.clone(), ts).unwrap()),
+        ),
+        (
+            "smc",
+            Box::new(SlidingMode::new(SmcGains::default(), arm.clone(), ts).unwrap()),
+        ),
+        (
+            "afsmc",
+            Box::new(Afsmc::new(AfsmcGains::default(), arm.clone(), ts).unwrap()),
+        ),
+        ("faftpc", faftpc(&|_| {})),
+        ("faftpc-exact", faftpc(&|p| p.law = ControlLaw::Exact)),
+        (
+            "faftpc-truevel",
+            faftpc(&|p| p.velocity = VelocitySource::Measured),
+        ),
+        (
+            "faftpc-model-input",
+            faftpc(&|p| p.observer_input = ObserverInput::Model),
+        ),
+        (
+            "faftpc-clamp",
+            faftpc(&|p| {
+                p.torque_limit = TorqueLimit::Clamp {
+                    limit: limit.clone(),
+                }
+            }),
+        ),
+        ("faftpc-repaired", repaired(&|_| {})),
+        (
+            "ftsm",
+            repaired(&|p| p.friction_learning = FrictionLearning::Disturbance { rate: 0.0 }),
+        ),
+        (
+            "repaired-residual",
+            repaired(&|p| {
+                p.friction_learning = FrictionLearning::Residual {
+                    rate: 20.0,
+                    momentum_gain: 50.0,
+                }
+            }),
+        ),
+        (
+            "repaired-composite",
+            repaired(&|p| {
+                p.friction_learning = FrictionLearning::Composite {
+                    rate: 20.0,
+                    momentum_gain: 50.0,
+                }
+            }),
+        ),
+        (
+            "repaired-asmo",
+            repaired(&|p| p.velocity = VelocitySource::Observer),
+        ),
+    ]
+}
+
+/// Allocations per update of each controller on the Panda, after the
+/// first update (which may size what a controller keeps).
+fn panda_allocations() -> Vec<(&'static str, f64)> {
+    use armctl::control::ReferenceSample;
+    use nalgebra::DVector;
+    let n = 7;
+    let home = DVector::from_column_slice(&[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]);
+    let refs: Vec<ReferenceSample<armctl::Dyn>> = (0..200)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            ReferenceSample {
+                q: home.map(|x| x + 0.05 * t.sin()),
+                v: DVector::from_element(n, 0.05 * t.cos()),
+                a: DVector::from_element(n, -0.05 * t.sin()),
+                jerk: DVector::from_element(n, -0.05 * t.cos()),
+            }
+        })
+        .collect();
+    let measurements: Vec<Measurement<armctl::Dyn>> = refs
+        .iter()
+        .enumerate()
+        .map(|(k, r)| Measurement {
+            q: r.q.map(|x| x + 1e-3),
+            v: if k % 2 == 0 { Some(r.v.clone()) } else { None },
+        })
+        .collect();
+    every_controller_on_a_panda()
+        .into_iter()
+        .map(|(name, mut c)| {
+            let mut sink = c.update(0.0, &measurements[0], &refs[0]).tau[0];
+            let before = allocations();
+            for k in 1..refs.len() {
+                sink += c.update(k as f64 * 1e-3, &measurements[k], &refs[k]).tau[0];
+            }
+            let per_update = (allocations() - before) as f64 / (refs.len() - 1) as f64;
+            assert!(sink.is_finite(), "{name}");
+            (name, per_update)
+        })
+        .collect()
+}
+
+#[test]
+#[ignore = "issue 12: updates on a URDF chain (Dyn) still allocate; `cargo test -- --ignored` prints how much"]
+fn updates_on_a_panda_do_not_allocate() {
+    let counts = panda_allocations();
+    for (name, per_update) in &counts {
+        eprintln!("{name}: {per_update:.1} allocations per update");
+    }
+    let allocating: Vec<_> = counts.iter().filter(|(_, n)| *n > 0.0).collect();
+    assert!(
+        allocating.is_empty(),
+        "allocating on the Panda: {allocating:?}"
+    );
+}
+
 #[test]
 fn non_finite_measurements_hold_the_last_torque() {
     let r = Reference::Paper.sample(0.5);
