@@ -7,11 +7,12 @@ fn armctl() -> Command {
     Command::new(env!("CARGO_BIN_EXE_armctl"))
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("armctl-cli-tune-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+#[path = "../../armctl-report/tests/it/tmp.rs"]
+mod tmp;
+
+/// `armctl-cli-tune-PID-NAME` in the temp directory, removed when dropped.
+fn tmp(name: &str) -> tmp::TestDir {
+    tmp::TestDir::new("cli-tune", name)
 }
 
 const TUNING: &str = r#"

@@ -345,6 +345,32 @@ struct Parts {
     reference: Reference,
 }
 
+/// URDF chains already read, by canonical path and tip link: a sweep reads
+/// its base scenario's URDF once and shares the chain, read-only, with the
+/// scenarios of all its runs on every thread (a run cannot change the
+/// file: the axes set numbers).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ChainCache {
+    chains: Arc<Vec<ChainEntry>>,
+}
+
+/// One URDF chain read: (canonical path, tip link, chain).
+type ChainEntry = (PathBuf, Option<String>, Arc<SerialChain>);
+
+impl ChainCache {
+    /// The chain read from `path` (canonical) to `tip_link`, if read.
+    fn get(&self, path: &Path, tip_link: Option<&str>) -> Option<Arc<SerialChain>> {
+        self.chains
+            .iter()
+            .find(|(p, tip, _)| p == path && tip.as_deref() == tip_link)
+            .map(|(_, _, chain)| chain.clone())
+    }
+
+    fn insert(&mut self, path: PathBuf, tip_link: Option<String>, chain: Arc<SerialChain>) {
+        Arc::make_mut(&mut self.chains).push((path, tip_link, chain));
+    }
+}
+
 /// A loaded, validated scenario.
 #[derive(Debug, Clone)]
 pub struct Scenario {
@@ -381,6 +407,16 @@ impl Scenario {
 
     /// Parses and validates TOML text.
     pub fn from_toml_str(text: &str, label: &str) -> Result<Self> {
+        Self::from_toml_str_cached(text, label, &ChainCache::default())
+    }
+
+    /// [`Self::from_toml_str`], taking a URDF chain from `chains` where it
+    /// holds the file and tip link already (a sweep's runs).
+    pub(crate) fn from_toml_str_cached(
+        text: &str,
+        label: &str,
+        chains: &ChainCache,
+    ) -> Result<Self> {
         let err = |message: String| Error::Scenario {
             file: label.into(),
             message,
@@ -405,13 +441,17 @@ impl Scenario {
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
         }
-        Self::from_spec(spec, label)
+        Self::from_spec_cached(spec, label, chains)
     }
 
     /// Validates an in-memory scenario (for programs that build or modify
     /// one); a relative `plant.urdf` is taken relative to the directory of
     /// `label` (a file's path).
     pub fn from_spec(spec: ScenarioFile, label: &str) -> Result<Self> {
+        Self::from_spec_cached(spec, label, &ChainCache::default())
+    }
+
+    fn from_spec_cached(spec: ScenarioFile, label: &str, chains: &ChainCache) -> Result<Self> {
         let invalid = |cause: Error| Error::ScenarioValidation {
             file: label.into(),
             message: cause.scenario_message(),
@@ -422,7 +462,7 @@ impl Scenario {
             source: label.into(),
             chain: None,
         };
-        scenario.load_chain().map_err(invalid)?;
+        scenario.load_chain(chains).map_err(invalid)?;
         scenario.spell_out().map_err(invalid)?;
         scenario.assemble().map_err(invalid)?;
         // Spell out the baselines' default gains, which follow from the
@@ -439,8 +479,9 @@ impl Scenario {
         Ok(scenario)
     }
 
-    /// Reads `plant.urdf`, if given, and records its absolute path.
-    fn load_chain(&mut self) -> Result<()> {
+    /// Reads `plant.urdf`, if given (or takes its chain from `chains`), and
+    /// records its absolute path.
+    fn load_chain(&mut self, chains: &ChainCache) -> Result<()> {
         let p = &self.spec.plant;
         let Some(urdf) = p.urdf.clone() else {
             if p.preset == PlantPreset::Urdf {
@@ -487,8 +528,13 @@ impl Scenario {
                 format!("cannot read {}: {e}", path.display()),
             )
         })?;
-        let chain = SerialChain::from_urdf_file(&path, p.tip_link.as_deref())
-            .map_err(|e| e.within("plant.urdf"))?;
+        let chain = match chains.get(&path, p.tip_link.as_deref()) {
+            Some(chain) => chain,
+            None => Arc::new(
+                SerialChain::from_urdf_file(&path, p.tip_link.as_deref())
+                    .map_err(|e| e.within("plant.urdf"))?,
+            ),
+        };
         if chain.joint_count() > crate::joints::MAX_JOINTS {
             return Err(Error::invalid(
                 "plant.urdf",
@@ -502,8 +548,21 @@ impl Scenario {
         }
         self.spec.plant.urdf = Some(path.display().to_string());
         self.spec.plant.preset = PlantPreset::Urdf;
-        self.chain = Some(Arc::new(chain));
+        self.chain = Some(chain);
         Ok(())
+    }
+
+    /// The URDF chains this scenario read, for [`Self::from_toml_str_cached`].
+    pub(crate) fn chain_cache(&self) -> ChainCache {
+        let mut cache = ChainCache::default();
+        if let (Some(chain), Some(path)) = (&self.chain, &self.spec.plant.urdf) {
+            cache.insert(
+                PathBuf::from(path),
+                self.spec.plant.tip_link.clone(),
+                chain.clone(),
+            );
+        }
+        cache
     }
 
     /// Spells out what depends on the arm: per-joint arrays of n values,
@@ -1124,6 +1183,94 @@ mod tests {
         let s = load("[plant]\npreset = \"physical\"\n[plant.physical]\nm1 = 1.0\nl1 = 1.0\nlc1 = 0.5\ni1 = 0.0833333333333\nme = 3.0\nlce = 1.0\nie = 0.4\nde = 0.0\ng = 9.8").unwrap();
         let arm = s.two_link_arm().unwrap();
         assert!((arm.parameters().e1 - 1.0 / 6.0).abs() < 1e-9);
+    }
+
+    /// The field an invalid-parameter message names, or None.
+    fn named_field(err: &Error) -> Option<String> {
+        match err {
+            Error::InvalidParameter { field, .. } => Some(field.clone()),
+            Error::ScenarioValidation { cause, .. } => named_field(cause),
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn a_long_unknown_key_is_quoted_shortened() {
+        // Found by the sweep fuzz target: an unknown key of 1200 bytes was
+        // echoed whole (twice) in the message.
+        let key = "W".repeat(5000);
+        for text in [
+            format!("{key} = 1.0\n"),
+            format!("[controller]\nkind = \"pd\"\n{key} = 1.0\n"),
+            format!("[plant]\n{key} = 1.0\n"),
+        ] {
+            let err = load(&text).unwrap_err().to_string();
+            assert!(
+                err.len() < 1000 && err.contains("WWW..."),
+                "{} bytes: {}",
+                err.len(),
+                &err[..200]
+            );
+        }
+    }
+
+    #[test]
+    fn arm_errors_name_keys_of_their_own_table() {
+        // Issue 15: the physical arm's lumped-stage errors named
+        // `plant.physical.a`, not a key of [plant.physical].
+        let physical = |fields: &str| {
+            let mut values = vec![
+                ("m1", "1.0"),
+                ("l1", "1.0"),
+                ("lc1", "0.5"),
+                ("i1", "0.1"),
+                ("me", "3.0"),
+                ("lce", "1.0"),
+                ("ie", "0.4"),
+                ("de", "0.0"),
+                ("g", "9.8"),
+            ];
+            for pair in fields.split(',') {
+                let (k, v) = pair.split_once('=').unwrap();
+                values.iter_mut().find(|(key, _)| *key == k).unwrap().1 = v;
+            }
+            let table: String = values.iter().map(|(k, v)| format!("{k} = {v}\n")).collect();
+            format!("[plant]\npreset = \"physical\"\n[plant.physical]\n{table}")
+        };
+        for (change, key, value) in [
+            // b = ie + me lce^2 = 0.
+            ("ie=0.0,lce=0.0", "plant.physical.ie", 0.0),
+            // Link 1 without inertia and a point-mass end: M(q) singular.
+            ("ie=0.0,i1=0.0,lc1=0.0", "plant.physical.ie", 0.0),
+            // Overflow of a lumped value: the largest term's key.
+            ("m1=1e300,lc1=1e200", "plant.physical.m1", 1e300),
+            ("me=1e300,l1=1e300", "plant.physical.me", 1e300),
+            // e2 = g / l1 overflows for a subnormal l1.
+            ("l1=1e-320", "plant.physical.l1", 1e-320),
+            // Checked on the physical value itself.
+            ("m1=-1.0", "plant.physical.m1", -1.0),
+        ] {
+            let err = load(&physical(change)).unwrap_err();
+            assert_eq!(named_field(&err).as_deref(), Some(key), "{change}: {err}");
+            assert!(
+                err.to_string().contains(&format!("{key}`: {value}")),
+                "{change}: {err}"
+            );
+        }
+        // The lumped arm's errors name its keys, a to e2.
+        let lumped = |a: &str, b: &str, e2: &str| {
+            format!(
+                "[plant]\npreset = \"custom\"\n[plant.lumped]\na = {a}\nb = {b}\nc = 3.0\nd = 0.0\ne1 = 0.0\ne2 = {e2}"
+            )
+        };
+        for (text, key) in [
+            (lumped("1.0", "3.4", "9.8"), "plant.lumped.a"),
+            (lumped("6.7", "0.0", "9.8"), "plant.lumped.b"),
+            (lumped("6.7", "3.4", "inf"), "plant.lumped.e2"),
+        ] {
+            let err = load(&text).unwrap_err();
+            assert_eq!(named_field(&err).as_deref(), Some(key), "{text}: {err}");
+        }
     }
 
     #[test]
