@@ -197,13 +197,31 @@ pub fn check_inputs(dir: &Path, command: &str, owned: &[String], inputs: &[&Path
     refuse_inputs(dir, command, &stale_files(old.as_ref(), owned), inputs)
 }
 
+/// Creates `path` as a new file: an existing one is unlinked first rather
+/// than truncated. The same as `File::create` for a reader (a kill between
+/// the two leaves no file where truncation would leave an empty one), but
+/// much faster where a file is written again: ext4 (`auto_da_alloc`, on by
+/// default) starts writing a file truncated to zero back to disk when it is
+/// closed, and truncating it again waits for that write, 2-13 ms a time on
+/// this project's machines, three times per run for the manifest alone.
+fn create_fresh(path: &Path) -> std::io::Result<std::fs::File> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if !m.is_dir() => std::fs::remove_file(path)?,
+        _ => {}
+    }
+    std::fs::File::create(path)
+}
+
 fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<()> {
     let path = dir.join(MANIFEST);
     let mut text = serde_json::to_string_pretty(manifest).expect("a manifest serialises");
     text.push('\n');
     // In place, not through a temporary file: a failure (a full disk) or a
-    // kill leaves a manifest that does not parse, which reads as incomplete.
-    std::fs::write(&path, text).map_err(io(&path))
+    // kill leaves a manifest that does not parse (or none), which reads as
+    // incomplete.
+    create_fresh(&path)
+        .and_then(|mut f| f.write_all(text.as_bytes()))
+        .map_err(io(&path))
 }
 
 impl OutputDir {
@@ -289,8 +307,8 @@ impl OutputDir {
         }
     }
 
-    /// Creates (or truncates) `rel` for writing as it grows, and lists it in
-    /// the manifest. The caller removes it (or lets [`Self::finish`] not be
+    /// Creates `rel` (a new file in place of any old one) for writing as it
+    /// grows, and lists it in the manifest. The caller removes it (or lets [`Self::finish`] not be
     /// reached) if writing fails.
     pub fn create(&self, rel: &str) -> Result<std::fs::File> {
         debug_assert!(is_inside(rel), "{rel}");
@@ -298,7 +316,7 @@ impl OutputDir {
         if let Some(p) = path.parent() {
             std::fs::create_dir_all(p).map_err(io(p))?;
         }
-        let file = std::fs::File::create(&path).map_err(io(&path))?;
+        let file = create_fresh(&path).map_err(io(&path))?;
         self.record(rel);
         Ok(file)
     }

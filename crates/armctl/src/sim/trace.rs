@@ -277,24 +277,79 @@ impl Trace {
     /// Writes the CSV: a header of the column names (`t,q1,q2,v1,...`), then
     /// a line per row; floats in Rust's shortest round-trip form, so the file
     /// reads back to the same bits.
+    ///
+    /// The rows are formatted into blocks of text, each handed to `w` in one
+    /// `write_all`; a long trace is formatted in parallel on up to four
+    /// threads (as many as the machine has cores), each its own contiguous
+    /// part of the rows, written in order: the same bytes however it is
+    /// split.
     pub fn write_csv<W: std::io::Write>(&self, mut w: W) -> std::io::Result<()> {
         writeln!(w, "{}", self.column_names().join(","))?;
-        // zmij prints the shortest string that reads back to the same bits
-        // (as `{:?}` does, several times faster), NaN as "NaN".
-        let mut buf = zmij::Buffer::new();
-        let mut line = Vec::with_capacity(32 * self.layout.width());
-        for row in self.rows() {
-            line.clear();
-            for (i, v) in row.values.iter().enumerate() {
-                if i > 0 {
-                    line.push(b',');
-                }
-                line.extend_from_slice(buf.format(*v).as_bytes());
+        let width = self.layout.width();
+        let rows = self.len();
+        let parts = if rows >= CSV_PARALLEL_ROWS {
+            std::thread::available_parallelism()
+                .map_or(1, |n| n.get())
+                .clamp(1, 4)
+        } else {
+            1
+        };
+        if parts == 1 {
+            let mut block = Vec::with_capacity(CSV_BLOCK_ROWS * width * CSV_BYTES_PER_VALUE);
+            for chunk in self.values.chunks(CSV_BLOCK_ROWS * width) {
+                block.clear();
+                format_csv_rows(chunk, width, &mut block);
+                w.write_all(&block)?;
             }
-            line.push(b'\n');
-            w.write_all(&line)?;
+            return Ok(());
+        }
+        let per_part = rows.div_ceil(parts) * width;
+        let texts: Vec<Vec<u8>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = self
+                .values
+                .chunks(per_part)
+                .map(|chunk| {
+                    scope.spawn(move || {
+                        let mut text = Vec::with_capacity(chunk.len() * CSV_BYTES_PER_VALUE);
+                        format_csv_rows(chunk, width, &mut text);
+                        text
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("formatting a CSV part does not panic"))
+                .collect()
+        });
+        for text in &texts {
+            w.write_all(text)?;
         }
         Ok(())
+    }
+}
+
+/// Rows from which [`Trace::write_csv`] formats in parallel (below, starting
+/// the threads costs more than it saves).
+const CSV_PARALLEL_ROWS: usize = 2048;
+/// Rows per block of text in the serial [`Trace::write_csv`].
+const CSV_BLOCK_ROWS: usize = 256;
+/// Room reserved per value and its comma (most are shorter; a shortest
+/// round-trip double takes at most 24 bytes).
+const CSV_BYTES_PER_VALUE: usize = 22;
+
+/// Appends the CSV lines of whole rows of `width` numbers to `out`. zmij
+/// prints the shortest string that reads back to the same bits (as `{:?}`
+/// does, several times faster), NaN as "NaN".
+fn format_csv_rows(values: &[f64], width: usize, out: &mut Vec<u8>) {
+    let mut buf = zmij::Buffer::new();
+    for row in values.chunks_exact(width) {
+        let (first, rest) = row.split_first().expect("a row has a time");
+        out.extend_from_slice(buf.format(*first).as_bytes());
+        for v in rest {
+            out.push(b',');
+            out.extend_from_slice(buf.format(*v).as_bytes());
+        }
+        out.push(b'\n');
     }
 }
 
@@ -387,6 +442,50 @@ mod tests {
         }
         assert!(cells[13].is_nan() && cells[23].is_infinite());
         assert_eq!(cells[26].to_bits(), (1.0f64 / 3.0).to_bits());
+    }
+
+    #[test]
+    fn long_traces_give_the_same_text_in_blocks_and_in_parallel_parts() {
+        // Row counts around the block size and the parallel threshold, for
+        // two and seven joints: the text is the header and one line per row,
+        // each value in zmij's shortest round-trip form, which reads back to
+        // the same bits.
+        for (joints, rows) in [(2, 1), (2, 257), (2, 2047), (2, 2048), (2, 5001), (7, 3001)] {
+            let width = Layout::new(joints).width();
+            let mut t = Trace::with_capacity(joints, rows);
+            let mut expected = column_names(joints).join(",") + "\n";
+            for k in 0..rows {
+                let values: Vec<f64> = (0..width)
+                    .map(|i| match (k + i) % 7 {
+                        0 => 0.0,
+                        1 => f64::NAN,
+                        2 => -((k * width + i) as f64) * 1e-7,
+                        _ => {
+                            ((k + 1) as f64 * 0.37 + i as f64).sin() * 10f64.powi(i as i32 % 9 - 4)
+                        }
+                    })
+                    .collect();
+                let mut buf = zmij::Buffer::new();
+                let line: Vec<String> = values
+                    .iter()
+                    .map(|v| {
+                        let text = buf.format(*v).to_string();
+                        let back: f64 = text.parse().unwrap();
+                        assert!(back.to_bits() == v.to_bits() || v.is_nan(), "{text}");
+                        text
+                    })
+                    .collect();
+                expected.push_str(&line.join(","));
+                expected.push('\n');
+                t.push(&TraceRow::from_values(joints, &values));
+            }
+            let mut out = Vec::new();
+            t.write_csv(&mut out).unwrap();
+            assert!(
+                String::from_utf8(out).unwrap() == expected,
+                "{joints} joints, {rows} rows"
+            );
+        }
     }
 
     #[test]

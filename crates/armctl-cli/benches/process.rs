@@ -1,0 +1,96 @@
+//! The whole `armctl run` process against its simulation (issue 15): on
+//! the 5 s open loop of `scenarios/basic/open-loop.toml` (the paper's arm,
+//! LuGre, zero torque, rtol 1e-10, 5001 rows of 29 columns),
+//!
+//! - `process/run_open_loop_5s`: the binary started as a process, `armctl
+//!   run FILE --out DIR --no-plots` into the same directory each time (as a
+//!   user re-running a scenario does), up to its exit;
+//! - `process/simulate_open_loop_5s`: the simulation alone in this process,
+//!   as `armctl run` does it (assembled from the scenario, the trace kept);
+//! - `process/write_open_loop_5s`: writing that run's files alone
+//!   (`trajectory.csv`, `scenario.toml`, `summary.json`, `manifest.json`).
+//!
+//! The same three for `process/*_open_loop_5s_rtol1e-8`, the tolerances of
+//! the SciPy peer (`bench/open_loop_vs_peer.sh`). `ARMCTL_BIN=path` times
+//! another build's binary in the `run_` benchmarks (an older commit's, for a
+//! before-and-after in the same phase of a shared machine).
+
+use armctl::scenario::Scenario;
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn scenarios(dir: &Path) -> Vec<(&'static str, PathBuf)> {
+    let top = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let default = top.join("scenarios/basic/open-loop.toml");
+    let text = std::fs::read_to_string(&default).unwrap();
+    let peer: Vec<&str> = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("rtol =") {
+                "rtol = 1e-8"
+            } else if l.starts_with("atol =") {
+                "atol = 1e-10"
+            } else {
+                l
+            }
+        })
+        .collect();
+    let peer_path = dir.join("open-loop-rtol1e-8.toml");
+    std::fs::write(&peer_path, peer.join("\n") + "\n").unwrap();
+    vec![
+        ("open_loop_5s", default),
+        ("open_loop_5s_rtol1e-8", peer_path),
+    ]
+}
+
+fn process(c: &mut Criterion) {
+    let dir = std::env::temp_dir().join(format!("armctl-bench-process-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut group = c.benchmark_group("process");
+    group.sample_size(30);
+    group.measurement_time(Duration::from_secs(5));
+    let bin = std::env::var_os("ARMCTL_BIN")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_armctl")));
+    for (name, file) in scenarios(&dir) {
+        let out = dir.join(name);
+        group.bench_function(format!("run_{name}"), |b| {
+            b.iter(|| {
+                let status = Command::new(&bin)
+                    .arg("run")
+                    .arg(&file)
+                    .arg("--out")
+                    .arg(&out)
+                    .arg("--no-plots")
+                    .stdout(Stdio::null())
+                    .status()
+                    .unwrap();
+                assert!(status.success());
+            })
+        });
+        let scenario = Scenario::from_path(&file).unwrap();
+        group.bench_function(format!("simulate_{name}"), |b| {
+            b.iter(|| {
+                let mut sim = scenario.assemble().unwrap();
+                black_box(sim.run_with_progress(&mut |_| {}).unwrap())
+            })
+        });
+        let result = scenario.assemble().unwrap().run().unwrap();
+        let written = dir.join(format!("{name}-written"));
+        group.bench_function(format!("write_{name}"), |b| {
+            b.iter(|| {
+                black_box(
+                    armctl_report::write_run(&written, &scenario, &result, false, &[]).unwrap(),
+                )
+            })
+        });
+    }
+    group.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(benches, process);
+criterion_main!(benches);
