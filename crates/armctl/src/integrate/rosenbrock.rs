@@ -149,16 +149,44 @@ where
     let (a, c) = (&tab.a, &tab.c);
     let solve = |b: &OVector<f64, D>| system.solve(jacobian, factor, b);
     let f = |i: usize, y: &OVector<f64, D>| system.rhs_in_step(cache, t + tab.alpha[i] * h, y);
+    // y + sum_j w_j u_j, summed left to right (x.axpy(w, u, 1) is
+    // x + w u, the same bits as the written-out sum), in one new vector.
+    let combine = |start: &OVector<f64, D>, terms: &[(f64, &OVector<f64, D>)]| {
+        let mut x = start.clone();
+        for (w, u) in terms {
+            x.axpy(*w, u, 1.0);
+        }
+        x
+    };
+    // f + (sum_j c_j u_j) / h, into f.
+    let add_scaled = |f: &mut OVector<f64, D>, terms: &[(f64, &OVector<f64, D>)]| {
+        let (first, rest) = terms.split_first().expect("a term");
+        let mut t = first.1 * first.0;
+        for (w, u) in rest {
+            t.axpy(*w, u, 1.0);
+        }
+        t /= h;
+        *f += t;
+    };
     let u1 = solve(f0);
-    let f2 = f(1, &(y + &u1 * a[1][0]));
-    let u2 = solve(&(f2 + &u1 * (c[1][0] / h)));
-    let f3 = f(2, &(y + &u1 * a[2][0] + &u2 * a[2][1]));
-    let u3 = solve(&(f3 + (&u1 * c[2][0] + &u2 * c[2][1]) / h));
-    let f4 = f(3, &(y + &u1 * a[3][0] + &u2 * a[3][1] + &u3 * a[3][2]));
-    let u4 = solve(&(f4 + (&u1 * c[3][0] + &u2 * c[3][1] + &u3 * c[3][2]) / h));
+    let mut f2 = f(1, &combine(y, &[(a[1][0], &u1)]));
+    f2.axpy(c[1][0] / h, &u1, 1.0);
+    let u2 = solve(&f2);
+    let mut f3 = f(2, &combine(y, &[(a[2][0], &u1), (a[2][1], &u2)]));
+    add_scaled(&mut f3, &[(c[2][0], &u1), (c[2][1], &u2)]);
+    let u3 = solve(&f3);
+    let mut f4 = f(
+        3,
+        &combine(y, &[(a[3][0], &u1), (a[3][1], &u2), (a[3][2], &u3)]),
+    );
+    add_scaled(&mut f4, &[(c[3][0], &u1), (c[3][1], &u2), (c[3][2], &u3)]);
+    let u4 = solve(&f4);
     let (m, e) = (&tab.m, &tab.e);
-    let y_new = y + &u1 * m[0] + &u2 * m[1] + &u3 * m[2] + &u4 * m[3];
-    let err = &u1 * e[0] + &u2 * e[1] + &u3 * e[2] + u4 * e[3];
+    let y_new = combine(y, &[(m[0], &u1), (m[1], &u2), (m[2], &u3), (m[3], &u4)]);
+    let mut err = &u1 * e[0];
+    for (w, u) in [(e[1], &u2), (e[2], &u3), (e[3], &u4)] {
+        err.axpy(w, u, 1.0);
+    }
     (y_new, err)
 }
 

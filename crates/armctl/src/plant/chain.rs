@@ -138,6 +138,27 @@ impl BodyInertia {
     }
 }
 
+/// r x, written out: the same sums in the same order as nalgebra's product
+/// (tested bit for bit), without its loops over columns.
+#[inline(always)]
+fn mat_vec(r: &Matrix3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        r[(0, 0)] * x[0] + r[(0, 1)] * x[1] + r[(0, 2)] * x[2],
+        r[(1, 0)] * x[0] + r[(1, 1)] * x[1] + r[(1, 2)] * x[2],
+        r[(2, 0)] * x[0] + r[(2, 1)] * x[1] + r[(2, 2)] * x[2],
+    )
+}
+
+/// r^T x, written out as [`mat_vec`] (the same bits as `r.transpose() * x`).
+#[inline(always)]
+fn tr_mat_vec(r: &Matrix3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        r[(0, 0)] * x[0] + r[(1, 0)] * x[1] + r[(2, 0)] * x[2],
+        r[(0, 1)] * x[0] + r[(1, 1)] * x[1] + r[(2, 1)] * x[2],
+        r[(0, 2)] * x[0] + r[(1, 2)] * x[1] + r[(2, 2)] * x[2],
+    )
+}
+
 /// One actuated joint of a chain and the bodies it moves up to the next.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChainJoint {
@@ -266,9 +287,43 @@ impl SerialChain {
         with_gravity: bool,
     ) -> DVector<f64> {
         let n = self.joints.len();
-        let mut poses = Vec::with_capacity(n);
-        let mut forces = Vec::with_capacity(n);
-        let mut moments = Vec::with_capacity(n);
+        let poses: Vec<Pose> = self.poses(q.as_slice()).collect();
+        let mut forces = vec![Vector3::zeros(); n];
+        let mut moments = vec![Vector3::zeros(); n];
+        let mut tau = DVector::zeros(n);
+        self.rnea_with_poses(
+            &poses,
+            v.as_slice(),
+            a.map(|a| a.as_slice()),
+            with_gravity,
+            &mut forces,
+            &mut moments,
+            tau.as_mut_slice(),
+        );
+        tau
+    }
+
+    /// Each joint frame's pose in its parent's at q, root to tip.
+    #[inline]
+    fn poses<'a>(&'a self, q: &'a [f64]) -> impl Iterator<Item = Pose> + 'a {
+        self.joints.iter().zip(q).map(|(j, &q)| j.pose(q))
+    }
+
+    /// [`Self::rnea`] with the joint poses given, into `tau`; `forces` and
+    /// `moments` (n entries each) are its workspace.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn rnea_with_poses(
+        &self,
+        poses: &[Pose],
+        v: &[f64],
+        a: Option<&[f64]>,
+        with_gravity: bool,
+        forces: &mut [Vector3<f64>],
+        moments: &mut [Vector3<f64>],
+        tau: &mut [f64],
+    ) {
+        let n = self.joints.len();
         let mut w = Vector3::zeros();
         let mut dw = Vector3::zeros();
         let mut acc = if with_gravity {
@@ -277,13 +332,13 @@ impl SerialChain {
             Vector3::zeros()
         };
         for (i, joint) in self.joints.iter().enumerate() {
-            let pose = joint.pose(q[i]);
+            let pose = &poses[i];
             let p = pose.translation;
-            let rt = pose.rotation.transpose();
+            let r = &pose.rotation;
             let acc_origin = acc + dw.cross(&p) + w.cross(&w.cross(&p));
-            let mut wi = rt * w;
-            let mut dwi = rt * dw;
-            let mut acci = rt * acc_origin;
+            let mut wi = tr_mat_vec(r, &w);
+            let mut dwi = tr_mat_vec(r, &dw);
+            let mut acci = tr_mat_vec(r, &acc_origin);
             let s = joint.axis;
             let (qd, qdd) = (v[i], a.map_or(0.0, |a| a[i]));
             match joint.kind {
@@ -298,20 +353,20 @@ impl SerialChain {
             let b = &joint.body;
             let acc_com = acci + dwi.cross(&b.com) + wi.cross(&wi.cross(&b.com));
             let f = acc_com * b.mass;
-            let moment = b.inertia * dwi + wi.cross(&(b.inertia * wi)) + b.com.cross(&f);
-            poses.push(pose);
-            forces.push(f);
-            moments.push(moment);
+            let moment =
+                mat_vec(&b.inertia, &dwi) + wi.cross(&mat_vec(&b.inertia, &wi)) + b.com.cross(&f);
+            forces[i] = f;
+            moments[i] = moment;
             w = wi;
             dw = dwi;
             acc = acci;
         }
-        let mut tau = DVector::zeros(n);
         for i in (0..n).rev() {
             if i + 1 < n {
                 let child = &poses[i + 1];
-                let f_child = child.rotation * forces[i + 1];
-                let n_child = child.rotation * moments[i + 1] + child.translation.cross(&f_child);
+                let f_child = mat_vec(&child.rotation, &forces[i + 1]);
+                let n_child =
+                    mat_vec(&child.rotation, &moments[i + 1]) + child.translation.cross(&f_child);
                 forces[i] += f_child;
                 moments[i] += n_child;
             }
@@ -321,7 +376,6 @@ impl SerialChain {
                 JointKind::Prismatic => s.dot(&forces[i]),
             };
         }
-        tau
     }
 
     /// Inverse dynamics tau = M(q) a + C(q, v) v + G(q) (RNEA).
@@ -382,14 +436,28 @@ impl SerialChain {
     fn crba(&self, q: &DVector<f64>) -> DMatrix<f64> {
         self.check("q", q);
         let n = self.joints.len();
-        let poses: Vec<Pose> = self
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(i, j)| j.pose(q[i]))
-            .collect();
+        let mut m = DMatrix::zeros(n, n);
+        if n <= STACK_JOINTS {
+            let mut poses = [Pose::identity(); STACK_JOINTS];
+            for (slot, pose) in poses.iter_mut().zip(self.poses(q.as_slice())) {
+                *slot = pose;
+            }
+            let mut composite = [BodyInertia::zero(); STACK_JOINTS];
+            self.crba_with_poses(&poses[..n], &mut composite[..n], m.as_mut_slice());
+        } else {
+            let poses: Vec<Pose> = self.poses(q.as_slice()).collect();
+            let mut composite = vec![BodyInertia::zero(); n];
+            self.crba_with_poses(&poses, &mut composite, m.as_mut_slice());
+        }
+        m
+    }
+
+    /// [`Self::crba`] with the joint poses given, into `m` (n x n, column
+    /// after column); `composite` (n entries) is its workspace.
+    #[inline]
+    fn crba_with_poses(&self, poses: &[Pose], composite: &mut [BodyInertia], m: &mut [f64]) {
+        let n = self.joints.len();
         // Composite bodies, tip to root, each in its joint's frame.
-        let mut composite = vec![BodyInertia::zero(); n];
         for i in (0..n).rev() {
             composite[i] = if i + 1 < n {
                 self.joints[i]
@@ -399,14 +467,13 @@ impl SerialChain {
                 self.joints[i].body
             };
         }
-        let mut m = DMatrix::zeros(n, n);
         for i in 0..n {
             let body = &composite[i];
             let s = self.joints[i].axis;
             let (mut h, mut l) = match self.joints[i].kind {
                 JointKind::Revolute => {
                     let h = s.cross(&body.com) * body.mass;
-                    (h, body.inertia * s + body.com.cross(&h))
+                    (h, mat_vec(&body.inertia, &s) + body.com.cross(&h))
                 }
                 JointKind::Prismatic => {
                     let h = s * body.mass;
@@ -420,19 +487,18 @@ impl SerialChain {
                     JointKind::Prismatic => s.dot(h),
                 }
             };
-            m[(i, i)] = project(i, &h, &l);
+            m[i + n * i] = project(i, &h, &l);
             for j in (0..i).rev() {
                 // Carry the momentum from frame j + 1 to frame j.
                 let pose = &poses[j + 1];
-                let h_parent = pose.rotation * h;
-                l = pose.rotation * l + pose.translation.cross(&h_parent);
+                let h_parent = mat_vec(&pose.rotation, &h);
+                l = mat_vec(&pose.rotation, &l) + pose.translation.cross(&h_parent);
                 h = h_parent;
                 let x = project(j, &h, &l);
-                m[(j, i)] = x;
-                m[(i, j)] = x;
+                m[j + n * i] = x;
+                m[i + n * j] = x;
             }
         }
-        m
     }
 
     /// Forward dynamics: a = M(q)^-1 (tau - C(q, v) v - G(q)), by
@@ -528,30 +594,226 @@ impl Plant for SerialChain {
     }
 }
 
-impl Configured for SerialChain {
-    type Configuration = DVector<f64>;
+/// Chains of up to this many joints keep the workspace of their dynamics on
+/// the stack: no allocation inside the algorithms, the joint poses computed
+/// once per configuration for the mass matrix and the Newton-Euler pass,
+/// and M(q) with its Cholesky factor carried in the configuration
+/// ([`ChainConfiguration`]). Their Cholesky factorisation and solve add in
+/// the order of nalgebra's (whose dot products switch to eight partial sums
+/// from eight terms on, out of reach below nine joints), so the results are
+/// the same bits as the allocating path that longer chains take.
+pub(crate) const STACK_JOINTS: usize = 8;
 
-    fn configuration(&self, q: &DVector<f64>) -> DVector<f64> {
-        q.clone()
+/// What the dynamics of a chain need of q alone ([`Configured`]): for up
+/// to [`STACK_JOINTS`] joints the joint poses, M(q) and its Cholesky
+/// factor, on the stack; for longer chains q.
+#[derive(Debug, Clone)]
+pub(crate) enum ChainConfiguration {
+    /// A chain of up to [`STACK_JOINTS`] joints.
+    Stack(StackConfiguration),
+    /// A longer chain: q, everything else computed where it is needed.
+    Heap(DVector<f64>),
+}
+
+/// An n x n matrix (n <= [`STACK_JOINTS`]) as its columns: `m[j][i]` is
+/// row i of column j.
+type Columns = [[f64; STACK_JOINTS]; STACK_JOINTS];
+
+/// [`ChainConfiguration::Stack`].
+#[derive(Debug, Clone)]
+pub(crate) struct StackConfiguration {
+    n: usize,
+    q: [f64; STACK_JOINTS],
+    poses: [Pose; STACK_JOINTS],
+    /// M(q), n x n, column after column (packed).
+    mass: [f64; STACK_JOINTS * STACK_JOINTS],
+    /// Its Cholesky factor L (the lower triangle), valid if `positive`.
+    chol: Columns,
+    /// Whether M(q) is positive definite.
+    positive: bool,
+}
+
+impl StackConfiguration {
+    /// Whether this is the configuration at q, bit for bit.
+    #[inline]
+    fn is_at(&self, q: &[f64]) -> bool {
+        q.len() == self.n
+            && self.q[..self.n]
+                .iter()
+                .zip(q)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+}
+
+/// The Cholesky factorisation M = L L^T in place (the lower triangle read
+/// and written): nalgebra's `Cholesky::new` step for step; false where M is
+/// not positive definite.
+#[inline]
+fn cholesky_in_place(m: &mut Columns, n: usize) -> bool {
+    let n = n.min(STACK_JOINTS);
+    for j in 0..n {
+        let (left, right) = m.split_at_mut(j);
+        let col_j = &mut right[0];
+        for col_k in left.iter() {
+            let factor = -col_k[j];
+            for i in j..n {
+                col_j[i] = factor * col_k[i] + col_j[i];
+            }
+        }
+        let diag = col_j[j];
+        if !(diag > 0.0) {
+            return false;
+        }
+        let denom = diag.sqrt();
+        col_j[j] = denom;
+        for x in &mut col_j[j + 1..n] {
+            *x /= denom;
+        }
+    }
+    true
+}
+
+/// Solves L L^T x = b in place with a factor of [`cholesky_in_place`]:
+/// nalgebra's `Cholesky::solve` step for step (for n <= [`STACK_JOINTS`]).
+#[inline]
+fn cholesky_solve(l: &Columns, n: usize, b: &mut [f64; STACK_JOINTS]) {
+    let n = n.min(STACK_JOINTS);
+    for i in 0..n {
+        let coeff = b[i] / l[i][i];
+        b[i] = coeff;
+        for r in i + 1..n {
+            b[r] = -coeff * l[i][r] + b[r];
+        }
+    }
+    for i in (0..n).rev() {
+        let mut dot = 0.0;
+        for k in i + 1..n {
+            dot += l[i][k] * b[k];
+        }
+        b[i] = (b[i] - dot) / l[i][i];
+    }
+}
+
+impl SerialChain {
+    /// M(q)^-1 b with a stack configuration, or NaN where M(q) is not
+    /// positive definite.
+    #[inline]
+    fn stack_solve(&self, c: &StackConfiguration, b: &mut [f64; STACK_JOINTS]) -> DVector<f64> {
+        let n = c.n;
+        if c.positive {
+            cholesky_solve(&c.chol, n, b);
+            DVector::from_column_slice(&b[..n])
+        } else {
+            DVector::from_element(n, f64::NAN)
+        }
+    }
+}
+
+impl Configured for SerialChain {
+    type Configuration = ChainConfiguration;
+
+    fn configuration(&self, q: &DVector<f64>) -> ChainConfiguration {
+        let n = self.joints.len();
+        if n > STACK_JOINTS {
+            return ChainConfiguration::Heap(q.clone());
+        }
+        self.check("q", q);
+        let mut c = StackConfiguration {
+            n,
+            q: [0.0; STACK_JOINTS],
+            poses: [Pose::identity(); STACK_JOINTS],
+            mass: [0.0; STACK_JOINTS * STACK_JOINTS],
+            chol: [[0.0; STACK_JOINTS]; STACK_JOINTS],
+            positive: false,
+        };
+        c.q[..n].copy_from_slice(q.as_slice());
+        for (slot, pose) in c.poses.iter_mut().zip(self.poses(q.as_slice())) {
+            *slot = pose;
+        }
+        let mut composite = [BodyInertia::zero(); STACK_JOINTS];
+        self.crba_with_poses(&c.poses[..n], &mut composite[..n], &mut c.mass[..n * n]);
+        for (j, col) in c.chol.iter_mut().enumerate().take(n) {
+            col[..n].copy_from_slice(&c.mass[n * j..n * (j + 1)]);
+        }
+        c.positive = cholesky_in_place(&mut c.chol, n);
+        ChainConfiguration::Stack(c)
+    }
+
+    /// The same configuration where q is the same bits (the first stage of
+    /// a step, at the step's start), else computed afresh.
+    fn configuration_near(
+        &self,
+        base: &ChainConfiguration,
+        q: &DVector<f64>,
+    ) -> ChainConfiguration {
+        match base {
+            ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => base.clone(),
+            _ => self.configuration(q),
+        }
+    }
+
+    fn is_configuration_at(&self, config: &ChainConfiguration, q: &DVector<f64>) -> bool {
+        matches!(config, ChainConfiguration::Stack(c) if c.is_at(q.as_slice()))
     }
 
     fn forward_dynamics_at(
         &self,
-        q: &DVector<f64>,
+        config: &ChainConfiguration,
         v: &DVector<f64>,
         tau: &DVector<f64>,
     ) -> DVector<f64> {
-        let rhs = tau - self.nonlinear_effects(q, v);
-        match self.crba(q).cholesky() {
-            Some(chol) => chol.solve(&rhs),
-            None => DVector::from_element(self.joints.len(), f64::NAN),
+        let c = match config {
+            ChainConfiguration::Stack(c) => c,
+            ChainConfiguration::Heap(q) => {
+                let rhs = tau - self.nonlinear_effects(q, v);
+                return match self.crba(q).cholesky() {
+                    Some(chol) => chol.solve(&rhs),
+                    None => DVector::from_element(self.joints.len(), f64::NAN),
+                };
+            }
+        };
+        let n = c.n;
+        self.check("v", v);
+        self.check("tau", tau);
+        let mut forces = [Vector3::zeros(); STACK_JOINTS];
+        let mut moments = [Vector3::zeros(); STACK_JOINTS];
+        let mut rhs = [0.0; STACK_JOINTS];
+        self.rnea_with_poses(
+            &c.poses[..n],
+            v.as_slice(),
+            None,
+            true,
+            &mut forces[..n],
+            &mut moments[..n],
+            &mut rhs[..n],
+        );
+        for (r, t) in rhs.iter_mut().zip(tau.iter()) {
+            *r = t - *r;
+        }
+        self.stack_solve(c, &mut rhs)
+    }
+
+    fn mass_solve_at(&self, config: &ChainConfiguration, b: &DVector<f64>) -> DVector<f64> {
+        match config {
+            ChainConfiguration::Stack(c) => {
+                self.check("b", b);
+                let mut x = [0.0; STACK_JOINTS];
+                x[..c.n].copy_from_slice(b.as_slice());
+                self.stack_solve(c, &mut x)
+            }
+            ChainConfiguration::Heap(q) => match self.crba(q).cholesky() {
+                Some(chol) => chol.solve(b),
+                None => DVector::from_element(self.joints.len(), f64::NAN),
+            },
         }
     }
 
-    fn mass_solve_at(&self, q: &DVector<f64>, b: &DVector<f64>) -> DVector<f64> {
-        match self.crba(q).cholesky() {
-            Some(chol) => chol.solve(b),
-            None => DVector::from_element(self.joints.len(), f64::NAN),
+    fn mass_matrix_at(&self, config: &ChainConfiguration, q: &DVector<f64>) -> DMatrix<f64> {
+        match config {
+            ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => {
+                DMatrix::from_column_slice(c.n, c.n, &c.mass[..c.n * c.n])
+            }
+            _ => self.crba(q),
         }
     }
 }
@@ -649,6 +911,22 @@ mod tests {
         assert_eq!(c.com, Vector3::zeros());
         // Two unit masses at distance 1 from the centre: I_yy = I_zz = 2.
         assert!((c.inertia - Matrix3::from_diagonal(&Vector3::new(0.0, 2.0, 2.0))).norm() < 1e-15);
+    }
+
+    proptest! {
+        #[test]
+        fn written_out_products_are_nalgebras_bit_for_bit(
+            m in proptest::array::uniform9(-1e3f64..1e3),
+            x in proptest::array::uniform3(-1e3f64..1e3),
+            scale in -30i32..30,
+        ) {
+            let r = Matrix3::from_row_slice(&m) * 2f64.powi(scale);
+            let x = Vector3::from(x);
+            let (a, b) = (mat_vec(&r, &x), r * x);
+            prop_assert!(a.iter().zip(b.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "{a} {b}");
+            let (a, b) = (tr_mat_vec(&r, &x), r.transpose() * x);
+            prop_assert!(a.iter().zip(b.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "{a} {b}");
+        }
     }
 
     proptest! {

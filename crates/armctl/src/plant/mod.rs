@@ -321,6 +321,19 @@ where
         self.configuration(q)
     }
 
+    /// Whether `config` is the configuration at q exactly, so that it can
+    /// be used as it is (a chain's, at the start of a step); by default
+    /// false, and [`Self::configuration_near`] is used.
+    #[inline]
+    fn is_configuration_at(
+        &self,
+        config: &Self::Configuration,
+        q: &JointVector<Self::Dof>,
+    ) -> bool {
+        let _ = (config, q);
+        false
+    }
+
     /// Forward dynamics at a configuration: a = M^-1 (tau - C v - G), where
     /// `tau` is the net joint torque (actuator minus friction).
     fn forward_dynamics_at(
@@ -337,6 +350,20 @@ where
         config: &Self::Configuration,
         b: &JointVector<Self::Dof>,
     ) -> JointVector<Self::Dof>;
+
+    /// M(q), from `config` where it holds M at this q (a chain's does), by
+    /// default computed afresh: the same matrix either way.
+    fn mass_matrix_at(
+        &self,
+        config: &Self::Configuration,
+        q: &JointVector<Self::Dof>,
+    ) -> JointMatrix<Self::Dof>
+    where
+        Self: Plant,
+    {
+        let _ = config;
+        self.mass_matrix(q)
+    }
 }
 
 /// Solves `m x = b` for a symmetric positive definite `m`: by Cramer's rule

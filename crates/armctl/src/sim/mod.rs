@@ -163,12 +163,14 @@ where
             f[i] = fi;
             dy[2 * n + i] = dz;
         }
-        let a = self.arm.forward_dynamics_at(config, &v, &(&self.tau - &f));
+        dy[3 * n] = f.dot(&v);
+        // The net torque tau - f, in f's place.
+        f.zip_apply(&self.tau, |fi, ti| *fi = ti - *fi);
+        let a = self.arm.forward_dynamics_at(config, &v, &f);
         for i in 0..n {
             dy[i] = v[i];
             dy[n + i] = a[i];
         }
-        dy[3 * n] = f.dot(&v);
         dy[3 * n + 1] = self.tau.dot(&v);
         dy
     }
@@ -204,7 +206,11 @@ where
         _t: f64,
         y: &PlantState<P::Dof>,
     ) -> PlantState<P::Dof> {
-        let config = self.arm.configuration_near(cache, &self.positions(y));
+        let q = self.positions(y);
+        if self.arm.is_configuration_at(cache, &q) {
+            return self.rhs_at(cache, y);
+        }
+        let config = self.arm.configuration_near(cache, &q);
         self.rhs_at(&config, y)
     }
 }
@@ -254,14 +260,15 @@ where
 
     fn jacobian(
         &self,
-        _cache: &P::Configuration,
+        cache: &P::Configuration,
         _t: f64,
         y: &PlantState<P::Dof>,
         _slope: &PlantState<P::Dof>,
     ) -> ArmJacobian<P::Dof> {
         let n = self.joints();
         ArmJacobian {
-            mass: self.arm.mass_matrix(&self.positions(y)),
+            // The step's cache is the configuration at y: a chain's holds M.
+            mass: self.arm.mass_matrix_at(cache, &self.positions(y)),
             friction: OVector::from_fn_generic(self.arm.dof(), U1, |i, _| {
                 self.friction[i].derivatives(y[n + i], y[2 * n + i])
             }),
@@ -293,8 +300,7 @@ where
         b: &PlantState<P::Dof>,
     ) -> PlantState<P::Dof> {
         let n = self.joints();
-        let bv = self.velocities(b);
-        let mut xv = &jac.mass * bv;
+        let mut xv = &jac.mass * b.generic_view((n, 0), (self.arm.dof(), U1));
         for i in 0..n {
             xv[i] -= jac.friction[i].torque_z * f.z_scale[i] * b[2 * n + i];
         }
