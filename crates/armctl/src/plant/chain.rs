@@ -607,6 +607,9 @@ pub(crate) const STACK_JOINTS: usize = 8;
 /// What the dynamics of a chain need of q alone ([`Configured`]): for up
 /// to [`STACK_JOINTS`] joints the joint poses, M(q) and its Cholesky
 /// factor, on the stack; for longer chains q.
+// The stack variant is large on purpose: carried by value, it spares a
+// right-hand side every allocation.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub(crate) enum ChainConfiguration {
     /// A chain of up to [`STACK_JOINTS`] joints.
@@ -657,11 +660,12 @@ fn cholesky_in_place(m: &mut Columns, n: usize) -> bool {
         for col_k in left.iter() {
             let factor = -col_k[j];
             for i in j..n {
-                col_j[i] = factor * col_k[i] + col_j[i];
+                col_j[i] += factor * col_k[i];
             }
         }
         let diag = col_j[j];
-        if !(diag > 0.0) {
+        // Zero, negative or NaN: not positive definite.
+        if diag.is_nan() || diag <= 0.0 {
             return false;
         }
         let denom = diag.sqrt();
@@ -682,7 +686,7 @@ fn cholesky_solve(l: &Columns, n: usize, b: &mut [f64; STACK_JOINTS]) {
         let coeff = b[i] / l[i][i];
         b[i] = coeff;
         for r in i + 1..n {
-            b[r] = -coeff * l[i][r] + b[r];
+            b[r] -= coeff * l[i][r];
         }
     }
     for i in (0..n).rev() {
