@@ -211,12 +211,19 @@ pub fn write_run(
 ) -> Result<Summary> {
     let owned: Vec<String> = RUN_FILES.iter().map(|s| s.to_string()).collect();
     let out = OutputDir::begin(dir, "run", &owned, inputs)?;
-    let mut csv = Vec::with_capacity(result.trace.len() * 400);
-    result.trace.write_csv(&mut csv).map_err(|e| Error::Io {
-        path: dir.join("trajectory.csv").display().to_string(),
-        source: e,
-    })?;
-    out.write("trajectory.csv", &csv)?;
+    // Straight into the file, in blocks of text (no copy of the whole CSV
+    // in memory); removed if writing fails.
+    let csv_path = dir.join("trajectory.csv");
+    let written = out.create("trajectory.csv").and_then(|file| {
+        result.trace.write_csv(file).map_err(|e| Error::Io {
+            path: csv_path.display().to_string(),
+            source: e,
+        })
+    });
+    if written.is_err() {
+        let _ = std::fs::remove_file(&csv_path);
+    }
+    written?;
     let mut toml =
         String::from("# Fully resolved scenario written by armctl: every default spelled out.\n");
     toml.push_str(&format!("# Source: {}\n", scenario.source));

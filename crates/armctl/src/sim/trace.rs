@@ -304,24 +304,27 @@ impl Trace {
             return Ok(());
         }
         let per_part = rows.div_ceil(parts) * width;
-        let texts: Vec<Vec<u8>> = std::thread::scope(|scope| {
-            let handles: Vec<_> = self
-                .values
+        let format = |chunk: &[f64]| {
+            let mut text = Vec::with_capacity(chunk.len() * CSV_BYTES_PER_VALUE);
+            format_csv_rows(chunk, width, &mut text);
+            text
+        };
+        // The first part on this thread, the others on their own.
+        let (first, rest) = self.values.split_at(per_part.min(self.values.len()));
+        let (first, rest) = std::thread::scope(|scope| {
+            let handles: Vec<_> = rest
                 .chunks(per_part)
-                .map(|chunk| {
-                    scope.spawn(move || {
-                        let mut text = Vec::with_capacity(chunk.len() * CSV_BYTES_PER_VALUE);
-                        format_csv_rows(chunk, width, &mut text);
-                        text
-                    })
-                })
+                .map(|chunk| scope.spawn(move || format(chunk)))
                 .collect();
-            handles
+            let first = format(first);
+            let rest: Vec<Vec<u8>> = handles
                 .into_iter()
                 .map(|h| h.join().expect("formatting a CSV part does not panic"))
-                .collect()
+                .collect();
+            (first, rest)
         });
-        for text in &texts {
+        w.write_all(&first)?;
+        for text in &rest {
             w.write_all(text)?;
         }
         Ok(())
