@@ -791,7 +791,7 @@ fn compare<'py>(
     );
     let done: Vec<Done> = py
         .detach(|| -> armctl_report::Result<Vec<Done>> {
-            let entries = run_entries(base, &names)?;
+            let entries = run_entries(base, &names, None)?;
             entries
                 .into_iter()
                 .map(|e| {

@@ -216,9 +216,14 @@ fn velocity_label(name: &str, sensor_velocity: bool) -> String {
 /// The runs of a comparison without writing anything: `names` checked as
 /// [`compare`] checks them (at least one, each once, each one of
 /// [`ALL_CONTROLLERS`]; else a bad-input error naming `--controllers`),
-/// then one [`Entry`] per name, in that order, run in parallel. [`compare`]
-/// writes exactly these entries; the Python package returns them.
-pub fn run_entries(base: &Scenario, names: &[String]) -> Result<Vec<Entry>> {
+/// then one [`Entry`] per name, in that order, run in parallel, the
+/// controllers `tuned` has values for taking them. [`compare_with`] writes
+/// exactly these entries; the Python package returns them.
+pub fn run_entries(
+    base: &Scenario,
+    names: &[String],
+    tuned: Option<&crate::tune::TunedGains>,
+) -> Result<Vec<Entry>> {
     if names.is_empty() {
         return Err(Error::invalid(
             "--controllers",
@@ -252,7 +257,10 @@ pub fn run_entries(base: &Scenario, names: &[String]) -> Result<Vec<Entry>> {
         .par_iter()
         .map(|name| {
             let velocity = velocity_label(name, base.spec.sensor.velocity);
-            match scenario_for(base, name).and_then(|s| Ok(s.simulate()?)) {
+            match scenario_for(base, name)
+                .and_then(|s| crate::tune::with_tuned(tuned, name, s))
+                .and_then(|s| Ok(s.simulate()?))
+            {
                 Ok(r) => {
                     let status = match &r.status {
                         RunStatus::Completed => "completed".to_string(),
@@ -292,7 +300,19 @@ pub fn compare(
     out: &Path,
     inputs: &[&Path],
 ) -> Result<Comparison> {
-    let entries = run_entries(base, names)?;
+    compare_with(base, names, out, inputs, None)
+}
+
+/// [`compare`], the controllers `tuned` has values for taking them
+/// (`armctl compare --tuned DIR`, [`crate::tune::TunedGains`]).
+pub fn compare_with(
+    base: &Scenario,
+    names: &[String],
+    out: &Path,
+    inputs: &[&Path],
+    tuned: Option<&crate::tune::TunedGains>,
+) -> Result<Comparison> {
+    let entries = run_entries(base, names, tuned)?;
     let columns: Vec<String> = Metrics::column_names(base.joints());
     // CSV.
     let mut csv = String::from("controller,velocity,status");
@@ -335,7 +355,7 @@ pub fn compare(
             dir.write(&format!("runs/{}/trajectory.csv", e.name), &buf)?;
         }
     }
-    let markdown = render(base, &entries, &columns);
+    let markdown = crate::tune::note_tuned(render(base, &entries, &columns), tuned);
     dir.write("comparison.md", markdown.as_bytes())?;
     write_overlays(&entries, &dir)?;
     let manifest = dir.finish()?;
@@ -633,7 +653,7 @@ mod tests {
     fn run_entries_runs_the_names_in_order_and_checks_them_as_compare_does() {
         let base = Scenario::from_toml_str("duration = 0.05\n", "inline.toml").unwrap();
         let names = vec!["pid".to_string(), "pd".to_string()];
-        let entries = run_entries(&base, &names).unwrap();
+        let entries = run_entries(&base, &names, None).unwrap();
         let got: Vec<&str> = entries.iter().map(|e| e.name.as_str()).collect();
         assert_eq!(got, ["pid", "pd"]);
         for e in &entries {
@@ -652,7 +672,7 @@ mod tests {
             (vec!["pd".to_string(), "pd".to_string()], "lists `pd` twice"),
             (vec!["lqr".to_string()], "known controllers: pd, pid"),
         ] {
-            let e = run_entries(&base, &bad).unwrap_err();
+            let e = run_entries(&base, &bad, None).unwrap_err();
             assert!(e.is_bad_input(), "{e}");
             let text = e.to_string();
             assert!(
