@@ -216,9 +216,10 @@ fn velocity_label(name: &str, sensor_velocity: bool) -> String {
 /// The runs of a comparison without writing anything: `names` checked as
 /// [`compare`] checks them (at least one, each once, each one of
 /// [`ALL_CONTROLLERS`]; else a bad-input error naming `--controllers`),
-/// then one [`Entry`] per name, in that order, run in parallel, the
-/// controllers `tuned` has values for taking them. [`compare_with`] writes
-/// exactly these entries; the Python package returns them.
+/// then one [`Entry`] per name, in that order, run in parallel; the
+/// controllers `tuned` has values for take them (`armctl compare --tuned
+/// DIR`, [`crate::tune::TunedGains`]). [`compare_with`] writes exactly these
+/// entries; the Python package returns them.
 pub fn run_entries(
     base: &Scenario,
     names: &[String],

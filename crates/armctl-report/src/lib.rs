@@ -15,6 +15,11 @@ pub mod slurm;
 pub mod sweep;
 pub mod tune;
 
+/// Scratch directories of the unit tests, removed when dropped.
+#[cfg(test)]
+#[path = "../tests/it/tmp.rs"]
+mod test_dir;
+
 pub use error::{Error, Result};
 pub use output::OutputDir;
 

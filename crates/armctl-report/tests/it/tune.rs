@@ -4,13 +4,11 @@
 use armctl::scenario::tuning::Tuning;
 use armctl::scenario::Scenario;
 use armctl_report::tune::{tune, TuneOptions};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("armctl-tune-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// `armctl-tune-PID-NAME` in the temp directory, removed when dropped.
+fn dir(name: &str) -> crate::tmp::TestDir {
+    crate::tmp::TestDir::new("tune", name)
 }
 
 /// A small tuning file (3 s runs) with a training and a held-out case.
