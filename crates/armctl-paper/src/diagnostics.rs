@@ -312,3 +312,73 @@ pub fn observer_slew(obs: &AsmoParameters, trace: &Trace) -> Option<ObserverSlew
         velocity_error_10ms: (ev, v),
     })
 }
+/// Samples closer than this (s) belong to one burst at the torque limit.
+pub const BURST_GAP: f64 = 0.01;
+
+/// A stretch of samples with some joint at its torque limit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitBurst {
+    /// First sample at the limit (s).
+    pub start: f64,
+    /// Last sample at the limit (s).
+    pub end: f64,
+    /// The last velocity reversal (joint, 0-based, and time) at or before
+    /// `start`, if any.
+    pub reversal: Option<(usize, f64)>,
+    /// The largest abs(v_hat - v) of either joint over the 100 ms before `start` (rad/s).
+    pub velocity_error: f64,
+}
+
+/// The bursts at the torque limit (abs(tau_i) >= limit_i (1 - 1e-9)) from
+/// `after` on, samples within [`BURST_GAP`] merged.
+pub fn limit_bursts(t: &Trace, limit: &[f64], after: f64) -> Vec<LimitBurst> {
+    let n = t.joints().min(limit.len());
+    let rows: Vec<_> = t.rows().collect();
+    let at_limit: Vec<usize> = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, x)| {
+            x.t() >= after && (0..n).any(|i| x.tau(i).abs() >= limit[i] * (1.0 - 1e-9))
+        })
+        .map(|(k, _)| k)
+        .collect();
+    let mut spans: Vec<(usize, usize)> = Vec::new();
+    for k in at_limit {
+        match spans.last_mut() {
+            Some(last) if rows[k].t() - rows[last.1].t() <= BURST_GAP + 1e-12 => last.1 = k,
+            _ => spans.push((k, k)),
+        }
+    }
+    spans
+        .into_iter()
+        .map(|(a, b)| {
+            let start = rows[a].t();
+            let reversal = (1..=a).rev().find_map(|k| {
+                (0..n)
+                    .find(|&i| rows[k - 1].v(i) * rows[k].v(i) < 0.0)
+                    .map(|i| (i, rows[k].t()))
+            });
+            let velocity_error = rows
+                .iter()
+                .filter(|x| x.t() >= start - 0.1 && x.t() <= start)
+                .flat_map(|x| (0..n).map(move |i| (x.v_est(i) - x.v(i)).abs()))
+                .filter(|v| v.is_finite())
+                .fold(0.0, f64::max);
+            LimitBurst {
+                start,
+                end: rows[b].t(),
+                reversal,
+                velocity_error,
+            }
+        })
+        .collect()
+}
+
+/// The largest abs(tau_i)/limit_i over the samples from `after` on.
+pub fn largest_limit_fraction(t: &Trace, limit: &[f64], after: f64) -> f64 {
+    let n = t.joints().min(limit.len());
+    t.rows()
+        .filter(|x| x.t() >= after)
+        .flat_map(|x| (0..n).map(move |i| x.tau(i).abs() / limit[i]))
+        .fold(0.0, f64::max)
+}

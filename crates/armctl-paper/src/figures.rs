@@ -1,6 +1,6 @@
 //! Figs. 3-10 of the paper, drawn from the runs of one design at one period.
 
-use crate::runs::{find, period_label, Design, RunRecord, STUDY_PERIODS};
+use crate::runs::{find, period_label, runaway_time, Design, RunRecord, STUDY_PERIODS};
 use crate::scenarios::PaperScenario;
 use armctl::sim::{Trace, TraceRow};
 use armctl_report::column;
@@ -123,118 +123,221 @@ pub fn set_figures(runs: &[RunRecord], set: &FigureSet) -> Vec<(String, Figure)>
     figures(&exp1, &exp2, &set.tag)
 }
 
+/// When a figure's second panel starts: after the transient, where the
+/// steady state is shown at its own scale.
+pub const STEADY_FROM: f64 = 2.0;
+
+/// The paper's duration (s): a shorter trace stopped at divergence.
+const DURATION: f64 = 20.0;
+
 fn overlay(traces: &[(&str, &Trace)], f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
     traces
         .iter()
         .enumerate()
-        .map(|(k, (label, t))| Series::line(*label, column(t, &f), PALETTE[k % PALETTE.len()]))
+        .map(|(k, (label, t))| {
+            let s = Series::line(*label, column(t, &f), PALETTE[k % PALETTE.len()]);
+            if t.last_time() < DURATION - 1e-9 {
+                s.stopped(
+                    format!("diverged at {:.3} s", t.last_time()),
+                    runaway_time(t),
+                )
+            } else {
+                s
+            }
+        })
         .collect()
 }
 
+/// A figure of two rows (one per joint): one column, or two when each
+/// joint has its after-the-transient panel.
 fn fig(title: String, panels: Vec<Panel>) -> Figure {
+    let columns = if panels.len() >= 4 { 2 } else { 1 };
     Figure {
         title,
         x_label: "t (s)".into(),
         panels,
-        columns: 1,
-        size: (1000, 800),
+        columns,
+        size: (if columns == 2 { 1400 } else { 1000 }, 800),
     }
 }
 
+/// Whether some trace reaches past the transient far enough for its own panel.
+fn reaches_steady(traces: &[(&str, &Trace)]) -> bool {
+    traces
+        .iter()
+        .any(|(_, t)| t.last_time() > STEADY_FROM + 0.5)
+}
+
+/// The same panel from [`STEADY_FROM`] on, at the scale of that part, when
+/// the traces reach past it.
+fn steady(panel: &Panel) -> Option<Panel> {
+    let end = panel
+        .series
+        .iter()
+        .flat_map(|s| s.points.last().map(|p| p.0))
+        .fold(f64::NEG_INFINITY, f64::max);
+    (end > STEADY_FROM + 0.5).then(|| {
+        let mut p = panel.clone();
+        p.title = format!("{} from t = {STEADY_FROM} s", panel.title);
+        p.x_range = Some((STEADY_FROM, end));
+        p
+    })
+}
+
 /// Figs. 3-10 for one set of runs (Experiment 1 and 2 traces); a figure
-/// whose traces are missing is left out.
+/// whose traces are missing is left out. Errors, torques and friction have
+/// two panels per joint: the whole run, and the run after the transient
+/// at its own scale. A run that diverged is drawn up to its divergence,
+/// marked with a cross and its time, and its blow-up does not set the scale
+/// (only its samples before [`runaway_time`] do).
 pub fn figures(
     exp1: &[(&str, &Trace)],
     exp2: &[(&str, &Trace)],
     tag: &str,
 ) -> Vec<(String, Figure)> {
     let mut out = Vec::new();
-    // 20 s is the paper's duration: a shorter trace stopped at divergence.
     let incomplete =
-        |traces: &[(&str, &Trace)]| traces.iter().any(|(_, t)| t.last_time() < 20.0 - 1e-9);
+        |traces: &[(&str, &Trace)]| traces.iter().any(|(_, t)| t.last_time() < DURATION - 1e-9);
     let label = |traces: &[(&str, &Trace)]| {
         if incomplete(traces) {
-            format!("{tag} - runs diverged, data up to divergence")
+            format!("{tag} (runs that diverged are drawn up to divergence)")
         } else {
             tag.to_string()
         }
     };
     let (tag_e1, tag_e2) = (label(exp1), label(exp2));
     let tag = tag_e1.as_str();
+    // One row per joint: the whole run, then (if `two`) from STEADY_FROM on.
     let per_joint = |title: &str,
+                     quantity: &str,
                      unit: &str,
                      traces: &[(&str, &Trace)],
                      f: &dyn Fn(&TraceRow, usize) -> f64,
                      bounds: bool,
-                     reference: bool| {
-        (0..2)
-            .map(|i| {
-                let mut s = overlay(traces, |r| f(r, i));
-                if reference {
-                    if let Some((_, t)) = traces.first() {
-                        s.insert(0, Series::dashed("q_d", column(t, |r| r.qd(i)), BLACK));
-                    }
+                     reference: bool,
+                     two: bool| {
+        let mut panels = Vec::new();
+        // A second panel only where some run reaches past the transient.
+        let two = two && reaches_steady(traces);
+        for i in 0..2 {
+            let mut s = overlay(traces, |r| f(r, i));
+            if bounds {
+                if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
+                    s.push(Series::dashed("+sigma", column(t, |r| r.sigma()), GREY));
+                    s.push(Series::dashed("-sigma", column(t, |r| -r.sigma()), GREY));
                 }
-                if bounds {
-                    if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
-                        s.push(Series::dashed("+sigma", column(t, |r| r.sigma()), GREY));
-                        s.push(Series::dashed("-sigma", column(t, |r| -r.sigma()), GREY));
-                    }
+            }
+            // The reference last, so that it is drawn over the traces.
+            if reference {
+                if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
+                    s.push(Series::dashed(
+                        format!("q_d{}", i + 1),
+                        column(t, |r| r.qd(i)),
+                        BLACK,
+                    ));
                 }
-                Panel::new(format!("joint {} {title}", i + 1), unit, s)
-            })
-            .collect::<Vec<_>>()
+            }
+            let panel = Panel::new(
+                format!("joint {} {title}", i + 1),
+                format!("{quantity}{} ({unit})", i + 1),
+                s,
+            );
+            let second = if two { steady(&panel) } else { None };
+            panels.push(panel);
+            if let Some(second) = second {
+                panels.push(second);
+            }
+        }
+        panels
     };
     if !exp1.is_empty() {
         out.push((
             "fig3".into(),
             fig(
-                format!("Fig. 3 tracking performance - {tag}"),
-                per_joint("position", "rad", exp1, &|r, i| r.q(i), false, true),
-            ),
-        ));
-        out.push((
-            "fig4".into(),
-            fig(
-                format!("Fig. 4 tracking errors - {tag}"),
+                format!("Fig. 3 tracking performance\n{tag}"),
                 per_joint(
-                    "error e = qd - q",
+                    "position",
+                    "q",
                     "rad",
                     exp1,
-                    &|r, i| r.error(i),
+                    &|r, i| r.q(i),
+                    false,
                     true,
                     false,
                 ),
             ),
         ));
         out.push((
+            "fig4".into(),
+            fig(
+                format!("Fig. 4 tracking errors\n{tag}"),
+                per_joint(
+                    "error e = q_d - q",
+                    "e",
+                    "rad",
+                    exp1,
+                    &|r, i| r.error(i),
+                    true,
+                    false,
+                    true,
+                ),
+            ),
+        ));
+        out.push((
             "fig5".into(),
             fig(
-                format!("Fig. 5 control input - {tag}"),
-                per_joint("torque", "N m", exp1, &|r, i| r.tau(i), false, false),
+                format!("Fig. 5 control input\n{tag}"),
+                per_joint(
+                    "torque",
+                    "tau",
+                    "N m",
+                    exp1,
+                    &|r, i| r.tau(i),
+                    false,
+                    false,
+                    true,
+                ),
             ),
         ));
         for (k, (label, t)) in exp1.iter().enumerate() {
-            let panels = (0..2)
-                .map(|i| {
-                    Panel::new(
-                        format!("joint {} friction", i + 1),
-                        "N m",
-                        vec![
-                            Series::line("friction F", column(t, |r| r.friction(i)), PALETTE[1]),
-                            Series::line(
-                                "estimate F_hat",
-                                column(t, |r| r.friction_est(i)),
-                                PALETTE[0],
-                            ),
-                        ],
-                    )
-                })
-                .collect();
+            let mut panels = Vec::new();
+            for i in 0..2 {
+                let stopped = |s: Series| {
+                    if t.last_time() < DURATION - 1e-9 {
+                        s.stopped(
+                            format!("diverged at {:.3} s", t.last_time()),
+                            runaway_time(t),
+                        )
+                    } else {
+                        s
+                    }
+                };
+                let panel = Panel::new(
+                    format!("joint {} friction", i + 1),
+                    format!("F{} (N m)", i + 1),
+                    vec![
+                        stopped(Series::line(
+                            "friction F",
+                            column(t, |r| r.friction(i)),
+                            PALETTE[1],
+                        )),
+                        stopped(Series::line(
+                            "estimate F_hat",
+                            column(t, |r| r.friction_est(i)),
+                            PALETTE[0],
+                        )),
+                    ],
+                );
+                let second = steady(&panel);
+                panels.push(panel);
+                if let Some(second) = second {
+                    panels.push(second);
+                }
+            }
             out.push((
                 format!("fig{}", 6 + k),
                 fig(
-                    format!("Fig. {} friction and compensation, {label} - {tag}", 6 + k),
+                    format!("Fig. {} friction and compensation, {label}\n{tag}", 6 + k),
                     panels,
                 ),
             ));
@@ -244,22 +347,33 @@ pub fn figures(
         out.push((
             "fig9".into(),
             fig(
-                format!("Fig. 9 tracking errors, Experiment 2 - {tag_e2}"),
+                format!("Fig. 9 tracking errors, Experiment 2\n{tag_e2}"),
                 per_joint(
-                    "error e = qd - q",
+                    "error e = q_d - q",
+                    "e",
                     "rad",
                     exp2,
                     &|r, i| r.error(i),
                     true,
                     false,
+                    true,
                 ),
             ),
         ));
         out.push((
             "fig10".into(),
             fig(
-                format!("Fig. 10 control input, Experiment 2 - {tag_e2}"),
-                per_joint("torque", "N m", exp2, &|r, i| r.tau(i), false, false),
+                format!("Fig. 10 control input, Experiment 2\n{tag_e2}"),
+                per_joint(
+                    "torque",
+                    "tau",
+                    "N m",
+                    exp2,
+                    &|r, i| r.tau(i),
+                    false,
+                    false,
+                    true,
+                ),
             ),
         ));
     }

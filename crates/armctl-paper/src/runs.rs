@@ -53,6 +53,26 @@ pub const ABLATION_SCENARIOS: [PaperScenario; 3] = [
     PaperScenario::Exp2Case1,
 ];
 
+/// A run has left the bounded regime once a joint moves faster than this
+/// many times the reference's peak speed (the largest abs(v_d) of the run):
+/// the divergence rule of the simulation (1e3 rad/s, or a controller
+/// signal blowing up) can come much later.
+pub const RUNAWAY_FACTOR: f64 = 10.0;
+
+/// The first sample at which a joint's speed exceeds [`RUNAWAY_FACTOR`]
+/// times the reference's peak speed, if any.
+pub fn runaway_time(t: &Trace) -> Option<f64> {
+    let n = t.joints();
+    let peak = t
+        .rows()
+        .map(|x| (0..n).map(|i| x.vd(i).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    let limit = RUNAWAY_FACTOR * peak;
+    t.rows()
+        .find(|x| (0..n).any(|i| x.v(i).abs() > limit))
+        .map(|x| x.t())
+}
+
 /// "10 us", "0.1 ms", "1 ms": a period as the report and run ids write it.
 pub fn period_label(p: f64) -> String {
     if p >= 1e-3 - 1e-12 {
@@ -243,32 +263,55 @@ impl RunRecord {
     pub fn status(&self) -> String {
         match &self.outcome {
             Outcome::Rejected(_) => "rejected".into(),
-            Outcome::Ran { result: r, .. } => {
-                match &r.status {
-                    RunStatus::Diverged { t, .. } => format!("diverged at {t:.3} s"),
-                    RunStatus::Completed => match first_breach(&r.trace) {
-                        Some(0.0) => match r.trace.rows().skip(1).find(|x| {
-                            x.error(0).abs() <= x.sigma() && x.error(1).abs() <= x.sigma()
-                        }) {
-                            Some(x) => match r.trace.rows().find(|y| {
-                                y.t() > x.t()
-                                    && (y.error(0).abs() > y.sigma()
-                                        || y.error(1).abs() > y.sigma())
-                            }) {
-                                Some(y) => format!(
-                                "started outside the funnel, entered at {:.3} s, left at {:.3} s",
-                                x.t(), y.t()
-                            ),
-                                None => format!(
-                                    "started outside the funnel, inside from {:.3} s",
-                                    x.t()
-                                ),
-                            },
-                            None => "started outside the funnel, never inside".into(),
-                        },
-                        Some(t) => format!("left the funnel at {t:.3} s"),
-                        None => "bounded".into(),
+            Outcome::Ran { result: r, .. } => match &r.status {
+                RunStatus::Diverged { t, .. } => format!("diverged at {t:.3} s"),
+                RunStatus::Completed => funnel(&r.trace).unwrap_or_else(|| "bounded".into()),
+            },
+        }
+    }
+
+    /// When the run stopped early (s), if it did.
+    pub fn diverged_at(&self) -> Option<f64> {
+        match &self.outcome {
+            Outcome::Ran {
+                result:
+                    SimResult {
+                        status: RunStatus::Diverged { t, .. },
+                        ..
                     },
+                ..
+            } => Some(*t),
+            _ => None,
+        }
+    }
+
+    /// The first sample outside the funnel, for a run that started inside
+    /// it (None: never outside, or started outside, or did not run).
+    pub fn first_breach(&self) -> Option<f64> {
+        self.trace().and_then(first_breach).filter(|&t| t > 0.0)
+    }
+
+    /// The first sample at which a joint ran away ([`runaway_time`]).
+    pub fn runaway(&self) -> Option<f64> {
+        self.trace().and_then(runaway_time)
+    }
+
+    /// The funnel and the divergence, each on its own: "bounded" (20 s
+    /// inside the funnel), "left the funnel at 1.840 s; diverged at
+    /// 7.168 s", "inside the funnel until it stopped; diverged at 0.609 s",
+    /// "left the funnel at 1.895 s; completed 20 s", or the rejection.
+    pub fn funnel_and_divergence(&self) -> String {
+        match &self.outcome {
+            Outcome::Rejected(rejection) => rejection.summary(),
+            Outcome::Ran { result, .. } => {
+                let end = match &result.status {
+                    RunStatus::Completed => "completed 20 s".to_string(),
+                    RunStatus::Diverged { t, .. } => format!("diverged at {t:.3} s"),
+                };
+                match funnel(&result.trace) {
+                    Some(f) => format!("{f}; {end}"),
+                    None if result.completed() => "bounded".into(),
+                    None => format!("inside the funnel until it stopped; {end}"),
                 }
             }
         }
@@ -285,6 +328,28 @@ impl RunRecord {
     /// max abs(e)/sigma over the samples simulated; NaN if the run did not happen.
     pub fn max_error_over_bound(&self) -> f64 {
         self.trace().map(max_error_over_bound).unwrap_or(f64::NAN)
+    }
+}
+
+/// How a trace stands against the funnel, None if every sample is inside:
+/// "left the funnel at t" (first sample outside), or for a run that starts
+/// outside "started outside the funnel, entered at t1, left at t2",
+/// "..., inside from t1" or "..., never inside".
+pub fn funnel(trace: &Trace) -> Option<String> {
+    let outside = |x: &armctl::sim::TraceRow| (0..x.joints()).any(|i| x.error(i).abs() > x.sigma());
+    match first_breach(trace)? {
+        0.0 => Some(match trace.rows().skip(1).find(|x| !outside(x)) {
+            Some(x) => match trace.rows().find(|y| y.t() > x.t() && outside(y)) {
+                Some(y) => format!(
+                    "started outside the funnel, entered at {:.3} s, left at {:.3} s",
+                    x.t(),
+                    y.t()
+                ),
+                None => format!("started outside the funnel, inside from {:.3} s", x.t()),
+            },
+            None => "started outside the funnel, never inside".into(),
+        }),
+        t => Some(format!("left the funnel at {t:.3} s")),
     }
 }
 
@@ -330,7 +395,14 @@ pub fn all_specs() -> Vec<RunSpec> {
         });
     }
     for ablation in Ablation::ALL {
-        for scenario in ABLATION_SCENARIOS {
+        // Without the torque limit every Experiment 2 case runs: claim 4 as
+        // the paper states it (no limit).
+        let extra: &[PaperScenario] = if ablation == Ablation::NoTorqueLimit {
+            &[PaperScenario::Exp2Case2, PaperScenario::Exp2Case3]
+        } else {
+            &[]
+        };
+        for &scenario in ABLATION_SCENARIOS.iter().chain(extra) {
             v.push(RunSpec {
                 scenario,
                 design: Design::Repaired,
@@ -341,6 +413,16 @@ pub fn all_specs() -> Vec<RunSpec> {
         }
     }
     v
+}
+
+/// The run with `ablation` (of the repaired design) on `scenario`, if it is in `runs`.
+pub fn find_ablated(
+    runs: &[RunRecord],
+    ablation: Ablation,
+    scenario: PaperScenario,
+) -> Option<&RunRecord> {
+    runs.iter()
+        .find(|r| r.spec.ablation == Some(ablation) && r.spec.scenario == scenario)
 }
 
 /// The un-ablated run of `design` at `period` on `scenario`, if it is in `runs`.
@@ -415,7 +497,7 @@ mod tests {
         let specs = all_specs();
         let ids: std::collections::HashSet<_> = specs.iter().map(RunSpec::id).collect();
         assert_eq!(ids.len(), specs.len());
-        assert_eq!(specs.len(), 96);
+        assert_eq!(specs.len(), 98);
     }
 
     #[test]

@@ -341,12 +341,223 @@ fn lower_is_better(col: &str) -> bool {
     col != "t_end"
 }
 
-fn render(base: &Scenario, entries: &[Entry], columns: &[String]) -> String {
+/// A column of the summary table: a metric over all joints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Summary {
+    /// max over joints of a per-joint metric.
+    Worst(&'static str),
+    /// sqrt(mean over joints of the square) of a per-joint metric.
+    RmsOver(&'static str),
+    /// sum over joints of a per-joint metric.
+    Sum(&'static str),
+    /// A metric of the whole arm.
+    Whole(&'static str),
+}
+
+/// The summary table's columns, in order.
+const SUMMARY: [Summary; 12] = [
+    Summary::RmsOver("rms"),
+    Summary::Worst("rms"),
+    Summary::Worst("max_error_after_transient"),
+    Summary::Worst("settling_time"),
+    Summary::Worst("peak_torque"),
+    Summary::Sum("control_energy"),
+    Summary::Sum("torque_variation"),
+    Summary::Worst("friction_estimate_rms"),
+    Summary::Worst("velocity_estimate_rms"),
+    Summary::Whole("time_outside_bound"),
+    Summary::Whole("worst_bound_ratio"),
+    Summary::Whole("t_end"),
+];
+
+/// The metrics with one value per joint, in the order of
+/// [`Metrics::columns`] (each gets a per-joint table).
+const PER_JOINT: [&str; 12] = [
+    "rms",
+    "iae",
+    "ise",
+    "itae",
+    "max_error_after_transient",
+    "settling_time",
+    "control_energy",
+    "peak_torque",
+    "torque_variation",
+    "torque_ripple",
+    "friction_estimate_rms",
+    "velocity_estimate_rms",
+];
+
+impl Summary {
+    fn header(self) -> String {
+        match self {
+            Summary::Worst(m) => format!("{m} (worst joint)"),
+            Summary::RmsOver(m) => format!("{m} (RMS over joints)"),
+            Summary::Sum(m) => format!("{m} (sum over joints)"),
+            Summary::Whole(m) => m.to_string(),
+        }
+    }
+
+    fn metric(self) -> &'static str {
+        match self {
+            Summary::Worst(m) | Summary::RmsOver(m) | Summary::Sum(m) | Summary::Whole(m) => m,
+        }
+    }
+
+    fn value(self, e: &Entry, joints: usize) -> f64 {
+        let per = |m: &str| {
+            (1..=joints)
+                .map(|i| value(e, &format!("{m}{i}")))
+                .collect::<Vec<_>>()
+        };
+        match self {
+            // NaN (no such signal) on any joint makes the whole NaN.
+            Summary::Worst(m) => per(m).into_iter().fold(f64::NEG_INFINITY, |a, v| {
+                if v.is_nan() || a.is_nan() {
+                    f64::NAN
+                } else {
+                    a.max(v)
+                }
+            }),
+            Summary::RmsOver(m) => {
+                let v = per(m);
+                (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+            }
+            Summary::Sum(m) => per(m).iter().sum(),
+            Summary::Whole(m) => value(e, m),
+        }
+    }
+}
+
+/// Whether the controller's friction estimate of joint `i` (0-based) is
+/// identically zero or absent over the run: such an estimator is no
+/// competitor on the friction estimate (its score is RMS(F) itself).
+fn no_friction_estimate(e: &Entry, i: usize) -> bool {
+    e.result.as_ref().is_none_or(|r| {
+        r.trace
+            .rows()
+            .all(|x| !x.friction_est(i).is_finite() || x.friction_est(i) == 0.0)
+    })
+}
+
+/// Whether `e` competes on `metric` of the joints `joints` (0-based): it
+/// completed its run (no divergence, of the plant or of a controller
+/// signal), and for the friction estimate it has one that is not zero.
+fn competes(e: &Entry, metric: &str, joints: &[usize]) -> bool {
+    let completed = e.metrics.as_ref().is_some_and(|m| m.completed);
+    completed
+        && (metric != "friction_estimate_rms"
+            || joints.iter().all(|&i| !no_friction_estimate(e, i)))
+}
+
+/// max_i abs(e_i(0))/sigma(0): the worst bound ratio every controller
+/// shares at the first sample.
+fn initial_bound_ratio(e: &Entry) -> f64 {
+    e.result
+        .as_ref()
+        .and_then(|r| r.trace.rows().next())
+        .map(|x| {
+            (0..x.joints())
+                .map(|i| x.error(i).abs() / x.sigma())
+                .fold(f64::NAN, f64::max)
+        })
+        .unwrap_or(f64::NAN)
+}
+
+/// Two values tie when they agree to 1e-9 relative (or are both zero).
+fn ties(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
+/// The winner of one column: the entry whose value alone is the smallest
+/// among the competitors. `Tie` lists those that share the smallest value
+/// (no win), and whether that value is each one's value at t = 0.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Best {
+    /// One entry (index) is strictly best.
+    Unique(usize),
+    /// Several share the best value: no one wins.
+    Tie {
+        /// Their indices.
+        entries: Vec<usize>,
+        /// Whether the shared value is the one every tied entry had at t = 0.
+        at_start: bool,
+    },
+    /// No competitor has a finite value.
+    None,
+}
+
+/// The best entry of a column (see [`Best`]): `values[k]` is entry k's
+/// value, `eligible[k]` whether it competes, `start[k]` its value at t = 0
+/// where that decides the metric (NaN otherwise).
+pub fn best_of(values: &[f64], eligible: &[bool], start: &[f64]) -> Best {
+    let candidates: Vec<usize> = (0..values.len())
+        .filter(|&k| eligible[k] && values[k].is_finite())
+        .collect();
+    let Some(min) = candidates.iter().map(|&k| values[k]).min_by(f64::total_cmp) else {
+        return Best::None;
+    };
+    let tied: Vec<usize> = candidates
+        .into_iter()
+        .filter(|&k| ties(values[k], min))
+        .collect();
+    if tied.len() == 1 {
+        return Best::Unique(tied[0]);
+    }
+    let at_start = tied.iter().all(|&k| ties(start[k], values[k]));
+    Best::Tie {
+        entries: tied,
+        at_start,
+    }
+}
+
+/// One table: a row per entry, a column per (header, values, eligible,
+/// start value) with the unique best in bold.
+fn table(r: &mut String, entries: &[Entry], cols: &[(String, Vec<f64>, Vec<bool>, Vec<f64>)]) {
+    let _ = writeln!(
+        r,
+        "| controller | {} |",
+        cols.iter()
+            .map(|c| c.0.as_str())
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(r, "|---|{}", "---|".repeat(cols.len()));
+    let bests: Vec<Best> = cols
+        .iter()
+        .map(|c| {
+            if lower_is_better(&c.0) {
+                best_of(&c.1, &c.2, &c.3)
+            } else {
+                Best::None
+            }
+        })
+        .collect();
+    for (k, e) in entries.iter().enumerate() {
+        let _ = write!(r, "| {} |", e.name);
+        for (c, best) in cols.iter().zip(&bests) {
+            let v = c.1[k];
+            let cell = if v.is_nan() || e.metrics.is_none() {
+                "-".to_string()
+            } else {
+                format!("{v:.3e}")
+            };
+            if *best == Best::Unique(k) {
+                let _ = write!(r, " **{cell}** |");
+            } else {
+                let _ = write!(r, " {cell} |");
+            }
+        }
+        let _ = writeln!(r);
+    }
+}
+
+fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
+    let joints = base.joints();
     let mut r = String::new();
     let _ = writeln!(r, "# Comparison on `{}`\n", base.source);
     let _ = writeln!(
         r,
-        "Every controller runs the same scenario: the same plant and friction, the same sensor ({}), the same actuator (torque limit {:?} N m), the same reference and the same noise seed ({}), at a {} s control period. Metrics are defined in `docs/METRICS.md`; the transient window is the first 2 s. Best value per column in **bold** (among runs that completed). A diverged run's metrics cover the samples up to divergence and are not ranked.\n",
+        "Every controller runs the same scenario: the same plant and friction, the same sensor ({}), the same actuator (torque limit {:?} N m), the same reference and the same noise seed ({}), at a {} s control period. Metrics are defined in `docs/METRICS.md`; the transient window is the first 2 s. A run diverged when the plant did (a joint faster than sim.max_speed, the integrator failing) or a signal of the controller blew up (a torque or friction estimate beyond 1e6 N m, a velocity estimate beyond sim.max_speed, or any of them non-finite; docs/MODEL.md section 7); its metrics cover the samples up to divergence and it is not ranked. Best value per column in **bold**: only where one controller alone has it, among the runs that completed; on the friction estimate only controllers with an estimate that is not identically zero compete. A tie is no win.\n",
         if base.spec.sensor.velocity { "positions and velocities" } else { "positions only" },
         base.spec
             .actuator
@@ -356,7 +567,7 @@ fn render(base: &Scenario, entries: &[Entry], columns: &[String]) -> String {
         base.spec.seed,
         base.spec.sim.control_period
     );
-    if base.joints() != 2 {
+    if joints != 2 {
         let _ = writeln!(r, "{ARM_ADAPTATION}\n");
     }
     let _ = writeln!(r, "| controller | what | velocity | status |");
@@ -371,55 +582,56 @@ fn render(base: &Scenario, entries: &[Entry], columns: &[String]) -> String {
             e.velocity
         );
     }
-    let best: Vec<f64> = columns
+    let all: Vec<usize> = (0..joints).collect();
+    let nan = vec![f64::NAN; entries.len()];
+    let start: Vec<f64> = entries.iter().map(initial_bound_ratio).collect();
+    let summary: Vec<(String, Vec<f64>, Vec<bool>, Vec<f64>)> = SUMMARY
         .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            let vals = entries
-                .iter()
-                .filter(|e| e.metrics.as_ref().map(|m| m.completed).unwrap_or(false))
-                .map(|e| e.metrics.as_ref().unwrap().columns()[k].1)
-                .filter(|v| v.is_finite());
-            if lower_is_better(c) {
-                vals.fold(f64::INFINITY, f64::min)
-            } else {
-                f64::NAN
-            }
+        .map(|s| {
+            (
+                s.header(),
+                entries.iter().map(|e| s.value(e, joints)).collect(),
+                entries
+                    .iter()
+                    .map(|e| competes(e, s.metric(), &all))
+                    .collect(),
+                if s.metric() == "worst_bound_ratio" {
+                    start.clone()
+                } else {
+                    nan.clone()
+                },
+            )
         })
         .collect();
-    let _ = writeln!(r, "\n| controller | {} |", columns.join(" | "));
-    let _ = writeln!(r, "|---|{}", "---|".repeat(columns.len()));
-    for e in entries {
-        let _ = write!(r, "| {} |", e.name);
-        match &e.metrics {
-            Some(m) => {
-                for (k, (_, v)) in m.columns().into_iter().enumerate() {
-                    let cell = if v.is_nan() {
-                        "-".to_string()
-                    } else {
-                        format!("{v:.3e}")
-                    };
-                    if m.completed && v == best[k] {
-                        let _ = write!(r, " **{cell}** |");
-                    } else {
-                        let _ = write!(r, " {cell} |");
-                    }
-                }
-            }
-            None => {
-                let _ = write!(r, "{}", " - |".repeat(columns.len()));
-            }
-        }
+    let _ = writeln!(r, "\n### Summary over the {joints} joints\n");
+    table(&mut r, entries, &summary);
+    let _ = writeln!(r, "\n### Per joint\n");
+    for m in PER_JOINT {
+        let cols: Vec<(String, Vec<f64>, Vec<bool>, Vec<f64>)> = (0..joints)
+            .map(|i| {
+                (
+                    format!("joint {}", i + 1),
+                    entries
+                        .iter()
+                        .map(|e| value(e, &format!("{m}{}", i + 1)))
+                        .collect(),
+                    entries.iter().map(|e| competes(e, m, &[i])).collect(),
+                    nan.clone(),
+                )
+            })
+            .collect();
+        let _ = writeln!(r, "`{m}`\n");
+        table(&mut r, entries, &cols);
         let _ = writeln!(r);
     }
-    let _ = writeln!(r, "\n## Reading\n");
+    let _ = writeln!(r, "## Reading\n");
     let unlimited = base
         .spec
         .actuator
         .torque_limit
         .as_ref()
         .is_none_or(|l| l.values().iter().all(|l| l.is_infinite()));
-    let _ = writeln!(r, "{}", reading(entries, columns, unlimited));
+    let _ = writeln!(r, "{}", reading(entries, &summary, unlimited, joints));
     r
 }
 
@@ -435,7 +647,12 @@ fn value(e: &Entry, col: &str) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
+fn reading(
+    entries: &[Entry],
+    summary: &[(String, Vec<f64>, Vec<bool>, Vec<f64>)],
+    unlimited: bool,
+    joints: usize,
+) -> String {
     let done: Vec<&Entry> = entries
         .iter()
         .filter(|e| e.metrics.as_ref().map(|m| m.completed).unwrap_or(false))
@@ -455,8 +672,17 @@ fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
                 .join(", ")
         ));
     }
-    let mean_rms = |e: &Entry| 0.5 * (value(e, "rms1") + value(e, "rms2"));
-    let chatter = |e: &Entry| value(e, "torque_variation1") + value(e, "torque_variation2");
+    let mean_rms = |e: &Entry| {
+        (1..=joints)
+            .map(|i| value(e, &format!("rms{i}")))
+            .sum::<f64>()
+            / joints as f64
+    };
+    let chatter = |e: &Entry| {
+        (1..=joints)
+            .map(|i| value(e, &format!("torque_variation{i}")))
+            .sum::<f64>()
+    };
     if let Some(best) = done
         .iter()
         .min_by(|a, b| mean_rms(a).total_cmp(&mean_rms(b)))
@@ -469,7 +695,7 @@ fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
     }
     if let Some(best) = done.iter().min_by(|a, b| chatter(a).total_cmp(&chatter(b))) {
         out.push(format!(
-            "Least chattering (total variation of tau1 + tau2 per second): {} ({:.0} N m/s).",
+            "Least chattering (total variation of the torques per second, summed over the joints): {} ({:.0} N m/s).",
             best.name,
             chatter(best)
         ));
@@ -501,37 +727,48 @@ fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
             chatter(ftsm)
         ));
     }
-    if let Some(rep) = find("faftpc-repaired") {
+    if let Some(rep) = entries.iter().position(|e| {
+        e.name == "faftpc-repaired" && e.metrics.as_ref().is_some_and(|m| m.completed)
+    }) {
         let mut wins = Vec::new();
+        let mut tied = Vec::new();
         let mut losses = Vec::new();
-        for c in columns.iter().filter(|c| lower_is_better(c)) {
-            let v = value(rep, c);
-            if !v.is_finite() {
+        for (header, values, eligible, start) in summary.iter().filter(|c| lower_is_better(&c.0)) {
+            if !eligible[rep] || !values[rep].is_finite() {
                 continue;
             }
-            let others: Vec<(&str, f64)> = done
-                .iter()
-                .filter(|e| e.name != rep.name)
-                .map(|e| (e.name.as_str(), value(e, c)))
-                .filter(|(_, x)| x.is_finite())
-                .collect();
-            if others.is_empty() {
-                continue;
-            }
-            let (bn, bv) =
-                others.iter().cloned().fold(
-                    ("", f64::INFINITY),
-                    |acc, x| if x.1 < acc.1 { x } else { acc },
-                );
-            if v <= bv {
-                wins.push(c.clone());
-            } else {
-                losses.push(format!("{c} (best {bn})"));
+            match best_of(values, eligible, start) {
+                Best::Unique(k) if k == rep => wins.push(header.clone()),
+                Best::Unique(k) => losses.push(format!("{header} (best {})", entries[k].name)),
+                Best::Tie {
+                    entries: ks,
+                    at_start,
+                } if ks.contains(&rep) => {
+                    let others: Vec<&str> = ks
+                        .iter()
+                        .filter(|&&k| k != rep)
+                        .map(|&k| entries[k].name.as_str())
+                        .collect();
+                    tied.push(format!(
+                        "{header} (with {}{})",
+                        others.join(", "),
+                        if at_start { "; the value at t = 0" } else { "" }
+                    ));
+                }
+                Best::Tie { entries: ks, .. } => losses.push(format!(
+                    "{header} (best {})",
+                    ks.iter()
+                        .map(|&k| entries[k].name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(" and ")
+                )),
+                Best::None => {}
             }
         }
         out.push(format!(
-            "The paper's controller in its repaired form is best (or tied best) on: {}. It is beaten on: {}.",
+            "The paper's controller in its repaired form, on the summary's columns, is alone best on: {}. Tied (no win) on: {}. Beaten on: {}.",
             if wins.is_empty() { "nothing".into() } else { wins.join(", ") },
+            if tied.is_empty() { "nothing".into() } else { tied.join(", ") },
             if losses.is_empty() { "nothing".into() } else { losses.join(", ") }
         ));
     }
@@ -539,10 +776,12 @@ fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
         .iter()
         .map(|e| {
             format!(
-                "{} ({:.0}, {:.0})",
+                "{} ({})",
                 e.name,
-                value(e, "peak_torque1"),
-                value(e, "peak_torque2")
+                (1..=joints)
+                    .map(|i| format!("{:.0}", value(e, &format!("peak_torque{i}"))))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )
         })
         .collect();
@@ -566,21 +805,40 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
         .iter()
         .filter_map(|e| e.result.as_ref().map(|r| (e.name.as_str(), r)))
         .collect();
-    let mk = |title: &str, unit: &str, f: &dyn Fn(&armctl::sim::TraceRow, usize) -> f64| {
-        let panels = (0..2)
+    let joints = runs.first().map_or(2, |(_, r)| r.trace.joints());
+    // The completed runs set the scale; if none did, every run's data does.
+    let scale_from_completed = runs.iter().any(|(_, r)| r.completed());
+    let mk = |title: &str,
+              quantity: &str,
+              unit: &str,
+              f: &dyn Fn(&armctl::sim::TraceRow, usize) -> f64| {
+        let panels = (0..joints)
             .map(|i| {
                 let series = runs
                     .iter()
                     .enumerate()
                     .map(|(k, (n, r))| {
-                        Series::line(
+                        let s = Series::line(
                             *n,
                             column(&r.trace, |x| f(x, i)),
                             PALETTE[k % PALETTE.len()],
-                        )
+                        );
+                        // A diverged run: drawn up to its divergence, marked.
+                        if r.completed() {
+                            s
+                        } else {
+                            s.stopped(
+                                format!("diverged at {:.3} s", r.trace.last_time()),
+                                scale_from_completed.then_some(f64::NEG_INFINITY),
+                            )
+                        }
                     })
                     .collect();
-                let mut p = Panel::new(format!("joint {} {title}", i + 1), unit, series);
+                let mut p = Panel::new(
+                    format!("joint {} {title}", i + 1),
+                    format!("{quantity}{} ({unit})", i + 1),
+                    series,
+                );
                 // Diverged runs would swamp the scale: show the range of the completed ones.
                 let mut lo = f64::INFINITY;
                 let mut hi = f64::NEG_INFINITY;
@@ -604,13 +862,17 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
             x_label: "t (s)".into(),
             panels,
             columns: 1,
-            size: (1000, 800),
+            size: (1100, 120 + 340 * joints.max(2) as u32),
         }
     };
     super::plot::write_figure(
-        &mk("tracking error e = qd - q", "rad", &|x, i| x.error(i)),
+        &mk("tracking error e = q_d - q", "e", "rad", &|x, i| x.error(i)),
         out,
         "errors",
     )?;
-    super::plot::write_figure(&mk("torque", "N m", &|x, i| x.tau(i)), out, "torques")
+    super::plot::write_figure(
+        &mk("torque", "tau", "N m", &|x, i| x.tau(i)),
+        out,
+        "torques",
+    )
 }

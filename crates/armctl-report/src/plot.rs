@@ -7,6 +7,7 @@
 use crate::{Error, OutputDir, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::sync::Once;
 
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
@@ -53,6 +54,12 @@ pub struct Series {
     pub dashed: bool,
     /// Drawn as dots, not joined (scatter plots).
     pub markers: bool,
+    /// Points after this x are drawn (clipped) but do not set the automatic
+    /// y range: a diverged run's blow-up must not set the scale.
+    pub range_until: Option<f64>,
+    /// For a run that stopped early: a cross at its last point and this
+    /// note in the legend ("diverged at 0.513 s").
+    pub end_note: Option<String>,
 }
 
 impl Series {
@@ -64,6 +71,8 @@ impl Series {
             color,
             dashed: false,
             markers: false,
+            range_until: None,
+            end_note: None,
         }
     }
 
@@ -75,6 +84,8 @@ impl Series {
             color,
             dashed: true,
             markers: false,
+            range_until: None,
+            end_note: None,
         }
     }
 
@@ -86,7 +97,20 @@ impl Series {
             color,
             dashed: false,
             markers: true,
+            range_until: None,
+            end_note: None,
         }
+    }
+}
+
+impl Series {
+    /// Marks the series as a run that stopped early: a cross at its last
+    /// point, `note` in the legend, and only the points up to `range_until`
+    /// (if given) setting the automatic y range.
+    pub fn stopped(mut self, note: impl Into<String>, range_until: Option<f64>) -> Self {
+        self.end_note = Some(note.into());
+        self.range_until = range_until;
+        self
     }
 }
 
@@ -99,8 +123,10 @@ pub struct Panel {
     pub y_label: String,
     /// The lines.
     pub series: Vec<Series>,
-    /// Optional y range; otherwise from the data.
+    /// Optional y range; otherwise from the data inside the x range.
     pub y_range: Option<(f64, f64)>,
+    /// Optional x range; otherwise from the data.
+    pub x_range: Option<(f64, f64)>,
 }
 
 impl Panel {
@@ -111,11 +137,13 @@ impl Panel {
             y_label: y_label.into(),
             series,
             y_range: None,
+            x_range: None,
         }
     }
 }
 
-/// A figure: panels in a grid, row by row.
+/// A figure: panels in a grid, row by row, under a title wrapped to the
+/// figure's width (a newline in it starts a line).
 #[derive(Debug, Clone)]
 pub struct Figure {
     /// Caption.
@@ -166,34 +194,174 @@ pub fn decimate(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// Characters per pixel of the embedded sans-serif at `size` px (an
+/// over-estimate of the average advance, so that estimated text fits).
+fn text_width(text: &str, size: f64) -> f64 {
+    0.58 * size * text.chars().count() as f64
+}
+
+/// Splits `text` into lines no wider than `width` pixels at `size` (at
+/// words; a word longer than the line stays whole). Explicit newlines are kept.
+pub fn wrap_text(text: &str, size: f64, width: f64) -> Vec<String> {
+    let mut lines = Vec::new();
+    for para in text.split('\n') {
+        let mut line = String::new();
+        for word in para.split(' ').filter(|w| !w.is_empty()) {
+            let candidate = if line.is_empty() {
+                word.to_string()
+            } else {
+                format!("{line} {word}")
+            };
+            if !line.is_empty() && text_width(&candidate, size) > width {
+                lines.push(std::mem::take(&mut line));
+                line = word.to_string();
+            } else {
+                line = candidate;
+            }
+        }
+        lines.push(line);
+    }
+    lines
+}
+
+/// A tick label: as many decimals as the tick spacing needs (about a tenth
+/// of the axis span), scientific notation beyond 1e4 or below 1e-3 in
+/// magnitude, and never "-0".
+pub fn tick_label(v: f64, lo: f64, hi: f64) -> String {
+    let span = (hi - lo).abs();
+    let magnitude = lo.abs().max(hi.abs());
+    if span > 0.0 && v.abs() < 1e-9 * span {
+        return "0".into();
+    }
+    let s = if magnitude >= 1e4 || (magnitude > 0.0 && magnitude < 1e-3) {
+        format!("{v:.1e}")
+    } else {
+        let step = if span > 0.0 {
+            span / 10.0
+        } else {
+            magnitude.max(1.0)
+        };
+        let decimals = (-step.log10().floor()).clamp(0.0, 6.0) as usize;
+        format!("{v:.decimals$}")
+    };
+    // "-0.00" is zero.
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+        s[1..].to_string()
+    } else {
+        s
+    }
+}
+
+/// The parts of the polyline `points` inside the box, cut at its edges
+/// (Liang-Barsky per segment), so that nothing is drawn outside the axes.
+pub fn clip_polyline(
+    points: &[(f64, f64)],
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Vec<Vec<(f64, f64)>> {
+    let inside = |p: (f64, f64)| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1;
+    let clip = |a: (f64, f64), b: (f64, f64)| -> Option<((f64, f64), (f64, f64))> {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (p, q) in [
+            (-dx, a.0 - x0),
+            (dx, x1 - a.0),
+            (-dy, a.1 - y0),
+            (dy, y1 - a.1),
+        ] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return None;
+                }
+            } else {
+                let r = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(r);
+                } else {
+                    t1 = t1.min(r);
+                }
+            }
+        }
+        (t0 <= t1).then(|| {
+            (
+                (a.0 + t0 * dx, a.1 + t0 * dy),
+                (a.0 + t1 * dx, a.1 + t1 * dy),
+            )
+        })
+    };
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut current: Vec<(f64, f64)> = Vec::new();
+    let finite: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    if finite.len() == 1 && inside(finite[0]) {
+        return vec![finite];
+    }
+    for w in finite.windows(2) {
+        match clip(w[0], w[1]) {
+            Some((a, b)) => {
+                if current.last() != Some(&a) {
+                    if current.len() > 1 {
+                        out.push(std::mem::take(&mut current));
+                    }
+                    current.clear();
+                    current.push(a);
+                }
+                current.push(b);
+                if b != w[1] {
+                    out.push(std::mem::take(&mut current));
+                }
+            }
+            None => {
+                if current.len() > 1 {
+                    out.push(std::mem::take(&mut current));
+                }
+                current.clear();
+            }
+        }
+    }
+    if current.len() > 1 {
+        out.push(current);
+    }
+    out
+}
+
 fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
+    let (mut x0, mut x1) = (f64::INFINITY, f64::NEG_INFINITY);
     for s in &panel.series {
         for &(x, y) in &s.points {
             if x.is_finite() && y.is_finite() {
                 x0 = x0.min(x);
                 x1 = x1.max(x);
+            }
+        }
+    }
+    if let Some(r) = panel.x_range {
+        (x0, x1) = r;
+    }
+    if !x0.is_finite() {
+        (x0, x1) = (0.0, 1.0);
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in &panel.series {
+        let until = s.range_until.unwrap_or(f64::INFINITY);
+        for &(x, y) in &s.points {
+            if x.is_finite() && y.is_finite() && x >= x0 && x <= x1 && x <= until {
                 y0 = y0.min(y);
                 y1 = y1.max(y);
             }
         }
-    }
-    if !x0.is_finite() {
-        (x0, x1) = (0.0, 1.0);
     }
     if !y0.is_finite() {
         (y0, y1) = (-1.0, 1.0);
     }
     if let Some(r) = panel.y_range {
         (y0, y1) = r;
-    }
-    if x1 <= x0 {
-        x1 = x0 + 1.0;
     }
     let pad = if y1 > y0 {
         0.05 * (y1 - y0)
@@ -203,6 +371,9 @@ fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0 - pad, y1 + pad))
 }
 
+const TITLE_SIZE: f64 = 20.0;
+const LEGEND_SIZE: f64 = 12.0;
+
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     fig: &Figure,
@@ -211,72 +382,188 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let root = root
-        .titled(&fig.title, ("sans-serif", 22))
-        .map_err(|e| e.to_string())?;
+    let (w, _) = root.dim_in_pixel();
+    // The title, wrapped to the figure's width.
+    let lines = wrap_text(&fig.title, TITLE_SIZE, w as f64 - 40.0);
+    let line_h = (TITLE_SIZE * 1.3) as u32;
+    let title_h = line_h * lines.len() as u32 + 8;
+    let (title_area, root) = root.split_vertically(title_h);
+    for (k, line) in lines.iter().enumerate() {
+        title_area
+            .draw_text(
+                line,
+                &("sans-serif", TITLE_SIZE)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(Pos::new(HPos::Center, VPos::Top)),
+                (w as i32 / 2, 4 + (k as u32 * line_h) as i32),
+            )
+            .map_err(|e| e.to_string())?;
+    }
     let cols = fig.columns.max(1);
     let rows = fig.panels.len().div_ceil(cols).max(1);
     let areas = root.split_evenly((rows, cols));
     for (area, panel) in areas.iter().zip(&fig.panels) {
-        let ((x0, x1), (y0, y1)) = ranges(panel);
-        let mut chart = ChartBuilder::on(area)
-            .caption(&panel.title, ("sans-serif", 16))
-            .margin(8)
-            .x_label_area_size(36)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc(&fig.x_label)
-            .y_desc(&panel.y_label)
-            .label_style(("sans-serif", 12))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(|e| e.to_string())?;
-        for s in &panel.series {
-            let pts = decimate(&s.points, 1500);
-            let style = ShapeStyle::from(&s.color).stroke_width(if s.dashed { 1 } else { 2 });
-            let color = s.color;
-            if s.markers {
-                let pts: Vec<(f64, f64)> = s
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite())
-                    .collect();
-                chart
-                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
-                    .map_err(|e| e.to_string())?
-                    .label(s.label.clone())
-                    .legend(move |(x, y)| Circle::new((x + 8, y), 3, color.filled()));
-            } else if s.dashed {
-                chart
-                    .draw_series(DashedLineSeries::new(pts, 6, 4, style))
-                    .map_err(|e| e.to_string())?
-                    .label(s.label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color));
-            } else {
-                chart
-                    .draw_series(LineSeries::new(pts, style))
-                    .map_err(|e| e.to_string())?
-                    .label(s.label.clone())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-                    });
-            }
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(RGBColor(200, 200, 200))
-            .label_font(("sans-serif", 12))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(|e| e.to_string())?;
+        draw_panel(area, panel, &fig.x_label)?;
     }
     root.present().map_err(|e| e.to_string())?;
     Ok(())
+}
+
+/// One panel: the axes on the left, the legend in a strip on the right
+/// (never on the data), every line clipped to the axes.
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    x_label: &str,
+) -> std::result::Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let ((x0, x1), (y0, y1)) = ranges(panel);
+    let (aw, _) = area.dim_in_pixel();
+    let labels: Vec<String> = panel.series.iter().map(legend_text).collect();
+    let widest = labels
+        .iter()
+        .map(|l| text_width(l, LEGEND_SIZE))
+        .fold(0.0, f64::max);
+    let legend_w = if labels.is_empty() {
+        0
+    } else {
+        ((widest + 40.0) as u32).min(aw * 2 / 5)
+    };
+    let (plot_area, legend_area) = area.split_horizontally(aw - legend_w);
+    let y_labels: Vec<String> = (0..=10)
+        .map(|k| tick_label(y0 + (y1 - y0) * k as f64 / 10.0, y0, y1))
+        .collect();
+    let y_label_w = y_labels
+        .iter()
+        .map(|l| text_width(l, 12.0))
+        .fold(0.0, f64::max) as u32
+        + 34;
+    let mut chart = ChartBuilder::on(&plot_area)
+        .caption(&panel.title, ("sans-serif", 15))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(y_label_w)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    let xf = |v: &f64| tick_label(*v, x0, x1);
+    let yf = |v: &f64| tick_label(*v, y0, y1);
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(&panel.y_label)
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .label_style(("sans-serif", 12))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let bounds = ((x0, x1), (y0, y1));
+    for s in &panel.series {
+        let color = s.color;
+        if s.markers {
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|&(x, y)| x >= x0 && x <= x1 && y >= y0 && y <= y1)
+                .collect();
+            chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
+                .map_err(|e| e.to_string())?;
+            continue;
+        }
+        let pts = decimate(&s.points, 1500);
+        let style = ShapeStyle::from(&s.color).stroke_width(if s.dashed { 1 } else { 2 });
+        for part in clip_polyline(&pts, bounds.0, bounds.1) {
+            if s.dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(part, 6, 4, style))
+                    .map_err(|e| e.to_string())?;
+            } else {
+                // Segment by segment: a thick polyline is drawn with mitred
+                // joins, and at a sharp reversal of dense data the mitre
+                // sticks out far beyond the data (a stroke above the torque
+                // limit that no sample reaches).
+                chart
+                    .draw_series(
+                        part.windows(2)
+                            .map(|w| PathElement::new(vec![w[0], w[1]], style)),
+                    )
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        if s.end_note.is_some() {
+            if let Some(&(x, y)) = s
+                .points
+                .iter()
+                .rev()
+                .find(|(x, y)| x.is_finite() && y.is_finite())
+            {
+                if x >= x0 && x <= x1 {
+                    let p = (x, y.clamp(y0, y1));
+                    chart
+                        .draw_series(std::iter::once(Cross::new(p, 6, color.stroke_width(2))))
+                        .map_err(|e| e.to_string())?;
+                }
+            }
+        }
+    }
+    // The legend, in its own strip.
+    for (k, (s, label)) in panel.series.iter().zip(&labels).enumerate() {
+        let y = 40 + k as i32 * 18;
+        let color = s.color;
+        if s.markers {
+            legend_area
+                .draw(&Circle::new((14, y), 3, color.filled()))
+                .map_err(|e| e.to_string())?;
+        } else if s.end_note.is_some() {
+            legend_area
+                .draw(&PathElement::new(
+                    vec![(4, y), (24, y)],
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+            legend_area
+                .draw(&Cross::new((24, y), 4, color.stroke_width(2)))
+                .map_err(|e| e.to_string())?;
+        } else if s.dashed {
+            legend_area
+                .draw(&PathElement::new(vec![(4, y), (10, y)], color))
+                .map_err(|e| e.to_string())?;
+            legend_area
+                .draw(&PathElement::new(vec![(16, y), (24, y)], color))
+                .map_err(|e| e.to_string())?;
+        } else {
+            legend_area
+                .draw(&PathElement::new(
+                    vec![(4, y), (24, y)],
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        legend_area
+            .draw_text(
+                label,
+                &("sans-serif", LEGEND_SIZE)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(Pos::new(HPos::Left, VPos::Center)),
+                (30, y),
+            )
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// A series' legend entry: its label and, for a run that stopped, the note.
+fn legend_text(s: &Series) -> String {
+    match &s.end_note {
+        Some(note) => format!("{} ({note})", s.label),
+        None => s.label.clone(),
+    }
 }
 
 /// Renders the figure as SVG text.
@@ -459,6 +746,47 @@ mod tests {
         let d = decimate(&pts, 100);
         assert!(d.len() <= 201);
         assert!(d.iter().any(|p| p.1 == 9.0));
+    }
+
+    #[test]
+    fn tick_labels_have_the_decimals_the_spacing_needs_and_no_negative_zero() {
+        assert_eq!(tick_label(-0.0, -1.0, 1.0), "0");
+        assert_eq!(tick_label(-1e-17, -0.05, 0.05), "0");
+        assert_eq!(tick_label(0.02, -0.05, 0.05), "0.02");
+        assert_eq!(tick_label(-0.0004, -0.05, 0.05), "0.00");
+        assert_eq!(tick_label(50.0, -150.0, 150.0), "50");
+        assert_eq!(tick_label(1.3e9, 0.0, 5e9), "1.3e9");
+        assert_eq!(tick_label(0.0025, 0.0, 0.0009), "2.5e-3");
+    }
+
+    #[test]
+    fn clipping_keeps_lines_inside_the_axes() {
+        // Up through the top edge and back: two pieces cut at y = 1.
+        let pts = [(0.0, 0.0), (1.0, 2.0), (2.0, 0.0)];
+        let parts = clip_polyline(&pts, (0.0, 2.0), (-1.0, 1.0));
+        assert_eq!(parts.len(), 2);
+        for part in &parts {
+            for &(x, y) in part {
+                assert!(
+                    (0.0..=2.0).contains(&x) && (-1.0..=1.0).contains(&y),
+                    "{parts:?}"
+                );
+            }
+        }
+        assert_eq!(parts[0], vec![(0.0, 0.0), (0.5, 1.0)]);
+        assert_eq!(parts[1], vec![(1.5, 1.0), (2.0, 0.0)]);
+        // Entirely inside: unchanged.
+        assert_eq!(
+            clip_polyline(&pts, (0.0, 2.0), (-5.0, 5.0)),
+            vec![pts.to_vec()]
+        );
+    }
+
+    #[test]
+    fn long_titles_wrap_at_words() {
+        let lines = wrap_text("aaaa bbbb cccc", 10.0, 60.0);
+        assert_eq!(lines, vec!["aaaa bbbb", "cccc"]);
+        assert_eq!(wrap_text("a\nb", 10.0, 600.0), vec!["a", "b"]);
     }
 
     #[test]

@@ -746,6 +746,10 @@ where
             };
             let m = sensor.measure(&q, &v);
             let out = controller.update(t, &m, &r);
+            if let Some(reason) = controller_divergence(&out, settings.max_speed) {
+                status = RunStatus::Diverged { t, reason };
+                break;
+            }
             let tau = actuator.apply(&out.tau);
             system.tau = tau;
             if k % every == 0 || k == n {
@@ -926,6 +930,46 @@ where
     row[layout.energy() + 2] = s.y[3 * n + 1];
 }
 
+/// A torque the controller commands, or a friction torque it estimates,
+/// beyond this (N m) counts as divergence: the controller's own signals
+/// have blown up even if the plant (behind a torque limit, or not yet)
+/// has not. 1e6 N m is far beyond any arm this crate simulates (the
+/// two-link arm's largest torque in a run that stays bounded is about
+/// 2e4 N m, the printed law at 10 us) and far below what a blown-up
+/// estimate reaches (1e20).
+pub const MAX_CONTROLLER_TORQUE: f64 = 1e6;
+
+/// Why the controller's output counts as diverged, if it does: a
+/// non-finite value, a velocity estimate faster than `max_speed` (the
+/// plant's own bound), or a commanded torque or friction estimate beyond
+/// [`MAX_CONTROLLER_TORQUE`].
+pub fn controller_divergence<D: JointDim>(out: &ControlOutput<D>, max_speed: f64) -> Option<String>
+where
+    DefaultAllocator: JointStorage<D>,
+{
+    let check = |what: &str, v: &JointVector<D>, bound: f64, unit: &str| {
+        v.iter().enumerate().find_map(|(i, x)| {
+            (!(x.abs() <= bound)).then(|| {
+                format!(
+                    "the controller's {what} of joint {} is {x:.3e} {unit}, beyond {bound:e} {unit}",
+                    i + 1
+                )
+            })
+        })
+    };
+    check("commanded torque", &out.tau, MAX_CONTROLLER_TORQUE, "N m")
+        .or_else(|| {
+            out.friction_estimate
+                .as_ref()
+                .and_then(|f| check("friction estimate", f, MAX_CONTROLLER_TORQUE, "N m"))
+        })
+        .or_else(|| {
+            out.velocity_estimate
+                .as_ref()
+                .and_then(|v| check("velocity estimate", v, max_speed, "rad/s"))
+        })
+}
+
 fn divergence(y: &[f64], joints: usize, max_speed: f64) -> Option<String> {
     if !y.iter().all(|x| x.is_finite()) {
         return Some("non-finite plant state".into());
@@ -948,6 +992,34 @@ mod tests {
     use crate::friction::LuGreParameters;
     use crate::Vector2;
     use proptest::prelude::*;
+
+    #[test]
+    fn a_controller_signal_that_blows_up_is_divergence() {
+        let ok = ControlOutput::<U2> {
+            tau: Vector2::new(150.0, -2e4),
+            velocity_estimate: Some(Vector2::new(10.0, -999.0)),
+            friction_estimate: Some(Vector2::new(1.0, -1.0)),
+        };
+        assert_eq!(controller_divergence(&ok, 1e3), None);
+        let mut friction = ok.clone();
+        friction.friction_estimate = Some(Vector2::new(1.0, 1.3e20));
+        let why = controller_divergence(&friction, 1e3).unwrap();
+        assert!(why.contains("friction estimate of joint 2"), "{why}");
+        let mut tau = ok.clone();
+        tau.tau = Vector2::new(-1.5e6, 0.0);
+        assert!(controller_divergence(&tau, 1e3)
+            .unwrap()
+            .contains("commanded torque of joint 1"));
+        let mut nan = ok.clone();
+        nan.velocity_estimate = Some(Vector2::new(f64::NAN, 0.0));
+        assert!(controller_divergence(&nan, 1e3)
+            .unwrap()
+            .contains("velocity estimate"));
+        let mut fast = ok;
+        fast.velocity_estimate = Some(Vector2::new(0.0, 1001.0));
+        assert!(controller_divergence(&fast, 1e3).is_some());
+        assert!(controller_divergence(&fast, 2e3).is_none());
+    }
 
     proptest! {
         #[test]
