@@ -199,7 +199,7 @@ pub fn figures(
     let incomplete =
         |traces: &[(&str, &Trace)]| traces.iter().any(|(_, t)| t.last_time() < DURATION - 1e-9);
     let label = |traces: &[(&str, &Trace)]| {
-        if incomplete(traces) {
+        if incomplete(traces) && !tag.contains("diverges") {
             format!("{tag} (runs that diverged are drawn up to divergence)")
         } else {
             tag.to_string()

@@ -12,7 +12,8 @@ use crate::diagnostics::{
 };
 use crate::figures::FigureFiles;
 use crate::runs::{
-    coarsest_bounded_period, find, period_label, Design, RunRecord, RUNAWAY_FACTOR, STUDY_PERIODS,
+    coarsest_bounded_period, find, peak_speed, period_label, Design, RunRecord, RUNAWAY_SPEED,
+    STUDY_PERIODS,
 };
 use crate::scenarios::PaperScenario;
 use armctl::control::faftpc::{FaftpcParameters, InertiaGain, Switching};
@@ -128,7 +129,7 @@ fn body(inputs: &ReportInputs) -> String {
     ];
     let verdicts: Vec<[Verdict; 6]> = columns.iter().map(|c| evaluate_claims(runs, c)).collect();
     let _ = writeln!(r, "## Claims\n");
-    let _ = writeln!(r, "One row per claim of the paper, one column per design. A claim is `reproduced` only if the measured number satisfies it in runs that complete the 20 s. The paper is read two ways: its introduction says the velocity is not measured (the columns with the design's observer), its Section 3 that position and velocity measurements are available (the columns with the true velocity); the row `reading` says which each column takes. Each run's funnel and its divergence are stated separately: `left the funnel at t` is the first sample with abs(e) > sigma, `diverged at t` the end of the run (a joint faster than 1e3 rad/s, a controller signal beyond the bound of docs/MODEL.md section 7, or the integrator failing). Claim 4 is about e1 in a design without a torque limit, as the paper's: 4a scores it so (for the repaired design, its no-torque-limit runs), 4b under the repaired design's limit.\n");
+    let _ = writeln!(r, "One row per claim of the paper, one column per design. A claim is `reproduced` only if the measured number satisfies it in runs that complete the 20 s. The paper is read two ways: its introduction says the velocity is not measured (the columns with the design's observer), its Section 3 that position and velocity measurements are available (the columns with the true velocity); the row `reading` says which each column takes. Each run's funnel and its divergence are stated separately: `left the funnel at t` is the first sample with abs(e) > sigma, `diverged at t` the end of the run (a joint faster than 1e3 rad/s, a controller signal beyond the bound of docs/MODEL.md section 3, or the integrator failing). Claim 4 is about e1 in a design without a torque limit, as the paper's: 4a scores it so (for the repaired design, its no-torque-limit runs), 4b under the repaired design's limit.\n");
     let _ = write!(r, "| claim |");
     for c in &columns {
         let _ = write!(r, " {} |", c.title);
@@ -164,7 +165,20 @@ fn body(inputs: &ReportInputs) -> String {
     let _ = writeln!(r, "{}", repaired_section(runs, inputs.repaired));
 
     let _ = writeln!(r, "## Sample-period study\n");
-    let _ = writeln!(r, "The printed design on both experiments at three control periods, with the observer's velocity (the paper's setting) and with the true velocity (ablation). Status: `bounded` (20 s inside the funnel), `left the funnel at t` (first sample with abs(e) > sigma), then how the run ended: `completed 20 s` or `diverged at t` (a joint faster than 1e3 rad/s, a controller signal beyond its bound, or the integrator failed; data kept up to t). The divergence rule is a last resort and can come long after the run left the bounded regime: `ran away` is the first sample with a joint faster than {RUNAWAY_FACTOR} times the reference's peak speed. max abs(e)/sigma is over the samples simulated; v error is the RMS of the observer's velocity error after 2 s.\n");
+    let completed: Vec<&armctl::sim::Trace> = runs
+        .iter()
+        .filter(|x| x.completed())
+        .filter_map(|x| x.trace())
+        .collect();
+    let reference_peak = completed
+        .first()
+        .map(|t| {
+            t.rows()
+                .flat_map(|x| (0..x.joints()).map(move |i| x.vd(i).abs()))
+                .fold(0.0, f64::max)
+        })
+        .unwrap_or(f64::NAN);
+    let _ = writeln!(r, "The printed design on both experiments at three control periods, with the observer's velocity (the paper's setting) and with the true velocity (ablation). Status: `bounded` (20 s inside the funnel), `left the funnel at t` (first sample with abs(e) > sigma), then how the run ended: `completed 20 s` or `diverged at t` (a joint faster than 1e3 rad/s, a controller signal beyond its bound, or the integrator failed; data kept up to t). The divergence rule is a last resort and can come long after the run left the bounded regime: `ran away` is the first sample with a joint faster than {RUNAWAY_SPEED} rad/s (the reference peaks at {:.2} rad/s, and of all {} runs that complete their 20 s the fastest peaks at {:.1} rad/s). max abs(e)/sigma is over the samples simulated; v error is the RMS of the observer's velocity error after 2 s.\n", reference_peak, completed.len(), completed.iter().map(|t| peak_speed(t)).fold(0.0, f64::max));
     let _ = writeln!(r, "| scenario | period | velocity | status | ran away | max abs(e)/sigma | v error (rad/s) | peak abs(tau) (N m) |");
     let _ = writeln!(r, "|---|---|---|---|---|---|---|---|");
     for &p in STUDY_PERIODS.iter() {
@@ -449,7 +463,16 @@ fn limit_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
             ));
         }
     }
-    let _ = write!(r, "**The torque limit after the transient.** From t = {STEADY_LIMIT_FROM} s on, the repaired design's runs reach the ({}, {}) N m limit in {bursts_total} bursts; the largest abs(tau_i)/limit_i there is: {}. ", limit[0], limit[1], fractions.join(", "));
+    let _ = write!(
+        r,
+        "**The torque limit after the transient.** From t = {STEADY_LIMIT_FROM} s on, {}; the largest abs(tau_i)/limit_i there is: {}. ",
+        if bursts_total == 0 {
+            format!("no sample of the repaired design's runs is at the ({}, {}) N m limit", limit[0], limit[1])
+        } else {
+            format!("the repaired design's runs reach the ({}, {}) N m limit in {bursts_total} bursts", limit[0], limit[1])
+        },
+        fractions.join(", ")
+    );
     let mut lines = Vec::new();
     let mut near = 0;
     let mut count = 0;
@@ -547,7 +570,7 @@ fn exact_vs_printed(runs: &[RunRecord]) -> String {
 }
 
 /// The study tables' `ran away` cell: when a joint first moved faster than
-/// [`RUNAWAY_FACTOR`] times the reference's peak speed.
+/// [`RUNAWAY_SPEED`].
 fn ran_away(run: &RunRecord) -> String {
     match run.runaway() {
         Some(t) => format!("{t:.3} s"),

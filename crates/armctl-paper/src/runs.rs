@@ -54,23 +54,26 @@ pub const ABLATION_SCENARIOS: [PaperScenario; 3] = [
 ];
 
 /// A run has left the bounded regime once a joint moves faster than this
-/// many times the reference's peak speed (the largest abs(v_d) of the run):
-/// the divergence rule of the simulation (1e3 rad/s, or a controller
-/// signal blowing up) can come much later.
-pub const RUNAWAY_FACTOR: f64 = 10.0;
+/// (rad/s), a tenth of the divergence rule's 1e3 rad/s, which (like a
+/// controller signal blowing up) can come much later. The reference peaks
+/// at 0.94 rad/s; the fastest run that completes its 20 s peaks at about
+/// 33 rad/s (the report states the measured value).
+pub const RUNAWAY_SPEED: f64 = 100.0;
 
-/// The first sample at which a joint's speed exceeds [`RUNAWAY_FACTOR`]
-/// times the reference's peak speed, if any.
+/// The first sample at which a joint is faster than [`RUNAWAY_SPEED`].
 pub fn runaway_time(t: &Trace) -> Option<f64> {
     let n = t.joints();
-    let peak = t
-        .rows()
-        .map(|x| (0..n).map(|i| x.vd(i).abs()).fold(0.0, f64::max))
-        .fold(0.0, f64::max);
-    let limit = RUNAWAY_FACTOR * peak;
     t.rows()
-        .find(|x| (0..n).any(|i| x.v(i).abs() > limit))
+        .find(|x| (0..n).any(|i| x.v(i).abs() > RUNAWAY_SPEED))
         .map(|x| x.t())
+}
+
+/// The largest joint speed of a trace (rad/s).
+pub fn peak_speed(t: &Trace) -> f64 {
+    let n = t.joints();
+    t.rows()
+        .flat_map(|x| (0..n).map(move |i| x.v(i).abs()))
+        .fold(0.0, f64::max)
 }
 
 /// "10 us", "0.1 ms", "1 ms": a period as the report and run ids write it.

@@ -98,8 +98,14 @@ pub fn scenario_for(base: &Scenario, name: &str) -> Result<Scenario> {
         "ftsm" => {
             // The repaired design with its fuzzy weights held at zero.
             let mut c = faftpc(FaftpcPreset::Repaired);
-            if let FrictionLearning::Residual { rate, .. } = &mut c.parameters.friction_learning {
-                *rate = 0.0;
+            // Whatever the preset's learning, no fuzzy weights learned (the
+            // preset learns by `disturbance`; matching `residual` only left
+            // ftsm the same controller as faftpc-repaired).
+            match &mut c.parameters.friction_learning {
+                FrictionLearning::Sliding { rate }
+                | FrictionLearning::Residual { rate, .. }
+                | FrictionLearning::Composite { rate, .. }
+                | FrictionLearning::Disturbance { rate } => *rate = 0.0,
             }
             ControllerSection::Faftpc(Box::new(c))
         }
@@ -207,7 +213,9 @@ fn velocity_label(name: &str, sensor_velocity: bool) -> String {
     match name {
         "faftpc-truevel" => "true velocity (ablation)".into(),
         "faftpc" | "faftpc-exact" => "its own ASMO (fal form, Eq. 15)".into(),
-        "faftpc-repaired" | "ftsm" => "its own ASMO (sgn form, L = 100)".into(),
+        "faftpc-repaired" | "ftsm" => {
+            "its own extended-state observer (docs/MODEL.md section 9b)".into()
+        }
         _ if sensor_velocity => "measured velocity (sensor)".into(),
         _ => "backward difference of the measured position".into(),
     }
@@ -447,19 +455,37 @@ fn competes(e: &Entry, metric: &str, joints: &[usize]) -> bool {
     completed
         && (metric != "friction_estimate_rms"
             || joints.iter().all(|&i| !no_friction_estimate(e, i)))
+        && (metric != "velocity_estimate_rms"
+            || joints.iter().all(|&i| !velocity_is_measured(e, i)))
 }
 
-/// max_i abs(e_i(0))/sigma(0): the worst bound ratio every controller
-/// shares at the first sample.
-fn initial_bound_ratio(e: &Entry) -> f64 {
+/// Whether the velocity the controller reports for joint `i` is the true
+/// one (velocity_estimate_rms exactly 0, as faftpc-truevel's): no
+/// competitor on the velocity estimate.
+fn velocity_is_measured(e: &Entry, i: usize) -> bool {
+    value(e, &format!("velocity_estimate_rms{}", i + 1)) == 0.0
+}
+
+/// max_i abs(e_i(0))/sigma(0): the worst bound ratio at the first sample,
+/// with the one funnel every controller is scored against (docs/METRICS.md:
+/// "same sigma"), `sigma0` its value at t = 0.
+fn initial_bound_ratio(e: &Entry, sigma0: f64) -> f64 {
     e.result
         .as_ref()
         .and_then(|r| r.trace.rows().next())
         .map(|x| {
             (0..x.joints())
-                .map(|i| x.error(i).abs() / x.sigma())
+                .map(|i| x.error(i).abs() / sigma0)
                 .fold(f64::NAN, f64::max)
         })
+        .unwrap_or(f64::NAN)
+}
+
+/// sigma(0) of the funnel the metrics score every controller against
+/// ([`MetricSettings::bound`]).
+fn initial_sigma() -> f64 {
+    armctl::performance::PerformanceFunction::new(MetricSettings::default().bound)
+        .map(|f| f.at(0.0).value)
         .unwrap_or(f64::NAN)
 }
 
@@ -557,7 +583,7 @@ fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
     let _ = writeln!(r, "# Comparison on `{}`\n", base.source);
     let _ = writeln!(
         r,
-        "Every controller runs the same scenario: the same plant and friction, the same sensor ({}), the same actuator (torque limit {:?} N m), the same reference and the same noise seed ({}), at a {} s control period. Metrics are defined in `docs/METRICS.md`; the transient window is the first 2 s. A run diverged when the plant did (a joint faster than sim.max_speed, the integrator failing) or a signal of the controller blew up (a torque or friction estimate beyond 1e6 N m, a velocity estimate beyond sim.max_speed, or any of them non-finite; docs/MODEL.md section 7); its metrics cover the samples up to divergence and it is not ranked. Best value per column in **bold**: only where one controller alone has it, among the runs that completed; on the friction estimate only controllers with an estimate that is not identically zero compete. A tie is no win.\n",
+        "Every controller runs the same scenario: the same plant and friction, the same sensor ({}), the same actuator (torque limit {:?} N m), the same reference and the same noise seed ({}), at a {} s control period. Metrics are defined in `docs/METRICS.md`; the transient window is the first 2 s. A run diverged when the plant did (a joint faster than sim.max_speed, the integrator failing) or a signal of the controller blew up (a torque or friction estimate beyond 1e6 N m, a velocity estimate beyond sim.max_speed, or any of them non-finite; docs/MODEL.md section 3); its metrics cover the samples up to divergence and it is not ranked. Best value per column in **bold**: only where one controller alone has it, among the runs that completed; on the friction estimate only controllers with an estimate that is not identically zero compete, on the velocity estimate only those whose velocity is not the true one. A tie is no win.\n",
         if base.spec.sensor.velocity { "positions and velocities" } else { "positions only" },
         base.spec
             .actuator
@@ -584,7 +610,11 @@ fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
     }
     let all: Vec<usize> = (0..joints).collect();
     let nan = vec![f64::NAN; entries.len()];
-    let start: Vec<f64> = entries.iter().map(initial_bound_ratio).collect();
+    let sigma0 = initial_sigma();
+    let start: Vec<f64> = entries
+        .iter()
+        .map(|e| initial_bound_ratio(e, sigma0))
+        .collect();
     let summary: Vec<(String, Vec<f64>, Vec<bool>, Vec<f64>)> = SUMMARY
         .iter()
         .map(|s| {
@@ -672,11 +702,13 @@ fn reading(
                 .join(", ")
         ));
     }
+    // The summary's "rms (RMS over joints)".
     let mean_rms = |e: &Entry| {
-        (1..=joints)
-            .map(|i| value(e, &format!("rms{i}")))
+        ((1..=joints)
+            .map(|i| value(e, &format!("rms{i}")).powi(2))
             .sum::<f64>()
-            / joints as f64
+            / joints as f64)
+            .sqrt()
     };
     let chatter = |e: &Entry| {
         (1..=joints)
@@ -688,7 +720,7 @@ fn reading(
         .min_by(|a, b| mean_rms(a).total_cmp(&mean_rms(b)))
     {
         out.push(format!(
-            "Smallest RMS error (mean of the joints): {} ({:.2e} rad).",
+            "Smallest RMS error (RMS over the joints): {} ({:.2e} rad).",
             best.name,
             mean_rms(best)
         ));
@@ -800,6 +832,10 @@ fn reading(
     out.join("\n\n")
 }
 
+/// In the overlays, a completed run whose peak exceeds this many times the
+/// median peak of the completed runs is drawn off scale (clipped).
+pub const OFF_SCALE: f64 = 10.0;
+
 fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
     let runs: Vec<(&str, &SimResult)> = entries
         .iter()
@@ -814,6 +850,24 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
               f: &dyn Fn(&armctl::sim::TraceRow, usize) -> f64| {
         let panels = (0..joints)
             .map(|i| {
+                let peak = |r: &SimResult| {
+                    r.trace
+                        .rows()
+                        .map(|x| f(&x, i).abs())
+                        .filter(|v| v.is_finite())
+                        .fold(0.0, f64::max)
+                };
+                // A completed run whose peak is more than OFF_SCALE times the
+                // median peak of the completed runs does not set the scale
+                // either (it is drawn, clipped, and its peak is in the legend).
+                let mut peaks: Vec<f64> = runs
+                    .iter()
+                    .filter(|(_, r)| r.completed())
+                    .map(|(_, r)| peak(r))
+                    .collect();
+                peaks.sort_by(f64::total_cmp);
+                let median = peaks.get(peaks.len() / 2).copied().unwrap_or(f64::INFINITY);
+                let off_scale = |r: &SimResult| r.completed() && peak(r) > OFF_SCALE * median;
                 let series = runs
                     .iter()
                     .enumerate()
@@ -824,7 +878,11 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
                             PALETTE[k % PALETTE.len()],
                         );
                         // A diverged run: drawn up to its divergence, marked.
-                        if r.completed() {
+                        if off_scale(r) {
+                            let mut s = s;
+                            s.label = format!("{n} (off scale: peak abs {:.3} {unit})", peak(r));
+                            s
+                        } else if r.completed() {
                             s
                         } else {
                             s.stopped(
@@ -842,7 +900,7 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
                 // Diverged runs would swamp the scale: show the range of the completed ones.
                 let mut lo = f64::INFINITY;
                 let mut hi = f64::NEG_INFINITY;
-                for (_, r) in runs.iter().filter(|(_, r)| r.completed()) {
+                for (_, r) in runs.iter().filter(|(_, r)| r.completed() && !off_scale(r)) {
                     for x in r.trace.rows() {
                         let v = f(&x, i);
                         if v.is_finite() {
@@ -875,4 +933,44 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
         out,
         "torques",
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_strictly_best_competitor_wins() {
+        let nan = [f64::NAN; 4];
+        // The smallest value wins only among the eligible.
+        assert_eq!(
+            best_of(&[1.0, 0.5, 2.0, 0.1], &[true, true, true, false], &nan),
+            Best::Unique(1)
+        );
+        // A tie (to 1e-9 relative) is no win.
+        assert_eq!(
+            best_of(&[1.0, 0.5, 0.5 * (1.0 + 1e-12), 2.0], &[true; 4], &nan),
+            Best::Tie {
+                entries: vec![1, 2],
+                at_start: false
+            }
+        );
+        // A tie on the value every tied entry had at t = 0 says so.
+        assert_eq!(
+            best_of(
+                &[0.279, 0.279, 0.5, 0.279],
+                &[true, true, true, false],
+                &[0.279, 0.279, 0.279, 0.279]
+            ),
+            Best::Tie {
+                entries: vec![0, 1],
+                at_start: true
+            }
+        );
+        // Non-finite values and no competitor: no best.
+        assert_eq!(
+            best_of(&[f64::NAN, 1.0], &[true, false], &nan[..2]),
+            Best::None
+        );
+    }
 }

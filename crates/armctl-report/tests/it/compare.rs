@@ -129,3 +129,52 @@ fn unknown_controller_is_an_input_error() {
         "{err}"
     );
 }
+
+#[test]
+fn a_controller_whose_signals_blow_up_is_diverged_and_ties_are_no_wins() {
+    // The torque-limited comparison of the reproduction, first 2 s: the
+    // exact law with the barrier holds the plant below 1e3 rad/s behind the
+    // limit while its own torque runs off (issue 14).
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/repaired/exp1-q0.2.toml"
+    ))
+    .unwrap();
+    let mut b = Scenario::from_toml_str(&text, "scenarios/repaired/exp1-q0.2.toml").unwrap();
+    b.spec.duration = 2.0;
+    let b = Scenario::from_spec(b.spec, "repaired exp1-q0.2, 2 s").unwrap();
+    let dir = std::env::temp_dir().join(format!("armctl-compare-div-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let names: Vec<String> = ["smc", "ftsm", "faftpc-exact", "faftpc-repaired"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let c = compare(&b, &names, &dir, &[]).unwrap();
+    let exact = c.entries.iter().find(|e| e.name == "faftpc-exact").unwrap();
+    assert!(
+        exact.status.starts_with("diverged at") && exact.status.contains("the controller's"),
+        "{}",
+        exact.status
+    );
+    assert!(!exact.metrics.as_ref().unwrap().completed);
+    // Every controller starts at the same abs(e)/sigma: the worst bound
+    // ratio of those that stay inside is that value, a tie decided at
+    // t = 0, which is no win.
+    assert!(
+        c.markdown
+            .contains("worst_bound_ratio (with smc, ftsm; the value at t = 0)"),
+        "{}",
+        c.markdown
+    );
+    let summary_row = c
+        .markdown
+        .lines()
+        .skip_while(|l| !l.starts_with("### Summary"))
+        .find(|l| l.starts_with("| faftpc-repaired |"))
+        .unwrap();
+    let cells: Vec<&str> = summary_row.split('|').map(str::trim).collect();
+    // worst_bound_ratio is the 11th metric of the summary: not bold.
+    assert!(cells[12].starts_with("2.79"), "{summary_row}");
+    assert!(!cells[12].contains("**"), "{summary_row}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
