@@ -180,6 +180,29 @@ fn steady(panel: &Panel) -> Option<Panel> {
         let mut p = panel.clone();
         p.title = format!("{} from t = {STEADY_FROM} s", panel.title);
         p.x_range = Some((STEADY_FROM, end));
+        // At the traces' own scale: the funnel's bounds do not set it.
+        let is_bound = |s: &Series| s.label == "+sigma" || s.label == "-sigma";
+        let mut largest = 0.0f64;
+        for s in p.series.iter().filter(|s| !is_bound(s)) {
+            let until = s.range_until.unwrap_or(f64::INFINITY);
+            for &(x, y) in &s.points {
+                if x >= STEADY_FROM && x <= until && y.is_finite() {
+                    largest = largest.max(y.abs());
+                }
+            }
+        }
+        let mut sigma = f64::INFINITY;
+        for s in p.series.iter_mut().filter(|s| is_bound(s)) {
+            s.range_until = Some(f64::NEG_INFINITY);
+            for &(x, y) in &s.points {
+                if x >= STEADY_FROM && y.is_finite() {
+                    sigma = sigma.min(y.abs());
+                }
+            }
+        }
+        if sigma.is_finite() && sigma > largest * 1.05 {
+            p.title = format!("{} (+-sigma >= {sigma:.3} off scale)", p.title);
+        }
         p
     })
 }

@@ -477,6 +477,7 @@ fn limit_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
     let mut near = 0;
     let mut count = 0;
     let mut verr = (f64::INFINITY, 0.0f64);
+    let mut longest = 0.0f64;
     for run in runs
         .iter()
         .filter(|x| x.spec.ablation == Some(Ablation::ObserverAsmo))
@@ -491,6 +492,7 @@ fn limit_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
                 }
             }
             verr = (verr.0.min(b.velocity_error), verr.1.max(b.velocity_error));
+            longest = longest.max(b.end - b.start);
         }
         let spans: Vec<String> = bursts
             .iter()
@@ -516,7 +518,7 @@ fn limit_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
         ));
     }
     if count > 0 {
-        let _ = write!(r, "The steady-state bursts at the limit seen before (15.5-15.7 s, 4.8-5.0 s) were the previous repaired design's; its velocity source, the sgn ASMO, is the first ablation and still shows them: from {STEADY_LIMIT_FROM} s, {}. {near} of these {count} bursts start within 100 ms of a velocity reversal, where the joint sticks and breaks away (the bristle friction jumps) faster than the sgn observer follows: its velocity error over the 100 ms before each burst is {:.2}-{:.2} rad/s, against an RMS after 2 s of at most {:.3} rad/s for the ESO (the repaired table). The law acts on that stale velocity and asks for the limit for a few milliseconds. With the ESO, which is given the model's acceleration, the breakaway enters its error only through the friction's rate, and the bursts are gone; no parameter was changed for this.\n", lines.join("; "), verr.0, verr.1, eso_error);
+        let _ = writeln!(r, "The steady-state bursts at the limit seen before (15.5-15.7 s, 4.8-5.0 s) were the previous repaired design's; its velocity source, the sgn ASMO, is the first ablation and still shows them: from {STEADY_LIMIT_FROM} s, {}. {near} of these {count} bursts start within 100 ms of a velocity reversal, where the joint sticks and breaks away (the bristle friction jumps) faster than the sgn observer follows: its velocity error over the 100 ms before each burst is {:.2}-{:.2} rad/s, against an RMS after 2 s of at most {:.3} rad/s for the ESO (the repaired table). The law acts on that stale velocity and holds the limit for up to {:.0} ms (the samples from a burst's first to its last at the limit). With the ESO, which is given the model's acceleration, the breakaway enters its error only through the friction's rate, and the bursts are gone; no parameter was changed for this.", lines.join("; "), verr.0, verr.1, eso_error, longest * 1e3);
     } else {
         let _ = writeln!(r);
     }

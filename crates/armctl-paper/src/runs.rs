@@ -58,7 +58,7 @@ pub const ABLATION_SCENARIOS: [PaperScenario; 3] = [
 /// controller signal blowing up) can come much later. The reference peaks
 /// at 0.94 rad/s; the fastest run that completes its 20 s peaks at about
 /// 33 rad/s (the report states the measured value).
-pub const RUNAWAY_SPEED: f64 = 100.0;
+pub const RUNAWAY_SPEED: f64 = armctl_report::compare::RUNAWAY_SPEED;
 
 /// The first sample at which a joint is faster than [`RUNAWAY_SPEED`].
 pub fn runaway_time(t: &Trace) -> Option<f64> {

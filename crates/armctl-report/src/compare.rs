@@ -536,9 +536,14 @@ pub fn best_of(values: &[f64], eligible: &[bool], start: &[f64]) -> Best {
     }
 }
 
+/// A column of a table: its header, each entry's value, whether each
+/// entry competes on it, and each entry's value at t = 0 where that
+/// decides the metric (NaN otherwise).
+type Column = (String, Vec<f64>, Vec<bool>, Vec<f64>);
+
 /// One table: a row per entry, a column per (header, values, eligible,
 /// start value) with the unique best in bold.
-fn table(r: &mut String, entries: &[Entry], cols: &[(String, Vec<f64>, Vec<bool>, Vec<f64>)]) {
+fn table(r: &mut String, entries: &[Entry], cols: &[Column]) {
     let _ = writeln!(
         r,
         "| controller | {} |",
@@ -615,7 +620,7 @@ fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
         .iter()
         .map(|e| initial_bound_ratio(e, sigma0))
         .collect();
-    let summary: Vec<(String, Vec<f64>, Vec<bool>, Vec<f64>)> = SUMMARY
+    let summary: Vec<Column> = SUMMARY
         .iter()
         .map(|s| {
             (
@@ -637,7 +642,7 @@ fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
     table(&mut r, entries, &summary);
     let _ = writeln!(r, "\n### Per joint\n");
     for m in PER_JOINT {
-        let cols: Vec<(String, Vec<f64>, Vec<bool>, Vec<f64>)> = (0..joints)
+        let cols: Vec<Column> = (0..joints)
             .map(|i| {
                 (
                     format!("joint {}", i + 1),
@@ -677,12 +682,7 @@ fn value(e: &Entry, col: &str) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-fn reading(
-    entries: &[Entry],
-    summary: &[(String, Vec<f64>, Vec<bool>, Vec<f64>)],
-    unlimited: bool,
-    joints: usize,
-) -> String {
+fn reading(entries: &[Entry], summary: &[Column], unlimited: bool, joints: usize) -> String {
     let done: Vec<&Entry> = entries
         .iter()
         .filter(|e| e.metrics.as_ref().map(|m| m.completed).unwrap_or(false))
@@ -697,7 +697,22 @@ fn reading(
             "Did not complete: {}.",
             failed
                 .iter()
-                .map(|e| format!("{} ({})", e.name, e.status.split(": ").next().unwrap_or("")))
+                .map(|e| {
+                    let away = e.result.as_ref().and_then(|r| {
+                        r.trace
+                            .rows()
+                            .find(|x| (0..x.joints()).any(|i| x.v(i).abs() > RUNAWAY_SPEED))
+                            .map(|x| x.t())
+                    });
+                    format!(
+                        "{} ({}{})",
+                        e.name,
+                        e.status.split(": ").next().unwrap_or(""),
+                        away.map_or(String::new(), |t| format!(
+                            "; a joint faster than {RUNAWAY_SPEED} rad/s from {t:.3} s"
+                        ))
+                    )
+                })
                 .collect::<Vec<_>>()
                 .join(", ")
         ));
@@ -832,6 +847,13 @@ fn reading(
     out.join("\n\n")
 }
 
+/// A run has left the bounded regime once a joint moves faster than this
+/// (rad/s), a tenth of the divergence rule's default 1e3 rad/s, which (like
+/// a controller signal blowing up) can come much later. `reproduce`'s
+/// reference peaks at 0.94 rad/s and its fastest run that completes 20 s at
+/// 32.5 rad/s.
+pub const RUNAWAY_SPEED: f64 = 100.0;
+
 /// In the overlays, a completed run whose peak exceeds this many times the
 /// median peak of the completed runs is drawn off scale (clipped).
 pub const OFF_SCALE: f64 = 10.0;
@@ -880,7 +902,7 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
                         // A diverged run: drawn up to its divergence, marked.
                         if off_scale(r) {
                             let mut s = s;
-                            s.label = format!("{n} (off scale: peak abs {:.3} {unit})", peak(r));
+                            s.label = format!("{n} (off scale: peak abs {:.3e} {unit})", peak(r));
                             s
                         } else if r.completed() {
                             s

@@ -109,7 +109,7 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
     let joint = |i: usize| -> [Panel; 4] {
         let position = Panel::new(
             format!("joint {} position", i + 1),
-            "rad",
+            format!("q{} (rad)", i + 1),
             vec![
                 Series::line(format!("q{}", i + 1), column(trace, |r| r.q(i)), PALETTE[0]),
                 Series::dashed(
@@ -136,10 +136,14 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
                 PALETTE[3],
             ));
         }
-        let error = Panel::new(format!("joint {} error", i + 1), "rad", s);
+        let error = Panel::new(
+            format!("joint {} error", i + 1),
+            format!("e{} (rad)", i + 1),
+            s,
+        );
         let torque = Panel::new(
             format!("joint {} torque", i + 1),
-            "N m",
+            format!("tau{} (N m)", i + 1),
             vec![Series::line(
                 format!("tau{}", i + 1),
                 column(trace, |r| r.tau(i)),
@@ -158,7 +162,11 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
                 PALETTE[0],
             ));
         }
-        let friction = Panel::new(format!("joint {} friction", i + 1), "N m", s);
+        let friction = Panel::new(
+            format!("joint {} friction", i + 1),
+            format!("F{} (N m)", i + 1),
+            s,
+        );
         [position, error, torque, friction]
     };
     let per_joint: Vec<[Panel; 4]> = (0..n).map(joint).collect();

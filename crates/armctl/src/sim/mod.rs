@@ -949,7 +949,7 @@ where
 {
     let check = |what: &str, v: &JointVector<D>, bound: f64, unit: &str| {
         v.iter().enumerate().find_map(|(i, x)| {
-            (!(x.abs() <= bound)).then(|| {
+            (x.is_nan() || x.abs() > bound).then(|| {
                 format!(
                     "the controller's {what} of joint {} is {x:.3e} {unit}, beyond {bound:e} {unit}",
                     i + 1
