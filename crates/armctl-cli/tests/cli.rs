@@ -522,20 +522,28 @@ fn reproduce_writes_figures_csvs_and_a_claims_table() {
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     let claim_rows: Vec<&str> = report
         .lines()
-        .filter(|l| (1..=5).any(|k| l.starts_with(&format!("| {k}. "))))
+        .filter(|l| {
+            ["| 1. ", "| 2. ", "| 3. ", "| 4a. ", "| 4b. ", "| 5. "]
+                .iter()
+                .any(|p| l.starts_with(p))
+        })
         .collect();
-    assert_eq!(claim_rows.len(), 5, "{report}");
+    // Claim 4 twice: as the paper states it (no torque limit) and under it.
+    assert_eq!(claim_rows.len(), 6, "{report}");
     for row in claim_rows {
-        // Every design column says reproduced or not reproduced, with a number.
+        // Every design column says reproduced or not reproduced, with a
+        // number, or that the claim does not apply to it.
         let cells: Vec<&str> = row.split(" | ").skip(1).collect();
-        assert!(cells.len() >= 5, "{row}");
+        assert!(cells.len() >= 7, "{row}");
         for c in cells {
             assert!(
-                c.contains("reproduced") && c.chars().any(|ch| ch.is_ascii_digit()),
+                (c.contains("reproduced") && c.chars().any(|ch| ch.is_ascii_digit()))
+                    || c.starts_with("**n/a**: does not apply"),
                 "{c}"
             );
         }
     }
+    assert!(report.contains("| reading |"), "{report}");
     for section in [
         "## Sample-period study",
         "## Diagnostics",

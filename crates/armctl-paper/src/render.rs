@@ -54,13 +54,13 @@ pub fn report(inputs: &ReportInputs) -> String {
 }
 
 /// A `comparison.md` as a section of the report: without its title, its
-/// reading one heading level down.
+/// sections (summary, per joint, reading) one heading level down.
 fn comparison_section(markdown: &str) -> String {
     markdown
         .split_once('\n')
         .map(|x| x.1)
         .unwrap_or(markdown)
-        .replace("\n## Reading", "\n### Reading")
+        .replace("\n## ", "\n### ")
 }
 
 fn fmt_verdict(v: &Verdict) -> String {

@@ -638,9 +638,9 @@ fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
             )
         })
         .collect();
-    let _ = writeln!(r, "\n### Summary over the {joints} joints\n");
+    let _ = writeln!(r, "\n## Summary over the {joints} joints\n");
     table(&mut r, entries, &summary);
-    let _ = writeln!(r, "\n### Per joint\n");
+    let _ = writeln!(r, "\n## Per joint\n");
     for m in PER_JOINT {
         let cols: Vec<Column> = (0..joints)
             .map(|i| {
@@ -856,7 +856,7 @@ pub const RUNAWAY_SPEED: f64 = 100.0;
 
 /// In the overlays, a completed run whose peak exceeds this many times the
 /// median peak of the completed runs is drawn off scale (clipped).
-pub const OFF_SCALE: f64 = 10.0;
+pub const OFF_SCALE: f64 = 5.0;
 
 fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
     let runs: Vec<(&str, &SimResult)> = entries

@@ -401,8 +401,18 @@ where
     let cols = fig.columns.max(1);
     let rows = fig.panels.len().div_ceil(cols).max(1);
     let areas = root.split_evenly((rows, cols));
+    // One legend width for every panel, so that the axes line up.
+    let widest = fig
+        .panels
+        .iter()
+        .flat_map(|p| {
+            p.series
+                .iter()
+                .map(|s| text_width(&legend_text(s), LEGEND_SIZE))
+        })
+        .fold(0.0, f64::max);
     for (area, panel) in areas.iter().zip(&fig.panels) {
-        draw_panel(area, panel, &fig.x_label)?;
+        draw_panel(area, panel, &fig.x_label, widest)?;
     }
     root.present().map_err(|e| e.to_string())?;
     Ok(())
@@ -414,6 +424,7 @@ fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,
     x_label: &str,
+    widest: f64,
 ) -> std::result::Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -421,11 +432,7 @@ where
     let ((x0, x1), (y0, y1)) = ranges(panel);
     let (aw, _) = area.dim_in_pixel();
     let labels: Vec<String> = panel.series.iter().map(legend_text).collect();
-    let widest = labels
-        .iter()
-        .map(|l| text_width(l, LEGEND_SIZE))
-        .fold(0.0, f64::max);
-    let legend_w = if labels.is_empty() {
+    let legend_w = if widest <= 0.0 {
         0
     } else {
         ((widest + 40.0) as u32).min(aw * 2 / 5)

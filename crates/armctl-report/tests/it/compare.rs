@@ -169,7 +169,7 @@ fn a_controller_whose_signals_blow_up_is_diverged_and_ties_are_no_wins() {
     let summary_row = c
         .markdown
         .lines()
-        .skip_while(|l| !l.starts_with("### Summary"))
+        .skip_while(|l| !l.starts_with("## Summary"))
         .find(|l| l.starts_with("| faftpc-repaired |"))
         .unwrap();
     let cells: Vec<&str> = summary_row.split('|').map(str::trim).collect();
