@@ -139,7 +139,7 @@ fn overlay(traces: &[(&str, &Trace)], f: impl Fn(&TraceRow) -> f64) -> Vec<Serie
             if t.last_time() < DURATION - 1e-9 {
                 s.stopped(
                     format!("diverged at {:.3} s", t.last_time()),
-                    runaway_time(t),
+                    scale_until(t),
                 )
             } else {
                 s
@@ -159,6 +159,13 @@ fn fig(title: String, panels: Vec<Panel>) -> Figure {
         columns,
         size: (if columns == 2 { 1400 } else { 1000 }, 800),
     }
+}
+
+/// Up to when a diverged run's samples set the scale: its [`runaway_time`],
+/// unless that comes within the first tenth of the run (then its samples'
+/// percentiles do, see [`Series::stopped`]).
+fn scale_until(t: &Trace) -> Option<f64> {
+    runaway_time(t).filter(|&r| r > 0.1 * t.last_time())
 }
 
 /// Whether some trace reaches past the transient far enough for its own panel.
@@ -329,7 +336,7 @@ pub fn figures(
                     if t.last_time() < DURATION - 1e-9 {
                         s.stopped(
                             format!("diverged at {:.3} s", t.last_time()),
-                            runaway_time(t),
+                            scale_until(t),
                         )
                     } else {
                         s
@@ -338,16 +345,17 @@ pub fn figures(
                 let panel = Panel::new(
                     format!("joint {} friction", i + 1),
                     format!("F{} (N m)", i + 1),
+                    // The friction last, so that it is drawn over its estimate.
                     vec![
-                        stopped(Series::line(
-                            "friction F",
-                            column(t, |r| r.friction(i)),
-                            PALETTE[1],
-                        )),
                         stopped(Series::line(
                             "estimate F_hat",
                             column(t, |r| r.friction_est(i)),
                             PALETTE[0],
+                        )),
+                        stopped(Series::line(
+                            "friction F",
+                            column(t, |r| r.friction(i)),
+                            PALETTE[1],
                         )),
                     ],
                 );

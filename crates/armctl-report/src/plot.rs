@@ -55,7 +55,9 @@ pub struct Series {
     /// Drawn as dots, not joined (scatter plots).
     pub markers: bool,
     /// Points after this x are drawn (clipped) but do not set the automatic
-    /// y range: a diverged run's blow-up must not set the scale.
+    /// y range: a diverged run's blow-up must not set the scale (nor, for a
+    /// series with an `end_note`, its values outside their 2nd to 98th
+    /// percentiles).
     pub range_until: Option<f64>,
     /// For a run that stopped early: a cross at its last point and this
     /// note in the legend ("diverged at 0.513 s").
@@ -234,7 +236,10 @@ pub fn tick_label(v: f64, lo: f64, hi: f64) -> String {
         return "0".into();
     }
     let s = if magnitude >= 1e4 || (magnitude > 0.0 && magnitude < 1e-3) {
-        format!("{v:.1e}")
+        // Enough digits that neighbouring ticks (about span/10 apart) differ.
+        let step = if span > 0.0 { span / 10.0 } else { magnitude };
+        let decimals = ((magnitude / step).log10().ceil()).clamp(1.0, 4.0) as usize;
+        format!("{v:.decimals$e}")
     } else {
         let step = if span > 0.0 {
             span / 10.0
@@ -348,12 +353,29 @@ fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
     for s in &panel.series {
         let until = s.range_until.unwrap_or(f64::INFINITY);
-        for &(x, y) in &s.points {
-            if x.is_finite() && y.is_finite() && x >= x0 && x <= x1 && x <= until {
-                y0 = y0.min(y);
-                y1 = y1.max(y);
-            }
+        let mut ys: Vec<f64> = s
+            .points
+            .iter()
+            .filter(|&&(x, y)| x.is_finite() && y.is_finite() && x >= x0 && x <= x1 && x <= until)
+            .map(|p| p.1)
+            .collect();
+        if ys.is_empty() {
+            continue;
         }
+        // A run that stopped early sets the scale with its 2nd to 98th
+        // percentiles: its last samples before divergence do not.
+        let (lo, hi) = if s.end_note.is_some() {
+            ys.sort_by(f64::total_cmp);
+            let n = ys.len();
+            (ys[n * 2 / 100], ys[(n * 98 / 100).min(n - 1)])
+        } else {
+            ys.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| {
+                    (a.min(y), b.max(y))
+                })
+        };
+        y0 = y0.min(lo);
+        y1 = y1.max(hi);
     }
     if !y0.is_finite() {
         (y0, y1) = (-1.0, 1.0);
@@ -761,6 +783,11 @@ mod tests {
         assert_eq!(tick_label(-0.0004, -0.05, 0.05), "0.00");
         assert_eq!(tick_label(50.0, -150.0, 150.0), "50");
         assert_eq!(tick_label(1.3e9, 0.0, 5e9), "1.3e9");
+        // Neighbouring ticks on a narrow range far from zero differ.
+        assert_ne!(
+            tick_label(-1.0e4, -1.05e4, -5.5e3),
+            tick_label(-1.05e4, -1.05e4, -5.5e3)
+        );
         assert_eq!(tick_label(0.0025, 0.0, 0.0009), "2.5e-3");
     }
 
