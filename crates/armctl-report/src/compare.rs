@@ -958,7 +958,7 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
 }
 
 #[cfg(test)]
-mod tests {
+mod winners_tests {
     use super::*;
 
     #[test]
