@@ -98,8 +98,14 @@ pub fn scenario_for(base: &Scenario, name: &str) -> Result<Scenario> {
         "ftsm" => {
             // The repaired design with its fuzzy weights held at zero.
             let mut c = faftpc(FaftpcPreset::Repaired);
-            if let FrictionLearning::Residual { rate, .. } = &mut c.parameters.friction_learning {
-                *rate = 0.0;
+            // Whatever the preset's learning, no fuzzy weights learned (the
+            // preset learns by `disturbance`; matching `residual` only left
+            // ftsm the same controller as faftpc-repaired).
+            match &mut c.parameters.friction_learning {
+                FrictionLearning::Sliding { rate }
+                | FrictionLearning::Residual { rate, .. }
+                | FrictionLearning::Composite { rate, .. }
+                | FrictionLearning::Disturbance { rate } => *rate = 0.0,
             }
             ControllerSection::Faftpc(Box::new(c))
         }
@@ -207,7 +213,9 @@ fn velocity_label(name: &str, sensor_velocity: bool) -> String {
     match name {
         "faftpc-truevel" => "true velocity (ablation)".into(),
         "faftpc" | "faftpc-exact" => "its own ASMO (fal form, Eq. 15)".into(),
-        "faftpc-repaired" | "ftsm" => "its own ASMO (sgn form, L = 100)".into(),
+        "faftpc-repaired" | "ftsm" => {
+            "its own extended-state observer (docs/MODEL.md section 9b)".into()
+        }
         _ if sensor_velocity => "measured velocity (sensor)".into(),
         _ => "backward difference of the measured position".into(),
     }
@@ -372,12 +380,246 @@ fn lower_is_better(col: &str) -> bool {
     col != "t_end"
 }
 
-fn render(base: &Scenario, entries: &[Entry], columns: &[String]) -> String {
+/// A column of the summary table: a metric over all joints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Summary {
+    /// max over joints of a per-joint metric.
+    Worst(&'static str),
+    /// sqrt(mean over joints of the square) of a per-joint metric.
+    RmsOver(&'static str),
+    /// sum over joints of a per-joint metric.
+    Sum(&'static str),
+    /// A metric of the whole arm.
+    Whole(&'static str),
+}
+
+/// The summary table's columns, in order.
+const SUMMARY: [Summary; 12] = [
+    Summary::RmsOver("rms"),
+    Summary::Worst("rms"),
+    Summary::Worst("max_error_after_transient"),
+    Summary::Worst("settling_time"),
+    Summary::Worst("peak_torque"),
+    Summary::Sum("control_energy"),
+    Summary::Sum("torque_variation"),
+    Summary::Worst("friction_estimate_rms"),
+    Summary::Worst("velocity_estimate_rms"),
+    Summary::Whole("time_outside_bound"),
+    Summary::Whole("worst_bound_ratio"),
+    Summary::Whole("t_end"),
+];
+
+/// The metrics with one value per joint, in the order of
+/// [`Metrics::columns`] (each gets a per-joint table).
+const PER_JOINT: [&str; 12] = [
+    "rms",
+    "iae",
+    "ise",
+    "itae",
+    "max_error_after_transient",
+    "settling_time",
+    "control_energy",
+    "peak_torque",
+    "torque_variation",
+    "torque_ripple",
+    "friction_estimate_rms",
+    "velocity_estimate_rms",
+];
+
+impl Summary {
+    fn header(self) -> String {
+        match self {
+            Summary::Worst(m) => format!("{m} (worst joint)"),
+            Summary::RmsOver(m) => format!("{m} (RMS over joints)"),
+            Summary::Sum(m) => format!("{m} (sum over joints)"),
+            Summary::Whole(m) => m.to_string(),
+        }
+    }
+
+    fn metric(self) -> &'static str {
+        match self {
+            Summary::Worst(m) | Summary::RmsOver(m) | Summary::Sum(m) | Summary::Whole(m) => m,
+        }
+    }
+
+    fn value(self, e: &Entry, joints: usize) -> f64 {
+        let per = |m: &str| {
+            (1..=joints)
+                .map(|i| value(e, &format!("{m}{i}")))
+                .collect::<Vec<_>>()
+        };
+        match self {
+            // NaN (no such signal) on any joint makes the whole NaN.
+            Summary::Worst(m) => per(m).into_iter().fold(f64::NEG_INFINITY, |a, v| {
+                if v.is_nan() || a.is_nan() {
+                    f64::NAN
+                } else {
+                    a.max(v)
+                }
+            }),
+            Summary::RmsOver(m) => {
+                let v = per(m);
+                (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+            }
+            Summary::Sum(m) => per(m).iter().sum(),
+            Summary::Whole(m) => value(e, m),
+        }
+    }
+}
+
+/// Whether the controller's friction estimate of joint `i` (0-based) is
+/// identically zero or absent over the run: such an estimator is no
+/// competitor on the friction estimate (its score is RMS(F) itself).
+fn no_friction_estimate(e: &Entry, i: usize) -> bool {
+    e.result.as_ref().is_none_or(|r| {
+        r.trace
+            .rows()
+            .all(|x| !x.friction_est(i).is_finite() || x.friction_est(i) == 0.0)
+    })
+}
+
+/// Whether `e` competes on `metric` of the joints `joints` (0-based): it
+/// completed its run (no divergence, of the plant or of a controller
+/// signal), and for the friction estimate it has one that is not zero.
+fn competes(e: &Entry, metric: &str, joints: &[usize]) -> bool {
+    let completed = e.metrics.as_ref().is_some_and(|m| m.completed);
+    completed
+        && (metric != "friction_estimate_rms"
+            || joints.iter().all(|&i| !no_friction_estimate(e, i)))
+        && (metric != "velocity_estimate_rms"
+            || joints.iter().all(|&i| !velocity_is_measured(e, i)))
+}
+
+/// Whether the velocity the controller reports for joint `i` is the true
+/// one (velocity_estimate_rms exactly 0, as faftpc-truevel's): no
+/// competitor on the velocity estimate.
+fn velocity_is_measured(e: &Entry, i: usize) -> bool {
+    value(e, &format!("velocity_estimate_rms{}", i + 1)) == 0.0
+}
+
+/// max_i abs(e_i(0))/sigma(0): the worst bound ratio at the first sample,
+/// with the one funnel every controller is scored against (docs/METRICS.md:
+/// "same sigma"), `sigma0` its value at t = 0.
+fn initial_bound_ratio(e: &Entry, sigma0: f64) -> f64 {
+    e.result
+        .as_ref()
+        .and_then(|r| r.trace.rows().next())
+        .map(|x| {
+            (0..x.joints())
+                .map(|i| x.error(i).abs() / sigma0)
+                .fold(f64::NAN, f64::max)
+        })
+        .unwrap_or(f64::NAN)
+}
+
+/// sigma(0) of the funnel the metrics score every controller against
+/// ([`MetricSettings::bound`]).
+fn initial_sigma() -> f64 {
+    armctl::performance::PerformanceFunction::new(MetricSettings::default().bound)
+        .map(|f| f.at(0.0).value)
+        .unwrap_or(f64::NAN)
+}
+
+/// Two values tie when they agree to 1e-9 relative (or are both zero).
+fn ties(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
+/// The winner of one column: the entry whose value alone is the smallest
+/// among the competitors. `Tie` lists those that share the smallest value
+/// (no win), and whether that value is each one's value at t = 0.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Best {
+    /// One entry (index) is strictly best.
+    Unique(usize),
+    /// Several share the best value: no one wins.
+    Tie {
+        /// Their indices.
+        entries: Vec<usize>,
+        /// Whether the shared value is the one every tied entry had at t = 0.
+        at_start: bool,
+    },
+    /// No competitor has a finite value.
+    None,
+}
+
+/// The best entry of a column (see [`Best`]): `values[k]` is entry k's
+/// value, `eligible[k]` whether it competes, `start[k]` its value at t = 0
+/// where that decides the metric (NaN otherwise).
+pub fn best_of(values: &[f64], eligible: &[bool], start: &[f64]) -> Best {
+    let candidates: Vec<usize> = (0..values.len())
+        .filter(|&k| eligible[k] && values[k].is_finite())
+        .collect();
+    let Some(min) = candidates.iter().map(|&k| values[k]).min_by(f64::total_cmp) else {
+        return Best::None;
+    };
+    let tied: Vec<usize> = candidates
+        .into_iter()
+        .filter(|&k| ties(values[k], min))
+        .collect();
+    if tied.len() == 1 {
+        return Best::Unique(tied[0]);
+    }
+    let at_start = tied.iter().all(|&k| ties(start[k], values[k]));
+    Best::Tie {
+        entries: tied,
+        at_start,
+    }
+}
+
+/// A column of a table: its header, each entry's value, whether each
+/// entry competes on it, and each entry's value at t = 0 where that
+/// decides the metric (NaN otherwise).
+type Column = (String, Vec<f64>, Vec<bool>, Vec<f64>);
+
+/// One table: a row per entry, a column per (header, values, eligible,
+/// start value) with the unique best in bold.
+fn table(r: &mut String, entries: &[Entry], cols: &[Column]) {
+    let _ = writeln!(
+        r,
+        "| controller | {} |",
+        cols.iter()
+            .map(|c| c.0.as_str())
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(r, "|---|{}", "---|".repeat(cols.len()));
+    let bests: Vec<Best> = cols
+        .iter()
+        .map(|c| {
+            if lower_is_better(&c.0) {
+                best_of(&c.1, &c.2, &c.3)
+            } else {
+                Best::None
+            }
+        })
+        .collect();
+    for (k, e) in entries.iter().enumerate() {
+        let _ = write!(r, "| {} |", e.name);
+        for (c, best) in cols.iter().zip(&bests) {
+            let v = c.1[k];
+            let cell = if v.is_nan() || e.metrics.is_none() {
+                "-".to_string()
+            } else {
+                format!("{v:.3e}")
+            };
+            if *best == Best::Unique(k) {
+                let _ = write!(r, " **{cell}** |");
+            } else {
+                let _ = write!(r, " {cell} |");
+            }
+        }
+        let _ = writeln!(r);
+    }
+}
+
+fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
+    let joints = base.joints();
     let mut r = String::new();
     let _ = writeln!(r, "# Comparison on `{}`\n", base.source);
     let _ = writeln!(
         r,
-        "Every controller runs the same scenario: the same plant and friction, the same sensor ({}), the same actuator (torque limit {:?} N m), the same reference and the same noise seed ({}), at a {} s control period. Metrics are defined in `docs/METRICS.md`; the transient window is the first 2 s. Best value per column in **bold** (among runs that completed). A diverged run's metrics cover the samples up to divergence and are not ranked.\n",
+        "Every controller runs the same scenario: the same plant and friction, the same sensor ({}), the same actuator (torque limit {:?} N m), the same reference and the same noise seed ({}), at a {} s control period. Metrics are defined in `docs/METRICS.md`; the transient window is the first 2 s. A run diverged when the plant did (a joint faster than sim.max_speed, the integrator failing) or a signal of the controller blew up (a torque or friction estimate beyond 1e6 N m, a velocity estimate beyond sim.max_speed, or any of them non-finite; docs/MODEL.md section 3); its metrics cover the samples up to divergence and it is not ranked. Best value per column in **bold**: only where one controller alone has it, among the runs that completed; on the friction estimate only controllers with an estimate that is not identically zero compete, on the velocity estimate only those whose velocity is not the true one. A tie is no win.\n",
         if base.spec.sensor.velocity { "positions and velocities" } else { "positions only" },
         base.spec
             .actuator
@@ -387,7 +629,7 @@ fn render(base: &Scenario, entries: &[Entry], columns: &[String]) -> String {
         base.spec.seed,
         base.spec.sim.control_period
     );
-    if base.joints() != 2 {
+    if joints != 2 {
         let _ = writeln!(r, "{ARM_ADAPTATION}\n");
     }
     let _ = writeln!(r, "| controller | what | velocity | status |");
@@ -402,55 +644,60 @@ fn render(base: &Scenario, entries: &[Entry], columns: &[String]) -> String {
             e.velocity
         );
     }
-    let best: Vec<f64> = columns
+    let all: Vec<usize> = (0..joints).collect();
+    let nan = vec![f64::NAN; entries.len()];
+    let sigma0 = initial_sigma();
+    let start: Vec<f64> = entries
         .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            let vals = entries
-                .iter()
-                .filter(|e| e.metrics.as_ref().map(|m| m.completed).unwrap_or(false))
-                .map(|e| e.metrics.as_ref().unwrap().columns()[k].1)
-                .filter(|v| v.is_finite());
-            if lower_is_better(c) {
-                vals.fold(f64::INFINITY, f64::min)
-            } else {
-                f64::NAN
-            }
+        .map(|e| initial_bound_ratio(e, sigma0))
+        .collect();
+    let summary: Vec<Column> = SUMMARY
+        .iter()
+        .map(|s| {
+            (
+                s.header(),
+                entries.iter().map(|e| s.value(e, joints)).collect(),
+                entries
+                    .iter()
+                    .map(|e| competes(e, s.metric(), &all))
+                    .collect(),
+                if s.metric() == "worst_bound_ratio" {
+                    start.clone()
+                } else {
+                    nan.clone()
+                },
+            )
         })
         .collect();
-    let _ = writeln!(r, "\n| controller | {} |", columns.join(" | "));
-    let _ = writeln!(r, "|---|{}", "---|".repeat(columns.len()));
-    for e in entries {
-        let _ = write!(r, "| {} |", e.name);
-        match &e.metrics {
-            Some(m) => {
-                for (k, (_, v)) in m.columns().into_iter().enumerate() {
-                    let cell = if v.is_nan() {
-                        "-".to_string()
-                    } else {
-                        format!("{v:.3e}")
-                    };
-                    if m.completed && v == best[k] {
-                        let _ = write!(r, " **{cell}** |");
-                    } else {
-                        let _ = write!(r, " {cell} |");
-                    }
-                }
-            }
-            None => {
-                let _ = write!(r, "{}", " - |".repeat(columns.len()));
-            }
-        }
+    let _ = writeln!(r, "\n## Summary over the {joints} joints\n");
+    table(&mut r, entries, &summary);
+    let _ = writeln!(r, "\n## Per joint\n");
+    for m in PER_JOINT {
+        let cols: Vec<Column> = (0..joints)
+            .map(|i| {
+                (
+                    format!("joint {}", i + 1),
+                    entries
+                        .iter()
+                        .map(|e| value(e, &format!("{m}{}", i + 1)))
+                        .collect(),
+                    entries.iter().map(|e| competes(e, m, &[i])).collect(),
+                    nan.clone(),
+                )
+            })
+            .collect();
+        let _ = writeln!(r, "`{m}`\n");
+        table(&mut r, entries, &cols);
         let _ = writeln!(r);
     }
-    let _ = writeln!(r, "\n## Reading\n");
+    let _ = writeln!(r, "## Reading\n");
     let unlimited = base
         .spec
         .actuator
         .torque_limit
         .as_ref()
         .is_none_or(|l| l.values().iter().all(|l| l.is_infinite()));
-    let _ = writeln!(r, "{}", reading(entries, columns, unlimited));
+    let _ = writeln!(r, "{}", reading(entries, &summary, unlimited, joints));
     r
 }
 
@@ -466,7 +713,7 @@ fn value(e: &Entry, col: &str) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
+fn reading(entries: &[Entry], summary: &[Column], unlimited: bool, joints: usize) -> String {
     let done: Vec<&Entry> = entries
         .iter()
         .filter(|e| e.metrics.as_ref().map(|m| m.completed).unwrap_or(false))
@@ -481,26 +728,52 @@ fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
             "Did not complete: {}.",
             failed
                 .iter()
-                .map(|e| format!("{} ({})", e.name, e.status.split(": ").next().unwrap_or("")))
+                .map(|e| {
+                    let away = e.result.as_ref().and_then(|r| {
+                        r.trace
+                            .rows()
+                            .find(|x| (0..x.joints()).any(|i| x.v(i).abs() > RUNAWAY_SPEED))
+                            .map(|x| x.t())
+                    });
+                    format!(
+                        "{} ({}{})",
+                        e.name,
+                        e.status.split(": ").next().unwrap_or(""),
+                        away.map_or(String::new(), |t| format!(
+                            "; a joint faster than {RUNAWAY_SPEED} rad/s from {t:.3} s"
+                        ))
+                    )
+                })
                 .collect::<Vec<_>>()
                 .join(", ")
         ));
     }
-    let mean_rms = |e: &Entry| 0.5 * (value(e, "rms1") + value(e, "rms2"));
-    let chatter = |e: &Entry| value(e, "torque_variation1") + value(e, "torque_variation2");
+    // The summary's "rms (RMS over joints)".
+    let mean_rms = |e: &Entry| {
+        ((1..=joints)
+            .map(|i| value(e, &format!("rms{i}")).powi(2))
+            .sum::<f64>()
+            / joints as f64)
+            .sqrt()
+    };
+    let chatter = |e: &Entry| {
+        (1..=joints)
+            .map(|i| value(e, &format!("torque_variation{i}")))
+            .sum::<f64>()
+    };
     if let Some(best) = done
         .iter()
         .min_by(|a, b| mean_rms(a).total_cmp(&mean_rms(b)))
     {
         out.push(format!(
-            "Smallest RMS error (mean of the joints): {} ({:.2e} rad).",
+            "Smallest RMS error (RMS over the joints): {} ({:.2e} rad).",
             best.name,
             mean_rms(best)
         ));
     }
     if let Some(best) = done.iter().min_by(|a, b| chatter(a).total_cmp(&chatter(b))) {
         out.push(format!(
-            "Least chattering (total variation of tau1 + tau2 per second): {} ({:.0} N m/s).",
+            "Least chattering (total variation of the torques per second, summed over the joints): {} ({:.0} N m/s).",
             best.name,
             chatter(best)
         ));
@@ -532,37 +805,48 @@ fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
             chatter(ftsm)
         ));
     }
-    if let Some(rep) = find("faftpc-repaired") {
+    if let Some(rep) = entries.iter().position(|e| {
+        e.name == "faftpc-repaired" && e.metrics.as_ref().is_some_and(|m| m.completed)
+    }) {
         let mut wins = Vec::new();
+        let mut tied = Vec::new();
         let mut losses = Vec::new();
-        for c in columns.iter().filter(|c| lower_is_better(c)) {
-            let v = value(rep, c);
-            if !v.is_finite() {
+        for (header, values, eligible, start) in summary.iter().filter(|c| lower_is_better(&c.0)) {
+            if !eligible[rep] || !values[rep].is_finite() {
                 continue;
             }
-            let others: Vec<(&str, f64)> = done
-                .iter()
-                .filter(|e| e.name != rep.name)
-                .map(|e| (e.name.as_str(), value(e, c)))
-                .filter(|(_, x)| x.is_finite())
-                .collect();
-            if others.is_empty() {
-                continue;
-            }
-            let (bn, bv) =
-                others.iter().cloned().fold(
-                    ("", f64::INFINITY),
-                    |acc, x| if x.1 < acc.1 { x } else { acc },
-                );
-            if v <= bv {
-                wins.push(c.clone());
-            } else {
-                losses.push(format!("{c} (best {bn})"));
+            match best_of(values, eligible, start) {
+                Best::Unique(k) if k == rep => wins.push(header.clone()),
+                Best::Unique(k) => losses.push(format!("{header} (best {})", entries[k].name)),
+                Best::Tie {
+                    entries: ks,
+                    at_start,
+                } if ks.contains(&rep) => {
+                    let others: Vec<&str> = ks
+                        .iter()
+                        .filter(|&&k| k != rep)
+                        .map(|&k| entries[k].name.as_str())
+                        .collect();
+                    tied.push(format!(
+                        "{header} (with {}{})",
+                        others.join(", "),
+                        if at_start { "; the value at t = 0" } else { "" }
+                    ));
+                }
+                Best::Tie { entries: ks, .. } => losses.push(format!(
+                    "{header} (best {})",
+                    ks.iter()
+                        .map(|&k| entries[k].name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(" and ")
+                )),
+                Best::None => {}
             }
         }
         out.push(format!(
-            "The paper's controller in its repaired form is best (or tied best) on: {}. It is beaten on: {}.",
+            "The paper's controller in its repaired form, on the summary's columns, is alone best on: {}. Tied (no win) on: {}. Beaten on: {}.",
             if wins.is_empty() { "nothing".into() } else { wins.join(", ") },
+            if tied.is_empty() { "nothing".into() } else { tied.join(", ") },
             if losses.is_empty() { "nothing".into() } else { losses.join(", ") }
         ));
     }
@@ -570,10 +854,12 @@ fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
         .iter()
         .map(|e| {
             format!(
-                "{} ({:.0}, {:.0})",
+                "{} ({})",
                 e.name,
-                value(e, "peak_torque1"),
-                value(e, "peak_torque2")
+                (1..=joints)
+                    .map(|i| format!("{:.0}", value(e, &format!("peak_torque{i}"))))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )
         })
         .collect();
@@ -592,30 +878,82 @@ fn reading(entries: &[Entry], columns: &[String], unlimited: bool) -> String {
     out.join("\n\n")
 }
 
+/// A run has left the bounded regime once a joint moves faster than this
+/// (rad/s), a tenth of the divergence rule's default 1e3 rad/s, which (like
+/// a controller signal blowing up) can come much later. `reproduce`'s
+/// reference peaks at 0.94 rad/s and its fastest run that completes 20 s at
+/// 32.5 rad/s.
+pub const RUNAWAY_SPEED: f64 = 100.0;
+
+/// In the overlays, a completed run whose peak exceeds this many times the
+/// median peak of the completed runs is drawn off scale (clipped).
+pub const OFF_SCALE: f64 = 5.0;
+
 fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
     let runs: Vec<(&str, &SimResult)> = entries
         .iter()
         .filter_map(|e| e.result.as_ref().map(|r| (e.name.as_str(), r)))
         .collect();
-    let mk = |title: &str, unit: &str, f: &dyn Fn(&armctl::sim::TraceRow, usize) -> f64| {
-        let panels = (0..2)
+    let joints = runs.first().map_or(2, |(_, r)| r.trace.joints());
+    // The completed runs set the scale; if none did, every run's data does.
+    let scale_from_completed = runs.iter().any(|(_, r)| r.completed());
+    let mk = |title: &str,
+              quantity: &str,
+              unit: &str,
+              f: &dyn Fn(&armctl::sim::TraceRow, usize) -> f64| {
+        let panels = (0..joints)
             .map(|i| {
+                let peak = |r: &SimResult| {
+                    r.trace
+                        .rows()
+                        .map(|x| f(&x, i).abs())
+                        .filter(|v| v.is_finite())
+                        .fold(0.0, f64::max)
+                };
+                // A completed run whose peak is more than OFF_SCALE times the
+                // median peak of the completed runs does not set the scale
+                // either (it is drawn, clipped, and its peak is in the legend).
+                let mut peaks: Vec<f64> = runs
+                    .iter()
+                    .filter(|(_, r)| r.completed())
+                    .map(|(_, r)| peak(r))
+                    .collect();
+                peaks.sort_by(f64::total_cmp);
+                let median = peaks.get(peaks.len() / 2).copied().unwrap_or(f64::INFINITY);
+                let off_scale = |r: &SimResult| r.completed() && peak(r) > OFF_SCALE * median;
                 let series = runs
                     .iter()
                     .enumerate()
                     .map(|(k, (n, r))| {
-                        Series::line(
+                        let s = Series::line(
                             *n,
                             column(&r.trace, |x| f(x, i)),
                             PALETTE[k % PALETTE.len()],
-                        )
+                        );
+                        // A diverged run: drawn up to its divergence, marked.
+                        if off_scale(r) {
+                            let mut s = s;
+                            s.label = format!("{n} (off scale: peak abs {:.3e} {unit})", peak(r));
+                            s
+                        } else if r.completed() {
+                            s
+                        } else {
+                            s.stopped(
+                                format!("diverged at {:.3} s", r.trace.last_time()),
+                                scale_from_completed.then_some(f64::NEG_INFINITY),
+                            )
+                        }
                     })
                     .collect();
-                let mut p = Panel::new(format!("joint {} {title}", i + 1), unit, series);
+                let mut p = Panel::new(
+                    format!("joint {} {title}", i + 1),
+                    format!("{quantity}{} ({unit})", i + 1),
+                    series,
+                );
                 // Diverged runs would swamp the scale: show the range of the completed ones.
                 let mut lo = f64::INFINITY;
                 let mut hi = f64::NEG_INFINITY;
-                for (_, r) in runs.iter().filter(|(_, r)| r.completed()) {
+                for (_, r) in runs.iter().filter(|(_, r)| r.completed() && !off_scale(r)) {
                     for x in r.trace.rows() {
                         let v = f(&x, i);
                         if v.is_finite() {
@@ -635,15 +973,59 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
             x_label: "t (s)".into(),
             panels,
             columns: 1,
-            size: (1000, 800),
+            size: (1100, 120 + 340 * joints.max(2) as u32),
         }
     };
     super::plot::write_figure(
-        &mk("tracking error e = qd - q", "rad", &|x, i| x.error(i)),
+        &mk("tracking error e = q_d - q", "e", "rad", &|x, i| x.error(i)),
         out,
         "errors",
     )?;
-    super::plot::write_figure(&mk("torque", "N m", &|x, i| x.tau(i)), out, "torques")
+    super::plot::write_figure(
+        &mk("torque", "tau", "N m", &|x, i| x.tau(i)),
+        out,
+        "torques",
+    )
+}
+
+#[cfg(test)]
+mod winners_tests {
+    use super::*;
+
+    #[test]
+    fn only_a_strictly_best_competitor_wins() {
+        let nan = [f64::NAN; 4];
+        // The smallest value wins only among the eligible.
+        assert_eq!(
+            best_of(&[1.0, 0.5, 2.0, 0.1], &[true, true, true, false], &nan),
+            Best::Unique(1)
+        );
+        // A tie (to 1e-9 relative) is no win.
+        assert_eq!(
+            best_of(&[1.0, 0.5, 0.5 * (1.0 + 1e-12), 2.0], &[true; 4], &nan),
+            Best::Tie {
+                entries: vec![1, 2],
+                at_start: false
+            }
+        );
+        // A tie on the value every tied entry had at t = 0 says so.
+        assert_eq!(
+            best_of(
+                &[0.279, 0.279, 0.5, 0.279],
+                &[true, true, true, false],
+                &[0.279, 0.279, 0.279, 0.279]
+            ),
+            Best::Tie {
+                entries: vec![0, 1],
+                at_start: true
+            }
+        );
+        // Non-finite values and no competitor: no best.
+        assert_eq!(
+            best_of(&[f64::NAN, 1.0], &[true, false], &nan[..2]),
+            Best::None
+        );
+    }
 }
 
 #[cfg(test)]
