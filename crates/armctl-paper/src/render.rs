@@ -278,13 +278,13 @@ fn body(inputs: &ReportInputs) -> String {
             d.loop_gain.1 * p
         );
     }
-    let _ = writeln!(r, "\nThese three mechanisms explain the study: at 1 ms the loop gain alone breaks the sampled loop within a second; at 0.1 ms it holds until tf = 2 s, when the scaling 1/sigma_inf multiplies the gain by {:.0}; at 10 us the loop is effectively continuous, and what remains is the observer's error.\n", d.scaling_after_tf);
+    let _ = writeln!(r, "\nThese three mechanisms explain the study: at 1 ms the loop gain alone breaks the sampled loop within a second; at 0.1 ms the loop holds only while sigma is large: the printed law scales the gain by 1/sigma, which grows as sigma falls towards sigma_inf (by a factor {:.0} at tf = 2 s), so gain x period passes the limit as t nears tf and the true-velocity runs break just before it (the observer's runs break earlier still, through the observer's error; times in the sample-period table); at 10 us the loop is effectively continuous, and what remains is the observer's error.\n", d.scaling_after_tf);
 
     let _ = writeln!(r, "{}", observer_loop_diagnostic(runs, inputs.repaired));
 
     let _ = writeln!(r, "## Figures\n");
     if !fine_bounded {
-        let _ = writeln!(r, "The printed design diverges at every studied period; the figures show the data up to divergence.\n");
+        let _ = writeln!(r, "With the observer's velocity the printed design diverges at every studied period; its figures show the data up to divergence.\n");
     }
     for set in inputs.figures {
         let _ = writeln!(r, "### {}\n", set.tag);
@@ -349,7 +349,7 @@ fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
             mo[1],
         );
     }
-    let _ = writeln!(r, "\n**The friction estimate.** With Table 1's values the bristle damping mu1 = sqrt(1e5) is about five times critical for mu0 = 1e3, so at every velocity reversal the term mu1 dz/dt gives a spike of 10-16 N m lasting tens of milliseconds: the friction is not a function of velocity there. The column 'best static map of v' is the error of the best piecewise-constant function of the *true* velocity (400 bins, fitted to the very samples it is scored on): no static fuzzy system of velocity can do better. The repaired design's estimate is not static: it is the fuzzy map plus the residual the extended-state observer sees (F_d = -M(q) d_hat, docs/MODEL.md section 9b), in the loop and compensated, from positions only at 1 ms. The column 'momentum observer (offline)' is a generalised-momentum observer (bandwidth {MOMENTUM_DIAGNOSTIC_GAIN} 1/s) run afterwards on the logged *true* q, v and torque: what a dynamic estimate with the true velocity reaches.\n");
+    let _ = writeln!(r, "\n**The friction estimate.** With Table 1's values the bristle damping mu1 = sqrt(1e5) is about five times critical for mu0 = 1e3, so at the fast velocity reversals the term mu1 dz/dt gives spikes of up to about 20 N m (joint 1; smaller on joint 2, whose slow reversals give a few N m) lasting tens of milliseconds: the friction is not a function of velocity there. The column 'best static map of v' is the error of the best piecewise-constant function of the *true* velocity (400 bins, fitted to the very samples it is scored on): no static fuzzy system of velocity can do better. The repaired design's estimate is not static: it is the fuzzy map plus the residual the extended-state observer sees (F_d = -M(q) d_hat, docs/MODEL.md section 9b), in the loop and compensated, from positions only at 1 ms. The column 'momentum observer (offline)' is a generalised-momentum observer (bandwidth {MOMENTUM_DIAGNOSTIC_GAIN} 1/s) run afterwards on the logged *true* q, v and torque: what a dynamic estimate with the true velocity reaches.\n");
     let met: Vec<String> = (0..2)
         .filter(|&i| worst_ratio[i] <= FRICTION_TRACKING_CRITERION)
         .map(|i| format!("joint {}", i + 1))

@@ -157,12 +157,21 @@ fn table(r: &mut String, rows: &[Row], rule_label: &str) {
     );
     let _ = writeln!(r, "|---|---|---|{}---|", "---|".repeat(METRICS.len()));
     let all_done = |x: &Row| x.completed == x.total;
+    // The best value of a column, NaN when several rows share it: a tie is
+    // no win, so nothing is bold then (as in `armctl compare`).
     let best = |f: &dyn Fn(&Row) -> f64, only_done: bool| {
-        rows.iter()
+        let values: Vec<f64> = rows
+            .iter()
             .filter(|x| !only_done || all_done(x))
             .map(f)
             .filter(|v| v.is_finite())
-            .fold(f64::INFINITY, f64::min)
+            .collect();
+        let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+        if values.iter().filter(|&&v| v == lo).count() == 1 {
+            lo
+        } else {
+            f64::NAN
+        }
     };
     let cell = |v: f64, b: f64, ok: bool| {
         if !v.is_finite() {
@@ -261,7 +270,7 @@ pub fn report(tuning: &Tuning, tuned: &[Tuned], budget: usize) -> String {
     }
     let _ = writeln!(
         r,
-        "\n## Training cases\n\nMean over the training cases; metrics are means over the runs that completed (docs/METRICS.md), best per column in **bold** (metrics among controllers that completed every case).\n"
+        "\n## Training cases\n\nMean over the training cases; metrics are means over the runs that completed (docs/METRICS.md), best per column in **bold** (metrics among controllers that completed every case; a value two controllers share is bold nowhere: a tie is no win).\n"
     );
     let train_rows: Vec<Row> = tuned
         .iter()
@@ -288,7 +297,7 @@ pub fn report(tuning: &Tuning, tuned: &[Tuned], budget: usize) -> String {
         table(&mut r, &test_rows, "rule");
         let _ = writeln!(
             r,
-            "\nCost of the tuned values per held-out case (lowest in **bold**):\n"
+            "\nCost of the tuned values per held-out case (lowest in **bold**, unless shared):\n"
         );
         let _ = writeln!(
             r,
@@ -308,13 +317,14 @@ pub fn report(tuning: &Tuning, tuned: &[Tuned], budget: usize) -> String {
                     .iter()
                     .map(|u| u.test[k].cost.total)
                     .fold(f64::INFINITY, f64::min);
+                let tied = tuned.iter().filter(|u| u.test[k].cost.total == lo).count() > 1;
                 let v = run.cost.total;
                 let note = if run.status == "completed" {
                     String::new()
                 } else {
                     format!(" ({})", run.status.split(": ").next().unwrap_or(""))
                 };
-                if v == lo {
+                if v == lo && !tied {
                     let _ = write!(r, " **{v:.3e}**{note} |");
                 } else {
                     let _ = write!(r, " {v:.3e}{note} |");
@@ -498,7 +508,16 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
                     if me.metrics[m] <= b.metrics[m] {
                         wins.push(name.to_string());
                     } else {
-                        losses.push(format!("{name} (best {})", b.name));
+                        let best: Vec<&str> = others
+                            .iter()
+                            .filter(|x| x.metrics[m] == b.metrics[m])
+                            .map(|x| x.name.as_str())
+                            .collect();
+                        losses.push(if best.len() == 1 {
+                            format!("{name} (best {})", best[0])
+                        } else {
+                            format!("{name} (tied best {})", best.join(" and "))
+                        });
                     }
                 }
                 out.push(format!(

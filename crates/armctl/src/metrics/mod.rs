@@ -527,8 +527,10 @@ impl MetricsAccumulator {
             iae: self.iae.clone(),
             ise: self.ise.clone(),
             itae: self.itae.clone(),
+            // No sample after the transient (a run that stopped before
+            // it): no value, not 0.
             max_error_after_transient: per(&|i| {
-                if self.late_max_nan[i] {
+                if self.late_max_nan[i] || self.late == 0 {
                     f64::NAN
                 } else {
                     self.late_max[i]
@@ -623,7 +625,13 @@ mod full_metric_tests {
             iae: per(&|i| integrate(rows, |r| r.error(i).abs())),
             ise: per(&|i| integrate(rows, |r| r.error(i).powi(2))),
             itae: per(&|i| integrate(rows, |r| r.t() * r.error(i).abs())),
-            max_error_after_transient: per(&|i| max_abs(late.iter().map(|r| r.error(i)))),
+            max_error_after_transient: per(&|i| {
+                if late.is_empty() {
+                    f64::NAN
+                } else {
+                    max_abs(late.iter().map(|r| r.error(i)))
+                }
+            }),
             settling_time: per(&|i| settling_time(trace, i, s.band)),
             time_outside_bound: outside,
             worst_bound_ratio: if bound.is_some() { worst } else { f64::NAN },
@@ -700,6 +708,12 @@ mod full_metric_tests {
                 }
             }
         }
+        // A run that stopped before the transient has no error after it
+        // (NaN, not the 0 of an empty maximum); one that reached it has.
+        let stopped = Metrics::of(&rows(3000), false, &settings[2]);
+        assert!(stopped.max_error_after_transient.iter().all(|x| x.is_nan()));
+        let reached = Metrics::of(&rows(3000), true, &settings[0]);
+        assert!(reached.max_error_after_transient.iter().all(|x| *x > 0.0));
         assert!(same_bits(
             &Metrics::of(
                 &Trace::with_capacity(2, 0),
