@@ -10,7 +10,7 @@ duration = 5.0
 q0 = [0.2, 0.2]
 [controller]
 kind = "pd"
-kp = [1.0e9, 1.0e9]
+kp = [3.0e4, 3.0e4]
 kd = [0.0, 0.0]
 [sim]
 max_speed = 50.0
@@ -30,6 +30,9 @@ def test_a_diverging_run_returns_its_data_up_to_the_divergence(cli, tmp_path):
     assert summary["status"] == "diverged" and summary["reason"]
     assert run.summary["t_end"] < 5.0
     header, cells = read_csv_columns(out / "trajectory.csv")
-    assert 0 < len(run) == len(cells["t"]) < 5001
+    # kp = 3e4 without damping: the joints pass max_speed after some
+    # samples (not at the first, where a larger gain's torque would stop
+    # the run as a blown-up controller signal).
+    assert 1 < len(run) == len(cells["t"]) < 5001
     for name in header:
         assert_same_bits(run.trajectory[name], float_column(cells[name]), name)

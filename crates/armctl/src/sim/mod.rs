@@ -752,13 +752,13 @@ where
             };
             let m = sensor.measure(&q, &v);
             let out = controller.update(t, &m, &r);
-            if let Some(reason) = controller_divergence(&out, settings.max_speed) {
-                status = RunStatus::Diverged { t, reason };
-                break;
-            }
+            // A blown-up controller signal stops the run after this
+            // sample's row is logged, so the data show the value that
+            // stopped it (its torque is never integrated).
+            let blown_up = controller_divergence(&out, settings.max_speed);
             let tau = actuator.apply(&out.tau);
             system.tau = tau;
-            if k % every == 0 || k == n {
+            if k % every == 0 || k == n || blown_up.is_some() {
                 let energy = if settings.mechanical_energy {
                     system.mechanical_energy(&y)
                 } else {
@@ -782,6 +782,10 @@ where
                 );
                 sink(&TraceRow::from_values(joints, &row));
                 last_logged = t;
+            }
+            if let Some(reason) = blown_up {
+                status = RunStatus::Diverged { t, reason };
+                break;
             }
             if k == n {
                 break;
