@@ -44,8 +44,10 @@ def main() -> None:
             late = tr["t"] >= 1.0
             axes[1, j].plot(tr["t"][late], tr[f"e{j + 1}"][late], color=color)
             axes[2, j].plot(tr["t"], tr[f"tau{j + 1}"], color=color, lw=0.8)
-        axes[0, 0].plot(tr["t"], tr["sigma"], color=color, ls="--", lw=0.8)
-        axes[0, 0].plot(tr["t"], -tr["sigma"], color=color, ls="--", lw=0.8)
+        # The bound holds every joint's error (the same sigma(t) for each).
+        for j in range(2):
+            axes[0, j].plot(tr["t"], tr["sigma"], color=color, ls="--", lw=0.8)
+            axes[0, j].plot(tr["t"], -tr["sigma"], color=color, ls="--", lw=0.8)
         print(f"{path.relative_to(ROOT)}: RMS error {m['rms']} rad, peak torque {m['peak_torque']} N m")
     for j in range(2):
         axes[0, j].set_title(f"joint {j + 1} tracking error e = q_d - q (rad)")
