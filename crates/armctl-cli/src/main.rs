@@ -193,6 +193,31 @@ fn load(path: &Path) -> anyhow::Result<Scenario> {
     Scenario::from_path(path).map_err(bad_input)
 }
 
+/// A bar of `pos/len UNIT` on a terminal (a sweep's runs, a tuning's
+/// evaluations), its length set as the count goes; `None` elsewhere.
+fn counting_bar(unit: &str) -> Option<ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let pb = ProgressBar::new(0);
+    pb.set_style(
+        ProgressStyle::with_template(&format!(
+            "[{{bar:40}}] {{pos}}/{{len}} {unit}, {{per_sec}}, ETA {{eta}}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    Some(pb)
+}
+
+/// Moves a [`counting_bar`] to `done` of `total`.
+fn count_to(pb: &Option<ProgressBar>, done: usize, total: usize) {
+    if let Some(pb) = pb {
+        pb.set_length(total as u64);
+        pb.set_position(done as u64);
+    }
+}
+
 fn progress_bar(total: f64) -> Option<ProgressBar> {
     if !std::io::stderr().is_terminal() {
         return None;
@@ -356,23 +381,8 @@ fn sweep(
         }
     };
     // --threads is checked by run_sweep (1 to 256), before it writes anything.
-    let pb = if std::io::stderr().is_terminal() {
-        let pb = ProgressBar::new(0);
-        pb.set_style(
-            ProgressStyle::with_template("[{bar:40}] {pos}/{len} runs, {per_sec}, ETA {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar())
-                .progress_chars("=> "),
-        );
-        Some(pb)
-    } else {
-        None
-    };
-    let progress = |done: usize, total: usize| {
-        if let Some(pb) = &pb {
-            pb.set_length(total as u64);
-            pb.set_position(done as u64);
-        }
-    };
+    let pb = counting_bar("runs");
+    let progress = |done: usize, total: usize| count_to(&pb, done, total);
     let start = std::time::Instant::now();
     let opts = armctl_report::sweep::SweepOptions {
         threads,

@@ -1,9 +1,7 @@
 //! `armctl tune`.
 
-use super::{bad_input, bad_message};
+use super::{bad_input, bad_message, count_to, counting_bar};
 use armctl_report as report;
-use indicatif::{ProgressBar, ProgressStyle};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 /// Tunes the controllers of a tuning file and writes the outputs to `out`.
@@ -36,25 +34,8 @@ pub fn tune(
     let refs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
     report::output::check_inputs(out, "tune", &report::tune::tune_files(), &refs)
         .map_err(bad_input)?;
-    let pb = if std::io::stderr().is_terminal() {
-        let pb = ProgressBar::new(0);
-        pb.set_style(
-            ProgressStyle::with_template(
-                "[{bar:40}] {pos}/{len} evaluations, {per_sec}, ETA {eta}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
-        Some(pb)
-    } else {
-        None
-    };
-    let progress = |done: usize, total: usize| {
-        if let Some(pb) = &pb {
-            pb.set_length(total as u64);
-            pb.set_position(done as u64);
-        }
-    };
+    let pb = counting_bar("evaluations");
+    let progress = |done: usize, total: usize| count_to(&pb, done, total);
     let start = std::time::Instant::now();
     let opts = report::tune::TuneOptions {
         controllers: names,

@@ -140,6 +140,19 @@ impl Error {
         }
     }
 
+    /// This error as one of the file `file` when it is about a parameter's
+    /// value ([`Error::InvalidParameter`], reported as
+    /// [`Self::scenario_message`] says); any other error unchanged.
+    pub(crate) fn in_file(self, file: &str) -> Self {
+        match self {
+            Error::InvalidParameter { .. } => Error::Scenario {
+                file: file.to_string(),
+                message: self.scenario_message(),
+            },
+            other => other,
+        }
+    }
+
     /// How a scenario file reports this error: "invalid value for `field`:
     /// value (allowed)" for a parameter's value, else the error's own text.
     pub(crate) fn scenario_message(&self) -> String {

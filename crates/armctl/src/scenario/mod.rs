@@ -382,15 +382,19 @@ pub struct Scenario {
     chain: Option<Arc<SerialChain>>,
 }
 
+/// The bytes of a file the scenario code reads (a scenario, sweep or
+/// tuning file); an error names the file.
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| Error::Scenario {
+        file: path.display().to_string(),
+        message: format!("cannot read the file: {e}"),
+    })
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_path(path: &Path) -> Result<Self> {
-        let label = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| Error::Scenario {
-            file: label.clone(),
-            message: format!("cannot read the file: {e}"),
-        })?;
-        Self::from_bytes(&bytes, &label)
+        Self::from_bytes(&read_file(path)?, &path.display().to_string())
     }
 
     /// Parses and validates raw bytes (which may be anything).

@@ -142,11 +142,7 @@ pub fn run_seed(seed: u64, index: usize) -> u64 {
 impl Sweep {
     /// Reads and validates a sweep file and its base scenario.
     pub fn from_path(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|e| Error::Scenario {
-            file: path.display().to_string(),
-            message: format!("cannot read the file: {e}"),
-        })?;
-        Self::from_bytes(&bytes, path)
+        Self::from_bytes(&super::read_file(path)?, path)
     }
 
     /// Validates the content of a sweep file (which may be anything) as if
@@ -197,14 +193,7 @@ impl Sweep {
             base_path,
             fingerprint,
         };
-        sweep.validate().map_err(|e| match e {
-            Error::InvalidParameter {
-                field,
-                value,
-                allowed,
-            } => err(format!("invalid value for `{field}`: {value} ({allowed})")),
-            other => other,
-        })?;
+        sweep.validate().map_err(|e| e.in_file(&label))?;
         Ok(sweep)
     }
 

@@ -384,10 +384,7 @@ impl Tuning {
     /// Reads and checks a tuning file and its scenarios (relative to it).
     pub fn from_path(path: &Path) -> Result<Self> {
         let label = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| Error::Scenario {
-            file: label.clone(),
-            message: format!("cannot read the file: {e}"),
-        })?;
+        let bytes = super::read_file(path)?;
         let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         Self::from_bytes(&bytes, &label, &|rel: &str| {
             Scenario::from_path(&dir.join(rel))
@@ -488,14 +485,7 @@ impl Tuning {
             }
             for (k, p) in params.iter().enumerate() {
                 let field = format!("parameters.{name}[{k}]");
-                p.bound(&field).map_err(|e| match e {
-                    Error::InvalidParameter {
-                        field,
-                        value,
-                        allowed,
-                    } => err(format!("invalid value for `{field}`: {value} ({allowed})")),
-                    other => other,
-                })?;
+                p.bound(&field).map_err(|e| e.in_file(label))?;
                 if params[..k].iter().any(|q| q.key == p.key) {
                     return Err(invalid(
                         &format!("{field}.key"),
