@@ -84,6 +84,12 @@ impl Power {
         }
     }
 
+    /// The exponent gamma.
+    #[inline]
+    pub(crate) fn exponent(&self) -> f64 {
+        self.gamma
+    }
+
     /// a^gamma for a >= 0 (the forms listed at [`abs_pow`]).
     #[inline]
     pub(crate) fn eval(&self, a: f64) -> f64 {

@@ -20,8 +20,8 @@
 //!
 //! f and f' are continuous at x_l (f' = b / phi(x_l) = phi'(x_l) there):
 //! Workman's construction, with his linear inner surface replaced by the
-//! paper's. The feedback acceleration is held in the box
-//! [`acceleration_box`], inside which no joint's torque can reach its limit.
+//! paper's. The feedback acceleration is held in a box of accelerations
+//! per joint inside which no joint's torque can reach its limit.
 
 use crate::shaping::{sign, Power};
 use crate::{JointDim, JointMatrix, JointStorage, JointVector};
@@ -48,50 +48,135 @@ pub enum Braking {
 }
 
 /// The surface's shape phi(x) = alpha1 x + alpha2 sig^r(x) of Eq. 27 and
-/// its (regularised) slope, for x >= 0.
+/// its (regularised) slope, for x >= 0, with the constants the join point's
+/// search needs computed once.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SurfaceShape {
-    pub(crate) alpha1: f64,
-    pub(crate) alpha2: f64,
-    pub(crate) sig_power: Power,
-    pub(crate) sig_eps: f64,
+    alpha1: f64,
+    alpha2: f64,
+    sig_power: Power,
+    sig_eps: f64,
+    /// phi'(x) for x <= eps, alpha1 + alpha2 r eps^(r-1): the slope frozen
+    /// below eps, the same bits as the law's beta there.
+    frozen_slope: f64,
+    /// phi(eps).
+    phi_at_eps: f64,
+    /// x -> x^(1/r): the start of the search below eps.
+    inverse_power: Power,
 }
 
 impl SurfaceShape {
+    /// The shape of Eq. 27's surface with gains alpha1 > 0, alpha2 >= 0, the
+    /// power of sig^r and its regularisation eps > 0.
+    pub(crate) fn new(alpha1: f64, alpha2: f64, sig_power: Power, sig_eps: f64) -> Self {
+        let r = sig_power.exponent();
+        Self {
+            alpha1,
+            alpha2,
+            sig_power,
+            sig_eps,
+            frozen_slope: alpha1 + alpha2 * sig_power.sig_with_derivative(0.0, sig_eps).1,
+            phi_at_eps: alpha1 * sig_eps + alpha2 * sig_power.eval(sig_eps),
+            inverse_power: Power::new(1.0 / r),
+        }
+    }
+
+    /// The power of sig^r.
+    pub(crate) fn sig_power(&self) -> &Power {
+        &self.sig_power
+    }
+
     /// (phi(x), phi'(x)) for x >= 0, phi' with sig^r's slope frozen below
-    /// sig_eps (the law's beta, section 6 of docs/MODEL.md).
-    #[inline]
-    pub(crate) fn at(&self, x: f64) -> (f64, f64) {
+    /// sig_eps (the law's beta, section 6 of docs/MODEL.md). The law
+    /// computes them itself; the tests use this.
+    #[cfg(test)]
+    fn at(&self, x: f64) -> (f64, f64) {
         let (sg, dsg) = self.sig_power.sig_with_derivative(x, self.sig_eps);
         (
             self.alpha1 * x + self.alpha2 * sg,
             self.alpha1 + self.alpha2 * dsg,
         )
     }
+
+    /// phi(x) for x >= 0.
+    #[inline]
+    fn phi(&self, x: f64) -> f64 {
+        self.alpha1 * x + self.alpha2 * self.sig_power.eval(x)
+    }
 }
 
-/// The point x_l > 0 where the surface's braking demand phi(x) phi'(x)
-/// reaches `b`, searched in (0, `above`] where phi(above) phi'(above) > b:
-/// bisection, to 1e-14 relative. phi phi' increases with x for r >= 1/2
-/// (each of its terms does), which [`Braking`] needs (validated).
+/// The point x_l > 0 where the surface's braking demand
+/// g(x) = phi(x) phi'(x) reaches `b` (> 0), in (0, `above`] where
+/// g(above) > b. It runs for every joint on the braking branch at every
+/// sample, so it is solved by Newton's method, which a concave g makes
+/// simple (a 47-step bisection was most of the repaired update's cost:
+/// docs/PERFORMANCE.md, session 8).
+///
+/// g increases with x for r >= 1/2, which [`Braking`] needs (validated),
+/// and is concave: above eps it is
+/// `alpha1^2 x + alpha1 alpha2 (1 + r) x^r + alpha2^2 r x^(2r-1)`, a sum of
+/// a linear and concave powers, and below
+/// eps, where phi' is frozen at phi'(eps) = c, it is c phi(x), concave;
+/// at eps its slope falls from c^2 to c^2 + phi phi''. On a concave
+/// increasing function a Newton step from above the root lands below it,
+/// and from below the iterates climb to it without passing it: no bracket
+/// is needed once the first step stays in the region.
+///
+/// With alpha2 = 0 it is b / alpha1^2. Below eps (the common case in
+/// steady state: X is small there) the
+/// equation is alpha1 x + alpha2 x^r = b / c, started from
+/// (b / (c alpha2))^(1/r), which is above the root; otherwise g(x) = b,
+/// started from b / alpha1^2 (above the root: phi >= alpha1 x and
+/// phi' >= alpha1), with a step below eps replaced by a bisection of
+/// (eps, x). Each stops when a step is below 1e-13 of x, where the
+/// quadratic convergence has the root to a few ulp.
 pub(crate) fn braking_point(shape: &SurfaceShape, b: f64, above: f64) -> f64 {
-    let demand = |x: f64| {
-        let (p, dp) = shape.at(x);
-        p * dp
-    };
-    let (mut lo, mut hi) = (0.0f64, above);
-    while hi - lo > 1e-14 * hi {
-        let mid = 0.5 * (lo + hi);
-        if demand(mid) > b {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-        if mid == lo && mid == hi {
-            break;
-        }
+    let (a1, a2, eps) = (shape.alpha1, shape.alpha2, shape.sig_eps);
+    let r = shape.sig_power.exponent();
+    if a2 == 0.0 {
+        // phi = alpha1 x: g = alpha1^2 x.
+        return (b / (a1 * a1)).min(above);
     }
-    0.5 * (lo + hi)
+    if shape.phi_at_eps * shape.frozen_slope > b {
+        let target = b / shape.frozen_slope;
+        let mut x = shape.inverse_power.eval(target / a2).min(above).min(eps);
+        for _ in 0..100 {
+            let p = shape.sig_power.eval(x);
+            let h = a1 * x + a2 * p - target;
+            let dh = a1 + a2 * r * p / x;
+            let mut next = x - h / dh;
+            if next <= 0.0 || next.is_nan() {
+                // Not reached in exact arithmetic (the first step from
+                // above keeps x alpha2 r x^(r-1) / phi'(x) > 0); a guard.
+                next = 0.5 * x;
+            }
+            if (next - x).abs() <= 1e-13 * x {
+                return next;
+            }
+            x = next;
+        }
+        return x;
+    }
+    // Here the root is above eps.
+    let lo = eps.min(above);
+    let mut x = above.min(b / (a1 * a1));
+    for _ in 0..100 {
+        let p = shape.sig_power.eval(x);
+        let phi = a1 * x + a2 * p;
+        let slope = a1 + a2 * r * p / x;
+        let curvature = (slope - a1) * (r - 1.0) / x;
+        let g = phi * slope - b;
+        let dg = slope * slope + phi * curvature;
+        let mut next = x - g / dg;
+        if next <= lo || next.is_nan() {
+            next = 0.5 * (lo + x);
+        }
+        if (next - x).abs() <= 1e-13 * x {
+            return next;
+        }
+        x = next;
+    }
+    x
 }
 
 /// The PTOS surface term f(X) and its slope f'(X) (see the module's
@@ -114,7 +199,7 @@ pub(crate) fn braking_surface(
     }
     let a = x.abs();
     let xl = braking_point(shape, b, a);
-    let (phil, _) = shape.at(xl);
+    let phil = shape.phi(xl);
     let f = (phil * phil + 2.0 * b * (a - xl)).sqrt();
     (f * sign(x), b / f)
 }
@@ -133,18 +218,9 @@ pub(crate) fn braking_surface(
 /// torque P w added to the feedforward tau_ff never passes a limit. One
 /// joint: A = m / P. `margin` holds m (N m, >= 0, all finite), `p` the
 /// inertia gain P (symmetric positive definite); any number of joints.
-pub fn acceleration_box<D: JointDim>(p: &JointMatrix<D>, margin: &JointVector<D>) -> JointVector<D>
-where
-    DefaultAllocator: JointStorage<D>,
-{
-    let mut accel = margin.clone();
-    acceleration_box_into(p, margin, &mut accel);
-    accel
-}
-
-/// [`acceleration_box`] written into `accel` (one value per joint, as
-/// `margin`), allocating nothing: the controller's per-update form.
-pub fn acceleration_box_into<D: JointDim>(
+/// Written into `accel` (one value per joint, as `margin`), allocating
+/// nothing.
+pub(crate) fn acceleration_box_into<D: JointDim>(
     p: &JointMatrix<D>,
     margin: &JointVector<D>,
     accel: &mut JointVector<D>,
@@ -182,42 +258,14 @@ pub fn acceleration_box_into<D: JointDim>(
 /// asks for; scaling the whole feedback would cut its braking too. With
 /// `scale` false the rest is not scaled (lambda = 1; the `clamp` mode then
 /// clamps each joint's torque).
-pub fn boxed_feedback<D: JointDim>(
-    feedforward: JointVector<D>,
-    p: &JointMatrix<D>,
-    w: JointVector<D>,
-    accel: &JointVector<D>,
-    limit: &JointVector<D>,
-    scale: bool,
-) -> JointVector<D>
-where
-    DefaultAllocator: JointStorage<D>,
-{
-    let mut base = feedforward;
-    let mut kept = w.clone();
-    let mut difference = w.clone();
-    let mut rest = w.clone();
-    let lambda = boxed_feedback_into(
-        &mut base,
-        p,
-        &w,
-        accel,
-        limit,
-        scale,
-        &mut kept,
-        &mut difference,
-        &mut rest,
-    );
-    base + rest * lambda
-}
-
-/// [`boxed_feedback`] into caller buffers, allocating nothing: on return
+///
+/// Written into caller buffers, allocating nothing: on return
 /// `feedforward` holds tau_ff + P w_c, `rest` holds P (w - w_c), and the
 /// result is lambda (1 with `scale` false), so that the torque is
 /// `feedforward + lambda rest`. `kept` and `difference` are scratch (w_c
 /// and w - w_c on return); every buffer has one value per joint.
 #[allow(clippy::too_many_arguments)]
-pub fn boxed_feedback_into<D: JointDim>(
+pub(crate) fn boxed_feedback_into<D: JointDim>(
     feedforward: &mut JointVector<D>,
     p: &JointMatrix<D>,
     w: &JointVector<D>,
@@ -253,12 +301,17 @@ mod tests {
     use crate::{Matrix2, Vector2};
 
     fn shape() -> SurfaceShape {
-        SurfaceShape {
-            alpha1: 50.0,
-            alpha2: 5.0,
-            sig_power: Power::new(0.6),
-            sig_eps: 1e-3,
-        }
+        SurfaceShape::new(50.0, 5.0, Power::new(0.6), 1e-3)
+    }
+
+    /// The box of [`acceleration_box_into`] as a new vector.
+    fn acceleration_box<D: JointDim>(p: &JointMatrix<D>, margin: &JointVector<D>) -> JointVector<D>
+    where
+        DefaultAllocator: JointStorage<D>,
+    {
+        let mut accel = margin.clone();
+        acceleration_box_into(p, margin, &mut accel);
+        accel
     }
 
     fn surface(x: f64, b: f64) -> (f64, f64) {
@@ -283,6 +336,57 @@ mod tests {
             let (q, dq) = s.at(x);
             assert_eq!(surface(x, 500.0), (q, dq));
             assert_eq!(surface(-x, 500.0), (-q * sign(x), dq));
+        }
+    }
+
+    /// The join point by plain bisection on phi phi' = b to 1e-15 relative
+    /// width: an independent reference for [`braking_point`].
+    fn join_by_bisection(shape: &SurfaceShape, b: f64, above: f64) -> f64 {
+        let (mut lo, mut hi) = (0.0f64, above);
+        for _ in 0..2000 {
+            if hi - lo <= 1e-15 * hi {
+                break;
+            }
+            let mid = 0.5 * (lo + hi);
+            let (p, dp) = shape.at(mid);
+            if p * dp > b {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    #[test]
+    fn newtons_join_point_agrees_with_bisection_on_both_sides_of_eps() {
+        for (r, eps, alpha2) in [
+            (0.6, 1e-3, 5.0),
+            (0.5, 1e-3, 5.0),
+            (0.8, 1e-2, 40.0),
+            (0.6, 1e-6, 0.0),
+        ] {
+            let s = SurfaceShape::new(50.0, alpha2, Power::new(r), eps);
+            // From joins far below eps (the frozen slope) to far above it.
+            for k in -40..=40 {
+                let b = 10f64.powf(k as f64 * 0.25);
+                let above = 1e6;
+                let (pa, dpa) = s.at(above);
+                if pa * dpa <= b {
+                    continue;
+                }
+                let newton = braking_point(&s, b, above);
+                let reference = join_by_bisection(&s, b, above);
+                assert!(
+                    (newton - reference).abs() <= 1e-12 * reference,
+                    "r {r} eps {eps} b {b}: {newton} against {reference}"
+                );
+                let (p, dp) = s.at(newton);
+                assert!((p * dp - b).abs() <= 1e-11 * b, "r {r} b {b}: {}", p * dp);
+                // A bracket that ends just above the root gives the same point.
+                let tight = braking_point(&s, b, reference * (1.0 + 1e-9));
+                assert!((tight - reference).abs() <= 1e-12 * reference, "{tight}");
+            }
         }
     }
 
@@ -397,6 +501,58 @@ mod tests {
         // Decoupled joints each get margin / inertia.
         let a = acceleration_box(&Matrix2::new(2.0, 0.0, 0.0, 1.0), &Vector2::new(10.0, 3.0));
         assert_eq!(a, Vector2::new(5.0, 3.0));
+    }
+
+    #[test]
+    fn the_boxed_feedback_keeps_a_braking_joint_and_scales_the_rest() {
+        let p = Matrix2::new(2.0, 0.5, 0.5, 1.0);
+        let limit = Vector2::new(10.0, 10.0);
+        let accel = acceleration_box(&p, &Vector2::new(8.0, 8.0));
+        let run = |ff: Vector2, w: Vector2, scale: bool| {
+            let mut base = ff;
+            let (mut kept, mut difference, mut rest) =
+                (Vector2::zeros(), Vector2::zeros(), Vector2::zeros());
+            let lambda = boxed_feedback_into(
+                &mut base,
+                &p,
+                &w,
+                &accel,
+                &limit,
+                scale,
+                &mut kept,
+                &mut difference,
+                &mut rest,
+            );
+            (base + rest * lambda, lambda, kept)
+        };
+        // Inside the box: the law's torque, lambda 1.
+        let ff = Vector2::new(2.0, -2.0);
+        let w = Vector2::new(0.5 * accel[0], -0.5 * accel[1]);
+        let (tau, lambda, _) = run(ff, w, true);
+        assert_eq!(lambda, 1.0);
+        assert!((tau - (ff + p * w)).norm() < 1e-12, "{tau}");
+        // Joint 2 asks for far more: joint 1 keeps its whole acceleration
+        // (its part of the box), joint 2's excess is scaled to the limit.
+        let w = Vector2::new(0.5 * accel[0], 100.0);
+        let (tau, lambda, kept) = run(ff, w, true);
+        assert_eq!(kept, Vector2::new(w[0], accel[1]));
+        assert!(lambda > 0.0 && lambda < 1.0, "{lambda}");
+        assert!(
+            tau.iter()
+                .zip(&limit)
+                .all(|(t, l)| t.abs() <= l * (1.0 + 1e-12)),
+            "{tau}"
+        );
+        assert!(
+            tau.iter()
+                .zip(&limit)
+                .any(|(t, l)| (t.abs() - l).abs() < 1e-9),
+            "the largest factor reaches a limit: {tau}"
+        );
+        // Unscaled, the torque is the law's whatever the limit.
+        let (tau, lambda, _) = run(ff, w, false);
+        assert_eq!(lambda, 1.0);
+        assert!((tau - (ff + p * w)).norm() < 1e-9, "{tau}");
     }
 
     #[test]

@@ -571,8 +571,9 @@ where
     /// P = diag(p) of the diagonal inertia gain, read once.
     diagonal: Option<JointMatrix<P::Dof>>,
     switching: Fal,
-    /// sig^r of Eq. 27 with its fast form chosen once.
-    sig_power: Power,
+    /// Eq. 27's surface shape: sig^r with its fast form chosen once, and
+    /// the braking surface's constants.
+    shape: SurfaceShape,
     /// Whether the torque limit is finite (the braking surface then acts).
     limited: bool,
     last_tau: JointVector<P::Dof>,
@@ -726,7 +727,12 @@ where
                 // Unused: sign(s) needs no table.
                 Switching::Sign {} => Fal::new(1.0, 1.0),
             },
-            sig_power: Power::new(params.r),
+            shape: SurfaceShape::new(
+                params.alpha1,
+                params.alpha2,
+                Power::new(params.r),
+                params.sig_eps,
+            ),
             limited: limit.iter().all(|l| l.is_finite()),
             limit,
             diagonal,
@@ -813,23 +819,17 @@ where
 /// Without a box (or without braking) the sums are Eq. 27's as written.
 fn sliding_surface(
     p: &FaftpcParameters,
-    sig_power: &Power,
+    shape: &SurfaceShape,
     xv: &ErrorVariable,
     accel: Option<f64>,
 ) -> (f64, f64) {
-    let (sg, dsg) = sig_power.sig_with_derivative(xv.x, p.sig_eps);
+    let (sg, dsg) = shape.sig_power().sig_with_derivative(xv.x, p.sig_eps);
     let beta = p.alpha1 + p.alpha2 * dsg;
     match (p.braking, accel) {
         (Braking::ProximateTimeOptimal { discount }, Some(a)) => {
-            let shape = SurfaceShape {
-                alpha1: p.alpha1,
-                alpha2: p.alpha2,
-                sig_power: *sig_power,
-                sig_eps: p.sig_eps,
-            };
             let phi = (p.alpha1 * xv.x + p.alpha2 * sg).abs();
             let b = discount * xv.gain.abs() * a;
-            let (f, slope) = braking_surface(&shape, xv.x, phi, beta, b);
+            let (f, slope) = braking_surface(shape, xv.x, phi, beta, b);
             (xv.rate + f, slope)
         }
         _ => (xv.rate + p.alpha1 * xv.x + p.alpha2 * sg, beta),
@@ -884,7 +884,7 @@ where
             limit,
             diagonal,
             switching,
-            sig_power,
+            shape,
             limited,
             last_tau,
             last_fhat,
@@ -1001,7 +1001,7 @@ where
             let (e, de) = (r.q[i] - q[i], r.v[i] - v[i]);
             let xv = p.error_mode.transform(e, de, &bound);
             let accel = boxed.then_some(accel_box[i]);
-            let (surface, beta) = sliding_surface(p, sig_power, &xv, accel);
+            let (surface, beta) = sliding_surface(p, shape, &xv, accel);
             s[i] = surface;
             let sw = match p.switching {
                 Switching::Sign {} => sign(s[i]),
