@@ -5,12 +5,12 @@
 //! instructions a value), writing it (2 MB for the 5 s open loop) and the
 //! summary's metrics (a pass over the rows). [`record`] does all three
 //! while the loop runs: the loop's thread only copies each logged row into
-//! a block of [`BLOCK_ROWS`] rows and hands full blocks to a recording
-//! thread, which formats them, writes the text (into the run's output
+//! a block of [`BLOCK_ROWS`] rows and hands full blocks (the first row
+//! alone, at once) to a recording thread, which formats them, writes the text (into the run's output
 //! directory, or keeps it in memory), pushes the rows through a
 //! [`MetricsAccumulator`] and, if asked, keeps them as a [`Trace`] (for the
-//! plots). With a second core free, what is left after the loop ends is the
-//! last block.
+//! plots), and hands the blocks back to be filled again. With a second
+//! core free, what is left after the loop ends is the last block.
 //!
 //! The results are those of the loop's trace written afterwards, bit for
 //! bit: the same text as [`Trace::write_csv`] (the same rows formatted in
@@ -110,11 +110,14 @@ impl CsvWriter<'_> {
     fn append(&mut self, joints: usize, values: &[f64]) {
         if let CsvWriter::Pending(dir, inputs, header) = self {
             *self = match begin_csv(dir, inputs, header) {
-                Ok((out, file)) => CsvWriter::File {
-                    out,
-                    file,
-                    block: std::mem::take(header),
-                },
+                Ok((out, file)) => {
+                    // Room for a whole block's text at once: no
+                    // reallocations (each a copy into new pages) as it grows.
+                    let width = armctl::sim::column_names(joints).len();
+                    let mut block = std::mem::take(header);
+                    block.reserve(BLOCK_ROWS * width * CSV_BYTES_PER_VALUE);
+                    CsvWriter::File { out, file, block }
+                }
                 Err(e) => CsvWriter::Failed(e),
             };
         }
@@ -178,6 +181,11 @@ pub fn record<R>(
     let block_len = BLOCK_ROWS * width;
     std::thread::scope(|scope| {
         let (blocks, received) = mpsc::channel::<Vec<f64>>();
+        // Recorded blocks go back to the loop's thread to be filled again:
+        // two or three blocks' memory in all instead of a fresh block (and
+        // its first-touch page faults, about 15 a block, on the loop's
+        // thread) every BLOCK_ROWS rows.
+        let (recycle, recycled) = mpsc::channel::<Vec<f64>>();
         let recorder = scope.spawn(move || {
             let header = csv_header(joints).into_bytes();
             let mut writer = match csv {
@@ -199,6 +207,9 @@ pub fn record<R>(
                         trace.push(&row);
                     }
                 }
+                // The loop's thread may have ended (its last block); then
+                // the block is freed here.
+                let _ = recycle.send(block);
             }
             (writer.finish(), trace, accumulator)
         });
@@ -209,8 +220,16 @@ pub fn record<R>(
             block.extend_from_slice(row.values());
             rows += 1;
             last_time = row.t();
-            if block.len() >= block_len {
-                let full = std::mem::replace(&mut block, Vec::with_capacity(block_len));
+            // The first row goes alone, at once: the recording thread
+            // begins the output directory (removing an earlier run's
+            // files, 0.4-0.7 ms for a 2 MB CSV) while the loop runs the
+            // first block's rows, instead of after them.
+            if rows == 1 || block.len() >= block_len {
+                let mut next = recycled
+                    .try_recv()
+                    .unwrap_or_else(|_| Vec::with_capacity(block_len));
+                next.clear();
+                let full = std::mem::replace(&mut block, next);
                 // The recorder ends only when the sender is dropped, below.
                 blocks.send(full).expect("the recording thread is running");
             }
