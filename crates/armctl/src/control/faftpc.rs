@@ -243,6 +243,17 @@ pub enum FrictionLearning {
 }
 
 impl FrictionLearning {
+    /// The fuzzy weights' rate (every law has one).
+    pub fn rate(&self) -> f64 {
+        match *self {
+            FrictionLearning::Sliding { rate }
+            | FrictionLearning::Residual { rate, .. }
+            | FrictionLearning::Composite { rate, .. }
+            | FrictionLearning::Disturbance { rate }
+            | FrictionLearning::LugreObserver { rate, .. } => rate,
+        }
+    }
+
     /// The momentum observer's bandwidth, where the law runs one (1/s).
     pub fn momentum_gain(&self) -> Option<f64> {
         match *self {
@@ -576,6 +587,11 @@ where
     shape: SurfaceShape,
     /// Whether the torque limit is finite (the braking surface then acts).
     limited: bool,
+    /// Whether the fuzzy system is idle: its weights start at +0 and their
+    /// rate is 0, so its output w^T zeta is +0 at every sample (zeta >= 0)
+    /// and it is neither evaluated nor adapted (the repaired preset, whose
+    /// friction estimate is the LuGre observer's).
+    fuzzy_idle: bool,
     last_tau: JointVector<P::Dof>,
     last_fhat: JointVector<P::Dof>,
     last_fls: JointVector<P::Dof>,
@@ -734,6 +750,9 @@ where
                 params.sig_eps,
             ),
             limited: limit.iter().all(|l| l.is_finite()),
+            fuzzy_idle: params.friction_learning.rate() == 0.0
+                && params.fuzzy.initial_weight == 0.0
+                && params.fuzzy.initial_weight.is_sign_positive(),
             limit,
             diagonal,
             params,
@@ -886,6 +905,7 @@ where
             switching,
             shape,
             limited,
+            fuzzy_idle,
             last_tau,
             last_fhat,
             last_fls,
@@ -1019,6 +1039,10 @@ where
         }
         // Fuzzy friction estimate.
         for i in 0..joints {
+            if *fuzzy_idle {
+                fls[i] = 0.0;
+                continue;
+            }
             let x = [q[i], v[i]];
             let input: &[f64] = match p.fuzzy.inputs {
                 FuzzyInputs::PositionVelocity => &x,
@@ -1119,27 +1143,35 @@ where
                 }
                 solve_spd_into(pm, scratch, solved, cholesky);
                 for i in 0..joints {
-                    fuzzy[i].adapt(rate, solved[i], period);
+                    if !*fuzzy_idle {
+                        fuzzy[i].adapt(rate, solved[i], period);
+                    }
                 }
             }
             FrictionLearning::Residual { rate, .. } => {
                 if *started {
                     for i in 0..joints {
-                        fuzzy[i].adapt(rate, observed[i] - fls[i], period);
+                        if !*fuzzy_idle {
+                            fuzzy[i].adapt(rate, observed[i] - fls[i], period);
+                        }
                     }
                 }
             }
             FrictionLearning::Composite { rate, .. } | FrictionLearning::Disturbance { rate } => {
                 if *started {
                     for i in 0..joints {
-                        fuzzy[i].adapt(rate, observed[i], period);
+                        if !*fuzzy_idle {
+                            fuzzy[i].adapt(rate, observed[i], period);
+                        }
                     }
                 }
             }
             FrictionLearning::LugreObserver { rate, .. } => {
                 if *started {
                     for i in 0..joints {
-                        fuzzy[i].adapt(rate, observed[i], period);
+                        if !*fuzzy_idle {
+                            fuzzy[i].adapt(rate, observed[i], period);
+                        }
                     }
                     if let Some(lugre) = lugre {
                         lugre.adapt(observed);
@@ -1196,5 +1228,61 @@ where
 
     fn clone_box(&self) -> Box<dyn Controller<P::Dof>> {
         Box::new(self.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Vector2;
+
+    /// Runs `c` for 3 s of a sine reference with measured positions that
+    /// lag it, and returns every output's torque and friction estimate.
+    fn outputs(c: &mut Faftpc<TwoLinkArm>) -> Vec<(Vector2, Option<Vector2>)> {
+        let mut out = ControlOutput::torque(Vector2::zeros());
+        (0..3000)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                let r = ReferenceSample {
+                    q: Vector2::new(t.sin(), 0.5 * (2.0 * t).cos()),
+                    v: Vector2::new(t.cos(), -(2.0 * t).sin()),
+                    a: Vector2::new(-t.sin(), -2.0 * (2.0 * t).cos()),
+                    jerk: Vector2::new(-t.cos(), 4.0 * (2.0 * t).sin()),
+                };
+                let m = Measurement {
+                    q: Vector2::new((t - 0.01).sin(), 0.5 * (2.0 * (t - 0.01)).cos()),
+                    v: None,
+                };
+                c.update_into(t, &m, &r, &mut out);
+                (out.tau, out.friction_estimate)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_idle_fuzzy_system_is_skipped_bit_for_bit() {
+        let params = FaftpcParameters::repaired();
+        assert_eq!(params.friction_learning.rate(), 0.0);
+        let mut idle = Faftpc::new(params.clone(), TwoLinkArm::paper(), 1e-3).unwrap();
+        assert!(idle.fuzzy_idle);
+        let mut computed = idle.clone();
+        computed.fuzzy_idle = false;
+        let (a, b) = (outputs(&mut idle), outputs(&mut computed));
+        assert!(a.iter().all(|(tau, _)| tau.iter().all(|x| x.is_finite())));
+        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+            let bits = |v: &Vector2| v.map(f64::to_bits);
+            assert_eq!(bits(&x.0), bits(&y.0), "sample {k}");
+            assert_eq!(x.1.map(|v| bits(&v)), y.1.map(|v| bits(&v)), "sample {k}");
+        }
+        // A rate or a starting weight makes the system work.
+        for (rate, weight) in [(1.0, 0.0), (0.0, 0.5), (0.0, -0.0)] {
+            let mut p = params.clone();
+            if let FrictionLearning::LugreObserver { rate: r, .. } = &mut p.friction_learning {
+                *r = rate;
+            }
+            p.fuzzy.initial_weight = weight;
+            let c = Faftpc::new(p, TwoLinkArm::paper(), 1e-3).unwrap();
+            assert!(!c.fuzzy_idle, "{rate} {weight}");
+        }
     }
 }
