@@ -56,6 +56,9 @@ pub(crate) struct SurfaceShape {
     alpha2: f64,
     sig_power: Power,
     sig_eps: f64,
+    /// sig^r's slope frozen below eps, r eps^(r-1) (one `powf`, here
+    /// rather than at every sample).
+    frozen_sig_slope: f64,
     /// phi'(x) for x <= eps, alpha1 + alpha2 r eps^(r-1): the slope frozen
     /// below eps, the same bits as the law's beta there.
     frozen_slope: f64,
@@ -70,20 +73,32 @@ impl SurfaceShape {
     /// power of sig^r and its regularisation eps > 0.
     pub(crate) fn new(alpha1: f64, alpha2: f64, sig_power: Power, sig_eps: f64) -> Self {
         let r = sig_power.exponent();
+        let frozen_sig_slope = sig_power.sig_with_derivative(0.0, sig_eps).1;
         Self {
             alpha1,
             alpha2,
             sig_power,
             sig_eps,
-            frozen_slope: alpha1 + alpha2 * sig_power.sig_with_derivative(0.0, sig_eps).1,
+            frozen_sig_slope,
+            frozen_slope: alpha1 + alpha2 * frozen_sig_slope,
             phi_at_eps: alpha1 * sig_eps + alpha2 * sig_power.eval(sig_eps),
             inverse_power: Power::new(1.0 / r),
         }
     }
 
-    /// The power of sig^r.
-    pub(crate) fn sig_power(&self) -> &Power {
-        &self.sig_power
+    /// (sig^r(x), its slope regularised below eps): the same values, bit
+    /// for bit, as `Power::sig_with_derivative(x, eps)`, with the frozen
+    /// slope computed once.
+    #[inline]
+    pub(crate) fn sig_with_derivative(&self, x: f64) -> (f64, f64) {
+        let a = x.abs();
+        let p = self.sig_power.eval(a);
+        let d = if a > self.sig_eps {
+            self.sig_power.exponent() * p / a
+        } else {
+            self.frozen_sig_slope
+        };
+        (p * sign(x), d)
     }
 
     /// (phi(x), phi'(x)) for x >= 0, phi' with sig^r's slope frozen below
@@ -386,6 +401,24 @@ mod tests {
                 // A bracket that ends just above the root gives the same point.
                 let tight = braking_point(&s, b, reference * (1.0 + 1e-9));
                 assert!((tight - reference).abs() <= 1e-12 * reference, "{tight}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_shapes_sig_is_powers_bit_for_bit() {
+        for r in [0.5, 0.6, 0.75, 0.8] {
+            let power = Power::new(r);
+            let s = SurfaceShape::new(50.0, 5.0, power, 1e-3);
+            for k in -300..=300 {
+                let x = (k as f64 * 0.05).sinh() * 1e-4;
+                let (a, b) = s.sig_with_derivative(x);
+                let (c, d) = power.sig_with_derivative(x, 1e-3);
+                assert_eq!(
+                    (a.to_bits(), b.to_bits()),
+                    (c.to_bits(), d.to_bits()),
+                    "{r} {x}"
+                );
             }
         }
     }

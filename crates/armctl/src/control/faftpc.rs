@@ -842,7 +842,7 @@ fn sliding_surface(
     xv: &ErrorVariable,
     accel: Option<f64>,
 ) -> (f64, f64) {
-    let (sg, dsg) = shape.sig_power().sig_with_derivative(xv.x, p.sig_eps);
+    let (sg, dsg) = shape.sig_with_derivative(xv.x);
     let beta = p.alpha1 + p.alpha2 * dsg;
     match (p.braking, accel) {
         (Braking::ProximateTimeOptimal { discount }, Some(a)) => {
