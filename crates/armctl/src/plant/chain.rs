@@ -523,6 +523,200 @@ impl SerialChain {
         Ok(chol.solve(&rhs))
     }
 
+    /// Forward dynamics by the articulated-body algorithm (Featherstone,
+    /// *Rigid Body Dynamics Algorithms*, 2008, Sec. 7.3, Table 7.1), without
+    /// forming M(q): a = M(q)^-1 (tau - C(q, v) v - G(q)) up to rounding, in
+    /// O(n). NaN where an articulated inertia's pivot D_i = S_i^T I^A_i S_i
+    /// is not positive (M(q) not positive definite), as the Cholesky path
+    /// gives. Used by the integrators' stages, where only accelerations are
+    /// needed; see [`Self::aba_with_poses`] for the algorithm.
+    pub(crate) fn articulated_body_forward_dynamics(
+        &self,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        tau: &DVector<f64>,
+    ) -> DVector<f64> {
+        self.check("q", q);
+        self.check("v", v);
+        self.check("tau", tau);
+        let n = self.joints.len();
+        let poses: Vec<Pose> = self.poses(q.as_slice()).collect();
+        let mut work = vec![ArticulatedBody::default(); n];
+        let mut a = DVector::zeros(n);
+        self.aba_with_poses(
+            &poses,
+            v.as_slice(),
+            tau.as_slice(),
+            &mut work,
+            a.as_mut_slice(),
+        );
+        a
+    }
+
+    /// The articulated-body algorithm with the joint poses given, into `a`;
+    /// `work` (n entries) is its workspace. Spatial vectors in each joint's
+    /// frame, at its origin: motions (w; v_O), forces (n_O; f). With X_i the
+    /// motion transform from frame i - 1 to frame i (E_i = R_i^T, r_i = p_i:
+    /// X_i (w; v) = (E_i w; E_i (v - r_i x w))), S_i = (s_i; 0) for a
+    /// revolute joint, (0; s_i) for a prismatic one, and I_i the body's
+    /// spatial inertia [I_O, h x; -h x, m 1] (h = m c, I_O = I_c + m
+    /// (c.c 1 - c c^T)), Table 7.1:
+    ///
+    /// - outward: v_i = X_i v_(i-1) + S_i qd_i, c_i = v_i x S_i qd_i,
+    ///   I^A_i = I_i, p^A_i = v_i x* I_i v_i;
+    /// - inward: U_i = I^A_i S_i, D_i = S_i^T U_i, u_i = tau_i - S_i^T p^A_i,
+    ///   and for i > 1, I^a = I^A_i - U_i U_i^T / D_i,
+    ///   p^a = p^A_i + I^a c_i + U_i u_i / D_i, I^A_(i-1) += X_i^T I^a X_i,
+    ///   p^A_(i-1) += X_i^T p^a;
+    /// - outward: a'_i = X_i a_(i-1) + c_i with a_0 = (0; -g) (gravity as a
+    ///   base acceleration), qdd_i = (u_i - U_i^T a'_i) / D_i,
+    ///   a_i = a'_i + S_i qdd_i.
+    ///
+    /// X_i^T [A B; B^T C] X_i is formed as a rotation, R A R^T etc., then
+    /// the shift of the reference point by r (rx = r x):
+    /// [A - B rx + rx B^T - rx C rx, B + rx C; ., C] (Featherstone 2008,
+    /// Sec. 2.13 and 7.3). Returns false (and `a` all NaN) where some
+    /// D_i is not positive.
+    fn aba_with_poses(
+        &self,
+        poses: &[Pose],
+        v: &[f64],
+        tau: &[f64],
+        work: &mut [ArticulatedBody],
+        a: &mut [f64],
+    ) -> bool {
+        let n = self.joints.len();
+        // Outward: velocities, velocity-product accelerations, bias forces.
+        let mut w = Vector3::zeros();
+        let mut vo = Vector3::zeros();
+        for (i, joint) in self.joints.iter().enumerate() {
+            let pose = &poses[i];
+            let r = &pose.rotation;
+            let mut wi = tr_mat_vec(r, &w);
+            let mut voi = tr_mat_vec(r, &(vo - pose.translation.cross(&w)));
+            let sq = joint.axis * v[i];
+            let body = &mut work[i];
+            match joint.kind {
+                JointKind::Revolute => {
+                    wi += sq;
+                    body.bias_ang = wi.cross(&sq);
+                    body.bias_lin = voi.cross(&sq);
+                }
+                JointKind::Prismatic => {
+                    voi += sq;
+                    body.bias_ang = Vector3::zeros();
+                    body.bias_lin = wi.cross(&sq);
+                }
+            }
+            let b = &joint.body;
+            let h = b.com * b.mass;
+            let inertia_o = b.inertia
+                + (Matrix3::identity() * b.com.norm_squared() - b.com * b.com.transpose()) * b.mass;
+            // I_i v_i, then v_i x* (I_i v_i).
+            let n_o = mat_vec(&inertia_o, &wi) + h.cross(&voi);
+            let f = voi * b.mass - h.cross(&wi);
+            body.p_ang = wi.cross(&n_o) + voi.cross(&f);
+            body.p_lin = wi.cross(&f);
+            let hx = h.cross_matrix();
+            body.ia_aa = inertia_o;
+            body.ia_al = hx;
+            body.ia_ll = Matrix3::identity() * b.mass;
+            w = wi;
+            vo = voi;
+        }
+        // Inward: articulated inertias and bias forces.
+        let mut positive = true;
+        for i in (0..n).rev() {
+            let s = self.joints[i].axis;
+            let body = work[i];
+            let (u_ang, u_lin, p_s) = match self.joints[i].kind {
+                JointKind::Revolute => (
+                    mat_vec(&body.ia_aa, &s),
+                    tr_mat_vec(&body.ia_al, &s),
+                    s.dot(&body.p_ang),
+                ),
+                JointKind::Prismatic => (
+                    mat_vec(&body.ia_al, &s),
+                    mat_vec(&body.ia_ll, &s),
+                    s.dot(&body.p_lin),
+                ),
+            };
+            let d = match self.joints[i].kind {
+                JointKind::Revolute => s.dot(&u_ang),
+                JointKind::Prismatic => s.dot(&u_lin),
+            };
+            // Zero, negative or NaN: M(q) is not positive definite.
+            if d.is_nan() || d <= 0.0 {
+                positive = false;
+                break;
+            }
+            let u = tau[i] - p_s;
+            {
+                let slot = &mut work[i];
+                slot.u_ang = u_ang;
+                slot.u_lin = u_lin;
+                slot.d = d;
+                slot.u = u;
+            }
+            if i == 0 {
+                break;
+            }
+            let inv_d = 1.0 / d;
+            let aa = body.ia_aa - u_ang * (u_ang.transpose() * inv_d);
+            let al = body.ia_al - u_ang * (u_lin.transpose() * inv_d);
+            let ll = body.ia_ll - u_lin * (u_lin.transpose() * inv_d);
+            let gain = u * inv_d;
+            let pa_ang = body.p_ang
+                + mat_vec(&aa, &body.bias_ang)
+                + mat_vec(&al, &body.bias_lin)
+                + u_ang * gain;
+            let pa_lin = body.p_lin
+                + tr_mat_vec(&al, &body.bias_ang)
+                + mat_vec(&ll, &body.bias_lin)
+                + u_lin * gain;
+            // To the parent's frame: rotate, then shift the reference point.
+            let pose = &poses[i];
+            let (r, t) = (&pose.rotation, &pose.translation);
+            let f_lin = mat_vec(r, &pa_lin);
+            let f_ang = mat_vec(r, &pa_ang) + t.cross(&f_lin);
+            let aa = r * aa * r.transpose();
+            let al = r * al * r.transpose();
+            let ll = r * ll * r.transpose();
+            let tx = t.cross_matrix();
+            let al_tx = al * tx;
+            let tx_ll = tx * ll;
+            let parent = &mut work[i - 1];
+            parent.ia_aa += aa - al_tx - al_tx.transpose() - tx_ll * tx;
+            parent.ia_al += al + tx_ll;
+            parent.ia_ll += ll;
+            parent.p_ang += f_ang;
+            parent.p_lin += f_lin;
+        }
+        if !positive {
+            a.iter_mut().for_each(|x| *x = f64::NAN);
+            return false;
+        }
+        // Outward: accelerations.
+        let mut acc_ang = Vector3::zeros();
+        let mut acc_lin = -self.gravity;
+        for (i, joint) in self.joints.iter().enumerate() {
+            let pose = &poses[i];
+            let r = &pose.rotation;
+            let body = &work[i];
+            let mut ai_ang = tr_mat_vec(r, &acc_ang) + body.bias_ang;
+            let mut ai_lin = tr_mat_vec(r, &(acc_lin - pose.translation.cross(&acc_ang))) + body.bias_lin;
+            let qdd = (body.u - body.u_ang.dot(&ai_ang) - body.u_lin.dot(&ai_lin)) / body.d;
+            match joint.kind {
+                JointKind::Revolute => ai_ang += joint.axis * qdd,
+                JointKind::Prismatic => ai_lin += joint.axis * qdd,
+            }
+            a[i] = qdd;
+            acc_ang = ai_ang;
+            acc_lin = ai_lin;
+        }
+        true
+    }
+
     /// The pose of each joint frame in the base frame at q.
     pub fn joint_poses(&self, q: &DVector<f64>) -> Vec<Pose> {
         self.check("q", q);
@@ -771,6 +965,44 @@ impl SerialChain {
     }
 }
 
+/// One body's state in the articulated-body algorithm
+/// ([`SerialChain::aba_with_poses`]), in its joint's frame: the
+/// articulated inertia [ia_aa, ia_al; ia_al^T, ia_ll] and bias force
+/// (p_ang; p_lin), the velocity-product acceleration c (bias_ang; bias_lin),
+/// U = I^A S, D = S^T U and u = tau - S^T p^A.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ArticulatedBody {
+    ia_aa: Matrix3<f64>,
+    ia_al: Matrix3<f64>,
+    ia_ll: Matrix3<f64>,
+    p_ang: Vector3<f64>,
+    p_lin: Vector3<f64>,
+    bias_ang: Vector3<f64>,
+    bias_lin: Vector3<f64>,
+    u_ang: Vector3<f64>,
+    u_lin: Vector3<f64>,
+    d: f64,
+    u: f64,
+}
+
+impl Default for ArticulatedBody {
+    fn default() -> Self {
+        Self {
+            ia_aa: Matrix3::zeros(),
+            ia_al: Matrix3::zeros(),
+            ia_ll: Matrix3::zeros(),
+            p_ang: Vector3::zeros(),
+            p_lin: Vector3::zeros(),
+            bias_ang: Vector3::zeros(),
+            bias_lin: Vector3::zeros(),
+            u_ang: Vector3::zeros(),
+            u_lin: Vector3::zeros(),
+            d: 0.0,
+            u: 0.0,
+        }
+    }
+}
+
 /// Chains of up to this many joints keep the workspace of their dynamics on
 /// the stack: no allocation inside the algorithms, the joint poses computed
 /// once per configuration for the mass matrix and the Newton-Euler pass,
@@ -811,6 +1043,11 @@ pub(crate) struct StackConfiguration {
     chol: Columns,
     /// Whether M(q) is positive definite.
     positive: bool,
+    /// Whether `mass`, `chol` and `positive` are computed: a stage's
+    /// configuration ([`Configured::configuration_near`] away from the
+    /// step's start) holds the poses alone, and its forward dynamics is the
+    /// articulated-body algorithm.
+    factored: bool,
 }
 
 impl StackConfiguration {
@@ -876,6 +1113,27 @@ fn cholesky_solve(l: &Columns, n: usize, b: &mut [f64; STACK_JOINTS]) {
 }
 
 impl SerialChain {
+    /// A stack configuration with the joint poses at q alone (n <=
+    /// [`STACK_JOINTS`]): M(q) and its factor are not computed.
+    fn poses_configuration(&self, q: &DVector<f64>) -> ChainConfiguration {
+        let n = self.joints.len();
+        self.check("q", q);
+        let mut c = StackConfiguration {
+            n,
+            q: [0.0; STACK_JOINTS],
+            poses: [Pose::identity(); STACK_JOINTS],
+            mass: [0.0; STACK_JOINTS * STACK_JOINTS],
+            chol: [[0.0; STACK_JOINTS]; STACK_JOINTS],
+            positive: false,
+            factored: false,
+        };
+        c.q[..n].copy_from_slice(q.as_slice());
+        for (slot, pose) in c.poses.iter_mut().zip(self.poses(q.as_slice())) {
+            *slot = pose;
+        }
+        ChainConfiguration::Stack(c)
+    }
+
     /// M(q)^-1 b with a stack configuration, or NaN where M(q) is not
     /// positive definite.
     #[inline]
@@ -906,6 +1164,7 @@ impl Configured for SerialChain {
             mass: [0.0; STACK_JOINTS * STACK_JOINTS],
             chol: [[0.0; STACK_JOINTS]; STACK_JOINTS],
             positive: false,
+            factored: true,
         };
         c.q[..n].copy_from_slice(q.as_slice());
         for (slot, pose) in c.poses.iter_mut().zip(self.poses(q.as_slice())) {
@@ -921,7 +1180,9 @@ impl Configured for SerialChain {
     }
 
     /// The same configuration where q is the same bits (the first stage of
-    /// a step, at the step's start), else computed afresh.
+    /// a step, at the step's start), else the joint poses at q alone: a
+    /// stage needs its accelerations only, which the articulated-body
+    /// algorithm gives without M(q) ([`SerialChain::aba_with_poses`]).
     fn configuration_near(
         &self,
         base: &ChainConfiguration,
@@ -929,7 +1190,8 @@ impl Configured for SerialChain {
     ) -> ChainConfiguration {
         match base {
             ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => base.clone(),
-            _ => self.configuration(q),
+            ChainConfiguration::Stack(_) => self.poses_configuration(q),
+            ChainConfiguration::Heap(_) => self.configuration(q),
         }
     }
 
@@ -956,6 +1218,18 @@ impl Configured for SerialChain {
         let n = c.n;
         self.check("v", v);
         self.check("tau", tau);
+        if !c.factored {
+            let mut work = [ArticulatedBody::default(); STACK_JOINTS];
+            let mut a = DVector::zeros(n);
+            self.aba_with_poses(
+                &c.poses[..n],
+                v.as_slice(),
+                tau.as_slice(),
+                &mut work[..n],
+                a.as_mut_slice(),
+            );
+            return a;
+        }
         let mut forces = [Vector3::zeros(); STACK_JOINTS];
         let mut moments = [Vector3::zeros(); STACK_JOINTS];
         let mut rhs = [0.0; STACK_JOINTS];
@@ -976,11 +1250,15 @@ impl Configured for SerialChain {
 
     fn mass_solve_at(&self, config: &ChainConfiguration, b: &DVector<f64>) -> DVector<f64> {
         match config {
-            ChainConfiguration::Stack(c) => {
+            ChainConfiguration::Stack(c) if c.factored => {
                 self.check("b", b);
                 let mut x = [0.0; STACK_JOINTS];
                 x[..c.n].copy_from_slice(b.as_slice());
                 self.stack_solve(c, &mut x)
+            }
+            ChainConfiguration::Stack(c) => {
+                let q = DVector::from_column_slice(&c.q[..c.n]);
+                self.mass_solve_at(&self.configuration(&q), b)
             }
             ChainConfiguration::Heap(q) => match self.crba(q).cholesky() {
                 Some(chol) => chol.solve(b),
@@ -991,7 +1269,7 @@ impl Configured for SerialChain {
 
     fn mass_matrix_at(&self, config: &ChainConfiguration, q: &DVector<f64>) -> DMatrix<f64> {
         match config {
-            ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => {
+            ChainConfiguration::Stack(c) if c.factored && c.is_at(q.as_slice()) => {
                 DMatrix::from_column_slice(c.n, c.n, &c.mass[..c.n * c.n])
             }
             _ => self.crba(q),
@@ -1162,6 +1440,97 @@ mod tests {
             super::super::solve_spd_into(&bad, &a, &mut x, &mut scratch);
             prop_assert!(x.iter().all(|x| x.is_nan()));
         }
+    }
+
+    fn shipped_arm(name: &str) -> SerialChain {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let (path, tip) = match name {
+            "two-link" => ("robots/two-link/two-link.urdf", None),
+            "panda" => ("robots/panda/panda.urdf", Some("panda_hand")),
+            "ur5" => ("robots/ur5/ur5.urdf", None),
+            "panda-finger" => ("robots/panda/panda.urdf", Some("panda_leftfinger")),
+            "edge-tool" => ("crates/armctl/tests/data/edge.urdf", Some("tool")),
+            "edge-side" => ("crates/armctl/tests/data/edge.urdf", Some("side2")),
+            _ => unreachable!("{name}"),
+        };
+        SerialChain::from_urdf_file(&root.join(path), tip).unwrap()
+    }
+
+    /// max |x - y| / max |y|: norm-wise relative difference.
+    fn relative(x: &DVector<f64>, y: &DVector<f64>) -> f64 {
+        (x - y).amax() / y.amax().max(1e-300)
+    }
+
+    /// The shipped arms (2-link, Panda, UR5) and the test arms with a
+    /// prismatic joint, rotated inertial frames and a locked branch.
+    const ARM_NAMES: [&str; 6] = ["two-link", "panda", "ur5", "panda-finger", "edge-tool", "edge-side"];
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        #[test]
+        fn the_articulated_body_algorithm_is_the_cholesky_forward_dynamics(
+            arm in 0usize..ARM_NAMES.len(),
+            q in proptest::collection::vec(-3.0f64..3.0, 8),
+            v in proptest::collection::vec(-4.0f64..4.0, 8),
+            tau in proptest::collection::vec(-50.0f64..50.0, 8),
+        ) {
+            let chain = shipped_arm(ARM_NAMES[arm]);
+            let n = chain.joints.len();
+            let (q, v, tau) = (
+                DVector::from_column_slice(&q[..n]),
+                DVector::from_column_slice(&v[..n]),
+                DVector::from_column_slice(&tau[..n]),
+            );
+            let cholesky = chain.try_forward_dynamics(&q, &v, &tau).unwrap();
+            let aba = chain.articulated_body_forward_dynamics(&q, &v, &tau);
+            let d = relative(&aba, &cholesky);
+            prop_assert!(d < 1e-12, "{}: {d:e}\n{aba}\n{cholesky}", ARM_NAMES[arm]);
+            // The stages' path: a configuration of the poses alone.
+            let base = chain.configuration(&DVector::zeros(n));
+            let stage = chain.configuration_near(&base, &q);
+            prop_assert!(matches!(&stage, ChainConfiguration::Stack(c) if !c.factored));
+            let at_stage = chain.forward_dynamics_at(&stage, &v, &tau);
+            prop_assert!(same_bits(at_stage.as_slice(), aba.as_slice()));
+            // What needs M there still gets it.
+            let x = chain.mass_solve_at(&stage, &tau);
+            let full = chain.configuration(&q);
+            prop_assert!(same_bits(x.as_slice(), chain.mass_solve_at(&full, &tau).as_slice()));
+            let m = chain.mass_matrix_at(&stage, &q);
+            prop_assert!(same_bits(m.as_slice(), chain.mass_matrix(&q).as_slice()));
+        }
+    }
+
+    #[test]
+    fn the_articulated_body_algorithm_agrees_with_pinocchio_to_1e9() {
+        // Written by bench/pinocchio/reference.py (Pinocchio 4.1.0).
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let vector = |v: &serde_json::Value| {
+            DVector::from_vec(v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+        };
+        for name in ARM_NAMES {
+            let chain = shipped_arm(name);
+            let path = root.join(format!("tests/data/pinocchio/{name}.json"));
+            let doc: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+            let states = doc["states"].as_array().unwrap();
+            assert!(!states.is_empty());
+            let mut worst = 0.0f64;
+            for state in states {
+                let (q, v, tau) = (vector(&state["q"]), vector(&state["v"]), vector(&state["tau"]));
+                let a = chain.articulated_body_forward_dynamics(&q, &v, &tau);
+                worst = worst.max(relative(&a, &vector(&state["forward_dynamics"])));
+            }
+            assert!(worst < 1e-9, "{name}: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn a_massless_tip_gives_nan_accelerations_as_the_cholesky_path() {
+        let chain = pendulum(0.0, 0.5);
+        let (q, v, tau) = (DVector::zeros(1), DVector::zeros(1), DVector::from_element(1, 1.0));
+        assert!(chain.try_forward_dynamics(&q, &v, &tau).is_err());
+        let a = chain.articulated_body_forward_dynamics(&q, &v, &tau);
+        assert!(a.iter().all(|x| x.is_nan()), "{a}");
     }
 
     proptest! {
