@@ -554,29 +554,29 @@ impl SerialChain {
     }
 
     /// The articulated-body algorithm with the joint poses given, into `a`;
-    /// `work` (n entries) is its workspace. Spatial vectors in each joint's
-    /// frame, at its origin: motions (w; v_O), forces (n_O; f). With X_i the
-    /// motion transform from frame i - 1 to frame i (E_i = R_i^T, r_i = p_i:
-    /// X_i (w; v) = (E_i w; E_i (v - r_i x w))), S_i = (s_i; 0) for a
-    /// revolute joint, (0; s_i) for a prismatic one, and I_i the body's
-    /// spatial inertia [I_O, h x; -h x, m 1] (h = m c, I_O = I_c + m
-    /// (c.c 1 - c c^T)), Table 7.1:
+    /// `work` (n entries) is its workspace. Every spatial quantity is in
+    /// the base frame's coordinates about its origin (Featherstone's
+    /// algorithm in ground coordinates, 2008, Sec. 7.3 and 2.13: the
+    /// transforms between bodies are then the identity, and each body's
+    /// inertia is rotated to the base once). Motions (w; v_O), forces
+    /// (n_O; f); with R_i, x_i the pose of joint frame i in the base frame
+    /// and s = R_i s_i its axis there, the motion subspace is
+    /// S_i = (s; x_i x s) for a revolute joint, (0; s) for a prismatic one;
+    /// a body of mass m, centre c = R_i c_i + x_i and inertia
+    /// I_c = R_i I_ci R_i^T about c has the spatial inertia
+    /// [I_c + m (c.c 1 - c c^T), h x; -h x, m 1], h = m c (Eq. 2.63).
+    /// Table 7.1:
     ///
-    /// - outward: v_i = X_i v_(i-1) + S_i qd_i, c_i = v_i x S_i qd_i,
+    /// - outward: v_i = v_(i-1) + S_i qd_i, c_i = v_i x S_i qd_i,
     ///   I^A_i = I_i, p^A_i = v_i x* I_i v_i;
     /// - inward: U_i = I^A_i S_i, D_i = S_i^T U_i, u_i = tau_i - S_i^T p^A_i,
-    ///   and for i > 1, I^a = I^A_i - U_i U_i^T / D_i,
-    ///   p^a = p^A_i + I^a c_i + U_i u_i / D_i, I^A_(i-1) += X_i^T I^a X_i,
-    ///   p^A_(i-1) += X_i^T p^a;
-    /// - outward: a'_i = X_i a_(i-1) + c_i with a_0 = (0; -g) (gravity as a
+    ///   and for i > 1, I^A_(i-1) += I^A_i - U_i U_i^T / D_i,
+    ///   p^A_(i-1) += p^A_i + (I^A_i - U_i U_i^T / D_i) c_i + U_i u_i / D_i;
+    /// - outward: a'_i = a_(i-1) + c_i with a_0 = (0; -g) (gravity as a
     ///   base acceleration), qdd_i = (u_i - U_i^T a'_i) / D_i,
     ///   a_i = a'_i + S_i qdd_i.
     ///
-    /// X_i^T [A B; B^T C] X_i is formed as a rotation, R A R^T etc., then
-    /// the shift of the reference point by r (rx = r x):
-    /// [A - B rx + rx B^T - rx C rx, B + rx C; ., C] (Featherstone 2008,
-    /// Sec. 2.13 and 7.3). Returns false (and `a` all NaN) where some
-    /// D_i is not positive.
+    /// Returns false (and `a` all NaN) where some D_i is not positive.
     fn aba_with_poses(
         &self,
         poses: &[Pose],
@@ -585,112 +585,130 @@ impl SerialChain {
         work: &mut [ArticulatedBody],
         a: &mut [f64],
     ) -> bool {
-        let n = self.joints.len();
-        // Outward: velocities, velocity-product accelerations, bias forces.
-        let mut w = Vector3::zeros();
-        let mut vo = Vector3::zeros();
-        for (i, joint) in self.joints.iter().enumerate() {
-            let pose = &poses[i];
-            let r = &pose.rotation;
-            let mut wi = tr_mat_vec(r, &w);
-            let mut voi = tr_mat_vec(r, &(vo - pose.translation.cross(&w)));
-            let sq = joint.axis * v[i];
-            let body = &mut work[i];
-            match joint.kind {
-                JointKind::Revolute => {
-                    wi += sq;
-                    body.bias_ang = wi.cross(&sq);
-                    body.bias_lin = voi.cross(&sq);
-                }
-                JointKind::Prismatic => {
-                    voi += sq;
-                    body.bias_ang = Vector3::zeros();
-                    body.bias_lin = wi.cross(&sq);
-                }
-            }
-            let b = &joint.body;
-            let h = b.com * b.mass;
-            let inertia_o = b.inertia
-                + (Matrix3::identity() * b.com.norm_squared() - b.com * b.com.transpose()) * b.mass;
-            // I_i v_i, then v_i x* (I_i v_i).
-            let n_o = mat_vec(&inertia_o, &wi) + h.cross(&voi);
-            let f = voi * b.mass - h.cross(&wi);
-            body.p_ang = wi.cross(&n_o) + voi.cross(&f);
-            body.p_lin = wi.cross(&f);
-            let hx = h.cross_matrix();
-            body.ia_aa = inertia_o;
-            body.ia_al = hx;
-            body.ia_ll = Matrix3::identity() * b.mass;
-            w = wi;
-            vo = voi;
+        let mut outward = AbaOutward::default();
+        for (i, slot) in work.iter_mut().enumerate() {
+            *slot = self.aba_body(i, &poses[i], v[i], &mut outward);
         }
-        // Inward: articulated inertias and bias forces.
+        self.aba_inward_and_accelerations(tau, work, a)
+    }
+
+    /// [`Self::aba_with_poses`] for n <= [`STACK_JOINTS`], its workspace
+    /// built by the outward pass itself (not zeroed first).
+    #[inline]
+    fn aba_on_stack(&self, poses: &[Pose], v: &[f64], tau: &[f64], a: &mut [f64]) -> bool {
+        let n = self.joints.len();
+        let mut outward = AbaOutward::default();
+        let mut work: [ArticulatedBody; STACK_JOINTS] = std::array::from_fn(|i| {
+            if i < n {
+                self.aba_body(i, &poses[i], v[i], &mut outward)
+            } else {
+                ArticulatedBody::default()
+            }
+        });
+        self.aba_inward_and_accelerations(tau, &mut work[..n], a)
+    }
+
+    /// The outward pass of [`Self::aba_with_poses`] for body i (called for
+    /// i = 0, 1, .. in order): its motion subspace, velocity-product
+    /// acceleration, spatial inertia and bias force in base coordinates.
+    #[inline(always)]
+    fn aba_body(&self, i: usize, pose: &Pose, qd: f64, state: &mut AbaOutward) -> ArticulatedBody {
+        let joint = &self.joints[i];
+        state.pos += mat_vec(&state.rot, &pose.translation);
+        state.rot *= pose.rotation;
+        let (rot, pos) = (&state.rot, state.pos);
+        let axis = mat_vec(rot, &joint.axis);
+        let (s_ang, s_lin) = match joint.kind {
+            JointKind::Revolute => (axis, pos.cross(&axis)),
+            JointKind::Prismatic => (Vector3::zeros(), axis),
+        };
+        let (sw, sv) = (s_ang * qd, s_lin * qd);
+        state.w += sw;
+        state.vo += sv;
+        let (w, vo) = (state.w, state.vo);
+        let b = &joint.body;
+        let com = mat_vec(rot, &b.com) + pos;
+        let h = com * b.mass;
+        let mut inertia_o = rot * b.inertia * rot.transpose();
+        let cc = com.norm_squared();
+        for r in 0..3 {
+            for c in 0..3 {
+                let delta = if r == c { cc } else { 0.0 };
+                inertia_o[(r, c)] += (delta - com[r] * com[c]) * b.mass;
+            }
+        }
+        // I_i v_i, then v_i x* (I_i v_i).
+        let n_o = mat_vec(&inertia_o, &w) + h.cross(&vo);
+        let f = vo * b.mass - h.cross(&w);
+        ArticulatedBody {
+            s_ang,
+            s_lin,
+            ia_aa: inertia_o,
+            ia_al: h.cross_matrix(),
+            ia_ll: Matrix3::from_diagonal_element(b.mass),
+            p_ang: w.cross(&n_o) + vo.cross(&f),
+            p_lin: w.cross(&f),
+            bias_ang: w.cross(&sw),
+            bias_lin: vo.cross(&sw) + w.cross(&sv),
+            u_ang: Vector3::zeros(),
+            u_lin: Vector3::zeros(),
+            d: 0.0,
+            u: 0.0,
+        }
+    }
+
+    /// The inward pass and the accelerations of [`Self::aba_with_poses`]
+    /// on the outward pass's bodies.
+    #[inline(always)]
+    fn aba_inward_and_accelerations(
+        &self,
+        tau: &[f64],
+        work: &mut [ArticulatedBody],
+        a: &mut [f64],
+    ) -> bool {
+        let n = self.joints.len();
+        // Inward: articulated inertias and bias forces, added to the
+        // parent's as they are (one frame for all).
         let mut positive = true;
         for i in (0..n).rev() {
-            let s = self.joints[i].axis;
-            let body = work[i];
-            let (u_ang, u_lin, p_s) = match self.joints[i].kind {
-                JointKind::Revolute => (
-                    mat_vec(&body.ia_aa, &s),
-                    tr_mat_vec(&body.ia_al, &s),
-                    s.dot(&body.p_ang),
-                ),
-                JointKind::Prismatic => (
-                    mat_vec(&body.ia_al, &s),
-                    mat_vec(&body.ia_ll, &s),
-                    s.dot(&body.p_lin),
-                ),
-            };
-            let d = match self.joints[i].kind {
-                JointKind::Revolute => s.dot(&u_ang),
-                JointKind::Prismatic => s.dot(&u_lin),
-            };
+            let (head, tail) = work.split_at_mut(i);
+            let body = &mut tail[0];
+            let (s_ang, s_lin) = (body.s_ang, body.s_lin);
+            let u_ang = mat_vec(&body.ia_aa, &s_ang) + mat_vec(&body.ia_al, &s_lin);
+            let u_lin = tr_mat_vec(&body.ia_al, &s_ang) + mat_vec(&body.ia_ll, &s_lin);
+            let d = s_ang.dot(&u_ang) + s_lin.dot(&u_lin);
             // Zero, negative or NaN: M(q) is not positive definite.
             if d.is_nan() || d <= 0.0 {
                 positive = false;
                 break;
             }
-            let u = tau[i] - p_s;
-            {
-                let slot = &mut work[i];
-                slot.u_ang = u_ang;
-                slot.u_lin = u_lin;
-                slot.d = d;
-                slot.u = u;
-            }
+            let u = tau[i] - (s_ang.dot(&body.p_ang) + s_lin.dot(&body.p_lin));
+            body.u_ang = u_ang;
+            body.u_lin = u_lin;
+            body.d = d;
+            body.u = u;
             if i == 0 {
                 break;
             }
             let inv_d = 1.0 / d;
-            let aa = body.ia_aa - u_ang * (u_ang.transpose() * inv_d);
-            let al = body.ia_al - u_ang * (u_lin.transpose() * inv_d);
-            let ll = body.ia_ll - u_lin * (u_lin.transpose() * inv_d);
-            let gain = u * inv_d;
+            let (ua_d, ul_d) = (u_ang * inv_d, u_lin * inv_d);
+            let aa = body.ia_aa - u_ang * ua_d.transpose();
+            let al = body.ia_al - u_ang * ul_d.transpose();
+            let ll = body.ia_ll - u_lin * ul_d.transpose();
             let pa_ang = body.p_ang
                 + mat_vec(&aa, &body.bias_ang)
                 + mat_vec(&al, &body.bias_lin)
-                + u_ang * gain;
+                + ua_d * u;
             let pa_lin = body.p_lin
                 + tr_mat_vec(&al, &body.bias_ang)
                 + mat_vec(&ll, &body.bias_lin)
-                + u_lin * gain;
-            // To the parent's frame: rotate, then shift the reference point.
-            let pose = &poses[i];
-            let (r, t) = (&pose.rotation, &pose.translation);
-            let f_lin = mat_vec(r, &pa_lin);
-            let f_ang = mat_vec(r, &pa_ang) + t.cross(&f_lin);
-            let aa = r * aa * r.transpose();
-            let al = r * al * r.transpose();
-            let ll = r * ll * r.transpose();
-            let tx = t.cross_matrix();
-            let al_tx = al * tx;
-            let tx_ll = tx * ll;
-            let parent = &mut work[i - 1];
-            parent.ia_aa += aa - al_tx - al_tx.transpose() - tx_ll * tx;
-            parent.ia_al += al + tx_ll;
+                + ul_d * u;
+            let parent = &mut head[i - 1];
+            parent.ia_aa += aa;
+            parent.ia_al += al;
             parent.ia_ll += ll;
-            parent.p_ang += f_ang;
-            parent.p_lin += f_lin;
+            parent.p_ang += pa_ang;
+            parent.p_lin += pa_lin;
         }
         if !positive {
             a.iter_mut().for_each(|x| *x = f64::NAN);
@@ -699,20 +717,13 @@ impl SerialChain {
         // Outward: accelerations.
         let mut acc_ang = Vector3::zeros();
         let mut acc_lin = -self.gravity;
-        for (i, joint) in self.joints.iter().enumerate() {
-            let pose = &poses[i];
-            let r = &pose.rotation;
-            let body = &work[i];
-            let mut ai_ang = tr_mat_vec(r, &acc_ang) + body.bias_ang;
-            let mut ai_lin = tr_mat_vec(r, &(acc_lin - pose.translation.cross(&acc_ang))) + body.bias_lin;
-            let qdd = (body.u - body.u_ang.dot(&ai_ang) - body.u_lin.dot(&ai_lin)) / body.d;
-            match joint.kind {
-                JointKind::Revolute => ai_ang += joint.axis * qdd,
-                JointKind::Prismatic => ai_lin += joint.axis * qdd,
-            }
+        for (i, body) in work.iter().enumerate().take(n) {
+            acc_ang += body.bias_ang;
+            acc_lin += body.bias_lin;
+            let qdd = (body.u - body.u_ang.dot(&acc_ang) - body.u_lin.dot(&acc_lin)) / body.d;
+            acc_ang += body.s_ang * qdd;
+            acc_lin += body.s_lin * qdd;
             a[i] = qdd;
-            acc_ang = ai_ang;
-            acc_lin = ai_lin;
         }
         true
     }
@@ -965,13 +976,38 @@ impl SerialChain {
     }
 }
 
+/// What the outward pass of the articulated-body algorithm carries from
+/// body to body: the pose of the joint frame in the base frame (R, x) and
+/// the spatial velocity (w; v_O), in base coordinates.
+#[derive(Debug, Clone, Copy)]
+struct AbaOutward {
+    rot: Matrix3<f64>,
+    pos: Vector3<f64>,
+    w: Vector3<f64>,
+    vo: Vector3<f64>,
+}
+
+impl Default for AbaOutward {
+    fn default() -> Self {
+        Self {
+            rot: Matrix3::identity(),
+            pos: Vector3::zeros(),
+            w: Vector3::zeros(),
+            vo: Vector3::zeros(),
+        }
+    }
+}
+
 /// One body's state in the articulated-body algorithm
-/// ([`SerialChain::aba_with_poses`]), in its joint's frame: the
-/// articulated inertia [ia_aa, ia_al; ia_al^T, ia_ll] and bias force
-/// (p_ang; p_lin), the velocity-product acceleration c (bias_ang; bias_lin),
-/// U = I^A S, D = S^T U and u = tau - S^T p^A.
+/// ([`SerialChain::aba_with_poses`]), in the base frame's coordinates: the
+/// motion subspace S (s_ang; s_lin), the articulated inertia
+/// [ia_aa, ia_al; ia_al^T, ia_ll] and bias force (p_ang; p_lin), the
+/// velocity-product acceleration c (bias_ang; bias_lin), U = I^A S,
+/// D = S^T U and u = tau - S^T p^A.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ArticulatedBody {
+    s_ang: Vector3<f64>,
+    s_lin: Vector3<f64>,
     ia_aa: Matrix3<f64>,
     ia_al: Matrix3<f64>,
     ia_ll: Matrix3<f64>,
@@ -987,16 +1023,19 @@ pub(crate) struct ArticulatedBody {
 
 impl Default for ArticulatedBody {
     fn default() -> Self {
+        let z = Vector3::zeros();
         Self {
+            s_ang: z,
+            s_lin: z,
             ia_aa: Matrix3::zeros(),
             ia_al: Matrix3::zeros(),
             ia_ll: Matrix3::zeros(),
-            p_ang: Vector3::zeros(),
-            p_lin: Vector3::zeros(),
-            bias_ang: Vector3::zeros(),
-            bias_lin: Vector3::zeros(),
-            u_ang: Vector3::zeros(),
-            u_lin: Vector3::zeros(),
+            p_ang: z,
+            p_lin: z,
+            bias_ang: z,
+            bias_lin: z,
+            u_ang: z,
+            u_lin: z,
             d: 0.0,
             u: 0.0,
         }
@@ -1023,6 +1062,12 @@ pub(crate) const STACK_JOINTS: usize = 8;
 pub(crate) enum ChainConfiguration {
     /// A chain of up to [`STACK_JOINTS`] joints.
     Stack(StackConfiguration),
+    /// A chain of up to [`STACK_JOINTS`] joints at a stage of an
+    /// integration step away from its start
+    /// ([`Configured::configuration_near`]): the joint poses alone, for the
+    /// articulated-body algorithm, which needs no M(q)
+    /// ([`SerialChain::aba_with_poses`]).
+    Poses(PosesConfiguration),
     /// A longer chain: q, everything else computed where it is needed.
     Heap(DVector<f64>),
 }
@@ -1043,23 +1088,28 @@ pub(crate) struct StackConfiguration {
     chol: Columns,
     /// Whether M(q) is positive definite.
     positive: bool,
-    /// Whether `mass`, `chol` and `positive` are computed: a stage's
-    /// configuration ([`Configured::configuration_near`] away from the
-    /// step's start) holds the poses alone, and its forward dynamics is the
-    /// articulated-body algorithm.
-    factored: bool,
+}
+
+/// [`ChainConfiguration::Poses`]: q and the joint poses alone.
+#[derive(Debug, Clone)]
+pub(crate) struct PosesConfiguration {
+    n: usize,
+    q: [f64; STACK_JOINTS],
+    poses: [Pose; STACK_JOINTS],
 }
 
 impl StackConfiguration {
     /// Whether this is the configuration at q, bit for bit.
     #[inline]
     fn is_at(&self, q: &[f64]) -> bool {
-        q.len() == self.n
-            && self.q[..self.n]
-                .iter()
-                .zip(q)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
+        same_q(&self.q[..self.n], q)
     }
+}
+
+/// Whether two joint vectors are the same bits.
+#[inline]
+fn same_q(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// The Cholesky factorisation M = L L^T in place (the lower triangle read
@@ -1118,20 +1168,16 @@ impl SerialChain {
     fn poses_configuration(&self, q: &DVector<f64>) -> ChainConfiguration {
         let n = self.joints.len();
         self.check("q", q);
-        let mut c = StackConfiguration {
+        let mut c = PosesConfiguration {
             n,
             q: [0.0; STACK_JOINTS],
             poses: [Pose::identity(); STACK_JOINTS],
-            mass: [0.0; STACK_JOINTS * STACK_JOINTS],
-            chol: [[0.0; STACK_JOINTS]; STACK_JOINTS],
-            positive: false,
-            factored: false,
         };
         c.q[..n].copy_from_slice(q.as_slice());
         for (slot, pose) in c.poses.iter_mut().zip(self.poses(q.as_slice())) {
             *slot = pose;
         }
-        ChainConfiguration::Stack(c)
+        ChainConfiguration::Poses(c)
     }
 
     /// M(q)^-1 b with a stack configuration, or NaN where M(q) is not
@@ -1164,7 +1210,6 @@ impl Configured for SerialChain {
             mass: [0.0; STACK_JOINTS * STACK_JOINTS],
             chol: [[0.0; STACK_JOINTS]; STACK_JOINTS],
             positive: false,
-            factored: true,
         };
         c.q[..n].copy_from_slice(q.as_slice());
         for (slot, pose) in c.poses.iter_mut().zip(self.poses(q.as_slice())) {
@@ -1190,13 +1235,19 @@ impl Configured for SerialChain {
     ) -> ChainConfiguration {
         match base {
             ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => base.clone(),
-            ChainConfiguration::Stack(_) => self.poses_configuration(q),
+            ChainConfiguration::Stack(_) | ChainConfiguration::Poses(_) => {
+                self.poses_configuration(q)
+            }
             ChainConfiguration::Heap(_) => self.configuration(q),
         }
     }
 
     fn is_configuration_at(&self, config: &ChainConfiguration, q: &DVector<f64>) -> bool {
-        matches!(config, ChainConfiguration::Stack(c) if c.is_at(q.as_slice()))
+        match config {
+            ChainConfiguration::Stack(c) => c.is_at(q.as_slice()),
+            ChainConfiguration::Poses(c) => same_q(&c.q[..c.n], q.as_slice()),
+            ChainConfiguration::Heap(_) => false,
+        }
     }
 
     fn forward_dynamics_at(
@@ -1207,6 +1258,14 @@ impl Configured for SerialChain {
     ) -> DVector<f64> {
         let c = match config {
             ChainConfiguration::Stack(c) => c,
+            ChainConfiguration::Poses(c) => {
+                let n = c.n;
+                self.check("v", v);
+                self.check("tau", tau);
+                let mut a = DVector::zeros(n);
+                self.aba_on_stack(&c.poses[..n], v.as_slice(), tau.as_slice(), a.as_mut_slice());
+                return a;
+            }
             ChainConfiguration::Heap(q) => {
                 let rhs = tau - self.nonlinear_effects(q, v);
                 return match self.crba(q).cholesky() {
@@ -1218,18 +1277,6 @@ impl Configured for SerialChain {
         let n = c.n;
         self.check("v", v);
         self.check("tau", tau);
-        if !c.factored {
-            let mut work = [ArticulatedBody::default(); STACK_JOINTS];
-            let mut a = DVector::zeros(n);
-            self.aba_with_poses(
-                &c.poses[..n],
-                v.as_slice(),
-                tau.as_slice(),
-                &mut work[..n],
-                a.as_mut_slice(),
-            );
-            return a;
-        }
         let mut forces = [Vector3::zeros(); STACK_JOINTS];
         let mut moments = [Vector3::zeros(); STACK_JOINTS];
         let mut rhs = [0.0; STACK_JOINTS];
@@ -1250,13 +1297,13 @@ impl Configured for SerialChain {
 
     fn mass_solve_at(&self, config: &ChainConfiguration, b: &DVector<f64>) -> DVector<f64> {
         match config {
-            ChainConfiguration::Stack(c) if c.factored => {
+            ChainConfiguration::Stack(c) => {
                 self.check("b", b);
                 let mut x = [0.0; STACK_JOINTS];
                 x[..c.n].copy_from_slice(b.as_slice());
                 self.stack_solve(c, &mut x)
             }
-            ChainConfiguration::Stack(c) => {
+            ChainConfiguration::Poses(c) => {
                 let q = DVector::from_column_slice(&c.q[..c.n]);
                 self.mass_solve_at(&self.configuration(&q), b)
             }
@@ -1269,7 +1316,7 @@ impl Configured for SerialChain {
 
     fn mass_matrix_at(&self, config: &ChainConfiguration, q: &DVector<f64>) -> DMatrix<f64> {
         match config {
-            ChainConfiguration::Stack(c) if c.factored && c.is_at(q.as_slice()) => {
+            ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => {
                 DMatrix::from_column_slice(c.n, c.n, &c.mass[..c.n * c.n])
             }
             _ => self.crba(q),
@@ -1488,7 +1535,7 @@ mod tests {
             // The stages' path: a configuration of the poses alone.
             let base = chain.configuration(&DVector::zeros(n));
             let stage = chain.configuration_near(&base, &q);
-            prop_assert!(matches!(&stage, ChainConfiguration::Stack(c) if !c.factored));
+            prop_assert!(matches!(&stage, ChainConfiguration::Poses(_)));
             let at_stage = chain.forward_dynamics_at(&stage, &v, &tau);
             prop_assert!(same_bits(at_stage.as_slice(), aba.as_slice()));
             // What needs M there still gets it.
