@@ -529,7 +529,10 @@ impl SerialChain {
     /// O(n). NaN where an articulated inertia's pivot D_i = S_i^T I^A_i S_i
     /// is not positive (M(q) not positive definite), as the Cholesky path
     /// gives. Used by the integrators' stages, where only accelerations are
-    /// needed; see [`Self::aba_with_poses`] for the algorithm.
+    /// needed; see [`Self::aba_with_poses`] for the algorithm. (The
+    /// integrators reach it through [`Configured::forward_dynamics_into`]
+    /// on a stage's configuration; this form, for any n, is the tests'.)
+    #[cfg(test)]
     pub(crate) fn articulated_body_forward_dynamics(
         &self,
         q: &DVector<f64>,
@@ -577,6 +580,7 @@ impl SerialChain {
     ///   a_i = a'_i + S_i qdd_i.
     ///
     /// Returns false (and `a` all NaN) where some D_i is not positive.
+    #[cfg(test)]
     fn aba_with_poses(
         &self,
         poses: &[Pose],
@@ -1165,16 +1169,16 @@ fn cholesky_solve(l: &Columns, n: usize, b: &mut [f64; STACK_JOINTS]) {
 impl SerialChain {
     /// A stack configuration with the joint poses at q alone (n <=
     /// [`STACK_JOINTS`]): M(q) and its factor are not computed.
-    fn poses_configuration(&self, q: &DVector<f64>) -> ChainConfiguration {
+    fn poses_configuration(&self, q: &[f64]) -> ChainConfiguration {
         let n = self.joints.len();
-        self.check("q", q);
+        assert_eq!(q.len(), n, "q has {} entries for a chain of {n} joints", q.len());
         let mut c = PosesConfiguration {
             n,
             q: [0.0; STACK_JOINTS],
             poses: [Pose::identity(); STACK_JOINTS],
         };
-        c.q[..n].copy_from_slice(q.as_slice());
-        for (slot, pose) in c.poses.iter_mut().zip(self.poses(q.as_slice())) {
+        c.q[..n].copy_from_slice(q);
+        for (slot, pose) in c.poses.iter_mut().zip(self.poses(q)) {
             *slot = pose;
         }
         ChainConfiguration::Poses(c)
@@ -1236,7 +1240,7 @@ impl Configured for SerialChain {
         match base {
             ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => base.clone(),
             ChainConfiguration::Stack(_) | ChainConfiguration::Poses(_) => {
-                self.poses_configuration(q)
+                self.poses_configuration(q.as_slice())
             }
             ChainConfiguration::Heap(_) => self.configuration(q),
         }
@@ -1293,6 +1297,76 @@ impl Configured for SerialChain {
             *r = t - *r;
         }
         self.stack_solve(c, &mut rhs)
+    }
+
+    fn is_configuration_at_slice(&self, config: &ChainConfiguration, q: &[f64]) -> bool {
+        match config {
+            ChainConfiguration::Stack(c) => c.is_at(q),
+            ChainConfiguration::Poses(c) => same_q(&c.q[..c.n], q),
+            ChainConfiguration::Heap(_) => false,
+        }
+    }
+
+    fn configuration_near_slice(&self, base: &ChainConfiguration, q: &[f64]) -> ChainConfiguration {
+        match base {
+            ChainConfiguration::Stack(c) if c.is_at(q) => base.clone(),
+            ChainConfiguration::Stack(_) | ChainConfiguration::Poses(_) => {
+                self.poses_configuration(q)
+            }
+            ChainConfiguration::Heap(_) => self.configuration(&DVector::from_column_slice(q)),
+        }
+    }
+
+    /// Into `a` without allocating for up to [`STACK_JOINTS`] joints: the
+    /// same sums as [`Configured::forward_dynamics_at`].
+    fn forward_dynamics_into(
+        &self,
+        config: &ChainConfiguration,
+        v: &[f64],
+        tau: &[f64],
+        a: &mut [f64],
+    ) {
+        let n = self.joints.len();
+        assert!(
+            v.len() == n && tau.len() == n && a.len() == n,
+            "v, tau and a need {n} entries each"
+        );
+        match config {
+            ChainConfiguration::Stack(c) => {
+                let mut forces = [Vector3::zeros(); STACK_JOINTS];
+                let mut moments = [Vector3::zeros(); STACK_JOINTS];
+                let mut rhs = [0.0; STACK_JOINTS];
+                self.rnea_with_poses(
+                    &c.poses[..n],
+                    v,
+                    None,
+                    true,
+                    &mut forces[..n],
+                    &mut moments[..n],
+                    &mut rhs[..n],
+                );
+                for (r, t) in rhs.iter_mut().zip(tau) {
+                    *r = t - *r;
+                }
+                if c.positive {
+                    cholesky_solve(&c.chol, n, &mut rhs);
+                    a.copy_from_slice(&rhs[..n]);
+                } else {
+                    a.iter_mut().for_each(|x| *x = f64::NAN);
+                }
+            }
+            ChainConfiguration::Poses(c) => {
+                self.aba_on_stack(&c.poses[..n], v, tau, a);
+            }
+            ChainConfiguration::Heap(_) => {
+                let acc = self.forward_dynamics_at(
+                    config,
+                    &DVector::from_column_slice(v),
+                    &DVector::from_column_slice(tau),
+                );
+                a.copy_from_slice(acc.as_slice());
+            }
+        }
     }
 
     fn mass_solve_at(&self, config: &ChainConfiguration, b: &DVector<f64>) -> DVector<f64> {

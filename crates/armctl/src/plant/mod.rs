@@ -19,6 +19,7 @@ mod chain;
 mod urdf;
 
 pub use chain::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain, STANDARD_GRAVITY};
+pub(crate) use chain::STACK_JOINTS;
 
 use crate::elementary::sin_cos;
 use crate::error::{require_finite, require_positive, Error, Result};
@@ -407,6 +408,44 @@ where
         v: &JointVector<Self::Dof>,
         tau: &JointVector<Self::Dof>,
     ) -> JointVector<Self::Dof>;
+
+    /// [`Self::is_configuration_at`] with q as a slice (n entries): the
+    /// right-hand side's form, which reads q in the state without copying it.
+    #[inline]
+    fn is_configuration_at_slice(&self, config: &Self::Configuration, q: &[f64]) -> bool {
+        self.is_configuration_at(config, &self.joint_vector(q))
+    }
+
+    /// [`Self::configuration_near`] with q as a slice (n entries).
+    #[inline]
+    fn configuration_near_slice(
+        &self,
+        base: &Self::Configuration,
+        q: &[f64],
+    ) -> Self::Configuration {
+        self.configuration_near(base, &self.joint_vector(q))
+    }
+
+    /// [`Self::forward_dynamics_at`] on slices (n entries each), into `a`:
+    /// the same bits. By default through the vectors (free on the stack for
+    /// the two-link arm); a chain writes into `a` directly.
+    #[inline]
+    fn forward_dynamics_into(
+        &self,
+        config: &Self::Configuration,
+        v: &[f64],
+        tau: &[f64],
+        a: &mut [f64],
+    ) {
+        let acc = self.forward_dynamics_at(config, &self.joint_vector(v), &self.joint_vector(tau));
+        a.copy_from_slice(acc.as_slice());
+    }
+
+    /// A joint vector from a slice of n entries.
+    #[inline]
+    fn joint_vector(&self, x: &[f64]) -> JointVector<Self::Dof> {
+        JointVector::<Self::Dof>::from_column_slice_generic(self.dof(), nalgebra::U1, x)
+    }
 
     /// M(q)^-1 b at a configuration: how the accelerations move when the
     /// torque moves by b.

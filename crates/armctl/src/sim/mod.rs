@@ -21,9 +21,12 @@ use crate::integrate::{
     lu_in_place, lu_solve_slice, DormandPrince, HeldInputHooks, HeldInputSystem, IntegrationMethod,
     Integrator, JacobianHooks, OdeSystem, Rosenbrock, SolverStats, StepHooks,
 };
-use crate::plant::{Plant, SerialChain, TwoLinkArm};
+use crate::plant::{Plant, SerialChain, TwoLinkArm, STACK_JOINTS};
 use crate::{joint_zeros, JointDim, JointMatrix, JointStorage, JointVector, U2};
-use nalgebra::{DefaultAllocator, Dim, OVector, U1};
+use nalgebra::{DefaultAllocator, Dim, OVector, VectorView, U1};
+
+/// A joint vector's view on a slice.
+type JointView<'a, D> = VectorView<'a, f64, D>;
 use trace::Layout;
 
 /// Plant state of an arm of n joints: `[q1..qn, v1..vn, z1..zn,
@@ -151,27 +154,42 @@ where
         worst
     }
 
-    /// f(y) with the arm's configuration at q given.
+    /// f(y) with the arm's configuration at q given. The friction torques
+    /// and the net torque are kept on the stack (up to
+    /// [`crate::plant::STACK_JOINTS`] joints) and the velocities read in y,
+    /// so the new state vector is the one allocation; the sums are those
+    /// of nalgebra's vectors (its dot products, on views).
     #[inline]
     fn rhs_at(&self, config: &P::Configuration, y: &PlantState<P::Dof>) -> PlantState<P::Dof> {
         let n = self.joints();
-        let v = self.velocities(y);
-        let mut f = joint_zeros(self.arm.dof());
-        let mut dy = PlantState::<P::Dof>::zeros_generic(self.arm.dof().state(), U1);
+        let dof = self.arm.dof();
+        let mut on_stack = [0.0; STACK_JOINTS];
+        let mut on_heap = Vec::new();
+        let f: &mut [f64] = if n <= STACK_JOINTS {
+            &mut on_stack[..n]
+        } else {
+            on_heap.resize(n, 0.0);
+            &mut on_heap
+        };
+        let ys = y.as_slice();
+        let v = &ys[n..2 * n];
+        let mut dy = PlantState::<P::Dof>::zeros_generic(dof.state(), U1);
         for i in 0..n {
-            let (fi, dz) = self.friction[i].torque_and_rate(v[i], y[2 * n + i]);
+            let (fi, dz) = self.friction[i].torque_and_rate(v[i], ys[2 * n + i]);
             f[i] = fi;
             dy[2 * n + i] = dz;
         }
-        dy[3 * n] = f.dot(&v);
+        let v_view = y.generic_view((n, 0), (dof, U1));
+        dy[3 * n] = JointView::<P::Dof>::from_slice_generic(f, dof, U1).dot(&v_view);
+        dy[3 * n + 1] = self.tau.dot(&v_view);
         // The net torque tau - f, in f's place.
-        f.zip_apply(&self.tau, |fi, ti| *fi = ti - *fi);
-        let a = self.arm.forward_dynamics_at(config, &v, &f);
-        for i in 0..n {
-            dy[i] = v[i];
-            dy[n + i] = a[i];
+        for (fi, ti) in f.iter_mut().zip(self.tau.iter()) {
+            *fi = ti - *fi;
         }
-        dy[3 * n + 1] = self.tau.dot(&v);
+        let dys = dy.as_mut_slice();
+        self.arm
+            .forward_dynamics_into(config, v, f, &mut dys[n..2 * n]);
+        dys[..n].copy_from_slice(v);
         dy
     }
 }
@@ -206,11 +224,11 @@ where
         _t: f64,
         y: &PlantState<P::Dof>,
     ) -> PlantState<P::Dof> {
-        let q = self.positions(y);
-        if self.arm.is_configuration_at(cache, &q) {
+        let q = &y.as_slice()[..self.joints()];
+        if self.arm.is_configuration_at_slice(cache, q) {
             return self.rhs_at(cache, y);
         }
-        let config = self.arm.configuration_near(cache, &q);
+        let config = self.arm.configuration_near_slice(cache, q);
         self.rhs_at(&config, y)
     }
 }
