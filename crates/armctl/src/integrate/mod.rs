@@ -153,6 +153,19 @@ where
     /// f(t, y) at a stage of a step whose cache is `cache`: equal to
     /// [`OdeSystem::rhs`] up to rounding.
     fn rhs_in_step(&self, cache: &Self::StepCache, t: f64, y: &OVector<f64, D>) -> OVector<f64, D>;
+
+    /// [`Self::rhs_in_step`] into `out` (of y's length): the same bits; by
+    /// default through a new vector, the arm's writes into `out`.
+    #[inline]
+    fn rhs_in_step_into(
+        &self,
+        cache: &Self::StepCache,
+        t: f64,
+        y: &OVector<f64, D>,
+        out: &mut OVector<f64, D>,
+    ) {
+        *out = self.rhs_in_step(cache, t, y);
+    }
 }
 
 /// What a linearly implicit method needs of a system (crate-private): an
@@ -196,6 +209,19 @@ where
         factor: &Self::Factor,
         b: &OVector<f64, D>,
     ) -> OVector<f64, D>;
+
+    /// [`Self::solve`] into `x` (of b's length): the same bits; by default
+    /// through a new vector, the arm's in place.
+    #[inline]
+    fn solve_into(
+        &self,
+        jacobian: &Self::Jacobian,
+        factor: &Self::Factor,
+        b: &OVector<f64, D>,
+        x: &mut OVector<f64, D>,
+    ) {
+        *x = self.solve(jacobian, factor, b);
+    }
 }
 
 /// Any [`OdeSystem`] seen through [`StepHooks`]: no cache, every stage

@@ -128,9 +128,88 @@ impl Tableau {
     }
 }
 
+/// The vectors of a ROS34PW2 step ([`ros_step`]), kept from step to step
+/// so that a step allocates nothing: the stage's point and slope, a sum,
+/// the four increments u_i, and the step's results.
+#[derive(Debug, Clone)]
+pub(crate) struct RosWork<D: Dim>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    y_stage: OVector<f64, D>,
+    f_stage: OVector<f64, D>,
+    sum: OVector<f64, D>,
+    u1: OVector<f64, D>,
+    u2: OVector<f64, D>,
+    u3: OVector<f64, D>,
+    u4: OVector<f64, D>,
+    /// The new state.
+    pub(crate) y_new: OVector<f64, D>,
+    /// The error estimate (order-3 minus order-2 solution).
+    pub(crate) err: OVector<f64, D>,
+}
+
+impl<D: Dim> RosWork<D>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    /// Vectors of y's shape.
+    pub(crate) fn like(y: &OVector<f64, D>) -> Self {
+        Self {
+            y_stage: y.clone(),
+            f_stage: y.clone(),
+            sum: y.clone(),
+            u1: y.clone(),
+            u2: y.clone(),
+            u3: y.clone(),
+            u4: y.clone(),
+            y_new: y.clone(),
+            err: y.clone(),
+        }
+    }
+}
+
+/// x = start + sum_j w_j u_j, summed left to right (x.axpy(w, u, 1) is
+/// x + w u, the same bits as the written-out sum).
+#[inline]
+fn combine_into<D: Dim>(
+    x: &mut OVector<f64, D>,
+    start: &OVector<f64, D>,
+    terms: &[(f64, &OVector<f64, D>)],
+) where
+    DefaultAllocator: Allocator<D>,
+{
+    x.copy_from(start);
+    for (w, u) in terms {
+        x.axpy(*w, u, 1.0);
+    }
+}
+
+/// f + (sum_j c_j u_j) / h, into f, the sum formed in `sum`.
+#[inline]
+fn add_scaled<D: Dim>(
+    f: &mut OVector<f64, D>,
+    sum: &mut OVector<f64, D>,
+    h: f64,
+    terms: &[(f64, &OVector<f64, D>)],
+) where
+    DefaultAllocator: Allocator<D>,
+{
+    let (first, rest) = terms.split_first().expect("a term");
+    // first.1 * first.0, element by element.
+    sum.copy_from(first.1);
+    *sum *= first.0;
+    for (w, u) in rest {
+        sum.axpy(*w, u, 1.0);
+    }
+    *sum /= h;
+    *f += &*sum;
+}
+
 /// One ROS34PW2 step from (t, y) with slope `f0` = f(t, y), the system's
 /// step cache, its Jacobian and the factor of I / (h gamma) - J: the new
-/// state and the error estimate (order-3 minus order-2 solution).
+/// state and the error estimate (order-3 minus order-2 solution) in
+/// `work.y_new` and `work.err`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn ros_step<D: Dim, S: JacobianHooks<D>>(
     tab: &Tableau,
@@ -142,52 +221,49 @@ pub(crate) fn ros_step<D: Dim, S: JacobianHooks<D>>(
     y: &OVector<f64, D>,
     f0: &OVector<f64, D>,
     h: f64,
-) -> (OVector<f64, D>, OVector<f64, D>)
-where
+    work: &mut RosWork<D>,
+) where
     DefaultAllocator: Allocator<D>,
 {
     let (a, c) = (&tab.a, &tab.c);
-    let solve = |b: &OVector<f64, D>| system.solve(jacobian, factor, b);
-    let f = |i: usize, y: &OVector<f64, D>| system.rhs_in_step(cache, t + tab.alpha[i] * h, y);
-    // y + sum_j w_j u_j, summed left to right (x.axpy(w, u, 1) is
-    // x + w u, the same bits as the written-out sum), in one new vector.
-    let combine = |start: &OVector<f64, D>, terms: &[(f64, &OVector<f64, D>)]| {
-        let mut x = start.clone();
-        for (w, u) in terms {
-            x.axpy(*w, u, 1.0);
-        }
-        x
+    let RosWork {
+        y_stage,
+        f_stage,
+        sum,
+        u1,
+        u2,
+        u3,
+        u4,
+        y_new,
+        err,
+    } = work;
+    let solve = |b: &OVector<f64, D>, x: &mut OVector<f64, D>| {
+        system.solve_into(jacobian, factor, b, x)
     };
-    // f + (sum_j c_j u_j) / h, into f.
-    let add_scaled = |f: &mut OVector<f64, D>, terms: &[(f64, &OVector<f64, D>)]| {
-        let (first, rest) = terms.split_first().expect("a term");
-        let mut t = first.1 * first.0;
-        for (w, u) in rest {
-            t.axpy(*w, u, 1.0);
-        }
-        t /= h;
-        *f += t;
+    let f = |i: usize, y: &OVector<f64, D>, out: &mut OVector<f64, D>| {
+        system.rhs_in_step_into(cache, t + tab.alpha[i] * h, y, out)
     };
-    let u1 = solve(f0);
-    let mut f2 = f(1, &combine(y, &[(a[1][0], &u1)]));
-    f2.axpy(c[1][0] / h, &u1, 1.0);
-    let u2 = solve(&f2);
-    let mut f3 = f(2, &combine(y, &[(a[2][0], &u1), (a[2][1], &u2)]));
-    add_scaled(&mut f3, &[(c[2][0], &u1), (c[2][1], &u2)]);
-    let u3 = solve(&f3);
-    let mut f4 = f(
-        3,
-        &combine(y, &[(a[3][0], &u1), (a[3][1], &u2), (a[3][2], &u3)]),
-    );
-    add_scaled(&mut f4, &[(c[3][0], &u1), (c[3][1], &u2), (c[3][2], &u3)]);
-    let u4 = solve(&f4);
+    solve(f0, u1);
+    combine_into(y_stage, y, &[(a[1][0], u1)]);
+    f(1, y_stage, f_stage);
+    f_stage.axpy(c[1][0] / h, u1, 1.0);
+    solve(f_stage, u2);
+    combine_into(y_stage, y, &[(a[2][0], u1), (a[2][1], u2)]);
+    f(2, y_stage, f_stage);
+    add_scaled(f_stage, sum, h, &[(c[2][0], u1), (c[2][1], u2)]);
+    solve(f_stage, u3);
+    combine_into(y_stage, y, &[(a[3][0], u1), (a[3][1], u2), (a[3][2], u3)]);
+    f(3, y_stage, f_stage);
+    add_scaled(f_stage, sum, h, &[(c[3][0], u1), (c[3][1], u2), (c[3][2], u3)]);
+    solve(f_stage, u4);
     let (m, e) = (&tab.m, &tab.e);
-    let y_new = combine(y, &[(m[0], &u1), (m[1], &u2), (m[2], &u3), (m[3], &u4)]);
-    let mut err = &u1 * e[0];
-    for (w, u) in [(e[1], &u2), (e[2], &u3), (e[3], &u4)] {
+    combine_into(y_new, y, &[(m[0], u1), (m[1], u2), (m[2], u3), (m[3], u4)]);
+    // u1 * e[0], element by element, then the rest.
+    err.copy_from(u1);
+    *err *= e[0];
+    for (w, u) in [(e[1], &*u2), (e[2], &*u3), (e[3], &*u4)] {
         err.axpy(w, u, 1.0);
     }
-    (y_new, err)
 }
 
 /// Adaptive ROS34PW2 with exact stops: a linearly implicit method for
@@ -258,6 +334,7 @@ impl Rosenbrock {
         let mut t = t0;
         let mut h = self.h.unwrap_or(f64::NAN);
         let mut steps = 0u64;
+        let mut work = RosWork::like(y);
         loop {
             // A new starting point: its cache, slope and Jacobian, kept
             // through rejected attempts.
@@ -292,7 +369,7 @@ impl Rosenbrock {
                     .map(|factor| {
                         self.stats.factorizations += 1;
                         self.stats.rhs_calls += 3;
-                        let (y_new, err) = ros_step(
+                        ros_step(
                             &self.tableau,
                             system,
                             &cache,
@@ -302,25 +379,27 @@ impl Rosenbrock {
                             y,
                             &f0,
                             h_try,
+                            &mut work,
                         );
-                        let en = error_norm(self.rtol, self.atol, y, &y_new, &err);
-                        (y_new, en)
+                        error_norm(self.rtol, self.atol, y, &work.y_new, &work.err)
                     });
                 let accepted = match attempt {
-                    Some((y_new, en))
-                        if en.is_finite() && en <= 1.0 && y_new.iter().all(|x| x.is_finite()) =>
+                    Some(en)
+                        if en.is_finite()
+                            && en <= 1.0
+                            && work.y_new.iter().all(|x| x.is_finite()) =>
                     {
                         self.stats.accepted += 1;
                         let fac_max = if last_rejected { 1.0 } else { 5.0 };
                         let proposal = (h_try * step_factor(en, fac_max)).min(self.max_step);
                         h = if clamped { proposal.max(h) } else { proposal };
-                        *y = y_new;
+                        y.copy_from(&work.y_new);
                         true
                     }
                     other => {
                         self.stats.rejected += 1;
                         let fac = match other {
-                            Some((_, en)) if en.is_finite() => step_factor(en, 1.0),
+                            Some(en) if en.is_finite() => step_factor(en, 1.0),
                             _ => 0.1,
                         };
                         h = h_try * fac;
@@ -486,7 +565,9 @@ mod tests {
             let f0 = system.rhs_in_step(&cache, t, y);
             let jac = system.jacobian(&cache, t, y, &f0);
             let factor = system.factor(&jac, 1.0 / (h * GAMMA)).unwrap();
-            *y = ros_step(&tab, system, &cache, &jac, &factor, t, y, &f0, h).0;
+            let mut work = RosWork::like(y);
+            ros_step(&tab, system, &cache, &jac, &factor, t, y, &f0, h, &mut work);
+            *y = work.y_new;
         }
     }
 

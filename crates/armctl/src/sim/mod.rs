@@ -161,6 +161,19 @@ where
     /// of nalgebra's vectors (its dot products, on views).
     #[inline]
     fn rhs_at(&self, config: &P::Configuration, y: &PlantState<P::Dof>) -> PlantState<P::Dof> {
+        let mut dy = PlantState::<P::Dof>::zeros_generic(self.arm.dof().state(), U1);
+        self.rhs_at_into(config, y, &mut dy);
+        dy
+    }
+
+    /// [`Self::rhs_at`] into `dy` (every entry written).
+    #[inline]
+    fn rhs_at_into(
+        &self,
+        config: &P::Configuration,
+        y: &PlantState<P::Dof>,
+        dy: &mut PlantState<P::Dof>,
+    ) {
         let n = self.joints();
         let dof = self.arm.dof();
         let mut on_stack = [0.0; STACK_JOINTS];
@@ -173,7 +186,6 @@ where
         };
         let ys = y.as_slice();
         let v = &ys[n..2 * n];
-        let mut dy = PlantState::<P::Dof>::zeros_generic(dof.state(), U1);
         for i in 0..n {
             let (fi, dz) = self.friction[i].torque_and_rate(v[i], ys[2 * n + i]);
             f[i] = fi;
@@ -190,7 +202,6 @@ where
         self.arm
             .forward_dynamics_into(config, v, f, &mut dys[n..2 * n]);
         dys[..n].copy_from_slice(v);
-        dy
     }
 }
 
@@ -224,12 +235,25 @@ where
         _t: f64,
         y: &PlantState<P::Dof>,
     ) -> PlantState<P::Dof> {
+        let mut dy = PlantState::<P::Dof>::zeros_generic(self.arm.dof().state(), U1);
+        self.rhs_in_step_into(cache, _t, y, &mut dy);
+        dy
+    }
+
+    #[inline]
+    fn rhs_in_step_into(
+        &self,
+        cache: &P::Configuration,
+        _t: f64,
+        y: &PlantState<P::Dof>,
+        out: &mut PlantState<P::Dof>,
+    ) {
         let q = &y.as_slice()[..self.joints()];
         if self.arm.is_configuration_at_slice(cache, q) {
-            return self.rhs_at(cache, y);
+            return self.rhs_at_into(cache, y, out);
         }
         let config = self.arm.configuration_near_slice(cache, q);
-        self.rhs_at(&config, y)
+        self.rhs_at_into(&config, y, out)
     }
 }
 
@@ -317,8 +341,20 @@ where
         f: &ArmFactor<P::Dof>,
         b: &PlantState<P::Dof>,
     ) -> PlantState<P::Dof> {
-        let n = self.joints();
         let mut x = b.clone();
+        self.solve_into(jac, f, b, &mut x);
+        x
+    }
+
+    fn solve_into(
+        &self,
+        jac: &ArmJacobian<P::Dof>,
+        f: &ArmFactor<P::Dof>,
+        b: &PlantState<P::Dof>,
+        x: &mut PlantState<P::Dof>,
+    ) {
+        let n = self.joints();
+        x.copy_from(b);
         {
             // x_v, worked out in x's velocity slots: M b_v column by column
             // (the sums of nalgebra's product, on the storage directly),
@@ -343,7 +379,6 @@ where
         }
         x[3 * n] = b[3 * n] / f.shift;
         x[3 * n + 1] = b[3 * n + 1] / f.shift;
-        x
     }
 }
 
