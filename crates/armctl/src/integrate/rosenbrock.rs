@@ -237,9 +237,8 @@ pub(crate) fn ros_step<D: Dim, S: JacobianHooks<D>>(
         y_new,
         err,
     } = work;
-    let solve = |b: &OVector<f64, D>, x: &mut OVector<f64, D>| {
-        system.solve_into(jacobian, factor, b, x)
-    };
+    let solve =
+        |b: &OVector<f64, D>, x: &mut OVector<f64, D>| system.solve_into(jacobian, factor, b, x);
     let f = |i: usize, y: &OVector<f64, D>, out: &mut OVector<f64, D>| {
         system.rhs_in_step_into(cache, t + tab.alpha[i] * h, y, out)
     };
@@ -254,7 +253,12 @@ pub(crate) fn ros_step<D: Dim, S: JacobianHooks<D>>(
     solve(f_stage, u3);
     combine_into(y_stage, y, &[(a[3][0], u1), (a[3][1], u2), (a[3][2], u3)]);
     f(3, y_stage, f_stage);
-    add_scaled(f_stage, sum, h, &[(c[3][0], u1), (c[3][1], u2), (c[3][2], u3)]);
+    add_scaled(
+        f_stage,
+        sum,
+        h,
+        &[(c[3][0], u1), (c[3][1], u2), (c[3][2], u3)],
+    );
     solve(f_stage, u4);
     let (m, e) = (&tab.m, &tab.e);
     combine_into(y_new, y, &[(m[0], u1), (m[1], u2), (m[2], u3), (m[3], u4)]);

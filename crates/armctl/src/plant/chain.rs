@@ -699,10 +699,8 @@ impl SerialChain {
             let aa = body.ia_aa - u_ang * ua_d.transpose();
             let al = body.ia_al - u_ang * ul_d.transpose();
             let ll = body.ia_ll - u_lin * ul_d.transpose();
-            let pa_ang = body.p_ang
-                + mat_vec(&aa, &body.bias_ang)
-                + mat_vec(&al, &body.bias_lin)
-                + ua_d * u;
+            let pa_ang =
+                body.p_ang + mat_vec(&aa, &body.bias_ang) + mat_vec(&al, &body.bias_lin) + ua_d * u;
             let pa_lin = body.p_lin
                 + tr_mat_vec(&al, &body.bias_ang)
                 + mat_vec(&ll, &body.bias_lin)
@@ -1171,7 +1169,12 @@ impl SerialChain {
     /// [`STACK_JOINTS`]): M(q) and its factor are not computed.
     fn poses_configuration(&self, q: &[f64]) -> ChainConfiguration {
         let n = self.joints.len();
-        assert_eq!(q.len(), n, "q has {} entries for a chain of {n} joints", q.len());
+        assert_eq!(
+            q.len(),
+            n,
+            "q has {} entries for a chain of {n} joints",
+            q.len()
+        );
         let mut c = PosesConfiguration {
             n,
             q: [0.0; STACK_JOINTS],
@@ -1267,7 +1270,12 @@ impl Configured for SerialChain {
                 self.check("v", v);
                 self.check("tau", tau);
                 let mut a = DVector::zeros(n);
-                self.aba_on_stack(&c.poses[..n], v.as_slice(), tau.as_slice(), a.as_mut_slice());
+                self.aba_on_stack(
+                    &c.poses[..n],
+                    v.as_slice(),
+                    tau.as_slice(),
+                    a.as_mut_slice(),
+                );
                 return a;
             }
             ChainConfiguration::Heap(q) => {
@@ -1584,7 +1592,14 @@ mod tests {
 
     /// The shipped arms (2-link, Panda, UR5) and the test arms with a
     /// prismatic joint, rotated inertial frames and a locked branch.
-    const ARM_NAMES: [&str; 6] = ["two-link", "panda", "ur5", "panda-finger", "edge-tool", "edge-side"];
+    const ARM_NAMES: [&str; 6] = [
+        "two-link",
+        "panda",
+        "ur5",
+        "panda-finger",
+        "edge-tool",
+        "edge-side",
+    ];
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(200))]
@@ -1626,7 +1641,13 @@ mod tests {
         // Written by bench/pinocchio/reference.py (Pinocchio 4.1.0).
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let vector = |v: &serde_json::Value| {
-            DVector::from_vec(v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+            DVector::from_vec(
+                v.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect(),
+            )
         };
         for name in ARM_NAMES {
             let chain = shipped_arm(name);
@@ -1637,7 +1658,11 @@ mod tests {
             assert!(!states.is_empty());
             let mut worst = 0.0f64;
             for state in states {
-                let (q, v, tau) = (vector(&state["q"]), vector(&state["v"]), vector(&state["tau"]));
+                let (q, v, tau) = (
+                    vector(&state["q"]),
+                    vector(&state["v"]),
+                    vector(&state["tau"]),
+                );
                 let a = chain.articulated_body_forward_dynamics(&q, &v, &tau);
                 worst = worst.max(relative(&a, &vector(&state["forward_dynamics"])));
             }
@@ -1648,7 +1673,11 @@ mod tests {
     #[test]
     fn a_massless_tip_gives_nan_accelerations_as_the_cholesky_path() {
         let chain = pendulum(0.0, 0.5);
-        let (q, v, tau) = (DVector::zeros(1), DVector::zeros(1), DVector::from_element(1, 1.0));
+        let (q, v, tau) = (
+            DVector::zeros(1),
+            DVector::zeros(1),
+            DVector::from_element(1, 1.0),
+        );
         assert!(chain.try_forward_dynamics(&q, &v, &tau).is_err());
         let a = chain.articulated_body_forward_dynamics(&q, &v, &tau);
         assert!(a.iter().all(|x| x.is_nan()), "{a}");

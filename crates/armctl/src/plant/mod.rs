@@ -18,8 +18,8 @@
 mod chain;
 mod urdf;
 
-pub use chain::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain, STANDARD_GRAVITY};
 pub(crate) use chain::STACK_JOINTS;
+pub use chain::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain, STANDARD_GRAVITY};
 
 use crate::elementary::sin_cos;
 use crate::error::{require_finite, require_positive, Error, Result};
