@@ -523,6 +523,213 @@ impl SerialChain {
         Ok(chol.solve(&rhs))
     }
 
+    /// Forward dynamics by the articulated-body algorithm (Featherstone,
+    /// *Rigid Body Dynamics Algorithms*, 2008, Sec. 7.3, Table 7.1), without
+    /// forming M(q): a = M(q)^-1 (tau - C(q, v) v - G(q)) up to rounding, in
+    /// O(n). NaN where an articulated inertia's pivot D_i = S_i^T I^A_i S_i
+    /// is not positive (M(q) not positive definite), as the Cholesky path
+    /// gives. Used by the integrators' stages, where only accelerations are
+    /// needed; see [`Self::aba_with_poses`] for the algorithm. (The
+    /// integrators reach it through [`Configured::forward_dynamics_into`]
+    /// on a stage's configuration; this form, for any n, is the tests'.)
+    #[cfg(test)]
+    pub(crate) fn articulated_body_forward_dynamics(
+        &self,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        tau: &DVector<f64>,
+    ) -> DVector<f64> {
+        self.check("q", q);
+        self.check("v", v);
+        self.check("tau", tau);
+        let n = self.joints.len();
+        let poses: Vec<Pose> = self.poses(q.as_slice()).collect();
+        let mut work = vec![ArticulatedBody::default(); n];
+        let mut a = DVector::zeros(n);
+        self.aba_with_poses(
+            &poses,
+            v.as_slice(),
+            tau.as_slice(),
+            &mut work,
+            a.as_mut_slice(),
+        );
+        a
+    }
+
+    /// The articulated-body algorithm with the joint poses given, into `a`;
+    /// `work` (n entries) is its workspace. Every spatial quantity is in
+    /// the base frame's coordinates about its origin (Featherstone's
+    /// algorithm in ground coordinates, 2008, Sec. 7.3 and 2.13: the
+    /// transforms between bodies are then the identity, and each body's
+    /// inertia is rotated to the base once). Motions (w; v_O), forces
+    /// (n_O; f); with R_i, x_i the pose of joint frame i in the base frame
+    /// and s = R_i s_i its axis there, the motion subspace is
+    /// S_i = (s; x_i x s) for a revolute joint, (0; s) for a prismatic one;
+    /// a body of mass m, centre c = R_i c_i + x_i and inertia
+    /// I_c = R_i I_ci R_i^T about c has the spatial inertia
+    /// [I_c + m (c.c 1 - c c^T), h x; -h x, m 1], h = m c (Eq. 2.63).
+    /// Table 7.1:
+    ///
+    /// - outward: v_i = v_(i-1) + S_i qd_i, c_i = v_i x S_i qd_i,
+    ///   I^A_i = I_i, p^A_i = v_i x* I_i v_i;
+    /// - inward: U_i = I^A_i S_i, D_i = S_i^T U_i, u_i = tau_i - S_i^T p^A_i,
+    ///   and for i > 1, I^A_(i-1) += I^A_i - U_i U_i^T / D_i,
+    ///   p^A_(i-1) += p^A_i + (I^A_i - U_i U_i^T / D_i) c_i + U_i u_i / D_i;
+    /// - outward: a'_i = a_(i-1) + c_i with a_0 = (0; -g) (gravity as a
+    ///   base acceleration), qdd_i = (u_i - U_i^T a'_i) / D_i,
+    ///   a_i = a'_i + S_i qdd_i.
+    ///
+    /// Returns false (and `a` all NaN) where some D_i is not positive.
+    #[cfg(test)]
+    fn aba_with_poses(
+        &self,
+        poses: &[Pose],
+        v: &[f64],
+        tau: &[f64],
+        work: &mut [ArticulatedBody],
+        a: &mut [f64],
+    ) -> bool {
+        let mut outward = AbaOutward::default();
+        for (i, slot) in work.iter_mut().enumerate() {
+            *slot = self.aba_body(i, &poses[i], v[i], &mut outward);
+        }
+        self.aba_inward_and_accelerations(tau, work, a)
+    }
+
+    /// [`Self::aba_with_poses`] for n <= [`STACK_JOINTS`], its workspace
+    /// built by the outward pass itself (not zeroed first).
+    #[inline]
+    fn aba_on_stack(&self, poses: &[Pose], v: &[f64], tau: &[f64], a: &mut [f64]) -> bool {
+        let n = self.joints.len();
+        let mut outward = AbaOutward::default();
+        let mut work: [ArticulatedBody; STACK_JOINTS] = std::array::from_fn(|i| {
+            if i < n {
+                self.aba_body(i, &poses[i], v[i], &mut outward)
+            } else {
+                ArticulatedBody::default()
+            }
+        });
+        self.aba_inward_and_accelerations(tau, &mut work[..n], a)
+    }
+
+    /// The outward pass of [`Self::aba_with_poses`] for body i (called for
+    /// i = 0, 1, .. in order): its motion subspace, velocity-product
+    /// acceleration, spatial inertia and bias force in base coordinates.
+    #[inline(always)]
+    fn aba_body(&self, i: usize, pose: &Pose, qd: f64, state: &mut AbaOutward) -> ArticulatedBody {
+        let joint = &self.joints[i];
+        state.pos += mat_vec(&state.rot, &pose.translation);
+        state.rot *= pose.rotation;
+        let (rot, pos) = (&state.rot, state.pos);
+        let axis = mat_vec(rot, &joint.axis);
+        let (s_ang, s_lin) = match joint.kind {
+            JointKind::Revolute => (axis, pos.cross(&axis)),
+            JointKind::Prismatic => (Vector3::zeros(), axis),
+        };
+        let (sw, sv) = (s_ang * qd, s_lin * qd);
+        state.w += sw;
+        state.vo += sv;
+        let (w, vo) = (state.w, state.vo);
+        let b = &joint.body;
+        let com = mat_vec(rot, &b.com) + pos;
+        let h = com * b.mass;
+        let mut inertia_o = rot * b.inertia * rot.transpose();
+        let cc = com.norm_squared();
+        for r in 0..3 {
+            for c in 0..3 {
+                let delta = if r == c { cc } else { 0.0 };
+                inertia_o[(r, c)] += (delta - com[r] * com[c]) * b.mass;
+            }
+        }
+        // I_i v_i, then v_i x* (I_i v_i).
+        let n_o = mat_vec(&inertia_o, &w) + h.cross(&vo);
+        let f = vo * b.mass - h.cross(&w);
+        ArticulatedBody {
+            s_ang,
+            s_lin,
+            ia_aa: inertia_o,
+            ia_al: h.cross_matrix(),
+            ia_ll: Matrix3::from_diagonal_element(b.mass),
+            p_ang: w.cross(&n_o) + vo.cross(&f),
+            p_lin: w.cross(&f),
+            bias_ang: w.cross(&sw),
+            bias_lin: vo.cross(&sw) + w.cross(&sv),
+            u_ang: Vector3::zeros(),
+            u_lin: Vector3::zeros(),
+            d: 0.0,
+            u: 0.0,
+        }
+    }
+
+    /// The inward pass and the accelerations of [`Self::aba_with_poses`]
+    /// on the outward pass's bodies.
+    #[inline(always)]
+    fn aba_inward_and_accelerations(
+        &self,
+        tau: &[f64],
+        work: &mut [ArticulatedBody],
+        a: &mut [f64],
+    ) -> bool {
+        let n = self.joints.len();
+        // Inward: articulated inertias and bias forces, added to the
+        // parent's as they are (one frame for all).
+        let mut positive = true;
+        for i in (0..n).rev() {
+            let (head, tail) = work.split_at_mut(i);
+            let body = &mut tail[0];
+            let (s_ang, s_lin) = (body.s_ang, body.s_lin);
+            let u_ang = mat_vec(&body.ia_aa, &s_ang) + mat_vec(&body.ia_al, &s_lin);
+            let u_lin = tr_mat_vec(&body.ia_al, &s_ang) + mat_vec(&body.ia_ll, &s_lin);
+            let d = s_ang.dot(&u_ang) + s_lin.dot(&u_lin);
+            // Zero, negative or NaN: M(q) is not positive definite.
+            if d.is_nan() || d <= 0.0 {
+                positive = false;
+                break;
+            }
+            let u = tau[i] - (s_ang.dot(&body.p_ang) + s_lin.dot(&body.p_lin));
+            body.u_ang = u_ang;
+            body.u_lin = u_lin;
+            body.d = d;
+            body.u = u;
+            if i == 0 {
+                break;
+            }
+            let inv_d = 1.0 / d;
+            let (ua_d, ul_d) = (u_ang * inv_d, u_lin * inv_d);
+            let aa = body.ia_aa - u_ang * ua_d.transpose();
+            let al = body.ia_al - u_ang * ul_d.transpose();
+            let ll = body.ia_ll - u_lin * ul_d.transpose();
+            let pa_ang =
+                body.p_ang + mat_vec(&aa, &body.bias_ang) + mat_vec(&al, &body.bias_lin) + ua_d * u;
+            let pa_lin = body.p_lin
+                + tr_mat_vec(&al, &body.bias_ang)
+                + mat_vec(&ll, &body.bias_lin)
+                + ul_d * u;
+            let parent = &mut head[i - 1];
+            parent.ia_aa += aa;
+            parent.ia_al += al;
+            parent.ia_ll += ll;
+            parent.p_ang += pa_ang;
+            parent.p_lin += pa_lin;
+        }
+        if !positive {
+            a.iter_mut().for_each(|x| *x = f64::NAN);
+            return false;
+        }
+        // Outward: accelerations.
+        let mut acc_ang = Vector3::zeros();
+        let mut acc_lin = -self.gravity;
+        for (i, body) in work.iter().enumerate().take(n) {
+            acc_ang += body.bias_ang;
+            acc_lin += body.bias_lin;
+            let qdd = (body.u - body.u_ang.dot(&acc_ang) - body.u_lin.dot(&acc_lin)) / body.d;
+            acc_ang += body.s_ang * qdd;
+            acc_lin += body.s_lin * qdd;
+            a[i] = qdd;
+        }
+        true
+    }
+
     /// The pose of each joint frame in the base frame at q.
     pub fn joint_poses(&self, q: &DVector<f64>) -> Vec<Pose> {
         self.check("q", q);
@@ -771,6 +978,72 @@ impl SerialChain {
     }
 }
 
+/// What the outward pass of the articulated-body algorithm carries from
+/// body to body: the pose of the joint frame in the base frame (R, x) and
+/// the spatial velocity (w; v_O), in base coordinates.
+#[derive(Debug, Clone, Copy)]
+struct AbaOutward {
+    rot: Matrix3<f64>,
+    pos: Vector3<f64>,
+    w: Vector3<f64>,
+    vo: Vector3<f64>,
+}
+
+impl Default for AbaOutward {
+    fn default() -> Self {
+        Self {
+            rot: Matrix3::identity(),
+            pos: Vector3::zeros(),
+            w: Vector3::zeros(),
+            vo: Vector3::zeros(),
+        }
+    }
+}
+
+/// One body's state in the articulated-body algorithm
+/// ([`SerialChain::aba_with_poses`]), in the base frame's coordinates: the
+/// motion subspace S (s_ang; s_lin), the articulated inertia
+/// [ia_aa, ia_al; ia_al^T, ia_ll] and bias force (p_ang; p_lin), the
+/// velocity-product acceleration c (bias_ang; bias_lin), U = I^A S,
+/// D = S^T U and u = tau - S^T p^A.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ArticulatedBody {
+    s_ang: Vector3<f64>,
+    s_lin: Vector3<f64>,
+    ia_aa: Matrix3<f64>,
+    ia_al: Matrix3<f64>,
+    ia_ll: Matrix3<f64>,
+    p_ang: Vector3<f64>,
+    p_lin: Vector3<f64>,
+    bias_ang: Vector3<f64>,
+    bias_lin: Vector3<f64>,
+    u_ang: Vector3<f64>,
+    u_lin: Vector3<f64>,
+    d: f64,
+    u: f64,
+}
+
+impl Default for ArticulatedBody {
+    fn default() -> Self {
+        let z = Vector3::zeros();
+        Self {
+            s_ang: z,
+            s_lin: z,
+            ia_aa: Matrix3::zeros(),
+            ia_al: Matrix3::zeros(),
+            ia_ll: Matrix3::zeros(),
+            p_ang: z,
+            p_lin: z,
+            bias_ang: z,
+            bias_lin: z,
+            u_ang: z,
+            u_lin: z,
+            d: 0.0,
+            u: 0.0,
+        }
+    }
+}
+
 /// Chains of up to this many joints keep the workspace of their dynamics on
 /// the stack: no allocation inside the algorithms, the joint poses computed
 /// once per configuration for the mass matrix and the Newton-Euler pass,
@@ -791,6 +1064,12 @@ pub(crate) const STACK_JOINTS: usize = 8;
 pub(crate) enum ChainConfiguration {
     /// A chain of up to [`STACK_JOINTS`] joints.
     Stack(StackConfiguration),
+    /// A chain of up to [`STACK_JOINTS`] joints at a stage of an
+    /// integration step away from its start
+    /// ([`Configured::configuration_near`]): the joint poses alone, for the
+    /// articulated-body algorithm, which needs no M(q)
+    /// ([`SerialChain::aba_with_poses`]).
+    Poses(PosesConfiguration),
     /// A longer chain: q, everything else computed where it is needed.
     Heap(DVector<f64>),
 }
@@ -813,16 +1092,26 @@ pub(crate) struct StackConfiguration {
     positive: bool,
 }
 
+/// [`ChainConfiguration::Poses`]: q and the joint poses alone.
+#[derive(Debug, Clone)]
+pub(crate) struct PosesConfiguration {
+    n: usize,
+    q: [f64; STACK_JOINTS],
+    poses: [Pose; STACK_JOINTS],
+}
+
 impl StackConfiguration {
     /// Whether this is the configuration at q, bit for bit.
     #[inline]
     fn is_at(&self, q: &[f64]) -> bool {
-        q.len() == self.n
-            && self.q[..self.n]
-                .iter()
-                .zip(q)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
+        same_q(&self.q[..self.n], q)
     }
+}
+
+/// Whether two joint vectors are the same bits.
+#[inline]
+fn same_q(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// The Cholesky factorisation M = L L^T in place (the lower triangle read
@@ -876,6 +1165,28 @@ fn cholesky_solve(l: &Columns, n: usize, b: &mut [f64; STACK_JOINTS]) {
 }
 
 impl SerialChain {
+    /// A stack configuration with the joint poses at q alone (n <=
+    /// [`STACK_JOINTS`]): M(q) and its factor are not computed.
+    fn poses_configuration(&self, q: &[f64]) -> ChainConfiguration {
+        let n = self.joints.len();
+        assert_eq!(
+            q.len(),
+            n,
+            "q has {} entries for a chain of {n} joints",
+            q.len()
+        );
+        let mut c = PosesConfiguration {
+            n,
+            q: [0.0; STACK_JOINTS],
+            poses: [Pose::identity(); STACK_JOINTS],
+        };
+        c.q[..n].copy_from_slice(q);
+        for (slot, pose) in c.poses.iter_mut().zip(self.poses(q)) {
+            *slot = pose;
+        }
+        ChainConfiguration::Poses(c)
+    }
+
     /// M(q)^-1 b with a stack configuration, or NaN where M(q) is not
     /// positive definite.
     #[inline]
@@ -921,7 +1232,9 @@ impl Configured for SerialChain {
     }
 
     /// The same configuration where q is the same bits (the first stage of
-    /// a step, at the step's start), else computed afresh.
+    /// a step, at the step's start), else the joint poses at q alone: a
+    /// stage needs its accelerations only, which the articulated-body
+    /// algorithm gives without M(q) ([`SerialChain::aba_with_poses`]).
     fn configuration_near(
         &self,
         base: &ChainConfiguration,
@@ -929,12 +1242,19 @@ impl Configured for SerialChain {
     ) -> ChainConfiguration {
         match base {
             ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => base.clone(),
-            _ => self.configuration(q),
+            ChainConfiguration::Stack(_) | ChainConfiguration::Poses(_) => {
+                self.poses_configuration(q.as_slice())
+            }
+            ChainConfiguration::Heap(_) => self.configuration(q),
         }
     }
 
     fn is_configuration_at(&self, config: &ChainConfiguration, q: &DVector<f64>) -> bool {
-        matches!(config, ChainConfiguration::Stack(c) if c.is_at(q.as_slice()))
+        match config {
+            ChainConfiguration::Stack(c) => c.is_at(q.as_slice()),
+            ChainConfiguration::Poses(c) => same_q(&c.q[..c.n], q.as_slice()),
+            ChainConfiguration::Heap(_) => false,
+        }
     }
 
     fn forward_dynamics_at(
@@ -945,6 +1265,19 @@ impl Configured for SerialChain {
     ) -> DVector<f64> {
         let c = match config {
             ChainConfiguration::Stack(c) => c,
+            ChainConfiguration::Poses(c) => {
+                let n = c.n;
+                self.check("v", v);
+                self.check("tau", tau);
+                let mut a = DVector::zeros(n);
+                self.aba_on_stack(
+                    &c.poses[..n],
+                    v.as_slice(),
+                    tau.as_slice(),
+                    a.as_mut_slice(),
+                );
+                return a;
+            }
             ChainConfiguration::Heap(q) => {
                 let rhs = tau - self.nonlinear_effects(q, v);
                 return match self.crba(q).cholesky() {
@@ -974,6 +1307,76 @@ impl Configured for SerialChain {
         self.stack_solve(c, &mut rhs)
     }
 
+    fn is_configuration_at_slice(&self, config: &ChainConfiguration, q: &[f64]) -> bool {
+        match config {
+            ChainConfiguration::Stack(c) => c.is_at(q),
+            ChainConfiguration::Poses(c) => same_q(&c.q[..c.n], q),
+            ChainConfiguration::Heap(_) => false,
+        }
+    }
+
+    fn configuration_near_slice(&self, base: &ChainConfiguration, q: &[f64]) -> ChainConfiguration {
+        match base {
+            ChainConfiguration::Stack(c) if c.is_at(q) => base.clone(),
+            ChainConfiguration::Stack(_) | ChainConfiguration::Poses(_) => {
+                self.poses_configuration(q)
+            }
+            ChainConfiguration::Heap(_) => self.configuration(&DVector::from_column_slice(q)),
+        }
+    }
+
+    /// Into `a` without allocating for up to [`STACK_JOINTS`] joints: the
+    /// same sums as [`Configured::forward_dynamics_at`].
+    fn forward_dynamics_into(
+        &self,
+        config: &ChainConfiguration,
+        v: &[f64],
+        tau: &[f64],
+        a: &mut [f64],
+    ) {
+        let n = self.joints.len();
+        assert!(
+            v.len() == n && tau.len() == n && a.len() == n,
+            "v, tau and a need {n} entries each"
+        );
+        match config {
+            ChainConfiguration::Stack(c) => {
+                let mut forces = [Vector3::zeros(); STACK_JOINTS];
+                let mut moments = [Vector3::zeros(); STACK_JOINTS];
+                let mut rhs = [0.0; STACK_JOINTS];
+                self.rnea_with_poses(
+                    &c.poses[..n],
+                    v,
+                    None,
+                    true,
+                    &mut forces[..n],
+                    &mut moments[..n],
+                    &mut rhs[..n],
+                );
+                for (r, t) in rhs.iter_mut().zip(tau) {
+                    *r = t - *r;
+                }
+                if c.positive {
+                    cholesky_solve(&c.chol, n, &mut rhs);
+                    a.copy_from_slice(&rhs[..n]);
+                } else {
+                    a.iter_mut().for_each(|x| *x = f64::NAN);
+                }
+            }
+            ChainConfiguration::Poses(c) => {
+                self.aba_on_stack(&c.poses[..n], v, tau, a);
+            }
+            ChainConfiguration::Heap(_) => {
+                let acc = self.forward_dynamics_at(
+                    config,
+                    &DVector::from_column_slice(v),
+                    &DVector::from_column_slice(tau),
+                );
+                a.copy_from_slice(acc.as_slice());
+            }
+        }
+    }
+
     fn mass_solve_at(&self, config: &ChainConfiguration, b: &DVector<f64>) -> DVector<f64> {
         match config {
             ChainConfiguration::Stack(c) => {
@@ -981,6 +1384,10 @@ impl Configured for SerialChain {
                 let mut x = [0.0; STACK_JOINTS];
                 x[..c.n].copy_from_slice(b.as_slice());
                 self.stack_solve(c, &mut x)
+            }
+            ChainConfiguration::Poses(c) => {
+                let q = DVector::from_column_slice(&c.q[..c.n]);
+                self.mass_solve_at(&self.configuration(&q), b)
             }
             ChainConfiguration::Heap(q) => match self.crba(q).cholesky() {
                 Some(chol) => chol.solve(b),
@@ -1162,6 +1569,118 @@ mod tests {
             super::super::solve_spd_into(&bad, &a, &mut x, &mut scratch);
             prop_assert!(x.iter().all(|x| x.is_nan()));
         }
+    }
+
+    fn shipped_arm(name: &str) -> SerialChain {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let (path, tip) = match name {
+            "two-link" => ("robots/two-link/two-link.urdf", None),
+            "panda" => ("robots/panda/panda.urdf", Some("panda_hand")),
+            "ur5" => ("robots/ur5/ur5.urdf", None),
+            "panda-finger" => ("robots/panda/panda.urdf", Some("panda_leftfinger")),
+            "edge-tool" => ("crates/armctl/tests/data/edge.urdf", Some("tool")),
+            "edge-side" => ("crates/armctl/tests/data/edge.urdf", Some("side2")),
+            _ => unreachable!("{name}"),
+        };
+        SerialChain::from_urdf_file(&root.join(path), tip).unwrap()
+    }
+
+    /// max |x - y| / max |y|: norm-wise relative difference.
+    fn relative(x: &DVector<f64>, y: &DVector<f64>) -> f64 {
+        (x - y).amax() / y.amax().max(1e-300)
+    }
+
+    /// The shipped arms (2-link, Panda, UR5) and the test arms with a
+    /// prismatic joint, rotated inertial frames and a locked branch.
+    const ARM_NAMES: [&str; 6] = [
+        "two-link",
+        "panda",
+        "ur5",
+        "panda-finger",
+        "edge-tool",
+        "edge-side",
+    ];
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        #[test]
+        fn the_articulated_body_algorithm_is_the_cholesky_forward_dynamics(
+            arm in 0usize..ARM_NAMES.len(),
+            q in proptest::collection::vec(-3.0f64..3.0, 8),
+            v in proptest::collection::vec(-4.0f64..4.0, 8),
+            tau in proptest::collection::vec(-50.0f64..50.0, 8),
+        ) {
+            let chain = shipped_arm(ARM_NAMES[arm]);
+            let n = chain.joints.len();
+            let (q, v, tau) = (
+                DVector::from_column_slice(&q[..n]),
+                DVector::from_column_slice(&v[..n]),
+                DVector::from_column_slice(&tau[..n]),
+            );
+            let cholesky = chain.try_forward_dynamics(&q, &v, &tau).unwrap();
+            let aba = chain.articulated_body_forward_dynamics(&q, &v, &tau);
+            let d = relative(&aba, &cholesky);
+            prop_assert!(d < 1e-12, "{}: {d:e}\n{aba}\n{cholesky}", ARM_NAMES[arm]);
+            // The stages' path: a configuration of the poses alone.
+            let base = chain.configuration(&DVector::zeros(n));
+            let stage = chain.configuration_near(&base, &q);
+            prop_assert!(matches!(&stage, ChainConfiguration::Poses(_)));
+            let at_stage = chain.forward_dynamics_at(&stage, &v, &tau);
+            prop_assert!(same_bits(at_stage.as_slice(), aba.as_slice()));
+            // What needs M there still gets it.
+            let x = chain.mass_solve_at(&stage, &tau);
+            let full = chain.configuration(&q);
+            prop_assert!(same_bits(x.as_slice(), chain.mass_solve_at(&full, &tau).as_slice()));
+            let m = chain.mass_matrix_at(&stage, &q);
+            prop_assert!(same_bits(m.as_slice(), chain.mass_matrix(&q).as_slice()));
+        }
+    }
+
+    #[test]
+    fn the_articulated_body_algorithm_agrees_with_pinocchio_to_1e9() {
+        // Written by bench/pinocchio/reference.py (Pinocchio 4.1.0).
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let vector = |v: &serde_json::Value| {
+            DVector::from_vec(
+                v.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect(),
+            )
+        };
+        for name in ARM_NAMES {
+            let chain = shipped_arm(name);
+            let path = root.join(format!("tests/data/pinocchio/{name}.json"));
+            let doc: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+            let states = doc["states"].as_array().unwrap();
+            assert!(!states.is_empty());
+            let mut worst = 0.0f64;
+            for state in states {
+                let (q, v, tau) = (
+                    vector(&state["q"]),
+                    vector(&state["v"]),
+                    vector(&state["tau"]),
+                );
+                let a = chain.articulated_body_forward_dynamics(&q, &v, &tau);
+                worst = worst.max(relative(&a, &vector(&state["forward_dynamics"])));
+            }
+            assert!(worst < 1e-9, "{name}: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn a_massless_tip_gives_nan_accelerations_as_the_cholesky_path() {
+        let chain = pendulum(0.0, 0.5);
+        let (q, v, tau) = (
+            DVector::zeros(1),
+            DVector::zeros(1),
+            DVector::from_element(1, 1.0),
+        );
+        assert!(chain.try_forward_dynamics(&q, &v, &tau).is_err());
+        let a = chain.articulated_body_forward_dynamics(&q, &v, &tau);
+        assert!(a.iter().all(|x| x.is_nan()), "{a}");
     }
 
     proptest! {
