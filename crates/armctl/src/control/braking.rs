@@ -137,8 +137,7 @@ impl SurfaceShape {
 /// and from below the iterates climb to it without passing it: no bracket
 /// is needed once the first step stays in the region.
 ///
-/// With alpha2 = 0 it is b / alpha1^2. Below eps (the common case in
-/// steady state: X is small there) the
+/// With alpha2 = 0 it is b / alpha1^2. Below eps the
 /// equation is alpha1 x + alpha2 x^r = b / c, started from
 /// (b / (c alpha2))^(1/r), which is above the root; otherwise g(x) = b,
 /// started from b / alpha1^2 (above the root: phi >= alpha1 x and
