@@ -276,8 +276,10 @@ fn the_esos_residual_alone_leaves_the_funnel_on_the_panda_and_so_do_most_over_es
     // start leaves, and how far, turns on the last bits of the arithmetic
     // (a limit cycle on the edge of the funnel: 1.3 x stayed inside, at
     // 0.54, with a join point of the braking surface that differed in the
-    // last bits), so the finding is tested on six starts, 10-70 % high,
-    // of which at least five must leave (all six did, measured).
+    // last bits; 1.5 x stays inside, at 0.65, with the articulated-body
+    // stages of the integrator), so the finding is tested on ten starts,
+    // 10-100 % high, of which at least seven must leave (measured with
+    // three variants of the arithmetic: 10, 10 and 9 left).
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
     let text = std::fs::read_to_string(root.join("repaired.toml")).unwrap();
     let t = armctl::friction::LuGreParameters::default();
@@ -298,7 +300,7 @@ fn the_esos_residual_alone_leaves_the_funnel_on_the_panda_and_so_do_most_over_es
         armctl::metrics::Metrics::of(&r.trace, r.completed(), &Default::default())
     };
     let mut cases = vec!["friction_learning = { kind = \"disturbance\", rate = 20.0 }".to_string()];
-    let over = [1.1, 1.2, 1.3, 1.4, 1.5, 1.7];
+    let over = [1.1, 1.15, 1.2, 1.25, 1.3, 1.35, 1.4, 1.5, 1.7, 2.0];
     let under = [0.6, 0.9];
     cases.extend(over.iter().chain(&under).map(|k| observer_from(*k)));
     let metrics: Vec<_> = std::thread::scope(|scope| {
@@ -324,7 +326,7 @@ fn the_esos_residual_alone_leaves_the_funnel_on_the_panda_and_so_do_most_over_es
         .map(|m| m.worst_bound_ratio)
         .collect();
     assert!(
-        left.iter().filter(|w| **w > 1.0).count() >= 5,
+        left.iter().filter(|w| **w > 1.0).count() >= 7,
         "worst abs(e)/sigma from {over:?} x Table 1: {left:?}"
     );
     for (k, m) in under.iter().zip(&metrics[1 + over.len()..]) {
