@@ -57,7 +57,8 @@ pub const ABLATION_SCENARIOS: [PaperScenario; 3] = [
 /// (rad/s), a tenth of the divergence rule's 1e3 rad/s, which (like a
 /// controller signal blowing up) can come much later. The reference peaks
 /// at 0.94 rad/s; the fastest run that completes its 20 s peaks at about
-/// 33 rad/s (the report states the measured value).
+/// 57 rad/s (the fal-observer ablation on exp2-case1, which leaves the
+/// funnel but completes; the report states the measured value).
 pub const RUNAWAY_SPEED: f64 = armctl_report::compare::RUNAWAY_SPEED;
 
 /// The first sample at which a joint is faster than [`RUNAWAY_SPEED`].
@@ -398,14 +399,18 @@ pub fn all_specs() -> Vec<RunSpec> {
         });
     }
     for ablation in Ablation::ALL {
-        // Without the torque limit every Experiment 2 case runs: claim 4 as
-        // the paper states it (no limit).
-        // Nor with Eq. 27's surface in place of the braking one: Exp. 2 is
-        // what the braking surface answers.
+        // Without the torque limit every scenario runs: issue 14's goal is
+        // Exp. 1 inside the funnel for all three q(0) with no limit, and
+        // claim 4 as the paper states it (no limit) needs every Exp. 2 case.
+        // So do the Exp. 2 cases with Eq. 27's surface in place of the
+        // braking one: Exp. 2 is what the braking surface answers.
         let extra: &[PaperScenario] = match ablation {
-            Ablation::NoTorqueLimit | Ablation::SurfacePaper => {
-                &[PaperScenario::Exp2Case2, PaperScenario::Exp2Case3]
-            }
+            Ablation::NoTorqueLimit => &[
+                PaperScenario::Exp1Q0,
+                PaperScenario::Exp2Case2,
+                PaperScenario::Exp2Case3,
+            ],
+            Ablation::SurfacePaper => &[PaperScenario::Exp2Case2, PaperScenario::Exp2Case3],
             _ => &[],
         };
         for &scenario in ABLATION_SCENARIOS.iter().chain(extra) {
@@ -504,8 +509,9 @@ mod tests {
         let ids: std::collections::HashSet<_> = specs.iter().map(RunSpec::id).collect();
         assert_eq!(ids.len(), specs.len());
         // 98 before the braking-surface ablation (exp1-q0.2, exp1-q0.5 and the
-        // three Exp. 2 cases) and the three LuGre-observer ablations.
-        assert_eq!(specs.len(), 112);
+        // three Exp. 2 cases) and the three LuGre-observer ablations; 113
+        // with exp1-q0 without the torque limit.
+        assert_eq!(specs.len(), 113);
     }
 
     #[test]
