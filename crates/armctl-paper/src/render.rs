@@ -279,7 +279,7 @@ fn body(inputs: &ReportInputs) -> String {
             d.loop_gain.1 * p
         );
     }
-    let _ = writeln!(r, "\nThese three mechanisms explain the study: at 1 ms the loop gain alone breaks the sampled loop within a second; at 0.1 ms the loop holds only while sigma is large: the printed law scales the gain by 1/sigma, which grows as sigma falls towards sigma_inf (by a factor {:.0} at tf = 2 s), so gain x period passes the limit as t nears tf and the true-velocity runs break just before it (the observer's runs break earlier still, through the observer's error; times in the sample-period table); at 10 us the loop is effectively continuous, and what remains is the observer's error.\n", d.scaling_after_tf);
+    let _ = writeln!(r, "\nThese three mechanisms explain the study: at 1 ms the loop gain alone breaks the sampled loop within a second; at 0.1 ms the loop holds only while sigma is large: the printed law scales the gain by 1/sigma, which grows as sigma falls towards sigma_inf (by a factor {:.0} at tf = 2 s), so gain x period passes the limit as t nears tf and the true-velocity runs break just before it ({}; times in the sample-period table); at 10 us the loop is effectively continuous, and what remains is the observer's error.\n", d.scaling_after_tf, observer_against_true_velocity(runs, STUDY_PERIODS[1]));
 
     let _ = writeln!(r, "{}", observer_loop_diagnostic(runs, inputs.repaired));
 
@@ -578,6 +578,72 @@ fn exact_vs_printed(runs: &[RunRecord]) -> String {
         lines.join("; "),
         ratios.join(", ")
     )
+}
+
+/// Which of the printed design's runs at `period` run away (a joint faster
+/// than [`RUNAWAY_SPEED`]) earlier with the observer's velocity than with
+/// the true velocity, and which later, with the times (s): "the observer's
+/// runs run away earlier, through the observer's error, on a, b
+/// (0.007-1.791 s against 1.798-1.816 s), but not on c (3.084 s against
+/// 1.816 s)". A run that never runs away counts as running away at infinity.
+pub fn observer_against_true_velocity(runs: &[RunRecord], period: f64) -> String {
+    let mut earlier: Vec<(&str, f64, f64)> = Vec::new();
+    let mut later: Vec<(&str, f64, f64)> = Vec::new();
+    for scenario in PaperScenario::ALL {
+        let at = |tv| {
+            find(runs, Design::Printed, period, tv, scenario)
+                .filter(|x| x.trace().is_some())
+                .map(|x| x.runaway().unwrap_or(f64::INFINITY))
+        };
+        if let (Some(a), Some(b)) = (at(false), at(true)) {
+            if a < b {
+                earlier.push((scenario.id(), a, b));
+            } else {
+                later.push((scenario.id(), a, b));
+            }
+        }
+    }
+    let range = |x: &mut dyn Iterator<Item = f64>| {
+        let v: Vec<f64> = x.collect();
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let f = |t: f64| {
+            if t.is_finite() {
+                format!("{t:.3}")
+            } else {
+                "never".into()
+            }
+        };
+        if lo == hi {
+            format!("{} s", f(lo))
+        } else {
+            format!("{}-{} s", f(lo), f(hi))
+        }
+    };
+    let group = |g: &[(&str, f64, f64)]| {
+        format!(
+            "{} ({} against {})",
+            g.iter().map(|x| x.0).collect::<Vec<_>>().join(", "),
+            range(&mut g.iter().map(|x| x.1)),
+            range(&mut g.iter().map(|x| x.2))
+        )
+    };
+    match (earlier.is_empty(), later.is_empty()) {
+        (true, true) => "no run to compare".into(),
+        (false, true) => format!(
+            "the observer's runs run away earlier still, through the observer's error, on every scenario: {}",
+            group(&earlier)
+        ),
+        (true, false) => format!(
+            "the observer's runs do not run away earlier: {}",
+            group(&later)
+        ),
+        (false, false) => format!(
+            "the observer's runs run away earlier, through the observer's error, on {}, but not on {}",
+            group(&earlier),
+            group(&later)
+        ),
+    }
 }
 
 /// The study tables' `ran away` cell: when a joint first moved faster than

@@ -58,3 +58,42 @@ fn the_report_is_the_same_twice_and_states_no_time() {
     assert!(first.contains("### repaired design at 1 ms\n\n![fig3-repaired](fig3-repaired.png)\n"));
     assert!(first.ends_with("| pd | 1 |\n\n### Reading\n\npd is best.\n\n"));
 }
+
+#[test]
+fn the_observer_against_true_velocity_sentence_puts_each_scenario_where_its_runaway_times_do() {
+    use armctl_paper::render::observer_against_true_velocity;
+    let period = 1e-4;
+    let specs: Vec<_> = all_specs()
+        .into_iter()
+        .filter(|s| s.period == period && s.design == armctl_paper::Design::Printed)
+        .collect();
+    assert_eq!(specs.len(), 12);
+    let runs = run_all(&specs);
+    let sentence = observer_against_true_velocity(&runs, period);
+    // The part before ", but not on" lists the scenarios whose observer run
+    // ran away first; the rest those whose did not.
+    let (earlier, later) = sentence
+        .split_once(", but not on ")
+        .unwrap_or((sentence.as_str(), ""));
+    let mut compared = 0;
+    for scenario in PaperScenario::ALL {
+        let at = |tv: bool| {
+            runs.iter()
+                .find(|r| r.spec.scenario == scenario && r.spec.true_velocity == tv)
+                .and_then(|r| r.runaway())
+                .unwrap_or(f64::INFINITY)
+        };
+        let (observer, truth) = (at(false), at(true));
+        let id = format!("{} ", scenario.id());
+        let id_comma = format!("{},", scenario.id());
+        let named = |part: &str| part.contains(&id) || part.contains(&id_comma);
+        if observer < truth {
+            assert!(named(earlier) && !named(later), "{scenario:?}: {sentence}");
+        } else {
+            assert!(named(later) && !named(earlier), "{scenario:?}: {sentence}");
+        }
+        compared += 1;
+    }
+    assert_eq!(compared, 6);
+    assert!(sentence.contains(" against "), "{sentence}");
+}
