@@ -20,6 +20,7 @@ use crate::scenarios::PaperScenario;
 use armctl::control::faftpc::{FaftpcParameters, InertiaGain, Switching};
 use armctl::metrics::{best_static_map_ratio, max_abs, velocity_estimate_rms};
 use armctl::performance::PerformanceParameters;
+use armctl_report::compare::limit_fraction;
 use std::fmt::Write as _;
 
 /// Everything `report.md` states, computed beforehand.
@@ -369,11 +370,12 @@ fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
     );
     let _ = writeln!(r, "{}", limit_section(runs, repaired));
     let _ = writeln!(r, "### Ablations: each change reverted alone\n");
-    let _ = writeln!(r, "Friction ratio: RMS(F - F_hat)/RMS(F) over 10-20 s; 1 is what F_hat = 0 scores, so a ratio above 1 is an estimate worse than none.\n");
-    let _ = writeln!(r, "| reverted change | answers | scenario | status | max abs(e)/sigma | RMS e after 2 s (mrad) | chattering (N m/s) | friction ratio (10-20 s) |");
-    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(r, "Friction ratio: RMS(F - F_hat)/RMS(F) over 10-20 s; 1 is what F_hat = 0 scores, so a ratio above 1 is an estimate worse than none. Peak abs(tau): the largest abs(tau_i) of each joint over the samples simulated (up to divergence if the run diverged). At the limit: the share of the samples from t = {STEADY_LIMIT_FROM} s on at which some joint's torque is at the run's actuator limit, abs(tau_i) >= limit_i (1 - 1e-9) (the definition of the comparison tables); `no limit` for the runs without one, `-` for a run that stopped before {STEADY_LIMIT_FROM} s.\n");
+    let _ = writeln!(r, "| reverted change | answers | scenario | status | max abs(e)/sigma | RMS e after 2 s (mrad) | chattering (N m/s) | friction ratio (10-20 s) | peak abs(tau) (N m) | at the limit after {STEADY_LIMIT_FROM} s |");
+    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|");
     for ablation in Ablation::ALL {
         for run in runs.iter().filter(|x| x.spec.ablation == Some(ablation)) {
+            let (peak, at_limit) = peak_and_limit_share(run);
             let (rms_e, chat, fr) = match run.trace() {
                 Some(t) if run.completed() => {
                     let fls = friction_ratios(t);
@@ -391,7 +393,7 @@ fn repaired_section(runs: &[RunRecord], repaired: &FaftpcParameters) -> String {
             };
             let _ = writeln!(
                 r,
-                "| {} | {} | {} | {} | {:.3} | {rms_e} | {chat} | {fr} |",
+                "| {} | {} | {} | {} | {:.3} | {rms_e} | {chat} | {fr} | {peak} | {at_limit} |",
                 ablation.what(),
                 ablation.mechanism(),
                 run.spec.scenario.id(),
@@ -437,6 +439,29 @@ fn observer_loop_diagnostic(runs: &[RunRecord], repaired: &FaftpcParameters) -> 
     let _ = writeln!(r, "\nThe repaired design's extended-state observer is given the model's acceleration under the torque about to be applied, so the loop's own acceleration does not enter its error: only the friction's rate does. The sampled loop with it has spectral radius {:.4} at w = {:.0} 1/s, the larger of the true-velocity loop's {:.4} and the observer's exp(-w T) = {:.4} (the separation principle, exact here because the rigid-body model is): stable for any bandwidth, with no part for saturation in it. Without the torque limit: {}.\n",
         l.radius, l.bandwidth, zc, (-l.bandwidth * period).exp(), statuses(Ablation::NoTorqueLimit));
     r
+}
+
+/// The ablation table's cells for a run: the peak abs(tau_i) per joint
+/// over the samples simulated (N m), and the share of the samples from
+/// [`STEADY_LIMIT_FROM`] on at the run's actuator limit
+/// ([`armctl_report::compare::limit_fraction`], the comparison tables'
+/// definition).
+fn peak_and_limit_share(run: &RunRecord) -> (String, String) {
+    let Some(t) = run.trace() else {
+        return ("-".into(), "-".into());
+    };
+    let peak = |i: usize| max_abs(t.rows().map(|x| x.tau(i)));
+    let limit = run
+        .scenario()
+        .and_then(armctl_report::compare::actuator_limit);
+    let share = match limit {
+        None => "no limit".to_string(),
+        Some(l) => match limit_fraction(t, &l, STEADY_LIMIT_FROM) {
+            f if f.is_nan() => "-".to_string(),
+            f => format!("{:.1} %", 100.0 * f),
+        },
+    };
+    (format!("({:.1}, {:.1})", peak(0), peak(1)), share)
 }
 
 /// After this (s) a sample at the torque limit is no longer the approach

@@ -727,7 +727,7 @@ fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
 }
 
 /// The actuator's torque limit per joint, None without a finite one.
-fn actuator_limit(base: &Scenario) -> Option<Vec<f64>> {
+pub fn actuator_limit(base: &Scenario) -> Option<Vec<f64>> {
     let limit = base.spec.actuator.torque_limit.as_ref()?;
     let values = limit
         .resolve_vec(base.joints(), "actuator.torque_limit")

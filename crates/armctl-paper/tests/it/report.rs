@@ -97,3 +97,66 @@ fn the_observer_against_true_velocity_sentence_puts_each_scenario_where_its_runa
     assert_eq!(compared, 6);
     assert!(sentence.contains(" against "), "{sentence}");
 }
+
+/// The ablation row of `ablation` on exp1-q0.2, split into its cells.
+fn ablation_cells(text: &str, ablation: Ablation) -> Vec<String> {
+    let head = format!(
+        "| {} | {} | exp1-q0.2 |",
+        ablation.what(),
+        ablation.mechanism()
+    );
+    let line = text
+        .lines()
+        .find(|l| l.starts_with(&head))
+        .unwrap_or_else(|| panic!("no row {head}"));
+    line.trim_matches('|')
+        .split(" | ")
+        .map(|c| c.trim().to_string())
+        .collect()
+}
+
+#[test]
+fn the_ablation_table_gives_the_peak_torque_and_the_share_at_the_limit_from_the_trace() {
+    use armctl_paper::{Design, RunSpec};
+    let spec = |ablation| RunSpec {
+        scenario: PaperScenario::Exp1Q0_2,
+        design: Design::Repaired,
+        period: 1e-3,
+        true_velocity: false,
+        ablation: Some(ablation),
+    };
+    let runs = run_all(&[spec(Ablation::LawPaper), spec(Ablation::NoTorqueLimit)]);
+    let text = render(&runs);
+    assert!(text.contains("| peak abs(tau) (N m) | at the limit after 2.5 s |"));
+    assert!(text.contains("abs(tau_i) >= limit_i (1 - 1e-9)"));
+    for (run, ablation) in runs
+        .iter()
+        .zip([Ablation::LawPaper, Ablation::NoTorqueLimit])
+    {
+        let t = run.trace().unwrap();
+        let cells = ablation_cells(&text, ablation);
+        let peak = |i: usize| t.rows().map(|x| x.tau(i).abs()).fold(0.0, f64::max);
+        assert_eq!(
+            cells[8],
+            format!("({:.1}, {:.1})", peak(0), peak(1)),
+            "{ablation:?}"
+        );
+        if ablation == Ablation::NoTorqueLimit {
+            assert_eq!(cells[9], "no limit");
+        } else {
+            // Counted here from the rows, against the repaired limit (150, 75) N m.
+            let after: Vec<_> = t.rows().filter(|x| x.t() >= 2.5).collect();
+            let at = after
+                .iter()
+                .filter(|x| {
+                    x.tau(0).abs() >= 150.0 * (1.0 - 1e-9) || x.tau(1).abs() >= 75.0 * (1.0 - 1e-9)
+                })
+                .count();
+            assert!(!after.is_empty());
+            assert_eq!(
+                cells[9],
+                format!("{:.1} %", 100.0 * at as f64 / after.len() as f64)
+            );
+        }
+    }
+}
