@@ -726,6 +726,76 @@ fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
     r
 }
 
+/// The sentence on the repaired design's ranking over the summary's
+/// columns (`names[k]` is entry k's controller, `rep` the repaired one's
+/// index): where it alone is best, tied, beaten, and where no competitor
+/// is left (every other entry ineligible or without a finite value), which
+/// is no win.
+fn ranking_sentence(summary: &[Column], names: &[&str], rep: usize) -> String {
+    let mut wins = Vec::new();
+    let mut tied = Vec::new();
+    let mut losses = Vec::new();
+    let mut alone = Vec::new();
+    for (header, values, eligible, start) in summary.iter().filter(|c| lower_is_better(&c.0)) {
+        if !eligible[rep] || !values[rep].is_finite() {
+            continue;
+        }
+        match best_of(values, eligible, start) {
+            Best::Unique(k) if k == rep && is_alone(values, eligible, rep) => {
+                alone.push(if header.starts_with("friction_estimate") {
+                    format!("{header} (the only controller with a working friction estimate: the others' are identically zero or absent, or they diverged)")
+                } else {
+                    format!("{header} (the only controller with a value among the runs that completed)")
+                })
+            }
+            Best::Unique(k) if k == rep => wins.push(header.clone()),
+            Best::Unique(k) => losses.push(format!("{header} (best {})", names[k])),
+            Best::Tie {
+                entries: ks,
+                at_start,
+            } if ks.contains(&rep) => {
+                let others: Vec<&str> = ks
+                    .iter()
+                    .filter(|&&k| k != rep)
+                    .map(|&k| names[k])
+                    .collect();
+                tied.push(format!(
+                    "{header} (with {}{})",
+                    others.join(", "),
+                    if at_start { "; the value at t = 0" } else { "" }
+                ));
+            }
+            Best::Tie { entries: ks, .. } => losses.push(format!(
+                "{header} (best {})",
+                ks.iter()
+                    .map(|&k| names[k])
+                    .collect::<Vec<_>>()
+                    .join(" and ")
+            )),
+            Best::None => {}
+        }
+    }
+    let uncontested_sentence = if alone.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " No competitor is left, so no ranking, on: {}.",
+            alone.join(", ")
+        )
+    };
+    format!(
+        "The paper's controller in its repaired form, on the summary's columns, is alone best on: {}. Tied (no win) on: {}. Beaten on: {}.",
+        if wins.is_empty() { "nothing".into() } else { wins.join(", ") },
+        if tied.is_empty() { "nothing".into() } else { tied.join(", ") },
+        if losses.is_empty() { "nothing".into() } else { losses.join(", ") }
+    ) + &uncontested_sentence
+}
+
+/// Whether entry `k` is the only one competing on a column with a finite value.
+fn is_alone(values: &[f64], eligible: &[bool], k: usize) -> bool {
+    (0..values.len()).all(|j| j == k || !eligible[j] || !values[j].is_finite())
+}
+
 /// The actuator's torque limit per joint, None without a finite one.
 pub fn actuator_limit(base: &Scenario) -> Option<Vec<f64>> {
     let limit = base.spec.actuator.torque_limit.as_ref()?;
@@ -865,47 +935,8 @@ fn reading(entries: &[Entry], summary: &[Column], unlimited: bool, joints: usize
     if let Some(rep) = entries.iter().position(|e| {
         e.name == "faftpc-repaired" && e.metrics.as_ref().is_some_and(|m| m.completed)
     }) {
-        let mut wins = Vec::new();
-        let mut tied = Vec::new();
-        let mut losses = Vec::new();
-        for (header, values, eligible, start) in summary.iter().filter(|c| lower_is_better(&c.0)) {
-            if !eligible[rep] || !values[rep].is_finite() {
-                continue;
-            }
-            match best_of(values, eligible, start) {
-                Best::Unique(k) if k == rep => wins.push(header.clone()),
-                Best::Unique(k) => losses.push(format!("{header} (best {})", entries[k].name)),
-                Best::Tie {
-                    entries: ks,
-                    at_start,
-                } if ks.contains(&rep) => {
-                    let others: Vec<&str> = ks
-                        .iter()
-                        .filter(|&&k| k != rep)
-                        .map(|&k| entries[k].name.as_str())
-                        .collect();
-                    tied.push(format!(
-                        "{header} (with {}{})",
-                        others.join(", "),
-                        if at_start { "; the value at t = 0" } else { "" }
-                    ));
-                }
-                Best::Tie { entries: ks, .. } => losses.push(format!(
-                    "{header} (best {})",
-                    ks.iter()
-                        .map(|&k| entries[k].name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(" and ")
-                )),
-                Best::None => {}
-            }
-        }
-        out.push(format!(
-            "The paper's controller in its repaired form, on the summary's columns, is alone best on: {}. Tied (no win) on: {}. Beaten on: {}.",
-            if wins.is_empty() { "nothing".into() } else { wins.join(", ") },
-            if tied.is_empty() { "nothing".into() } else { tied.join(", ") },
-            if losses.is_empty() { "nothing".into() } else { losses.join(", ") }
-        ));
+        let names: Vec<&str> = entries.iter().map(|e| e.name.as_str()).collect();
+        out.push(ranking_sentence(summary, &names, rep));
     }
     let peaks: Vec<String> = done
         .iter()
@@ -1088,6 +1119,41 @@ mod winners_tests {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_column_with_no_competitor_left_is_no_win_and_says_so() {
+        let nan = vec![f64::NAN; 3];
+        let names = ["pd", "ftsm", "faftpc-repaired"];
+        let friction = "friction_estimate_rms (worst joint)".to_string();
+        let rms = "rms (worst joint)".to_string();
+        // pd has no friction estimate, ftsm diverged: only the repaired one competes.
+        let alone: Column = (
+            friction.clone(),
+            vec![1.0, 0.5, 0.2],
+            vec![false, false, true],
+            nan.clone(),
+        );
+        // On rms the repaired design beats two competitors.
+        let won: Column = (
+            rms.clone(),
+            vec![0.3, 0.4, 0.1],
+            vec![true, true, true],
+            nan.clone(),
+        );
+        let s = ranking_sentence(&[alone.clone(), won], &names, 2);
+        assert!(s.contains("alone best on: rms (worst joint). "), "{s}");
+        assert!(!s.contains("best on: friction_estimate_rms"), "{s}");
+        assert!(s.contains("No competitor is left, so no ranking, on: friction_estimate_rms (worst joint) (the only controller with a working friction estimate"), "{s}");
+        // A competitor with a finite value makes it a win again.
+        let contested: Column = (friction, vec![1.0, 0.5, 0.2], vec![true, false, true], nan);
+        let s = ranking_sentence(&[contested], &names, 2);
+        assert!(
+            s.contains("alone best on: friction_estimate_rms (worst joint). "),
+            "{s}"
+        );
+        assert!(!s.contains("No competitor"), "{s}");
+        assert!(is_alone(&alone.1, &alone.2, 2) && !is_alone(&alone.1, &[true, false, true], 2));
+    }
 
     #[test]
     fn the_limit_fraction_counts_the_samples_at_the_limit_after_the_transient() {
