@@ -55,9 +55,12 @@ impl DesignColumn {
 /// One cell: verdict and the number behind it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Verdict {
-    /// Whether the claim holds; None where it does not apply (claim 4b in
-    /// a design without a torque limit).
+    /// Whether the claim holds; None where it is not scored: it does not
+    /// apply (claim 4b in a design without a torque limit) or the design
+    /// does not test it (claim 3 where the FLS is not trained).
     pub reproduced: Option<bool>,
+    /// The cell's word where `reproduced` is None: "n/a" or "not tested".
+    pub unscored: &'static str,
     /// The evidence.
     pub evidence: String,
 }
@@ -66,6 +69,7 @@ impl Verdict {
     fn of(reproduced: bool, evidence: String) -> Self {
         Self {
             reproduced: Some(reproduced),
+            unscored: "n/a",
             evidence,
         }
     }
@@ -194,20 +198,28 @@ pub fn evaluate_claims(runs: &[RunRecord], col: &DesignColumn) -> [Verdict; 6] {
                 }
             }
         }
-        // The repaired design's F_hat is not the FLS's: say whose it is, so
-        // that the verdict is not read as the fuzzy system's.
-        let whose = if col.design == Design::Repaired {
-            "; F_hat here is the LuGre observer plus the extended-state observer's residual (docs/MODEL.md 9c): the fuzzy weights are not trained in this design, so the criterion is met by the observer, not by the FLS"
+        // Claim 3 is about the FLS. Where no run of the column trains the
+        // fuzzy weights (rate 0: the repaired design, whose F_hat is the
+        // LuGre observer's plus the ESO's residual), the claim is not
+        // tested; the ratio stays as the evidence of the estimate there is.
+        let runs_c3: Vec<&RunRecord> = PaperScenario::EXPERIMENT_1
+            .iter()
+            .filter_map(|&s| get(s))
+            .collect();
+        let fls_untrained = !runs_c3.is_empty() && runs_c3.iter().all(|r| fls_rate(r) == Some(0.0));
+        let evidence = format!(
+            "{} (criterion <= {FRICTION_TRACKING_CRITERION})",
+            ev.join("; ")
+        );
+        if fls_untrained {
+            Verdict {
+                reproduced: None,
+                unscored: "not tested",
+                evidence: format!("the FLS is not trained in this design (rate 0); F_hat here is the LuGre observer plus the extended-state observer's residual (docs/MODEL.md 9c), whose friction ratio is: {evidence}"),
+            }
         } else {
-            ""
-        };
-        Verdict::of(
-            ok,
-            format!(
-                "{} (criterion <= {FRICTION_TRACKING_CRITERION}){whose}",
-                ev.join("; ")
-            ),
-        )
+            Verdict::of(ok, evidence)
+        }
     };
     let exp2 = PaperScenario::EXPERIMENT_2.map(get);
     // Claim 4 as the paper states it: without a torque limit. The repaired
@@ -225,6 +237,7 @@ pub fn evaluate_claims(runs: &[RunRecord], col: &DesignColumn) -> [Verdict; 6] {
             claim4(exp2, "no torque limit in this design"),
             Verdict {
                 reproduced: None,
+                unscored: "n/a",
                 evidence: "does not apply: this design has no torque limit".into(),
             },
         )
@@ -278,6 +291,15 @@ pub fn error_and_peak_torque(t: &Trace) -> (f64, f64) {
     let after =
         |i: usize| armctl::metrics::rms(t.rows().filter(|x| x.t() >= 2.0).map(|x| x.error(i)));
     (after(0).max(after(1)), peak_torque(t))
+}
+
+/// The rate of the fuzzy weights' gradient law in the run's controller
+/// (0: the FLS is not trained); None for a rejected run.
+fn fls_rate(r: &RunRecord) -> Option<f64> {
+    let scenario = r.scenario()?;
+    crate::scenarios::faftpc_parameters(scenario)
+        .ok()
+        .map(|p| p.friction_learning.rate())
 }
 
 /// The largest abs(tau) of either joint over the trace (N m).

@@ -71,7 +71,7 @@ fn fmt_verdict(v: &Verdict) -> String {
         match v.reproduced {
             Some(true) => "reproduced",
             Some(false) => "not reproduced",
-            None => "n/a",
+            None => v.unscored,
         },
         v.evidence
     )
@@ -131,7 +131,7 @@ fn body(inputs: &ReportInputs) -> String {
     ];
     let verdicts: Vec<[Verdict; 6]> = columns.iter().map(|c| evaluate_claims(runs, c)).collect();
     let _ = writeln!(r, "## Claims\n");
-    let _ = writeln!(r, "One row per claim of the paper, one column per design. A claim is `reproduced` only if the measured number satisfies it in runs that complete the 20 s. The paper is read two ways: its introduction says the velocity is not measured (the columns with the design's observer), its Section 3 that position and velocity measurements are available (the columns with the true velocity); the row `reading` says which each column takes. Each run's funnel and its divergence are stated separately: `left the funnel at t` is the first sample with abs(e) > sigma, `diverged at t` the end of the run (a joint faster than 1e3 rad/s, a controller signal beyond the bound of docs/MODEL.md section 3, or the integrator failing). Claim 4 is about e1 in a design without a torque limit, as the paper's: 4a scores it so (for the repaired design, its no-torque-limit runs), 4b under the repaired design's limit.\n");
+    let _ = writeln!(r, "One row per claim of the paper, one column per design. A claim is `reproduced` only if the measured number satisfies it in runs that complete the 20 s. The paper is read two ways: its introduction says the velocity is not measured (the columns with the design's observer), its Section 3 that position and velocity measurements are available (the columns with the true velocity); the row `reading` says which each column takes. Each run's funnel and its divergence are stated separately: `left the funnel at t` is the first sample with abs(e) > sigma, `diverged at t` the end of the run (a joint faster than 1e3 rad/s, a controller signal beyond the bound of docs/MODEL.md section 3, or the integrator failing). Claim 4 is about e1 in a design without a torque limit, as the paper's: 4a scores it so (for the repaired design, its no-torque-limit runs), 4b under the repaired design's limit. Claim 3 is about the FLS: it is `not tested` in a design whose fuzzy weights are not trained (rate 0), with the friction ratio of the estimate it does have beside it.\n");
     let _ = write!(r, "| claim |");
     for c in &columns {
         let _ = write!(r, " {} |", c.title);
@@ -161,7 +161,7 @@ fn body(inputs: &ReportInputs) -> String {
         .collect();
     let _ = writeln!(
         r,
-        "\nClaims reproduced (of those that apply): {}.\n",
+        "\nClaims reproduced (of those that apply and are tested): {}.\n",
         tally.join("; ")
     );
     let _ = writeln!(r, "{}", repaired_section(runs, inputs.repaired));

@@ -196,3 +196,57 @@ fn with_eq_27s_surface_the_limit_is_never_reached_in_steady_state() {
     )
     .is_none());
 }
+
+#[test]
+fn claim_3_is_not_tested_where_the_fls_is_not_trained_and_keeps_the_ratio_as_evidence() {
+    use armctl_paper::claims::friction_ratios;
+    let column = |design: Design| DesignColumn {
+        title: "1 ms".into(),
+        design,
+        period: 1e-3,
+        true_velocity: false,
+    };
+    let mut specs = Vec::new();
+    for scenario in PaperScenario::EXPERIMENT_1 {
+        specs.push(spec(scenario, Design::Repaired, 1e-3, false, None));
+        specs.push(spec(scenario, Design::Printed, 1e-3, false, None));
+    }
+    let runs = run_all(&specs);
+    // The repaired design's fuzzy weights have rate 0: claim 3 is not scored.
+    for r in runs.iter().filter(|r| r.spec.design == Design::Repaired) {
+        let p = armctl_paper::scenarios::faftpc_parameters(r.scenario().unwrap()).unwrap();
+        assert_eq!(p.friction_learning.rate(), 0.0);
+    }
+    let v = evaluate_claims(&runs, &column(Design::Repaired));
+    assert!(CLAIMS[2].starts_with("3. The FLS"));
+    assert_eq!(v[2].reproduced, None, "{:?}", v[2]);
+    assert!(!v[2].holds());
+    assert_eq!(v[2].unscored, "not tested");
+    assert!(
+        v[2].evidence
+            .starts_with("the FLS is not trained in this design (rate 0)"),
+        "{}",
+        v[2].evidence
+    );
+    // The observer's friction ratio is still shown, per scenario.
+    for r in runs.iter().filter(|r| r.spec.design == Design::Repaired) {
+        let (a, b) = friction_ratios(r.trace().unwrap());
+        let shown = format!(
+            "{}: RMS(F - F_hat)/RMS(F) over 10-20 s = ({a:.2}, {b:.2})",
+            r.spec.scenario.id()
+        );
+        assert!(
+            v[2].evidence.contains(&shown),
+            "{shown} in {}",
+            v[2].evidence
+        );
+    }
+    // The printed design trains its FLS (rate > 0): claim 3 is scored there.
+    for r in runs.iter().filter(|r| r.spec.design == Design::Printed) {
+        let p = armctl_paper::scenarios::faftpc_parameters(r.scenario().unwrap()).unwrap();
+        assert!(p.friction_learning.rate() > 0.0);
+    }
+    let printed = evaluate_claims(&runs, &column(Design::Printed));
+    assert!(printed[2].reproduced.is_some(), "{:?}", printed[2]);
+    assert!(!printed[2].evidence.contains("not trained"));
+}
