@@ -4,6 +4,7 @@ use crate::runs::{find, period_label, runaway_time, Design, RunRecord, STUDY_PER
 use crate::scenarios::PaperScenario;
 use armctl::sim::{Trace, TraceRow};
 use armctl_report::column;
+use armctl_report::compare::OFF_SCALE;
 use armctl_report::plot::{Figure, Panel, Series, PALETTE};
 use plotters::style::RGBColor;
 
@@ -130,7 +131,50 @@ pub const STEADY_FROM: f64 = 2.0;
 /// The paper's duration (s): a shorter trace stopped at divergence.
 const DURATION: f64 = 20.0;
 
-fn overlay(traces: &[(&str, &Trace)], f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
+/// The traces of one quantity, one line each. A run that diverged is drawn
+/// up to its divergence and marked; if even its samples that set the scale
+/// (see [`scale_until`]) peak above [`OFF_SCALE`] times the median peak of
+/// the other lines, it does not set the scale at all: it is drawn clipped
+/// and its peak is in the legend ("off scale: peak abs 5.2e9 N m"), as in
+/// `compare`'s overlays.
+fn overlay(traces: &[(&str, &Trace)], unit: &str, f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
+    let mut series = lines(traces, f);
+    // The largest value of each line among the samples that set its scale.
+    let peaks: Vec<f64> = series
+        .iter()
+        .map(|s| {
+            let until = s.range_until.unwrap_or(f64::INFINITY);
+            s.points
+                .iter()
+                .filter(|&&(x, y)| x <= until && y.is_finite())
+                .fold(0.0, |m: f64, p| m.max(p.1.abs()))
+        })
+        .collect();
+    for k in 0..series.len() {
+        if series[k].end_note.is_none() {
+            continue;
+        }
+        let mut others: Vec<f64> = (0..peaks.len())
+            .filter(|&j| j != k)
+            .map(|j| peaks[j])
+            .collect();
+        others.sort_by(f64::total_cmp);
+        let Some(&median) = others.get(others.len() / 2) else {
+            continue;
+        };
+        if peaks[k] > OFF_SCALE * median {
+            let s = &mut series[k];
+            s.range_until = Some(f64::NEG_INFINITY);
+            if let Some(note) = &mut s.end_note {
+                *note = format!("{note}; off scale: peak abs {:.1e} {unit}", peaks[k]);
+            }
+        }
+    }
+    series
+}
+
+/// One line per trace, a diverged run's marked (see [`overlay`]).
+fn lines(traces: &[(&str, &Trace)], f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
     traces
         .iter()
         .enumerate()
@@ -250,7 +294,7 @@ pub fn figures(
         // A second panel only where some run reaches past the transient.
         let two = two && reaches_steady(traces);
         for i in 0..2 {
-            let mut s = overlay(traces, |r| f(r, i));
+            let mut s = overlay(traces, unit, |r| f(r, i));
             if bounds {
                 if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
                     s.push(Series::dashed("+sigma", column(t, |r| r.sigma()), GREY));
