@@ -101,18 +101,22 @@ pub fn figure_sets(fine: f64, fine_bounded: bool) -> Vec<FigureSet> {
     ]
 }
 
+/// A run as a figure draws it: its legend, its trace, and when it diverged
+/// ([`RunRecord::diverged_at`], the time the report's tables give: for a
+/// run stopped by the plant, the sample after the last logged one).
+pub type Drawn<'a> = (&'a str, &'a Trace, Option<f64>);
+
 /// The traces of the set's runs on `scenarios` that happened, with their legends.
 pub fn traces_of<'a>(
     runs: &'a [RunRecord],
     set: &FigureSet,
     scenarios: &[PaperScenario],
-) -> Vec<(&'static str, &'a Trace)> {
+) -> Vec<Drawn<'a>> {
     scenarios
         .iter()
         .filter_map(|&scenario| {
             find(runs, set.design, set.period, set.true_velocity, scenario)
-                .and_then(|r| r.trace())
-                .map(|t| (scenario.label(), t))
+                .and_then(|r| r.trace().map(|t| (scenario.label(), t, r.diverged_at())))
         })
         .collect()
 }
@@ -128,16 +132,13 @@ pub fn set_figures(runs: &[RunRecord], set: &FigureSet) -> Vec<(String, Figure)>
 /// steady state is shown at its own scale.
 pub const STEADY_FROM: f64 = 2.0;
 
-/// The paper's duration (s): a shorter trace stopped at divergence.
-const DURATION: f64 = 20.0;
-
 /// The traces of one quantity, one line each. A run that diverged is drawn
 /// up to its divergence and marked; if even its samples that set the scale
 /// (see [`scale_until`]) peak above [`OFF_SCALE`] times the median peak of
 /// the other lines, it does not set the scale at all: it is drawn clipped
 /// and its peak is in the legend ("off scale: peak abs 5.2e9 N m"), as in
 /// `compare`'s overlays.
-fn overlay(traces: &[(&str, &Trace)], unit: &str, f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
+fn overlay(traces: &[Drawn], unit: &str, f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
     let mut series = lines(traces, f);
     // The largest value of each line among the samples that set its scale.
     let peaks: Vec<f64> = series
@@ -174,20 +175,16 @@ fn overlay(traces: &[(&str, &Trace)], unit: &str, f: impl Fn(&TraceRow) -> f64) 
 }
 
 /// One line per trace, a diverged run's marked (see [`overlay`]).
-fn lines(traces: &[(&str, &Trace)], f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
+fn lines(traces: &[Drawn], f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
     traces
         .iter()
         .enumerate()
-        .map(|(k, (label, t))| {
-            let s = Series::line(*label, column(t, &f), PALETTE[k % PALETTE.len()]);
-            if t.last_time() < DURATION - 1e-9 {
-                s.stopped(
-                    format!("diverged at {:.3} s", t.last_time()),
-                    scale_until(t),
-                )
-            } else {
-                s
-            }
+        .map(|(k, &(label, t, diverged))| {
+            stopped(
+                Series::line(label, column(t, &f), PALETTE[k % PALETTE.len()]),
+                t,
+                diverged,
+            )
         })
         .collect()
 }
@@ -205,6 +202,15 @@ fn fig(title: String, panels: Vec<Panel>) -> Figure {
     }
 }
 
+/// A run that diverged at `diverged` (s): marked with that time (the
+/// tables'), its samples up to [`scale_until`] setting the scale.
+fn stopped(s: Series, t: &Trace, diverged: Option<f64>) -> Series {
+    match diverged {
+        Some(at) => s.stopped(format!("diverged at {at:.3} s"), scale_until(t)),
+        None => s,
+    }
+}
+
 /// Up to when a diverged run's samples set the scale: its [`runaway_time`],
 /// unless that comes within the first tenth of the run (then its samples'
 /// percentiles do, see [`Series::stopped`]).
@@ -213,10 +219,10 @@ fn scale_until(t: &Trace) -> Option<f64> {
 }
 
 /// Whether some trace reaches past the transient far enough for its own panel.
-fn reaches_steady(traces: &[(&str, &Trace)]) -> bool {
+fn reaches_steady(traces: &[Drawn]) -> bool {
     traces
         .iter()
-        .any(|(_, t)| t.last_time() > STEADY_FROM + 0.5)
+        .any(|(_, t, _)| t.last_time() > STEADY_FROM + 0.5)
 }
 
 /// The same panel from [`STEADY_FROM`] on, at the scale of that part, when
@@ -264,15 +270,10 @@ fn steady(panel: &Panel) -> Option<Panel> {
 /// at its own scale. A run that diverged is drawn up to its divergence,
 /// marked with a cross and its time, and its blow-up does not set the scale
 /// (only its samples before [`runaway_time`] do).
-pub fn figures(
-    exp1: &[(&str, &Trace)],
-    exp2: &[(&str, &Trace)],
-    tag: &str,
-) -> Vec<(String, Figure)> {
+pub fn figures(exp1: &[Drawn], exp2: &[Drawn], tag: &str) -> Vec<(String, Figure)> {
     let mut out = Vec::new();
-    let incomplete =
-        |traces: &[(&str, &Trace)]| traces.iter().any(|(_, t)| t.last_time() < DURATION - 1e-9);
-    let label = |traces: &[(&str, &Trace)]| {
+    let incomplete = |traces: &[Drawn]| traces.iter().any(|(_, _, diverged)| diverged.is_some());
+    let label = |traces: &[Drawn]| {
         if incomplete(traces) && !tag.contains("diverges") {
             format!("{tag} (runs that diverged are drawn up to divergence)")
         } else {
@@ -285,7 +286,7 @@ pub fn figures(
     let per_joint = |title: &str,
                      quantity: &str,
                      unit: &str,
-                     traces: &[(&str, &Trace)],
+                     traces: &[Drawn],
                      f: &dyn Fn(&TraceRow, usize) -> f64,
                      bounds: bool,
                      reference: bool,
@@ -296,14 +297,14 @@ pub fn figures(
         for i in 0..2 {
             let mut s = overlay(traces, unit, |r| f(r, i));
             if bounds {
-                if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
+                if let Some((_, t, _)) = traces.iter().max_by_key(|(_, t, _)| t.len()) {
                     s.push(Series::dashed("+sigma", column(t, |r| r.sigma()), GREY));
                     s.push(Series::dashed("-sigma", column(t, |r| -r.sigma()), GREY));
                 }
             }
             // The reference last, so that it is drawn over the traces.
             if reference {
-                if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
+                if let Some((_, t, _)) = traces.iter().max_by_key(|(_, t, _)| t.len()) {
                     s.push(Series::dashed(
                         format!("q_d{}", i + 1),
                         column(t, |r| r.qd(i)),
@@ -373,19 +374,10 @@ pub fn figures(
                 ),
             ),
         ));
-        for (k, (label, t)) in exp1.iter().enumerate() {
+        for (k, &(label, t, diverged)) in exp1.iter().enumerate() {
             let mut panels = Vec::new();
             for i in 0..2 {
-                let stopped = |s: Series| {
-                    if t.last_time() < DURATION - 1e-9 {
-                        s.stopped(
-                            format!("diverged at {:.3} s", t.last_time()),
-                            scale_until(t),
-                        )
-                    } else {
-                        s
-                    }
-                };
+                let stopped = |s: Series| stopped(s, t, diverged);
                 let panel = Panel::new(
                     format!("joint {} friction", i + 1),
                     format!("F{} (N m)", i + 1),
@@ -453,4 +445,52 @@ pub fn figures(
         ));
     }
     out
+}
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 1 ms trace of `tau1` values (every other signal zero).
+    fn trace(tau1: &[f64]) -> Trace {
+        let mut t = Trace::with_capacity(2, tau1.len());
+        let names = t.column_names();
+        let (it, itau) = (
+            names.iter().position(|c| c == "t").unwrap(),
+            names.iter().position(|c| c == "tau1").unwrap(),
+        );
+        for (k, &tau) in tau1.iter().enumerate() {
+            let mut row = vec![0.0; names.len()];
+            row[it] = k as f64 * 1e-3;
+            row[itau] = tau;
+            t.push(&TraceRow::from_values(2, &row));
+        }
+        t
+    }
+
+    #[test]
+    fn a_diverged_run_far_above_the_others_is_drawn_off_scale_with_the_tables_time() {
+        let wave: Vec<f64> = (0..600).map(|k| 100.0 * (k as f64 * 0.05).sin()).collect();
+        let mut spike = vec![10.0; 13];
+        spike[12] = -5.2e9;
+        let (a, b, c) = (trace(&wave), trace(&wave[..150]), trace(&spike));
+        // The short run's status says 0.013 s, one sample after its last row.
+        let runs: Vec<Drawn> = vec![
+            ("a", &a, Some(0.609)),
+            ("b", &b, Some(0.148)),
+            ("c", &c, Some(0.013)),
+        ];
+        let s = overlay(&runs, "N m", |r| r.tau(0));
+        let note = s[2].end_note.as_deref().unwrap();
+        assert_eq!(note, "diverged at 0.013 s; off scale: peak abs 5.2e9 N m");
+        assert_eq!(s[2].range_until, Some(f64::NEG_INFINITY));
+        // The others keep their notes and set the scale.
+        assert_eq!(s[0].end_note.as_deref(), Some("diverged at 0.609 s"));
+        assert_eq!(s[1].end_note.as_deref(), Some("diverged at 0.148 s"));
+        assert_ne!(s[1].range_until, Some(f64::NEG_INFINITY));
+        // Runs of comparable size are not off scale.
+        let s = overlay(&runs[..2], "N m", |r| r.tau(0));
+        assert!(s
+            .iter()
+            .all(|x| !x.end_note.as_deref().unwrap().contains("off")));
+    }
 }

@@ -995,8 +995,13 @@ fn write_overlays(entries: &[Entry], out: &OutputDir) -> Result<()> {
                         } else if r.completed() {
                             s
                         } else {
+                            // The time the tables give (the run's status).
+                            let at = match &r.status {
+                                armctl::sim::RunStatus::Diverged { t, .. } => *t,
+                                armctl::sim::RunStatus::Completed => r.trace.last_time(),
+                            };
                             s.stopped(
-                                format!("diverged at {:.3} s", r.trace.last_time()),
+                                format!("diverged at {at:.3} s"),
                                 scale_from_completed.then_some(f64::NEG_INFINITY),
                             )
                         }
