@@ -189,16 +189,17 @@ fn lines(traces: &[Drawn], f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
         .collect()
 }
 
-/// A figure of two rows (one per joint): one column, or two when each
-/// joint has its after-the-transient panel.
+/// A figure of two rows (one per joint): one column, two when each joint
+/// has its after-the-transient panel, three when it also has the friction
+/// estimate's error.
 fn fig(title: String, panels: Vec<Panel>) -> Figure {
-    let columns = if panels.len() >= 4 { 2 } else { 1 };
+    let columns = (panels.len() / 2).clamp(1, 3);
     Figure {
         title,
         x_label: "t (s)".into(),
         panels,
         columns,
-        size: (if columns == 2 { 1400 } else { 1000 }, 800),
+        size: ([1000, 1400, 1850][columns - 1], 800),
     }
 }
 
@@ -398,7 +399,20 @@ pub fn figures(exp1: &[Drawn], exp2: &[Drawn], tag: &str) -> Vec<(String, Figure
                 let second = steady(&panel);
                 panels.push(panel);
                 if let Some(second) = second {
+                    // The estimate's error at its own scale: where F_hat
+                    // follows F, it is drawn under F and cannot be seen.
+                    let mut error = Panel::new(
+                        format!("joint {} error F - F_hat from t = {STEADY_FROM} s", i + 1),
+                        format!("F{0} - F_hat{0} (N m)", i + 1),
+                        vec![stopped(Series::line(
+                            "estimate error F - F_hat",
+                            column(t, |r| r.friction(i) - r.friction_est(i)),
+                            PALETTE[2],
+                        ))],
+                    );
+                    error.x_range = second.x_range;
                     panels.push(second);
+                    panels.push(error);
                 }
             }
             out.push((
@@ -446,6 +460,7 @@ pub fn figures(exp1: &[Drawn], exp2: &[Drawn], tag: &str) -> Vec<(String, Figure
     }
     out
 }
+
 #[cfg(test)]
 mod tests {
     use super::*;
