@@ -65,6 +65,27 @@ pub fn csv(tuning: &Tuning, tuned: &[Tuned]) -> String {
     s
 }
 
+/// The best cost so far as a staircase through the evaluations `pts`
+/// (x, cost): it holds its value until an evaluation improves on it, then
+/// drops there (a vertical step at that x), instead of a sloped line
+/// between evaluations that no evaluation supports.
+pub fn best_so_far_steps(pts: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(2 * pts.len());
+    let mut best = f64::INFINITY;
+    for &(x, c) in pts {
+        if c < best {
+            if best.is_finite() {
+                out.push((x, best));
+            }
+            best = c;
+        }
+        if best.is_finite() {
+            out.push((x, best));
+        }
+    }
+    out
+}
+
 /// log10 of the cost against evaluations, with the best so far and the
 /// rule's values (costs span decades: penalised runs cost 10^2 to 10^3).
 pub fn convergence(t: &Tuned) -> Figure {
@@ -75,16 +96,7 @@ pub fn convergence(t: &Tuned) -> Figure {
         .enumerate()
         .map(|(i, r)| ((i + 1) as f64, lg(r.cost.total)))
         .collect();
-    let mut best = f64::INFINITY;
-    let line: Vec<(f64, f64)> = pts
-        .iter()
-        .map(|&(x, c)| {
-            if c < best {
-                best = c;
-            }
-            (x, best)
-        })
-        .collect();
+    let line = best_so_far_steps(&pts);
     let rule = pts.first().map_or(f64::NAN, |p| p.1);
     let panel = Panel::new(
         format!("{}: cost of each evaluation", t.name),
@@ -534,4 +546,23 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
         }
     }
     out.join("\n\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::best_so_far_steps;
+
+    #[test]
+    fn best_so_far_is_a_staircase_that_drops_only_at_improvements() {
+        let pts = [(1.0, 3.0), (2.0, 4.0), (3.0, 1.0), (4.0, 2.0)];
+        assert_eq!(
+            best_so_far_steps(&pts),
+            vec![(1.0, 3.0), (2.0, 3.0), (3.0, 3.0), (3.0, 1.0), (4.0, 1.0)]
+        );
+        // Every segment is horizontal or vertical.
+        let steps = best_so_far_steps(&pts);
+        assert!(steps
+            .windows(2)
+            .all(|w| w[0].0 == w[1].0 || w[0].1 == w[1].1));
+    }
 }
