@@ -134,23 +134,22 @@ pub const STEADY_FROM: f64 = 2.0;
 
 /// The traces of one quantity, one line each. A run that diverged is drawn
 /// up to its divergence and marked; if even its samples that set the scale
-/// (see [`scale_until`]) peak above [`OFF_SCALE`] times the median peak of
-/// the other lines, it does not set the scale at all: it is drawn clipped
+/// (see [`scale_until`]) peak above [`OFF_SCALE`] times the median of the
+/// other lines' peaks over all their samples (their blow-ups included, so
+/// that a run oscillating like the others is not singled out), it does
+/// not set the scale at all: it is drawn clipped
 /// and its peak is in the legend ("off scale: peak abs 5.2e9 N m"), as in
 /// `compare`'s overlays.
 fn overlay(traces: &[Drawn], unit: &str, f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
     let mut series = lines(traces, f);
-    // The largest value of each line among the samples that set its scale.
-    let peaks: Vec<f64> = series
-        .iter()
-        .map(|s| {
-            let until = s.range_until.unwrap_or(f64::INFINITY);
-            s.points
-                .iter()
-                .filter(|&&(x, y)| x <= until && y.is_finite())
-                .fold(0.0, |m: f64, p| m.max(p.1.abs()))
-        })
-        .collect();
+    // The largest value of a line among its samples up to `until`.
+    let peak = |s: &Series, until: f64| {
+        s.points
+            .iter()
+            .filter(|&&(x, y)| x <= until && y.is_finite())
+            .fold(0.0, |m: f64, p| m.max(p.1.abs()))
+    };
+    let peaks: Vec<f64> = series.iter().map(|s| peak(s, f64::INFINITY)).collect();
     for k in 0..series.len() {
         if series[k].end_note.is_none() {
             continue;
@@ -163,11 +162,12 @@ fn overlay(traces: &[Drawn], unit: &str, f: impl Fn(&TraceRow) -> f64) -> Vec<Se
         let Some(&median) = others.get(others.len() / 2) else {
             continue;
         };
-        if peaks[k] > OFF_SCALE * median {
-            let s = &mut series[k];
+        let s = &mut series[k];
+        let scale_peak = peak(s, s.range_until.unwrap_or(f64::INFINITY));
+        if scale_peak > OFF_SCALE * median {
             s.range_until = Some(f64::NEG_INFINITY);
             if let Some(note) = &mut s.end_note {
-                *note = format!("{note}; off scale: peak abs {:.1e} {unit}", peaks[k]);
+                *note = format!("{note}; off scale: peak abs {scale_peak:.1e} {unit}");
             }
         }
     }
@@ -405,7 +405,7 @@ pub fn figures(exp1: &[Drawn], exp2: &[Drawn], tag: &str) -> Vec<(String, Figure
                         format!("joint {} error F - F_hat from t = {STEADY_FROM} s", i + 1),
                         format!("F{0} - F_hat{0} (N m)", i + 1),
                         vec![stopped(Series::line(
-                            "estimate error F - F_hat",
+                            "F - F_hat",
                             column(t, |r| r.friction(i) - r.friction_est(i)),
                             PALETTE[2],
                         ))],
