@@ -150,19 +150,20 @@ fn overlay(traces: &[Drawn], unit: &str, f: impl Fn(&TraceRow) -> f64) -> Vec<Se
             .fold(0.0, |m: f64, p| m.max(p.1.abs()))
     };
     let peaks: Vec<f64> = series.iter().map(|s| peak(s, f64::INFINITY)).collect();
-    for k in 0..series.len() {
-        if series[k].end_note.is_none() {
+    for (k, s) in series.iter_mut().enumerate() {
+        if s.end_note.is_none() {
             continue;
         }
-        let mut others: Vec<f64> = (0..peaks.len())
-            .filter(|&j| j != k)
-            .map(|j| peaks[j])
+        let mut others: Vec<f64> = peaks
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != k)
+            .map(|(_, &p)| p)
             .collect();
         others.sort_by(f64::total_cmp);
         let Some(&median) = others.get(others.len() / 2) else {
             continue;
         };
-        let s = &mut series[k];
         let scale_peak = peak(s, s.range_until.unwrap_or(f64::INFINITY));
         if scale_peak > OFF_SCALE * median {
             s.range_until = Some(f64::NEG_INFINITY);
