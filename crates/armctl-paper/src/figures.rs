@@ -4,6 +4,7 @@ use crate::runs::{find, period_label, runaway_time, Design, RunRecord, STUDY_PER
 use crate::scenarios::PaperScenario;
 use armctl::sim::{Trace, TraceRow};
 use armctl_report::column;
+use armctl_report::compare::OFF_SCALE;
 use armctl_report::plot::{Figure, Panel, Series, PALETTE};
 use plotters::style::RGBColor;
 
@@ -100,18 +101,22 @@ pub fn figure_sets(fine: f64, fine_bounded: bool) -> Vec<FigureSet> {
     ]
 }
 
+/// A run as a figure draws it: its legend, its trace, and when it diverged
+/// ([`RunRecord::diverged_at`], the time the report's tables give: for a
+/// run stopped by the plant, the sample after the last logged one).
+pub type Drawn<'a> = (&'a str, &'a Trace, Option<f64>);
+
 /// The traces of the set's runs on `scenarios` that happened, with their legends.
 pub fn traces_of<'a>(
     runs: &'a [RunRecord],
     set: &FigureSet,
     scenarios: &[PaperScenario],
-) -> Vec<(&'static str, &'a Trace)> {
+) -> Vec<Drawn<'a>> {
     scenarios
         .iter()
         .filter_map(|&scenario| {
             find(runs, set.design, set.period, set.true_velocity, scenario)
-                .and_then(|r| r.trace())
-                .map(|t| (scenario.label(), t))
+                .and_then(|r| r.trace().map(|t| (scenario.label(), t, r.diverged_at())))
         })
         .collect()
 }
@@ -127,37 +132,84 @@ pub fn set_figures(runs: &[RunRecord], set: &FigureSet) -> Vec<(String, Figure)>
 /// steady state is shown at its own scale.
 pub const STEADY_FROM: f64 = 2.0;
 
-/// The paper's duration (s): a shorter trace stopped at divergence.
-const DURATION: f64 = 20.0;
+/// The traces of one quantity, one line each. A run that diverged is drawn
+/// up to its divergence and marked; if even its samples that set the scale
+/// (see [`scale_until`]) peak above [`OFF_SCALE`] times the median of the
+/// other lines' peaks over all their samples (their blow-ups included, so
+/// that a run oscillating like the others is not singled out), it does
+/// not set the scale at all: it is drawn clipped
+/// and its peak is in the legend ("off scale: peak abs 5.2e9 N m"), as in
+/// `compare`'s overlays.
+fn overlay(traces: &[Drawn], unit: &str, f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
+    let mut series = lines(traces, f);
+    // The largest value of a line among its samples up to `until`.
+    let peak = |s: &Series, until: f64| {
+        s.points
+            .iter()
+            .filter(|&&(x, y)| x <= until && y.is_finite())
+            .fold(0.0, |m: f64, p| m.max(p.1.abs()))
+    };
+    let peaks: Vec<f64> = series.iter().map(|s| peak(s, f64::INFINITY)).collect();
+    for (k, s) in series.iter_mut().enumerate() {
+        if s.end_note.is_none() {
+            continue;
+        }
+        let mut others: Vec<f64> = peaks
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != k)
+            .map(|(_, &p)| p)
+            .collect();
+        others.sort_by(f64::total_cmp);
+        let Some(&median) = others.get(others.len() / 2) else {
+            continue;
+        };
+        let scale_peak = peak(s, s.range_until.unwrap_or(f64::INFINITY));
+        if scale_peak > OFF_SCALE * median {
+            s.range_until = Some(f64::NEG_INFINITY);
+            if let Some(note) = &mut s.end_note {
+                *note = format!("{note}; off scale: peak abs {scale_peak:.1e} {unit}");
+            }
+        }
+    }
+    series
+}
 
-fn overlay(traces: &[(&str, &Trace)], f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
+/// One line per trace, a diverged run's marked (see [`overlay`]).
+fn lines(traces: &[Drawn], f: impl Fn(&TraceRow) -> f64) -> Vec<Series> {
     traces
         .iter()
         .enumerate()
-        .map(|(k, (label, t))| {
-            let s = Series::line(*label, column(t, &f), PALETTE[k % PALETTE.len()]);
-            if t.last_time() < DURATION - 1e-9 {
-                s.stopped(
-                    format!("diverged at {:.3} s", t.last_time()),
-                    scale_until(t),
-                )
-            } else {
-                s
-            }
+        .map(|(k, &(label, t, diverged))| {
+            stopped(
+                Series::line(label, column(t, &f), PALETTE[k % PALETTE.len()]),
+                t,
+                diverged,
+            )
         })
         .collect()
 }
 
-/// A figure of two rows (one per joint): one column, or two when each
-/// joint has its after-the-transient panel.
+/// A figure of two rows (one per joint): one column, two when each joint
+/// has its after-the-transient panel, three when it also has the friction
+/// estimate's error.
 fn fig(title: String, panels: Vec<Panel>) -> Figure {
-    let columns = if panels.len() >= 4 { 2 } else { 1 };
+    let columns = (panels.len() / 2).clamp(1, 3);
     Figure {
         title,
         x_label: "t (s)".into(),
         panels,
         columns,
-        size: (if columns == 2 { 1400 } else { 1000 }, 800),
+        size: ([1000, 1400, 1850][columns - 1], 800),
+    }
+}
+
+/// A run that diverged at `diverged` (s): marked with that time (the
+/// tables'), its samples up to [`scale_until`] setting the scale.
+fn stopped(s: Series, t: &Trace, diverged: Option<f64>) -> Series {
+    match diverged {
+        Some(at) => s.stopped(format!("diverged at {at:.3} s"), scale_until(t)),
+        None => s,
     }
 }
 
@@ -169,10 +221,10 @@ fn scale_until(t: &Trace) -> Option<f64> {
 }
 
 /// Whether some trace reaches past the transient far enough for its own panel.
-fn reaches_steady(traces: &[(&str, &Trace)]) -> bool {
+fn reaches_steady(traces: &[Drawn]) -> bool {
     traces
         .iter()
-        .any(|(_, t)| t.last_time() > STEADY_FROM + 0.5)
+        .any(|(_, t, _)| t.last_time() > STEADY_FROM + 0.5)
 }
 
 /// The same panel from [`STEADY_FROM`] on, at the scale of that part, when
@@ -220,15 +272,10 @@ fn steady(panel: &Panel) -> Option<Panel> {
 /// at its own scale. A run that diverged is drawn up to its divergence,
 /// marked with a cross and its time, and its blow-up does not set the scale
 /// (only its samples before [`runaway_time`] do).
-pub fn figures(
-    exp1: &[(&str, &Trace)],
-    exp2: &[(&str, &Trace)],
-    tag: &str,
-) -> Vec<(String, Figure)> {
+pub fn figures(exp1: &[Drawn], exp2: &[Drawn], tag: &str) -> Vec<(String, Figure)> {
     let mut out = Vec::new();
-    let incomplete =
-        |traces: &[(&str, &Trace)]| traces.iter().any(|(_, t)| t.last_time() < DURATION - 1e-9);
-    let label = |traces: &[(&str, &Trace)]| {
+    let incomplete = |traces: &[Drawn]| traces.iter().any(|(_, _, diverged)| diverged.is_some());
+    let label = |traces: &[Drawn]| {
         if incomplete(traces) && !tag.contains("diverges") {
             format!("{tag} (runs that diverged are drawn up to divergence)")
         } else {
@@ -241,7 +288,7 @@ pub fn figures(
     let per_joint = |title: &str,
                      quantity: &str,
                      unit: &str,
-                     traces: &[(&str, &Trace)],
+                     traces: &[Drawn],
                      f: &dyn Fn(&TraceRow, usize) -> f64,
                      bounds: bool,
                      reference: bool,
@@ -250,16 +297,16 @@ pub fn figures(
         // A second panel only where some run reaches past the transient.
         let two = two && reaches_steady(traces);
         for i in 0..2 {
-            let mut s = overlay(traces, |r| f(r, i));
+            let mut s = overlay(traces, unit, |r| f(r, i));
             if bounds {
-                if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
+                if let Some((_, t, _)) = traces.iter().max_by_key(|(_, t, _)| t.len()) {
                     s.push(Series::dashed("+sigma", column(t, |r| r.sigma()), GREY));
                     s.push(Series::dashed("-sigma", column(t, |r| -r.sigma()), GREY));
                 }
             }
             // The reference last, so that it is drawn over the traces.
             if reference {
-                if let Some((_, t)) = traces.iter().max_by_key(|(_, t)| t.len()) {
+                if let Some((_, t, _)) = traces.iter().max_by_key(|(_, t, _)| t.len()) {
                     s.push(Series::dashed(
                         format!("q_d{}", i + 1),
                         column(t, |r| r.qd(i)),
@@ -329,19 +376,10 @@ pub fn figures(
                 ),
             ),
         ));
-        for (k, (label, t)) in exp1.iter().enumerate() {
+        for (k, &(label, t, diverged)) in exp1.iter().enumerate() {
             let mut panels = Vec::new();
             for i in 0..2 {
-                let stopped = |s: Series| {
-                    if t.last_time() < DURATION - 1e-9 {
-                        s.stopped(
-                            format!("diverged at {:.3} s", t.last_time()),
-                            scale_until(t),
-                        )
-                    } else {
-                        s
-                    }
-                };
+                let stopped = |s: Series| stopped(s, t, diverged);
                 let panel = Panel::new(
                     format!("joint {} friction", i + 1),
                     format!("F{} (N m)", i + 1),
@@ -362,7 +400,20 @@ pub fn figures(
                 let second = steady(&panel);
                 panels.push(panel);
                 if let Some(second) = second {
+                    // The estimate's error at its own scale: where F_hat
+                    // follows F, it is drawn under F and cannot be seen.
+                    let mut error = Panel::new(
+                        format!("joint {} error F - F_hat from t = {STEADY_FROM} s", i + 1),
+                        format!("F{0} - F_hat{0} (N m)", i + 1),
+                        vec![stopped(Series::line(
+                            "F - F_hat",
+                            column(t, |r| r.friction(i) - r.friction_est(i)),
+                            PALETTE[2],
+                        ))],
+                    );
+                    error.x_range = second.x_range;
                     panels.push(second);
+                    panels.push(error);
                 }
             }
             out.push((
@@ -409,4 +460,53 @@ pub fn figures(
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 1 ms trace of `tau1` values (every other signal zero).
+    fn trace(tau1: &[f64]) -> Trace {
+        let mut t = Trace::with_capacity(2, tau1.len());
+        let names = t.column_names();
+        let (it, itau) = (
+            names.iter().position(|c| c == "t").unwrap(),
+            names.iter().position(|c| c == "tau1").unwrap(),
+        );
+        for (k, &tau) in tau1.iter().enumerate() {
+            let mut row = vec![0.0; names.len()];
+            row[it] = k as f64 * 1e-3;
+            row[itau] = tau;
+            t.push(&TraceRow::from_values(2, &row));
+        }
+        t
+    }
+
+    #[test]
+    fn a_diverged_run_far_above_the_others_is_drawn_off_scale_with_the_tables_time() {
+        let wave: Vec<f64> = (0..600).map(|k| 100.0 * (k as f64 * 0.05).sin()).collect();
+        let mut spike = vec![10.0; 13];
+        spike[12] = -5.2e9;
+        let (a, b, c) = (trace(&wave), trace(&wave[..150]), trace(&spike));
+        // The short run's status says 0.013 s, one sample after its last row.
+        let runs: Vec<Drawn> = vec![
+            ("a", &a, Some(0.609)),
+            ("b", &b, Some(0.148)),
+            ("c", &c, Some(0.013)),
+        ];
+        let s = overlay(&runs, "N m", |r| r.tau(0));
+        let note = s[2].end_note.as_deref().unwrap();
+        assert_eq!(note, "diverged at 0.013 s; off scale: peak abs 5.2e9 N m");
+        assert_eq!(s[2].range_until, Some(f64::NEG_INFINITY));
+        // The others keep their notes and set the scale.
+        assert_eq!(s[0].end_note.as_deref(), Some("diverged at 0.609 s"));
+        assert_eq!(s[1].end_note.as_deref(), Some("diverged at 0.148 s"));
+        assert_ne!(s[1].range_until, Some(f64::NEG_INFINITY));
+        // Runs of comparable size are not off scale.
+        let s = overlay(&runs[..2], "N m", |r| r.tau(0));
+        assert!(s
+            .iter()
+            .all(|x| !x.end_note.as_deref().unwrap().contains("off")));
+    }
 }
