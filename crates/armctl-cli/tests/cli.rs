@@ -536,13 +536,17 @@ fn reproduce_writes_figures_csvs_and_a_claims_table() {
     assert_eq!(claim_rows.len(), 6, "{report}");
     for row in claim_rows {
         // Every design column says reproduced or not reproduced, with a
-        // number, or that the claim does not apply to it.
+        // number, or that the claim does not apply to it, or that it is
+        // not tested there (claim 3 where the FLS is not trained), with
+        // the number that stands in.
         let cells: Vec<&str> = row.split(" | ").skip(1).collect();
         assert!(cells.len() >= 7, "{row}");
+        let has_number = |c: &str| c.chars().any(|ch| ch.is_ascii_digit());
         for c in cells {
             assert!(
-                (c.contains("reproduced") && c.chars().any(|ch| ch.is_ascii_digit()))
-                    || c.starts_with("**n/a**: does not apply"),
+                (c.contains("reproduced") && has_number(c))
+                    || c.starts_with("**n/a**: does not apply")
+                    || (c.starts_with("**not tested**: ") && has_number(c)),
                 "{c}"
             );
         }
