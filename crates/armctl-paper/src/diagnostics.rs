@@ -216,13 +216,43 @@ pub fn minimum_bandwidth_with_predicted_estimate(p: &FaftpcParameters, period: f
 /// on the prediction: u = -kv xbar2 - kp q.
 fn predicted_estimate_radius(kp: f64, kv: f64, period: f64, bandwidth: f64) -> f64 {
     let (phi, _) = joint_model(period);
-    let k = current_estimator_gain(bandwidth, period);
-    let t = period;
-    let mut a = nalgebra::SMatrix::<f64, 5, 5>::zeros();
+    let s = correction_map(bandwidth, period);
     // a_k = -kp q - kv xbar2.
     let mut c = nalgebra::SMatrix::<f64, 1, 5>::zeros();
     c[(0, 0)] = -kp;
     c[(0, 3)] = -kv;
+    // xbar+ = Phi (xbar + K (q - xbar1)).
+    loop_matrix(&c, &(phi * s), period)
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
+
+/// The 3 x 5 map S of the ESO's correction, xhat = S y for the sampled
+/// loop's state y = (q, v, xbar1, xbar2, xbar3): xhat = xbar + K (q -
+/// xbar1), K the current-estimator gain for `bandwidth`.
+fn correction_map(bandwidth: f64, period: f64) -> nalgebra::SMatrix<f64, 3, 5> {
+    let k = current_estimator_gain(bandwidth, period);
+    let mut s = nalgebra::SMatrix::<f64, 3, 5>::zeros();
+    for i in 0..3 {
+        s[(i, 0)] = k[i];
+        s[(i, 2 + i)] += 1.0;
+        s[(i, 2)] -= k[i];
+    }
+    s
+}
+
+/// The sampled loop's 5 x 5 matrix on y = (q, v, xbar1, xbar2, xbar3): the
+/// joint as a double integrator under the acceleration a = c y held over
+/// the period `t` (zero-order hold), and the ESO's next prediction
+/// xbar+ = `prediction` y.
+fn loop_matrix(
+    c: &nalgebra::SMatrix<f64, 1, 5>,
+    prediction: &nalgebra::SMatrix<f64, 3, 5>,
+    t: f64,
+) -> nalgebra::SMatrix<f64, 5, 5> {
+    let mut a = nalgebra::SMatrix::<f64, 5, 5>::zeros();
     a[(0, 0)] = 1.0;
     a[(0, 1)] = t;
     a[(1, 1)] = 1.0;
@@ -230,23 +260,12 @@ fn predicted_estimate_radius(kp: f64, kv: f64, period: f64, bandwidth: f64) -> f
         a[(0, j)] += 0.5 * t * t * c[(0, j)];
         a[(1, j)] += t * c[(0, j)];
     }
-    // xbar+ = Phi (xbar + K (q - xbar1)).
-    let mut s = nalgebra::SMatrix::<f64, 3, 5>::zeros();
-    for i in 0..3 {
-        s[(i, 0)] = k[i];
-        s[(i, 2 + i)] += 1.0;
-        s[(i, 2)] -= k[i];
-    }
-    let pred = phi * s;
     for i in 0..3 {
         for j in 0..5 {
-            a[(2 + i, j)] = pred[(i, j)];
+            a[(2 + i, j)] = prediction[(i, j)];
         }
     }
-    a.complex_eigenvalues()
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max)
+    a
 }
 
 /// The smallest w in [1, 1e5] (to 1 %) with `stable(w)`, stability assumed
@@ -282,19 +301,12 @@ fn loop_eigenvalues(
     model_input: bool,
 ) -> (Vec<nalgebra::Complex<f64>>, f64) {
     let (phi, gamma) = joint_model(period);
-    let k = current_estimator_gain(bandwidth, period);
-    let t = period;
     // State y = (q, v, xbar1, xbar2, xbar3). At a sample: xhat = xbar +
     // K (q - xbar1); u = -kv xhat2 - kp q; a = u - xhat3 (the model's
     // acceleration with the compensation); q'' = a (d = 0: the disturbance
     // is an input, not a state).
     // xhat = S y with S the 3 x 5 map.
-    let mut s = nalgebra::SMatrix::<f64, 3, 5>::zeros();
-    for i in 0..3 {
-        s[(i, 0)] = k[i];
-        s[(i, 2 + i)] += 1.0;
-        s[(i, 2)] -= k[i];
-    }
+    let s = correction_map(bandwidth, period);
     // a = c y.
     let compensation = if model_input { 1.0 } else { 0.0 };
     let mut c = nalgebra::SMatrix::<f64, 1, 5>::zeros();
@@ -302,22 +314,8 @@ fn loop_eigenvalues(
     for j in 0..5 {
         c[(0, j)] += -kv * s[(1, j)] - compensation * s[(2, j)];
     }
-    let mut a = nalgebra::SMatrix::<f64, 5, 5>::zeros();
-    // Plant.
-    a[(0, 0)] = 1.0;
-    a[(0, 1)] = t;
-    a[(1, 1)] = 1.0;
-    for j in 0..5 {
-        a[(0, j)] += 0.5 * t * t * c[(0, j)];
-        a[(1, j)] += t * c[(0, j)];
-    }
     // ESO prediction: xbar+ = Phi xhat + Gamma a.
-    let pred = phi * s + gamma * c * compensation;
-    for i in 0..3 {
-        for j in 0..5 {
-            a[(2 + i, j)] = pred[(i, j)];
-        }
-    }
+    let a = loop_matrix(&c, &(phi * s + gamma * c * compensation), period);
     let eigenvalues: Vec<_> = a.complex_eigenvalues().iter().copied().collect();
     let radius = eigenvalues.iter().map(|z| z.norm()).fold(0.0, f64::max);
     (eigenvalues, radius)
