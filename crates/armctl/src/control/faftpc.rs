@@ -1135,48 +1135,41 @@ where
             tau[i] = (feedforward[i] + feedback[i] * scale).clamp(-limit[i], limit[i]);
         }
         // Adaptation (after the torque, so the estimate used is this sample's).
-        match p.friction_learning {
-            FrictionLearning::Sliding { rate } => {
-                // P^-1 (s gain).
-                for i in 0..joints {
-                    scratch[i] = s[i] * gain[i];
-                }
-                solve_spd_into(pm, scratch, solved, cholesky);
-                for i in 0..joints {
-                    if !*fuzzy_idle {
+        // An idle fuzzy system keeps its weights at +0 (`fuzzy_idle`).
+        if !*fuzzy_idle {
+            match p.friction_learning {
+                FrictionLearning::Sliding { rate } => {
+                    // P^-1 (s gain).
+                    for i in 0..joints {
+                        scratch[i] = s[i] * gain[i];
+                    }
+                    solve_spd_into(pm, scratch, solved, cholesky);
+                    for i in 0..joints {
                         fuzzy[i].adapt(rate, solved[i], period);
                     }
                 }
-            }
-            FrictionLearning::Residual { rate, .. } => {
-                if *started {
-                    for i in 0..joints {
-                        if !*fuzzy_idle {
+                FrictionLearning::Residual { rate, .. } => {
+                    if *started {
+                        for i in 0..joints {
                             fuzzy[i].adapt(rate, observed[i] - fls[i], period);
                         }
                     }
                 }
-            }
-            FrictionLearning::Composite { rate, .. } | FrictionLearning::Disturbance { rate } => {
-                if *started {
-                    for i in 0..joints {
-                        if !*fuzzy_idle {
+                FrictionLearning::Composite { rate, .. }
+                | FrictionLearning::Disturbance { rate }
+                | FrictionLearning::LugreObserver { rate, .. } => {
+                    if *started {
+                        for i in 0..joints {
                             fuzzy[i].adapt(rate, observed[i], period);
                         }
                     }
                 }
             }
-            FrictionLearning::LugreObserver { rate, .. } => {
-                if *started {
-                    for i in 0..joints {
-                        if !*fuzzy_idle {
-                            fuzzy[i].adapt(rate, observed[i], period);
-                        }
-                    }
-                    if let Some(lugre) = lugre {
-                        lugre.adapt(observed);
-                    }
-                }
+        }
+        // The LuGre observer's scales (it runs with `lugre-observer` only).
+        if *started {
+            if let Some(lugre) = lugre {
+                lugre.adapt(observed);
             }
         }
         let finite = tau.iter().all(|x| x.is_finite());
