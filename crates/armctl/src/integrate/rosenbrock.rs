@@ -493,6 +493,16 @@ where
 {
     let n = m.nrows();
     let a = m.as_mut_slice();
+    let perm = perm.as_mut_slice();
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match n {
+                $($k => return lu_in_place_fixed::<$k>(a, perm),)*
+                _ => {}
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8);
     for k in 0..n {
         let column_k = &a[k * n..(k + 1) * n];
         let mut p = k;
@@ -512,13 +522,51 @@ where
             return false;
         }
         let (left, right) = a.split_at_mut((k + 1) * n);
-        let column_k = &mut left[k * n..];
-        for l in &mut column_k[k + 1..n] {
+        let below_k = &mut left[k * n + k + 1..];
+        for l in below_k.iter_mut() {
             *l /= pivot;
         }
         for column_j in right.chunks_exact_mut(n) {
             let akj = column_j[k];
-            for i in k + 1..n {
+            for (aij, lik) in column_j[k + 1..].iter_mut().zip(below_k.iter()) {
+                *aij -= lik * akj;
+            }
+        }
+    }
+    true
+}
+
+/// [`lu_in_place`] for n = N known when compiling (the joint counts of up
+/// to [`crate::plant::STACK_JOINTS`] joints): the same arithmetic in the
+/// same order, on fixed-size columns (no bounds checks, loops unrolled).
+fn lu_in_place_fixed<const N: usize>(a: &mut [f64], perm: &mut [usize]) -> bool {
+    let (columns, _) = a.as_chunks_mut::<N>();
+    let columns: &mut [[f64; N]; N] = columns.try_into().expect("an N x N matrix");
+    let perm: &mut [usize; N] = perm.try_into().expect("N row swaps");
+    for k in 0..N {
+        let mut p = k;
+        for i in k + 1..N {
+            if columns[k][i].abs() > columns[k][p].abs() {
+                p = i;
+            }
+        }
+        perm[k] = p;
+        if p != k {
+            for column in columns.iter_mut() {
+                column.swap(p, k);
+            }
+        }
+        let pivot = columns[k][k];
+        if pivot == 0.0 || !pivot.is_finite() {
+            return false;
+        }
+        for i in k + 1..N {
+            columns[k][i] /= pivot;
+        }
+        let column_k = columns[k];
+        for column_j in columns[k + 1..].iter_mut() {
+            let akj = column_j[k];
+            for i in k + 1..N {
                 column_j[i] -= column_k[i] * akj;
             }
         }
@@ -526,22 +574,64 @@ where
     true
 }
 
-/// Solves with a factor of [`lu_in_place`], in place, on the storage: `lu` the n x n factor column after column,
-/// `perm` its row swaps, `x` (n entries) the right-hand side, overwritten
-/// with the solution (the same sums as the textbook loops).
-pub(crate) fn lu_solve_slice(lu: &[f64], perm: &[usize], x: &mut [f64]) {
-    let n = x.len();
-    assert!(lu.len() == n * n && perm.len() == n, "an {n} x {n} factor");
+/// [`lu_solve_slice`] for n = N known when compiling: the same sums in the
+/// same order, on fixed-size columns.
+fn lu_solve_fixed<const N: usize>(lu: &[f64], perm: &[usize], x: &mut [f64]) {
+    let (columns, _) = lu.as_chunks::<N>();
+    let columns: &[[f64; N]; N] = columns.try_into().expect("an N x N factor");
+    let x: &mut [f64; N] = x.try_into().expect("N entries");
     for (k, &p) in perm.iter().enumerate() {
         x.swap(k, p);
     }
-    for i in 0..n {
-        let s: f64 = (0..i).map(|j| lu[i + j * n] * x[j]).sum();
-        x[i] -= s;
+    for j in 0..N {
+        let xj = x[j];
+        for i in j + 1..N {
+            x[i] -= columns[j][i] * xj;
+        }
     }
-    for i in (0..n).rev() {
-        let s: f64 = (i + 1..n).map(|j| lu[i + j * n] * x[j]).sum();
-        x[i] = (x[i] - s) / lu[i + i * n];
+    for j in (0..N).rev() {
+        let xj = x[j] / columns[j][j];
+        x[j] = xj;
+        for i in 0..j {
+            x[i] -= columns[j][i] * xj;
+        }
+    }
+}
+
+/// Solves with a factor of [`lu_in_place`], in place, on the storage: `lu` the n x n factor column after column,
+/// `perm` its row swaps, `x` (n entries) the right-hand side, overwritten
+/// with the solution. Both triangular sweeps go column by column (x_i -=
+/// l_ij x_j for i below j, then x_j /= u_jj and x_i -= u_ij x_j for i
+/// above j), along the storage's contiguous columns.
+pub(crate) fn lu_solve_slice(lu: &[f64], perm: &[usize], x: &mut [f64]) {
+    let n = x.len();
+    assert!(lu.len() == n * n && perm.len() == n, "an {n} x {n} factor");
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match n {
+                $($k => return lu_solve_fixed::<$k>(lu, perm, x),)*
+                _ => {}
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8);
+    for (k, &p) in perm.iter().enumerate() {
+        x.swap(k, p);
+    }
+    for (j, column) in lu.chunks_exact(n).enumerate() {
+        let (head, tail) = x.split_at_mut(j + 1);
+        let xj = head[j];
+        for (xi, lij) in tail.iter_mut().zip(&column[j + 1..]) {
+            *xi -= lij * xj;
+        }
+    }
+    for (j, column) in lu.chunks_exact(n).enumerate().rev() {
+        let (head, tail) = x.split_at_mut(j);
+        let xj = tail[0] / column[j];
+        tail[0] = xj;
+        for (xi, uij) in head.iter_mut().zip(column) {
+            *xi -= uij * xj;
+        }
     }
 }
 
@@ -808,59 +898,64 @@ mod tests {
 
     #[test]
     fn the_lu_on_the_storage_is_the_textbook_loops_bit_for_bit() {
-        // The row loops these functions replaced (index by index, row
-        // swaps, then the two triangular sweeps), on a 7 x 7 system that
-        // pivots: the same bits.
-        let m0 = nalgebra::DMatrix::from_fn(7, 7, |i, j| {
-            ((i * 7 + j) as f64 * 0.37).sin() + if i == (j + 3) % 7 { 2.0 } else { 0.0 }
-        });
-        let b0 = nalgebra::DVector::from_fn(7, |i, _| (i as f64 * 1.3).cos());
-        let (mut want, mut want_perm) = (m0.clone(), [0usize; 7]);
-        let n = 7;
-        for k in 0..n {
-            let mut p = k;
-            for i in k + 1..n {
-                if want[(i, k)].abs() > want[(p, k)].abs() {
-                    p = i;
+        // The textbook loops, index by index (the elimination with row
+        // swaps, then the two triangular sweeps column by column), on
+        // systems that pivot: the same bits, for the fixed-size code
+        // (n <= 8: 2, 7, 8) and the general loops (n = 11).
+        for n in [2usize, 7, 8, 11] {
+            let m0 = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+                ((i * n + j) as f64 * 0.37).sin() + if i == (j + 1) % n { 2.0 } else { 0.0 }
+            });
+            let b0 = nalgebra::DVector::from_fn(n, |i, _| (i as f64 * 1.3).cos());
+            let (mut want, mut want_perm) = (m0.clone(), vec![0usize; n]);
+            for k in 0..n {
+                let mut p = k;
+                for i in k + 1..n {
+                    if want[(i, k)].abs() > want[(p, k)].abs() {
+                        p = i;
+                    }
+                }
+                want_perm[k] = p;
+                want.swap_rows(p, k);
+                for i in k + 1..n {
+                    let l = want[(i, k)] / want[(k, k)];
+                    want[(i, k)] = l;
+                    for j in k + 1..n {
+                        let u = want[(k, j)];
+                        want[(i, j)] -= l * u;
+                    }
                 }
             }
-            want_perm[k] = p;
-            want.swap_rows(p, k);
-            for i in k + 1..n {
-                let l = want[(i, k)] / want[(k, k)];
-                want[(i, k)] = l;
-                for j in k + 1..n {
-                    let u = want[(k, j)];
-                    want[(i, j)] -= l * u;
+            let mut want_x = b0.clone();
+            for (k, &p) in want_perm.iter().enumerate() {
+                want_x.swap_rows(k, p);
+            }
+            for j in 0..n {
+                for i in j + 1..n {
+                    want_x[i] -= want[(i, j)] * want_x[j];
                 }
             }
+            for j in (0..n).rev() {
+                want_x[j] /= want[(j, j)];
+                for i in 0..j {
+                    want_x[i] -= want[(i, j)] * want_x[j];
+                }
+            }
+            let mut lu = m0.clone();
+            let mut perm = nalgebra::DVector::<usize>::zeros(n);
+            assert!(lu_in_place(&mut lu, &mut perm));
+            assert!(
+                want_perm.iter().enumerate().any(|(k, &p)| p != k),
+                "n = {n}: {want_perm:?}"
+            );
+            assert_eq!(perm.as_slice(), &want_perm[..], "n = {n}");
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(lu.as_slice()), bits(want.as_slice()), "n = {n}");
+            let mut x = b0.clone();
+            lu_solve_slice(lu.as_slice(), perm.as_slice(), x.as_mut_slice());
+            assert_eq!(bits(x.as_slice()), bits(want_x.as_slice()), "n = {n}");
+            assert!((&m0 * &x - &b0).amax() < 1e-12, "n = {n}");
         }
-        let mut want_x = b0.clone();
-        for (k, &p) in want_perm.iter().enumerate() {
-            want_x.swap_rows(k, p);
-        }
-        for i in 0..n {
-            let s: f64 = (0..i).map(|j| want[(i, j)] * want_x[j]).sum();
-            want_x[i] -= s;
-        }
-        for i in (0..n).rev() {
-            let s: f64 = (i + 1..n).map(|j| want[(i, j)] * want_x[j]).sum();
-            want_x[i] = (want_x[i] - s) / want[(i, i)];
-        }
-        let mut lu = m0.clone();
-        let mut perm = nalgebra::DVector::<usize>::zeros(7);
-        assert!(lu_in_place(&mut lu, &mut perm));
-        assert!(
-            want_perm.iter().enumerate().any(|(k, &p)| p != k),
-            "{want_perm:?}"
-        );
-        assert_eq!(perm.as_slice(), &want_perm);
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(lu.as_slice()), bits(want.as_slice()));
-        let mut x = b0.clone();
-        lu_solve_slice(lu.as_slice(), perm.as_slice(), x.as_mut_slice());
-        assert_eq!(bits(x.as_slice()), bits(want_x.as_slice()));
-        assert!((&m0 * &x - &b0).amax() < 1e-12);
     }
 
     #[test]

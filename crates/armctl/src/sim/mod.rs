@@ -274,12 +274,26 @@ pub(crate) struct ArmFactor<D: JointDim>
 where
     DefaultAllocator: JointStorage<D>,
 {
-    shift: f64,
-    /// LU of s M + diag(dF/dv + dF/dz dg/dv / (s - dg/dz)).
+    /// 1 / s.
+    inv_shift: f64,
+    /// LU of A = s M + diag(d), d = dF/dv + dF/dz dg/dv / (s - dg/dz).
     lu: JointMatrix<D>,
     perm: OVector<usize, D>,
-    /// 1 / (s - dg/dz) per joint.
-    z_scale: JointVector<D>,
+    /// Per joint, what the solve multiplies by.
+    weights: OVector<JointWeights, D>,
+}
+
+/// One joint's factors in the arm's solve ([`ArmFactor`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct JointWeights {
+    /// d / s.
+    v: f64,
+    /// dF/dz / (s - dg/dz).
+    z: f64,
+    /// 1 / (s - dg/dz).
+    z_scale: f64,
+    /// dg/dv.
+    rate_v: f64,
 }
 
 /// J = df/dy without the derivatives of gravity and of the Coriolis and
@@ -288,10 +302,12 @@ where
 /// dv'/dz = -M^-1 diag(dF/dz), dz'/dv = diag(dg/dv), dz'/dz = diag(dg/dz),
 /// and zero rows for the two work integrals (nothing depends on them).
 /// (s I - J) x = b then reduces to one n x n system for the velocities,
-/// (s M + diag(dF/dv + dF/dz dg/dv / (s - dg/dz))) x_v
-///   = M b_v - diag(dF/dz / (s - dg/dz)) b_z,
-/// and x_z = (b_z + dg/dv x_v) / (s - dg/dz), x_q = (b_q + x_v) / s,
-/// x_w = b_w / s. The matrix is not always positive definite (the Stribeck
+/// A x_v = M b_v - diag(dF/dz / (s - dg/dz)) b_z with
+/// A = s M + diag(d), d = dF/dv + dF/dz dg/dv / (s - dg/dz), solved as
+/// x_v = b_v / s - A^-1 (diag(d / s) b_v + diag(dF/dz / (s - dg/dz)) b_z)
+/// (A b_v / s = M b_v + diag(d / s) b_v: no product with M), and
+/// x_z = (b_z + dg/dv x_v) / (s - dg/dz), x_q = (b_q + x_v) / s,
+/// x_w = b_w / s. A is not always positive definite (the Stribeck
 /// curve's negative slope makes dF/dv < 0), so it is solved by LU.
 impl<P: Plant> JacobianHooks<<P::Dof as JointDim>::State> for ArmWithFriction<P>
 where
@@ -319,19 +335,31 @@ where
 
     fn factor(&self, jac: &ArmJacobian<P::Dof>, shift: f64) -> Option<ArmFactor<P::Dof>> {
         let n = self.joints();
+        let inv_shift = 1.0 / shift;
         let mut lu = &jac.mass * shift;
-        let mut z_scale = joint_zeros(self.arm.dof());
+        let mut weights = OVector::<JointWeights, P::Dof>::from_element_generic(
+            self.arm.dof(),
+            U1,
+            JointWeights::default(),
+        );
         for i in 0..n {
             let d = jac.friction[i];
-            z_scale[i] = 1.0 / (shift - d.rate_z);
-            lu[(i, i)] += d.torque_v + d.torque_z * d.rate_v * z_scale[i];
+            let z_scale = 1.0 / (shift - d.rate_z);
+            let damping = d.torque_v + d.torque_z * d.rate_v * z_scale;
+            lu[(i, i)] += damping;
+            weights[i] = JointWeights {
+                v: damping * inv_shift,
+                z: d.torque_z * z_scale,
+                z_scale,
+                rate_v: d.rate_v,
+            };
         }
         let mut perm = OVector::<usize, P::Dof>::from_element_generic(self.arm.dof(), U1, 0);
         lu_in_place(&mut lu, &mut perm).then_some(ArmFactor {
-            shift,
+            inv_shift,
             lu,
             perm,
-            z_scale,
+            weights,
         })
     }
 
@@ -348,37 +376,38 @@ where
 
     fn solve_into(
         &self,
-        jac: &ArmJacobian<P::Dof>,
+        _jac: &ArmJacobian<P::Dof>,
         f: &ArmFactor<P::Dof>,
         b: &PlantState<P::Dof>,
         x: &mut PlantState<P::Dof>,
     ) {
         let n = self.joints();
-        x.copy_from(b);
-        {
-            // x_v, worked out in x's velocity slots: M b_v column by column
-            // (the sums of nalgebra's product, on the storage directly),
-            // minus the bristles' term, then the LU solve.
-            let (bs, xs) = (b.as_slice(), x.as_mut_slice());
-            let (b_v, b_z) = (&bs[n..2 * n], &bs[2 * n..3 * n]);
-            let xv = &mut xs[n..2 * n];
-            for (j, (column, bj)) in jac.mass.as_slice().chunks_exact(n).zip(b_v).enumerate() {
-                for (xi, mij) in xv.iter_mut().zip(column) {
-                    *xi = if j == 0 { mij * bj } else { mij * bj + *xi };
-                }
-            }
-            for i in 0..n {
-                xv[i] -= jac.friction[i].torque_z * f.z_scale[i] * b_z[i];
-            }
-            lu_solve_slice(f.lu.as_slice(), f.perm.as_slice(), xv);
+        let (bs, xs) = (b.as_slice(), x.as_mut_slice());
+        assert!(
+            bs.len() == 3 * n + 2 && xs.len() == 3 * n + 2,
+            "a state of {n} joints"
+        );
+        let w = f.weights.as_slice();
+        let (b_q, b_rest) = bs.split_at(n);
+        let (b_v, b_rest) = b_rest.split_at(n);
+        let (b_z, b_w) = b_rest.split_at(n);
+        let (x_q, x_rest) = xs.split_at_mut(n);
+        let (x_v, x_rest) = x_rest.split_at_mut(n);
+        let (x_z, x_w) = x_rest.split_at_mut(n);
+        // A^-1 (diag(d / s) b_v + diag(dF/dz / (s - dg/dz)) b_z), in x_v.
+        for (((xi, bv), bz), wi) in x_v.iter_mut().zip(b_v).zip(b_z).zip(w) {
+            *xi = wi.v * bv + wi.z * bz;
         }
+        lu_solve_slice(f.lu.as_slice(), f.perm.as_slice(), x_v);
         for i in 0..n {
-            let xv = x[n + i];
-            x[i] = (b[i] + xv) / f.shift;
-            x[2 * n + i] = (b[2 * n + i] + jac.friction[i].rate_v * xv) * f.z_scale[i];
+            let xv = b_v[i] * f.inv_shift - x_v[i];
+            x_v[i] = xv;
+            x_q[i] = (b_q[i] + xv) * f.inv_shift;
+            x_z[i] = (b_z[i] + w[i].rate_v * xv) * w[i].z_scale;
         }
-        x[3 * n] = b[3 * n] / f.shift;
-        x[3 * n + 1] = b[3 * n + 1] / f.shift;
+        for (xi, bi) in x_w.iter_mut().zip(b_w) {
+            *xi = bi * f.inv_shift;
+        }
     }
 }
 
