@@ -539,6 +539,8 @@ where
 /// [`lu_in_place`] for n = N known when compiling (the joint counts of up
 /// to [`crate::plant::STACK_JOINTS`] joints): the same arithmetic in the
 /// same order, on fixed-size columns (no bounds checks, loops unrolled).
+// Index loops over fixed-size arrays, as the formulas read; unrolled.
+#[allow(clippy::needless_range_loop)]
 fn lu_in_place_fixed<const N: usize>(a: &mut [f64], perm: &mut [usize]) -> bool {
     let (columns, _) = a.as_chunks_mut::<N>();
     let columns: &mut [[f64; N]; N] = columns.try_into().expect("an N x N matrix");
@@ -576,6 +578,8 @@ fn lu_in_place_fixed<const N: usize>(a: &mut [f64], perm: &mut [usize]) -> bool 
 
 /// [`lu_solve_slice`] for n = N known when compiling: the same sums in the
 /// same order, on fixed-size columns.
+// Index loops over fixed-size arrays, as the formulas read; unrolled.
+#[allow(clippy::needless_range_loop)]
 fn lu_solve_fixed<const N: usize>(lu: &[f64], perm: &[usize], x: &mut [f64]) {
     let (columns, _) = lu.as_chunks::<N>();
     let columns: &[[f64; N]; N] = columns.try_into().expect("an N x N factor");

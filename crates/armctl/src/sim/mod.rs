@@ -1133,6 +1133,107 @@ mod tests {
         assert!(controller_divergence(&fast, 2e3).is_none());
     }
 
+    /// (s I - J) x = b solved densely (nalgebra's LU) with J written out
+    /// from the arm's structured Jacobian (docs/MODEL.md 3b): dq'/dv = I,
+    /// dv'/dv = -M^-1 diag(dF/dv), dv'/dz = -M^-1 diag(dF/dz),
+    /// dz'/dv = diag(dg/dv), dz'/dz = diag(dg/dz), zero rows for the work
+    /// integrals.
+    fn dense_shifted_solve<P: Plant>(
+        system: &ArmWithFriction<P>,
+        jac: &ArmJacobian<P::Dof>,
+        shift: f64,
+        b: &PlantState<P::Dof>,
+    ) -> nalgebra::DVector<f64>
+    where
+        DefaultAllocator: JointStorage<P::Dof>,
+    {
+        let n = system.joints();
+        let dim = 3 * n + 2;
+        let m = nalgebra::DMatrix::from_fn(n, n, |i, j| jac.mass[(i, j)]);
+        let m_inv = m.try_inverse().expect("M is invertible");
+        let mut j = nalgebra::DMatrix::<f64>::zeros(dim, dim);
+        for i in 0..n {
+            let d = jac.friction[i];
+            j[(i, n + i)] = 1.0;
+            j[(2 * n + i, n + i)] = d.rate_v;
+            j[(2 * n + i, 2 * n + i)] = d.rate_z;
+            for k in 0..n {
+                let dk = jac.friction[k];
+                j[(n + i, n + k)] = -m_inv[(i, k)] * dk.torque_v;
+                j[(n + i, 2 * n + k)] = -m_inv[(i, k)] * dk.torque_z;
+            }
+        }
+        let a = nalgebra::DMatrix::<f64>::identity(dim, dim) * shift - j;
+        a.lu()
+            .solve(&nalgebra::DVector::from_column_slice(b.as_slice()))
+            .expect("s I - J is invertible")
+    }
+
+    #[test]
+    fn the_arms_structured_solve_is_the_dense_solve_of_s_i_minus_j() {
+        // The two-link arm and the Panda, at rest and sliding on the
+        // Stribeck curve's falling branch (v = vs, z in its steady state:
+        // dF/dv < 0 there, A = s M + diag(d) is not positive definite for
+        // small s), for the shifts of steps of 1e-2, 1e-4 and 1e-6 s.
+        let lugre = LuGreParameters::default();
+        let model = FrictionModel::LuGre(lugre);
+        let v_s = lugre.vs;
+        let z_s = lugre.stribeck(v_s) / lugre.mu0;
+        let panda = SerialChain::from_urdf_file(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/panda/panda.urdf"),
+            Some("panda_hand"),
+        )
+        .unwrap();
+        fn run<P: Plant>(system: &ArmWithFriction<P>, q: &[f64], v_s: f64, z_s: f64)
+        where
+            DefaultAllocator: JointStorage<P::Dof>,
+        {
+            let n = system.joints();
+            let mut saw_negative_damping = false;
+            for sliding in [false, true] {
+                let v: Vec<f64> = (0..n)
+                    .map(|i| if sliding && i % 2 == 0 { v_s } else { 0.0 })
+                    .collect();
+                let mut y = system.initial_state(q, &v).unwrap();
+                for i in 0..n {
+                    if sliding && i % 2 == 0 {
+                        y[2 * n + i] = z_s;
+                    }
+                }
+                let cache = system.step_cache(0.0, &y);
+                let f0 = system.rhs_in_step(&cache, 0.0, &y);
+                let jac = system.jacobian(&cache, 0.0, &y, &f0);
+                saw_negative_damping |= jac.friction.iter().any(|d| d.torque_v < 0.0);
+                let b =
+                    PlantState::<P::Dof>::from_fn_generic(system.arm.dof().state(), U1, |i, _| {
+                        ((i as f64 + 1.0) * 0.7).sin() * if i < n { 1.0 } else { 10.0 }
+                    });
+                // s = 1 / (h gamma), gamma = 0.4359, for h = 1e-2, 1e-4, 1e-6 s.
+                for shift in [2.3e2, 2.3e4, 2.3e6] {
+                    let factor = system.factor(&jac, shift).expect("a factor");
+                    let x = system.solve(&jac, &factor, &b);
+                    let want = dense_shifted_solve(system, &jac, shift, &b);
+                    for i in 0..3 * n + 2 {
+                        assert!(
+                            (x[i] - want[i]).abs() <= 1e-10 * want.amax(),
+                            "n = {n}, sliding {sliding}, s = {shift}, component {i}: {} vs {}",
+                            x[i],
+                            want[i]
+                        );
+                    }
+                }
+            }
+            assert!(
+                saw_negative_damping,
+                "n = {n}: the falling branch is covered"
+            );
+        }
+        let two = ArmWithFriction::new(TwoLinkArm::paper(), &[model, model]).unwrap();
+        run(&two, &[0.3, -0.8], v_s, z_s);
+        let panda = ArmWithFriction::new(panda, &[model; 7]).unwrap();
+        run(&panda, &[0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.7], v_s, z_s);
+    }
+
     proptest! {
         #[test]
         fn the_slope_after_a_torque_change_is_the_slope_under_the_new_torque(
