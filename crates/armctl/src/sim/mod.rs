@@ -240,7 +240,10 @@ where
         dy
     }
 
-    #[inline]
+    // Out of line, as it was before session 9's smaller solve changed the
+    // inlining: inlined into Dormand-Prince's stages it cost the two-link
+    // runs 1.6 % more instructions (docs/PERFORMANCE.md, session 9).
+    #[inline(never)]
     fn rhs_in_step_into(
         &self,
         cache: &P::Configuration,
