@@ -35,9 +35,11 @@
 //!
 //! Units: m, kg, kg m^2, rad (revolute) or m (prismatic), N m or N.
 
+use super::{rotate, NEAR_ANGLE};
 use super::{Configured, JointSpace, ModelTerms, Plant, TermsBuffer};
+use crate::elementary::sin_cos;
 use crate::error::{Error, Result};
-use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Rotation3, Unit, Vector3};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Rotation3, Vector3};
 
 /// What a joint does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -191,17 +193,70 @@ impl ChainJoint {
     pub fn pose(&self, q: f64) -> Pose {
         match self.kind {
             JointKind::Revolute => {
-                let motion =
-                    Rotation3::from_axis_angle(&Unit::new_unchecked(self.axis), q).into_inner();
-                Pose {
-                    rotation: self.origin.rotation * motion,
-                    translation: self.origin.translation,
-                }
+                let (s, c) = sin_cos(q);
+                self.revolute_pose(s, c)
             }
-            JointKind::Prismatic => Pose {
-                rotation: self.origin.rotation,
-                translation: self.origin.translation + self.origin.rotation * (self.axis * q),
-            },
+            JointKind::Prismatic => self.prismatic_pose(q),
+        }
+    }
+
+    /// A revolute joint's frame in its parent's at the angle whose sine
+    /// and cosine are `s` and `c`: R = R_origin R_s(q) with R_s(q) =
+    /// c 1 + s [s_i]x + (1 - c) s_i s_i^T (Rodrigues; the formula of
+    /// nalgebra's `Rotation3::from_axis_angle`). An axis that is a
+    /// coordinate axis, +-e_k (every joint of the shipped arms), takes
+    /// the product's nonzero terms alone: column k of R is column k of
+    /// R_origin, and with (i, j) = (k + 1, k + 2) mod 3 and s' = +-s,
+    /// column i is c o_i + s' o_j and column j is c o_j - s' o_i (the
+    /// same sums as the full product less its zero terms).
+    #[inline]
+    pub(crate) fn revolute_pose(&self, s: f64, c: f64) -> Pose {
+        let o = &self.origin.rotation;
+        let a = &self.axis;
+        // The columns (i, j) = (k + 1, k + 2) mod 3 for a coordinate axis
+        // e_k, each arm with constant indices.
+        let about = |i: usize, j: usize, s: f64| {
+            let (oi, oj) = (o.column(i), o.column(j));
+            let mut r = *o;
+            r.set_column(i, &(oi * c + oj * s));
+            r.set_column(j, &(oj * c - oi * s));
+            r
+        };
+        let sign = |x: f64| if x > 0.0 { s } else { -s };
+        let rotation = match (a[0], a[1], a[2]) {
+            (x, y, z) if x.abs() == 1.0 && y == 0.0 && z == 0.0 => about(1, 2, sign(x)),
+            (x, y, z) if y.abs() == 1.0 && z == 0.0 && x == 0.0 => about(2, 0, sign(y)),
+            (x, y, z) if z.abs() == 1.0 && x == 0.0 && y == 0.0 => about(0, 1, sign(z)),
+            _ => {
+                let (ux, uy, uz) = (a[0], a[1], a[2]);
+                let (sqx, sqy, sqz) = (ux * ux, uy * uy, uz * uz);
+                let one_m_cos = 1.0 - c;
+                let motion = Matrix3::new(
+                    sqx + (1.0 - sqx) * c,
+                    ux * uy * one_m_cos - uz * s,
+                    ux * uz * one_m_cos + uy * s,
+                    ux * uy * one_m_cos + uz * s,
+                    sqy + (1.0 - sqy) * c,
+                    uy * uz * one_m_cos - ux * s,
+                    ux * uz * one_m_cos - uy * s,
+                    uy * uz * one_m_cos + ux * s,
+                    sqz + (1.0 - sqz) * c,
+                );
+                o * motion
+            }
+        };
+        Pose {
+            rotation,
+            translation: self.origin.translation,
+        }
+    }
+
+    /// A prismatic joint's frame in its parent's at position q (m).
+    #[inline]
+    fn prismatic_pose(&self, q: f64) -> Pose {
+        Pose {
+            rotation: self.origin.rotation,
+            translation: self.origin.translation + self.origin.rotation * (self.axis * q),
         }
     }
 }
@@ -744,17 +799,42 @@ impl SerialChain {
             .collect()
     }
 
-    /// Potential energy -sum m_i g . x_ci, zero with every centre of mass
-    /// at the base frame's origin height (J).
-    fn potential(&self, q: &DVector<f64>) -> f64 {
-        self.joint_poses(q)
-            .iter()
-            .zip(&self.joints)
-            .map(|(pose, j)| {
-                let com = pose.rotation * j.body.com + pose.translation;
-                -j.body.mass * self.gravity.dot(&com)
-            })
-            .sum()
+    /// Kinetic and potential energy at (q, v) (J) in one outward pass, in
+    /// O(n) and without M(q): with (R_i, p_i) the pose of frame i in its
+    /// parent's, frame i's angular velocity and origin velocity in its own
+    /// axes are w_i = R_i^T w_(i-1) + s_i qd_i and
+    /// v_i = R_i^T (v_(i-1) + w_(i-1) x p_i) (+ s_i qd_i for a prismatic
+    /// joint), as in the Newton-Euler pass, and body i (mass m, centre c,
+    /// inertia I_c about c) has T_i = (m |v_i + w_i x c|^2 + w_i . I_c w_i) / 2
+    /// (Featherstone 2008, Sec. 2.13, the kinetic energy v^T I v / 2 of a
+    /// spatial velocity), so T = sum T_i = v^T M v / 2. The potential is
+    /// U = -sum m_i g . x_ci with the gravity in frame i's axes,
+    /// g_i = R_i^T g_(i-1) (g_0 = g), and the height of its origin along g,
+    /// e_i = e_(i-1) + g_(i-1) . p_i: g . x_ci = e_i + g_i . c_i.
+    fn energies(&self, q: &[f64], v: &[f64]) -> (f64, f64) {
+        let mut w = Vector3::zeros();
+        let mut vo = Vector3::zeros();
+        let mut g = self.gravity;
+        let mut e = 0.0;
+        let (mut kinetic, mut potential) = (0.0, 0.0);
+        for (i, joint) in self.joints.iter().enumerate() {
+            let pose = joint.pose(q[i]);
+            let r = &pose.rotation;
+            let p = &pose.translation;
+            e += g.dot(p);
+            g = tr_mat_vec(r, &g);
+            vo = tr_mat_vec(r, &(vo + w.cross(p)));
+            w = tr_mat_vec(r, &w);
+            match joint.kind {
+                JointKind::Revolute => w += joint.axis * v[i],
+                JointKind::Prismatic => vo += joint.axis * v[i],
+            }
+            let b = &joint.body;
+            let vc = vo + w.cross(&b.com);
+            kinetic += 0.5 * (b.mass * vc.norm_squared() + w.dot(&mat_vec(&b.inertia, &w)));
+            potential -= b.mass * (e + g.dot(&b.com));
+        }
+        (kinetic, potential)
     }
 }
 
@@ -787,8 +867,31 @@ impl Plant for SerialChain {
         self.rnea_gravity(q)
     }
 
+    /// [`SerialChain::energies`]'s potential, -sum m_i g . x_ci, zero with
+    /// every centre of mass at the base frame's origin height (J).
     fn potential_energy(&self, q: &DVector<f64>) -> f64 {
-        self.potential(q)
+        self.check("q", q);
+        let v = [0.0; STACK_JOINTS];
+        if q.len() <= STACK_JOINTS {
+            self.energies(q.as_slice(), &v[..q.len()]).1
+        } else {
+            self.energies(q.as_slice(), &vec![0.0; q.len()]).1
+        }
+    }
+
+    /// v^T M(q) v / 2 by [`SerialChain::energies`], without M(q) (J).
+    fn kinetic_energy(&self, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
+        self.check("q", q);
+        self.check("v", v);
+        self.energies(q.as_slice(), v.as_slice()).0
+    }
+
+    /// Kinetic plus potential energy by [`SerialChain::energies`] (J).
+    fn mechanical_energy(&self, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
+        self.check("q", q);
+        self.check("v", v);
+        let (kinetic, potential) = self.energies(q.as_slice(), v.as_slice());
+        kinetic + potential
     }
 
     fn inverse_dynamics(
@@ -1083,6 +1186,8 @@ type Columns = [[f64; STACK_JOINTS]; STACK_JOINTS];
 pub(crate) struct StackConfiguration {
     n: usize,
     q: [f64; STACK_JOINTS],
+    /// (sin q_i, cos q_i) of the revolute joints (unused for prismatic ones).
+    sin_cos: [(f64, f64); STACK_JOINTS],
     poses: [Pose; STACK_JOINTS],
     /// M(q), n x n, column after column (packed).
     mass: [f64; STACK_JOINTS * STACK_JOINTS],
@@ -1097,6 +1202,8 @@ pub(crate) struct StackConfiguration {
 pub(crate) struct PosesConfiguration {
     n: usize,
     q: [f64; STACK_JOINTS],
+    /// As [`StackConfiguration`]'s.
+    sin_cos: [(f64, f64); STACK_JOINTS],
     poses: [Pose; STACK_JOINTS],
 }
 
@@ -1166,8 +1273,17 @@ fn cholesky_solve(l: &Columns, n: usize, b: &mut [f64; STACK_JOINTS]) {
 
 impl SerialChain {
     /// A stack configuration with the joint poses at q alone (n <=
-    /// [`STACK_JOINTS`]): M(q) and its factor are not computed.
-    fn poses_configuration(&self, q: &[f64]) -> ChainConfiguration {
+    /// [`STACK_JOINTS`]): M(q) and its factor are not computed. With
+    /// `near`, the q, sines and cosines of another configuration (a
+    /// step's start), each revolute joint within [`NEAR_ANGLE`] of it
+    /// takes sin q and cos q from them by the angle-addition formulas
+    /// ([`super::rotate`], within about an ulp of the direct values)
+    /// instead of a call to sin_cos; the others are computed afresh.
+    fn poses_configuration(
+        &self,
+        q: &[f64],
+        near: Option<(&[f64], &[(f64, f64)])>,
+    ) -> ChainConfiguration {
         let n = self.joints.len();
         assert_eq!(
             q.len(),
@@ -1178,13 +1294,47 @@ impl SerialChain {
         let mut c = PosesConfiguration {
             n,
             q: [0.0; STACK_JOINTS],
+            sin_cos: [(0.0, 1.0); STACK_JOINTS],
             poses: [Pose::identity(); STACK_JOINTS],
         };
         c.q[..n].copy_from_slice(q);
-        for (slot, pose) in c.poses.iter_mut().zip(self.poses(q)) {
-            *slot = pose;
-        }
+        self.fill_poses(q, near, &mut c.sin_cos[..n], &mut c.poses[..n]);
         ChainConfiguration::Poses(c)
+    }
+
+    /// The joint poses at q into `poses` and the revolute joints' (sin q,
+    /// cos q) into `sin_cos` (n entries each); `near` as in
+    /// [`Self::poses_configuration`].
+    #[inline]
+    fn fill_poses(
+        &self,
+        q: &[f64],
+        near: Option<(&[f64], &[(f64, f64)])>,
+        sin_cos_out: &mut [(f64, f64)],
+        poses: &mut [Pose],
+    ) {
+        for (i, joint) in self.joints.iter().enumerate() {
+            poses[i] = match joint.kind {
+                JointKind::Revolute => {
+                    let qi = q[i];
+                    let (s, c) = match near {
+                        Some((q0, sc0)) => {
+                            let d = qi - q0[i];
+                            // Written so that NaN falls back too.
+                            if d.abs() <= NEAR_ANGLE {
+                                rotate(sc0[i].0, sc0[i].1, d)
+                            } else {
+                                sin_cos(qi)
+                            }
+                        }
+                        None => sin_cos(qi),
+                    };
+                    sin_cos_out[i] = (s, c);
+                    joint.revolute_pose(s, c)
+                }
+                JointKind::Prismatic => joint.prismatic_pose(q[i]),
+            };
+        }
     }
 
     /// M(q)^-1 b with a stack configuration, or NaN where M(q) is not
@@ -1213,15 +1363,14 @@ impl Configured for SerialChain {
         let mut c = StackConfiguration {
             n,
             q: [0.0; STACK_JOINTS],
+            sin_cos: [(0.0, 1.0); STACK_JOINTS],
             poses: [Pose::identity(); STACK_JOINTS],
             mass: [0.0; STACK_JOINTS * STACK_JOINTS],
             chol: [[0.0; STACK_JOINTS]; STACK_JOINTS],
             positive: false,
         };
         c.q[..n].copy_from_slice(q.as_slice());
-        for (slot, pose) in c.poses.iter_mut().zip(self.poses(q.as_slice())) {
-            *slot = pose;
-        }
+        self.fill_poses(q.as_slice(), None, &mut c.sin_cos[..n], &mut c.poses[..n]);
         let mut composite = [BodyInertia::zero(); STACK_JOINTS];
         self.crba_with_poses(&c.poses[..n], &mut composite[..n], &mut c.mass[..n * n]);
         for (j, col) in c.chol.iter_mut().enumerate().take(n) {
@@ -1242,8 +1391,11 @@ impl Configured for SerialChain {
     ) -> ChainConfiguration {
         match base {
             ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => base.clone(),
-            ChainConfiguration::Stack(_) | ChainConfiguration::Poses(_) => {
-                self.poses_configuration(q.as_slice())
+            ChainConfiguration::Stack(c) => {
+                self.poses_configuration(q.as_slice(), Some((&c.q[..c.n], &c.sin_cos[..c.n])))
+            }
+            ChainConfiguration::Poses(c) => {
+                self.poses_configuration(q.as_slice(), Some((&c.q[..c.n], &c.sin_cos[..c.n])))
             }
             ChainConfiguration::Heap(_) => self.configuration(q),
         }
@@ -1318,8 +1470,11 @@ impl Configured for SerialChain {
     fn configuration_near_slice(&self, base: &ChainConfiguration, q: &[f64]) -> ChainConfiguration {
         match base {
             ChainConfiguration::Stack(c) if c.is_at(q) => base.clone(),
-            ChainConfiguration::Stack(_) | ChainConfiguration::Poses(_) => {
-                self.poses_configuration(q)
+            ChainConfiguration::Stack(c) => {
+                self.poses_configuration(q, Some((&c.q[..c.n], &c.sin_cos[..c.n])))
+            }
+            ChainConfiguration::Poses(c) => {
+                self.poses_configuration(q, Some((&c.q[..c.n], &c.sin_cos[..c.n])))
             }
             ChainConfiguration::Heap(_) => self.configuration(&DVector::from_column_slice(q)),
         }
@@ -1667,6 +1822,124 @@ mod tests {
                 worst = worst.max(relative(&a, &vector(&state["forward_dynamics"])));
             }
             assert!(worst < 1e-9, "{name}: {worst:e}");
+        }
+    }
+
+    /// The pose by nalgebra's axis-angle rotation and product, as
+    /// [`ChainJoint::pose`] was written before its coordinate-axis form.
+    fn pose_by_nalgebra(joint: &ChainJoint, q: f64) -> Pose {
+        let motion = Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(joint.axis), q);
+        Pose {
+            rotation: joint.origin.rotation * motion.into_inner(),
+            translation: joint.origin.translation,
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn revolute_poses_are_nalgebras_axis_angle_rotations(
+            k in 0usize..4, negative in proptest::bool::ANY,
+            rpy in proptest::array::uniform3(-3.0f64..3.0),
+            q in -10.0f64..10.0,
+        ) {
+            // A coordinate axis +-e_k (k < 3) or a general unit axis.
+            let mut axis = Vector3::zeros();
+            if k < 3 {
+                axis[k] = 1.0;
+            } else {
+                axis = Vector3::new(0.3, -0.5, 0.7).normalize();
+            }
+            if negative {
+                axis = -axis;
+            }
+            let joint = ChainJoint {
+                axis,
+                origin: Pose::from_xyz_rpy([0.1, -0.2, 0.3], rpy),
+                ..pendulum(1.0, 1.0).joints[0].clone()
+            };
+            let pose = joint.pose(q);
+            let reference = pose_by_nalgebra(&joint, q);
+            // sin_cos (libm crate) against the platform's: within an ulp.
+            let d = (pose.rotation - reference.rotation).amax();
+            prop_assert!(d <= 4.5e-16, "k {k}: {d:e}");
+            prop_assert_eq!(pose.translation, reference.translation);
+            // Given the same sine and cosine, the same bits for a
+            // coordinate axis (the zero terms left out change nothing).
+            let (s, c) = q.sin_cos();
+            let same = joint.revolute_pose(s, c);
+            if k < 3 {
+                prop_assert!(same_bits(same.rotation.as_slice(), reference.rotation.as_slice()));
+            } else {
+                prop_assert!((same.rotation - reference.rotation).amax() <= 2.3e-16);
+            }
+        }
+
+        #[test]
+        fn stage_poses_carried_from_the_step_start_are_the_fresh_ones_within_an_ulp(
+            arm in 0usize..ARM_NAMES.len(),
+            q0 in proptest::collection::vec(-10.0f64..10.0, 8),
+            d in proptest::collection::vec(-NEAR_ANGLE..NEAR_ANGLE, 8),
+        ) {
+            let chain = shipped_arm(ARM_NAMES[arm]);
+            let n = chain.joints.len();
+            let q0 = DVector::from_column_slice(&q0[..n]);
+            let q = &q0 + DVector::from_column_slice(&d[..n]);
+            let base = chain.configuration(&q0);
+            let (ChainConfiguration::Poses(near), ChainConfiguration::Poses(fresh)) =
+                (chain.configuration_near(&base, &q), chain.poses_configuration(q.as_slice(), None))
+            else {
+                panic!("not a poses configuration");
+            };
+            for i in 0..n {
+                let (a, b) = (near.sin_cos[i], fresh.sin_cos[i]);
+                if chain.joints[i].kind == JointKind::Revolute {
+                    // Against libm's sin_cos at q (the fresh values) and the
+                    // platform's: an ulp of 1 (absolute, as the poses use them).
+                    let (s, c) = q[i].sin_cos();
+                    for (x, y) in [(a.0, b.0), (a.1, b.1), (a.0, s), (a.1, c)] {
+                        prop_assert!((x - y).abs() <= 2.3e-16, "{i}: {x} vs {y}");
+                    }
+                }
+                let dr = (near.poses[i].rotation - fresh.poses[i].rotation).amax();
+                prop_assert!(dr <= 4.5e-16, "{i}: {dr:e}");
+            }
+            // A step of more than NEAR_ANGLE or NaN: computed afresh, the same bits.
+            for step in [NEAR_ANGLE * 1.01, -0.5, f64::NAN] {
+                let mut far = q0.clone();
+                far[n - 1] += step;
+                let (ChainConfiguration::Poses(a), ChainConfiguration::Poses(b)) =
+                    (chain.configuration_near(&base, &far), chain.poses_configuration(far.as_slice(), None))
+                else {
+                    panic!("not a poses configuration");
+                };
+                prop_assert_eq!(format!("{:?}", a.poses[n - 1]), format!("{:?}", b.poses[n - 1]));
+            }
+        }
+
+        #[test]
+        fn energies_are_those_of_the_mass_matrix_and_the_joint_poses(
+            arm in 0usize..ARM_NAMES.len(),
+            q in proptest::collection::vec(-3.0f64..3.0, 8),
+            v in proptest::collection::vec(-4.0f64..4.0, 8),
+        ) {
+            let chain = shipped_arm(ARM_NAMES[arm]);
+            let n = chain.joints.len();
+            let (q, v) = (DVector::from_column_slice(&q[..n]), DVector::from_column_slice(&v[..n]));
+            let kinetic = 0.5 * v.dot(&(chain.crba(&q) * &v));
+            // -sum m g . x_c with the centres of mass in the base frame.
+            let potential: f64 = chain
+                .joint_poses(&q)
+                .iter()
+                .zip(&chain.joints)
+                .map(|(pose, j)| -j.body.mass * chain.gravity.dot(&(pose.rotation * j.body.com + pose.translation)))
+                .sum();
+            let scale = 1.0 + kinetic.abs() + potential.abs();
+            let t = chain.kinetic_energy(&q, &v);
+            let u = chain.potential_energy(&q);
+            prop_assert!((t - kinetic).abs() <= 1e-13 * scale, "{t} vs {kinetic}");
+            prop_assert!((u - potential).abs() <= 1e-13 * scale, "{u} vs {potential}");
+            prop_assert!((chain.mechanical_energy(&q, &v) - (t + u)).abs() <= 1e-15 * scale);
+            prop_assert!(t >= 0.0);
         }
     }
 
