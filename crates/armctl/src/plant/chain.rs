@@ -599,7 +599,7 @@ impl SerialChain {
         self.check("tau", tau);
         let n = self.joints.len();
         let poses: Vec<Pose> = self.poses(q.as_slice()).collect();
-        let mut work = vec![ArticulatedBody::default(); n];
+        let mut work = vec![ArticulatedBody::unused(); n];
         let mut a = DVector::zeros(n);
         self.aba_with_poses(
             &poses,
@@ -661,7 +661,7 @@ impl SerialChain {
             if i < n {
                 self.aba_body(i, &poses[i], v[i], &mut outward)
             } else {
-                ArticulatedBody::default()
+                ArticulatedBody::unused()
             }
         });
         self.aba_inward_and_accelerations(tau, &mut work[..n], a)
@@ -669,14 +669,15 @@ impl SerialChain {
 
     /// The outward pass of [`Self::aba_with_poses`] for body i (called for
     /// i = 0, 1, .. in order): its motion subspace, velocity-product
-    /// acceleration, spatial inertia and bias force in base coordinates.
+    /// acceleration, spatial inertia (by its angular block and h) and bias
+    /// force in base coordinates.
     #[inline(always)]
     fn aba_body(&self, i: usize, pose: &Pose, qd: f64, state: &mut AbaOutward) -> ArticulatedBody {
         let joint = &self.joints[i];
         state.pos += mat_vec(&state.rot, &pose.translation);
         state.rot *= pose.rotation;
         let (rot, pos) = (&state.rot, state.pos);
-        let axis = mat_vec(rot, &joint.axis);
+        let axis = base_axis(rot, &joint.axis);
         let (s_ang, s_lin) = match joint.kind {
             JointKind::Revolute => (axis, pos.cross(&axis)),
             JointKind::Prismatic => (Vector3::zeros(), axis),
@@ -688,36 +689,34 @@ impl SerialChain {
         let b = &joint.body;
         let com = mat_vec(rot, &b.com) + pos;
         let h = com * b.mass;
-        let mut inertia_o = rot * b.inertia * rot.transpose();
+        // R I_c R^T + m (c.c 1 - c c^T), the upper triangle.
+        let mut inertia_o = Sym3::rotated(rot, &b.inertia);
         let cc = com.norm_squared();
-        for r in 0..3 {
-            for c in 0..3 {
-                let delta = if r == c { cc } else { 0.0 };
-                inertia_o[(r, c)] += (delta - com[r] * com[c]) * b.mass;
-            }
-        }
+        inertia_o.add_parallel_axis(b.mass, &com, cc);
         // I_i v_i, then v_i x* (I_i v_i).
-        let n_o = mat_vec(&inertia_o, &w) + h.cross(&vo);
+        let n_o = inertia_o.mul(&w) + h.cross(&vo);
         let f = vo * b.mass - h.cross(&w);
         ArticulatedBody {
             s_ang,
             s_lin,
-            ia_aa: inertia_o,
-            ia_al: h.cross_matrix(),
-            ia_ll: Matrix3::from_diagonal_element(b.mass),
+            inertia_o,
+            h,
+            mass: b.mass,
             p_ang: w.cross(&n_o) + vo.cross(&f),
             p_lin: w.cross(&f),
             bias_ang: w.cross(&sw),
             bias_lin: vo.cross(&sw) + w.cross(&sv),
-            u_ang: Vector3::zeros(),
-            u_lin: Vector3::zeros(),
             d: 0.0,
             u: 0.0,
         }
     }
 
     /// The inward pass and the accelerations of [`Self::aba_with_poses`]
-    /// on the outward pass's bodies.
+    /// on the outward pass's bodies. What body i adds to its parent's
+    /// articulated inertia and bias force is carried to the parent's step
+    /// (not stored in the parent's entry); body i's own I^A_i is its
+    /// spatial inertia [inertia_o, h x; -h x, m 1] plus that. U_i replaces
+    /// p^A_i in body i's entry once used.
     #[inline(always)]
     fn aba_inward_and_accelerations(
         &self,
@@ -725,25 +724,46 @@ impl SerialChain {
         work: &mut [ArticulatedBody],
         a: &mut [f64],
     ) -> bool {
-        let n = self.joints.len();
-        // Inward: articulated inertias and bias forces, added to the
-        // parent's as they are (one frame for all).
+        let n = work.len();
+        let mut child = AbaToParent::default();
         let mut positive = true;
         for i in (0..n).rev() {
-            let (head, tail) = work.split_at_mut(i);
-            let body = &mut tail[0];
+            let body = &mut work[i];
+            let hx = body.h.cross_matrix();
+            let (ia_aa, ia_al, ia_ll, p_ang, p_lin) = if i + 1 < n {
+                let mut aa = body.inertia_o;
+                aa.add(&child.aa);
+                let mut ll = Sym3::diagonal(body.mass);
+                ll.add(&child.ll);
+                (
+                    aa,
+                    hx + child.al,
+                    ll,
+                    body.p_ang + child.p_ang,
+                    body.p_lin + child.p_lin,
+                )
+            } else {
+                (
+                    body.inertia_o,
+                    hx,
+                    Sym3::diagonal(body.mass),
+                    body.p_ang,
+                    body.p_lin,
+                )
+            };
             let (s_ang, s_lin) = (body.s_ang, body.s_lin);
-            let u_ang = mat_vec(&body.ia_aa, &s_ang) + mat_vec(&body.ia_al, &s_lin);
-            let u_lin = tr_mat_vec(&body.ia_al, &s_ang) + mat_vec(&body.ia_ll, &s_lin);
+            let u_ang = ia_aa.mul(&s_ang) + mat_vec(&ia_al, &s_lin);
+            let u_lin = tr_mat_vec(&ia_al, &s_ang) + ia_ll.mul(&s_lin);
             let d = s_ang.dot(&u_ang) + s_lin.dot(&u_lin);
             // Zero, negative or NaN: M(q) is not positive definite.
             if d.is_nan() || d <= 0.0 {
                 positive = false;
                 break;
             }
-            let u = tau[i] - (s_ang.dot(&body.p_ang) + s_lin.dot(&body.p_lin));
-            body.u_ang = u_ang;
-            body.u_lin = u_lin;
+            let u = tau[i] - (s_ang.dot(&p_ang) + s_lin.dot(&p_lin));
+            // U_i in place of p^A_i, which the accelerations do not need.
+            body.p_ang = u_ang;
+            body.p_lin = u_lin;
             body.d = d;
             body.u = u;
             if i == 0 {
@@ -751,33 +771,27 @@ impl SerialChain {
             }
             let inv_d = 1.0 / d;
             let (ua_d, ul_d) = (u_ang * inv_d, u_lin * inv_d);
-            let aa = body.ia_aa - u_ang * ua_d.transpose();
-            let al = body.ia_al - u_ang * ul_d.transpose();
-            let ll = body.ia_ll - u_lin * ul_d.transpose();
-            let pa_ang =
-                body.p_ang + mat_vec(&aa, &body.bias_ang) + mat_vec(&al, &body.bias_lin) + ua_d * u;
-            let pa_lin = body.p_lin
-                + tr_mat_vec(&al, &body.bias_ang)
-                + mat_vec(&ll, &body.bias_lin)
-                + ul_d * u;
-            let parent = &mut head[i - 1];
-            parent.ia_aa += aa;
-            parent.ia_al += al;
-            parent.ia_ll += ll;
-            parent.p_ang += pa_ang;
-            parent.p_lin += pa_lin;
+            let aa = ia_aa.minus_outer(&u_ang, &ua_d);
+            let al = ia_al - u_ang * ul_d.transpose();
+            let ll = ia_ll.minus_outer(&u_lin, &ul_d);
+            child.p_ang = p_ang + aa.mul(&body.bias_ang) + mat_vec(&al, &body.bias_lin) + ua_d * u;
+            child.p_lin =
+                p_lin + tr_mat_vec(&al, &body.bias_ang) + ll.mul(&body.bias_lin) + ul_d * u;
+            child.aa = aa;
+            child.al = al;
+            child.ll = ll;
         }
         if !positive {
             a.iter_mut().for_each(|x| *x = f64::NAN);
             return false;
         }
-        // Outward: accelerations.
+        // Outward: accelerations (p_ang, p_lin hold U_i now).
         let mut acc_ang = Vector3::zeros();
         let mut acc_lin = -self.gravity;
-        for (i, body) in work.iter().enumerate().take(n) {
+        for (i, body) in work.iter().enumerate() {
             acc_ang += body.bias_ang;
             acc_lin += body.bias_lin;
-            let qdd = (body.u - body.u_ang.dot(&acc_ang) - body.u_lin.dot(&acc_lin)) / body.d;
+            let qdd = (body.u - body.p_ang.dot(&acc_ang) - body.p_lin.dot(&acc_lin)) / body.d;
             acc_ang += body.s_ang * qdd;
             acc_lin += body.s_lin * qdd;
             a[i] = qdd;
@@ -1105,45 +1119,159 @@ impl Default for AbaOutward {
 
 /// One body's state in the articulated-body algorithm
 /// ([`SerialChain::aba_with_poses`]), in the base frame's coordinates: the
-/// motion subspace S (s_ang; s_lin), the articulated inertia
-/// [ia_aa, ia_al; ia_al^T, ia_ll] and bias force (p_ang; p_lin), the
-/// velocity-product acceleration c (bias_ang; bias_lin), U = I^A S,
-/// D = S^T U and u = tau - S^T p^A.
+/// motion subspace S (s_ang; s_lin), the body's spatial inertia
+/// [inertia_o, h x; -h x, mass 1] about the base origin ([`Sym3`]: a
+/// symmetric block by its upper triangle), its bias force (p_ang; p_lin)
+/// (U_i = I^A_i S_i once the inward pass has used it), the
+/// velocity-product acceleration c (bias_ang; bias_lin), D_i and u_i.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ArticulatedBody {
     s_ang: Vector3<f64>,
     s_lin: Vector3<f64>,
-    ia_aa: Matrix3<f64>,
-    ia_al: Matrix3<f64>,
-    ia_ll: Matrix3<f64>,
+    inertia_o: Sym3,
+    h: Vector3<f64>,
+    mass: f64,
     p_ang: Vector3<f64>,
     p_lin: Vector3<f64>,
     bias_ang: Vector3<f64>,
     bias_lin: Vector3<f64>,
-    u_ang: Vector3<f64>,
-    u_lin: Vector3<f64>,
     d: f64,
     u: f64,
 }
 
-impl Default for ArticulatedBody {
-    fn default() -> Self {
+impl ArticulatedBody {
+    /// An entry past the chain's last body (never read).
+    fn unused() -> Self {
         let z = Vector3::zeros();
         Self {
             s_ang: z,
             s_lin: z,
-            ia_aa: Matrix3::zeros(),
-            ia_al: Matrix3::zeros(),
-            ia_ll: Matrix3::zeros(),
+            inertia_o: Sym3::diagonal(0.0),
+            h: z,
+            mass: 0.0,
             p_ang: z,
             p_lin: z,
             bias_ang: z,
             bias_lin: z,
-            u_ang: z,
-            u_lin: z,
             d: 0.0,
             u: 0.0,
         }
+    }
+}
+
+/// What body i of [`SerialChain::aba_with_poses`]'s inward pass adds to its parent's
+/// articulated inertia [aa, al; al^T, ll] and bias force (p_ang; p_lin),
+/// in base coordinates.
+#[derive(Debug, Clone, Copy)]
+struct AbaToParent {
+    aa: Sym3,
+    al: Matrix3<f64>,
+    ll: Sym3,
+    p_ang: Vector3<f64>,
+    p_lin: Vector3<f64>,
+}
+
+impl Default for AbaToParent {
+    fn default() -> Self {
+        Self {
+            aa: Sym3::diagonal(0.0),
+            al: Matrix3::zeros(),
+            ll: Sym3::diagonal(0.0),
+            p_ang: Vector3::zeros(),
+            p_lin: Vector3::zeros(),
+        }
+    }
+}
+
+/// A symmetric 3 x 3 matrix by its upper triangle, (xx, yy, zz, xy, xz, yz):
+/// the articulated-body algorithm's angular and linear diagonal blocks,
+/// whose products and rank-one updates then take 6 entries instead of 9.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Sym3([f64; 6]);
+
+impl Sym3 {
+    /// x 1.
+    #[inline(always)]
+    fn diagonal(x: f64) -> Self {
+        Self([x, x, x, 0.0, 0.0, 0.0])
+    }
+
+    /// R I R^T for a symmetric I (its upper triangle read), the upper
+    /// triangle of (R I) R^T.
+    #[inline(always)]
+    fn rotated(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Self {
+        let ri = r * i;
+        let e = |a: usize, b: usize| {
+            ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)]
+        };
+        Self([e(0, 0), e(1, 1), e(2, 2), e(0, 1), e(0, 2), e(1, 2)])
+    }
+
+    /// += m (c.c 1 - c c^T), `cc` = c.c: the parallel-axis term of a mass m
+    /// at c.
+    #[inline(always)]
+    fn add_parallel_axis(&mut self, m: f64, c: &Vector3<f64>, cc: f64) {
+        let x = &mut self.0;
+        x[0] += (cc - c[0] * c[0]) * m;
+        x[1] += (cc - c[1] * c[1]) * m;
+        x[2] += (cc - c[2] * c[2]) * m;
+        x[3] += (0.0 - c[0] * c[1]) * m;
+        x[4] += (0.0 - c[0] * c[2]) * m;
+        x[5] += (0.0 - c[1] * c[2]) * m;
+    }
+
+    /// self y.
+    #[inline(always)]
+    fn mul(&self, y: &Vector3<f64>) -> Vector3<f64> {
+        let x = &self.0;
+        Vector3::new(
+            x[0] * y[0] + x[3] * y[1] + x[4] * y[2],
+            x[3] * y[0] + x[1] * y[1] + x[5] * y[2],
+            x[4] * y[0] + x[5] * y[1] + x[2] * y[2],
+        )
+    }
+
+    /// self - u w^T for w parallel to u (u u^T / D: symmetric).
+    #[inline(always)]
+    fn minus_outer(&self, u: &Vector3<f64>, w: &Vector3<f64>) -> Self {
+        let x = &self.0;
+        Self([
+            x[0] - u[0] * w[0],
+            x[1] - u[1] * w[1],
+            x[2] - u[2] * w[2],
+            x[3] - u[0] * w[1],
+            x[4] - u[0] * w[2],
+            x[5] - u[1] * w[2],
+        ])
+    }
+
+    /// self += other.
+    #[inline(always)]
+    fn add(&mut self, other: &Sym3) {
+        for (x, y) in self.0.iter_mut().zip(&other.0) {
+            *x += y;
+        }
+    }
+}
+
+/// R s_i, the joint axis in the base frame's axes (R: the joint frame's
+/// rotation to the base): column k of R, with its sign, for a coordinate
+/// axis +-e_k (the same bits as the product, whose other terms are zero).
+#[inline(always)]
+fn base_axis(r: &Matrix3<f64>, axis: &Vector3<f64>) -> Vector3<f64> {
+    let signed = |k: usize, x: f64| {
+        let column = r.column(k).into_owned();
+        if x > 0.0 {
+            column
+        } else {
+            -column
+        }
+    };
+    match (axis[0], axis[1], axis[2]) {
+        (x, y, z) if x.abs() == 1.0 && y == 0.0 && z == 0.0 => signed(0, x),
+        (x, y, z) if y.abs() == 1.0 && z == 0.0 && x == 0.0 => signed(1, y),
+        (x, y, z) if z.abs() == 1.0 && x == 0.0 && y == 0.0 => signed(2, z),
+        _ => mat_vec(r, axis),
     }
 }
 
