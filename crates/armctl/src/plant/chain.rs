@@ -881,8 +881,10 @@ impl Plant for SerialChain {
         self.rnea_gravity(q)
     }
 
-    /// [`SerialChain::energies`]'s potential, -sum m_i g . x_ci, zero with
-    /// every centre of mass at the base frame's origin height (J).
+    /// -sum m_i g . x_ci, zero with every centre of mass at the base
+    /// frame's origin height (J), in one outward pass: gravity carried into
+    /// each joint frame, g_i = R_i^T g_(i-1), and the height of its origin
+    /// along g, e_i = e_(i-1) + g_(i-1) . p_i, so g . x_ci = e_i + g_i . c_i.
     fn potential_energy(&self, q: &DVector<f64>) -> f64 {
         self.check("q", q);
         let v = [0.0; STACK_JOINTS];
@@ -893,14 +895,16 @@ impl Plant for SerialChain {
         }
     }
 
-    /// v^T M(q) v / 2 by [`SerialChain::energies`], without M(q) (J).
+    /// v^T M(q) v / 2 (J) in one outward pass, without M(q): the sum of
+    /// the bodies' (m |v_i + w_i x c_i|^2 + w_i . I_ci w_i) / 2 with the
+    /// Newton-Euler pass's velocities in each joint frame.
     fn kinetic_energy(&self, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
         self.check("q", q);
         self.check("v", v);
         self.energies(q.as_slice(), v.as_slice()).0
     }
 
-    /// Kinetic plus potential energy by [`SerialChain::energies`] (J).
+    /// Kinetic plus potential energy (J), both from one outward pass.
     fn mechanical_energy(&self, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
         self.check("q", q);
         self.check("v", v);
@@ -1343,6 +1347,10 @@ impl StackConfiguration {
     }
 }
 
+/// The q and the revolute joints' (sin q, cos q) of a step's start, from
+/// which a stage's are carried ([`SerialChain::poses_configuration`]).
+type NearAngles<'a> = Option<(&'a [f64], &'a [(f64, f64)])>;
+
 /// Whether two joint vectors are the same bits.
 #[inline]
 fn same_q(a: &[f64], b: &[f64]) -> bool {
@@ -1407,11 +1415,7 @@ impl SerialChain {
     /// takes sin q and cos q from them by the angle-addition formulas
     /// ([`super::rotate`], within about an ulp of the direct values)
     /// instead of a call to sin_cos; the others are computed afresh.
-    fn poses_configuration(
-        &self,
-        q: &[f64],
-        near: Option<(&[f64], &[(f64, f64)])>,
-    ) -> ChainConfiguration {
+    fn poses_configuration(&self, q: &[f64], near: NearAngles<'_>) -> ChainConfiguration {
         let n = self.joints.len();
         assert_eq!(
             q.len(),
@@ -1437,7 +1441,7 @@ impl SerialChain {
     fn fill_poses(
         &self,
         q: &[f64],
-        near: Option<(&[f64], &[(f64, f64)])>,
+        near: NearAngles<'_>,
         sin_cos_out: &mut [(f64, f64)],
         poses: &mut [Pose],
     ) {
@@ -2068,6 +2072,46 @@ mod tests {
             prop_assert!((u - potential).abs() <= 1e-13 * scale, "{u} vs {potential}");
             prop_assert!((chain.mechanical_energy(&q, &v) - (t + u)).abs() <= 1e-15 * scale);
             prop_assert!(t >= 0.0);
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn symmetric_blocks_are_the_full_matrices_products(
+            rpy in proptest::array::uniform3(-3.0f64..3.0),
+            diag in proptest::array::uniform3(0.01f64..2.0),
+            off in proptest::array::uniform3(-0.5f64..0.5),
+            c in proptest::array::uniform3(-1.0f64..1.0),
+            y in proptest::array::uniform3(-3.0f64..3.0),
+            m in 0.1f64..5.0,
+        ) {
+            let full = |x: &Sym3| {
+                let e = &x.0;
+                Matrix3::new(e[0], e[3], e[4], e[3], e[1], e[5], e[4], e[5], e[2])
+            };
+            let r = Pose::from_xyz_rpy([0.0; 3], rpy).rotation;
+            let i = Matrix3::new(diag[0], off[0], off[1], off[0], diag[1], off[2], off[1], off[2], diag[2]);
+            let (c, y) = (Vector3::from(c), Vector3::from(y));
+            let mut x = Sym3::rotated(&r, &i);
+            prop_assert!((full(&x) - r * i * r.transpose()).amax() <= 1e-15);
+            x.add_parallel_axis(m, &c, c.norm_squared());
+            let parallel = r * i * r.transpose()
+                + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m;
+            prop_assert!((full(&x) - parallel).amax() <= 1e-14);
+            prop_assert!((x.mul(&y) - parallel * y).amax() <= 1e-14);
+            let w = y * 0.37;
+            prop_assert!((full(&x.minus_outer(&y, &w)) - (parallel - y * w.transpose())).amax() <= 1e-14);
+            let mut sum = x;
+            sum.add(&Sym3::diagonal(m));
+            prop_assert!((full(&sum) - (parallel + Matrix3::identity() * m)).amax() <= 1e-14);
+            // The axis in base coordinates: a column of R for +-e_k.
+            for k in 0..3 {
+                for sign in [1.0, -1.0] {
+                    let mut axis = Vector3::zeros();
+                    axis[k] = sign;
+                    prop_assert!(same_bits(base_axis(&r, &axis).as_slice(), (r * axis).as_slice()));
+                }
+            }
         }
     }
 
