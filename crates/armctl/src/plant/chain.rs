@@ -140,6 +140,35 @@ impl BodyInertia {
     }
 }
 
+/// `body` rigidly joined with `child`, whose frame has `pose` in `body`'s:
+/// `body.combined(&child.transformed(pose))` with the rotated inertia
+/// R I R^T and the parallel-axis sums in symmetric form ([`Sym3`], the
+/// upper triangles): mass m = m1 + m2, centre c = (m1 c1 + m2 c2') / m with
+/// c2' = R c2 + p, inertia I1 + R I2 R^T + m1 (d1.d1 1 - d1 d1^T) +
+/// m2 (d2.d2 1 - d2 d2^T), d_k = c_k - c (Featherstone 2008, Sec. 2.13).
+#[inline(always)]
+fn joined_with_child(body: &BodyInertia, child: &BodyInertia, pose: &Pose) -> BodyInertia {
+    let r = &pose.rotation;
+    let child_com = mat_vec(r, &child.com) + pose.translation;
+    let mut inertia = Sym3::rotated(r, &child.inertia);
+    let mass = body.mass + child.mass;
+    let com = if mass == 0.0 {
+        Vector3::zeros()
+    } else {
+        let com = (body.com * body.mass + child_com * child.mass) / mass;
+        let (d1, d2) = (body.com - com, child_com - com);
+        inertia.add_parallel_axis(body.mass, &d1, d1.norm_squared());
+        inertia.add_parallel_axis(child.mass, &d2, d2.norm_squared());
+        com
+    };
+    let e = &inertia.0;
+    BodyInertia {
+        mass,
+        com,
+        inertia: body.inertia + Matrix3::new(e[0], e[3], e[4], e[3], e[1], e[5], e[4], e[5], e[2]),
+    }
+}
+
 /// r x, written out: the same sums in the same order as nalgebra's product
 /// (tested bit for bit), without its loops over columns.
 #[inline(always)]
@@ -515,9 +544,7 @@ impl SerialChain {
         // Composite bodies, tip to root, each in its joint's frame.
         for i in (0..n).rev() {
             composite[i] = if i + 1 < n {
-                self.joints[i]
-                    .body
-                    .combined(&composite[i + 1].transformed(&poses[i + 1]))
+                joined_with_child(&self.joints[i].body, &composite[i + 1], &poses[i + 1])
             } else {
                 self.joints[i].body
             };
