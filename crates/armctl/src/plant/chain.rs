@@ -35,9 +35,11 @@
 //!
 //! Units: m, kg, kg m^2, rad (revolute) or m (prismatic), N m or N.
 
+use super::{rotate, NEAR_ANGLE};
 use super::{Configured, JointSpace, ModelTerms, Plant, TermsBuffer};
+use crate::elementary::sin_cos;
 use crate::error::{Error, Result};
-use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Rotation3, Unit, Vector3};
+use nalgebra::{DMatrix, DVector, Dyn, Matrix3, Rotation3, Vector3};
 
 /// What a joint does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -138,6 +140,35 @@ impl BodyInertia {
     }
 }
 
+/// `body` rigidly joined with `child`, whose frame has `pose` in `body`'s:
+/// `body.combined(&child.transformed(pose))` with the rotated inertia
+/// R I R^T and the parallel-axis sums in symmetric form ([`Sym3`], the
+/// upper triangles): mass m = m1 + m2, centre c = (m1 c1 + m2 c2') / m with
+/// c2' = R c2 + p, inertia I1 + R I2 R^T + m1 (d1.d1 1 - d1 d1^T) +
+/// m2 (d2.d2 1 - d2 d2^T), d_k = c_k - c (Featherstone 2008, Sec. 2.13).
+#[inline(always)]
+fn joined_with_child(body: &BodyInertia, child: &BodyInertia, pose: &Pose) -> BodyInertia {
+    let r = &pose.rotation;
+    let child_com = mat_vec(r, &child.com) + pose.translation;
+    let mut inertia = Sym3::rotated(r, &child.inertia);
+    let mass = body.mass + child.mass;
+    let com = if mass == 0.0 {
+        Vector3::zeros()
+    } else {
+        let com = (body.com * body.mass + child_com * child.mass) / mass;
+        let (d1, d2) = (body.com - com, child_com - com);
+        inertia.add_parallel_axis(body.mass, &d1, d1.norm_squared());
+        inertia.add_parallel_axis(child.mass, &d2, d2.norm_squared());
+        com
+    };
+    let e = &inertia.0;
+    BodyInertia {
+        mass,
+        com,
+        inertia: body.inertia + Matrix3::new(e[0], e[3], e[4], e[3], e[1], e[5], e[4], e[5], e[2]),
+    }
+}
+
 /// r x, written out: the same sums in the same order as nalgebra's product
 /// (tested bit for bit), without its loops over columns.
 #[inline(always)]
@@ -191,17 +222,70 @@ impl ChainJoint {
     pub fn pose(&self, q: f64) -> Pose {
         match self.kind {
             JointKind::Revolute => {
-                let motion =
-                    Rotation3::from_axis_angle(&Unit::new_unchecked(self.axis), q).into_inner();
-                Pose {
-                    rotation: self.origin.rotation * motion,
-                    translation: self.origin.translation,
-                }
+                let (s, c) = sin_cos(q);
+                self.revolute_pose(s, c)
             }
-            JointKind::Prismatic => Pose {
-                rotation: self.origin.rotation,
-                translation: self.origin.translation + self.origin.rotation * (self.axis * q),
-            },
+            JointKind::Prismatic => self.prismatic_pose(q),
+        }
+    }
+
+    /// A revolute joint's frame in its parent's at the angle whose sine
+    /// and cosine are `s` and `c`: R = R_origin R_s(q) with R_s(q) =
+    /// c 1 + s [s_i]x + (1 - c) s_i s_i^T (Rodrigues; the formula of
+    /// nalgebra's `Rotation3::from_axis_angle`). An axis that is a
+    /// coordinate axis, +-e_k (every joint of the shipped arms), takes
+    /// the product's nonzero terms alone: column k of R is column k of
+    /// R_origin, and with (i, j) = (k + 1, k + 2) mod 3 and s' = +-s,
+    /// column i is c o_i + s' o_j and column j is c o_j - s' o_i (the
+    /// same sums as the full product less its zero terms).
+    #[inline]
+    pub(crate) fn revolute_pose(&self, s: f64, c: f64) -> Pose {
+        let o = &self.origin.rotation;
+        let a = &self.axis;
+        // The columns (i, j) = (k + 1, k + 2) mod 3 for a coordinate axis
+        // e_k, each arm with constant indices.
+        let about = |i: usize, j: usize, s: f64| {
+            let (oi, oj) = (o.column(i), o.column(j));
+            let mut r = *o;
+            r.set_column(i, &(oi * c + oj * s));
+            r.set_column(j, &(oj * c - oi * s));
+            r
+        };
+        let sign = |x: f64| if x > 0.0 { s } else { -s };
+        let rotation = match (a[0], a[1], a[2]) {
+            (x, y, z) if x.abs() == 1.0 && y == 0.0 && z == 0.0 => about(1, 2, sign(x)),
+            (x, y, z) if y.abs() == 1.0 && z == 0.0 && x == 0.0 => about(2, 0, sign(y)),
+            (x, y, z) if z.abs() == 1.0 && x == 0.0 && y == 0.0 => about(0, 1, sign(z)),
+            _ => {
+                let (ux, uy, uz) = (a[0], a[1], a[2]);
+                let (sqx, sqy, sqz) = (ux * ux, uy * uy, uz * uz);
+                let one_m_cos = 1.0 - c;
+                let motion = Matrix3::new(
+                    sqx + (1.0 - sqx) * c,
+                    ux * uy * one_m_cos - uz * s,
+                    ux * uz * one_m_cos + uy * s,
+                    ux * uy * one_m_cos + uz * s,
+                    sqy + (1.0 - sqy) * c,
+                    uy * uz * one_m_cos - ux * s,
+                    ux * uz * one_m_cos - uy * s,
+                    uy * uz * one_m_cos + ux * s,
+                    sqz + (1.0 - sqz) * c,
+                );
+                o * motion
+            }
+        };
+        Pose {
+            rotation,
+            translation: self.origin.translation,
+        }
+    }
+
+    /// A prismatic joint's frame in its parent's at position q (m).
+    #[inline]
+    fn prismatic_pose(&self, q: f64) -> Pose {
+        Pose {
+            rotation: self.origin.rotation,
+            translation: self.origin.translation + self.origin.rotation * (self.axis * q),
         }
     }
 }
@@ -460,9 +544,7 @@ impl SerialChain {
         // Composite bodies, tip to root, each in its joint's frame.
         for i in (0..n).rev() {
             composite[i] = if i + 1 < n {
-                self.joints[i]
-                    .body
-                    .combined(&composite[i + 1].transformed(&poses[i + 1]))
+                joined_with_child(&self.joints[i].body, &composite[i + 1], &poses[i + 1])
             } else {
                 self.joints[i].body
             };
@@ -544,7 +626,7 @@ impl SerialChain {
         self.check("tau", tau);
         let n = self.joints.len();
         let poses: Vec<Pose> = self.poses(q.as_slice()).collect();
-        let mut work = vec![ArticulatedBody::default(); n];
+        let mut work = vec![ArticulatedBody::unused(); n];
         let mut a = DVector::zeros(n);
         self.aba_with_poses(
             &poses,
@@ -606,7 +688,7 @@ impl SerialChain {
             if i < n {
                 self.aba_body(i, &poses[i], v[i], &mut outward)
             } else {
-                ArticulatedBody::default()
+                ArticulatedBody::unused()
             }
         });
         self.aba_inward_and_accelerations(tau, &mut work[..n], a)
@@ -614,14 +696,15 @@ impl SerialChain {
 
     /// The outward pass of [`Self::aba_with_poses`] for body i (called for
     /// i = 0, 1, .. in order): its motion subspace, velocity-product
-    /// acceleration, spatial inertia and bias force in base coordinates.
+    /// acceleration, spatial inertia (by its angular block and h) and bias
+    /// force in base coordinates.
     #[inline(always)]
     fn aba_body(&self, i: usize, pose: &Pose, qd: f64, state: &mut AbaOutward) -> ArticulatedBody {
         let joint = &self.joints[i];
         state.pos += mat_vec(&state.rot, &pose.translation);
         state.rot *= pose.rotation;
         let (rot, pos) = (&state.rot, state.pos);
-        let axis = mat_vec(rot, &joint.axis);
+        let axis = base_axis(rot, &joint.axis);
         let (s_ang, s_lin) = match joint.kind {
             JointKind::Revolute => (axis, pos.cross(&axis)),
             JointKind::Prismatic => (Vector3::zeros(), axis),
@@ -633,36 +716,34 @@ impl SerialChain {
         let b = &joint.body;
         let com = mat_vec(rot, &b.com) + pos;
         let h = com * b.mass;
-        let mut inertia_o = rot * b.inertia * rot.transpose();
+        // R I_c R^T + m (c.c 1 - c c^T), the upper triangle.
+        let mut inertia_o = Sym3::rotated(rot, &b.inertia);
         let cc = com.norm_squared();
-        for r in 0..3 {
-            for c in 0..3 {
-                let delta = if r == c { cc } else { 0.0 };
-                inertia_o[(r, c)] += (delta - com[r] * com[c]) * b.mass;
-            }
-        }
+        inertia_o.add_parallel_axis(b.mass, &com, cc);
         // I_i v_i, then v_i x* (I_i v_i).
-        let n_o = mat_vec(&inertia_o, &w) + h.cross(&vo);
+        let n_o = inertia_o.mul(&w) + h.cross(&vo);
         let f = vo * b.mass - h.cross(&w);
         ArticulatedBody {
             s_ang,
             s_lin,
-            ia_aa: inertia_o,
-            ia_al: h.cross_matrix(),
-            ia_ll: Matrix3::from_diagonal_element(b.mass),
+            inertia_o,
+            h,
+            mass: b.mass,
             p_ang: w.cross(&n_o) + vo.cross(&f),
             p_lin: w.cross(&f),
             bias_ang: w.cross(&sw),
             bias_lin: vo.cross(&sw) + w.cross(&sv),
-            u_ang: Vector3::zeros(),
-            u_lin: Vector3::zeros(),
             d: 0.0,
             u: 0.0,
         }
     }
 
     /// The inward pass and the accelerations of [`Self::aba_with_poses`]
-    /// on the outward pass's bodies.
+    /// on the outward pass's bodies. What body i adds to its parent's
+    /// articulated inertia and bias force is carried to the parent's step
+    /// (not stored in the parent's entry); body i's own I^A_i is its
+    /// spatial inertia [inertia_o, h x; -h x, m 1] plus that. U_i replaces
+    /// p^A_i in body i's entry once used.
     #[inline(always)]
     fn aba_inward_and_accelerations(
         &self,
@@ -670,25 +751,46 @@ impl SerialChain {
         work: &mut [ArticulatedBody],
         a: &mut [f64],
     ) -> bool {
-        let n = self.joints.len();
-        // Inward: articulated inertias and bias forces, added to the
-        // parent's as they are (one frame for all).
+        let n = work.len();
+        let mut child = AbaToParent::default();
         let mut positive = true;
         for i in (0..n).rev() {
-            let (head, tail) = work.split_at_mut(i);
-            let body = &mut tail[0];
+            let body = &mut work[i];
+            let hx = body.h.cross_matrix();
+            let (ia_aa, ia_al, ia_ll, p_ang, p_lin) = if i + 1 < n {
+                let mut aa = body.inertia_o;
+                aa.add(&child.aa);
+                let mut ll = Sym3::diagonal(body.mass);
+                ll.add(&child.ll);
+                (
+                    aa,
+                    hx + child.al,
+                    ll,
+                    body.p_ang + child.p_ang,
+                    body.p_lin + child.p_lin,
+                )
+            } else {
+                (
+                    body.inertia_o,
+                    hx,
+                    Sym3::diagonal(body.mass),
+                    body.p_ang,
+                    body.p_lin,
+                )
+            };
             let (s_ang, s_lin) = (body.s_ang, body.s_lin);
-            let u_ang = mat_vec(&body.ia_aa, &s_ang) + mat_vec(&body.ia_al, &s_lin);
-            let u_lin = tr_mat_vec(&body.ia_al, &s_ang) + mat_vec(&body.ia_ll, &s_lin);
+            let u_ang = ia_aa.mul(&s_ang) + mat_vec(&ia_al, &s_lin);
+            let u_lin = tr_mat_vec(&ia_al, &s_ang) + ia_ll.mul(&s_lin);
             let d = s_ang.dot(&u_ang) + s_lin.dot(&u_lin);
             // Zero, negative or NaN: M(q) is not positive definite.
             if d.is_nan() || d <= 0.0 {
                 positive = false;
                 break;
             }
-            let u = tau[i] - (s_ang.dot(&body.p_ang) + s_lin.dot(&body.p_lin));
-            body.u_ang = u_ang;
-            body.u_lin = u_lin;
+            let u = tau[i] - (s_ang.dot(&p_ang) + s_lin.dot(&p_lin));
+            // U_i in place of p^A_i, which the accelerations do not need.
+            body.p_ang = u_ang;
+            body.p_lin = u_lin;
             body.d = d;
             body.u = u;
             if i == 0 {
@@ -696,33 +798,27 @@ impl SerialChain {
             }
             let inv_d = 1.0 / d;
             let (ua_d, ul_d) = (u_ang * inv_d, u_lin * inv_d);
-            let aa = body.ia_aa - u_ang * ua_d.transpose();
-            let al = body.ia_al - u_ang * ul_d.transpose();
-            let ll = body.ia_ll - u_lin * ul_d.transpose();
-            let pa_ang =
-                body.p_ang + mat_vec(&aa, &body.bias_ang) + mat_vec(&al, &body.bias_lin) + ua_d * u;
-            let pa_lin = body.p_lin
-                + tr_mat_vec(&al, &body.bias_ang)
-                + mat_vec(&ll, &body.bias_lin)
-                + ul_d * u;
-            let parent = &mut head[i - 1];
-            parent.ia_aa += aa;
-            parent.ia_al += al;
-            parent.ia_ll += ll;
-            parent.p_ang += pa_ang;
-            parent.p_lin += pa_lin;
+            let aa = ia_aa.minus_outer(&u_ang, &ua_d);
+            let al = ia_al - u_ang * ul_d.transpose();
+            let ll = ia_ll.minus_outer(&u_lin, &ul_d);
+            child.p_ang = p_ang + aa.mul(&body.bias_ang) + mat_vec(&al, &body.bias_lin) + ua_d * u;
+            child.p_lin =
+                p_lin + tr_mat_vec(&al, &body.bias_ang) + ll.mul(&body.bias_lin) + ul_d * u;
+            child.aa = aa;
+            child.al = al;
+            child.ll = ll;
         }
         if !positive {
             a.iter_mut().for_each(|x| *x = f64::NAN);
             return false;
         }
-        // Outward: accelerations.
+        // Outward: accelerations (p_ang, p_lin hold U_i now).
         let mut acc_ang = Vector3::zeros();
         let mut acc_lin = -self.gravity;
-        for (i, body) in work.iter().enumerate().take(n) {
+        for (i, body) in work.iter().enumerate() {
             acc_ang += body.bias_ang;
             acc_lin += body.bias_lin;
-            let qdd = (body.u - body.u_ang.dot(&acc_ang) - body.u_lin.dot(&acc_lin)) / body.d;
+            let qdd = (body.u - body.p_ang.dot(&acc_ang) - body.p_lin.dot(&acc_lin)) / body.d;
             acc_ang += body.s_ang * qdd;
             acc_lin += body.s_lin * qdd;
             a[i] = qdd;
@@ -744,17 +840,42 @@ impl SerialChain {
             .collect()
     }
 
-    /// Potential energy -sum m_i g . x_ci, zero with every centre of mass
-    /// at the base frame's origin height (J).
-    fn potential(&self, q: &DVector<f64>) -> f64 {
-        self.joint_poses(q)
-            .iter()
-            .zip(&self.joints)
-            .map(|(pose, j)| {
-                let com = pose.rotation * j.body.com + pose.translation;
-                -j.body.mass * self.gravity.dot(&com)
-            })
-            .sum()
+    /// Kinetic and potential energy at (q, v) (J) in one outward pass, in
+    /// O(n) and without M(q): with (R_i, p_i) the pose of frame i in its
+    /// parent's, frame i's angular velocity and origin velocity in its own
+    /// axes are w_i = R_i^T w_(i-1) + s_i qd_i and
+    /// v_i = R_i^T (v_(i-1) + w_(i-1) x p_i) (+ s_i qd_i for a prismatic
+    /// joint), as in the Newton-Euler pass, and body i (mass m, centre c,
+    /// inertia I_c about c) has T_i = (m |v_i + w_i x c|^2 + w_i . I_c w_i) / 2
+    /// (Featherstone 2008, Sec. 2.13, the kinetic energy v^T I v / 2 of a
+    /// spatial velocity), so T = sum T_i = v^T M v / 2. The potential is
+    /// U = -sum m_i g . x_ci with the gravity in frame i's axes,
+    /// g_i = R_i^T g_(i-1) (g_0 = g), and the height of its origin along g,
+    /// e_i = e_(i-1) + g_(i-1) . p_i: g . x_ci = e_i + g_i . c_i.
+    fn energies(&self, q: &[f64], v: &[f64]) -> (f64, f64) {
+        let mut w = Vector3::zeros();
+        let mut vo = Vector3::zeros();
+        let mut g = self.gravity;
+        let mut e = 0.0;
+        let (mut kinetic, mut potential) = (0.0, 0.0);
+        for (i, joint) in self.joints.iter().enumerate() {
+            let pose = joint.pose(q[i]);
+            let r = &pose.rotation;
+            let p = &pose.translation;
+            e += g.dot(p);
+            g = tr_mat_vec(r, &g);
+            vo = tr_mat_vec(r, &(vo + w.cross(p)));
+            w = tr_mat_vec(r, &w);
+            match joint.kind {
+                JointKind::Revolute => w += joint.axis * v[i],
+                JointKind::Prismatic => vo += joint.axis * v[i],
+            }
+            let b = &joint.body;
+            let vc = vo + w.cross(&b.com);
+            kinetic += 0.5 * (b.mass * vc.norm_squared() + w.dot(&mat_vec(&b.inertia, &w)));
+            potential -= b.mass * (e + g.dot(&b.com));
+        }
+        (kinetic, potential)
     }
 }
 
@@ -787,8 +908,35 @@ impl Plant for SerialChain {
         self.rnea_gravity(q)
     }
 
+    /// -sum m_i g . x_ci, zero with every centre of mass at the base
+    /// frame's origin height (J), in one outward pass: gravity carried into
+    /// each joint frame, g_i = R_i^T g_(i-1), and the height of its origin
+    /// along g, e_i = e_(i-1) + g_(i-1) . p_i, so g . x_ci = e_i + g_i . c_i.
     fn potential_energy(&self, q: &DVector<f64>) -> f64 {
-        self.potential(q)
+        self.check("q", q);
+        let v = [0.0; STACK_JOINTS];
+        if q.len() <= STACK_JOINTS {
+            self.energies(q.as_slice(), &v[..q.len()]).1
+        } else {
+            self.energies(q.as_slice(), &vec![0.0; q.len()]).1
+        }
+    }
+
+    /// v^T M(q) v / 2 (J) in one outward pass, without M(q): the sum of
+    /// the bodies' (m |v_i + w_i x c_i|^2 + w_i . I_ci w_i) / 2 with the
+    /// Newton-Euler pass's velocities in each joint frame.
+    fn kinetic_energy(&self, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
+        self.check("q", q);
+        self.check("v", v);
+        self.energies(q.as_slice(), v.as_slice()).0
+    }
+
+    /// Kinetic plus potential energy (J), both from one outward pass.
+    fn mechanical_energy(&self, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
+        self.check("q", q);
+        self.check("v", v);
+        let (kinetic, potential) = self.energies(q.as_slice(), v.as_slice());
+        kinetic + potential
     }
 
     fn inverse_dynamics(
@@ -1002,45 +1150,159 @@ impl Default for AbaOutward {
 
 /// One body's state in the articulated-body algorithm
 /// ([`SerialChain::aba_with_poses`]), in the base frame's coordinates: the
-/// motion subspace S (s_ang; s_lin), the articulated inertia
-/// [ia_aa, ia_al; ia_al^T, ia_ll] and bias force (p_ang; p_lin), the
-/// velocity-product acceleration c (bias_ang; bias_lin), U = I^A S,
-/// D = S^T U and u = tau - S^T p^A.
+/// motion subspace S (s_ang; s_lin), the body's spatial inertia
+/// [inertia_o, h x; -h x, mass 1] about the base origin ([`Sym3`]: a
+/// symmetric block by its upper triangle), its bias force (p_ang; p_lin)
+/// (U_i = I^A_i S_i once the inward pass has used it), the
+/// velocity-product acceleration c (bias_ang; bias_lin), D_i and u_i.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ArticulatedBody {
     s_ang: Vector3<f64>,
     s_lin: Vector3<f64>,
-    ia_aa: Matrix3<f64>,
-    ia_al: Matrix3<f64>,
-    ia_ll: Matrix3<f64>,
+    inertia_o: Sym3,
+    h: Vector3<f64>,
+    mass: f64,
     p_ang: Vector3<f64>,
     p_lin: Vector3<f64>,
     bias_ang: Vector3<f64>,
     bias_lin: Vector3<f64>,
-    u_ang: Vector3<f64>,
-    u_lin: Vector3<f64>,
     d: f64,
     u: f64,
 }
 
-impl Default for ArticulatedBody {
-    fn default() -> Self {
+impl ArticulatedBody {
+    /// An entry past the chain's last body (never read).
+    fn unused() -> Self {
         let z = Vector3::zeros();
         Self {
             s_ang: z,
             s_lin: z,
-            ia_aa: Matrix3::zeros(),
-            ia_al: Matrix3::zeros(),
-            ia_ll: Matrix3::zeros(),
+            inertia_o: Sym3::diagonal(0.0),
+            h: z,
+            mass: 0.0,
             p_ang: z,
             p_lin: z,
             bias_ang: z,
             bias_lin: z,
-            u_ang: z,
-            u_lin: z,
             d: 0.0,
             u: 0.0,
         }
+    }
+}
+
+/// What body i of [`SerialChain::aba_with_poses`]'s inward pass adds to its parent's
+/// articulated inertia [aa, al; al^T, ll] and bias force (p_ang; p_lin),
+/// in base coordinates.
+#[derive(Debug, Clone, Copy)]
+struct AbaToParent {
+    aa: Sym3,
+    al: Matrix3<f64>,
+    ll: Sym3,
+    p_ang: Vector3<f64>,
+    p_lin: Vector3<f64>,
+}
+
+impl Default for AbaToParent {
+    fn default() -> Self {
+        Self {
+            aa: Sym3::diagonal(0.0),
+            al: Matrix3::zeros(),
+            ll: Sym3::diagonal(0.0),
+            p_ang: Vector3::zeros(),
+            p_lin: Vector3::zeros(),
+        }
+    }
+}
+
+/// A symmetric 3 x 3 matrix by its upper triangle, (xx, yy, zz, xy, xz, yz):
+/// the articulated-body algorithm's angular and linear diagonal blocks,
+/// whose products and rank-one updates then take 6 entries instead of 9.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Sym3([f64; 6]);
+
+impl Sym3 {
+    /// x 1.
+    #[inline(always)]
+    fn diagonal(x: f64) -> Self {
+        Self([x, x, x, 0.0, 0.0, 0.0])
+    }
+
+    /// R I R^T for a symmetric I (its upper triangle read), the upper
+    /// triangle of (R I) R^T.
+    #[inline(always)]
+    fn rotated(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Self {
+        let ri = r * i;
+        let e = |a: usize, b: usize| {
+            ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)]
+        };
+        Self([e(0, 0), e(1, 1), e(2, 2), e(0, 1), e(0, 2), e(1, 2)])
+    }
+
+    /// += m (c.c 1 - c c^T), `cc` = c.c: the parallel-axis term of a mass m
+    /// at c.
+    #[inline(always)]
+    fn add_parallel_axis(&mut self, m: f64, c: &Vector3<f64>, cc: f64) {
+        let x = &mut self.0;
+        x[0] += (cc - c[0] * c[0]) * m;
+        x[1] += (cc - c[1] * c[1]) * m;
+        x[2] += (cc - c[2] * c[2]) * m;
+        x[3] += (0.0 - c[0] * c[1]) * m;
+        x[4] += (0.0 - c[0] * c[2]) * m;
+        x[5] += (0.0 - c[1] * c[2]) * m;
+    }
+
+    /// self y.
+    #[inline(always)]
+    fn mul(&self, y: &Vector3<f64>) -> Vector3<f64> {
+        let x = &self.0;
+        Vector3::new(
+            x[0] * y[0] + x[3] * y[1] + x[4] * y[2],
+            x[3] * y[0] + x[1] * y[1] + x[5] * y[2],
+            x[4] * y[0] + x[5] * y[1] + x[2] * y[2],
+        )
+    }
+
+    /// self - u w^T for w parallel to u (u u^T / D: symmetric).
+    #[inline(always)]
+    fn minus_outer(&self, u: &Vector3<f64>, w: &Vector3<f64>) -> Self {
+        let x = &self.0;
+        Self([
+            x[0] - u[0] * w[0],
+            x[1] - u[1] * w[1],
+            x[2] - u[2] * w[2],
+            x[3] - u[0] * w[1],
+            x[4] - u[0] * w[2],
+            x[5] - u[1] * w[2],
+        ])
+    }
+
+    /// self += other.
+    #[inline(always)]
+    fn add(&mut self, other: &Sym3) {
+        for (x, y) in self.0.iter_mut().zip(&other.0) {
+            *x += y;
+        }
+    }
+}
+
+/// R s_i, the joint axis in the base frame's axes (R: the joint frame's
+/// rotation to the base): column k of R, with its sign, for a coordinate
+/// axis +-e_k (the same bits as the product, whose other terms are zero).
+#[inline(always)]
+fn base_axis(r: &Matrix3<f64>, axis: &Vector3<f64>) -> Vector3<f64> {
+    let signed = |k: usize, x: f64| {
+        let column = r.column(k).into_owned();
+        if x > 0.0 {
+            column
+        } else {
+            -column
+        }
+    };
+    match (axis[0], axis[1], axis[2]) {
+        (x, y, z) if x.abs() == 1.0 && y == 0.0 && z == 0.0 => signed(0, x),
+        (x, y, z) if y.abs() == 1.0 && z == 0.0 && x == 0.0 => signed(1, y),
+        (x, y, z) if z.abs() == 1.0 && x == 0.0 && y == 0.0 => signed(2, z),
+        _ => mat_vec(r, axis),
     }
 }
 
@@ -1083,6 +1345,8 @@ type Columns = [[f64; STACK_JOINTS]; STACK_JOINTS];
 pub(crate) struct StackConfiguration {
     n: usize,
     q: [f64; STACK_JOINTS],
+    /// (sin q_i, cos q_i) of the revolute joints (unused for prismatic ones).
+    sin_cos: [(f64, f64); STACK_JOINTS],
     poses: [Pose; STACK_JOINTS],
     /// M(q), n x n, column after column (packed).
     mass: [f64; STACK_JOINTS * STACK_JOINTS],
@@ -1097,6 +1361,8 @@ pub(crate) struct StackConfiguration {
 pub(crate) struct PosesConfiguration {
     n: usize,
     q: [f64; STACK_JOINTS],
+    /// As [`StackConfiguration`]'s.
+    sin_cos: [(f64, f64); STACK_JOINTS],
     poses: [Pose; STACK_JOINTS],
 }
 
@@ -1107,6 +1373,10 @@ impl StackConfiguration {
         same_q(&self.q[..self.n], q)
     }
 }
+
+/// The q and the revolute joints' (sin q, cos q) of a step's start, from
+/// which a stage's are carried ([`SerialChain::poses_configuration`]).
+type NearAngles<'a> = Option<(&'a [f64], &'a [(f64, f64)])>;
 
 /// Whether two joint vectors are the same bits.
 #[inline]
@@ -1166,8 +1436,13 @@ fn cholesky_solve(l: &Columns, n: usize, b: &mut [f64; STACK_JOINTS]) {
 
 impl SerialChain {
     /// A stack configuration with the joint poses at q alone (n <=
-    /// [`STACK_JOINTS`]): M(q) and its factor are not computed.
-    fn poses_configuration(&self, q: &[f64]) -> ChainConfiguration {
+    /// [`STACK_JOINTS`]): M(q) and its factor are not computed. With
+    /// `near`, the q, sines and cosines of another configuration (a
+    /// step's start), each revolute joint within [`NEAR_ANGLE`] of it
+    /// takes sin q and cos q from them by the angle-addition formulas
+    /// ([`super::rotate`], within about an ulp of the direct values)
+    /// instead of a call to sin_cos; the others are computed afresh.
+    fn poses_configuration(&self, q: &[f64], near: NearAngles<'_>) -> ChainConfiguration {
         let n = self.joints.len();
         assert_eq!(
             q.len(),
@@ -1178,13 +1453,47 @@ impl SerialChain {
         let mut c = PosesConfiguration {
             n,
             q: [0.0; STACK_JOINTS],
+            sin_cos: [(0.0, 1.0); STACK_JOINTS],
             poses: [Pose::identity(); STACK_JOINTS],
         };
         c.q[..n].copy_from_slice(q);
-        for (slot, pose) in c.poses.iter_mut().zip(self.poses(q)) {
-            *slot = pose;
-        }
+        self.fill_poses(q, near, &mut c.sin_cos[..n], &mut c.poses[..n]);
         ChainConfiguration::Poses(c)
+    }
+
+    /// The joint poses at q into `poses` and the revolute joints' (sin q,
+    /// cos q) into `sin_cos` (n entries each); `near` as in
+    /// [`Self::poses_configuration`].
+    #[inline]
+    fn fill_poses(
+        &self,
+        q: &[f64],
+        near: NearAngles<'_>,
+        sin_cos_out: &mut [(f64, f64)],
+        poses: &mut [Pose],
+    ) {
+        for (i, joint) in self.joints.iter().enumerate() {
+            poses[i] = match joint.kind {
+                JointKind::Revolute => {
+                    let qi = q[i];
+                    let (s, c) = match near {
+                        Some((q0, sc0)) => {
+                            let d = qi - q0[i];
+                            // Written so that NaN falls back too.
+                            if d.abs() <= NEAR_ANGLE {
+                                rotate(sc0[i].0, sc0[i].1, d)
+                            } else {
+                                sin_cos(qi)
+                            }
+                        }
+                        None => sin_cos(qi),
+                    };
+                    sin_cos_out[i] = (s, c);
+                    joint.revolute_pose(s, c)
+                }
+                JointKind::Prismatic => joint.prismatic_pose(q[i]),
+            };
+        }
     }
 
     /// M(q)^-1 b with a stack configuration, or NaN where M(q) is not
@@ -1213,15 +1522,14 @@ impl Configured for SerialChain {
         let mut c = StackConfiguration {
             n,
             q: [0.0; STACK_JOINTS],
+            sin_cos: [(0.0, 1.0); STACK_JOINTS],
             poses: [Pose::identity(); STACK_JOINTS],
             mass: [0.0; STACK_JOINTS * STACK_JOINTS],
             chol: [[0.0; STACK_JOINTS]; STACK_JOINTS],
             positive: false,
         };
         c.q[..n].copy_from_slice(q.as_slice());
-        for (slot, pose) in c.poses.iter_mut().zip(self.poses(q.as_slice())) {
-            *slot = pose;
-        }
+        self.fill_poses(q.as_slice(), None, &mut c.sin_cos[..n], &mut c.poses[..n]);
         let mut composite = [BodyInertia::zero(); STACK_JOINTS];
         self.crba_with_poses(&c.poses[..n], &mut composite[..n], &mut c.mass[..n * n]);
         for (j, col) in c.chol.iter_mut().enumerate().take(n) {
@@ -1242,8 +1550,11 @@ impl Configured for SerialChain {
     ) -> ChainConfiguration {
         match base {
             ChainConfiguration::Stack(c) if c.is_at(q.as_slice()) => base.clone(),
-            ChainConfiguration::Stack(_) | ChainConfiguration::Poses(_) => {
-                self.poses_configuration(q.as_slice())
+            ChainConfiguration::Stack(c) => {
+                self.poses_configuration(q.as_slice(), Some((&c.q[..c.n], &c.sin_cos[..c.n])))
+            }
+            ChainConfiguration::Poses(c) => {
+                self.poses_configuration(q.as_slice(), Some((&c.q[..c.n], &c.sin_cos[..c.n])))
             }
             ChainConfiguration::Heap(_) => self.configuration(q),
         }
@@ -1318,8 +1629,11 @@ impl Configured for SerialChain {
     fn configuration_near_slice(&self, base: &ChainConfiguration, q: &[f64]) -> ChainConfiguration {
         match base {
             ChainConfiguration::Stack(c) if c.is_at(q) => base.clone(),
-            ChainConfiguration::Stack(_) | ChainConfiguration::Poses(_) => {
-                self.poses_configuration(q)
+            ChainConfiguration::Stack(c) => {
+                self.poses_configuration(q, Some((&c.q[..c.n], &c.sin_cos[..c.n])))
+            }
+            ChainConfiguration::Poses(c) => {
+                self.poses_configuration(q, Some((&c.q[..c.n], &c.sin_cos[..c.n])))
             }
             ChainConfiguration::Heap(_) => self.configuration(&DVector::from_column_slice(q)),
         }
@@ -1667,6 +1981,164 @@ mod tests {
                 worst = worst.max(relative(&a, &vector(&state["forward_dynamics"])));
             }
             assert!(worst < 1e-9, "{name}: {worst:e}");
+        }
+    }
+
+    /// The pose by nalgebra's axis-angle rotation and product, as
+    /// [`ChainJoint::pose`] was written before its coordinate-axis form.
+    fn pose_by_nalgebra(joint: &ChainJoint, q: f64) -> Pose {
+        let motion = Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(joint.axis), q);
+        Pose {
+            rotation: joint.origin.rotation * motion.into_inner(),
+            translation: joint.origin.translation,
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn revolute_poses_are_nalgebras_axis_angle_rotations(
+            k in 0usize..4, negative in proptest::bool::ANY,
+            rpy in proptest::array::uniform3(-3.0f64..3.0),
+            q in -10.0f64..10.0,
+        ) {
+            // A coordinate axis +-e_k (k < 3) or a general unit axis.
+            let mut axis = Vector3::zeros();
+            if k < 3 {
+                axis[k] = 1.0;
+            } else {
+                axis = Vector3::new(0.3, -0.5, 0.7).normalize();
+            }
+            if negative {
+                axis = -axis;
+            }
+            let joint = ChainJoint {
+                axis,
+                origin: Pose::from_xyz_rpy([0.1, -0.2, 0.3], rpy),
+                ..pendulum(1.0, 1.0).joints[0].clone()
+            };
+            let pose = joint.pose(q);
+            let reference = pose_by_nalgebra(&joint, q);
+            // sin_cos (libm crate) against the platform's: within an ulp.
+            let d = (pose.rotation - reference.rotation).amax();
+            prop_assert!(d <= 4.5e-16, "k {k}: {d:e}");
+            prop_assert_eq!(pose.translation, reference.translation);
+            // Given the same sine and cosine, the same bits for a
+            // coordinate axis (the zero terms left out change nothing).
+            let (s, c) = q.sin_cos();
+            let same = joint.revolute_pose(s, c);
+            if k < 3 {
+                prop_assert!(same_bits(same.rotation.as_slice(), reference.rotation.as_slice()));
+            } else {
+                prop_assert!((same.rotation - reference.rotation).amax() <= 2.3e-16);
+            }
+        }
+
+        #[test]
+        fn stage_poses_carried_from_the_step_start_are_the_fresh_ones_within_an_ulp(
+            arm in 0usize..ARM_NAMES.len(),
+            q0 in proptest::collection::vec(-10.0f64..10.0, 8),
+            d in proptest::collection::vec(-NEAR_ANGLE..NEAR_ANGLE, 8),
+        ) {
+            let chain = shipped_arm(ARM_NAMES[arm]);
+            let n = chain.joints.len();
+            let q0 = DVector::from_column_slice(&q0[..n]);
+            let q = &q0 + DVector::from_column_slice(&d[..n]);
+            let base = chain.configuration(&q0);
+            let (ChainConfiguration::Poses(near), ChainConfiguration::Poses(fresh)) =
+                (chain.configuration_near(&base, &q), chain.poses_configuration(q.as_slice(), None))
+            else {
+                panic!("not a poses configuration");
+            };
+            for i in 0..n {
+                let (a, b) = (near.sin_cos[i], fresh.sin_cos[i]);
+                if chain.joints[i].kind == JointKind::Revolute {
+                    // Against libm's sin_cos at q (the fresh values) and the
+                    // platform's: an ulp of 1 (absolute, as the poses use them).
+                    let (s, c) = q[i].sin_cos();
+                    for (x, y) in [(a.0, b.0), (a.1, b.1), (a.0, s), (a.1, c)] {
+                        prop_assert!((x - y).abs() <= 2.3e-16, "{i}: {x} vs {y}");
+                    }
+                }
+                let dr = (near.poses[i].rotation - fresh.poses[i].rotation).amax();
+                prop_assert!(dr <= 4.5e-16, "{i}: {dr:e}");
+            }
+            // A step of more than NEAR_ANGLE or NaN: computed afresh, the same bits.
+            for step in [NEAR_ANGLE * 1.01, -0.5, f64::NAN] {
+                let mut far = q0.clone();
+                far[n - 1] += step;
+                let (ChainConfiguration::Poses(a), ChainConfiguration::Poses(b)) =
+                    (chain.configuration_near(&base, &far), chain.poses_configuration(far.as_slice(), None))
+                else {
+                    panic!("not a poses configuration");
+                };
+                prop_assert_eq!(format!("{:?}", a.poses[n - 1]), format!("{:?}", b.poses[n - 1]));
+            }
+        }
+
+        #[test]
+        fn energies_are_those_of_the_mass_matrix_and_the_joint_poses(
+            arm in 0usize..ARM_NAMES.len(),
+            q in proptest::collection::vec(-3.0f64..3.0, 8),
+            v in proptest::collection::vec(-4.0f64..4.0, 8),
+        ) {
+            let chain = shipped_arm(ARM_NAMES[arm]);
+            let n = chain.joints.len();
+            let (q, v) = (DVector::from_column_slice(&q[..n]), DVector::from_column_slice(&v[..n]));
+            let kinetic = 0.5 * v.dot(&(chain.crba(&q) * &v));
+            // -sum m g . x_c with the centres of mass in the base frame.
+            let potential: f64 = chain
+                .joint_poses(&q)
+                .iter()
+                .zip(&chain.joints)
+                .map(|(pose, j)| -j.body.mass * chain.gravity.dot(&(pose.rotation * j.body.com + pose.translation)))
+                .sum();
+            let scale = 1.0 + kinetic.abs() + potential.abs();
+            let t = chain.kinetic_energy(&q, &v);
+            let u = chain.potential_energy(&q);
+            prop_assert!((t - kinetic).abs() <= 1e-13 * scale, "{t} vs {kinetic}");
+            prop_assert!((u - potential).abs() <= 1e-13 * scale, "{u} vs {potential}");
+            prop_assert!((chain.mechanical_energy(&q, &v) - (t + u)).abs() <= 1e-15 * scale);
+            prop_assert!(t >= 0.0);
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn symmetric_blocks_are_the_full_matrices_products(
+            rpy in proptest::array::uniform3(-3.0f64..3.0),
+            diag in proptest::array::uniform3(0.01f64..2.0),
+            off in proptest::array::uniform3(-0.5f64..0.5),
+            c in proptest::array::uniform3(-1.0f64..1.0),
+            y in proptest::array::uniform3(-3.0f64..3.0),
+            m in 0.1f64..5.0,
+        ) {
+            let full = |x: &Sym3| {
+                let e = &x.0;
+                Matrix3::new(e[0], e[3], e[4], e[3], e[1], e[5], e[4], e[5], e[2])
+            };
+            let r = Pose::from_xyz_rpy([0.0; 3], rpy).rotation;
+            let i = Matrix3::new(diag[0], off[0], off[1], off[0], diag[1], off[2], off[1], off[2], diag[2]);
+            let (c, y) = (Vector3::from(c), Vector3::from(y));
+            let mut x = Sym3::rotated(&r, &i);
+            prop_assert!((full(&x) - r * i * r.transpose()).amax() <= 1e-15);
+            x.add_parallel_axis(m, &c, c.norm_squared());
+            let parallel = r * i * r.transpose()
+                + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m;
+            prop_assert!((full(&x) - parallel).amax() <= 1e-14);
+            prop_assert!((x.mul(&y) - parallel * y).amax() <= 1e-14);
+            let w = y * 0.37;
+            prop_assert!((full(&x.minus_outer(&y, &w)) - (parallel - y * w.transpose())).amax() <= 1e-14);
+            let mut sum = x;
+            sum.add(&Sym3::diagonal(m));
+            prop_assert!((full(&sum) - (parallel + Matrix3::identity() * m)).amax() <= 1e-14);
+            // The axis in base coordinates: a column of R for +-e_k.
+            for k in 0..3 {
+                for sign in [1.0, -1.0] {
+                    let mut axis = Vector3::zeros();
+                    axis[k] = sign;
+                    prop_assert!(same_bits(base_axis(&r, &axis).as_slice(), (r * axis).as_slice()));
+                }
+            }
         }
     }
 
