@@ -28,7 +28,7 @@
 use crate::output::OutputDir;
 use crate::{Error, Result, RUN_FILES};
 use armctl::metrics::{MetricSettings, Metrics, MetricsAccumulator};
-use armctl::sim::{append_csv_rows, csv_header, Trace, TraceRow};
+use armctl::sim::{csv_header, Trace, TraceRow};
 use std::io::Write as _;
 use std::path::Path;
 use std::sync::mpsc;
@@ -93,6 +93,90 @@ impl Recording {
     }
 }
 
+/// The CSV lines of whole rows, the bytes of [`armctl::sim::append_csv_rows`]
+/// (zmij's shortest round-trip text, NaN as "NaN"), with less formatting:
+/// a value whose bits are those of the same column in the row before, or
+/// of the earlier column it repeated in the first row of the call (its
+/// alias: `q_meas` of an ideal sensor is `q`), gets that value's text
+/// copied instead of formatted again. The same bits give the same text, so
+/// the bytes cannot differ; the first row of each call is formatted whole.
+struct RowFormatter {
+    width: usize,
+    /// The row before's bits, by column.
+    bits: Vec<u64>,
+    /// Where the row before's text (and, up to the column being written,
+    /// this row's) is in the output: start and length, by column.
+    spans: Vec<(usize, usize)>,
+    /// By column, the first earlier column with the same bits in the first
+    /// row of the call (itself if none).
+    alias: Vec<usize>,
+    zmij: zmij::Buffer,
+}
+
+impl RowFormatter {
+    fn new(width: usize) -> Self {
+        RowFormatter {
+            width,
+            bits: vec![0; width],
+            spans: vec![(0, 0); width],
+            alias: (0..width).collect(),
+            zmij: zmij::Buffer::new(),
+        }
+    }
+
+    /// Appends the lines of `values`, whole rows, to `out`.
+    fn append(&mut self, values: &[f64], out: &mut Vec<u8>) {
+        let width = self.width;
+        assert_eq!(values.len() % width, 0, "whole rows");
+        let mut rows = values.chunks_exact(width);
+        let Some(first) = rows.next() else { return };
+        for (j, v) in first.iter().enumerate() {
+            if j > 0 {
+                out.push(b',');
+            }
+            let start = out.len();
+            out.extend_from_slice(self.zmij.format(*v).as_bytes());
+            self.bits[j] = v.to_bits();
+            self.spans[j] = (start, out.len() - start);
+            self.alias[j] = (0..j).find(|&k| self.bits[k] == self.bits[j]).unwrap_or(j);
+        }
+        out.push(b'\n');
+        let bits = &mut self.bits[..width];
+        let spans = &mut self.spans[..width];
+        let alias = &self.alias[..width];
+        for row in rows {
+            let row = &row[..width];
+            // A row's text is at most 25 bytes a value with its comma: no
+            // growth inside the row.
+            out.reserve(width * 25 + 1);
+            for j in 0..width {
+                if j > 0 {
+                    out.push(b',');
+                }
+                let v = row[j];
+                let new_bits = v.to_bits();
+                let start = out.len();
+                let (s, len) = if new_bits == bits[j] {
+                    spans[j]
+                } else if alias[j] != j && new_bits == row[alias[j]].to_bits() {
+                    // The alias is an earlier column: its span is this
+                    // row's already.
+                    spans[alias[j]]
+                } else {
+                    out.extend_from_slice(self.zmij.format(v).as_bytes());
+                    bits[j] = new_bits;
+                    spans[j] = (start, out.len() - start);
+                    continue;
+                };
+                out.extend_from_within(s..s + len);
+                bits[j] = new_bits;
+                spans[j] = (start, len);
+            }
+            out.push(b'\n');
+        }
+    }
+}
+
 /// The CSV's text as the recording thread writes it.
 enum CsvWriter<'a> {
     Memory(Vec<u8>),
@@ -107,13 +191,13 @@ enum CsvWriter<'a> {
 }
 
 impl CsvWriter<'_> {
-    fn append(&mut self, joints: usize, values: &[f64]) {
+    fn append(&mut self, format: &mut RowFormatter, values: &[f64]) {
         if let CsvWriter::Pending(dir, inputs, header) = self {
             *self = match begin_csv(dir, inputs, header) {
                 Ok((out, file)) => {
                     // Room for a whole block's text at once: no
                     // reallocations (each a copy into new pages) as it grows.
-                    let width = armctl::sim::column_names(joints).len();
+                    let width = format.width;
                     let mut block = std::mem::take(header);
                     block.reserve(BLOCK_ROWS * width * CSV_BYTES_PER_VALUE);
                     CsvWriter::File { out, file, block }
@@ -122,10 +206,10 @@ impl CsvWriter<'_> {
             };
         }
         match self {
-            CsvWriter::Memory(text) => append_csv_rows(joints, values, text),
+            CsvWriter::Memory(text) => format.append(values, text),
             CsvWriter::File { out, file, block } => {
                 block.clear();
-                append_csv_rows(joints, values, block);
+                format.append(values, block);
                 if let Err(e) = file.write_all(block) {
                     let path = out.dir().join("trajectory.csv");
                     let _ = std::fs::remove_file(&path);
@@ -198,8 +282,9 @@ pub fn record<R>(
             };
             let mut accumulator = MetricsAccumulator::new(joints, &MetricSettings::default());
             let mut trace = keep_trace.then(|| Trace::with_capacity(joints, expected_rows));
+            let mut format = RowFormatter::new(width);
             for block in received {
-                writer.append(joints, &block);
+                writer.append(&mut format, &block);
                 for values in block.chunks_exact(width) {
                     let row = TraceRow::from_values(joints, values);
                     accumulator.push(&row);
@@ -333,6 +418,69 @@ mod tests {
                 let got = recording.metrics(result.completed());
                 assert_eq!(bits(&got), bits(&expected));
             }
+        }
+    }
+
+    #[test]
+    fn the_row_formatter_writes_the_bytes_of_append_csv_rows() {
+        // Columns that repeat the row before, repeat an earlier column in
+        // some rows and not others, alias in the first row only, signed
+        // zeros, NaNs with other payloads, infinities; cut into calls of
+        // 1, 2, 7 and 64 rows (the first row of each formatted whole).
+        let joints = 2;
+        let width = armctl::sim::column_names(joints).len();
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut values = Vec::new();
+        for r in 0..200 {
+            let mut row = vec![0.0; width];
+            for (j, x) in row.iter_mut().enumerate() {
+                let pick = next() % 8;
+                *x = match (j % 6, pick) {
+                    (_, 0) => f64::from_bits(next()),
+                    (1, _) => 0.5,
+                    (2, _) if r % 3 == 0 => -0.0,
+                    (2, _) => 0.0,
+                    (3, _) => f64::from_bits(0x7ff8_0000_0000_0000 | (next() & 0xff)),
+                    (4, 1) => f64::INFINITY,
+                    (4, 2) => f64::NEG_INFINITY,
+                    _ => (next() % 1000) as f64 * 1e-3 - 0.5,
+                };
+            }
+            // Column 11 (q_meas1) is column 1 (q1) in most rows.
+            if r % 5 != 4 {
+                row[11] = row[1];
+            }
+            // Column 20 is column 19 in the first row only.
+            if r == 0 {
+                row[20] = row[19];
+            }
+            values.extend(row);
+        }
+        let mut expected = Vec::new();
+        armctl::sim::append_csv_rows(joints, &values, &mut expected);
+        for rows_per_call in [1, 2, 7, 64, 200] {
+            let mut format = RowFormatter::new(width);
+            let mut got = Vec::new();
+            for call in values.chunks(rows_per_call * width) {
+                format.append(call, &mut got);
+            }
+            assert!(got == expected, "{rows_per_call} rows a call");
+            // As the file writer uses it: the text cleared between calls.
+            let mut format = RowFormatter::new(width);
+            let mut joined = Vec::new();
+            let mut block = Vec::new();
+            for call in values.chunks(rows_per_call * width) {
+                block.clear();
+                format.append(call, &mut block);
+                joined.extend_from_slice(&block);
+            }
+            assert!(joined == expected, "{rows_per_call} rows a call, cleared");
         }
     }
 
