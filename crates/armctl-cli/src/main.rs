@@ -242,9 +242,11 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     // The rows are formatted and written into `out` (begun at the first
     // row), measured and (for the plots) kept on a second thread as the
     // loop logs them (report::record).
+    let layout = report::record::TrajectoryLayout::of(&scenario).map_err(bad_input)?;
     let csv = report::record::CsvTarget::Run {
         dir: out,
         inputs: &[file],
+        layout: &layout,
     };
     let (ran, recording) =
         report::record::record(sim.joints(), !no_plots, expected_rows, csv, |sink| {

@@ -143,6 +143,149 @@ fn a_run_directory_is_whole_or_marked_incomplete() {
 }
 
 #[test]
+fn output_npy_and_columns_are_validated_and_keep_the_directory_whole() {
+    let dir = tmp("output-npy");
+    let base = "duration = 0.3\n[controller]\nkind = \"pd\"\n";
+    // Every key of [output] checked: the file, the dotted key, the value
+    // and what is allowed, exit 2, nothing written.
+    for (table, key, value, allowed) in [
+        (
+            "trajectory = \"parquet\"",
+            "output.trajectory",
+            "\"parquet\"",
+            "`csv` or `npy`",
+        ),
+        ("trajectory = 3", "output.trajectory", "3", "expected"),
+        (
+            "columns = [\"t\", \"q3\"]",
+            "output.columns[1]",
+            "\"q3\"",
+            "a column of this 2-joint arm: t, q1, q2,",
+        ),
+        (
+            "columns = [\"q1\", \"q1\"]",
+            "output.columns[1]",
+            "\"q1\"",
+            "each column once",
+        ),
+        (
+            "columns = \"t\"",
+            "output.columns",
+            "\"t\"",
+            "expected an array",
+        ),
+        ("columns = [1]", "output.columns", "1", "expected a string"),
+        (
+            "format = \"npy\"",
+            "output.format",
+            "\"npy\"",
+            "expected `trajectory` or `columns`",
+        ),
+    ] {
+        let f = write(
+            &dir,
+            "bad.toml",
+            format!("{base}[output]\n{table}\n").as_bytes(),
+        );
+        let out = dir.join("bad-out");
+        let err = exits(2, armctl().arg("run").arg(&f).arg("--out").arg(&out));
+        assert!(
+            err.contains("bad.toml")
+                && err.contains(key)
+                && err.contains(value)
+                && err.contains(allowed),
+            "{table}: {err}"
+        );
+        assert!(!out.exists(), "{table}");
+        exits(2, armctl().arg("check").arg(&f));
+    }
+    // A CSV run, then the same directory as .npy: the CSV goes, the
+    // manifest lists trajectory.npy, the resolved scenario keeps [output]
+    // and running it writes the same bytes.
+    let csv = write(&dir, "csv.toml", base.as_bytes());
+    let npy = write(
+        &dir,
+        "npy.toml",
+        format!("{base}[output]\ntrajectory = \"npy\"\ncolumns = [\"t\", \"q2\", \"tau1\"]\n")
+            .as_bytes(),
+    );
+    let out = dir.join("out");
+    for f in [&csv, &npy] {
+        exits(
+            0,
+            armctl()
+                .arg("run")
+                .arg(f)
+                .arg("--out")
+                .arg(&out)
+                .arg("--no-plots"),
+        );
+    }
+    assert_eq!(
+        names(&out),
+        [
+            "manifest.json",
+            "scenario.toml",
+            "summary.json",
+            "trajectory.npy"
+        ]
+    );
+    let m = manifest(&out);
+    assert_eq!(m["complete"], true);
+    let listed: Vec<&str> = m["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["path"].as_str().unwrap())
+        .collect();
+    assert_eq!(listed, ["scenario.toml", "summary.json", "trajectory.npy"]);
+    let bytes = std::fs::read(out.join("trajectory.npy")).unwrap();
+    // 301 rows of 3 values after a 64-byte-aligned header naming them.
+    let header = String::from_utf8_lossy(&bytes[..bytes.len() - 301 * 24]).into_owned();
+    assert!(
+        header.starts_with("\u{fffd}NUMPY")
+            && header.contains("'descr': [('t', '<f8'), ('q2', '<f8'), ('tau1', '<f8')]")
+            && header.contains("'shape': (301,)"),
+        "{header}"
+    );
+    let resolved = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+    assert!(
+        resolved.contains("[output]\ntrajectory = \"npy\""),
+        "{resolved}"
+    );
+    let again = dir.join("again");
+    exits(
+        0,
+        armctl()
+            .arg("run")
+            .arg(out.join("scenario.toml"))
+            .arg("--out")
+            .arg(&again)
+            .arg("--no-plots"),
+    );
+    assert!(std::fs::read(again.join("trajectory.npy")).unwrap() == bytes);
+    // Killed while writing trajectory.npy (5 s, 1.2 MB, past the 1 MB
+    // limit): the manifest says incomplete.
+    let long = write(
+        &dir,
+        "long.toml",
+        format!("duration = 5.0\n[controller]\nkind = \"pd\"\n[output]\ntrajectory = \"npy\"\n")
+            .as_bytes(),
+    );
+    let killed = armctl_limited(2048, false)
+        .arg("run")
+        .arg(&long)
+        .arg("--out")
+        .arg(&out)
+        .arg("--no-plots")
+        .output()
+        .unwrap();
+    assert_eq!(killed.status.code(), None, "killed by a signal");
+    assert_eq!(names(&out), ["manifest.json", "trajectory.npy"]);
+    assert_eq!(manifest(&out)["complete"], false);
+}
+
+#[test]
 fn an_output_never_overwrites_an_input() {
     let dir = tmp("input-out");
     let text = b"# my notes\nduration = 0.2\n[controller]\nkind = \"pd\"\n";

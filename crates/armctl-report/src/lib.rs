@@ -243,15 +243,17 @@ pub fn trajectory_figure(trace: &Trace, title: &str) -> Figure {
 
 /// The files `armctl run` writes into its directory (beside
 /// [`output::MANIFEST`]).
-pub const RUN_FILES: [&str; 5] = [
+pub const RUN_FILES: [&str; 6] = [
     "trajectory.csv",
+    "trajectory.npy",
     "scenario.toml",
     "summary.json",
     "trajectory.svg",
     "trajectory.png",
 ];
 
-/// Writes a run's files into `dir`: `trajectory.csv`, `scenario.toml`,
+/// Writes a run's files into `dir`: `trajectory.csv` (or what the
+/// scenario's `[output]` asks for: [`record::TrajectoryLayout`]), `scenario.toml`,
 /// `summary.json`, (unless `plots` is false) `trajectory.svg`/`.png`, and
 /// last `manifest.json` ([`OutputDir`]: every earlier output's files are
 /// removed first, and a directory where one of `inputs` would be replaced is
@@ -319,6 +321,13 @@ fn write_run_files(
 ) -> Result<Summary> {
     let owned: Vec<String> = RUN_FILES.iter().map(|s| s.to_string()).collect();
     let begin = || OutputDir::begin(dir, "run", &owned, inputs);
+    let layout = record::TrajectoryLayout::of(scenario)?;
+    let csv = match csv {
+        RunCsv::Trace(trace) if layout != record::TrajectoryLayout::csv(scenario.joints()) => {
+            RunCsv::Text(record::encode_trace(&layout, trace))
+        }
+        other => other,
+    };
     let out = match csv {
         // Straight into the file, in blocks of text (no copy of the whole
         // CSV in memory); removed if writing fails.
@@ -339,7 +348,7 @@ fn write_run_files(
         }
         RunCsv::Text(text) => {
             let out = begin()?;
-            out.write("trajectory.csv", &text)?;
+            out.write(layout.file_name(), &text)?;
             out
         }
         RunCsv::Written(out) => out,

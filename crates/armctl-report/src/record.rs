@@ -28,6 +28,7 @@
 use crate::output::OutputDir;
 use crate::{Error, Result, RUN_FILES};
 use armctl::metrics::{MetricSettings, Metrics, MetricsAccumulator};
+use armctl::scenario::{Scenario, TrajectoryFormat};
 use armctl::sim::{csv_header, Trace, TraceRow};
 use std::io::Write as _;
 use std::path::Path;
@@ -49,12 +50,15 @@ pub enum CsvTarget<'a> {
     Memory,
     /// Into the output directory of `armctl run` at `dir`, begun as
     /// [`OutputDir::begin`] with [`RUN_FILES`] and the run's `inputs`
-    /// ([`RecordedCsv::Written`]).
+    /// ([`RecordedCsv::Written`]), as `layout` says (the scenario's
+    /// `[output]`: `trajectory.csv` or `trajectory.npy`, its columns).
     Run {
         /// The output directory.
         dir: &'a Path,
         /// The files the run read (refused as outputs).
         inputs: &'a [&'a Path],
+        /// The trajectory file's format and columns.
+        layout: &'a TrajectoryLayout,
     },
 }
 
@@ -177,11 +181,172 @@ impl RowFormatter {
     }
 }
 
-/// The CSV's text as the recording thread writes it.
+/// What a run's trajectory file holds: its format and columns
+/// (`[output]` of the scenario, `docs/SCENARIOS.md`), and the encoding of
+/// whole rows of every column into it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryLayout {
+    format: TrajectoryFormat,
+    /// Indices of the file's columns among the arm's; `None`: every column.
+    columns: Option<Vec<usize>>,
+    /// The file's column names, in its order.
+    names: Vec<String>,
+    /// Every column of the arm.
+    width: usize,
+}
+
+impl TrajectoryLayout {
+    /// The default: `trajectory.csv`, every column of an arm of `joints`
+    /// joints.
+    pub fn csv(joints: usize) -> Self {
+        let names = armctl::sim::column_names(joints);
+        TrajectoryLayout {
+            format: TrajectoryFormat::Csv,
+            columns: None,
+            width: names.len(),
+            names,
+        }
+    }
+
+    /// The layout `scenario`'s `[output]` asks for.
+    pub fn of(scenario: &Scenario) -> Result<Self> {
+        let joints = scenario.joints();
+        let all = armctl::sim::column_names(joints);
+        let output = &scenario.spec.output;
+        let indices = output.column_indices(joints)?;
+        let every = output.columns.is_empty();
+        Ok(TrajectoryLayout {
+            format: output.trajectory,
+            names: indices.iter().map(|&i| all[i].clone()).collect(),
+            columns: (!every).then_some(indices),
+            width: all.len(),
+        })
+    }
+
+    /// The file's name in a run's directory.
+    pub fn file_name(&self) -> &'static str {
+        match self.format {
+            TrajectoryFormat::Csv => "trajectory.csv",
+            TrajectoryFormat::Npy => "trajectory.npy",
+        }
+    }
+
+    /// The file's beginning: the CSV's header line, or the `.npy` header
+    /// for `rows` rows (always the same length, so that it can be
+    /// rewritten with the final count over the one written first).
+    pub fn head(&self, rows: usize) -> Vec<u8> {
+        match self.format {
+            TrajectoryFormat::Csv => (self.names.join(",") + "\n").into_bytes(),
+            TrajectoryFormat::Npy => self.npy_header(rows),
+        }
+    }
+
+    /// The `.npy` version 1.0 header: magic, version, the dictionary's
+    /// length (u16, little-endian) and the dictionary of a structured dtype
+    /// of `<f8` fields named as the columns, shape `(rows,)`, padded with
+    /// spaces and a newline to a multiple of 64 bytes (NumPy's format
+    /// specification, `numpy.lib.format`).
+    fn npy_header(&self, rows: usize) -> Vec<u8> {
+        let fields: Vec<String> = self
+            .names
+            .iter()
+            .map(|n| format!("('{n}', '<f8')"))
+            .collect();
+        let dict = |rows: &str| {
+            format!(
+                "{{'descr': [{}], 'fortran_order': False, 'shape': ({rows},), }}",
+                fields.join(", ")
+            )
+        };
+        // The longest count's length, so that every count fits.
+        let longest = 10 + dict(&u64::MAX.to_string()).len() + 1;
+        let total = longest.div_ceil(64) * 64;
+        let mut text = dict(&rows.to_string());
+        while 10 + text.len() + 1 < total {
+            text.push(' ');
+        }
+        text.push('\n');
+        let len = u16::try_from(text.len()).expect("an npy header under 64 KB");
+        let mut out = b"\x93NUMPY\x01\x00".to_vec();
+        out.extend_from_slice(&len.to_le_bytes());
+        out.extend_from_slice(text.as_bytes());
+        out
+    }
+
+    /// Bytes reserved per row of the file's body.
+    fn row_bytes(&self) -> usize {
+        let per_value = match self.format {
+            TrajectoryFormat::Csv => CSV_BYTES_PER_VALUE,
+            TrajectoryFormat::Npy => 8,
+        };
+        self.names.len() * per_value
+    }
+}
+
+/// Encodes whole rows of every column into a trajectory file's body.
+struct Encoder {
+    layout: TrajectoryLayout,
+    format: RowFormatter,
+    /// The chosen columns of a block's rows.
+    chosen: Vec<f64>,
+}
+
+impl Encoder {
+    fn new(layout: TrajectoryLayout) -> Self {
+        Encoder {
+            format: RowFormatter::new(layout.names.len()),
+            chosen: Vec::new(),
+            layout,
+        }
+    }
+
+    /// Appends the encoding of `values` (whole rows of every column).
+    fn append(&mut self, values: &[f64], out: &mut Vec<u8>) {
+        let values = match &self.layout.columns {
+            None => values,
+            Some(columns) => {
+                self.chosen.clear();
+                for row in values.chunks_exact(self.layout.width) {
+                    self.chosen.extend(columns.iter().map(|&i| row[i]));
+                }
+                &self.chosen
+            }
+        };
+        match self.layout.format {
+            TrajectoryFormat::Csv => self.format.append(values, out),
+            TrajectoryFormat::Npy => {
+                out.reserve(values.len() * 8);
+                for v in values {
+                    out.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+        }
+    }
+}
+
+/// The trajectory file of a run: its layout, and whole rows encoded into
+/// it (a trace's rows in blocks).
+pub(crate) fn encode_trace(layout: &TrajectoryLayout, trace: &Trace) -> Vec<u8> {
+    let mut out = layout.head(trace.len());
+    let mut encoder = Encoder::new(layout.clone());
+    let mut block = Vec::with_capacity(BLOCK_ROWS * layout.width);
+    let rows: Vec<TraceRow> = trace.rows().collect();
+    for chunk in rows.chunks(BLOCK_ROWS) {
+        block.clear();
+        for row in chunk {
+            block.extend_from_slice(row.values());
+        }
+        encoder.append(&block, &mut out);
+    }
+    out
+}
+
+/// The trajectory as the recording thread writes it.
 enum CsvWriter<'a> {
+    /// The default CSV, in memory.
     Memory(Vec<u8>),
-    /// Not begun yet: the directory and inputs, and the header.
-    Pending(&'a Path, &'a [&'a Path], Vec<u8>),
+    /// Not begun yet: the directory and inputs.
+    Pending(&'a Path, &'a [&'a Path]),
     File {
         out: OutputDir,
         file: std::fs::File,
@@ -191,60 +356,78 @@ enum CsvWriter<'a> {
 }
 
 impl CsvWriter<'_> {
-    fn append(&mut self, format: &mut RowFormatter, values: &[f64]) {
-        if let CsvWriter::Pending(dir, inputs, header) = self {
-            *self = match begin_csv(dir, inputs, header) {
+    fn append(&mut self, encoder: &mut Encoder, values: &[f64]) {
+        if let CsvWriter::Pending(dir, inputs) = self {
+            *self = match begin_file(dir, inputs, &encoder.layout) {
                 Ok((out, file)) => {
                     // Room for a whole block's text at once: no
                     // reallocations (each a copy into new pages) as it grows.
-                    let width = format.width;
-                    let mut block = std::mem::take(header);
-                    block.reserve(BLOCK_ROWS * width * CSV_BYTES_PER_VALUE);
+                    let block = Vec::with_capacity(BLOCK_ROWS * encoder.layout.row_bytes());
                     CsvWriter::File { out, file, block }
                 }
                 Err(e) => CsvWriter::Failed(e),
             };
         }
         match self {
-            CsvWriter::Memory(text) => format.append(values, text),
+            CsvWriter::Memory(text) => encoder.append(values, text),
             CsvWriter::File { out, file, block } => {
                 block.clear();
-                format.append(values, block);
+                encoder.append(values, block);
                 if let Err(e) = file.write_all(block) {
-                    let path = out.dir().join("trajectory.csv");
-                    let _ = std::fs::remove_file(&path);
-                    *self = CsvWriter::Failed(Error::Io {
-                        path: path.display().to_string(),
-                        source: e,
-                    });
+                    *self = CsvWriter::Failed(io_failed(out, &encoder.layout, e));
                 }
             }
             CsvWriter::Pending(..) | CsvWriter::Failed(_) => {}
         }
     }
 
-    fn finish(self) -> RecordedCsv {
+    /// Ends the file; a `.npy`'s header is rewritten with the count of
+    /// `rows` recorded.
+    fn finish(self, encoder: &Encoder, rows: usize) -> RecordedCsv {
         match self {
-            CsvWriter::Memory(text) | CsvWriter::Pending(_, _, text) => RecordedCsv::Text(text),
-            CsvWriter::File { out, .. } => RecordedCsv::Written(Ok(out)),
+            CsvWriter::Memory(text) => RecordedCsv::Text(text),
+            CsvWriter::Pending(..) => RecordedCsv::Text(encoder.layout.head(0)),
+            CsvWriter::File { out, mut file, .. } => {
+                if encoder.layout.format == TrajectoryFormat::Npy {
+                    use std::io::{Seek as _, SeekFrom};
+                    let head = encoder.layout.head(rows);
+                    let rewritten = file
+                        .seek(SeekFrom::Start(0))
+                        .and_then(|_| file.write_all(&head));
+                    if let Err(e) = rewritten {
+                        return RecordedCsv::Written(Err(io_failed(&out, &encoder.layout, e)));
+                    }
+                }
+                RecordedCsv::Written(Ok(out))
+            }
             CsvWriter::Failed(e) => RecordedCsv::Written(Err(e)),
         }
     }
 }
 
-/// Begins `armctl run`'s output in `dir` and writes the CSV's `header`.
-fn begin_csv(dir: &Path, inputs: &[&Path], header: &[u8]) -> Result<(OutputDir, std::fs::File)> {
+/// The error of writing the trajectory file, which is removed.
+fn io_failed(out: &OutputDir, layout: &TrajectoryLayout, e: std::io::Error) -> Error {
+    let path = out.dir().join(layout.file_name());
+    let _ = std::fs::remove_file(&path);
+    Error::Io {
+        path: path.display().to_string(),
+        source: e,
+    }
+}
+
+/// Begins `armctl run`'s output in `dir` and writes the trajectory file's
+/// head (for 0 rows: a `.npy` cut by a kill says no rows).
+fn begin_file(
+    dir: &Path,
+    inputs: &[&Path],
+    layout: &TrajectoryLayout,
+) -> Result<(OutputDir, std::fs::File)> {
     let owned: Vec<String> = RUN_FILES.iter().map(|s| s.to_string()).collect();
     let out = OutputDir::begin(dir, "run", &owned, inputs)?;
-    let path = dir.join("trajectory.csv");
-    let mut file = out.create("trajectory.csv")?;
-    file.write_all(header).map_err(|e| {
-        let _ = std::fs::remove_file(&path);
-        Error::Io {
-            path: path.display().to_string(),
-            source: e,
-        }
-    })?;
+    let mut file = out.create(layout.file_name())?;
+    if let Err(e) = file.write_all(&layout.head(0)) {
+        return Err(io_failed(&out, layout, e));
+    }
     Ok((out, file))
 }
 
@@ -271,20 +454,25 @@ pub fn record<R>(
         // thread) every BLOCK_ROWS rows.
         let (recycle, recycled) = mpsc::channel::<Vec<f64>>();
         let recorder = scope.spawn(move || {
-            let header = csv_header(joints).into_bytes();
-            let mut writer = match csv {
+            let (mut writer, layout) = match csv {
                 CsvTarget::Memory => {
-                    let mut text = header;
+                    let mut text = csv_header(joints).into_bytes();
                     text.reserve(expected_rows.saturating_mul(width * CSV_BYTES_PER_VALUE));
-                    CsvWriter::Memory(text)
+                    (CsvWriter::Memory(text), TrajectoryLayout::csv(joints))
                 }
-                CsvTarget::Run { dir, inputs } => CsvWriter::Pending(dir, inputs, header),
+                CsvTarget::Run {
+                    dir,
+                    inputs,
+                    layout,
+                } => (CsvWriter::Pending(dir, inputs), layout.clone()),
             };
+            let mut encoder = Encoder::new(layout);
+            let mut recorded = 0;
             let mut accumulator = MetricsAccumulator::new(joints, &MetricSettings::default());
             let mut trace = keep_trace.then(|| Trace::with_capacity(joints, expected_rows));
-            let mut format = RowFormatter::new(width);
             for block in received {
-                writer.append(&mut format, &block);
+                writer.append(&mut encoder, &block);
+                recorded += block.len() / width;
                 for values in block.chunks_exact(width) {
                     let row = TraceRow::from_values(joints, values);
                     accumulator.push(&row);
@@ -296,7 +484,7 @@ pub fn record<R>(
                 // the block is freed here.
                 let _ = recycle.send(block);
             }
-            (writer.finish(), trace, accumulator)
+            (writer.finish(&encoder, recorded), trace, accumulator)
         });
         let mut block = Vec::with_capacity(block_len);
         let mut rows = 0;
@@ -342,7 +530,6 @@ pub fn record<R>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use armctl::scenario::Scenario;
 
     /// The open loop of `scenarios/basic/open-loop.toml` (the arm falls
     /// from q0 = (0.5, 0.5) under zero torque), `duration` s, a row every
@@ -388,6 +575,7 @@ mod tests {
                 CsvTarget::Run {
                     dir: &dir,
                     inputs: &[],
+                    layout: &TrajectoryLayout::csv(2),
                 },
             ] {
                 let mut sim = s.assemble().unwrap();
@@ -484,12 +672,153 @@ mod tests {
         }
     }
 
+    /// A `.npy` file of a one-dimensional array of `<f8` records, read
+    /// independently of the writer: (field names, rows of values).
+    fn read_npy(bytes: &[u8]) -> (Vec<String>, Vec<Vec<f64>>) {
+        assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00");
+        let len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+        assert_eq!((10 + len) % 64, 0, "the data aligned to 64 bytes");
+        let header = std::str::from_utf8(&bytes[10..10 + len]).unwrap();
+        assert!(header.ends_with('\n'));
+        let descr = header
+            .split("'descr': [")
+            .nth(1)
+            .unwrap()
+            .split(']')
+            .next()
+            .unwrap();
+        let names: Vec<String> = descr
+            .split("), ")
+            .map(|f| {
+                let mut parts = f.trim_matches(|c| c == '(' || c == ')').split(", ");
+                let name = parts.next().unwrap().trim_matches('\'').to_string();
+                assert_eq!(parts.next(), Some("'<f8'"));
+                name
+            })
+            .collect();
+        assert!(header.contains("'fortran_order': False"));
+        let shape = header.split("'shape': (").nth(1).unwrap();
+        let rows: usize = shape.split(',').next().unwrap().parse().unwrap();
+        let body = &bytes[10 + len..];
+        assert_eq!(body.len(), rows * names.len() * 8, "{header}");
+        let values: Vec<f64> = body
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        let rows = values.chunks(names.len()).map(<[f64]>::to_vec).collect();
+        (names, rows)
+    }
+
+    /// The CSV's header and its values read back (each the bits written).
+    fn read_csv(text: &[u8]) -> (Vec<String>, Vec<Vec<f64>>) {
+        let text = std::str::from_utf8(text).unwrap();
+        let mut lines = text.lines();
+        let names = lines.next().unwrap().split(',').map(String::from).collect();
+        let rows = lines
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        (names, rows)
+    }
+
+    fn layout_of(base: &Scenario, output: &str) -> (Scenario, TrajectoryLayout) {
+        let mut text = base.to_toml();
+        text.push_str(output);
+        let s = Scenario::from_toml_str(&text, "with [output]").unwrap();
+        let layout = TrajectoryLayout::of(&s).unwrap();
+        (s, layout)
+    }
+
+    #[test]
+    fn a_recorded_npy_or_chosen_columns_hold_the_csvs_values_bit_for_bit() {
+        let dir = crate::test_dir::TestDir::absent("record", "npy");
+        let bits = |rows: &[Vec<f64>]| -> Vec<Vec<u64>> {
+            rows.iter()
+                .map(|r| r.iter().map(|v| v.to_bits()).collect())
+                .collect()
+        };
+        // Whole blocks and a part, and a run diverged at max_speed.
+        for (duration, max_speed) in [(0.6, 1e3), (3.0, 2.0)] {
+            let base = open_loop(duration, 1, max_speed);
+            let result = base.assemble().unwrap().run().unwrap();
+            let mut csv = Vec::new();
+            result.trace.write_csv(&mut csv).unwrap();
+            let (all_names, all_rows) = read_csv(&csv);
+            // Every column, some out of order, one.
+            for (output, names) in [
+                ("[output]\ntrajectory = \"npy\"\n", all_names.clone()),
+                (
+                    "[output]\ntrajectory = \"npy\"\ncolumns = [\"energy\", \"t\", \"q_meas2\", \"sigma\"]\n",
+                    vec!["energy".into(), "t".into(), "q_meas2".into(), "sigma".into()],
+                ),
+                (
+                    "[output]\ncolumns = [\"t\", \"v_meas1\", \"q1\", \"q_meas1\"]\n",
+                    vec!["t".into(), "v_meas1".into(), "q1".into(), "q_meas1".into()],
+                ),
+                ("[output]\ntrajectory = \"npy\"\ncolumns = [\"q2\"]\n", vec!["q2".into()]),
+            ] {
+                let (s, layout) = layout_of(&base, output);
+                let expected: Vec<Vec<f64>> = all_rows
+                    .iter()
+                    .map(|r| {
+                        names
+                            .iter()
+                            .map(|n| r[all_names.iter().position(|a| a == n).unwrap()])
+                            .collect()
+                    })
+                    .collect();
+                let mut sim = s.assemble().unwrap();
+                let target = CsvTarget::Run {
+                    dir: &dir,
+                    inputs: &[],
+                    layout: &layout,
+                };
+                let (run, recording) = record(2, false, 10, target, |sink| sim.run_into(sink));
+                run.unwrap();
+                let out = match recording.csv {
+                    RecordedCsv::Written(out) => out.unwrap(),
+                    other => panic!("{other:?}"),
+                };
+                let bytes = std::fs::read(dir.join(layout.file_name())).unwrap();
+                let (got_names, got_rows) = if layout.format == TrajectoryFormat::Npy {
+                    read_npy(&bytes)
+                } else {
+                    read_csv(&bytes)
+                };
+                assert_eq!(got_names, names, "{output}");
+                assert_eq!(got_rows.len(), result.trace.len(), "{output}");
+                assert_eq!(bits(&got_rows), bits(&expected), "{output}");
+                // The trajectory written afterwards from the trace is the
+                // same bytes.
+                assert!(encode_trace(&layout, &result.trace) == bytes, "{output}");
+                drop(out);
+            }
+        }
+    }
+
+    #[test]
+    fn the_npy_header_keeps_its_length_for_every_count() {
+        let layout = TrajectoryLayout {
+            format: TrajectoryFormat::Npy,
+            ..TrajectoryLayout::csv(7)
+        };
+        let first = layout.head(0);
+        for rows in [1, 5001, 2_000_001, usize::MAX] {
+            let head = layout.head(rows);
+            assert_eq!(head.len(), first.len());
+            let text = String::from_utf8_lossy(&head);
+            assert!(text.contains(&format!("'shape': ({rows},)")), "{text}");
+        }
+        assert_eq!(first.len() % 64, 0);
+    }
+
     #[test]
     fn no_rows_touch_no_directory_and_the_trace_is_kept_only_when_asked() {
         let dir = crate::test_dir::TestDir::absent("record", "no-rows");
+        let layout = TrajectoryLayout::csv(3);
         let target = CsvTarget::Run {
             dir: &dir,
             inputs: &[],
+            layout: &layout,
         };
         let ((), recording) = record(3, false, 0, target, |_| {});
         assert_eq!(text(&recording.csv), csv_header(3).as_bytes());
@@ -507,9 +836,11 @@ mod tests {
         std::fs::write(&file, "not a directory").unwrap();
         let s = open_loop(0.01, 1, 1e3);
         let mut sim = s.assemble().unwrap();
+        let layout = TrajectoryLayout::csv(2);
         let target = CsvTarget::Run {
             dir: &file,
             inputs: &[],
+            layout: &layout,
         };
         let (run, recording) = record(2, false, 0, target, |sink| sim.run_into(sink));
         run.unwrap();

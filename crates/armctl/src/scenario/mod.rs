@@ -97,6 +97,81 @@ pub struct ScenarioFile {
         deserialize_with = "reference_kind_default"
     )]
     pub reference: Option<ReferenceSection>,
+    /// What `armctl run` writes of the trajectory: without the table (the
+    /// default), `trajectory.csv` with every column, and the resolved file
+    /// leaves the table out.
+    #[serde(default, skip_serializing_if = "OutputSection::is_default")]
+    pub output: OutputSection,
+}
+
+/// `[output]`: the trajectory file `armctl run` writes.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSection {
+    /// The trajectory's format.
+    pub trajectory: TrajectoryFormat,
+    /// The trajectory's columns, in the file's order (names of
+    /// [`crate::sim::column_names`], each once); empty (the default): every
+    /// column, in the order of `docs/SCENARIOS.md`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub columns: Vec<String>,
+}
+
+impl OutputSection {
+    /// Whether this is the default (`trajectory.csv`, every column).
+    pub fn is_default(&self) -> bool {
+        *self == OutputSection::default()
+    }
+
+    /// The file name of the trajectory in a run's directory.
+    pub fn trajectory_file(&self) -> &'static str {
+        match self.trajectory {
+            TrajectoryFormat::Csv => "trajectory.csv",
+            TrajectoryFormat::Npy => "trajectory.npy",
+        }
+    }
+
+    /// The indices, into the columns of an arm of `joints` joints, of the
+    /// trajectory's columns in file order; an error names
+    /// `output.columns[i]`, the name and the names allowed.
+    pub fn column_indices(&self, joints: usize) -> Result<Vec<usize>> {
+        let all = crate::sim::column_names(joints);
+        if self.columns.is_empty() {
+            return Ok((0..all.len()).collect());
+        }
+        let mut indices = Vec::with_capacity(self.columns.len());
+        for (i, name) in self.columns.iter().enumerate() {
+            let key = format!("output.columns[{i}]");
+            let value = format!("\"{}\"", name.chars().take(80).collect::<String>());
+            let Some(index) = all.iter().position(|c| c == name) else {
+                return Err(Error::invalid(
+                    key,
+                    value,
+                    format!("a column of this {joints}-joint arm: {}", all.join(", ")),
+                ));
+            };
+            if indices.contains(&index) {
+                return Err(Error::invalid(key, value, "each column once"));
+            }
+            indices.push(index);
+        }
+        Ok(indices)
+    }
+}
+
+/// The format of a run's trajectory file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrajectoryFormat {
+    /// `trajectory.csv`: a header line of column names, then a line per
+    /// row, each value the shortest text that reads back to the same bits.
+    #[default]
+    Csv,
+    /// `trajectory.npy`: NumPy's format (version 1.0), a one-dimensional
+    /// array of records with a little-endian f64 field per column, named as
+    /// the CSV's header (`numpy.load` reads it, and `pandas.DataFrame` of
+    /// it has the CSV's columns); the values' bits as simulated.
+    Npy,
 }
 
 /// Reads a section chosen by `tag`, which defaults to `default` when the
@@ -469,6 +544,11 @@ impl Scenario {
         scenario.load_chain(chains).map_err(invalid)?;
         scenario.spell_out().map_err(invalid)?;
         scenario.assemble().map_err(invalid)?;
+        scenario
+            .spec
+            .output
+            .column_indices(scenario.joints())
+            .map_err(invalid)?;
         // Spell out the baselines' default gains, which follow from the
         // controllers' model.
         let gains = |c: &mut ControllerSection, arm: &ScenarioArm| match (c, arm) {
