@@ -15,7 +15,12 @@
 //!   from its trace, as `armctl_report::write_run` does.
 //!
 //! The same three for `process/*_open_loop_5s_rtol1e-8`, the tolerances of
-//! the SciPy peer (`bench/open_loop_vs_peer.sh`). `ARMCTL_BIN=path` times
+//! the SciPy peer (`bench/open_loop_vs_peer.sh`). The `[output]` options
+//! (`docs/SCENARIOS.md`) on the same 5 s open loop, `run_` and `write_`
+//! only (their simulation is `simulate_open_loop_5s`):
+//! `process/*_open_loop_5s_npy` (`trajectory = "npy"`, every column,
+//! 1.16 MB) and `process/*_open_loop_5s_columns_tqv` (the CSV of `t`, `q`
+//! and `v` only, 0.45 MB). `ARMCTL_BIN=path` times
 //! another build's binary in the `run_` benchmarks (an older commit's, for a
 //! before-and-after in the same phase of a shared machine).
 
@@ -26,7 +31,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-fn scenarios(dir: &Path) -> Vec<(&'static str, PathBuf)> {
+/// The benchmarks' scenarios: name, file, and whether the simulation is
+/// timed too (not for the `[output]` variants of the default's loop).
+fn scenarios(dir: &Path) -> Vec<(&'static str, PathBuf, bool)> {
     let top = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let default = top.join("scenarios/basic/open-loop.toml");
     let text = std::fs::read_to_string(&default).unwrap();
@@ -44,9 +51,27 @@ fn scenarios(dir: &Path) -> Vec<(&'static str, PathBuf)> {
         .collect();
     let peer_path = dir.join("open-loop-rtol1e-8.toml");
     std::fs::write(&peer_path, peer.join("\n") + "\n").unwrap();
+    let with_output = |name: &str, table: &str| {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, format!("{text}\n[output]\n{table}\n")).unwrap();
+        path
+    };
     vec![
-        ("open_loop_5s", default),
-        ("open_loop_5s_rtol1e-8", peer_path),
+        (
+            "open_loop_5s_npy",
+            with_output("npy", "trajectory = \"npy\""),
+            false,
+        ),
+        (
+            "open_loop_5s_columns_tqv",
+            with_output(
+                "columns",
+                "columns = [\"t\", \"q1\", \"q2\", \"v1\", \"v2\"]",
+            ),
+            false,
+        ),
+        ("open_loop_5s", default, true),
+        ("open_loop_5s_rtol1e-8", peer_path, true),
     ]
 }
 
@@ -59,7 +84,7 @@ fn process(c: &mut Criterion) {
     let bin = std::env::var_os("ARMCTL_BIN")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_armctl")));
-    for (name, file) in scenarios(&dir) {
+    for (name, file, simulate) in scenarios(&dir) {
         let out = dir.join(name);
         group.bench_function(format!("run_{name}"), |b| {
             b.iter(|| {
@@ -76,24 +101,26 @@ fn process(c: &mut Criterion) {
             })
         });
         let scenario = Scenario::from_path(&file).unwrap();
-        group.bench_function(format!("simulate_{name}"), |b| {
-            b.iter(|| {
-                let mut sim = scenario.assemble().unwrap();
-                black_box(sim.run_with_progress(&mut |_| {}).unwrap())
-            })
-        });
-        // What `armctl run` does between reading the scenario and writing
-        // the files: the loop with its rows formatted and measured on a
-        // second thread as they come (armctl_report::record).
-        group.bench_function(format!("simulate_recorded_{name}"), |b| {
-            b.iter(|| {
-                let mut sim = scenario.assemble().unwrap();
-                let csv = armctl_report::record::CsvTarget::Memory;
-                black_box(armctl_report::record::record(2, false, 5002, csv, |sink| {
-                    sim.run_into(sink).unwrap()
-                }))
-            })
-        });
+        if simulate {
+            group.bench_function(format!("simulate_{name}"), |b| {
+                b.iter(|| {
+                    let mut sim = scenario.assemble().unwrap();
+                    black_box(sim.run_with_progress(&mut |_| {}).unwrap())
+                })
+            });
+            // What `armctl run` does between reading the scenario and writing
+            // the files: the loop with its rows formatted and measured on a
+            // second thread as they come (armctl_report::record).
+            group.bench_function(format!("simulate_recorded_{name}"), |b| {
+                b.iter(|| {
+                    let mut sim = scenario.assemble().unwrap();
+                    let csv = armctl_report::record::CsvTarget::Memory;
+                    black_box(armctl_report::record::record(2, false, 5002, csv, |sink| {
+                        sim.run_into(sink).unwrap()
+                    }))
+                })
+            });
+        }
         let result = scenario.assemble().unwrap().run().unwrap();
         let written = dir.join(format!("{name}-written"));
         group.bench_function(format!("write_{name}"), |b| {
