@@ -86,6 +86,10 @@ pub struct Recording {
     /// Time of the last row (s; 0 if there is none), as
     /// [`Trace::last_time`].
     pub last_time: f64,
+    /// Blocks of [`BLOCK_ROWS`] rows (the last one fewer) that the loop's
+    /// thread encoded itself after its loop ended, because the recording
+    /// thread had not reached them.
+    pub helped_blocks: usize,
     accumulator: MetricsAccumulator,
 }
 
@@ -356,18 +360,24 @@ enum CsvWriter<'a> {
 }
 
 impl CsvWriter<'_> {
-    fn append(&mut self, encoder: &mut Encoder, values: &[f64]) {
+    /// Begins the output directory and the file if not yet begun.
+    fn begin(&mut self, layout: &TrajectoryLayout) {
         if let CsvWriter::Pending(dir, inputs) = self {
-            *self = match begin_file(dir, inputs, &encoder.layout) {
+            *self = match begin_file(dir, inputs, layout) {
                 Ok((out, file)) => {
                     // Room for a whole block's text at once: no
                     // reallocations (each a copy into new pages) as it grows.
-                    let block = Vec::with_capacity(BLOCK_ROWS * encoder.layout.row_bytes());
+                    let block = Vec::with_capacity(BLOCK_ROWS * layout.row_bytes());
                     CsvWriter::File { out, file, block }
                 }
                 Err(e) => CsvWriter::Failed(e),
             };
         }
+    }
+
+    /// Encodes whole rows of every column and writes them.
+    fn append(&mut self, encoder: &mut Encoder, values: &[f64]) {
+        self.begin(&encoder.layout);
         match self {
             CsvWriter::Memory(text) => encoder.append(values, text),
             CsvWriter::File { out, file, block } => {
@@ -375,6 +385,20 @@ impl CsvWriter<'_> {
                 encoder.append(values, block);
                 if let Err(e) = file.write_all(block) {
                     *self = CsvWriter::Failed(io_failed(out, &encoder.layout, e));
+                }
+            }
+            CsvWriter::Pending(..) | CsvWriter::Failed(_) => {}
+        }
+    }
+
+    /// Writes rows encoded already (by the loop's thread).
+    fn write_encoded(&mut self, layout: &TrajectoryLayout, encoded: &[u8]) {
+        self.begin(layout);
+        match self {
+            CsvWriter::Memory(text) => text.extend_from_slice(encoded),
+            CsvWriter::File { out, file, .. } => {
+                if let Err(e) = file.write_all(encoded) {
+                    *self = CsvWriter::Failed(io_failed(out, layout, e));
                 }
             }
             CsvWriter::Pending(..) | CsvWriter::Failed(_) => {}
@@ -446,33 +470,33 @@ pub fn record<R>(
 ) -> (R, Recording) {
     let width = armctl::sim::column_names(joints).len();
     let block_len = BLOCK_ROWS * width;
+    let layout = match csv {
+        CsvTarget::Memory => TrajectoryLayout::csv(joints),
+        CsvTarget::Run { layout, .. } => layout.clone(),
+    };
+    let queue = BlockQueue::default();
     std::thread::scope(|scope| {
-        let (blocks, received) = mpsc::channel::<Vec<f64>>();
         // Recorded blocks go back to the loop's thread to be filled again:
         // two or three blocks' memory in all instead of a fresh block (and
         // its first-touch page faults, about 15 a block, on the loop's
         // thread) every BLOCK_ROWS rows.
         let (recycle, recycled) = mpsc::channel::<Vec<f64>>();
+        let recorder_layout = layout.clone();
+        let queue = &queue;
         let recorder = scope.spawn(move || {
-            let (mut writer, layout) = match csv {
+            let mut writer = match csv {
                 CsvTarget::Memory => {
                     let mut text = csv_header(joints).into_bytes();
                     text.reserve(expected_rows.saturating_mul(width * CSV_BYTES_PER_VALUE));
-                    (CsvWriter::Memory(text), TrajectoryLayout::csv(joints))
+                    CsvWriter::Memory(text)
                 }
-                CsvTarget::Run {
-                    dir,
-                    inputs,
-                    layout,
-                } => (CsvWriter::Pending(dir, inputs), layout.clone()),
+                CsvTarget::Run { dir, inputs, .. } => CsvWriter::Pending(dir, inputs),
             };
-            let mut encoder = Encoder::new(layout);
+            let mut encoder = Encoder::new(recorder_layout);
             let mut recorded = 0;
             let mut accumulator = MetricsAccumulator::new(joints, &MetricSettings::default());
             let mut trace = keep_trace.then(|| Trace::with_capacity(joints, expected_rows));
-            for block in received {
-                writer.append(&mut encoder, &block);
-                recorded += block.len() / width;
+            let mut measure = |block: &[f64]| {
                 for values in block.chunks_exact(width) {
                     let row = TraceRow::from_values(joints, values);
                     accumulator.push(&row);
@@ -480,9 +504,20 @@ pub fn record<R>(
                         trace.push(&row);
                     }
                 }
+            };
+            while let Some(block) = queue.next() {
+                writer.append(&mut encoder, &block);
+                recorded += block.len() / width;
+                measure(&block);
                 // The loop's thread may have ended (its last block); then
                 // the block is freed here.
                 let _ = recycle.send(block);
+            }
+            // The last blocks, encoded by the loop's thread, in order.
+            for (block, encoded) in queue.helped() {
+                writer.write_encoded(&encoder.layout, &encoded);
+                recorded += block.len() / width;
+                measure(&block);
             }
             (writer.finish(&encoder, recorded), trace, accumulator)
         });
@@ -502,15 +537,25 @@ pub fn record<R>(
                     .try_recv()
                     .unwrap_or_else(|_| Vec::with_capacity(block_len));
                 next.clear();
-                let full = std::mem::replace(&mut block, next);
-                // The recorder ends only when the sender is dropped, below.
-                blocks.send(full).expect("the recording thread is running");
+                queue.push(std::mem::replace(&mut block, next));
             }
         });
         if !block.is_empty() {
-            blocks.send(block).expect("the recording thread is running");
+            queue.push(block);
         }
-        drop(blocks);
+        // The loop has ended: this thread encodes the blocks the recording
+        // thread has not reached, from the last one back, while it works
+        // forward; it writes them after its own, in order.
+        queue.close();
+        let mut helper = Encoder::new(layout);
+        let mut helped = 0;
+        while let Some((seq, block)) = queue.take_last() {
+            let mut encoded = Vec::with_capacity(BLOCK_ROWS * helper.layout.row_bytes());
+            helper.append(&block, &mut encoded);
+            queue.give(seq, block, encoded);
+            helped += 1;
+        }
+        queue.done_helping();
         let (csv, trace, accumulator) = recorder
             .join()
             .expect("recording a run's rows does not panic");
@@ -521,10 +566,93 @@ pub fn record<R>(
                 trace,
                 rows,
                 last_time,
+                helped_blocks: helped,
                 accumulator,
             },
         )
     })
+}
+
+/// The blocks between the loop's thread and the recording thread: the
+/// loop pushes them in order; the recording thread takes them from the
+/// front; once the loop has ended, the loop's thread takes them from the
+/// back, encodes them and gives them back with their text.
+#[derive(Default)]
+struct BlockQueue {
+    state: std::sync::Mutex<QueueState>,
+    changed: std::sync::Condvar,
+}
+
+#[derive(Default)]
+struct QueueState {
+    /// Blocks not taken yet, with their sequence numbers, in order.
+    blocks: std::collections::VecDeque<(usize, Vec<f64>)>,
+    pushed: usize,
+    /// No more blocks will come.
+    closed: bool,
+    /// Blocks the loop's thread encoded, and whether it is done.
+    helped: Vec<(usize, Vec<f64>, Vec<u8>)>,
+    done_helping: bool,
+}
+
+impl BlockQueue {
+    fn lock(&self) -> std::sync::MutexGuard<'_, QueueState> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn push(&self, block: Vec<f64>) {
+        let mut s = self.lock();
+        let seq = s.pushed;
+        s.pushed += 1;
+        s.blocks.push_back((seq, block));
+        drop(s);
+        self.changed.notify_all();
+    }
+
+    fn close(&self) {
+        self.lock().closed = true;
+        self.changed.notify_all();
+    }
+
+    /// The next block in order, waiting for it; `None` once the queue is
+    /// closed and empty.
+    fn next(&self) -> Option<Vec<f64>> {
+        let mut s = self.lock();
+        loop {
+            if let Some((_, block)) = s.blocks.pop_front() {
+                return Some(block);
+            }
+            if s.closed {
+                return None;
+            }
+            s = self.changed.wait(s).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+
+    /// The last block not taken yet (the queue is closed).
+    fn take_last(&self) -> Option<(usize, Vec<f64>)> {
+        self.lock().blocks.pop_back()
+    }
+
+    fn give(&self, seq: usize, block: Vec<f64>, encoded: Vec<u8>) {
+        self.lock().helped.push((seq, block, encoded));
+    }
+
+    fn done_helping(&self) {
+        self.lock().done_helping = true;
+        self.changed.notify_all();
+    }
+
+    /// The blocks the loop's thread encoded, in order, once it is done.
+    fn helped(&self) -> Vec<(Vec<f64>, Vec<u8>)> {
+        let mut s = self.lock();
+        while !s.done_helping {
+            s = self.changed.wait(s).unwrap_or_else(|e| e.into_inner());
+        }
+        let mut helped = std::mem::take(&mut s.helped);
+        helped.sort_by_key(|(seq, ..)| *seq);
+        helped.into_iter().map(|(_, b, e)| (b, e)).collect()
+    }
 }
 
 #[cfg(test)]
@@ -793,6 +921,73 @@ mod tests {
                 drop(out);
             }
         }
+    }
+
+    #[test]
+    fn blocks_the_loops_thread_encodes_after_its_loop_are_written_in_order() {
+        // Rows pushed far faster than they are formatted (no simulation
+        // between them), so that the recording thread lags and the loop's
+        // thread encodes the last blocks; the bytes and the metrics are
+        // those of the rows written afterwards, whoever encoded what.
+        let joints = 2;
+        let width = armctl::sim::column_names(joints).len();
+        let rows = 20 * BLOCK_ROWS + 17;
+        let values: Vec<f64> = (0..rows * width)
+            .map(|i| {
+                let (r, j) = (i / width, i % width);
+                match j % 4 {
+                    0 => r as f64 * 1e-3,
+                    1 => (r as f64).sin() / (j + 1) as f64,
+                    2 => f64::NAN,
+                    _ => 0.25,
+                }
+            })
+            .collect();
+        let mut trace = Trace::with_capacity(joints, rows);
+        for row in values.chunks_exact(width) {
+            trace.push(&TraceRow::from_values(joints, row));
+        }
+        let mut csv = Vec::new();
+        trace.write_csv(&mut csv).unwrap();
+        let expected = Metrics::of(&trace, true, &MetricSettings::default());
+        let bits =
+            |m: &Metrics| -> Vec<u64> { m.columns().iter().map(|(_, v)| v.to_bits()).collect() };
+        let dir = crate::test_dir::TestDir::absent("record", "helped");
+        let npy = TrajectoryLayout {
+            format: TrajectoryFormat::Npy,
+            ..TrajectoryLayout::csv(joints)
+        };
+        let mut helped = 0;
+        for attempt in 0..20 {
+            let feed = |sink: &mut dyn FnMut(&TraceRow)| {
+                for row in values.chunks_exact(width) {
+                    sink(&TraceRow::from_values(joints, row));
+                }
+            };
+            let ((), recording) = record(joints, true, 0, CsvTarget::Memory, feed);
+            assert!(text(&recording.csv) == csv, "attempt {attempt}");
+            assert_eq!(bits(&recording.metrics(true)), bits(&expected));
+            assert_eq!(recording.trace.unwrap().len(), rows);
+            helped += recording.helped_blocks;
+            let target = CsvTarget::Run {
+                dir: &dir,
+                inputs: &[],
+                layout: &npy,
+            };
+            let ((), recording) = record(joints, false, 0, target, feed);
+            let (_, got) = read_npy(&std::fs::read(dir.join("trajectory.npy")).unwrap());
+            let got: Vec<f64> = got.concat();
+            assert_eq!(got.len(), values.len());
+            assert!(got
+                .iter()
+                .zip(&values)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+            helped += recording.helped_blocks;
+            if helped > 0 && attempt >= 2 {
+                break;
+            }
+        }
+        assert!(helped > 0, "the loop's thread never encoded a block");
     }
 
     #[test]
