@@ -20,7 +20,7 @@
 //! only (their simulation is `simulate_open_loop_5s`):
 //! `process/*_open_loop_5s_npy` (`trajectory = "npy"`, every column,
 //! 1.16 MB) and `process/*_open_loop_5s_columns_tqv` (the CSV of `t`, `q`
-//! and `v` only, 0.45 MB). `ARMCTL_BIN=path` times
+//! and `v` only, 0.43 MB). `ARMCTL_BIN=path` times
 //! another build's binary in the `run_` benchmarks (an older commit's, for a
 //! before-and-after in the same phase of a shared machine).
 
