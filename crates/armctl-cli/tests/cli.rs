@@ -269,8 +269,7 @@ fn output_npy_and_columns_are_validated_and_keep_the_directory_whole() {
     let long = write(
         &dir,
         "long.toml",
-        format!("duration = 5.0\n[controller]\nkind = \"pd\"\n[output]\ntrajectory = \"npy\"\n")
-            .as_bytes(),
+        b"duration = 5.0\n[controller]\nkind = \"pd\"\n[output]\ntrajectory = \"npy\"\n",
     );
     let killed = armctl_limited(2048, false)
         .arg("run")
