@@ -6,11 +6,17 @@
 //! summary's metrics (a pass over the rows). [`record`] does all three
 //! while the loop runs: the loop's thread only copies each logged row into
 //! a block of [`BLOCK_ROWS`] rows and hands full blocks (the first row
-//! alone, at once) to a recording thread, which formats them, writes the text (into the run's output
-//! directory, or keeps it in memory), pushes the rows through a
+//! alone, at once) to a recording thread, which encodes them (the CSV's
+//! text, a value that repeats copied rather than formatted again, or the
+//! `.npy` records and the chosen columns of the scenario's `[output]`:
+//! [`TrajectoryLayout`]), writes them (into the run's output directory, or
+//! keeps the text in memory), pushes the rows through a
 //! [`MetricsAccumulator`] and, if asked, keeps them as a [`Trace`] (for the
-//! plots), and hands the blocks back to be filled again. With a second
-//! core free, what is left after the loop ends is the last block.
+//! plots), and hands the blocks back to be filled again. Once its loop has
+//! ended, the loop's thread encodes the blocks the recording thread has not
+//! reached yet, from the last one back; the recording thread writes them
+//! after its own, in order. With a second core free, what is left after the
+//! loop ends is the last block.
 //!
 //! The results are those of the loop's trace written afterwards, bit for
 //! bit: the same text as [`Trace::write_csv`] (the same rows formatted in
