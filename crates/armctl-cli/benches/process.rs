@@ -20,9 +20,12 @@
 //! only (their simulation is `simulate_open_loop_5s`):
 //! `process/*_open_loop_5s_npy` (`trajectory = "npy"`, every column,
 //! 1.16 MB) and `process/*_open_loop_5s_columns_tqv` (the CSV of `t`, `q`
-//! and `v` only, 0.43 MB). `ARMCTL_BIN=path` times
-//! another build's binary in the `run_` benchmarks (an older commit's, for a
-//! before-and-after in the same phase of a shared machine).
+//! and `v` only, 0.43 MB); and `process/run_open_loop_5s_log_every_10000`,
+//! the same loop logging 2 rows, the process's floor without a
+//! trajectory. `ARMCTL_BIN=path` times another build's binary in the
+//! `run_` benchmarks (an older commit's, for a before-and-after in the same
+//! phase of a shared machine); one without `[output]` fails the `[output]`
+//! benchmarks: filter them out (`-- "run_open_loop_5s$"`).
 
 use armctl::scenario::Scenario;
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -68,6 +71,17 @@ fn scenarios(dir: &Path) -> Vec<(&'static str, PathBuf, bool)> {
                 "columns",
                 "columns = [\"t\", \"q1\", \"q2\", \"v1\", \"v2\"]",
             ),
+            false,
+        ),
+        (
+            "open_loop_5s_log_every_10000",
+            {
+                let path = dir.join("log-every-10000.toml");
+                let thin = text.replace("[sim]\n", "[sim]\nlog_every = 10000\n");
+                assert_ne!(thin, text, "the open loop has a [sim] table");
+                std::fs::write(&path, thin).unwrap();
+                path
+            },
             false,
         ),
         ("open_loop_5s", default, true),
