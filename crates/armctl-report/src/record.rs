@@ -527,6 +527,10 @@ pub fn record<R>(
             }
             (writer.finish(&encoder, recorded), trace, accumulator)
         });
+        // Should `run` panic, the queue is closed as it unwinds, so that the
+        // recording thread ends and the panic goes on (instead of the scope
+        // waiting for the recorder for ever).
+        let _closed_on_unwind = CloseOnDrop(queue);
         let mut block = Vec::with_capacity(block_len);
         let mut rows = 0;
         let mut last_time = 0.0;
@@ -577,6 +581,16 @@ pub fn record<R>(
             },
         )
     })
+}
+
+/// Closes a [`BlockQueue`] and ends its helping when dropped.
+struct CloseOnDrop<'a>(&'a BlockQueue);
+
+impl Drop for CloseOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.close();
+        self.0.done_helping();
+    }
 }
 
 /// The blocks between the loop's thread and the recording thread: the
@@ -994,6 +1008,20 @@ mod tests {
             }
         }
         assert!(helped > 0, "the loop's thread never encoded a block");
+    }
+
+    #[test]
+    fn a_loop_that_panics_ends_the_recording_and_the_panic_goes_on() {
+        let caught = std::panic::catch_unwind(|| {
+            record(2, false, 0, CsvTarget::Memory, |sink| {
+                let s = open_loop(0.01, 1, 1e3);
+                let mut sim = s.assemble().unwrap();
+                sim.run_into(sink).unwrap();
+                panic!("the loop failed");
+            })
+        });
+        let message = caught.unwrap_err();
+        assert_eq!(message.downcast_ref::<&str>(), Some(&"the loop failed"));
     }
 
     #[test]
