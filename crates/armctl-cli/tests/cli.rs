@@ -176,6 +176,12 @@ fn output_npy_and_columns_are_validated_and_keep_the_directory_whole() {
         ),
         ("columns = [1]", "output.columns", "1", "expected a string"),
         (
+            "columns = []",
+            "output.columns",
+            "[]",
+            "at least one column",
+        ),
+        (
             "format = \"npy\"",
             "output.format",
             "\"npy\"",

@@ -224,7 +224,7 @@ impl TrajectoryLayout {
         let all = armctl::sim::column_names(joints);
         let output = &scenario.spec.output;
         let indices = output.column_indices(joints)?;
-        let every = output.columns.is_empty();
+        let every = output.columns.is_none();
         Ok(TrajectoryLayout {
             format: output.trajectory,
             names: indices.iter().map(|&i| all[i].clone()).collect(),

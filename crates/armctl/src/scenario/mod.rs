@@ -111,10 +111,10 @@ pub struct OutputSection {
     /// The trajectory's format.
     pub trajectory: TrajectoryFormat,
     /// The trajectory's columns, in the file's order (names of
-    /// [`crate::sim::column_names`], each once); empty (the default): every
-    /// column, in the order of `docs/SCENARIOS.md`.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub columns: Vec<String>,
+    /// [`crate::sim::column_names`], each once, at least one); `None` (the
+    /// default): every column, in the order of `docs/SCENARIOS.md`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub columns: Option<Vec<String>>,
 }
 
 impl OutputSection {
@@ -136,11 +136,18 @@ impl OutputSection {
     /// `output.columns[i]`, the name and the names allowed.
     pub fn column_indices(&self, joints: usize) -> Result<Vec<usize>> {
         let all = crate::sim::column_names(joints);
-        if self.columns.is_empty() {
+        let Some(columns) = &self.columns else {
             return Ok((0..all.len()).collect());
+        };
+        if columns.is_empty() {
+            return Err(Error::invalid(
+                "output.columns",
+                "[]",
+                "at least one column (leave the key out for every column)",
+            ));
         }
-        let mut indices = Vec::with_capacity(self.columns.len());
-        for (i, name) in self.columns.iter().enumerate() {
+        let mut indices = Vec::with_capacity(columns.len());
+        for (i, name) in columns.iter().enumerate() {
             let key = format!("output.columns[{i}]");
             let value = format!("\"{}\"", name.chars().take(80).collect::<String>());
             let Some(index) = all.iter().position(|c| c == name) else {
