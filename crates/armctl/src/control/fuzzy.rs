@@ -42,6 +42,40 @@ pub struct FuzzyBasis {
     /// For equally spaced centres: (first centre, spacing, kappa = (spacing/width)^2,
     /// exp(-kappa)), which lets the Gaussians be computed with one exp per input.
     uniform: Option<(f64, f64, f64, f64)>,
+    /// For five equally spaced sets: the constants of [`five`].
+    five: Option<FiveSets>,
+}
+
+/// The constants [`five`] needs for five equally spaced sets, computed once
+/// from `uniform` = (c0, step, kappa, b): 2 kappa and the odd powers of b,
+/// each by the same products the recurrence wrote (b2 = b b, b3 = b b2,
+/// b5 = b3 b2, b7 = b5 b2), so the same bits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FiveSets {
+    c0: f64,
+    step: f64,
+    two_kappa: f64,
+    b: f64,
+    b3: f64,
+    b5: f64,
+    b7: f64,
+}
+
+impl FiveSets {
+    fn new((c0, step, kappa, b): (f64, f64, f64, f64)) -> Self {
+        let b2 = b * b;
+        let b3 = b * b2;
+        let b5 = b3 * b2;
+        Self {
+            c0,
+            step,
+            two_kappa: 2.0 * kappa,
+            b,
+            b3,
+            b5,
+            b7: b5 * b2,
+        }
+    }
 }
 
 impl FuzzyBasis {
@@ -89,6 +123,7 @@ impl FuzzyBasis {
             inputs,
             rules,
             uniform,
+            five: uniform.filter(|_| m == 5).map(FiveSets::new),
         })
     }
 
@@ -108,8 +143,8 @@ impl FuzzyBasis {
     /// [`FuzzyApproximator::evaluate`] uses directly).
     #[inline]
     fn five_by_five(&self, x: &[f64]) -> Option<([f64; 5], [f64; 5])> {
-        match (self.sets.centres.len(), self.uniform, x) {
-            (5, Some(u), &[x0, x1]) if self.inputs == 2 && x0.is_finite() && x1.is_finite() => {
+        match (self.five, x) {
+            (Some(u), &[x0, x1]) if self.inputs == 2 && x0.is_finite() && x1.is_finite() => {
                 Some((five(x0, u), five(x1, u)))
             }
             _ => None,
@@ -136,7 +171,7 @@ impl FuzzyBasis {
             }
             return;
         }
-        if let (5, Some(u)) = (m, self.uniform) {
+        if let Some(u) = self.five {
             if self.inputs == 1 && x[0].is_finite() {
                 out.copy_from_slice(&five(x[0], u));
                 return;
@@ -227,39 +262,38 @@ impl FuzzyBasis {
 /// Normalised memberships of five equally spaced Gaussian sets at x, by the
 /// recurrence of [`FuzzyBasis::basis`] (one `exp`).
 #[inline]
-fn five(x: f64, (c0, step, kappa, b): (f64, f64, f64, f64)) -> [f64; 5] {
-    let u = (x - c0) / step;
+fn five(x: f64, k: FiveSets) -> [f64; 5] {
+    let u = (x - k.c0) / k.step;
+    // The nearest centre n (as a float: exact), 0 <= n <= 4; in the middle
+    // branch 0.5 < u + 0.5 < 4.5, so the conversion through i32 is exact
+    // and cheaper than through usize.
     let n = if u <= 0.0 {
-        0
+        0.0
     } else if u >= 4.0 {
-        4
+        4.0
     } else {
-        (u + 0.5) as usize
+        ((u + 0.5) as i32) as f64
     };
-    let du = u - n as f64;
-    let a = (2.0 * kappa * du).exp();
+    let du = u - n;
+    let a = (k.two_kappa * du).exp();
     let inv_a = 1.0 / a;
     // The recurrence of `basis` for all four steps up and down, without
     // branches (the same products in the same order, so the same bits);
     // the ones past the grid's ends are not used.
-    let b2 = b * b;
-    let b3 = b * b2;
-    let b5 = b3 * b2;
-    let b7 = b5 * b2;
-    let up1 = a * b;
-    let up2 = up1 * (a * b3);
-    let up3 = up2 * (a * b5);
-    let up4 = up3 * (a * b7);
-    let down1 = inv_a * b;
-    let down2 = down1 * (inv_a * b3);
-    let down3 = down2 * (inv_a * b5);
-    let down4 = down3 * (inv_a * b7);
-    let up = [1.0, up1, up2, up3, up4];
-    let down = [1.0, down1, down2, down3, down4];
+    let up1 = a * k.b;
+    let up2 = up1 * (a * k.b3);
+    let up3 = up2 * (a * k.b5);
+    let up4 = up3 * (a * k.b7);
+    let down1 = inv_a * k.b;
+    let down2 = down1 * (inv_a * k.b3);
+    let down3 = down2 * (inv_a * k.b5);
+    let down4 = down3 * (inv_a * k.b7);
+    // mu_j is up_(j - n) for j >= n and down_(n - j) below: the window
+    // [4 - n, 9 - n) of (down4, ..., down1, 1, up1, ..., up4).
+    let ladder = [down4, down3, down2, down1, 1.0, up1, up2, up3, up4];
+    let first = 4 - (n as usize).min(4);
     let mut mu = [0.0; 5];
-    for (j, m) in mu.iter_mut().enumerate() {
-        *m = if j >= n { up[j - n] } else { down[n - j] };
-    }
+    mu.copy_from_slice(&ladder[first..first + 5]);
     let inv = 1.0 / (mu[0] + mu[1] + mu[2] + mu[3] + mu[4]);
     mu.map(|m| m * inv)
 }
@@ -478,12 +512,42 @@ mod tests {
         mu.map(|m| m * inv)
     }
 
+    #[test]
+    fn five_is_the_loop_form_bit_for_bit_across_the_grid_and_at_its_midpoints() {
+        // Two grids (the paper's and a wide one with another kappa); inputs
+        // across and beyond the centres, and at the midpoints between
+        // centres (where the nearest centre changes) with their neighbours.
+        let wide = FuzzySets {
+            centres: vec![-4.0, -2.0, 0.0, 2.0, 4.0],
+            width: 1.5,
+        };
+        for sets in [FuzzySets::default(), wide] {
+            let basis = FuzzyBasis::new(sets.clone(), 1).unwrap();
+            let (k, tuple) = (basis.five.unwrap(), basis.uniform.unwrap());
+            let (c0, step) = (tuple.0, tuple.1);
+            let mut xs: Vec<f64> = (-600..=600).map(|i| i as f64 * step / 97.0).collect();
+            for j in -1..=5 {
+                let mid = c0 + (j as f64 + 0.5) * step;
+                let centre = c0 + j as f64 * step;
+                for x in [mid, centre] {
+                    xs.extend([x, x.next_up(), x.next_down()]);
+                }
+            }
+            for x in xs {
+                let (a, b) = (five(x, k), five_loops(x, tuple));
+                for j in 0..5 {
+                    assert_eq!(a[j].to_bits(), b[j].to_bits(), "x = {x}, j = {j}");
+                }
+            }
+        }
+    }
+
     proptest! {
         #[test]
         fn branch_free_five_is_the_loop_form_bit_for_bit(x in -50.0f64..50.0) {
-            let u = FuzzyBasis::new(FuzzySets::default(), 1).unwrap().uniform.unwrap();
-            let a = five(x, u);
-            let b = five_loops(x, u);
+            let basis = FuzzyBasis::new(FuzzySets::default(), 1).unwrap();
+            let a = five(x, basis.five.unwrap());
+            let b = five_loops(x, basis.uniform.unwrap());
             for j in 0..5 {
                 prop_assert_eq!(a[j].to_bits(), b[j].to_bits(), "x = {}, j = {}", x, j);
             }

@@ -919,9 +919,50 @@ struct Angles {
     c12: f64,
 }
 
+thread_local! {
+    /// The last q (its bits) [`Angles::of`] was asked for on this thread,
+    /// with its angles. At every control sample of a run the same q is
+    /// asked for three times (the logged mechanical energy, the
+    /// controller's model terms of the measured q, the integrator's step
+    /// start), so two of the three pairs of `sin_cos` are read here. The
+    /// angles are a function of q's bits alone, so a hit returns what the
+    /// computation would: the same bits.
+    static LAST_ANGLES: std::cell::Cell<([u64; 2], Angles)> = const {
+        std::cell::Cell::new(([0, 0], Angles::AT_ZERO))
+    };
+}
+
 impl Angles {
+    /// The angles of q = (+0, +0), which `of` computes exactly: sin 0 = 0,
+    /// cos 0 = 1 and the angle-addition formulas give s12 = 0, c12 = 1.
+    const AT_ZERO: Self = Self {
+        s1: 0.0,
+        c1: 1.0,
+        s2: 0.0,
+        c2: 1.0,
+        s12: 0.0,
+        c12: 1.0,
+    };
+
+    /// The angles of q: [`Self::compute`], or the same bits remembered
+    /// from the last call on this thread with the same q ([`LAST_ANGLES`]).
     #[inline]
     fn of(q: &Vector2) -> Self {
+        let key = [q[0].to_bits(), q[1].to_bits()];
+        LAST_ANGLES.with(|last| {
+            let (k, angles) = last.get();
+            if k == key {
+                return angles;
+            }
+            let angles = Self::compute(q);
+            last.set((key, angles));
+            angles
+        })
+    }
+
+    /// sin and cos of q1 and q2 by `sin_cos`, then those of q1 + q2.
+    #[inline]
+    fn compute(q: &Vector2) -> Self {
         let (s1, c1) = sin_cos(q[0]);
         let (s2, c2) = sin_cos(q[1]);
         Self::from_joints(s1, c1, s2, c2)
@@ -943,7 +984,7 @@ impl Angles {
 impl Default for Angles {
     /// The angles of q = 0.
     fn default() -> Self {
-        Self::from_joints(0.0, 1.0, 0.0, 1.0)
+        Self::AT_ZERO
     }
 }
 
@@ -982,6 +1023,66 @@ fn rotate(s: f64, c: f64, d: f64) -> (f64, f64) {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    fn angle_bits(a: &Angles) -> [u64; 6] {
+        [a.s1, a.c1, a.s2, a.c2, a.s12, a.c12].map(f64::to_bits)
+    }
+
+    #[test]
+    fn remembered_angles_are_the_computed_ones_bit_for_bit() {
+        // The memo's starting entry is q = (+0, +0): it must be what the
+        // computation gives there, and -0 (other bits) must not hit it.
+        assert_eq!(
+            angle_bits(&Angles::AT_ZERO),
+            angle_bits(&Angles::compute(&Vector2::zeros()))
+        );
+        let qs = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(-0.0, 0.0),
+            Vector2::new(0.0, -0.0),
+            Vector2::new(0.2, 0.2),
+            Vector2::new(0.2, 0.2),
+            Vector2::new(0.2, 0.2f64.next_up()),
+            Vector2::new(-1.3, 2.9),
+            Vector2::new(-1.3, 2.9),
+            Vector2::new(0.2, 0.2),
+            Vector2::new(40.0, -7.5),
+            Vector2::new(f64::NAN, 0.1),
+            Vector2::new(f64::NAN, 0.1),
+        ];
+        // Each q asked for twice in a row (a hit) and after another (a miss).
+        for q in qs.iter().chain(qs.iter().rev()) {
+            for _ in 0..2 {
+                assert_eq!(
+                    angle_bits(&Angles::of(q)),
+                    angle_bits(&Angles::compute(q)),
+                    "q = {q:?}"
+                );
+            }
+        }
+        // And what the arm's terms see.
+        let arm = TwoLinkArm::paper();
+        let q = Vector2::new(0.7, -0.4);
+        let first = arm.gravity(&q);
+        let again = arm.gravity(&q);
+        let direct = {
+            let (s1, c1) = sin_cos(q[0]);
+            let (s2, c2) = sin_cos(q[1]);
+            let a = Angles::from_joints(s1, c1, s2, c2);
+            let ArmParameters {
+                a: pa,
+                b,
+                c,
+                d,
+                e1,
+                e2,
+            } = arm.params;
+            let g2 = c * e2 * a.c12 + d * e2 * a.s12;
+            Vector2::new(g2 + (pa - b + e1) * e2 * a.c1, g2)
+        };
+        assert_eq!(first, direct);
+        assert_eq!(again, direct);
+    }
 
     fn dmdt(arm: &TwoLinkArm, q: &Vector2, v: &Vector2) -> Matrix2 {
         // Central difference of M along the motion.
