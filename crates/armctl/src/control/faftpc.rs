@@ -592,6 +592,9 @@ where
     /// and it is neither evaluated nor adapted (the repaired preset, whose
     /// friction estimate is the LuGre observer's).
     fuzzy_idle: bool,
+    /// Whether the ASMO's estimates are used (every velocity source but
+    /// the extended-state observer's); where they are not, it is not run.
+    asmo_used: bool,
     last_tau: JointVector<P::Dof>,
     last_fhat: JointVector<P::Dof>,
     last_fls: JointVector<P::Dof>,
@@ -753,6 +756,7 @@ where
             fuzzy_idle: params.friction_learning.rate() == 0.0
                 && params.fuzzy.initial_weight == 0.0
                 && params.fuzzy.initial_weight.is_sign_positive(),
+            asmo_used: params.velocity != VelocitySource::ExtendedState,
             limit,
             diagonal,
             params,
@@ -774,7 +778,8 @@ where
         &self.params
     }
 
-    /// The observer.
+    /// The observer (the ASMO). It runs only where its estimates are used,
+    /// so with `velocity = "extended-state"` its state stays at the start.
     pub fn observer(&self) -> &Asmo<P::Dof> {
         &self.observer
     }
@@ -906,6 +911,7 @@ where
             shape,
             limited,
             fuzzy_idle,
+            asmo_used,
             last_tau,
             last_fhat,
             last_fls,
@@ -954,7 +960,12 @@ where
         let q = &meas.q;
         let n = model.dof();
         let joints = n.value();
+        // The ASMO runs only where its estimates are used: with the
+        // extended-state velocity they are not (its state stays at the
+        // start, as the ESO's does where it is not used).
+        let asmo_runs = *asmo_used;
         match p.observer_input {
+            _ if !asmo_runs => a_known.fill(0.0),
             ObserverInput::None => a_known.fill(0.0),
             ObserverInput::Model => {
                 // M^-1 (tau_prev - C(q, z1) z1 - G - F_hat_prev).
@@ -969,7 +980,12 @@ where
                 solve_spd_into(model_m, scratch, a_known, cholesky);
             }
         }
-        observer.update_with_input_into(q, a_known, v_obs, acc_obs);
+        if asmo_runs {
+            observer.update_with_input_into(q, a_known, v_obs, acc_obs);
+        } else {
+            v_obs.fill(0.0);
+            acc_obs.fill(0.0);
+        }
         // The ESO runs only where it is used (its state stays at the start otherwise).
         let eso_runs = p.uses_eso();
         if eso_runs {
@@ -1276,6 +1292,36 @@ mod tests {
             p.fuzzy.initial_weight = weight;
             let c = Faftpc::new(p, TwoLinkArm::paper(), 1e-3).unwrap();
             assert!(!c.fuzzy_idle, "{rate} {weight}");
+        }
+    }
+
+    #[test]
+    fn an_unused_asmo_is_skipped_bit_for_bit() {
+        // The repaired preset (extended-state velocity), with the model as
+        // the ASMO's input too so that its whole path is skipped.
+        let mut params = FaftpcParameters::repaired();
+        params.observer_input = ObserverInput::Model;
+        let mut skipped = Faftpc::new(params.clone(), TwoLinkArm::paper(), 1e-3).unwrap();
+        assert!(!skipped.asmo_used);
+        let mut run = skipped.clone();
+        run.asmo_used = true;
+        let (a, b) = (outputs(&mut skipped), outputs(&mut run));
+        assert!(a.iter().all(|(tau, _)| tau.iter().all(|x| x.is_finite())));
+        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+            let bits = |v: &Vector2| v.map(f64::to_bits);
+            assert_eq!(bits(&x.0), bits(&y.0), "sample {k}");
+            assert_eq!(x.1.map(|v| bits(&v)), y.1.map(|v| bits(&v)), "sample {k}");
+        }
+        // The ASMO did run in the second and not in the first.
+        assert_ne!(run.observer().velocity(), Vector2::zeros());
+        assert_eq!(skipped.observer().velocity(), Vector2::zeros());
+        // Every other velocity source uses it.
+        for velocity in [VelocitySource::Observer, VelocitySource::Measured] {
+            let p = FaftpcParameters {
+                velocity,
+                ..params.clone()
+            };
+            assert!(Faftpc::new(p, TwoLinkArm::paper(), 1e-3).unwrap().asmo_used);
         }
     }
 }
