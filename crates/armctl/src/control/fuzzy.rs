@@ -267,12 +267,13 @@ fn five(x: f64, k: FiveSets) -> [f64; 5] {
     // The nearest centre n (as a float: exact), 0 <= n <= 4; in the middle
     // branch 0.5 < u + 0.5 < 4.5, so the conversion through i32 is exact
     // and cheaper than through usize.
-    let n = if u <= 0.0 {
-        0.0
+    let (index, n) = if u <= 0.0 {
+        (0, 0.0)
     } else if u >= 4.0 {
-        4.0
+        (4, 4.0)
     } else {
-        ((u + 0.5) as i32) as f64
+        let i = (u + 0.5) as i32;
+        (i as usize, i as f64)
     };
     let du = u - n;
     let a = (k.two_kappa * du).exp();
@@ -291,7 +292,7 @@ fn five(x: f64, k: FiveSets) -> [f64; 5] {
     // mu_j is up_(j - n) for j >= n and down_(n - j) below: the window
     // [4 - n, 9 - n) of (down4, ..., down1, 1, up1, ..., up4).
     let ladder = [down4, down3, down2, down1, 1.0, up1, up2, up3, up4];
-    let first = 4 - (n as usize).min(4);
+    let first = 4 - index.min(4);
     let mut mu = [0.0; 5];
     mu.copy_from_slice(&ladder[first..first + 5]);
     let inv = 1.0 / (mu[0] + mu[1] + mu[2] + mu[3] + mu[4]);
