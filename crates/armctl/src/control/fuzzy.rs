@@ -289,12 +289,17 @@ fn five(x: f64, k: FiveSets) -> [f64; 5] {
     let down2 = down1 * (inv_a * k.b3);
     let down3 = down2 * (inv_a * k.b5);
     let down4 = down3 * (inv_a * k.b7);
-    // mu_j is up_(j - n) for j >= n and down_(n - j) below: the window
-    // [4 - n, 9 - n) of (down4, ..., down1, 1, up1, ..., up4).
-    let ladder = [down4, down3, down2, down1, 1.0, up1, up2, up3, up4];
-    let first = 4 - index.min(4);
-    let mut mu = [0.0; 5];
-    mu.copy_from_slice(&ladder[first..first + 5]);
+    // mu_j is up_(j - n) for j >= n and down_(n - j) below, written out
+    // per nearest centre: no array indexed by n, whose store and unaligned
+    // reload stall the store buffer (n changes rarely along a trajectory,
+    // so the branch is predicted).
+    let mu = match index {
+        0 => [1.0, up1, up2, up3, up4],
+        1 => [down1, 1.0, up1, up2, up3],
+        2 => [down2, down1, 1.0, up1, up2],
+        3 => [down3, down2, down1, 1.0, up1],
+        _ => [down4, down3, down2, down1, 1.0],
+    };
     let inv = 1.0 / (mu[0] + mu[1] + mu[2] + mu[3] + mu[4]);
     mu.map(|m| m * inv)
 }
