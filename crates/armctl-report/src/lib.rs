@@ -289,9 +289,24 @@ pub fn write_recorded_run(
     inputs: &[&Path],
 ) -> Result<Summary> {
     let summary = Summary::of_recorded(scenario, status, solver, &recording);
-    let csv = match recording.csv {
-        RecordedCsv::Text(text) => RunCsv::Text(text),
-        RecordedCsv::Written(out) => RunCsv::Written(out?),
+    // Text recorded in another layout than the scenario's `[output]` asks
+    // for (in memory, `record` encodes the default CSV) is encoded again
+    // from the kept trace; without one it cannot be, and is refused
+    // rather than written under the wrong name or with the wrong columns.
+    let recorded_in_layout = recording.layout() == &record::TrajectoryLayout::of(scenario)?;
+    let csv = match (recording.csv, recording.trace.as_ref()) {
+        (RecordedCsv::Text(text), _) if recorded_in_layout => RunCsv::Text(text),
+        (RecordedCsv::Text(_), Some(trace)) => RunCsv::Trace(trace),
+        (RecordedCsv::Text(_), None) => {
+            return Err(Error::Input {
+                file: scenario.source.clone(),
+                message: "output: the run was recorded in memory as the default CSV, and without \
+                          its trace it cannot be written as this scenario's [output] asks \
+                          (record it with CsvTarget::Run and the scenario's layout, or keep its trace)"
+                    .to_string(),
+            })
+        }
+        (RecordedCsv::Written(out), _) => RunCsv::Written(out?),
     };
     write_run_files(
         dir,

@@ -96,6 +96,10 @@ pub struct Recording {
     /// thread encoded itself after its loop ended, because the recording
     /// thread had not reached them.
     pub helped_blocks: usize,
+    /// The layout `csv` is encoded in: the scenario's for
+    /// [`CsvTarget::Run`], the default CSV of every column for
+    /// [`CsvTarget::Memory`].
+    layout: TrajectoryLayout,
     accumulator: MetricsAccumulator,
 }
 
@@ -104,6 +108,11 @@ impl Recording {
     /// with the default settings, as `summary.json` has them).
     pub fn metrics(&self, completed: bool) -> Metrics {
         self.accumulator.clone().finish(completed)
+    }
+
+    /// The layout [`Recording::csv`] is encoded in.
+    pub fn layout(&self) -> &TrajectoryLayout {
+        &self.layout
     }
 }
 
@@ -557,6 +566,7 @@ pub fn record<R>(
         // thread has not reached, from the last one back, while it works
         // forward; it writes them after its own, in order.
         queue.close();
+        let recorded_layout = layout.clone();
         let mut helper = Encoder::new(layout);
         let mut helped = 0;
         while let Some((seq, block)) = queue.take_last() {
@@ -577,6 +587,7 @@ pub fn record<R>(
                 rows,
                 last_time,
                 helped_blocks: helped,
+                layout: recorded_layout,
                 accumulator,
             },
         )
@@ -939,6 +950,39 @@ mod tests {
                 // same bytes.
                 assert!(encode_trace(&layout, &result.trace) == bytes, "{output}");
                 drop(out);
+            }
+        }
+    }
+
+    #[test]
+    fn a_run_recorded_in_memory_is_written_as_its_scenarios_output_asks_or_refused() {
+        // In memory `record` encodes the default CSV; a scenario whose
+        // [output] asks for another layout gets its file encoded again
+        // from the kept trace, and without a trace an error, never the
+        // default CSV under the .npy's name.
+        let base = open_loop(0.3, 1, 1e3);
+        let (s, layout) = layout_of(
+            &base,
+            "[output]\ntrajectory = \"npy\"\ncolumns = [\"t\", \"q2\"]\n",
+        );
+        let expected = encode_trace(&layout, &s.assemble().unwrap().run().unwrap().trace);
+        for keep_trace in [true, false] {
+            let dir = crate::test_dir::TestDir::absent("record", "memory-layout");
+            let mut sim = s.assemble().unwrap();
+            let (run, recording) = record(2, keep_trace, 10, CsvTarget::Memory, |sink| {
+                sim.run_into(sink)
+            });
+            let (status, solver) = run.unwrap();
+            assert_eq!(recording.layout(), &TrajectoryLayout::csv(2));
+            let written = crate::write_recorded_run(&dir, &s, (&status, &solver), recording, &[]);
+            if keep_trace {
+                written.unwrap();
+                assert!(std::fs::read(dir.join("trajectory.npy")).unwrap() == expected);
+                assert!(!dir.join("trajectory.csv").exists());
+            } else {
+                let e = written.unwrap_err().to_string();
+                assert!(e.contains("output") && e.contains("trace"), "{e}");
+                assert!(!dir.join("trajectory.npy").exists());
             }
         }
     }
