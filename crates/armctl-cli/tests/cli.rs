@@ -43,6 +43,21 @@ fn armctl_limited(blocks: u64, full_disk: bool) -> Command {
     c
 }
 
+/// `armctl run FILE --out OUT --no-plots` with files limited to 1 MB
+/// (2048 blocks), which `FILE`'s trajectory outgrows: the run must be
+/// killed by the signal (SIGXFSZ).
+fn run_killed_past_1mb(file: &std::path::Path, out: &std::path::Path) {
+    let killed = armctl_limited(2048, false)
+        .arg("run")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .arg("--no-plots")
+        .output()
+        .unwrap();
+    assert_eq!(killed.status.code(), None, "killed by a signal");
+}
+
 fn manifest(dir: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap()
 }
@@ -111,15 +126,7 @@ fn a_run_directory_is_whole_or_marked_incomplete() {
     // Killed while writing trajectory.csv (SIGXFSZ): no file of the earlier
     // run is left beside the new one, the manifest says incomplete, and no
     // temporary file is left.
-    let killed = armctl_limited(2048, false)
-        .arg("run")
-        .arg(&long)
-        .arg("--out")
-        .arg(&out)
-        .arg("--no-plots")
-        .output()
-        .unwrap();
-    assert_eq!(killed.status.code(), None, "killed by a signal");
+    run_killed_past_1mb(&long, &out);
     assert_eq!(names(&out), ["manifest.json", "trajectory.csv"]);
     assert_eq!(manifest(&out)["complete"], false);
     // The same on a full disk (the write fails): exit 1 naming the file, the
@@ -277,15 +284,7 @@ fn output_npy_and_columns_are_validated_and_keep_the_directory_whole() {
         "long.toml",
         b"duration = 5.0\n[controller]\nkind = \"pd\"\n[output]\ntrajectory = \"npy\"\n",
     );
-    let killed = armctl_limited(2048, false)
-        .arg("run")
-        .arg(&long)
-        .arg("--out")
-        .arg(&out)
-        .arg("--no-plots")
-        .output()
-        .unwrap();
-    assert_eq!(killed.status.code(), None, "killed by a signal");
+    run_killed_past_1mb(&long, &out);
     assert_eq!(names(&out), ["manifest.json", "trajectory.npy"]);
     assert_eq!(manifest(&out)["complete"], false);
 }

@@ -1268,6 +1268,17 @@ mod tests {
             .collect()
     }
 
+    /// `a` finite, and `a` and `b` the same bits, sample by sample.
+    fn assert_same_bits(a: &[(Vector2, Option<Vector2>)], b: &[(Vector2, Option<Vector2>)]) {
+        assert_eq!(a.len(), b.len());
+        assert!(a.iter().all(|(tau, _)| tau.iter().all(|x| x.is_finite())));
+        let bits = |v: &Vector2| v.map(f64::to_bits);
+        for (k, (x, y)) in a.iter().zip(b).enumerate() {
+            assert_eq!(bits(&x.0), bits(&y.0), "sample {k}");
+            assert_eq!(x.1.map(|v| bits(&v)), y.1.map(|v| bits(&v)), "sample {k}");
+        }
+    }
+
     #[test]
     fn an_idle_fuzzy_system_is_skipped_bit_for_bit() {
         let params = FaftpcParameters::repaired();
@@ -1277,12 +1288,7 @@ mod tests {
         let mut computed = idle.clone();
         computed.fuzzy_idle = false;
         let (a, b) = (outputs(&mut idle), outputs(&mut computed));
-        assert!(a.iter().all(|(tau, _)| tau.iter().all(|x| x.is_finite())));
-        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
-            let bits = |v: &Vector2| v.map(f64::to_bits);
-            assert_eq!(bits(&x.0), bits(&y.0), "sample {k}");
-            assert_eq!(x.1.map(|v| bits(&v)), y.1.map(|v| bits(&v)), "sample {k}");
-        }
+        assert_same_bits(&a, &b);
         // A rate or a starting weight makes the system work.
         for (rate, weight) in [(1.0, 0.0), (0.0, 0.5), (0.0, -0.0)] {
             let mut p = params.clone();
@@ -1306,12 +1312,7 @@ mod tests {
         let mut run = skipped.clone();
         run.asmo_used = true;
         let (a, b) = (outputs(&mut skipped), outputs(&mut run));
-        assert!(a.iter().all(|(tau, _)| tau.iter().all(|x| x.is_finite())));
-        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
-            let bits = |v: &Vector2| v.map(f64::to_bits);
-            assert_eq!(bits(&x.0), bits(&y.0), "sample {k}");
-            assert_eq!(x.1.map(|v| bits(&v)), y.1.map(|v| bits(&v)), "sample {k}");
-        }
+        assert_same_bits(&a, &b);
         // The ASMO did run in the second and not in the first.
         assert_ne!(run.observer().velocity(), Vector2::zeros());
         assert_eq!(skipped.observer().velocity(), Vector2::zeros());
