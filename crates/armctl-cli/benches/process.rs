@@ -19,8 +19,10 @@
 //! (`docs/SCENARIOS.md`) on the same 5 s open loop, `run_` and `write_`
 //! only (their simulation is `simulate_open_loop_5s`):
 //! `process/*_open_loop_5s_npy` (`trajectory = "npy"`, every column,
-//! 1.16 MB) and `process/*_open_loop_5s_columns_tqv` (the CSV of `t`, `q`
-//! and `v` only, 0.43 MB); and `process/run_open_loop_5s_log_every_10000`,
+//! 1.16 MB), `process/*_open_loop_5s_columns_tqv` (the CSV of `t`, `q`
+//! and `v` only, 0.43 MB) and `process/*_open_loop_5s_npy_tqv` (both: the
+//! `.npy` of `t`, `q` and `v`, 0.20 MB); `process/start_version`, the
+//! binary started with `--version` (the cost of any process of it); and `process/run_open_loop_5s_log_every_10000`,
 //! the same loop logging 2 rows, the process's floor without a
 //! trajectory. `ARMCTL_BIN=path` times another build's binary in the
 //! `run_` benchmarks (an older commit's, for a before-and-after in the same
@@ -74,6 +76,14 @@ fn scenarios(dir: &Path) -> Vec<(&'static str, PathBuf, bool)> {
             false,
         ),
         (
+            "open_loop_5s_npy_tqv",
+            with_output(
+                "npy-tqv",
+                "trajectory = \"npy\"\ncolumns = [\"t\", \"q1\", \"q2\", \"v1\", \"v2\"]",
+            ),
+            false,
+        ),
+        (
             "open_loop_5s_log_every_10000",
             {
                 let path = dir.join("log-every-10000.toml");
@@ -98,6 +108,19 @@ fn process(c: &mut Criterion) {
     let bin = std::env::var_os("ARMCTL_BIN")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_armctl")));
+    // The binary started and ended with nothing to do: what every process
+    // of it costs on this machine (exec, the loader, clap), the part of the
+    // `run_` figures no scenario changes.
+    group.bench_function("start_version", |b| {
+        b.iter(|| {
+            let status = Command::new(&bin)
+                .arg("--version")
+                .stdout(Stdio::null())
+                .status()
+                .unwrap();
+            assert!(status.success());
+        })
+    });
     for (name, file, simulate) in scenarios(&dir) {
         let out = dir.join(name);
         group.bench_function(format!("run_{name}"), |b| {
