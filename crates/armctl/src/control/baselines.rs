@@ -272,7 +272,7 @@ where
         out: &mut ControlOutput<P::Dof>,
     ) {
         if !HoldLast::usable(m) {
-            out.set_torque_only(&self.hold.last);
+            out.set_torque_only(self.hold.hold());
             return;
         }
         self.velocity.velocity_into(m, &mut self.v);
@@ -281,6 +281,9 @@ where
         self.hold.pass_into(&self.tau, &mut out.tau);
         assign_some(&mut out.velocity_estimate, &self.v);
         out.friction_estimate = None;
+    }
+    fn torque_held(&self) -> bool {
+        self.hold.held()
     }
     fn reset(&mut self) {
         self.law.clone_from(&self.initial);

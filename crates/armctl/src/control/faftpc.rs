@@ -596,6 +596,9 @@ where
     /// the extended-state observer's); where they are not, it is not run.
     asmo_used: bool,
     last_tau: JointVector<P::Dof>,
+    /// Whether the last update held `last_tau` in place of its law's
+    /// torque (not finite) or of a non-finite measurement's update.
+    torque_held: bool,
     last_fhat: JointVector<P::Dof>,
     last_fls: JointVector<P::Dof>,
     observed: JointVector<P::Dof>,
@@ -763,6 +766,7 @@ where
             model,
             period,
             last_tau: joint_zeros(n),
+            torque_held: false,
             last_fhat: joint_zeros(n),
             last_fls: joint_zeros(n),
             observed: joint_zeros(n),
@@ -895,6 +899,7 @@ where
         if !meas.q.iter().all(|x| x.is_finite()) {
             // Non-finite measurement: hold the last torque, change no state.
             out.set_torque_only(&self.last_tau);
+            self.torque_held = true;
             return;
         }
         let Self {
@@ -913,6 +918,7 @@ where
             fuzzy_idle,
             asmo_used,
             last_tau,
+            torque_held,
             last_fhat,
             last_fls,
             observed,
@@ -1207,6 +1213,7 @@ where
         } else {
             tau.copy_from(last_tau);
         }
+        *torque_held = !finite;
         *started = true;
         assign_some(&mut out.velocity_estimate, v);
         assign_some(&mut out.friction_estimate, fhat);
@@ -1216,7 +1223,12 @@ where
         self.bound_in_force
     }
 
+    fn torque_held(&self) -> bool {
+        self.torque_held
+    }
+
     fn reset(&mut self) {
+        self.torque_held = false;
         self.observer.reset();
         for f in &mut self.fuzzy {
             f.reset();

@@ -139,6 +139,16 @@ where
     fn performance_bound(&self) -> Option<f64> {
         None
     }
+    /// Whether the last update returned the last finite torque in place of
+    /// its law's: the law's torque was not finite, or the measurement was
+    /// not (docs/MODEL.md, "Controllers"). A real-time loop may go on with
+    /// the held torque; the simulation stops the run there as the
+    /// controller's divergence (docs/MODEL.md, "Divergence"), so that a law
+    /// that breaks down is not logged as a run at the held torque. False
+    /// for a controller that never holds (the default).
+    fn torque_held(&self) -> bool {
+        false
+    }
     /// Returns to the state right after construction.
     fn reset(&mut self);
     /// A copy of the controller with its current state.
@@ -208,6 +218,8 @@ where
     DefaultAllocator: JointStorage<D>,
 {
     last: JointVector<D>,
+    /// Whether the last torque passed was not finite (so it was held).
+    held: bool,
 }
 
 impl<D: JointDim> HoldLast<D>
@@ -218,6 +230,7 @@ where
     pub fn new(joints: D) -> Self {
         Self {
             last: joint_zeros(joints),
+            held: false,
         }
     }
 
@@ -237,10 +250,27 @@ where
         self.last.clone()
     }
 
+    /// Whether the last torque given to [`Self::pass`] (or held for a
+    /// non-finite measurement, [`Self::hold`]) was replaced by the last
+    /// finite one.
+    #[inline]
+    pub fn held(&self) -> bool {
+        self.held
+    }
+
+    /// Returns the last finite torque for an update whose measurement
+    /// cannot be used (and remembers that it was held).
+    #[inline]
+    pub fn hold(&mut self) -> &JointVector<D> {
+        self.held = true;
+        &self.last
+    }
+
     /// Passes a finite torque (and remembers it), else the last one.
     #[inline]
     pub fn pass(&mut self, tau: JointVector<D>) -> JointVector<D> {
-        if tau.iter().all(|x| x.is_finite()) {
+        self.held = !tau.iter().all(|x| x.is_finite());
+        if !self.held {
             self.last = tau;
         }
         self.last.clone()
@@ -250,14 +280,16 @@ where
     /// writes the last finite torque into `out`.
     #[inline]
     pub(crate) fn pass_into(&mut self, tau: &JointVector<D>, out: &mut JointVector<D>) {
-        if tau.iter().all(|x| x.is_finite()) {
+        self.held = !tau.iter().all(|x| x.is_finite());
+        if !self.held {
             self.last.copy_from(tau);
         }
         assign(out, &self.last);
     }
 
-    /// Back to zero.
+    /// Back to zero, nothing held.
     pub fn reset(&mut self) {
         self.last.fill(0.0);
+        self.held = false;
     }
 }

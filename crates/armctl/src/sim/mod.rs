@@ -855,7 +855,8 @@ where
             // A blown-up controller signal stops the run after this
             // sample's row is logged, so the data show the value that
             // stopped it (its torque is never integrated).
-            let blown_up = controller_divergence(&out, settings.max_speed);
+            let blown_up = controller_divergence(&out, settings.max_speed)
+                .or_else(|| controller.torque_held().then(held_torque_divergence));
             let tau = actuator.apply(&out.tau);
             system.tau = tau;
             if k % every == 0 || k == n || blown_up.is_some() {
@@ -1053,6 +1054,13 @@ where
 /// 2e4 N m, the printed law at 10 us) and far below what a blown-up
 /// estimate reaches (1e20).
 pub const MAX_CONTROLLER_TORQUE: f64 = 1e6;
+
+/// Why a run stops when its controller held its last finite torque in
+/// place of its law's ([`Controller::torque_held`]): the law broke down,
+/// and the held torque is not the controller's.
+fn held_torque_divergence() -> String {
+    "the controller's law gave a non-finite torque (it held its last finite torque)".into()
+}
 
 /// Why the controller's output counts as diverged, if it does: a
 /// non-finite value, a velocity estimate faster than `max_speed` (the

@@ -311,6 +311,7 @@ fn non_finite_measurements_hold_the_last_torque() {
         let mut last = Vector2::zeros();
         for k in 0..10 {
             last = c.update(k as f64 * 1e-3, &good, &r).tau;
+            assert!(!c.torque_held(), "{name} held a torque of a good sample");
         }
         for bad in [f64::NAN, f64::INFINITY] {
             let m = Measurement {
@@ -320,12 +321,26 @@ fn non_finite_measurements_hold_the_last_torque() {
             let out = c.update(0.011, &m, &r).tau;
             assert!(out.iter().all(|x| x.is_finite()), "{name}: {out:?}");
             assert_eq!(out, last, "{name} must hold its last torque");
+            // Every controller but the zero torque (whose law uses no
+            // measurement) says that it held.
+            assert_eq!(c.torque_held(), name != "none", "{name}");
         }
         // And it recovers on the next good sample.
         assert!(
             c.update(0.012, &good, &r).tau.iter().all(|x| x.is_finite()),
             "{name}"
         );
+        assert!(!c.torque_held(), "{name}");
+        c.update(
+            0.013,
+            &Measurement {
+                q: Vector2::new(f64::NAN, 0.0),
+                v: None,
+            },
+            &r,
+        );
+        c.reset();
+        assert!(!c.torque_held(), "{name}: reset keeps a held torque");
     }
 }
 

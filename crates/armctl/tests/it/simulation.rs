@@ -76,6 +76,27 @@ fn divergence_stops_the_run_and_keeps_the_data() {
 }
 
 #[test]
+fn a_law_that_gives_a_non_finite_torque_stops_the_run() {
+    // A funnel of 1e-200 rad: the printed law's error transform overflows
+    // at the first sample and its torque is not finite. The controller
+    // holds its last finite torque (zero), which a real-time loop may run
+    // on; the simulation must not log 0.5 s at zero torque as completed.
+    let s = load("duration = 0.5\n[controller]\nperformance = { kind = \"finite-time\", sigma0 = 1e-200, sigma_inf = 1e-200, omega = 0, tf = 2 }\n");
+    let r = s.simulate().unwrap();
+    match &r.status {
+        RunStatus::Diverged { t, reason } => {
+            assert_eq!(*t, 0.0);
+            assert!(reason.contains("non-finite torque"), "{reason}");
+            // The row of the sample that stopped it is kept, with the
+            // torque that was held.
+            assert_eq!(r.trace.len(), 1);
+            assert_eq!(r.trace.rows().next().unwrap().tau(0), 0.0);
+        }
+        RunStatus::Completed => panic!("a run at a held torque was called completed"),
+    }
+}
+
+#[test]
 fn sigma_is_the_faftpc_bound_and_nan_for_other_controllers() {
     use armctl::performance::{PerformanceFunction, PerformanceParameters};
     let bound = PerformanceFunction::new(PerformanceParameters::default()).unwrap();
