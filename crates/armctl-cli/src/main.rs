@@ -6,6 +6,7 @@
 use anyhow::Context;
 use armctl::plant::Plant;
 use armctl::scenario::Scenario;
+use armctl::sim::RunStatus;
 use armctl_report as report;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -280,9 +281,13 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
         joints(&m.peak_torque, |x| format!("{x:.3}")),
         out.display()
     );
-    if let Some(reason) = summary.reason {
+    if let (Some(reason), RunStatus::Diverged { t, .. }) = (summary.reason, &status) {
+        // t is the sample at which the run stopped (its state or its
+        // controller's signals beyond the rule), t_end the last one logged:
+        // the same sample when the controller's signals stopped it, the one
+        // before when the state did.
         return Err(anyhow::Error::new(Diverged(format!(
-            "the run diverged at t = {} s: {reason}; the data up to that point is in {} (marked incomplete in summary.json)",
+            "the run diverged at t = {t} s: {reason}; the data up to t = {} s is in {} (marked incomplete in summary.json)",
             summary.t_end,
             out.display()
         ))));

@@ -838,9 +838,47 @@ where
         // The controller's output, kept across samples so that its update
         // allocates nothing.
         let mut out = ControlOutput::zeros(dof);
+        // The row of one sample, its signals given (the rest is the
+        // controller's and the plant's state after that sample's update).
+        macro_rules! log_row {
+            ($t:expr, $y:expr, $r:expr, $m:expr) => {{
+                let energy = if settings.mechanical_energy {
+                    system.mechanical_energy($y)
+                } else {
+                    f64::NAN
+                };
+                let sigma = controller.performance_bound().unwrap_or(f64::NAN);
+                fill_row(
+                    &mut row,
+                    layout,
+                    RowSignals {
+                        t: $t,
+                        y: $y.as_slice(),
+                        reference: $r,
+                        measurement: $m,
+                        output: &out,
+                        tau: &system.tau,
+                        friction: &system.friction_torque($y),
+                        sigma,
+                        energy,
+                    },
+                );
+                sink(&TraceRow::from_values(joints, &row));
+                last_logged = $t;
+            }};
+        }
+        // The last sample, if `log_every` left it out: its time, reference,
+        // measurement and state, so that a run stopped before the next
+        // logged sample still ends its data with its last finite sample
+        // ("the last sample always", docs/SCENARIOS.md).
+        let mut unlogged = None;
+        let mut y_unlogged = y.clone();
         for k in 0..=n {
             let t = sample_time(k);
             if let Some(reason) = divergence(y.as_slice(), joints, settings.max_speed) {
+                if let Some((t_u, r_u, m_u)) = unlogged.take() {
+                    log_row!(t_u, &y_unlogged, &r_u, &m_u);
+                }
                 status = RunStatus::Diverged { t, reason };
                 break;
             }
@@ -859,30 +897,9 @@ where
                 .or_else(|| controller.torque_held().then(held_torque_divergence));
             let tau = actuator.apply(&out.tau);
             system.tau = tau;
-            if k % every == 0 || k == n || blown_up.is_some() {
-                let energy = if settings.mechanical_energy {
-                    system.mechanical_energy(&y)
-                } else {
-                    f64::NAN
-                };
-                let sigma = controller.performance_bound().unwrap_or(f64::NAN);
-                fill_row(
-                    &mut row,
-                    layout,
-                    RowSignals {
-                        t,
-                        y: y.as_slice(),
-                        reference: &r,
-                        measurement: &m,
-                        output: &out,
-                        tau: &system.tau,
-                        friction: &system.friction_torque(&y),
-                        sigma,
-                        energy,
-                    },
-                );
-                sink(&TraceRow::from_values(joints, &row));
-                last_logged = t;
+            let logged = k % every == 0 || k == n || blown_up.is_some();
+            if logged {
+                log_row!(t, &y, &r, &m);
             }
             if let Some(reason) = blown_up {
                 status = RunStatus::Diverged { t, reason };
@@ -895,7 +912,16 @@ where
                 progress(t);
             }
             let t_next = sample_time(k + 1);
+            if logged {
+                unlogged = None;
+            } else {
+                y_unlogged.clone_from(&y);
+                unlogged = Some((t, r, m));
+            }
             if let Err(e) = solver.integrate_interval(&system, t, t_next, &mut y, &mut last) {
+                if let Some((t_u, r_u, m_u)) = unlogged.take() {
+                    log_row!(t_u, &y_unlogged, &r_u, &m_u);
+                }
                 status = RunStatus::Diverged {
                     t,
                     reason: e.to_string(),

@@ -76,6 +76,33 @@ fn divergence_stops_the_run_and_keeps_the_data() {
 }
 
 #[test]
+fn a_run_that_diverges_ends_its_data_with_its_last_sample_whatever_log_every() {
+    // The printed design diverges at 0.734 s (a joint beyond 1e3 rad/s);
+    // its last sample before, at 0.733 s, is not a multiple of log_every
+    // = 100, and is logged all the same, the same row as with every row.
+    let every_row = load("duration = 1.0\n").simulate().unwrap();
+    let thin = load("duration = 1.0\n[sim]\nlog_every = 100\n")
+        .simulate()
+        .unwrap();
+    for r in [&every_row, &thin] {
+        match &r.status {
+            RunStatus::Diverged { t, .. } => assert!((*t - 0.734).abs() < 1e-12, "{t}"),
+            RunStatus::Completed => panic!("the printed design completed"),
+        }
+    }
+    assert_eq!(thin.trace.len(), 9);
+    let last = |r: &armctl::sim::SimResult| {
+        let row = r.trace.rows().last().unwrap();
+        row.values().iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+    };
+    assert_eq!(last(&thin), last(&every_row));
+    assert!((thin.trace.last_time() - 0.733).abs() < 1e-12);
+    // The logged rows are the same rows (every 100th, then the last).
+    let thin_rows: Vec<_> = thin.trace.rows().map(|r| r.t()).collect();
+    assert_eq!(&thin_rows[..8], &[0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]);
+}
+
+#[test]
 fn a_law_that_gives_a_non_finite_torque_stops_the_run() {
     // A funnel of 1e-200 rad: the printed law's error transform overflows
     // at the first sample and its torque is not finite. The controller
