@@ -94,14 +94,17 @@ impl Power {
     #[inline]
     pub(crate) fn eval(&self, a: f64) -> f64 {
         let gamma = self.gamma;
-        if gamma == 0.0 {
+        // The table first: it is the hot case (the law's r, fal's gamma),
+        // and the exponents 0, 1/2 and 1 have none, so the order changes
+        // no result.
+        if let Some(table) = self.table {
+            table.eval(a)
+        } else if gamma == 0.0 {
             1.0
         } else if gamma == 0.5 {
             a.sqrt()
         } else if gamma == 1.0 {
             a
-        } else if let Some(table) = self.table {
-            table.eval(a)
         } else {
             a.powf(gamma)
         }
@@ -132,6 +135,9 @@ impl Power {
 /// Intervals of the mantissa in [`RationalPower`]'s table.
 const POWER_INTERVALS: usize = 128;
 
+/// The largest denominator n of a [`RationalPower`]: its table has n rows.
+const MAX_DENOMINATOR: usize = 5;
+
 /// x^(a/n) for x >= 0 and a fixed exponent a/n with n = 3 or 5 and
 /// 0 < a < n: the thirds and fifths the observer and the control law use.
 ///
@@ -150,27 +156,35 @@ pub(crate) struct RationalPower {
     numerator: i64,
     denominator: i64,
     coefficients: [f64; 6],
-    /// 2^(r/n) c_i^p for r in 0..n, i in 0..128.
-    table: Vec<f64>,
+    /// 2^(r/n) c_i^p for r in 0..n (row r), i in 0..128; the rows past n
+    /// are unused (a fixed size, so that the index needs no bounds check).
+    table: [[f64; POWER_INTERVALS]; MAX_DENOMINATOR],
 }
 
-/// The interval centres c_i and 1/c_i.
-fn centres() -> &'static ([f64; POWER_INTERVALS], [f64; POWER_INTERVALS]) {
-    static CENTRES: std::sync::OnceLock<([f64; POWER_INTERVALS], [f64; POWER_INTERVALS])> =
-        std::sync::OnceLock::new();
-    CENTRES.get_or_init(|| {
-        let mut c = [0.0; POWER_INTERVALS];
-        let mut inv = [0.0; POWER_INTERVALS];
-        for i in 0..POWER_INTERVALS {
-            c[i] = 1.0 + (i as f64 + 0.5) / POWER_INTERVALS as f64;
-            inv[i] = 1.0 / c[i];
-        }
-        (c, inv)
-    })
+/// The interval centres c_i = 1 + (i + 1/2) / 128 (exact in binary).
+const CENTRES: [f64; POWER_INTERVALS] = centres_and_inverses().0;
+
+/// 1 / c_i, rounded once as at run time (compile-time floating point is
+/// IEEE arithmetic, round to nearest, so these are the bits a run-time
+/// division gives: tested).
+const INVERSE_CENTRES: [f64; POWER_INTERVALS] = centres_and_inverses().1;
+
+const fn centres_and_inverses() -> ([f64; POWER_INTERVALS], [f64; POWER_INTERVALS]) {
+    let mut c = [0.0; POWER_INTERVALS];
+    let mut inv = [0.0; POWER_INTERVALS];
+    let mut i = 0;
+    while i < POWER_INTERVALS {
+        c[i] = 1.0 + (i as f64 + 0.5) / POWER_INTERVALS as f64;
+        inv[i] = 1.0 / c[i];
+        i += 1;
+    }
+    (c, inv)
 }
 
 impl RationalPower {
     fn build(numerator: i64, denominator: i64) -> Self {
+        assert!(0 < numerator && numerator < denominator);
+        assert!(denominator == 3 || denominator == 5);
         let p = numerator as f64 / denominator as f64;
         let mut coefficients = [0.0; 6];
         let mut binomial = 1.0;
@@ -178,14 +192,13 @@ impl RationalPower {
             binomial *= (p - k as f64) / (k + 1) as f64;
             *c = binomial;
         }
-        let (c, _) = centres();
-        let mut table = Vec::with_capacity(denominator as usize * POWER_INTERVALS);
-        for r in 0..denominator {
-            for ci in c {
+        let mut table = [[0.0; POWER_INTERVALS]; MAX_DENOMINATOR];
+        for (r, row) in table.iter_mut().enumerate().take(denominator as usize) {
+            for (t, ci) in row.iter_mut().zip(CENTRES) {
                 // 2^(r/n) c_i^(a/n) as the n-th root of 2^r c_i^a, so that
                 // p's own rounding (0.6 is not 3/5) does not enter.
                 let base = 2f64.powi(r as i32) * ci.powi(numerator as i32);
-                table.push(base.powf(1.0 / denominator as f64));
+                *t = base.powf(1.0 / denominator as f64);
             }
         }
         Self {
@@ -213,21 +226,19 @@ impl RationalPower {
     /// and infinite x).
     #[inline]
     pub(crate) fn eval(&self, x: f64) -> f64 {
-        if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
+        let bits = x.to_bits();
+        // x in [MIN_POSITIVE, inf) as one unsigned comparison of the bits:
+        // below it (zero, subnormals) the difference wraps above the span,
+        // and the sign bit, infinities and NaNs lie above it.
+        const LOW: u64 = f64::MIN_POSITIVE.to_bits();
+        const SPAN: u64 = f64::INFINITY.to_bits() - LOW;
+        if bits.wrapping_sub(LOW) >= SPAN {
             return x.powf(self.numerator as f64 / self.denominator as f64);
         }
-        let bits = x.to_bits();
-        let e = (bits >> 52) as i64 - 1023;
         let i = ((bits >> 45) & (POWER_INTERVALS as u64 - 1)) as usize;
         let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-        let (c, inv) = centres();
-        let u = (m - c[i]) * inv[i];
-        // The exponent split with constant divisors (no integer division).
-        let ae = self.numerator * e;
-        let (q, r) = match self.denominator {
-            3 => (ae.div_euclid(3), ae.rem_euclid(3)),
-            _ => (ae.div_euclid(5), ae.rem_euclid(5)),
-        };
+        let u = (m - CENTRES[i]) * INVERSE_CENTRES[i];
+        let (q, r) = self.split_exponent((bits >> 52) as u32);
         let [k1, k2, k3, k4, k5, k6] = self.coefficients;
         // Estrin's scheme: short dependency chains.
         let u2 = u * u;
@@ -236,7 +247,27 @@ impl RationalPower {
         let high = u4 * ((k4 + u * k5) + u2 * k6);
         let series = 1.0 + (low + high);
         let scale = f64::from_bits(((q + 1023) as u64) << 52);
-        self.table[r as usize * POWER_INTERVALS + i] * series * scale
+        self.table[r][i] * series * scale
+    }
+
+    /// (q, r) with a e = n q + r and 0 <= r < n (`div_euclid` and
+    /// `rem_euclid` of a e by n), for the biased exponent `biased` = e + 1023
+    /// of a normal x (1..=2046). Done on a e + 1024 n, which is > 0 for every
+    /// normal x (a e >= -1022 a > -1024 n as a < n), so that an unsigned
+    /// division by the constant n (a multiply and a shift, without the sign
+    /// corrections of a signed one) gives it.
+    #[inline]
+    fn split_exponent(&self, biased: u32) -> (i64, usize) {
+        let a = self.numerator as u32;
+        let shifted = match self.denominator {
+            3 => a * biased + 1024 * 3 - 1023 * a,
+            _ => a * biased + 1024 * 5 - 1023 * a,
+        };
+        let (q, r) = match self.denominator {
+            3 => (shifted / 3, shifted % 3),
+            _ => (shifted / 5, shifted % 5),
+        };
+        (q as i64 - 1024, r as usize)
     }
 }
 
@@ -259,7 +290,7 @@ impl Fal {
     }
 
     /// fal(e, gamma, delta) (Eq. 16).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn eval(&self, e: f64) -> f64 {
         let a = e.abs();
         if a <= self.delta {
@@ -348,7 +379,92 @@ mod tests {
         assert!(RationalPower::of(0.61).is_none());
     }
 
+    /// [`RationalPower::eval`] as first written (the centres from a
+    /// `OnceLock` filled at run time, the exponent split by `div_euclid`),
+    /// to check the present form against bit for bit.
+    fn eval_as_first_written(p: &RationalPower, x: f64) -> f64 {
+        if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
+            return x.powf(p.numerator as f64 / p.denominator as f64);
+        }
+        let (c, inv) = run_time_centres();
+        let bits = x.to_bits();
+        let e = (bits >> 52) as i64 - 1023;
+        let i = ((bits >> 45) & (POWER_INTERVALS as u64 - 1)) as usize;
+        let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+        let u = (m - c[i]) * inv[i];
+        let ae = p.numerator * e;
+        let (q, r) = (ae.div_euclid(p.denominator), ae.rem_euclid(p.denominator));
+        let [k1, k2, k3, k4, k5, k6] = p.coefficients;
+        let u2 = u * u;
+        let u4 = u2 * u2;
+        let low = u * k1 + u2 * (k2 + u * k3);
+        let high = u4 * ((k4 + u * k5) + u2 * k6);
+        let series = 1.0 + (low + high);
+        let scale = f64::from_bits(((q + 1023) as u64) << 52);
+        p.table[r as usize][i] * series * scale
+    }
+
+    /// The centres and their inverses as first computed, at run time.
+    fn run_time_centres() -> ([f64; POWER_INTERVALS], [f64; POWER_INTERVALS]) {
+        let mut c = [0.0; POWER_INTERVALS];
+        let mut inv = [0.0; POWER_INTERVALS];
+        for i in 0..POWER_INTERVALS {
+            c[i] = 1.0 + (i as f64 + 0.5) / std::hint::black_box(POWER_INTERVALS) as f64;
+            inv[i] = 1.0 / std::hint::black_box(c[i]);
+        }
+        (c, inv)
+    }
+
+    #[test]
+    fn compile_time_centres_are_the_run_time_ones_bit_for_bit() {
+        let (c, inv) = run_time_centres();
+        for i in 0..POWER_INTERVALS {
+            assert_eq!(CENTRES[i].to_bits(), c[i].to_bits(), "c_{i}");
+            assert_eq!(INVERSE_CENTRES[i].to_bits(), inv[i].to_bits(), "1/c_{i}");
+        }
+    }
+
+    #[test]
+    fn rational_powers_are_the_first_form_bit_for_bit_in_every_binade() {
+        // Every binade (all exponent splits, both denominators), at the
+        // interval centres, edges and between, and the special inputs.
+        for (a, n) in [(1, 3), (2, 3), (1, 5), (2, 5), (3, 5), (4, 5)] {
+            let power = RationalPower::of(a as f64 / n as f64).unwrap();
+            let mut xs = vec![
+                0.0,
+                -0.0,
+                1e-310,
+                f64::MIN_POSITIVE,
+                f64::MIN_POSITIVE.next_down(),
+                f64::MAX,
+                f64::INFINITY,
+                f64::NAN,
+            ];
+            for e in -1022..1024 {
+                for k in 0..POWER_INTERVALS * 3 {
+                    let m = 1.0 + (k as f64 + 0.37) / (3 * POWER_INTERVALS) as f64;
+                    xs.push(m * 2f64.powi(e));
+                }
+                xs.push(2f64.powi(e));
+                xs.push(2f64.powi(e).next_down());
+            }
+            for x in xs {
+                let (y, z) = (power.eval(x), eval_as_first_written(power, x));
+                assert_eq!(y.to_bits(), z.to_bits(), "{a}/{n}: x = {x:e}");
+            }
+        }
+    }
+
     proptest! {
+        #[test]
+        fn rational_powers_are_the_first_form_bit_for_bit(x in 0.0f64..1e6, s in -300i32..300) {
+            let x = x * 2f64.powi(s);
+            for g in [1.0 / 3.0, 2.0 / 3.0, 0.2, 0.4, 0.6, 0.8] {
+                let p = RationalPower::of(g).unwrap();
+                prop_assert_eq!(p.eval(x).to_bits(), eval_as_first_written(p, x).to_bits());
+            }
+        }
+
         #[test]
         fn a_fixed_power_is_the_power(x in -1e3f64..1e3, eps in 1e-4f64..1e-2) {
             for g in [0.0, 0.2, 1.0 / 3.0, 0.5, 0.6, 2.0 / 3.0, 0.75, 1.0] {
