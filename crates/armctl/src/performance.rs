@@ -127,6 +127,15 @@ impl PerformanceFunction {
     /// sigma = E + sigma_inf, sigma' = -omega u' E, sigma'' = (omega^2 u'^2 - omega u'') E.
     /// E and all its derivatives vanish as t -> tf, so sigma is smooth there.
     pub fn at(&self, t: f64) -> Bound {
+        self.at_with(t, true)
+    }
+
+    /// [`Self::at`] with sigma'' computed only when `accel` is true (it is
+    /// 0 otherwise): for the printed law, whose error variable needs no
+    /// drift (a division and four products fewer a sample). sigma and
+    /// sigma' are [`Self::at`]'s, the same operations.
+    #[inline]
+    pub fn at_with(&self, t: f64, accel: bool) -> Bound {
         match self.p {
             PerformanceParameters::FiniteTime {
                 sigma0,
@@ -145,7 +154,6 @@ impl PerformanceFunction {
                 let d = tf - t;
                 let u = t * tf / d;
                 let du = tf * tf / (d * d);
-                let ddu = 2.0 * tf * tf / (d * d * d);
                 let e = sigma0 * (-omega * u).exp();
                 if e == 0.0 {
                     return Bound {
@@ -154,10 +162,16 @@ impl PerformanceFunction {
                         accel: 0.0,
                     };
                 }
+                let accel = if accel {
+                    let ddu = 2.0 * tf * tf / (d * d * d);
+                    (omega * omega * du * du - omega * ddu) * e
+                } else {
+                    0.0
+                };
                 Bound {
                     value: e + sigma_inf,
                     rate: -omega * du * e,
-                    accel: (omega * omega * du * du - omega * ddu) * e,
+                    accel,
                 }
             }
             PerformanceParameters::Exponential {
@@ -210,6 +224,15 @@ pub const BARRIER_MARGIN: f64 = 1e-9;
 impl ErrorMode {
     /// The error variable for error `e`, rate `de` and bound `b`.
     pub fn transform(self, e: f64, de: f64, b: &Bound) -> ErrorVariable {
+        self.transform_with(e, de, b, true)
+    }
+
+    /// [`Self::transform`] with the drift h computed only when `drift` is
+    /// true (it is 0 otherwise): the printed law uses X, X' and g_e only,
+    /// and h costs three divisions a joint. X, X' and g_e are
+    /// [`Self::transform`]'s, the same operations.
+    #[inline]
+    pub fn transform_with(self, e: f64, de: f64, b: &Bound, drift: bool) -> ErrorVariable {
         match self {
             ErrorMode::None => ErrorVariable {
                 x: e,
@@ -217,16 +240,20 @@ impl ErrorMode {
                 gain: 1.0,
                 drift: 0.0,
             },
-            ErrorMode::Scaled => scaled(e, de, b),
+            ErrorMode::Scaled => scaled(e, de, b, drift),
             ErrorMode::Barrier => {
-                let s = scaled(e, de, b);
+                let s = scaled(e, de, b, drift);
                 let rho = s.x.clamp(-1.0 + BARRIER_MARGIN, 1.0 - BARRIER_MARGIN);
                 let c = 1.0 - rho * rho;
                 ErrorVariable {
                     x: rho.atanh(),
                     rate: s.rate / c,
                     gain: s.gain / c,
-                    drift: s.drift / c + 2.0 * rho * s.rate * s.rate / (c * c),
+                    drift: if drift {
+                        s.drift / c + 2.0 * rho * s.rate * s.rate / (c * c)
+                    } else {
+                        0.0
+                    },
                 }
             }
         }
@@ -234,15 +261,21 @@ impl ErrorMode {
 }
 
 /// rho = e / sigma: rho' = e'/sigma - e sigma'/sigma^2,
-/// rho'' = e''/sigma - 2 e' sigma'/sigma^2 - e sigma''/sigma^2 + 2 e sigma'^2/sigma^3.
-fn scaled(e: f64, de: f64, b: &Bound) -> ErrorVariable {
+/// rho'' = e''/sigma - 2 e' sigma'/sigma^2 - e sigma''/sigma^2 + 2 e sigma'^2/sigma^3
+/// (the drift, the terms without e'', only when `drift`; 0 otherwise).
+#[inline]
+fn scaled(e: f64, de: f64, b: &Bound, drift: bool) -> ErrorVariable {
     let s = b.value;
     let s2 = s * s;
     ErrorVariable {
         x: e / s,
         rate: de / s - e * b.rate / s2,
         gain: 1.0 / s,
-        drift: -2.0 * de * b.rate / s2 - e * b.accel / s2 + 2.0 * e * b.rate * b.rate / (s2 * s),
+        drift: if drift {
+            -2.0 * de * b.rate / s2 - e * b.accel / s2 + 2.0 * e * b.rate * b.rate / (s2 * s)
+        } else {
+            0.0
+        },
     }
 }
 
@@ -297,6 +330,32 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn the_parts_without_drift_are_the_full_transform_bit_for_bit(
+            e in -0.8f64..0.8, de in -5.0f64..5.0, t in -0.5f64..2.5,
+        ) {
+            let bits = |x: f64| x.to_bits();
+            for p in [
+                PerformanceParameters::default(),
+                PerformanceParameters::Exponential { sigma0: 2.0 / 3.0, sigma_inf: 0.05, omega: 2.0 },
+            ] {
+                let f = PerformanceFunction::new(p).unwrap();
+                let (full, part) = (f.at(t), f.at_with(t, false));
+                prop_assert_eq!(bits(full.value), bits(part.value));
+                prop_assert_eq!(bits(full.rate), bits(part.rate));
+                prop_assert_eq!(bits(full.accel), bits(f.at_with(t, true).accel));
+                for mode in [ErrorMode::None, ErrorMode::Scaled, ErrorMode::Barrier] {
+                    let a = mode.transform(e, de, &full);
+                    let b = mode.transform_with(e, de, &part, false);
+                    prop_assert_eq!(bits(a.x), bits(b.x));
+                    prop_assert_eq!(bits(a.rate), bits(b.rate));
+                    prop_assert_eq!(bits(a.gain), bits(b.gain));
+                    let c = mode.transform_with(e, de, &full, true);
+                    prop_assert_eq!(bits(a.drift), bits(c.drift));
+                }
+            }
+        }
+
         #[test]
         fn error_variables_have_consistent_derivatives(e0 in -0.5f64..0.5, de in -2.0f64..2.0, dde in -5.0f64..5.0,
                                                       t in 0.01f64..1.8) {

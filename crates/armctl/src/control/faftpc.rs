@@ -841,6 +841,7 @@ where
 /// with a feedback box, s = X' + f(X) and f'(X) of the braking surface for
 /// the joint's bound `accel` (rad/s^2): b = discount g_e accel in units of X.
 /// Without a box (or without braking) the sums are Eq. 27's as written.
+#[inline]
 fn sliding_surface(
     p: &FaftpcParameters,
     shape: &SurfaceShape,
@@ -890,7 +891,10 @@ where
         r: &ReferenceSample<P::Dof>,
         out: &mut ControlOutput<P::Dof>,
     ) {
-        let bound = self.performance.at(t);
+        // The printed law needs no drift h, so neither sigma'' nor h is
+        // computed for it (the other parts are the same operations).
+        let exact = self.params.law == ControlLaw::Exact;
+        let bound = self.performance.at_with(t, exact);
         self.bound_in_force = Some(bound.value);
         if !meas.q.iter().all(|x| x.is_finite()) {
             // Non-finite measurement: hold the last torque, change no state.
@@ -1035,7 +1039,7 @@ where
         }
         for i in 0..joints {
             let (e, de) = (r.q[i] - q[i], r.v[i] - v[i]);
-            let xv = p.error_mode.transform(e, de, &bound);
+            let xv = p.error_mode.transform_with(e, de, &bound, exact);
             let accel = boxed.then_some(accel_box[i]);
             let (surface, beta) = sliding_surface(p, shape, &xv, accel);
             s[i] = surface;
