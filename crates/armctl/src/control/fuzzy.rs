@@ -141,7 +141,7 @@ impl FuzzyBasis {
     /// and finite inputs: the two inputs' normalised memberships, whose
     /// Kronecker product is zeta(x) (the fast form of [`Self::basis`], which
     /// [`FuzzyApproximator::evaluate`] uses directly).
-    #[inline]
+    #[inline(always)]
     fn five_by_five(&self, x: &[f64]) -> Option<([f64; 5], [f64; 5])> {
         match (self.five, x) {
             (Some(u), &[x0, x1]) if self.inputs == 2 && x0.is_finite() && x1.is_finite() => {
@@ -357,21 +357,23 @@ impl FuzzyApproximator {
 
     /// f_hat(x) for the current weights (also stores zeta(x) for [`Self::adapt`]).
     pub fn evaluate(&mut self, x: &[f64]) -> f64 {
-        if let Some((a, b)) = self.basis.five_by_five(x) {
+        if let (Some((a, b)), Some(w), Some(z)) = (
+            self.basis.five_by_five(x),
+            <&[f64; 25]>::try_from(self.weights.as_slice()).ok(),
+            <&mut [f64; 25]>::try_from(self.zeta.as_mut_slice()).ok(),
+        ) {
             // zeta = a (x) b, and w^T zeta = sum_i a_i (sum_j w_ij b_j): five
             // short sums instead of one running sum of 25 terms (the same
             // value up to rounding; a dependency chain a fifth as long).
+            // Fixed-size arrays (the grid has 25 rules): unrolled, no
+            // lengths to divide by 5 or to check.
             let mut f = 0.0;
-            for ((w, z), ai) in self
-                .weights
-                .chunks_exact(5)
-                .zip(self.zeta.chunks_exact_mut(5))
-                .zip(&a)
-            {
+            for i in 0..5 {
+                let w = &w[5 * i..5 * i + 5];
                 let inner = w[0] * b[0] + w[1] * b[1] + w[2] * b[2] + w[3] * b[3] + w[4] * b[4];
-                f += ai * inner;
-                for (zj, bj) in z.iter_mut().zip(&b) {
-                    *zj = ai * bj;
+                f += a[i] * inner;
+                for j in 0..5 {
+                    z[5 * i + j] = a[i] * b[j];
                 }
             }
             return f;
@@ -390,7 +392,17 @@ impl FuzzyApproximator {
         if !k.is_finite() {
             return;
         }
-        if self.bound.is_finite() {
+        if let (false, Some(w), Some(z)) = (
+            self.bound.is_finite(),
+            <&mut [f64; 25]>::try_from(self.weights.as_mut_slice()).ok(),
+            <&[f64; 25]>::try_from(self.zeta.as_slice()).ok(),
+        ) {
+            // 25 rules (the paper's grid) without projection: the loop
+            // below on fixed-size arrays (unrolled, no lengths to compare).
+            for (w, z) in w.iter_mut().zip(z) {
+                *w += k * z;
+            }
+        } else if self.bound.is_finite() {
             for (w, z) in self.weights.iter_mut().zip(&self.zeta) {
                 *w = (*w + k * z).clamp(-self.bound, self.bound);
             }
@@ -588,6 +600,78 @@ mod tests {
             for (za, zb) in fast.zeta.iter().zip(&slow.zeta) {
                 prop_assert!((za - zb).abs() < 1e-9);
             }
+        }
+    }
+
+    /// [`FuzzyApproximator::evaluate`]'s 5 x 5 path and `adapt` as first
+    /// written (on slices: chunks of 5, zipped iterators), to check the
+    /// fixed-size forms against bit for bit.
+    fn evaluate_as_first_written(f: &mut FuzzyApproximator, x: &[f64]) -> f64 {
+        let (a, b) = f.basis.five_by_five(x).unwrap();
+        let mut out = 0.0;
+        for ((w, z), ai) in f
+            .weights
+            .chunks_exact(5)
+            .zip(f.zeta.chunks_exact_mut(5))
+            .zip(&a)
+        {
+            let inner = w[0] * b[0] + w[1] * b[1] + w[2] * b[2] + w[3] * b[3] + w[4] * b[4];
+            out += ai * inner;
+            for (zj, bj) in z.iter_mut().zip(&b) {
+                *zj = ai * bj;
+            }
+        }
+        out
+    }
+
+    fn adapt_as_first_written(f: &mut FuzzyApproximator, rate: f64, signal: f64, dt: f64) {
+        let k = rate * signal * dt;
+        if !k.is_finite() {
+            return;
+        }
+        for (w, z) in f.weights.iter_mut().zip(&f.zeta) {
+            *w += k * z;
+        }
+    }
+
+    #[test]
+    fn the_fixed_size_five_by_five_path_is_the_slice_form_bit_for_bit() {
+        // A run of evaluations and adaptations on a trajectory through and
+        // beyond the grid, with signed zeros and a signal that flips sign:
+        // the outputs, the basis and the weights keep the same bits.
+        let basis = FuzzyBasis::new(FuzzySets::default(), 2).unwrap();
+        let mut fast = FuzzyApproximator::new(basis, 0.0, f64::INFINITY).unwrap();
+        let mut slow = fast.clone();
+        for k in 0..20_000 {
+            let t = k as f64 * 1e-3;
+            let x = [1.2 * (0.7 * t).sin(), 3.0 * (1.9 * t).cos() - 0.5];
+            let x = if k % 1000 == 0 { [-0.0, 0.0] } else { x };
+            let (f, g) = (fast.evaluate(&x), evaluate_as_first_written(&mut slow, &x));
+            assert_eq!(f.to_bits(), g.to_bits(), "sample {k}");
+            let signal = if k % 7 == 0 {
+                -0.0
+            } else {
+                (3.1 * t).sin() * 40.0
+            };
+            fast.adapt(0.2, signal, 1e-3);
+            adapt_as_first_written(&mut slow, 0.2, signal, 1e-3);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(fast.zeta()), bits(slow.zeta()), "sample {k}");
+            assert_eq!(bits(fast.weights()), bits(slow.weights()), "sample {k}");
+        }
+        assert!(fast.weights().iter().any(|w| *w != 0.0));
+        // Other sizes keep their own paths: one input (5 rules), three (125).
+        for inputs in [1, 3] {
+            let basis = FuzzyBasis::new(FuzzySets::default(), inputs).unwrap();
+            let mut a = FuzzyApproximator::new(basis, 0.0, f64::INFINITY).unwrap();
+            let mut b = a.clone();
+            let x = vec![0.1; inputs];
+            a.evaluate(&x);
+            b.evaluate(&x);
+            a.adapt(1.0, 2.0, 1e-3);
+            adapt_as_first_written(&mut b, 1.0, 2.0, 1e-3);
+            assert_eq!(a.weights(), b.weights());
+            assert!(a.weights().iter().all(|w| *w > 0.0), "{inputs}");
         }
     }
 
