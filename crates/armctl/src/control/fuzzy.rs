@@ -398,10 +398,12 @@ impl FuzzyApproximator {
             <&[f64; 25]>::try_from(self.zeta.as_slice()).ok(),
         ) {
             // 25 rules (the paper's grid) without projection: the loop
-            // below on fixed-size arrays (unrolled, no lengths to compare).
-            for (w, z) in w.iter_mut().zip(z) {
-                *w += k * z;
-            }
+            // below on fixed-size arrays (unrolled, no lengths to compare),
+            // every load before the first store: the compiler cannot tell
+            // that the two vectors do not overlap, and reading them whole
+            // first lets it pair the products and sums.
+            let (old, z) = (*w, *z);
+            *w = std::array::from_fn(|l| old[l] + k * z[l]);
         } else if self.bound.is_finite() {
             for (w, z) in self.weights.iter_mut().zip(&self.zeta) {
                 *w = (*w + k * z).clamp(-self.bound, self.bound);
