@@ -290,7 +290,9 @@ where
         }
         self.last_input.copy_from(a_known);
         self.estimates_into(Some(a_known), velocity, acceleration);
-        let p = self.params;
+        // By reference: only the fields used are read (a copy of the whole
+        // struct was loaded and stored every update).
+        let p = &self.params;
         let tau = self.period;
         for i in 0..q.len() {
             let j = &mut self.joints[i];
