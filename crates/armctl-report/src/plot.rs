@@ -226,34 +226,96 @@ pub fn wrap_text(text: &str, size: f64, width: f64) -> Vec<String> {
     lines
 }
 
-/// A tick label: as many decimals as the tick spacing needs (about a tenth
-/// of the axis span), scientific notation beyond 1e4 or below 1e-3 in
-/// magnitude, and never "-0".
-pub fn tick_label(v: f64, lo: f64, hi: f64) -> String {
-    let span = (hi - lo).abs();
-    let magnitude = lo.abs().max(hi.abs());
-    if span > 0.0 && v.abs() < 1e-9 * span {
-        return "0".into();
+/// How many tick labels an axis gets at most (plotters' key points for
+/// this hint are the ticks drawn; [`axis_ticks`] computes the same).
+const TICKS: usize = 11;
+
+/// Light grid lines per labelled tick (plotters' `max_light_lines`).
+const LIGHT_LINES: usize = 2;
+
+/// The ticks plotters labels on the axis `lo..hi`: its key points for at
+/// most [`TICKS`] labels (steps of 1, 2 or 5 times a power of ten).
+pub fn axis_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    use plotters::coord::ranged1d::Ranged;
+    plotters::coord::types::RangedCoordf64::from(lo..hi).key_points(TICKS)
+}
+
+/// How one axis writes its tick labels: every label with the same number
+/// of decimals, and in scientific notation (beyond 1e4 or below 1e-3 in
+/// magnitude) with the same exponent, so that the labels of one axis read
+/// alike and can be compared digit by digit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TickFormat {
+    /// Decimals of every label (of the mantissa, in scientific notation).
+    pub decimals: usize,
+    /// The common power of ten, in scientific notation (that of the
+    /// largest tick in magnitude).
+    pub exponent: Option<i32>,
+}
+
+impl TickFormat {
+    /// The format of the ticks plotters draws on `lo..hi` ([`axis_ticks`]).
+    pub fn for_axis(lo: f64, hi: f64) -> Self {
+        Self::for_ticks(&axis_ticks(lo, hi))
     }
-    let s = if magnitude >= 1e4 || (magnitude > 0.0 && magnitude < 1e-3) {
-        // Enough digits that neighbouring ticks (about span/10 apart) differ.
-        let step = if span > 0.0 { span / 10.0 } else { magnitude };
-        let decimals = ((magnitude / step).log10().ceil()).clamp(1.0, 4.0) as usize;
-        format!("{v:.decimals$e}")
-    } else {
-        let step = if span > 0.0 {
-            span / 10.0
+
+    /// The fewest decimals (at most 6) that write every tick to a millionth
+    /// of their spacing, with the exponent of the largest one in magnitude
+    /// where that is at least 1e4 or below 1e-3.
+    pub fn for_ticks(ticks: &[f64]) -> Self {
+        let magnitude = ticks.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let exponent = (magnitude >= 1e4 || (magnitude > 0.0 && magnitude < 1e-3))
+            .then(|| magnitude.log10().floor() as i32);
+        let scale = exponent.map_or(1.0, |e| 10f64.powi(e));
+        let step = ticks
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .filter(|d| *d > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let step = if step.is_finite() {
+            step
+        } else if magnitude > 0.0 {
+            magnitude
         } else {
-            magnitude.max(1.0)
+            1.0
         };
-        let decimals = (-step.log10().floor()).clamp(0.0, 6.0) as usize;
-        format!("{v:.decimals$}")
-    };
-    // "-0.00" is zero.
-    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
-        s[1..].to_string()
-    } else {
-        s
+        let tolerance = 1e-6 * step / scale;
+        let decimals = (0..=6)
+            .find(|&d| {
+                let unit = 10f64.powi(d as i32);
+                ticks.iter().all(|&v| {
+                    let m = v / scale;
+                    ((m * unit).round() / unit - m).abs() <= tolerance
+                })
+            })
+            .unwrap_or(6);
+        Self { decimals, exponent }
+    }
+
+    /// The label of `v`; never "-0".
+    pub fn label(&self, v: f64) -> String {
+        let decimals = self.decimals;
+        let s = match self.exponent {
+            Some(e) => {
+                let m = v / 10f64.powi(e);
+                let mantissa = format!("{m:.decimals$}");
+                if mantissa
+                    .trim_start_matches('-')
+                    .chars()
+                    .all(|c| c == '0' || c == '.')
+                {
+                    return "0".into();
+                }
+                format!("{mantissa}e{e}")
+            }
+            None => format!("{v:.decimals$}"),
+        };
+        // "-0.00" is zero.
+        if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+            s[1..].to_string()
+        } else {
+            s
+        }
     }
 }
 
@@ -392,7 +454,165 @@ fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
 }
 
 const TITLE_SIZE: f64 = 20.0;
+const CAPTION_SIZE: f64 = 15.0;
 const LEGEND_SIZE: f64 = 12.0;
+const TICK_SIZE: f64 = 12.0;
+/// Space around a panel's axes and above its caption (px).
+const MARGIN: u32 = 8;
+/// Height of a panel's caption line (px).
+const CAPTION_H: u32 = 20;
+/// Height of one row of a legend (px).
+pub const LEGEND_ROW_H: u32 = 18;
+/// Space under a legend's last row (px).
+const LEGEND_PAD: u32 = 4;
+/// A legend entry's sample (line, cross or dot) and the gap to its text (px).
+pub const LEGEND_SWATCH_W: u32 = 32;
+/// Space between two entries of a legend row (px).
+pub const LEGEND_GAP: u32 = 20;
+
+/// The width in pixels of `text` in the embedded sans-serif at `size` px,
+/// as the renderer lays it out (the estimate [`text_width`] if the font
+/// cannot measure it).
+fn measured_width(text: &str, size: f64) -> u32 {
+    register_font();
+    ("sans-serif", size)
+        .into_font()
+        .box_size(text)
+        .map(|(w, _)| w)
+        .unwrap_or_else(|_| text_width(text, size).ceil() as u32)
+}
+
+/// A panel's legend, laid out in rows above its axes: entries left to
+/// right, a new row when the next entry would pass the axes' width, so
+/// that it takes only the rows its entries need and covers no data.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LegendLayout {
+    /// Per entry: its left edge (px from the axes' left edge) and its row.
+    pub slots: Vec<(u32, u32)>,
+    /// Per entry: its width (sample and text, px).
+    pub widths: Vec<u32>,
+    /// The rows used (0 without entries).
+    pub rows: u32,
+}
+
+impl LegendLayout {
+    /// Lays out entries whose texts are `text_widths` px wide in rows at
+    /// most `width` px wide (an entry wider than that alone on its row).
+    pub fn new(text_widths: &[u32], width: u32) -> Self {
+        let widths: Vec<u32> = text_widths.iter().map(|w| LEGEND_SWATCH_W + w).collect();
+        let mut slots = Vec::with_capacity(widths.len());
+        let (mut x, mut row) = (0u32, 0u32);
+        for &w in &widths {
+            if x > 0 && x + w > width {
+                row += 1;
+                x = 0;
+            }
+            slots.push((x, row));
+            x += w + LEGEND_GAP;
+        }
+        let rows = if widths.is_empty() { 0 } else { row + 1 };
+        Self {
+            slots,
+            widths,
+            rows,
+        }
+    }
+
+    /// The height the legend reserves above the axes: its rows and a pad
+    /// under the last (px; 0 without entries).
+    pub fn height(&self) -> u32 {
+        if self.rows == 0 {
+            0
+        } else {
+            self.rows * LEGEND_ROW_H + LEGEND_PAD
+        }
+    }
+}
+
+/// Where a panel's parts go in an area `width` px wide: on top its caption
+/// and legend ([`LegendLayout`], aligned with the axes), below them the
+/// axes with their tick labels, over the whole width.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PanelLayout {
+    /// The axes' ranges: x, then y (padded).
+    pub ranges: ((f64, f64), (f64, f64)),
+    /// The format of the x and y tick labels.
+    pub ticks: (TickFormat, TickFormat),
+    /// Width of the y tick labels and the y axis' title (px).
+    pub y_label_width: u32,
+    /// Left edge of the axes, and so of the legend (px).
+    pub axes_left: u32,
+    /// Width of the axes, and so the legend's (px).
+    pub axes_width: u32,
+    /// The legend.
+    pub legend: LegendLayout,
+    /// Height of the caption and the legend above the axes (px).
+    pub head_height: u32,
+}
+
+impl PanelLayout {
+    /// The layout of `panel` alone in an area `width` px wide.
+    pub fn new(panel: &Panel, width: u32) -> Self {
+        Self::with_y_label_width(panel, width, y_label_width(panel))
+    }
+
+    /// The layout of `panel` in an area `width` px wide with `y_label_width`
+    /// px left of its axes.
+    fn with_y_label_width(panel: &Panel, width: u32, y_label_width: u32) -> Self {
+        let ranges = ranges(panel);
+        let ((x0, x1), (y0, y1)) = ranges;
+        let ticks = (TickFormat::for_axis(x0, x1), TickFormat::for_axis(y0, y1));
+        let axes_left = MARGIN + y_label_width;
+        let axes_width = width.saturating_sub(axes_left + MARGIN);
+        let texts: Vec<u32> = panel
+            .series
+            .iter()
+            .map(|s| measured_width(&legend_text(s), LEGEND_SIZE))
+            .collect();
+        let legend = LegendLayout::new(&texts, axes_width);
+        let head_height = MARGIN + CAPTION_H + legend.height();
+        Self {
+            ranges,
+            ticks,
+            y_label_width,
+            axes_left,
+            axes_width,
+            legend,
+            head_height,
+        }
+    }
+}
+
+/// The width a panel's y tick labels (an over-estimate of their width),
+/// tick marks and rotated axis title take (px).
+fn y_label_width(panel: &Panel) -> u32 {
+    let (_, (y0, y1)) = ranges(panel);
+    let format = TickFormat::for_axis(y0, y1);
+    axis_ticks(y0, y1)
+        .iter()
+        .map(|&v| text_width(&format.label(v), TICK_SIZE))
+        .fold(0.0, f64::max) as u32
+        + 34
+}
+
+/// The layouts of a figure's panels in areas `widths` px wide: every
+/// panel with the widest y labels among them and the tallest head (caption
+/// and legend), so that the axes of a column start at the same x, those of
+/// a row at the same y, and all are equally tall, even where one panel's
+/// tick labels are wider or its legend needs a row more.
+pub fn figure_layouts(panels: &[Panel], widths: &[u32]) -> Vec<PanelLayout> {
+    let y_labels = panels.iter().map(y_label_width).max().unwrap_or(0);
+    let mut layouts: Vec<PanelLayout> = panels
+        .iter()
+        .zip(widths)
+        .map(|(panel, &width)| PanelLayout::with_y_label_width(panel, width, y_labels))
+        .collect();
+    let tallest = layouts.iter().map(|l| l.head_height).max().unwrap_or(0);
+    for l in &mut layouts {
+        l.head_height = tallest;
+    }
+    layouts
+}
 
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
@@ -423,68 +643,63 @@ where
     let cols = fig.columns.max(1);
     let rows = fig.panels.len().div_ceil(cols).max(1);
     let areas = root.split_evenly((rows, cols));
-    // One legend width for every panel, so that the axes line up.
-    let widest = fig
-        .panels
-        .iter()
-        .flat_map(|p| {
-            p.series
-                .iter()
-                .map(|s| text_width(&legend_text(s), LEGEND_SIZE))
-        })
-        .fold(0.0, f64::max);
-    for (area, panel) in areas.iter().zip(&fig.panels) {
-        draw_panel(area, panel, &fig.x_label, widest)?;
+    let widths: Vec<u32> = areas.iter().map(|a| a.dim_in_pixel().0).collect();
+    let layouts = figure_layouts(&fig.panels, &widths);
+    for ((area, panel), layout) in areas.iter().zip(&fig.panels).zip(&layouts) {
+        draw_panel(area, panel, layout, &fig.x_label)?;
     }
     root.present().map_err(|e| e.to_string())?;
     Ok(())
 }
 
-/// One panel: the axes on the left, the legend in a strip on the right
-/// (never on the data), every line clipped to the axes.
+/// One panel ([`PanelLayout`]): the caption, the legend in rows above the
+/// axes (never on the data), the axes, every line clipped to them.
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,
+    layout: &PanelLayout,
     x_label: &str,
-    widest: f64,
 ) -> std::result::Result<(), String>
 where
     DB::ErrorType: 'static,
 {
-    let ((x0, x1), (y0, y1)) = ranges(panel);
-    let (aw, _) = area.dim_in_pixel();
-    let labels: Vec<String> = panel.series.iter().map(legend_text).collect();
-    let legend_w = if widest <= 0.0 {
-        0
-    } else {
-        ((widest + 40.0) as u32).min(aw * 2 / 5)
-    };
-    let (plot_area, legend_area) = area.split_horizontally(aw - legend_w);
-    let y_labels: Vec<String> = (0..=10)
-        .map(|k| tick_label(y0 + (y1 - y0) * k as f64 / 10.0, y0, y1))
-        .collect();
-    let y_label_w = y_labels
-        .iter()
-        .map(|l| text_width(l, 12.0))
-        .fold(0.0, f64::max) as u32
-        + 34;
-    let mut chart = ChartBuilder::on(&plot_area)
-        .caption(&panel.title, ("sans-serif", 15))
-        .margin(8)
+    let ((x0, x1), (y0, y1)) = layout.ranges;
+    let (head, body) = area.split_vertically(layout.head_height);
+    head.draw_text(
+        &panel.title,
+        &("sans-serif", CAPTION_SIZE)
+            .into_font()
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Center, VPos::Top)),
+        (
+            (layout.axes_left + layout.axes_width / 2) as i32,
+            MARGIN as i32,
+        ),
+    )
+    .map_err(|e| e.to_string())?;
+    let mut chart = ChartBuilder::on(&body)
+        .margin(MARGIN)
+        .margin_top(4)
         .x_label_area_size(36)
-        .y_label_area_size(y_label_w)
+        .y_label_area_size(layout.y_label_width)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
-    let xf = |v: &f64| tick_label(*v, x0, x1);
-    let yf = |v: &f64| tick_label(*v, y0, y1);
+    let (xt, yt) = layout.ticks;
+    let xf = |v: &f64| xt.label(*v);
+    let yf = |v: &f64| yt.label(*v);
     chart
         .configure_mesh()
+        .x_labels(TICKS)
+        .y_labels(TICKS)
         .x_desc(x_label)
         .y_desc(&panel.y_label)
         .x_label_formatter(&xf)
         .y_label_formatter(&yf)
-        .label_style(("sans-serif", 12))
+        .label_style(("sans-serif", TICK_SIZE))
         .light_line_style(RGBColor(235, 235, 235))
+        // One light line between two labelled ones: plotters' default of
+        // up to ten shades a narrow panel grey (Fig. 6's at 1850 / 3 px).
+        .max_light_lines(LIGHT_LINES)
         .draw()
         .map_err(|e| e.to_string())?;
     let bounds = ((x0, x1), (y0, y1));
@@ -538,49 +753,44 @@ where
             }
         }
     }
-    // The legend, in its own strip.
-    for (k, (s, label)) in panel.series.iter().zip(&labels).enumerate() {
-        let y = 40 + k as i32 * 18;
+    // The legend, in rows between the caption and the axes.
+    let top = (MARGIN + CAPTION_H) as i32;
+    for (s, &(x, row)) in panel.series.iter().zip(&layout.legend.slots) {
+        let x = (layout.axes_left + x) as i32;
+        let y = top + (row * LEGEND_ROW_H + LEGEND_ROW_H / 2) as i32;
         let color = s.color;
         if s.markers {
-            legend_area
-                .draw(&Circle::new((14, y), 3, color.filled()))
+            head.draw(&Circle::new((x + 12, y), 3, color.filled()))
                 .map_err(|e| e.to_string())?;
         } else if s.end_note.is_some() {
-            legend_area
-                .draw(&PathElement::new(
-                    vec![(4, y), (24, y)],
-                    color.stroke_width(2),
-                ))
-                .map_err(|e| e.to_string())?;
-            legend_area
-                .draw(&Cross::new((24, y), 4, color.stroke_width(2)))
+            head.draw(&PathElement::new(
+                vec![(x, y), (x + 20, y)],
+                color.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?;
+            head.draw(&Cross::new((x + 20, y), 4, color.stroke_width(2)))
                 .map_err(|e| e.to_string())?;
         } else if s.dashed {
-            legend_area
-                .draw(&PathElement::new(vec![(4, y), (10, y)], color))
+            head.draw(&PathElement::new(vec![(x, y), (x + 6, y)], color))
                 .map_err(|e| e.to_string())?;
-            legend_area
-                .draw(&PathElement::new(vec![(16, y), (24, y)], color))
+            head.draw(&PathElement::new(vec![(x + 12, y), (x + 20, y)], color))
                 .map_err(|e| e.to_string())?;
         } else {
-            legend_area
-                .draw(&PathElement::new(
-                    vec![(4, y), (24, y)],
-                    color.stroke_width(2),
-                ))
-                .map_err(|e| e.to_string())?;
-        }
-        legend_area
-            .draw_text(
-                label,
-                &("sans-serif", LEGEND_SIZE)
-                    .into_font()
-                    .color(&BLACK)
-                    .pos(Pos::new(HPos::Left, VPos::Center)),
-                (30, y),
-            )
+            head.draw(&PathElement::new(
+                vec![(x, y), (x + 20, y)],
+                color.stroke_width(2),
+            ))
             .map_err(|e| e.to_string())?;
+        }
+        head.draw_text(
+            &legend_text(s),
+            &("sans-serif", LEGEND_SIZE)
+                .into_font()
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Left, VPos::Center)),
+            (x + LEGEND_SWATCH_W as i32, y),
+        )
+        .map_err(|e| e.to_string())?;
     }
     Ok(())
 }
@@ -776,19 +986,180 @@ mod tests {
     }
 
     #[test]
-    fn tick_labels_have_the_decimals_the_spacing_needs_and_no_negative_zero() {
-        assert_eq!(tick_label(-0.0, -1.0, 1.0), "0");
-        assert_eq!(tick_label(-1e-17, -0.05, 0.05), "0");
-        assert_eq!(tick_label(0.02, -0.05, 0.05), "0.02");
-        assert_eq!(tick_label(-0.0004, -0.05, 0.05), "0.00");
-        assert_eq!(tick_label(50.0, -150.0, 150.0), "50");
-        assert_eq!(tick_label(1.3e9, 0.0, 5e9), "1.3e9");
-        // Neighbouring ticks on a narrow range far from zero differ.
-        assert_ne!(
-            tick_label(-1.0e4, -1.05e4, -5.5e3),
-            tick_label(-1.05e4, -1.05e4, -5.5e3)
+    fn tick_labels_of_an_axis_share_their_decimals_and_exponent_and_never_read_minus_zero() {
+        let f = TickFormat::for_axis(-1.0, 1.0);
+        assert_eq!(
+            f,
+            TickFormat {
+                decimals: 1,
+                exponent: None
+            }
         );
-        assert_eq!(tick_label(0.0025, 0.0, 0.0009), "2.5e-3");
+        assert_eq!(f.label(-0.0), "0.0");
+        assert_eq!(f.label(-1e-17), "0.0");
+        assert_eq!(f.label(0.5), "0.5");
+        // Ticks 0.01 apart: two decimals, zero included.
+        let f = TickFormat::for_axis(-0.05, 0.05);
+        assert_eq!(
+            (f.label(0.02), f.label(0.0)),
+            ("0.02".into(), "0.00".into())
+        );
+        assert_eq!(f.label(-0.0004), "0.00");
+        // Integer ticks: no decimals, even where a tenth of the span is not
+        // an integer (ticks 1 apart on a span of 8.4).
+        assert_eq!(TickFormat::for_axis(-150.0, 150.0).label(50.0), "50");
+        assert_eq!(TickFormat::for_axis(-4.2, 4.2).decimals, 0);
+        // Ticks 0.25 apart need two decimals.
+        assert_eq!(TickFormat::for_ticks(&[0.0, 0.25, 0.5]).decimals, 2);
+        // Scientific notation with the largest tick's exponent on every label.
+        let f = TickFormat::for_axis(0.0, 5e9);
+        assert_eq!(f.exponent, Some(9));
+        assert_eq!(
+            (f.label(1.5e9), f.label(5e9)),
+            ("1.5e9".into(), "5.0e9".into())
+        );
+        assert_eq!(f.label(0.0), "0");
+        let f = TickFormat::for_axis(-1.05e5, 1.05e5);
+        assert_eq!(
+            (f.label(1e5), f.label(8e4)),
+            ("1.0e5".into(), "0.8e5".into())
+        );
+        assert_eq!(TickFormat::for_axis(0.0, 0.0009).label(2e-4), "2e-4");
+        // Neighbouring ticks differ, on narrow ranges far from zero too, and
+        // every label of an axis has the same decimals.
+        for (lo, hi) in [
+            (-1.05e4, -5.5e3),
+            (2.0, 7.2),
+            (-0.38, 0.33),
+            (-4.4e-4, 3.1e-4),
+            (0.7, 2.4),
+            (-2.6e5, 3.9e5),
+        ] {
+            let f = TickFormat::for_axis(lo, hi);
+            let labels: Vec<String> = axis_ticks(lo, hi).iter().map(|&v| f.label(v)).collect();
+            assert!(labels.len() >= 2, "{lo}..{hi}: {labels:?}");
+            for w in labels.windows(2) {
+                assert_ne!(w[0], w[1], "{lo}..{hi}: {labels:?}");
+            }
+            let decimals = |l: &str| {
+                let mantissa = l.split('e').next().unwrap_or(l);
+                mantissa.split('.').nth(1).map_or(0, str::len)
+            };
+            for l in labels.iter().filter(|l| *l != "0") {
+                assert_eq!(decimals(l), f.decimals, "{lo}..{hi}: {labels:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_legend_takes_the_rows_its_entries_need_inside_the_axes_width() {
+        // Everything fits in one row: one row, entries side by side.
+        let l = LegendLayout::new(&[50, 60, 70], 600);
+        assert_eq!(l.rows, 1);
+        assert_eq!(l.height(), LEGEND_ROW_H + LEGEND_PAD);
+        assert_eq!(l.slots[1], (50 + LEGEND_SWATCH_W + LEGEND_GAP, 0));
+        // No entries: no strip.
+        assert_eq!(LegendLayout::new(&[], 600).height(), 0);
+        // Entries wrap only where the next would pass the width, and no two
+        // overlap.
+        let texts = [180, 200, 220, 40, 40, 300, 90];
+        let width = 500;
+        let l = LegendLayout::new(&texts, width);
+        for (k, (&(x, row), &w)) in l.slots.iter().zip(&l.widths).enumerate() {
+            assert!(x + w <= width, "entry {k} at {x} + {w} > {width}");
+            assert!(row < l.rows);
+            if k > 0 {
+                let ((px, prow), pw) = (l.slots[k - 1], l.widths[k - 1]);
+                if prow == row {
+                    assert!(
+                        px + pw + LEGEND_GAP <= x,
+                        "entries {} and {k} overlap",
+                        k - 1
+                    );
+                } else {
+                    assert_eq!((x, row), (0, prow + 1));
+                    assert!(px + pw + LEGEND_GAP + w > width, "entry {k} wrapped early");
+                }
+            }
+        }
+        assert_eq!(l.height(), l.rows * LEGEND_ROW_H + LEGEND_PAD);
+    }
+
+    /// A panel as Figs. 6-8 draw it: two runs that diverged, in the third
+    /// of a 1850 px wide figure.
+    fn friction_panel() -> Panel {
+        let points: Vec<(f64, f64)> = (0..200)
+            .map(|k| (k as f64 * 0.01, (k as f64).sin()))
+            .collect();
+        Panel::new(
+            "joint 1 friction",
+            "F1 (N m)",
+            vec![
+                Series::line("estimate F_hat", points.clone(), PALETTE[0])
+                    .stopped("diverged at 7.168 s", None),
+                Series::line("friction F", points, PALETTE[1]).stopped("diverged at 7.168 s", None),
+            ],
+        )
+    }
+
+    #[test]
+    fn the_legend_reserves_no_more_than_its_rows_and_the_axes_keep_the_panel_width() {
+        let panel = friction_panel();
+        let width = 1850 / 3;
+        let layout = PanelLayout::new(&panel, width);
+        // The axes span the panel but for the y labels and the margins: no
+        // strip beside them (Figs. 6-8 lost about 40 % of their width to one).
+        assert_eq!(
+            layout.axes_left + layout.axes_width + MARGIN,
+            width,
+            "{layout:?}"
+        );
+        // The legend's reserved area is that of the rows its entries need:
+        // at most their widths and the row gaps, plus one row's slack per
+        // row, times the row height (and the pad), and it lies above the axes.
+        let entries: u32 = layout.legend.widths.iter().map(|w| w + LEGEND_GAP).sum();
+        let reserved = layout.axes_width * layout.legend.height();
+        let bound = (entries + layout.legend.rows * layout.axes_width) * LEGEND_ROW_H
+            + layout.axes_width * LEGEND_PAD;
+        assert!(reserved <= bound, "{reserved} > {bound}: {layout:?}");
+        assert_eq!(layout.legend.rows, 1, "{layout:?}");
+        assert_eq!(
+            layout.head_height,
+            MARGIN + CAPTION_H + layout.legend.height()
+        );
+        for (&(x, _), &w) in layout.legend.slots.iter().zip(&layout.legend.widths) {
+            assert!(x + w <= layout.axes_width, "{layout:?}");
+        }
+        // Measured text: an entry's width is that of its text as drawn.
+        let text = measured_width("friction F (diverged at 7.168 s)", LEGEND_SIZE);
+        assert!(text > 100 && text < 300, "{text}");
+        assert_eq!(layout.legend.widths[1], LEGEND_SWATCH_W + text);
+    }
+
+    #[test]
+    fn the_panels_of_a_figure_share_their_y_label_width_and_head_so_that_the_axes_line_up() {
+        // Labels too wide for one row of the narrower panel: two rows there;
+        // and y tick labels of different widths.
+        let long =
+            |k: usize| format!("q(0) = 0.{k} (diverged at 7.168 s; off scale: peak abs 5.2e9 N m)");
+        let series = |n: usize, scale: f64| -> Vec<Series> {
+            (0..n)
+                .map(|k| Series::line(long(k), vec![(0.0, -scale), (1.0, scale)], PALETTE[k]))
+                .collect()
+        };
+        let panels = [
+            Panel::new("a", "y", series(1, 1.0)),
+            Panel::new("b", "y", series(3, 1.05e5)),
+        ];
+        let alone: Vec<PanelLayout> = panels.iter().map(|p| PanelLayout::new(p, 700)).collect();
+        assert!(alone[1].legend.rows > alone[0].legend.rows, "{alone:?}");
+        assert!(alone[1].y_label_width > alone[0].y_label_width, "{alone:?}");
+        let layouts = figure_layouts(&panels, &[700, 700]);
+        for l in &layouts {
+            assert_eq!(l.y_label_width, alone[1].y_label_width);
+            assert_eq!(l.axes_left, layouts[0].axes_left);
+            assert_eq!(l.head_height, MARGIN + CAPTION_H + alone[1].legend.height());
+        }
     }
 
     #[test]
