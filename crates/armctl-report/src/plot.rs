@@ -544,6 +544,9 @@ pub struct PanelLayout {
     pub axes_left: u32,
     /// Width of the axes, and so the legend's (px).
     pub axes_width: u32,
+    /// Space right of the axes (px): the margin, or half the last x tick
+    /// label if that is wider.
+    pub right_margin: u32,
     /// The legend.
     pub legend: LegendLayout,
     /// Height of the caption and the legend above the axes (px).
@@ -563,7 +566,13 @@ impl PanelLayout {
         let ((x0, x1), (y0, y1)) = ranges;
         let ticks = (TickFormat::for_axis(x0, x1), TickFormat::for_axis(y0, y1));
         let axes_left = MARGIN + y_label_width;
-        let axes_width = width.saturating_sub(axes_left + MARGIN);
+        // The last x tick label is centred on its tick, which may be the
+        // axes' right edge: room for its right half.
+        let last_x_label = axis_ticks(x0, x1)
+            .last()
+            .map_or(0, |&v| measured_width(&ticks.0.label(v), TICK_SIZE));
+        let right_margin = MARGIN.max(last_x_label / 2 + MARGIN / 2);
+        let axes_width = width.saturating_sub(axes_left + right_margin);
         let texts: Vec<u32> = panel
             .series
             .iter()
@@ -577,6 +586,7 @@ impl PanelLayout {
             y_label_width,
             axes_left,
             axes_width,
+            right_margin,
             legend,
             head_height,
         }
@@ -680,6 +690,7 @@ where
     let mut chart = ChartBuilder::on(&body)
         .margin(MARGIN)
         .margin_top(4)
+        .margin_right(layout.right_margin)
         .x_label_area_size(36)
         .y_label_area_size(layout.y_label_width)
         .build_cartesian_2d(x0..x1, y0..y1)
@@ -1088,8 +1099,8 @@ mod tests {
     /// A panel as Figs. 6-8 draw it: two runs that diverged, in the third
     /// of a 1850 px wide figure.
     fn friction_panel() -> Panel {
-        let points: Vec<(f64, f64)> = (0..200)
-            .map(|k| (k as f64 * 0.01, (k as f64).sin()))
+        let points: Vec<(f64, f64)> = (0..=200)
+            .map(|k| (k as f64 / 100.0, (k as f64).sin()))
             .collect();
         Panel::new(
             "joint 1 friction",
@@ -1110,10 +1121,14 @@ mod tests {
         // The axes span the panel but for the y labels and the margins: no
         // strip beside them (Figs. 6-8 lost about 40 % of their width to one).
         assert_eq!(
-            layout.axes_left + layout.axes_width + MARGIN,
+            layout.axes_left + layout.axes_width + layout.right_margin,
             width,
             "{layout:?}"
         );
+        // Room for the right half of the last x tick label ("2.0"), not
+        // more than a margin beyond it.
+        let last = measured_width("2.0", TICK_SIZE);
+        assert!(layout.right_margin >= last / 2 && layout.right_margin <= last / 2 + MARGIN);
         // The legend's reserved area is that of the rows its entries need:
         // at most their widths and the row gaps, plus one row's slack per
         // row, times the row height (and the pad), and it lies above the axes.
