@@ -484,6 +484,35 @@ mod tests {
     }
 
     #[test]
+    fn every_figure_gives_its_axes_the_panel_width_and_its_legends_at_most_two_rows() {
+        // Three diverged runs of Experiment 1 long enough for the
+        // after-the-transient panels: Figs. 3-8 with their longest legends.
+        let wave: Vec<f64> = (0..3000).map(|k| 100.0 * (k as f64 * 0.05).sin()).collect();
+        let t = trace(&wave);
+        let runs: Vec<Drawn> = vec![
+            ("q(0) = 0", &t, Some(2.999)),
+            ("q(0) = 0.2", &t, Some(2.999)),
+            ("q(0) = 0.5", &t, Some(2.999)),
+        ];
+        let figs = figures(&runs, &runs, "printed design at 10 us");
+        assert_eq!(figs.len(), 8);
+        for (name, f) in &figs {
+            let width = f.size.0 / f.columns as u32;
+            let widths = vec![width; f.panels.len()];
+            for l in armctl_report::plot::figure_layouts(&f.panels, &widths) {
+                // No strip beside the axes: they span the panel but for the
+                // y labels and the margins.
+                assert!(
+                    l.axes_width + l.y_label_width + 40 >= width,
+                    "{name}: axes {} of {width} px",
+                    l.axes_width
+                );
+                assert!(l.legend.rows <= 2, "{name}: {} legend rows", l.legend.rows);
+            }
+        }
+    }
+
+    #[test]
     fn a_diverged_run_far_above_the_others_is_drawn_off_scale_with_the_tables_time() {
         let wave: Vec<f64> = (0..600).map(|k| 100.0 * (k as f64 * 0.05).sin()).collect();
         let mut spike = vec![10.0; 13];
