@@ -551,58 +551,66 @@ pub struct PanelLayout {
     pub legend: LegendLayout,
     /// Height of the caption and the legend above the axes (px).
     pub head_height: u32,
+    /// Width of the panel (px).
+    pub width: u32,
 }
 
 impl PanelLayout {
     /// The layout of `panel` alone in an area `width` px wide.
     pub fn new(panel: &Panel, width: u32) -> Self {
-        Self::with_y_label_width(panel, width, y_label_width(panel))
-    }
-
-    /// The layout of `panel` in an area `width` px wide with `y_label_width`
-    /// px left of its axes.
-    fn with_y_label_width(panel: &Panel, width: u32, y_label_width: u32) -> Self {
         let ranges = ranges(panel);
         let ((x0, x1), (y0, y1)) = ranges;
         let ticks = (TickFormat::for_axis(x0, x1), TickFormat::for_axis(y0, y1));
-        let axes_left = MARGIN + y_label_width;
+        // The y tick labels (an over-estimate of their width), the tick
+        // marks and the rotated axis title.
+        let y_label_width = axis_ticks(y0, y1)
+            .iter()
+            .map(|&v| text_width(&ticks.1.label(v), TICK_SIZE))
+            .fold(0.0, f64::max) as u32
+            + 34;
         // The last x tick label is centred on its tick, which may be the
         // axes' right edge: room for its right half.
         let last_x_label = axis_ticks(x0, x1)
             .last()
             .map_or(0, |&v| measured_width(&ticks.0.label(v), TICK_SIZE));
         let right_margin = MARGIN.max(last_x_label / 2 + MARGIN / 2);
-        let axes_width = width.saturating_sub(axes_left + right_margin);
         let texts: Vec<u32> = panel
             .series
             .iter()
             .map(|s| measured_width(&legend_text(s), LEGEND_SIZE))
             .collect();
-        let legend = LegendLayout::new(&texts, axes_width);
-        let head_height = MARGIN + CAPTION_H + legend.height();
-        Self {
+        let mut layout = Self {
             ranges,
             ticks,
             y_label_width,
-            axes_left,
-            axes_width,
+            axes_left: 0,
+            axes_width: 0,
             right_margin,
-            legend,
-            head_height,
-        }
+            legend: LegendLayout::new(&texts, 0),
+            head_height: 0,
+            width,
+        };
+        layout.place(y_label_width);
+        layout
     }
-}
 
-/// The width a panel's y tick labels (an over-estimate of their width),
-/// tick marks and rotated axis title take (px).
-fn y_label_width(panel: &Panel) -> u32 {
-    let (_, (y0, y1)) = ranges(panel);
-    let format = TickFormat::for_axis(y0, y1);
-    axis_ticks(y0, y1)
-        .iter()
-        .map(|&v| text_width(&format.label(v), TICK_SIZE))
-        .fold(0.0, f64::max) as u32
-        + 34
+    /// Places the axes `y_label_width` px right of the margin, and the
+    /// legend above them.
+    fn place(&mut self, y_label_width: u32) {
+        self.y_label_width = y_label_width;
+        self.axes_left = MARGIN + y_label_width;
+        self.axes_width = self
+            .width
+            .saturating_sub(self.axes_left + self.right_margin);
+        let texts: Vec<u32> = self
+            .legend
+            .widths
+            .iter()
+            .map(|w| w - LEGEND_SWATCH_W)
+            .collect();
+        self.legend = LegendLayout::new(&texts, self.axes_width);
+        self.head_height = MARGIN + CAPTION_H + self.legend.height();
+    }
 }
 
 /// The layouts of a figure's panels in areas `widths` px wide: every
@@ -611,12 +619,15 @@ fn y_label_width(panel: &Panel) -> u32 {
 /// a row at the same y, and all are equally tall, even where one panel's
 /// tick labels are wider or its legend needs a row more.
 pub fn figure_layouts(panels: &[Panel], widths: &[u32]) -> Vec<PanelLayout> {
-    let y_labels = panels.iter().map(y_label_width).max().unwrap_or(0);
     let mut layouts: Vec<PanelLayout> = panels
         .iter()
         .zip(widths)
-        .map(|(panel, &width)| PanelLayout::with_y_label_width(panel, width, y_labels))
+        .map(|(panel, &width)| PanelLayout::new(panel, width))
         .collect();
+    let y_labels = layouts.iter().map(|l| l.y_label_width).max().unwrap_or(0);
+    for l in &mut layouts {
+        l.place(y_labels);
+    }
     let tallest = layouts.iter().map(|l| l.head_height).max().unwrap_or(0);
     for l in &mut layouts {
         l.head_height = tallest;
