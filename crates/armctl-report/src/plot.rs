@@ -230,11 +230,12 @@ pub fn wrap_text(text: &str, size: f64, width: f64) -> Vec<String> {
 /// this hint are the ticks drawn; [`axis_ticks`] computes the same).
 const TICKS: usize = 11;
 
-/// Light grid lines per labelled tick (plotters' `max_light_lines`).
+/// At most this many divisions of the light grid between two labelled
+/// ticks (plotters' `max_light_lines`): one light line between them.
 const LIGHT_LINES: usize = 2;
 
 /// The ticks plotters labels on the axis `lo..hi`: its key points for at
-/// most [`TICKS`] labels (steps of 1, 2 or 5 times a power of ten).
+/// most 11 labels (steps of 1, 2 or 5 times a power of ten).
 pub fn axis_ticks(lo: f64, hi: f64) -> Vec<f64> {
     use plotters::coord::ranged1d::Ranged;
     plotters::coord::types::RangedCoordf64::from(lo..hi).key_points(TICKS)
