@@ -436,7 +436,8 @@ const E7: f64 = -1.0 / 40.0;
 /// One Dormand-Prince step from (t, y) with slope `k1 = f(t, y)` and the
 /// system's step cache at (t, y).
 /// Returns the 5th-order solution, the error estimate (5th minus 4th order)
-/// and f(t + h, y_new) (first-same-as-last).
+/// and f(t + h, y_new) (first-same-as-last): [`dopri_step_into`] into
+/// vectors of its own.
 #[inline]
 fn dopri_step<D: Dim, S: StepHooks<D>>(
     system: &S,
@@ -449,22 +450,168 @@ fn dopri_step<D: Dim, S: StepHooks<D>>(
 where
     DefaultAllocator: Allocator<D>,
 {
-    let f = |t: f64, y: &OVector<f64, D>| system.rhs_in_step(cache, t, y);
-    let k2 = f(t + C2 * h, &(y + k1 * (h * A21)));
-    let k3 = f(t + C3 * h, &(y + (k1 * A31 + &k2 * A32) * h));
-    let k4 = f(t + C4 * h, &(y + (k1 * A41 + &k2 * A42 + &k3 * A43) * h));
-    let k5 = f(
-        t + C5 * h,
-        &(y + (k1 * A51 + &k2 * A52 + &k3 * A53 + &k4 * A54) * h),
-    );
-    let k6 = f(
-        t + h,
-        &(y + (k1 * A61 + &k2 * A62 + &k3 * A63 + &k4 * A64 + &k5 * A65) * h),
-    );
-    let y_new = y + (k1 * B1 + &k3 * B3 + &k4 * B4 + &k5 * B5 + &k6 * B6) * h;
-    let k7 = f(t + h, &y_new);
-    let err = (k1 * E1 + &k3 * E3 + &k4 * E4 + &k5 * E5 + &k6 * E6 + &k7 * E7) * h;
+    let mut stages = DopriStages::like(y);
+    dopri_step_into(system, cache, t, y, k1, h, &mut stages);
+    let DopriStages { y_new, err, k7, .. } = stages;
     (y_new, err, k7)
+}
+
+/// The vectors of one Dormand-Prince step (the slopes k2..k7, a stage's
+/// state, the new state and the error estimate), allocated once per
+/// [`Integrator::integrate_interval`] and written in place at every step.
+/// For the two-link arm they are on the stack either way; what this saves
+/// there is the copies of nalgebra's temporaries and of the returned
+/// slopes (docs/PERFORMANCE.md, session 10); for a chain (heap vectors)
+/// it is about 20 allocations a step.
+struct DopriStages<D: Dim>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    k2: OVector<f64, D>,
+    k3: OVector<f64, D>,
+    k4: OVector<f64, D>,
+    k5: OVector<f64, D>,
+    k6: OVector<f64, D>,
+    k7: OVector<f64, D>,
+    stage: OVector<f64, D>,
+    y_new: OVector<f64, D>,
+    err: OVector<f64, D>,
+}
+
+impl<D: Dim> DopriStages<D>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    /// Zeros of y's shape.
+    fn like(y: &OVector<f64, D>) -> Self {
+        let zeros = || OVector::<f64, D>::zeros_generic(y.shape_generic().0, U1);
+        Self {
+            k2: zeros(),
+            k3: zeros(),
+            k4: zeros(),
+            k5: zeros(),
+            k6: zeros(),
+            k7: zeros(),
+            stage: zeros(),
+            y_new: zeros(),
+            err: zeros(),
+        }
+    }
+}
+
+/// out_i = y_i + (k_0i a_0 + k_1i a_1 + ... + k_(M-1)i a_(M-1)) h, the sum
+/// from the left, or that sum times h alone without `y`: the operations,
+/// in the same order, of nalgebra's `y + (k0 * a0 + &k1 * a1 + ...) * h`
+/// element by element, so the same bits.
+#[inline(always)]
+fn combine<const M: usize>(
+    out: &mut [f64],
+    y: Option<&[f64]>,
+    ks: [&[f64]; M],
+    a: [f64; M],
+    h: f64,
+) {
+    for (i, o) in out.iter_mut().enumerate() {
+        let mut sum = ks[0][i] * a[0];
+        for (k, a) in ks.iter().zip(a).skip(1) {
+            sum += k[i] * a;
+        }
+        *o = match y {
+            Some(y) => y[i] + sum * h,
+            None => sum * h,
+        };
+    }
+}
+
+/// [`dopri_step`] into `w`: the 5th-order solution in `w.y_new`, the error
+/// estimate in `w.err` and f(t + h, y_new) in `w.k7`. Each stage's state
+/// is formed in `w.stage` and its slope written by
+/// [`StepHooks::rhs_in_step_into`].
+#[inline]
+fn dopri_step_into<D: Dim, S: StepHooks<D>>(
+    system: &S,
+    cache: &S::StepCache,
+    t: f64,
+    y: &OVector<f64, D>,
+    k1: &OVector<f64, D>,
+    h: f64,
+    w: &mut DopriStages<D>,
+) where
+    DefaultAllocator: Allocator<D>,
+{
+    let (ys, k1s) = (y.as_slice(), k1.as_slice());
+    // y + k1 (h a21): h a21 first, as nalgebra's `y + k1 * (h * A21)`.
+    let h21 = h * A21;
+    for ((out, yi), ki) in w.stage.as_mut_slice().iter_mut().zip(ys).zip(k1s) {
+        *out = yi + ki * h21;
+    }
+    system.rhs_in_step_into(cache, t + C2 * h, &w.stage, &mut w.k2);
+    combine(
+        w.stage.as_mut_slice(),
+        Some(ys),
+        [k1s, w.k2.as_slice()],
+        [A31, A32],
+        h,
+    );
+    system.rhs_in_step_into(cache, t + C3 * h, &w.stage, &mut w.k3);
+    combine(
+        w.stage.as_mut_slice(),
+        Some(ys),
+        [k1s, w.k2.as_slice(), w.k3.as_slice()],
+        [A41, A42, A43],
+        h,
+    );
+    system.rhs_in_step_into(cache, t + C4 * h, &w.stage, &mut w.k4);
+    combine(
+        w.stage.as_mut_slice(),
+        Some(ys),
+        [k1s, w.k2.as_slice(), w.k3.as_slice(), w.k4.as_slice()],
+        [A51, A52, A53, A54],
+        h,
+    );
+    system.rhs_in_step_into(cache, t + C5 * h, &w.stage, &mut w.k5);
+    combine(
+        w.stage.as_mut_slice(),
+        Some(ys),
+        [
+            k1s,
+            w.k2.as_slice(),
+            w.k3.as_slice(),
+            w.k4.as_slice(),
+            w.k5.as_slice(),
+        ],
+        [A61, A62, A63, A64, A65],
+        h,
+    );
+    system.rhs_in_step_into(cache, t + h, &w.stage, &mut w.k6);
+    combine(
+        w.y_new.as_mut_slice(),
+        Some(ys),
+        [
+            k1s,
+            w.k3.as_slice(),
+            w.k4.as_slice(),
+            w.k5.as_slice(),
+            w.k6.as_slice(),
+        ],
+        [B1, B3, B4, B5, B6],
+        h,
+    );
+    system.rhs_in_step_into(cache, t + h, &w.y_new, &mut w.k7);
+    combine(
+        w.err.as_mut_slice(),
+        None,
+        [
+            k1s,
+            w.k3.as_slice(),
+            w.k4.as_slice(),
+            w.k5.as_slice(),
+            w.k6.as_slice(),
+            w.k7.as_slice(),
+        ],
+        [E1, E3, E4, E5, E6, E7],
+        h,
+    );
 }
 
 /// Adaptive Dormand-Prince 5(4) with exact stops.
@@ -566,25 +713,26 @@ impl DormandPrince {
         .min(self.max_step);
         let mut steps = 0u64;
         let mut last_rejected = false;
+        let mut w = DopriStages::like(y);
         loop {
             let remaining = t1 - t;
             // Stop exactly at t1; stretch the last step by up to 1 % rather
             // than leave a sliver.
             let clamped = h >= remaining * 0.99;
             let h_try = if clamped { remaining } else { h };
-            let (y_new, err, k7) = dopri_step(system, &cache, t, y, &k1, h_try);
+            dopri_step_into(system, &cache, t, y, &k1, h_try, &mut w);
             self.stats.rhs_calls += 6;
             steps += 1;
-            let en = self.error_norm(y, &y_new, &err);
-            let finite = en.is_finite() && y_new.iter().all(|x| x.is_finite());
+            let en = self.error_norm(y, &w.y_new, &w.err);
+            let finite = en.is_finite() && w.y_new.iter().all(|x| x.is_finite());
             if finite && en <= 1.0 {
                 self.stats.accepted += 1;
                 let fac_max = if last_rejected { 1.0 } else { 10.0 };
                 let proposal = next_step(h_try, en, fac_max, self.max_step);
                 h = if clamped { proposal.max(h) } else { proposal };
                 last_rejected = false;
-                *y = y_new;
-                k1 = k7;
+                y.copy_from(&w.y_new);
+                k1.copy_from(&w.k7);
                 if clamped {
                     self.h = Some(h);
                     return Ok(k1);
@@ -864,7 +1012,113 @@ mod tests {
         }
     }
 
+    /// The step as it was written before session 10: nalgebra's vector
+    /// expressions and a new vector per slope.
+    fn dopri_step_by_expressions<D: Dim, S: StepHooks<D>>(
+        system: &S,
+        cache: &S::StepCache,
+        t: f64,
+        y: &OVector<f64, D>,
+        k1: &OVector<f64, D>,
+        h: f64,
+    ) -> (OVector<f64, D>, OVector<f64, D>, OVector<f64, D>)
+    where
+        DefaultAllocator: Allocator<D>,
+    {
+        let f = |t: f64, y: &OVector<f64, D>| system.rhs_in_step(cache, t, y);
+        let k2 = f(t + C2 * h, &(y + k1 * (h * A21)));
+        let k3 = f(t + C3 * h, &(y + (k1 * A31 + &k2 * A32) * h));
+        let k4 = f(t + C4 * h, &(y + (k1 * A41 + &k2 * A42 + &k3 * A43) * h));
+        let k5 = f(
+            t + C5 * h,
+            &(y + (k1 * A51 + &k2 * A52 + &k3 * A53 + &k4 * A54) * h),
+        );
+        let k6 = f(
+            t + h,
+            &(y + (k1 * A61 + &k2 * A62 + &k3 * A63 + &k4 * A64 + &k5 * A65) * h),
+        );
+        let y_new = y + (k1 * B1 + &k3 * B3 + &k4 * B4 + &k5 * B5 + &k6 * B6) * h;
+        let k7 = f(t + h, &y_new);
+        let err = (k1 * E1 + &k3 * E3 + &k4 * E4 + &k5 * E5 + &k6 * E6 + &k7 * E7) * h;
+        (y_new, err, k7)
+    }
+
+    fn assert_same_bits<D: Dim>(a: &OVector<f64, D>, b: &OVector<f64, D>, what: &str)
+    where
+        DefaultAllocator: Allocator<D>,
+    {
+        assert_eq!(a.len(), b.len(), "{what}");
+        for (i, (x, y)) in a.iter().zip(b.iter()).enumerate() {
+            assert_eq!(x.to_bits(), y.to_bits(), "{what}[{i}]: {x:e} vs {y:e}");
+        }
+    }
+
+    /// A system of dynamic dimension (heap vectors, as a chain's).
+    struct DynPendulums;
+    impl OdeSystem<nalgebra::Dyn> for DynPendulums {
+        fn rhs(&self, t: f64, y: &nalgebra::DVector<f64>) -> nalgebra::DVector<f64> {
+            let n = y.len() / 2;
+            nalgebra::DVector::from_fn(y.len(), |i, _| {
+                if i < n {
+                    y[n + i]
+                } else {
+                    -(y[i - n]).sin() - 0.3 * y[i] * y[i].abs() + (3.0 * t).cos()
+                }
+            })
+        }
+    }
+
     proptest::proptest! {
+        #[test]
+        fn the_step_in_place_is_the_step_by_expressions_bit_for_bit_on_the_arm(
+            q in proptest::array::uniform2(-3.0f64..3.0),
+            v in proptest::array::uniform2(-2.0f64..2.0),
+            z in proptest::array::uniform2(-2e-3f64..2e-3),
+            tau in proptest::array::uniform2(-50.0f64..50.0),
+            slow in proptest::bool::ANY,
+            h in 1e-6f64..2e-3,
+            t in 0.0f64..20.0,
+        ) {
+            use crate::friction::{FrictionModel, LuGreParameters};
+            use crate::sim::ArmWithFriction;
+            let lugre = FrictionModel::LuGre(LuGreParameters::default());
+            let mut arm = ArmWithFriction::new(crate::plant::TwoLinkArm::paper(), &[lugre; 2]).unwrap();
+            arm.tau = Vector2::new(tau[0], tau[1]);
+            // Slow joints: inside the Stribeck region, where exp is evaluated.
+            let scale = if slow { 1e-2 } else { 1.0 };
+            let y0 = arm
+                .initial_state(&q, &[v[0] * scale, v[1] * scale])
+                .unwrap();
+            let mut y = y0.clone();
+            y[4] = z[0];
+            y[5] = z[1];
+            y[6] = 0.25;
+            y[7] = -1.5;
+            let cache = arm.step_cache(t, &y);
+            let k1 = arm.rhs_in_step(&cache, t, &y);
+            let (a_y, a_err, a_k7) = dopri_step(&arm, &cache, t, &y, &k1, h);
+            let (b_y, b_err, b_k7) = dopri_step_by_expressions(&arm, &cache, t, &y, &k1, h);
+            assert_same_bits(&a_y, &b_y, "y_new");
+            assert_same_bits(&a_err, &b_err, "err");
+            assert_same_bits(&a_k7, &b_k7, "k7");
+        }
+
+        #[test]
+        fn the_step_in_place_is_the_step_by_expressions_bit_for_bit_on_heap_vectors(
+            y in proptest::collection::vec(-2.0f64..2.0, 14),
+            h in 1e-6f64..1e-1,
+            t in 0.0f64..5.0,
+        ) {
+            let y = nalgebra::DVector::from_vec(y);
+            let system = Plain(&DynPendulums);
+            let k1 = system.rhs(t, &y);
+            let (a_y, a_err, a_k7) = dopri_step(&system, &(), t, &y, &k1, h);
+            let (b_y, b_err, b_k7) = dopri_step_by_expressions(&system, &(), t, &y, &k1, h);
+            assert_same_bits(&a_y, &b_y, "y_new");
+            assert_same_bits(&a_err, &b_err, "err");
+            assert_same_bits(&a_k7, &b_k7, "k7");
+        }
+
         #[test]
         fn skipping_the_power_gives_the_formulas_step_bit_for_bit(
             h in 1e-7f64..2e-3,
