@@ -1022,6 +1022,12 @@ where
 {
     use trace::signal;
     let n = s.tau.len();
+    // The layout from the joint count of the type (a constant for the
+    // two-link arm), so that every offset below is a constant and the row's
+    // bounds are checked once, not at each of its 29 numbers.
+    debug_assert_eq!(layout, Layout::new(n));
+    let layout = Layout::new(n);
+    let row = &mut row[..layout.width()];
     let optional = |v: &Option<JointVector<D>>, i: usize| v.as_ref().map_or(f64::NAN, |v| v[i]);
     row[0] = s.t;
     for i in 0..n {
@@ -1062,6 +1068,35 @@ pub fn controller_divergence<D: JointDim>(out: &ControlOutput<D>, max_speed: f64
 where
     DefaultAllocator: JointStorage<D>,
 {
+    // The common case first: every value within its bound (abs(x) <= bound
+    // is exactly "neither NaN nor beyond"), checked without a branch per
+    // value; only a value out of bounds takes the search for its message.
+    let within =
+        |v: &JointVector<D>, bound: f64| v.iter().fold(true, |ok, x| ok & (x.abs() <= bound));
+    if within(&out.tau, MAX_CONTROLLER_TORQUE)
+        && out
+            .friction_estimate
+            .as_ref()
+            .is_none_or(|f| within(f, MAX_CONTROLLER_TORQUE))
+        && out
+            .velocity_estimate
+            .as_ref()
+            .is_none_or(|v| within(v, max_speed))
+    {
+        return None;
+    }
+    controller_divergence_reason(out, max_speed)
+}
+
+/// [`controller_divergence`]'s search for the first value out of bounds
+/// and its message.
+fn controller_divergence_reason<D: JointDim>(
+    out: &ControlOutput<D>,
+    max_speed: f64,
+) -> Option<String>
+where
+    DefaultAllocator: JointStorage<D>,
+{
     let check = |what: &str, v: &JointVector<D>, bound: f64, unit: &str| {
         v.iter().enumerate().find_map(|(i, x)| {
             (x.is_nan() || x.abs() > bound).then(|| {
@@ -1086,7 +1121,9 @@ where
 }
 
 fn divergence(y: &[f64], joints: usize, max_speed: f64) -> Option<String> {
-    if !y.iter().all(|x| x.is_finite()) {
+    // Without a branch per entry (`all` stops at the first one that is not
+    // finite, and so tests each): the same answer.
+    if !y.iter().fold(true, |ok, x| ok & x.is_finite()) {
         return Some("non-finite plant state".into());
     }
     let speed = y[joints..2 * joints]
@@ -1107,6 +1144,61 @@ mod tests {
     use crate::friction::LuGreParameters;
     use crate::Vector2;
     use proptest::prelude::*;
+
+    /// A value for the divergence checks: ordinary, near or beyond a
+    /// bound, or not finite.
+    fn check_value() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -2e3f64..2e3,
+            Just(1e3),
+            Just(-1e3),
+            Just(MAX_CONTROLLER_TORQUE),
+            Just(-MAX_CONTROLLER_TORQUE),
+            Just(1.0000001e6),
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            -1e7f64..1e7,
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn the_controller_check_without_branches_gives_the_search_s_answer(
+            tau in proptest::array::uniform2(check_value()),
+            v in proptest::option::of(proptest::array::uniform2(check_value())),
+            f in proptest::option::of(proptest::array::uniform2(check_value())),
+            max_speed in prop_oneof![Just(1e3), 1.0f64..2e3, Just(f64::INFINITY)],
+        ) {
+            let out = ControlOutput::<U2> {
+                tau: Vector2::from(tau),
+                velocity_estimate: v.map(Vector2::from),
+                friction_estimate: f.map(Vector2::from),
+            };
+            prop_assert_eq!(
+                controller_divergence(&out, max_speed),
+                controller_divergence_reason(&out, max_speed)
+            );
+        }
+
+        #[test]
+        fn the_plant_check_without_branches_gives_the_short_circuit_s_answer(
+            y in proptest::collection::vec(check_value(), 8),
+            max_speed in prop_oneof![Just(1e3), 1.0f64..2e3],
+        ) {
+            // As it was written before session 10.
+            let by_all = |y: &[f64]| -> Option<String> {
+                if !y.iter().all(|x| x.is_finite()) {
+                    return Some("non-finite plant state".into());
+                }
+                let speed = y[2..4].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                (speed > max_speed).then(|| {
+                    format!("joint speed {speed:.3e} rad/s exceeds sim.max_speed = {max_speed}")
+                })
+            };
+            prop_assert_eq!(divergence(&y, 2, max_speed), by_all(&y));
+        }
+    }
 
     #[test]
     fn a_controller_signal_that_blows_up_is_divergence() {
