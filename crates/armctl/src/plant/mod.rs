@@ -628,6 +628,36 @@ pub fn solve2(m: &Matrix2, b: &Vector2) -> Vector2 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwoLinkArm {
     params: ArmParameters,
+    products: ParameterProducts,
+}
+
+/// Products of the lumped parameters that M(q), G(q) and U(q) multiply by
+/// the trigonometry, formed once at construction instead of at every
+/// right-hand side: the same products of the same numbers, so the same
+/// bits (tested against the formulas).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ParameterProducts {
+    /// 2 c and 2 d (kg m^2), of M11.
+    two_c: f64,
+    two_d: f64,
+    /// c e2 and d e2, of G2 and U (e2 = g, m/s^2).
+    c_e2: f64,
+    d_e2: f64,
+    /// (a - b + e1) e2, of G1 and U.
+    first_e2: f64,
+}
+
+impl ParameterProducts {
+    fn of(p: &ArmParameters) -> Self {
+        let ArmParameters { a, b, c, d, e1, e2 } = *p;
+        Self {
+            two_c: 2.0 * c,
+            two_d: 2.0 * d,
+            c_e2: c * e2,
+            d_e2: d * e2,
+            first_e2: (a - b + e1) * e2,
+        }
+    }
 }
 
 impl TwoLinkArm {
@@ -658,7 +688,10 @@ impl TwoLinkArm {
                 ),
             ));
         }
-        Ok(Self { params })
+        Ok(Self {
+            params,
+            products: ParameterProducts::of(&params),
+        })
     }
 
     /// The paper's preset.
@@ -694,23 +727,37 @@ impl TwoLinkArm {
     /// U(q) with dU/dq = G (Eq. 42), U(0) = 0, from the trigonometry.
     #[inline]
     fn potential_with(&self, angles: &Angles) -> f64 {
-        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let ParameterProducts {
+            c_e2,
+            d_e2,
+            first_e2,
+            ..
+        } = self.products;
         let Angles { s1, s12, c12, .. } = *angles;
-        c * e2 * s12 - d * e2 * (c12 - 1.0) + (a - b + e1) * e2 * s1
+        // c e2 s12 - d e2 (c12 - 1) + (a - b + e1) e2 s1.
+        c_e2 * s12 - d_e2 * (c12 - 1.0) + first_e2 * s1
     }
 
     /// M(q) (Eq. 40) from sin q2 and cos q2.
     #[inline]
     fn mass_from(&self, s2: f64, c2: f64) -> Matrix2 {
         let ArmParameters { a, b, c, d, .. } = self.params;
+        let ParameterProducts { two_c, two_d, .. } = self.products;
         let m12 = b + c * c2 + d * s2;
-        Matrix2::new(a + 2.0 * c * c2 + 2.0 * d * s2, m12, m12, b)
+        // a + 2 c c2 + 2 d s2.
+        Matrix2::new(a + two_c * c2 + two_d * s2, m12, m12, b)
     }
 
     /// M, C (paper form), G and h = dM12/dq2 from the trigonometry.
     #[inline]
     fn terms_with(&self, angles: &Angles, v: &Vector2) -> (Matrix2, Matrix2, Vector2, f64) {
-        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let ArmParameters { c, d, .. } = self.params;
+        let ParameterProducts {
+            c_e2,
+            d_e2,
+            first_e2,
+            ..
+        } = self.products;
         let Angles {
             c1,
             s2,
@@ -720,11 +767,12 @@ impl TwoLinkArm {
             ..
         } = *angles;
         let h = -c * s2 + d * c2;
-        let g2 = c * e2 * c12 + d * e2 * s12;
+        // c e2 c12 + d e2 s12, and G1 = G2 + (a - b + e1) e2 c1.
+        let g2 = c_e2 * c12 + d_e2 * s12;
         (
             self.mass_from(s2, c2),
             Matrix2::new(2.0 * h * v[1], h * v[1], -h * v[0], 0.0),
-            Vector2::new(g2 + (a - b + e1) * e2 * c1, g2),
+            Vector2::new(g2 + first_e2 * c1, g2),
             h,
         )
     }
@@ -786,10 +834,15 @@ impl Plant for TwoLinkArm {
 
     #[inline]
     fn gravity(&self, q: &Vector2) -> Vector2 {
-        let ArmParameters { a, b, c, d, e1, e2 } = self.params;
+        let ParameterProducts {
+            c_e2,
+            d_e2,
+            first_e2,
+            ..
+        } = self.products;
         let Angles { c1, s12, c12, .. } = Angles::of(q);
-        let g2 = c * e2 * c12 + d * e2 * s12;
-        Vector2::new(g2 + (a - b + e1) * e2 * c1, g2)
+        let g2 = c_e2 * c12 + d_e2 * s12;
+        Vector2::new(g2 + first_e2 * c1, g2)
     }
 
     #[inline]
@@ -1026,6 +1079,53 @@ mod tests {
 
     fn angle_bits(a: &Angles) -> [u64; 6] {
         [a.s1, a.c1, a.s2, a.c2, a.s12, a.c12].map(f64::to_bits)
+    }
+
+    proptest! {
+        #[test]
+        fn the_parameter_products_give_the_formulas_bits(
+            q in proptest::array::uniform2(-7.0f64..7.0),
+            v in proptest::array::uniform2(-3.0f64..3.0),
+            tau in proptest::array::uniform2(-100.0f64..100.0),
+            scale in proptest::array::uniform2(0.5f64..2.0),
+        ) {
+            // The paper's arm, and one with other masses (e2 = g kept).
+            let paper = ArmParameters::paper();
+            let other = ArmParameters {
+                a: paper.a * scale[0],
+                b: paper.b * scale[0],
+                c: paper.c * scale[1],
+                d: paper.d * scale[1] + 0.01,
+                e1: paper.e1 * scale[1],
+                ..paper
+            };
+            for params in [paper, other] {
+                let Ok(arm) = TwoLinkArm::new(params) else { continue };
+                let ArmParameters { a, b, c, d, e1, e2 } = params;
+                let (q, v, tau) = (Vector2::from(q), Vector2::from(v), Vector2::from(tau));
+                let (s1, c1) = sin_cos(q[0]);
+                let (s2, c2) = sin_cos(q[1]);
+                let (s12, c12) = (s1 * c2 + c1 * s2, c1 * c2 - s1 * s2);
+                // The formulas as written before session 10.
+                let m12 = b + c * c2 + d * s2;
+                let m11 = a + 2.0 * c * c2 + 2.0 * d * s2;
+                let g2 = c * e2 * c12 + d * e2 * s12;
+                let g1 = g2 + (a - b + e1) * e2 * c1;
+                let u = c * e2 * s12 - d * e2 * (c12 - 1.0) + (a - b + e1) * e2 * s1;
+                let h = -c * s2 + d * c2;
+                let r1 = tau[0] - (2.0 * h * v[0] * v[1] + h * v[1] * v[1]) - g1;
+                let r2 = tau[1] + h * v[0] * v[0] - g2;
+                let inv_det = 1.0 / (m11 * b - m12 * m12);
+                let acc = [(b * r1 - m12 * r2) * inv_det, (m11 * r2 - m12 * r1) * inv_det];
+                let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                prop_assert_eq!(bits(arm.mass_matrix(&q).as_slice()), bits(&[m11, m12, m12, b]));
+                prop_assert_eq!(bits(arm.gravity(&q).as_slice()), bits(&[g1, g2]));
+                prop_assert_eq!(arm.potential_energy(&q).to_bits(), u.to_bits());
+                let config = arm.configuration(&q);
+                let a_new = arm.forward_dynamics_at(&config, &v, &tau);
+                prop_assert_eq!(bits(a_new.as_slice()), bits(&acc));
+            }
+        }
     }
 
     #[test]
