@@ -1086,10 +1086,9 @@ mod tests {
             arm.tau = Vector2::new(tau[0], tau[1]);
             // Slow joints: inside the Stribeck region, where exp is evaluated.
             let scale = if slow { 1e-2 } else { 1.0 };
-            let y0 = arm
+            let mut y = arm
                 .initial_state(&q, &[v[0] * scale, v[1] * scale])
                 .unwrap();
-            let mut y = y0.clone();
             y[4] = z[0];
             y[5] = z[1];
             y[6] = 0.25;
