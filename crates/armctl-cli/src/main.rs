@@ -444,7 +444,11 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
         None
     };
     let rep = armctl_paper::reproduce(out)
-        .map_err(|e| anyhow::Error::msg(e.to_string()))
+        .map_err(|e| match e {
+            // --out refused (another armctl writing there, not a directory).
+            armctl_paper::Error::Report(e) if e.is_bad_input() => bad_input(e),
+            e => anyhow::Error::msg(e.to_string()),
+        })
         .with_context(|| format!("writing to {}", out.display()))?;
     if let Some(pb) = pb {
         pb.finish_and_clear();

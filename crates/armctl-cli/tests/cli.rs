@@ -360,6 +360,100 @@ fn an_output_never_overwrites_an_input() {
     );
 }
 
+/// Every file under `dir` with its bytes, sorted by path.
+fn contents(dir: &std::path::Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            v.extend(contents(&p));
+        } else {
+            v.push((p.clone(), std::fs::read(&p).unwrap()));
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn a_second_writer_into_a_directory_is_refused_and_touches_nothing() {
+    let dir = tmp("one-writer");
+    let short = write(
+        &dir,
+        "short.toml",
+        b"duration = 0.2\n[controller]\nkind = \"pd\"\n",
+    );
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.2\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"pd\"\n",
+    );
+    let sweep = write(
+        &dir,
+        "s.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 400.0]\n",
+    );
+    let shard = dir.join("shard");
+    let o = armctl()
+        .arg("sweep")
+        .arg(&sweep)
+        .args(["--shard", "1/1", "--out"])
+        .arg(&shard)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("out");
+    let o = armctl()
+        .arg("run")
+        .arg(&short)
+        .arg("--out")
+        .arg(&out)
+        .arg("--no-plots")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let before = contents(&out);
+    // This test holds the directory's lock, as an armctl writing there does.
+    let held = std::fs::File::open(&out).unwrap();
+    held.lock().unwrap();
+    let commands: [&[&std::ffi::OsStr]; 5] = [
+        &["run".as_ref(), short.as_os_str(), "--no-plots".as_ref()],
+        &["run".as_ref(), short.as_os_str()],
+        &["sweep".as_ref(), sweep.as_os_str()],
+        &[
+            "compare".as_ref(),
+            short.as_os_str(),
+            "--controllers".as_ref(),
+            "pd".as_ref(),
+        ],
+        &["merge".as_ref(), shard.as_os_str()],
+    ];
+    for args in commands {
+        let err = exits(2, armctl().args(args).arg("--out").arg(&out));
+        assert!(
+            err.contains(&format!(
+                "{}: another armctl process is writing into this directory",
+                out.display()
+            )),
+            "{args:?}: {err}"
+        );
+        assert_eq!(contents(&out), before, "{args:?} touched nothing");
+    }
+    let err = exits(2, armctl().arg("reproduce").arg("--out").arg(&out));
+    assert!(err.contains("another armctl process is writing"), "{err}");
+    assert_eq!(contents(&out), before);
+    drop(held);
+    let o = armctl()
+        .arg("run")
+        .arg(&short)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(manifest(&out)["complete"], true);
+}
+
 #[test]
 fn a_sweep_on_a_full_disk_keeps_whole_rows_and_no_stale_report() {
     let dir = tmp("sweep-full");

@@ -4,7 +4,9 @@
 //! `merge`, `reproduce`) writes it through an [`OutputDir`]:
 //!
 //! 1. [`OutputDir::begin`] refuses a directory where the output would
-//!    replace one of the command's input files; then it marks the directory
+//!    replace one of the command's input files, or that another process is
+//!    writing (it takes an exclusive advisory lock on the directory, held
+//!    until the output is finished or dropped); then it marks the directory
 //!    incomplete (`manifest.json` with `"complete": false`, written before
 //!    anything else is touched) and removes every file of an earlier output
 //!    there: the files the old manifest lists and the names the command
@@ -63,6 +65,9 @@ pub struct OutputDir {
     dir: PathBuf,
     command: String,
     files: Mutex<Vec<String>>,
+    /// The directory, opened to hold its lock ([`lock_dir`]) until the
+    /// manifest is complete (or the output is dropped unfinished).
+    _lock: Option<std::fs::File>,
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
@@ -189,12 +194,39 @@ fn refuse_inputs(dir: &Path, command: &str, stale: &[String], inputs: &[&Path]) 
     Ok(())
 }
 
+/// Takes the exclusive advisory lock (`flock`) of the output directory
+/// `dir`, on the directory itself opened read-only: no lock file, so none
+/// can be left behind, and the lock goes with the process however it ends.
+/// A bad-input error if another process holds it (another armctl writing
+/// there). None (no lock) where the directory cannot be opened or its file
+/// system has no locks (`flock` failing otherwise than busy: some network
+/// file systems), as before locks were taken.
+fn lock_dir(dir: &Path) -> Result<Option<std::fs::File>> {
+    let Ok(handle) = std::fs::File::open(dir) else {
+        return Ok(None);
+    };
+    match handle.try_lock() {
+        Ok(()) => Ok(Some(handle)),
+        Err(std::fs::TryLockError::WouldBlock) => Err(Error::Input {
+            file: dir.display().to_string(),
+            message: "another armctl process is writing into this directory (it holds its \
+                      lock); wait for it to end, or give another output directory"
+                .to_string(),
+        }),
+        Err(std::fs::TryLockError::Error(_)) => Ok(None),
+    }
+}
+
 /// What [`OutputDir::begin`] checks first, without touching anything: that
-/// writing `command`'s output into `dir` would not replace one of `inputs`.
-/// For commands that compute for a while before they write.
+/// writing `command`'s output into `dir` would not replace one of `inputs`,
+/// and that no other process is writing there (its lock is free now; begin
+/// takes it). For commands that compute for a while before they write.
 pub fn check_inputs(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<()> {
     let old = read_manifest(dir);
-    refuse_inputs(dir, command, &stale_files(old.as_ref(), owned), inputs)
+    refuse_inputs(dir, command, &stale_files(old.as_ref(), owned), inputs)?;
+    // Released at once: a probe, so that a second writer is refused before
+    // it computes rather than when it would begin writing.
+    lock_dir(dir).map(drop)
 }
 
 /// Creates `path` as a new file: an existing one is unlinked first rather
@@ -232,11 +264,22 @@ impl OutputDir {
     /// lists. `inputs` are the files the command read: if one of them is
     /// among the files that would be removed or replaced, nothing is touched
     /// and the error (a bad-input error) says so.
+    ///
+    /// The directory's lock ([`lock_dir`]) is taken before anything in it is
+    /// touched and held until [`Self::finish`] has written the manifest (or
+    /// the output is dropped): a second process writing into the same
+    /// directory is refused (a bad-input error) and touches nothing.
     pub fn begin(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<Self> {
+        // Refused inputs touch nothing, not even a directory created.
+        let before = read_manifest(dir);
+        refuse_inputs(dir, command, &stale_files(before.as_ref(), owned), inputs)?;
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let lock = lock_dir(dir)?;
+        // Again under the lock: a writer that held it may have changed the
+        // manifest since.
         let old = read_manifest(dir);
         let stale = stale_files(old.as_ref(), owned);
         refuse_inputs(dir, command, &stale, inputs)?;
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
         // Incomplete from here on, before any old file goes: the manifest
         // lists the old files still to be removed.
         write_manifest(
@@ -292,6 +335,7 @@ impl OutputDir {
             dir: dir.to_path_buf(),
             command: command.to_string(),
             files: Mutex::new(Vec::new()),
+            _lock: lock,
         })
     }
 
@@ -363,6 +407,7 @@ impl OutputDir {
             files,
         };
         write_manifest(&self.dir, &manifest)?;
+        // The lock (`self._lock`) is released here, the manifest complete.
         Ok(manifest)
     }
 }
@@ -418,6 +463,36 @@ mod tests {
         assert!(e.contains("a.txt has 5 bytes"), "{e}");
         let e = check_whole(&d, &["sweep"], &[]).unwrap_err();
         assert!(e.contains("`armctl run`"), "{e}");
+    }
+
+    #[test]
+    fn one_writer_at_a_time_the_second_refused_before_it_touches_anything() {
+        let d = tmp("lock");
+        let first = OutputDir::begin(&d, "run", &["a.txt".to_string()], &[]).unwrap();
+        first.write("a.txt", b"first").unwrap();
+        // A second writer (another open of the directory, as another
+        // process's) is refused, by check_inputs as by begin.
+        let e = check_inputs(&d, "sweep", &["a.txt".to_string()], &[]).unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        let e = OutputDir::begin(&d, "sweep", &["a.txt".to_string()], &[]).unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        assert!(
+            e.to_string().contains("another armctl process is writing"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(d.join("a.txt")).unwrap(), b"first");
+        // The first output is whole; after it the lock is free.
+        first.finish().unwrap();
+        check_whole(&d, &["run"], &["a.txt"]).unwrap();
+        check_inputs(&d, "sweep", &[], &[]).unwrap();
+        OutputDir::begin(&d, "sweep", &[], &[])
+            .unwrap()
+            .finish()
+            .unwrap();
+        // Dropped unfinished (an error on the way), the lock goes too.
+        drop(OutputDir::begin(&d, "run", &[], &[]).unwrap());
+        OutputDir::begin(&d, "run", &[], &[]).unwrap();
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
