@@ -169,19 +169,29 @@ fn stale_files(old: Option<&Manifest>, owned: &[String]) -> Vec<String> {
 
 /// Refuses (a bad-input error) an output into `dir` that would remove or
 /// replace one of `inputs`.
+///
+/// An input is found by its path (symbolic links resolved) and by its
+/// identity, device and inode number: a path misses the same file reached
+/// through a bind mount (`mount --bind SRC DIR`: `DIR/scenario.toml` is
+/// `SRC/scenario.toml` under another path) or a hard link.
 fn refuse_inputs(dir: &Path, command: &str, stale: &[String], inputs: &[&Path]) -> Result<()> {
-    let inputs: Vec<(&Path, PathBuf)> = inputs
+    let inputs: Vec<(&Path, PathBuf, Option<FileId>)> = inputs
         .iter()
-        .filter_map(|p| Some((*p, p.canonicalize().ok()?)))
+        .filter_map(|p| Some((*p, p.canonicalize().ok()?, file_id(p))))
         .collect();
     if inputs.is_empty() {
         return Ok(());
     }
     for name in stale {
-        let Ok(target) = dir.join(name).canonicalize() else {
+        let path = dir.join(name);
+        let Ok(target) = path.canonicalize() else {
             continue;
         };
-        if let Some((given, _)) = inputs.iter().find(|(_, c)| *c == target) {
+        let id = file_id(&path);
+        let found = inputs
+            .iter()
+            .find(|(_, c, i)| *c == target || (i.is_some() && *i == id));
+        if let Some((given, _, _)) = found {
             return Err(Error::Input {
                 file: given.display().to_string(),
                 message: format!(
@@ -214,6 +224,32 @@ fn lock_dir(dir: &Path) -> Result<Option<std::fs::File>> {
                 .to_string(),
         }),
         Err(std::fs::TryLockError::Error(_)) => Ok(None),
+    }
+}
+
+/// A file's identity: its device and inode number (Unix; None elsewhere,
+/// where only paths are compared).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FileId {
+    dev: u64,
+    ino: u64,
+}
+
+/// The identity of the file at `path` (symbolic links followed).
+fn file_id(path: &Path) -> Option<FileId> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        let m = std::fs::metadata(path).ok()?;
+        Some(FileId {
+            dev: m.dev(),
+            ino: m.ino(),
+        })
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        None
     }
 }
 
@@ -508,6 +544,43 @@ mod tests {
         assert!(e.to_string().contains("would overwrite"), "{e}");
         assert!(d.join("summary.json").exists() && !d.join(MANIFEST).exists());
         assert_eq!(std::fs::read_to_string(&input).unwrap(), "duration = 1.0");
+    }
+
+    #[test]
+    fn an_input_reached_by_another_path_to_the_same_file_is_refused() {
+        // The same file under two paths that canonicalize differently: a
+        // hard link here, as a bind mount (which a test cannot make without
+        // privileges) gives; device and inode tell them apart.
+        let d = tmp("same-file");
+        let src = d.join("src");
+        let out = d.join("out");
+        std::fs::create_dir_all(&src).unwrap();
+        std::fs::create_dir_all(&out).unwrap();
+        let input = src.join("scenario.toml");
+        std::fs::write(&input, "# mine\nduration = 1.0").unwrap();
+        std::fs::hard_link(&input, out.join("scenario.toml")).unwrap();
+        assert_ne!(
+            input.canonicalize().unwrap(),
+            out.join("scenario.toml").canonicalize().unwrap()
+        );
+        let owned = vec!["scenario.toml".to_string()];
+        let e = check_inputs(&out, "run", &owned, &[input.as_path()]).unwrap_err();
+        assert!(e.to_string().contains("would overwrite"), "{e}");
+        let e = OutputDir::begin(&out, "run", &owned, &[input.as_path()]).unwrap_err();
+        assert!(
+            e.is_bad_input() && e.to_string().contains("would overwrite"),
+            "{e}"
+        );
+        assert!(out.join("scenario.toml").exists() && !out.join(MANIFEST).exists());
+        // Another file of the same content is not the input.
+        std::fs::remove_file(out.join("scenario.toml")).unwrap();
+        std::fs::copy(&input, out.join("scenario.toml")).unwrap();
+        OutputDir::begin(&out, "run", &owned, &[input.as_path()]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&input).unwrap(),
+            "# mine\nduration = 1.0"
+        );
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
