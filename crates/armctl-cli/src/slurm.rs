@@ -63,7 +63,24 @@ fn fresh(sweep: &Sweep, sweep_file: &Path, out: &Path, args: &SlurmArgs) -> anyh
         )));
     }
     let job = SlurmJob::new(&exe, sweep_file, sweep, args.tasks, &out);
+    // The scripts are checked (paths a script can hold) before anything is
+    // touched; then the directory is begun as a sweep's is (its lock taken,
+    // an earlier output's files removed, the manifest incomplete) and stays
+    // incomplete until the merge job completes it.
+    job.array_script(&args.opts).map_err(bad_input)?;
+    job.merge_script(&args.opts).map_err(bad_input)?;
+    let inputs = [sweep_file, sweep.base_path.as_path()];
+    let output = armctl_report::OutputDir::begin(
+        &out,
+        "sweep",
+        &armctl_report::sweep::sweep_files(),
+        &inputs,
+    )
+    .map_err(bad_input)?;
     job.write(&args.opts).map_err(bad_input)?;
+    // Unfinished on purpose (the merge job finishes it); the lock is
+    // released before any job is submitted.
+    drop(output);
     let per_task = job.total.div_ceil(job.tasks);
     println!(
         "wrote {}: an array of {} tasks, one shard each ({}{per_task} runs), {} CPU(s) per task",

@@ -1153,7 +1153,23 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
+    // Into a directory that holds another sweep's whole output: it goes,
+    // and the directory stays incomplete until the merge job.
     let job = dir.join("job");
+    let other = write(
+        &dir,
+        "other.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [50.0, 60.0]\n",
+    );
+    let out = armctl()
+        .arg("sweep")
+        .arg(&other)
+        .arg("--out")
+        .arg(&job)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(manifest(&job)["complete"], true);
     let out = armctl()
         .arg("sweep")
         .arg(&f)
@@ -1173,6 +1189,8 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     let stdout = text(&out.stdout);
     assert!(stdout.contains("an array of 3 tasks"), "{stdout}");
+    assert_eq!(names(&job), ["manifest.json", "shards", "slurm"]);
+    assert_eq!(manifest(&job)["complete"], false);
     assert!(stdout.contains("--resume"), "{stdout}");
     let array = job.join("slurm/sweep.sbatch");
     let merge = job.join("slurm/merge.sbatch");
@@ -1257,6 +1275,7 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
         "{}",
         text(&o.stdout)
     );
+    assert_eq!(manifest(&job)["complete"], true);
 }
 
 #[test]
