@@ -1276,6 +1276,36 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
         text(&o.stdout)
     );
     assert_eq!(manifest(&job)["complete"], true);
+    // A shard without its manifest, or with one that says incomplete, is
+    // not complete, whatever its sweep.json says.
+    std::fs::remove_file(job.join("shards/1/manifest.json")).unwrap();
+    let m2 = job.join("shards/2/manifest.json");
+    std::fs::write(
+        &m2,
+        std::fs::read_to_string(&m2)
+            .unwrap()
+            .replace("\"complete\": true", "\"complete\": false"),
+    )
+    .unwrap();
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "3", "--resume"])
+        .arg(&job)
+        .output()
+        .unwrap();
+    let stdout = text(&o.stdout);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(stdout.contains("1 of 3 shards complete"), "{stdout}");
+    assert!(
+        stdout.contains("shard 1/3: incomplete: no readable manifest.json"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("shard 2/3: incomplete: manifest.json says the output is incomplete"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("--array=0-1 "), "{stdout}");
 }
 
 #[test]

@@ -515,6 +515,12 @@ impl SlurmJob {
                 "sweep.json says complete: false (failed, cancelled or out of time)".into(),
             );
         }
+        // Whole as `merge` will check it: the manifest complete, every file
+        // it lists of the listed size.
+        if let Err(why) = crate::output::check_whole(&dir, &["sweep"], &["runs.csv", "sweep.json"])
+        {
+            return ShardState::Incomplete(why);
+        }
         let rows = std::fs::read_to_string(dir.join("runs.csv"))
             .map(|t| t.lines().count().saturating_sub(1))
             .unwrap_or(0);
@@ -536,12 +542,15 @@ impl SlurmJob {
     }
 
     /// Whether `DIR` holds the merged sweep (`DIR/sweep.json` complete, of
-    /// this sweep, not a shard).
+    /// this sweep, not a shard, in a whole output of `armctl merge`).
     pub fn merged(&self) -> bool {
-        std::fs::read_to_string(self.out.join("sweep.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str::<SweepInfo>(&t).ok())
-            .is_some_and(|i| i.complete && i.shard.is_none() && i.fingerprint == self.fingerprint)
+        crate::output::check_whole(&self.out, &["merge"], &["runs.csv", "sweep.json"]).is_ok()
+            && std::fs::read_to_string(self.out.join("sweep.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<SweepInfo>(&t).ok())
+                .is_some_and(|i| {
+                    i.complete && i.shard.is_none() && i.fingerprint == self.fingerprint
+                })
     }
 }
 
@@ -549,7 +558,8 @@ impl SlurmJob {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ShardState {
     /// Finished: `sweep.json` complete, of this sweep and shard, every row
-    /// in `runs.csv`.
+    /// in `runs.csv`, and the directory whole (its manifest complete, every
+    /// file of the listed size).
     Complete,
     /// No `sweep.json`: the task never ran (or was cancelled or failed
     /// before it started).
@@ -830,12 +840,17 @@ mod tests {
         };
         let put = |k: usize, info: &SweepInfo, rows: usize| {
             let dir = j.shard_dir(k);
-            std::fs::create_dir_all(&dir).unwrap();
-            std::fs::write(dir.join("sweep.json"), serde_json::to_string(info).unwrap()).unwrap();
+            let out = crate::OutputDir::begin(&dir, "sweep", &[], &[]).unwrap();
+            out.write(
+                "sweep.json",
+                serde_json::to_string(info).unwrap().as_bytes(),
+            )
+            .unwrap();
             let csv: String = std::iter::once("index,x\n".to_string())
                 .chain((0..rows).map(|i| format!("{i},0\n")))
                 .collect();
-            std::fs::write(dir.join("runs.csv"), csv).unwrap();
+            out.write("runs.csv", csv.as_bytes()).unwrap();
+            out.finish().unwrap();
         };
         // Shards of 10 runs in 4: 3, 3, 2, 2 runs.
         assert_eq!(
@@ -869,6 +884,27 @@ mod tests {
         put(3, &info(3, true), 2);
         assert!(j.shards_to_run().is_empty());
         assert!(!j.merged());
+        // A shard whose sweep.json and runs.csv look finished is not
+        // complete without a complete manifest whose sizes match.
+        let manifest = j.shard_dir(1).join(crate::output::MANIFEST);
+        let text = std::fs::read_to_string(&manifest).unwrap();
+        std::fs::remove_file(&manifest).unwrap();
+        assert!(
+            matches!(j.shard_state(1), ShardState::Incomplete(w) if w.contains("no readable manifest.json"))
+        );
+        std::fs::write(
+            &manifest,
+            text.replace("\"complete\": true", "\"complete\": false"),
+        )
+        .unwrap();
+        assert!(matches!(j.shard_state(1), ShardState::Incomplete(w) if w.contains("incomplete")));
+        put(1, &info(1, true), 3);
+        std::fs::write(j.shard_dir(1).join("runs.csv"), "index,x\n0,10\n1,0\n2,0\n").unwrap();
+        assert!(
+            matches!(j.shard_state(1), ShardState::Incomplete(w) if w.contains("runs.csv has 21 bytes where manifest.json says 20"))
+        );
+        let ks: Vec<usize> = j.shards_to_run().iter().map(|(k, _)| *k).collect();
+        assert_eq!(ks, [1]);
         let _ = std::fs::remove_dir_all(&d);
     }
 }
