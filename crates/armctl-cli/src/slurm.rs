@@ -6,7 +6,9 @@
 use super::{bad_input, bad_message};
 use anyhow::Context;
 use armctl::scenario::sweep::Sweep;
-use armctl_report::slurm::{array_spec, parse_job_id, validate_tasks, SbatchOptions, SlurmJob};
+use armctl_report::slurm::{
+    array_spec, parse_job_id, sh_path, validate_tasks, SbatchOptions, SlurmJob,
+};
 use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -102,12 +104,13 @@ fn fresh(sweep: &Sweep, sweep_file: &Path, out: &Path, args: &SlurmArgs) -> anyh
         let ks: Vec<usize> = (1..=job.tasks).collect();
         return submit(&job, &ks, &[], &[], args.hold);
     }
+    // Quoted as in the scripts: a path may hold a space, `;` or `$(...)`.
     println!(
         "submit both (after editing the scripts, if need be) with:\n  {} sweep {} --slurm {} --resume {} --submit",
-        exe.display(),
-        sweep_file.display(),
+        sh_path(&exe),
+        sh_path(sweep_file),
         job.tasks,
-        out.display()
+        sh_path(&out)
     );
     Ok(())
 }
@@ -201,7 +204,7 @@ fn resume(sweep: &Sweep, sweep_file: &Path, dir: &Path, args: &SlurmArgs) -> any
                 "  sbatch --parsable --array={} {}{}",
                 array_spec(&ks),
                 show(&array_args),
-                job.array_script_path().display()
+                sh_path(&job.array_script_path())
             );
         }
         println!(
@@ -212,7 +215,7 @@ fn resume(sweep: &Sweep, sweep_file: &Path, dir: &Path, args: &SlurmArgs) -> any
                 "--dependency=afterok:<array job id> "
             },
             show(&merge_args),
-            job.merge_script_path().display()
+            sh_path(&job.merge_script_path())
         );
         return Ok(());
     }
@@ -353,6 +356,7 @@ fn submit(
 ) -> anyhow::Result<()> {
     let array_script = job.array_script_path().display().to_string();
     let merge_script = job.merge_script_path().display().to_string();
+    let merge_word = sh_path(&job.merge_script_path());
     let mut dependency = Vec::new();
     let mut array_id = None;
     if !ks.is_empty() {
@@ -392,8 +396,8 @@ fn submit(
         Ok(id) => id,
         Err(e) => {
             let by_hand = match &array_id {
-                Some(a) => format!("sbatch --dependency=afterok:{a} {merge_script}"),
-                None => format!("sbatch {merge_script}"),
+                Some(a) => format!("sbatch --dependency=afterok:{a} {merge_word}"),
+                None => format!("sbatch {merge_word}"),
             };
             return Err(e.context(format!(
                 "submitting the merge job{}; submit it by hand: {by_hand}",

@@ -1309,6 +1309,43 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
 }
 
 #[test]
+fn slurm_commands_printed_for_the_user_are_shell_quoted() {
+    let (dir, f) = slurm_sweep("slurm-quote");
+    let job = dir.join("a;$(id) b");
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "2", "--out"])
+        .arg(&job)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    let j = job.to_str().unwrap();
+    assert!(
+        stdout.contains(&format!(" --slurm 2 --resume '{j}' --submit\n")),
+        "{stdout}"
+    );
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "2", "--resume"])
+        .arg(&job)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    for line in [
+        format!("  sbatch --parsable --array=0-1 '{j}/slurm/sweep.sbatch'\n"),
+        format!(
+            "  sbatch --parsable --dependency=afterok:<array job id> '{j}/slurm/merge.sbatch'\n"
+        ),
+    ] {
+        assert!(stdout.contains(&line), "{line:?} not in {stdout}");
+    }
+}
+
+#[test]
 fn slurm_options_out_of_range_exit_2_naming_the_option_and_value() {
     let (dir, f) = slurm_sweep("slurm-bad");
     let job = dir.join("job");

@@ -238,8 +238,14 @@ fn script_path(what: &str, p: &Path) -> Result<String> {
     Ok(s.to_string())
 }
 
+/// A path as one word for bash (single-quoted where needed; a path that is
+/// not UTF-8 as its lossy text), for the commands printed to the user.
+pub fn sh_path(p: &Path) -> String {
+    sh_quote(&p.to_string_lossy())
+}
+
 /// A word for bash, single-quoted where needed.
-fn sh_quote(s: &str) -> String {
+pub fn sh_quote(s: &str) -> String {
     if !s.is_empty()
         && s.bytes()
             .all(|b| b.is_ascii_alphanumeric() || b"/_.-+,:=@%".contains(&b))
