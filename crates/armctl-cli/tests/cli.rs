@@ -1346,6 +1346,34 @@ fn slurm_commands_printed_for_the_user_are_shell_quoted() {
 }
 
 #[test]
+fn an_out_that_is_a_file_exits_2_naming_it() {
+    let (dir, f) = slurm_sweep("out-file");
+    let scenario = dir.join("base.toml");
+    let file = write(&dir, "notes.txt", b"keep");
+    for out in [file.clone(), file.join("sub")] {
+        let runs: [&[&std::ffi::OsStr]; 4] = [
+            &["run".as_ref(), scenario.as_os_str(), "--no-plots".as_ref()],
+            &["sweep".as_ref(), f.as_os_str()],
+            &[
+                "sweep".as_ref(),
+                f.as_os_str(),
+                "--slurm".as_ref(),
+                "2".as_ref(),
+            ],
+            &["reproduce".as_ref()],
+        ];
+        for args in runs {
+            let err = exits(2, armctl().args(args).arg("--out").arg(&out));
+            assert!(
+                err.contains(&format!("{}: not a directory", file.display())),
+                "{args:?}: {err}"
+            );
+        }
+    }
+    assert_eq!(std::fs::read(&file).unwrap(), b"keep");
+}
+
+#[test]
 fn slurm_options_out_of_range_exit_2_naming_the_option_and_value() {
     let (dir, f) = slurm_sweep("slurm-bad");
     let job = dir.join("job");

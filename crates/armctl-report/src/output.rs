@@ -253,11 +253,36 @@ fn file_id(path: &Path) -> Option<FileId> {
     }
 }
 
+/// Refuses (a bad-input error) an output directory `dir` that exists as
+/// something else than a directory (a regular file), or below one.
+fn refuse_non_directory(dir: &Path) -> Result<()> {
+    let existing = dir
+        .ancestors()
+        .filter(|a| !a.as_os_str().is_empty())
+        .find_map(|a| Some((a, std::fs::metadata(a).ok()?)));
+    match existing {
+        Some((a, m)) if !m.is_dir() => Err(Error::Input {
+            file: a.display().to_string(),
+            message: if a == dir {
+                "not a directory (a file is there), so no output can be written into it; give another output directory"
+                    .to_string()
+            } else {
+                format!(
+                    "not a directory, so the output directory {} cannot be made in it; give another",
+                    dir.display()
+                )
+            },
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// What [`OutputDir::begin`] checks first, without touching anything: that
 /// writing `command`'s output into `dir` would not replace one of `inputs`,
 /// and that no other process is writing there (its lock is free now; begin
 /// takes it). For commands that compute for a while before they write.
 pub fn check_inputs(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<()> {
+    refuse_non_directory(dir)?;
     let old = read_manifest(dir);
     refuse_inputs(dir, command, &stale_files(old.as_ref(), owned), inputs)?;
     // Released at once: a probe, so that a second writer is refused before
@@ -307,6 +332,7 @@ impl OutputDir {
     /// directory is refused (a bad-input error) and touches nothing.
     pub fn begin(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<Self> {
         // Refused inputs touch nothing, not even a directory created.
+        refuse_non_directory(dir)?;
         let before = read_manifest(dir);
         refuse_inputs(dir, command, &stale_files(before.as_ref(), owned), inputs)?;
         std::fs::create_dir_all(dir).map_err(io(dir))?;
@@ -581,6 +607,25 @@ mod tests {
             "# mine\nduration = 1.0"
         );
         let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn an_output_directory_that_is_a_file_is_refused_naming_it() {
+        let f = tmp("a-file");
+        std::fs::write(&f, "keep").unwrap();
+        for dir in [f.to_path_buf(), f.join("sub")] {
+            let e = check_inputs(&dir, "run", &[], &[]).unwrap_err();
+            assert!(e.is_bad_input(), "{e}");
+            let e = OutputDir::begin(&dir, "run", &[], &[]).unwrap_err();
+            assert!(e.is_bad_input(), "{e}");
+            let e = e.to_string();
+            assert!(
+                e.starts_with(&format!("{}: not a directory", f.display())),
+                "{e}"
+            );
+        }
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), "keep");
+        let _ = std::fs::remove_file(&f);
     }
 
     #[test]
