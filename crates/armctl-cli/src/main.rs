@@ -435,6 +435,9 @@ fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
 }
 
 fn reproduce(out: &Path) -> anyhow::Result<()> {
+    // Refused before the runs (tens of seconds) rather than after them: an
+    // --out that is not a directory, or that another armctl is writing.
+    report::output::check_inputs(out, "reproduce", &[], &[]).map_err(bad_input)?;
     let pb = if std::io::stderr().is_terminal() {
         let pb = ProgressBar::new_spinner();
         pb.set_message("running both experiments and the sample-period study...");
