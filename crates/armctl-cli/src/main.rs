@@ -440,6 +440,9 @@ fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
 }
 
 fn reproduce(out: &Path) -> anyhow::Result<()> {
+    // Refused before the runs (tens of seconds) rather than after them: an
+    // --out that is not a directory, or that another armctl is writing.
+    report::output::check_inputs(out, "reproduce", &[], &[]).map_err(bad_input)?;
     let pb = if std::io::stderr().is_terminal() {
         let pb = ProgressBar::new_spinner();
         pb.set_message("running both experiments and the sample-period study...");
@@ -449,7 +452,11 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
         None
     };
     let rep = armctl_paper::reproduce(out)
-        .map_err(|e| anyhow::Error::msg(e.to_string()))
+        .map_err(|e| match e {
+            // --out refused (another armctl writing there, not a directory).
+            armctl_paper::Error::Report(e) if e.is_bad_input() => bad_input(e),
+            e => anyhow::Error::msg(e.to_string()),
+        })
         .with_context(|| format!("writing to {}", out.display()))?;
     if let Some(pb) = pb {
         pb.finish_and_clear();

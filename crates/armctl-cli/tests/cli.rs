@@ -360,6 +360,100 @@ fn an_output_never_overwrites_an_input() {
     );
 }
 
+/// Every file under `dir` with its bytes, sorted by path.
+fn contents(dir: &std::path::Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            v.extend(contents(&p));
+        } else {
+            v.push((p.clone(), std::fs::read(&p).unwrap()));
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn a_second_writer_into_a_directory_is_refused_and_touches_nothing() {
+    let dir = tmp("one-writer");
+    let short = write(
+        &dir,
+        "short.toml",
+        b"duration = 0.2\n[controller]\nkind = \"pd\"\n",
+    );
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.2\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"pd\"\n",
+    );
+    let sweep = write(
+        &dir,
+        "s.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 400.0]\n",
+    );
+    let shard = dir.join("shard");
+    let o = armctl()
+        .arg("sweep")
+        .arg(&sweep)
+        .args(["--shard", "1/1", "--out"])
+        .arg(&shard)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("out");
+    let o = armctl()
+        .arg("run")
+        .arg(&short)
+        .arg("--out")
+        .arg(&out)
+        .arg("--no-plots")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let before = contents(&out);
+    // This test holds the directory's lock, as an armctl writing there does.
+    let held = std::fs::File::open(&out).unwrap();
+    held.lock().unwrap();
+    let commands: [&[&std::ffi::OsStr]; 5] = [
+        &["run".as_ref(), short.as_os_str(), "--no-plots".as_ref()],
+        &["run".as_ref(), short.as_os_str()],
+        &["sweep".as_ref(), sweep.as_os_str()],
+        &[
+            "compare".as_ref(),
+            short.as_os_str(),
+            "--controllers".as_ref(),
+            "pd".as_ref(),
+        ],
+        &["merge".as_ref(), shard.as_os_str()],
+    ];
+    for args in commands {
+        let err = exits(2, armctl().args(args).arg("--out").arg(&out));
+        assert!(
+            err.contains(&format!(
+                "{}: another armctl process is writing into this directory",
+                out.display()
+            )),
+            "{args:?}: {err}"
+        );
+        assert_eq!(contents(&out), before, "{args:?} touched nothing");
+    }
+    let err = exits(2, armctl().arg("reproduce").arg("--out").arg(&out));
+    assert!(err.contains("another armctl process is writing"), "{err}");
+    assert_eq!(contents(&out), before);
+    drop(held);
+    let o = armctl()
+        .arg("run")
+        .arg(&short)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(manifest(&out)["complete"], true);
+}
+
 #[test]
 fn a_sweep_on_a_full_disk_keeps_whole_rows_and_no_stale_report() {
     let dir = tmp("sweep-full");
@@ -1059,7 +1153,23 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
+    // Into a directory that holds another sweep's whole output: it goes,
+    // and the directory stays incomplete until the merge job.
     let job = dir.join("job");
+    let other = write(
+        &dir,
+        "other.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [50.0, 60.0]\n",
+    );
+    let out = armctl()
+        .arg("sweep")
+        .arg(&other)
+        .arg("--out")
+        .arg(&job)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(manifest(&job)["complete"], true);
     let out = armctl()
         .arg("sweep")
         .arg(&f)
@@ -1079,6 +1189,8 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     let stdout = text(&out.stdout);
     assert!(stdout.contains("an array of 3 tasks"), "{stdout}");
+    assert_eq!(names(&job), ["manifest.json", "shards", "slurm"]);
+    assert_eq!(manifest(&job)["complete"], false);
     assert!(stdout.contains("--resume"), "{stdout}");
     let array = job.join("slurm/sweep.sbatch");
     let merge = job.join("slurm/merge.sbatch");
@@ -1163,6 +1275,102 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
         "{}",
         text(&o.stdout)
     );
+    assert_eq!(manifest(&job)["complete"], true);
+    // A shard without its manifest, or with one that says incomplete, is
+    // not complete, whatever its sweep.json says.
+    std::fs::remove_file(job.join("shards/1/manifest.json")).unwrap();
+    let m2 = job.join("shards/2/manifest.json");
+    std::fs::write(
+        &m2,
+        std::fs::read_to_string(&m2)
+            .unwrap()
+            .replace("\"complete\": true", "\"complete\": false"),
+    )
+    .unwrap();
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "3", "--resume"])
+        .arg(&job)
+        .output()
+        .unwrap();
+    let stdout = text(&o.stdout);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(stdout.contains("1 of 3 shards complete"), "{stdout}");
+    assert!(
+        stdout.contains("shard 1/3: incomplete: no readable manifest.json"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("shard 2/3: incomplete: manifest.json says the output is incomplete"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("--array=0-1 "), "{stdout}");
+}
+
+#[test]
+fn slurm_commands_printed_for_the_user_are_shell_quoted() {
+    let (dir, f) = slurm_sweep("slurm-quote");
+    let job = dir.join("a;$(id) b");
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "2", "--out"])
+        .arg(&job)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    let j = job.to_str().unwrap();
+    assert!(
+        stdout.contains(&format!(" --slurm 2 --resume '{j}' --submit\n")),
+        "{stdout}"
+    );
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .args(["--slurm", "2", "--resume"])
+        .arg(&job)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    for line in [
+        format!("  sbatch --parsable --array=0-1 '{j}/slurm/sweep.sbatch'\n"),
+        format!(
+            "  sbatch --parsable --dependency=afterok:<array job id> '{j}/slurm/merge.sbatch'\n"
+        ),
+    ] {
+        assert!(stdout.contains(&line), "{line:?} not in {stdout}");
+    }
+}
+
+#[test]
+fn an_out_that_is_a_file_exits_2_naming_it() {
+    let (dir, f) = slurm_sweep("out-file");
+    let scenario = dir.join("base.toml");
+    let file = write(&dir, "notes.txt", b"keep");
+    for out in [file.clone(), file.join("sub")] {
+        let runs: [&[&std::ffi::OsStr]; 4] = [
+            &["run".as_ref(), scenario.as_os_str(), "--no-plots".as_ref()],
+            &["sweep".as_ref(), f.as_os_str()],
+            &[
+                "sweep".as_ref(),
+                f.as_os_str(),
+                "--slurm".as_ref(),
+                "2".as_ref(),
+            ],
+            &["reproduce".as_ref()],
+        ];
+        for args in runs {
+            let err = exits(2, armctl().args(args).arg("--out").arg(&out));
+            assert!(
+                err.contains(&format!("{}: not a directory", file.display())),
+                "{args:?}: {err}"
+            );
+        }
+    }
+    assert_eq!(std::fs::read(&file).unwrap(), b"keep");
 }
 
 #[test]

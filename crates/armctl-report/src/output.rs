@@ -4,7 +4,9 @@
 //! `merge`, `reproduce`) writes it through an [`OutputDir`]:
 //!
 //! 1. [`OutputDir::begin`] refuses a directory where the output would
-//!    replace one of the command's input files; then it marks the directory
+//!    replace one of the command's input files, or that another process is
+//!    writing (it takes an exclusive advisory lock on the directory, held
+//!    until the output is finished or dropped); then it marks the directory
 //!    incomplete (`manifest.json` with `"complete": false`, written before
 //!    anything else is touched) and removes every file of an earlier output
 //!    there: the files the old manifest lists and the names the command
@@ -63,6 +65,9 @@ pub struct OutputDir {
     dir: PathBuf,
     command: String,
     files: Mutex<Vec<String>>,
+    /// The directory, opened to hold its lock ([`lock_dir`]) until the
+    /// manifest is complete (or the output is dropped unfinished).
+    _lock: Option<std::fs::File>,
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
@@ -164,19 +169,29 @@ fn stale_files(old: Option<&Manifest>, owned: &[String]) -> Vec<String> {
 
 /// Refuses (a bad-input error) an output into `dir` that would remove or
 /// replace one of `inputs`.
+///
+/// An input is found by its path (symbolic links resolved) and by its
+/// identity, device and inode number: a path misses the same file reached
+/// through a bind mount (`mount --bind SRC DIR`: `DIR/scenario.toml` is
+/// `SRC/scenario.toml` under another path) or a hard link.
 fn refuse_inputs(dir: &Path, command: &str, stale: &[String], inputs: &[&Path]) -> Result<()> {
-    let inputs: Vec<(&Path, PathBuf)> = inputs
+    let inputs: Vec<(&Path, PathBuf, Option<FileId>)> = inputs
         .iter()
-        .filter_map(|p| Some((*p, p.canonicalize().ok()?)))
+        .filter_map(|p| Some((*p, p.canonicalize().ok()?, file_id(p))))
         .collect();
     if inputs.is_empty() {
         return Ok(());
     }
     for name in stale {
-        let Ok(target) = dir.join(name).canonicalize() else {
+        let path = dir.join(name);
+        let Ok(target) = path.canonicalize() else {
             continue;
         };
-        if let Some((given, _)) = inputs.iter().find(|(_, c)| *c == target) {
+        let id = file_id(&path);
+        let found = inputs
+            .iter()
+            .find(|(_, c, i)| *c == target || (i.is_some() && *i == id));
+        if let Some((given, _, _)) = found {
             return Err(Error::Input {
                 file: given.display().to_string(),
                 message: format!(
@@ -189,12 +204,90 @@ fn refuse_inputs(dir: &Path, command: &str, stale: &[String], inputs: &[&Path]) 
     Ok(())
 }
 
+/// Takes the exclusive advisory lock (`flock`) of the output directory
+/// `dir`, on the directory itself opened read-only: no lock file, so none
+/// can be left behind, and the lock goes with the process however it ends.
+/// A bad-input error if another process holds it (another armctl writing
+/// there). None (no lock) where the directory cannot be opened or its file
+/// system has no locks (`flock` failing otherwise than busy: some network
+/// file systems), as before locks were taken.
+fn lock_dir(dir: &Path) -> Result<Option<std::fs::File>> {
+    let Ok(handle) = std::fs::File::open(dir) else {
+        return Ok(None);
+    };
+    match handle.try_lock() {
+        Ok(()) => Ok(Some(handle)),
+        Err(std::fs::TryLockError::WouldBlock) => Err(Error::Input {
+            file: dir.display().to_string(),
+            message: "another armctl process is writing into this directory (it holds its \
+                      lock); wait for it to end, or give another output directory"
+                .to_string(),
+        }),
+        Err(std::fs::TryLockError::Error(_)) => Ok(None),
+    }
+}
+
+/// A file's identity: its device and inode number (Unix; None elsewhere,
+/// where only paths are compared).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FileId {
+    dev: u64,
+    ino: u64,
+}
+
+/// The identity of the file at `path` (symbolic links followed).
+fn file_id(path: &Path) -> Option<FileId> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        let m = std::fs::metadata(path).ok()?;
+        Some(FileId {
+            dev: m.dev(),
+            ino: m.ino(),
+        })
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        None
+    }
+}
+
+/// Refuses (a bad-input error) an output directory `dir` that exists as
+/// something else than a directory (a regular file), or below one.
+fn refuse_non_directory(dir: &Path) -> Result<()> {
+    let existing = dir
+        .ancestors()
+        .filter(|a| !a.as_os_str().is_empty())
+        .find_map(|a| Some((a, std::fs::metadata(a).ok()?)));
+    match existing {
+        Some((a, m)) if !m.is_dir() => Err(Error::Input {
+            file: a.display().to_string(),
+            message: if a == dir {
+                "not a directory (a file is there), so no output can be written into it; give another output directory"
+                    .to_string()
+            } else {
+                format!(
+                    "not a directory, so the output directory {} cannot be made in it; give another",
+                    dir.display()
+                )
+            },
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// What [`OutputDir::begin`] checks first, without touching anything: that
-/// writing `command`'s output into `dir` would not replace one of `inputs`.
-/// For commands that compute for a while before they write.
+/// writing `command`'s output into `dir` would not replace one of `inputs`,
+/// and that no other process is writing there (its lock is free now; begin
+/// takes it). For commands that compute for a while before they write.
 pub fn check_inputs(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<()> {
+    refuse_non_directory(dir)?;
     let old = read_manifest(dir);
-    refuse_inputs(dir, command, &stale_files(old.as_ref(), owned), inputs)
+    refuse_inputs(dir, command, &stale_files(old.as_ref(), owned), inputs)?;
+    // Released at once: a probe, so that a second writer is refused before
+    // it computes rather than when it would begin writing.
+    lock_dir(dir).map(drop)
 }
 
 /// Creates `path` as a new file: an existing one is unlinked first rather
@@ -232,11 +325,23 @@ impl OutputDir {
     /// lists. `inputs` are the files the command read: if one of them is
     /// among the files that would be removed or replaced, nothing is touched
     /// and the error (a bad-input error) says so.
+    ///
+    /// The directory's lock ([`lock_dir`]) is taken before anything in it is
+    /// touched and held until [`Self::finish`] has written the manifest (or
+    /// the output is dropped): a second process writing into the same
+    /// directory is refused (a bad-input error) and touches nothing.
     pub fn begin(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<Self> {
+        // Refused inputs touch nothing, not even a directory created.
+        refuse_non_directory(dir)?;
+        let before = read_manifest(dir);
+        refuse_inputs(dir, command, &stale_files(before.as_ref(), owned), inputs)?;
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let lock = lock_dir(dir)?;
+        // Again under the lock: a writer that held it may have changed the
+        // manifest since.
         let old = read_manifest(dir);
         let stale = stale_files(old.as_ref(), owned);
         refuse_inputs(dir, command, &stale, inputs)?;
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
         // Incomplete from here on, before any old file goes: the manifest
         // lists the old files still to be removed.
         write_manifest(
@@ -292,6 +397,7 @@ impl OutputDir {
             dir: dir.to_path_buf(),
             command: command.to_string(),
             files: Mutex::new(Vec::new()),
+            _lock: lock,
         })
     }
 
@@ -363,6 +469,7 @@ impl OutputDir {
             files,
         };
         write_manifest(&self.dir, &manifest)?;
+        // The lock (`self._lock`) is released here, the manifest complete.
         Ok(manifest)
     }
 }
@@ -421,6 +528,36 @@ mod tests {
     }
 
     #[test]
+    fn one_writer_at_a_time_the_second_refused_before_it_touches_anything() {
+        let d = tmp("lock");
+        let first = OutputDir::begin(&d, "run", &["a.txt".to_string()], &[]).unwrap();
+        first.write("a.txt", b"first").unwrap();
+        // A second writer (another open of the directory, as another
+        // process's) is refused, by check_inputs as by begin.
+        let e = check_inputs(&d, "sweep", &["a.txt".to_string()], &[]).unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        let e = OutputDir::begin(&d, "sweep", &["a.txt".to_string()], &[]).unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        assert!(
+            e.to_string().contains("another armctl process is writing"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(d.join("a.txt")).unwrap(), b"first");
+        // The first output is whole; after it the lock is free.
+        first.finish().unwrap();
+        check_whole(&d, &["run"], &["a.txt"]).unwrap();
+        check_inputs(&d, "sweep", &[], &[]).unwrap();
+        OutputDir::begin(&d, "sweep", &[], &[])
+            .unwrap()
+            .finish()
+            .unwrap();
+        // Dropped unfinished (an error on the way), the lock goes too.
+        drop(OutputDir::begin(&d, "run", &[], &[]).unwrap());
+        OutputDir::begin(&d, "run", &[], &[]).unwrap();
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
     fn an_input_among_the_outputs_is_refused_and_nothing_is_touched() {
         let d = tmp("input");
         std::fs::create_dir_all(&d).unwrap();
@@ -433,6 +570,62 @@ mod tests {
         assert!(e.to_string().contains("would overwrite"), "{e}");
         assert!(d.join("summary.json").exists() && !d.join(MANIFEST).exists());
         assert_eq!(std::fs::read_to_string(&input).unwrap(), "duration = 1.0");
+    }
+
+    #[test]
+    fn an_input_reached_by_another_path_to_the_same_file_is_refused() {
+        // The same file under two paths that canonicalize differently: a
+        // hard link here, as a bind mount (which a test cannot make without
+        // privileges) gives; device and inode tell them apart.
+        let d = tmp("same-file");
+        let src = d.join("src");
+        let out = d.join("out");
+        std::fs::create_dir_all(&src).unwrap();
+        std::fs::create_dir_all(&out).unwrap();
+        let input = src.join("scenario.toml");
+        std::fs::write(&input, "# mine\nduration = 1.0").unwrap();
+        std::fs::hard_link(&input, out.join("scenario.toml")).unwrap();
+        assert_ne!(
+            input.canonicalize().unwrap(),
+            out.join("scenario.toml").canonicalize().unwrap()
+        );
+        let owned = vec!["scenario.toml".to_string()];
+        let e = check_inputs(&out, "run", &owned, &[input.as_path()]).unwrap_err();
+        assert!(e.to_string().contains("would overwrite"), "{e}");
+        let e = OutputDir::begin(&out, "run", &owned, &[input.as_path()]).unwrap_err();
+        assert!(
+            e.is_bad_input() && e.to_string().contains("would overwrite"),
+            "{e}"
+        );
+        assert!(out.join("scenario.toml").exists() && !out.join(MANIFEST).exists());
+        // Another file of the same content is not the input.
+        std::fs::remove_file(out.join("scenario.toml")).unwrap();
+        std::fs::copy(&input, out.join("scenario.toml")).unwrap();
+        OutputDir::begin(&out, "run", &owned, &[input.as_path()]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&input).unwrap(),
+            "# mine\nduration = 1.0"
+        );
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn an_output_directory_that_is_a_file_is_refused_naming_it() {
+        let f = tmp("a-file");
+        std::fs::write(&f, "keep").unwrap();
+        for dir in [f.to_path_buf(), f.join("sub")] {
+            let e = check_inputs(&dir, "run", &[], &[]).unwrap_err();
+            assert!(e.is_bad_input(), "{e}");
+            let e = OutputDir::begin(&dir, "run", &[], &[]).unwrap_err();
+            assert!(e.is_bad_input(), "{e}");
+            let e = e.to_string();
+            assert!(
+                e.starts_with(&format!("{}: not a directory", f.display())),
+                "{e}"
+            );
+        }
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), "keep");
+        let _ = std::fs::remove_file(&f);
     }
 
     #[test]
