@@ -948,6 +948,25 @@ impl Scenario {
         } = parts;
         let q0v = JointVector::<P::Dof>::from_iterator_generic(dof, U1, q0.iter().copied());
         let in_section = |e: Error| e.within("controller");
+        // A baseline told to take the sensor's velocity would otherwise run
+        // the observer when the sensor measures none (silently another
+        // controller); refused as the FAFTPC's `velocity = "measured"` is.
+        let baseline_velocity = match &s.controller {
+            ControllerSection::Pd(g) => Some(g.velocity),
+            ControllerSection::Pid(g) => Some(g.velocity),
+            ControllerSection::Ctc(g) => Some(g.velocity),
+            ControllerSection::Smc(g) => Some(g.velocity),
+            ControllerSection::Afsmc(g) => Some(g.velocity),
+            ControllerSection::None {} | ControllerSection::Faftpc(_) => None,
+        };
+        if baseline_velocity == Some(crate::control::VelocityChoice::Measured) && !s.sensor.velocity
+        {
+            return Err(Error::invalid(
+                "controller.velocity",
+                "\"measured\"",
+                "needs sensor.velocity = true (the sensor must measure velocity); without it use \"auto\", \"difference\" or \"observer\"",
+            ));
+        }
         let controller: Box<dyn Controller<P::Dof>> = match &s.controller {
             ControllerSection::None {} => Box::new(ZeroTorque::new(ts).map_err(in_section)?),
             ControllerSection::Pd(g) => {

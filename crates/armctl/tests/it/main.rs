@@ -1,5 +1,6 @@
 //! Integration tests of the armctl library: one test binary, one link step.
 
+mod bad_input;
 mod chain;
 mod chain_sim;
 mod controller;
