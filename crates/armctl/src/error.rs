@@ -68,7 +68,9 @@ pub enum Error {
 }
 
 impl Error {
-    /// Shorthand for [`Error::InvalidParameter`].
+    /// Shorthand for [`Error::InvalidParameter`]; the value is echoed as
+    /// [`crate::input::echo`] shortens it (80 characters at most, then its
+    /// length), so no message grows with the input.
     pub fn invalid(
         field: impl Into<String>,
         value: impl ToString,
@@ -76,7 +78,7 @@ impl Error {
     ) -> Self {
         Error::InvalidParameter {
             field: field.into(),
-            value: value.to_string(),
+            value: crate::input::echo(&value.to_string()),
             allowed: allowed.into(),
         }
     }

@@ -48,6 +48,7 @@ pub mod elementary;
 pub mod error;
 pub mod estimation;
 pub mod friction;
+pub mod input;
 pub mod integrate;
 pub mod joints;
 pub mod metrics;

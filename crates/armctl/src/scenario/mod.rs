@@ -36,6 +36,7 @@ use crate::control::{
     PidController, PidGains, SlidingMode, SmcGains, ZeroTorque,
 };
 use crate::error::{Error, Result};
+use crate::input::echo;
 #[cfg(test)]
 use crate::friction::LuGreParameters;
 use crate::integrate::IntegrationMethod;
@@ -524,6 +525,28 @@ impl Scenario {
             }
         }
         let mut spec: ScenarioFile = locate::from_toml(text).map_err(err)?;
+        // `preset` defaults to "paper", so the struct cannot tell a preset
+        // written beside `urdf` from none: the file's tree can.
+        if let Some(plant) = text
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|t| t.get("plant").and_then(|p| p.as_table()).cloned())
+        {
+            if let (Some(preset), true) = (plant.get("preset"), plant.contains_key("urdf")) {
+                if preset.as_str() != Some("urdf") {
+                    let cause = Error::invalid(
+                        "plant.preset",
+                        echo(&preset.to_string()),
+                        "a URDF arm takes no preset (leave it out, or write \"urdf\"): `plant.urdf` is the arm, and the presets describe the two-link arm",
+                    );
+                    return Err(Error::ScenarioValidation {
+                        file: label.into(),
+                        message: cause.scenario_message(),
+                        cause: Box::new(cause),
+                    });
+                }
+            }
+        }
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
         }

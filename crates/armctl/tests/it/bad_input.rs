@@ -29,3 +29,32 @@ fn a_baseline_with_measured_velocity_needs_a_velocity_sensor() {
         }
     }
 }
+
+#[test]
+fn echo_keeps_80_characters_and_says_the_length() {
+    use armctl::input::echo;
+    assert_eq!(echo("short"), "short");
+    let exact = "é".repeat(80);
+    assert_eq!(echo(&exact), exact);
+    let long = "y".repeat(50_000);
+    assert_eq!(echo(&long), format!("{}…(50000 characters)", "y".repeat(80)));
+}
+
+#[test]
+fn a_urdf_arm_takes_no_preset_but_urdf() {
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/two-link/two-link.urdf");
+    for preset in ["paper", "physical", "custom"] {
+        let m = refused(&format!(
+            "duration = 0.5\n[plant]\nurdf = \"{urdf}\"\npreset = \"{preset}\"\n[controller]\nkind = \"pd\"\n"
+        ));
+        assert!(
+            m.contains("`plant.preset`") && m.contains(preset) && m.contains("takes no preset"),
+            "{preset}: {m}"
+        );
+    }
+    // "urdf" (as the resolved file writes it) and no preset load.
+    for preset in ["preset = \"urdf\"\n", ""] {
+        let text = format!("duration = 0.5\n[plant]\nurdf = \"{urdf}\"\n{preset}[controller]\nkind = \"pd\"\n");
+        Scenario::from_toml_str(&text, "ok.toml").unwrap();
+    }
+}
