@@ -936,6 +936,17 @@ impl Scenario {
             ReferenceSection::Quintic(m) => Reference::Quintic(m.clone()),
         };
         reference.validate(n).map_err(|e| e.within("reference"))?;
+        // A move shorter than a control period is a step the controller
+        // sees as one sample of velocity d / T (1e109 rad/s for T = 1e-110 s).
+        if let Reference::Quintic(m) = &reference {
+            if m.duration < ts {
+                return Err(Error::invalid(
+                    "reference.duration",
+                    m.duration,
+                    format!("must be at least one control period (sim.control_period = {ts} s)"),
+                ));
+            }
+        }
         let parts = Parts {
             friction,
             q0,

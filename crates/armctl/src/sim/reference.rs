@@ -357,7 +357,15 @@ impl Reference {
                 for (i, x) in m.to.iter().enumerate() {
                     angle(format!("to[{i}]"), *x)?;
                 }
-                require_finite("start", m.start)?;
+                // Before t = 0 the move would be under way at the start:
+                // the run would begin off `from`, not at rest.
+                if !(m.start.is_finite() && m.start >= 0.0) {
+                    return Err(Error::invalid(
+                        "start",
+                        m.start,
+                        "must be a finite time >= 0 (s)",
+                    ));
+                }
                 if !(m.duration.is_finite() && m.duration > 0.0) {
                     return Err(Error::invalid(
                         "duration",

@@ -58,3 +58,18 @@ fn a_urdf_arm_takes_no_preset_but_urdf() {
         Scenario::from_toml_str(&text, "ok.toml").unwrap();
     }
 }
+
+#[test]
+fn a_quintic_move_starts_at_or_after_zero_and_lasts_a_control_period() {
+    let quintic = |start: &str, duration: &str| {
+        format!("duration = 0.5\n[controller]\nkind = \"pd\"\n[reference]\nkind = \"quintic\"\nfrom = [0.0, 0.0]\nto = [1.0, 0.0]\nstart = {start}\nduration = {duration}\n")
+    };
+    let m = refused(&quintic("-1e-111", "0.1"));
+    assert!(m.contains("`reference.start`") && m.contains(">= 0"), "{m}");
+    let m = refused(&quintic("0.0", "1e-110"));
+    assert!(m.contains("`reference.duration`") && m.contains("control period"), "{m}");
+    let m = refused(&quintic("0.0", "0.0009"));
+    assert!(m.contains("`reference.duration`"), "{m}");
+    Scenario::from_toml_str(&quintic("0.0", "0.001"), "ok.toml").unwrap();
+    Scenario::from_toml_str(&quintic("0.2", "0.25"), "ok.toml").unwrap();
+}
