@@ -55,6 +55,16 @@ use std::sync::Arc;
 /// Longest simulated time accepted (s).
 pub const MAX_DURATION: f64 = 3600.0;
 
+/// Smallest `sim.atol` accepted: the smallest state scale (the bristle
+/// deflection, LuGre's vs: 1e-3) times the machine epsilon (2.2e-16),
+/// rounded up; a smaller tolerance asks for less than the state's rounding.
+pub const MIN_ATOL: f64 = 1e-18;
+
+/// Smallest `sim.atol / sim.rtol` accepted: below it the integrator's first
+/// step from rest (about 0.01 (atol / rtol) / |acceleration|) is under the
+/// 1e-14 s that counts as collapsed (the paper arm fails at <= 1e-14).
+pub const MIN_ATOL_PER_RTOL: f64 = 1e-12;
+
 /// Most control samples (trace rows) accepted in one run.
 pub const MAX_SAMPLES: f64 = 2.0e6;
 
@@ -876,8 +886,24 @@ impl Scenario {
                 "must be in [1e-13, 0.1]",
             ));
         }
-        if !(s.sim.atol.is_finite() && s.sim.atol > 0.0 && s.sim.atol <= 1.0) {
-            return Err(Error::invalid("sim.atol", s.sim.atol, "must be in (0, 1]"));
+        // Below `MIN_ATOL` the tolerance is under the rounding of the
+        // smallest state scale (the bristle deflection and LuGre's vs,
+        // 1e-3, times eps = 2.2e-16); below `MIN_ATOL_PER_RTOL` times rtol
+        // the integrator's starting step from rest, about 0.01 (atol /
+        // rtol) / |acceleration|, falls under the 1e-14 s that counts as a
+        // collapsed step, and the run fails at t = 0 as a divergence
+        // (measured on the paper arm at atol / rtol <= 1e-14; 1e-12 keeps a
+        // factor 100).
+        let min_atol = MIN_ATOL.max(MIN_ATOL_PER_RTOL * s.sim.rtol);
+        if !(s.sim.atol.is_finite() && s.sim.atol >= min_atol && s.sim.atol <= 1.0) {
+            return Err(Error::invalid(
+                "sim.atol",
+                s.sim.atol,
+                format!(
+                    "must be in [max({MIN_ATOL:e}, {MIN_ATOL_PER_RTOL:e} sim.rtol), 1] = [{min_atol:e}, 1] at sim.rtol = {}: a smaller one is below the rounding of the state or makes the integrator's first step collapse",
+                    s.sim.rtol
+                ),
+            ));
         }
         if !(s.sim.max_speed.is_finite() && s.sim.max_speed > 0.0) {
             return Err(Error::invalid(

@@ -73,3 +73,20 @@ fn a_quintic_move_starts_at_or_after_zero_and_lasts_a_control_period() {
     Scenario::from_toml_str(&quintic("0.0", "0.001"), "ok.toml").unwrap();
     Scenario::from_toml_str(&quintic("0.2", "0.25"), "ok.toml").unwrap();
 }
+
+#[test]
+fn atol_is_bounded_below_by_the_rounding_of_the_state_and_by_rtol() {
+    let sim = |atol: &str, rtol: &str| {
+        format!("duration = 0.05\n[plant]\nq0 = [0.5, 0.5]\n[controller]\nkind = \"none\"\n[sim]\natol = {atol}\nrtol = {rtol}\n")
+    };
+    // Each of these failed at t = 0 as a divergence ("step size collapsed").
+    for (atol, rtol) in [("1e-21", "1e-6"), ("1e-16", "1e-1"), ("1e-27", "1e-13"), ("1e-300", "1e-10")] {
+        let m = refused(&sim(atol, rtol));
+        assert!(m.contains("`sim.atol`") && m.contains("1e-18"), "{atol} {rtol}: {m}");
+    }
+    // At the limits the run completes.
+    for (atol, rtol) in [("1e-18", "1e-6"), ("1e-13", "1e-1"), ("1e-18", "1e-13")] {
+        let r = Scenario::from_toml_str(&sim(atol, rtol), "ok.toml").unwrap().simulate().unwrap();
+        assert!(r.completed(), "{atol} {rtol}");
+    }
+}
