@@ -40,10 +40,19 @@ impl Default for SensorConfig {
 }
 
 impl SensorConfig {
-    /// Validates (noise >= 0, delay <= 1000 samples).
+    /// Validates (noise finite and >= 0, velocity noise only with a
+    /// measured velocity, delay <= 1000 samples).
     pub fn validate(&self) -> Result<()> {
         require_nonnegative("position_noise", self.position_noise)?;
         require_nonnegative("velocity_noise", self.velocity_noise)?;
+        // Noise on a velocity that is not measured would have no effect.
+        if !self.velocity && self.velocity_noise != 0.0 {
+            return Err(Error::invalid(
+                "velocity_noise",
+                self.velocity_noise,
+                "must be 0 unless the velocity is measured (sensor.velocity = true; it is false)",
+            ));
+        }
         if self.delay_samples > 1000 {
             return Err(Error::invalid(
                 "delay_samples",

@@ -90,3 +90,13 @@ fn atol_is_bounded_below_by_the_rounding_of_the_state_and_by_rtol() {
         assert!(r.completed(), "{atol} {rtol}");
     }
 }
+
+#[test]
+fn velocity_noise_needs_a_measured_velocity() {
+    let m = refused("duration = 0.5\n[sensor]\nvelocity_noise = 0.01\n");
+    assert!(
+        m.contains("`sensor.velocity_noise`") && m.contains("sensor.velocity = true"),
+        "{m}"
+    );
+    Scenario::from_toml_str("duration = 0.5\n[sensor]\nvelocity = true\nvelocity_noise = 0.01\n", "ok.toml").unwrap();
+}
