@@ -330,11 +330,12 @@ fn compare(
 /// Validates a scenario file, or a sweep file (one with `base` or
 /// `[[axis]]`) together with its base scenario.
 fn check(file: &Path) -> anyhow::Result<()> {
-    let is_sweep = std::fs::read_to_string(file)
+    // Read bounded (`check /dev/zero` grew without limit); the loaders
+    // below read it again and say what is wrong with it.
+    let is_sweep = armctl::input::read_bounded(file)
         .ok()
-        .and_then(|t| t.parse::<toml::Table>().ok())
-        .map(|t| t.contains_key("base") || t.contains_key("axis"))
-        .unwrap_or(false);
+        .and_then(|b| String::from_utf8(b).ok())
+        .is_some_and(|t| armctl::scenario::sweep_key(&t).is_some());
     if is_sweep {
         let s = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;
         println!(

@@ -9,7 +9,7 @@ use std::path::Path;
 pub const ECHO_CHARS: usize = 80;
 
 /// Largest scenario, sweep, tuning or URDF file read (bytes): 16 MiB, far
-/// above any real one (the Panda's URDF is 12 KB), so that a device or a
+/// above any real one (the Panda's URDF is 7 KB), so that a device or a
 /// runaway file (`/dev/zero`) is refused instead of filling the memory.
 pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
 

@@ -11,17 +11,27 @@
 
 use super::chain::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain};
 use crate::error::{Error, Result};
+use crate::input::echo;
 use nalgebra::{Matrix3, Vector3};
 use std::collections::HashMap;
 use std::path::Path;
 
 impl SerialChain {
     /// Reads a URDF file; `tip_link` picks the chain's last link.
+    /// The file must be a regular file of at most
+    /// [`crate::input::MAX_FILE_BYTES`] of UTF-8 text.
     pub fn from_urdf_file(path: &Path, tip_link: Option<&str>) -> Result<Self> {
-        let label = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Robot {
+        let label = echo(&path.display().to_string());
+        let err = |message: String| Error::Robot {
             file: label.clone(),
-            message: format!("cannot read the file: {e}"),
+            message,
+        };
+        let bytes = crate::input::read_bounded(path).map_err(err)?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            err(format!(
+                "not a UTF-8 text file (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ))
         })?;
         Self::from_urdf_str(&text, tip_link, &label)
     }
@@ -118,9 +128,15 @@ fn build(
             if !links.contains_key(tip) {
                 let mut names: Vec<&str> = links.keys().copied().collect();
                 names.sort_unstable();
+                // The file's names are input too: each echoed, at most 20.
+                let mut listed: Vec<String> = names.iter().take(20).map(|n| echo(n)).collect();
+                if names.len() > 20 {
+                    listed.push(format!("and {} more", names.len() - 20));
+                }
                 return Err(format!(
-                    "tip_link `{tip}` is not a link of the file (links: {})",
-                    names.join(", ")
+                    "tip_link `{}` is not a link of the file (links: {})",
+                    echo(tip),
+                    listed.join(", ")
                 ));
             }
             let mut path = Vec::new();

@@ -13,13 +13,15 @@
 //! mode table, the kinds allowed. Syntax errors quote at most one line of
 //! the file, shortened around the column.
 
+use crate::input::echo;
 use serde::de::DeserializeOwned;
 
 /// Most entries of one table or array the search takes out one by one.
 pub const MAX_CHILDREN: usize = 64;
 
-/// Longest echo of a value or a line of the file, in characters.
-const ECHO: usize = 80;
+/// Longest excerpt of a line of the file around a syntax error, in
+/// characters (values and names are echoed by [`echo`]).
+const ECHO: usize = crate::input::ECHO_CHARS;
 
 #[derive(Debug, Clone, PartialEq)]
 enum Seg {
@@ -59,16 +61,6 @@ fn parse_dotted(key: &str) -> Vec<Seg> {
         }
     }
     path
-}
-
-/// `text` cut to at most `max` characters, with "..." where it was cut.
-pub(crate) fn shorten(text: &str, max: usize) -> String {
-    if text.chars().count() <= max {
-        text.to_string()
-    } else {
-        let head: String = text.chars().take(max.saturating_sub(3)).collect();
-        format!("{head}...")
-    }
 }
 
 /// Deserialises `T` from the tree; on error, its path and message.
@@ -246,10 +238,14 @@ fn line_of(text: &str, path: &[Seg]) -> Option<usize> {
 
 /// serde's words for types, in the words of the file format.
 fn plain(message: &str) -> String {
-    let mut m = message.to_string();
+    // toml reads an integer past i64 as i128 and says so.
+    let mut m = message.replace("` as i128, expected", "`, expected");
     for (from, to) in [
         ("expected f64", "expected a number"),
-        ("expected u64", "expected a whole number >= 0"),
+        (
+            "expected u64",
+            "expected a whole number >= 0 (at most 18446744073709551615 = 2^64 - 1)",
+        ),
         (
             "expected u32",
             "expected a whole number >= 0 (at most 4294967295)",
@@ -271,13 +267,25 @@ fn plain(message: &str) -> String {
         m.truncate(at);
         m.push_str("expected a table");
     }
+    // A string value serde quotes (`invalid type: string "yyy…", expected
+    // a number`) is shortened like any value.
+    if let Some(open) = m.find("string \"") {
+        let body = open + "string \"".len();
+        if let Some(close) = m[body..]
+            .rfind("\", expected")
+            .or_else(|| m[body..].rfind('"'))
+        {
+            let quoted = echo(&m[body..body + close]);
+            m = format!("{}{quoted}{}", &m[..body], &m[body + close..]);
+        }
+    }
     // A name quoted from the file (an unknown key of any length) is
     // shortened like a value: the message never echoes the input whole.
     m.split('`')
         .enumerate()
         .map(|(i, part)| {
             if i % 2 == 1 {
-                shorten(part, ECHO)
+                echo(part)
             } else {
                 part.to_string()
             }
@@ -303,7 +311,8 @@ fn kinds<T: DeserializeOwned>(tree: &toml::Table, path: &[Seg], tag: &str) -> Op
 /// A syntax (or other unlocated) error: its message, line and column, and
 /// the line of the file, shortened around the column.
 fn syntax(text: &str, e: &toml::de::Error) -> String {
-    let message = e.message().trim_end();
+    let message = plain(e.message().trim_end());
+    let message = message.as_str();
     let Some(span) = e.span() else {
         return message.to_string();
     };
@@ -351,7 +360,7 @@ pub(crate) fn from_toml<T: DeserializeOwned>(text: &str) -> Result<T, String> {
         path.push(Seg::Key(field.to_string()));
         return Err(format!(
             "`{}` is missing (it has no default here)",
-            shorten(&dotted(&path), ECHO)
+            echo(&dotted(&path))
         ));
     }
     if path.is_empty() {
@@ -363,11 +372,11 @@ pub(crate) fn from_toml<T: DeserializeOwned>(text: &str) -> Result<T, String> {
             message.push_str(&format!("; kinds: {k}"));
         }
     }
-    let key = shorten(&dotted(&path), ECHO);
+    let key = echo(&dotted(&path));
     let value = match value {
         Some(toml::Value::Table(_)) => "a table".to_string(),
         Some(toml::Value::Array(a)) if a.len() > 8 => format!("an array of {} values", a.len()),
-        Some(v) => shorten(&v.to_string(), ECHO),
+        Some(v) => echo(&v.to_string()),
         None => "missing".to_string(),
     };
     let line = line_of(text, &path)

@@ -36,9 +36,9 @@ use crate::control::{
     PidController, PidGains, SlidingMode, SmcGains, ZeroTorque,
 };
 use crate::error::{Error, Result};
-use crate::input::echo;
 #[cfg(test)]
 use crate::friction::LuGreParameters;
+use crate::input::echo;
 use crate::integrate::IntegrationMethod;
 use crate::joints::PerJoint;
 use crate::plant::{ArmParameters, JointSpace, PhysicalParameters, Plant, SerialChain, TwoLinkArm};
@@ -160,7 +160,7 @@ impl OutputSection {
         let mut indices = Vec::with_capacity(columns.len());
         for (i, name) in columns.iter().enumerate() {
             let key = format!("output.columns[{i}]");
-            let value = format!("\"{}\"", name.chars().take(80).collect::<String>());
+            let value = format!("\"{name}\"");
             let Some(index) = all.iter().position(|c| c == name) else {
                 return Err(Error::invalid(
                     key,
@@ -475,12 +475,50 @@ pub struct Scenario {
     chain: Option<Arc<SerialChain>>,
 }
 
+/// The key that makes `text` a sweep file (`base` or `axis`, at the top
+/// level), if one does: decided from the top-level keys and table headers
+/// alone, so that a file whose values do not parse (a seed past 2^64 - 1,
+/// 1e400) is still told apart. The whole TOML tree where it parses; else
+/// a scan of the lines before the first table header (`key = ...`) and of
+/// every table header (`[[axis]]`, `[axis]`, `[base.x]`).
+pub fn sweep_key(text: &str) -> Option<&'static str> {
+    const SWEEP_KEYS: [&str; 2] = ["base", "axis"];
+    if let Ok(tree) = text.parse::<toml::Table>() {
+        return SWEEP_KEYS.into_iter().find(|k| tree.contains_key(*k));
+    }
+    let first_segment = |key: &str| -> String {
+        let key = key.trim();
+        let head = key.split('.').next().unwrap_or("").trim();
+        head.trim_matches(|c| c == '"' || c == '\'').to_string()
+    };
+    let mut top_level = true;
+    for line in text.lines() {
+        let line = line.trim_start();
+        let key = if let Some(rest) = line.strip_prefix('[') {
+            top_level = false;
+            let rest = rest.strip_prefix('[').unwrap_or(rest);
+            rest.split(']').next().map(first_segment)
+        } else if top_level && !line.starts_with('#') {
+            line.split_once('=').map(|(k, _)| first_segment(k))
+        } else {
+            None
+        };
+        if let Some(key) = key {
+            if let Some(k) = SWEEP_KEYS.into_iter().find(|k| *k == key) {
+                return Some(k);
+            }
+        }
+    }
+    None
+}
+
 /// The bytes of a file the scenario code reads (a scenario, sweep or
-/// tuning file); an error names the file.
+/// tuning file): a regular file of at most [`crate::input::MAX_FILE_BYTES`]
+/// (`/dev/zero` would fill the memory); an error names the file.
 pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|e| Error::Scenario {
-        file: path.display().to_string(),
-        message: format!("cannot read the file: {e}"),
+    crate::input::read_bounded(path).map_err(|message| Error::Scenario {
+        file: echo(&path.display().to_string()),
+        message,
     })
 }
 
@@ -527,12 +565,10 @@ impl Scenario {
                 "the file is empty: a scenario needs at least one key (for example `duration = 20.0`)".into(),
             ));
         }
-        if let Ok(tree) = text.parse::<toml::Table>() {
-            if let Some(key) = ["base", "axis"].into_iter().find(|k| tree.contains_key(*k)) {
-                return Err(err(format!(
-                    "this is a sweep file (it has `{key}`), not a scenario: run it with `armctl sweep {label}` (`armctl check` checks a sweep file with its base scenario)"
-                )));
-            }
+        if let Some(key) = sweep_key(text) {
+            return Err(err(format!(
+                "this is a sweep file (it has `{key}`), not a scenario: run it with `armctl sweep {label}` (`armctl check` checks a sweep file with its base scenario)"
+            )));
         }
         let mut spec: ScenarioFile = locate::from_toml(text).map_err(err)?;
         // `preset` defaults to "paper", so the struct cannot tell a preset
@@ -649,7 +685,7 @@ impl Scenario {
             Error::invalid(
                 "plant.urdf",
                 format!("{urdf:?}"),
-                format!("cannot read {}: {e}", path.display()),
+                format!("cannot read {}: {e}", echo(&path.display().to_string())),
             )
         })?;
         let chain = match chains.get(&path, p.tip_link.as_deref()) {
@@ -1381,7 +1417,7 @@ mod tests {
         ] {
             let err = load(&text).unwrap_err().to_string();
             assert!(
-                err.len() < 1000 && err.contains("WWW..."),
+                err.len() < 1000 && err.contains("WWW…(5000 characters)"),
                 "{} bytes: {}",
                 err.len(),
                 &err[..200]

@@ -15,7 +15,8 @@ fn refused(text: &str) -> String {
 #[test]
 fn a_baseline_with_measured_velocity_needs_a_velocity_sensor() {
     for kind in ["pd", "pid", "ctc", "smc", "afsmc"] {
-        let text = format!("duration = 0.5\n[controller]\nkind = \"{kind}\"\nvelocity = \"measured\"\n");
+        let text =
+            format!("duration = 0.5\n[controller]\nkind = \"{kind}\"\nvelocity = \"measured\"\n");
         let m = refused(&text);
         assert!(
             m.contains("`controller.velocity`") && m.contains("sensor.velocity = true"),
@@ -24,7 +25,8 @@ fn a_baseline_with_measured_velocity_needs_a_velocity_sensor() {
         // With the sensor it loads, and without it the other sources do.
         Scenario::from_toml_str(&format!("{text}[sensor]\nvelocity = true\n"), "ok.toml").unwrap();
         for v in ["auto", "difference", "observer"] {
-            let text = format!("duration = 0.5\n[controller]\nkind = \"{kind}\"\nvelocity = \"{v}\"\n");
+            let text =
+                format!("duration = 0.5\n[controller]\nkind = \"{kind}\"\nvelocity = \"{v}\"\n");
             Scenario::from_toml_str(&text, "ok.toml").unwrap();
         }
     }
@@ -37,12 +39,18 @@ fn echo_keeps_80_characters_and_says_the_length() {
     let exact = "é".repeat(80);
     assert_eq!(echo(&exact), exact);
     let long = "y".repeat(50_000);
-    assert_eq!(echo(&long), format!("{}…(50000 characters)", "y".repeat(80)));
+    assert_eq!(
+        echo(&long),
+        format!("{}…(50000 characters)", "y".repeat(80))
+    );
 }
 
 #[test]
 fn a_urdf_arm_takes_no_preset_but_urdf() {
-    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/two-link/two-link.urdf");
+    let urdf = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../robots/two-link/two-link.urdf"
+    );
     for preset in ["paper", "physical", "custom"] {
         let m = refused(&format!(
             "duration = 0.5\n[plant]\nurdf = \"{urdf}\"\npreset = \"{preset}\"\n[controller]\nkind = \"pd\"\n"
@@ -54,7 +62,9 @@ fn a_urdf_arm_takes_no_preset_but_urdf() {
     }
     // "urdf" (as the resolved file writes it) and no preset load.
     for preset in ["preset = \"urdf\"\n", ""] {
-        let text = format!("duration = 0.5\n[plant]\nurdf = \"{urdf}\"\n{preset}[controller]\nkind = \"pd\"\n");
+        let text = format!(
+            "duration = 0.5\n[plant]\nurdf = \"{urdf}\"\n{preset}[controller]\nkind = \"pd\"\n"
+        );
         Scenario::from_toml_str(&text, "ok.toml").unwrap();
     }
 }
@@ -67,7 +77,10 @@ fn a_quintic_move_starts_at_or_after_zero_and_lasts_a_control_period() {
     let m = refused(&quintic("-1e-111", "0.1"));
     assert!(m.contains("`reference.start`") && m.contains(">= 0"), "{m}");
     let m = refused(&quintic("0.0", "1e-110"));
-    assert!(m.contains("`reference.duration`") && m.contains("control period"), "{m}");
+    assert!(
+        m.contains("`reference.duration`") && m.contains("control period"),
+        "{m}"
+    );
     let m = refused(&quintic("0.0", "0.0009"));
     assert!(m.contains("`reference.duration`"), "{m}");
     Scenario::from_toml_str(&quintic("0.0", "0.001"), "ok.toml").unwrap();
@@ -80,13 +93,24 @@ fn atol_is_bounded_below_by_the_rounding_of_the_state_and_by_rtol() {
         format!("duration = 0.05\n[plant]\nq0 = [0.5, 0.5]\n[controller]\nkind = \"none\"\n[sim]\natol = {atol}\nrtol = {rtol}\n")
     };
     // Each of these failed at t = 0 as a divergence ("step size collapsed").
-    for (atol, rtol) in [("1e-21", "1e-6"), ("1e-16", "1e-1"), ("1e-27", "1e-13"), ("1e-300", "1e-10")] {
+    for (atol, rtol) in [
+        ("1e-21", "1e-6"),
+        ("1e-16", "1e-1"),
+        ("1e-27", "1e-13"),
+        ("1e-300", "1e-10"),
+    ] {
         let m = refused(&sim(atol, rtol));
-        assert!(m.contains("`sim.atol`") && m.contains("1e-18"), "{atol} {rtol}: {m}");
+        assert!(
+            m.contains("`sim.atol`") && m.contains("1e-18"),
+            "{atol} {rtol}: {m}"
+        );
     }
     // At the limits the run completes.
     for (atol, rtol) in [("1e-18", "1e-6"), ("1e-13", "1e-1"), ("1e-18", "1e-13")] {
-        let r = Scenario::from_toml_str(&sim(atol, rtol), "ok.toml").unwrap().simulate().unwrap();
+        let r = Scenario::from_toml_str(&sim(atol, rtol), "ok.toml")
+            .unwrap()
+            .simulate()
+            .unwrap();
         assert!(r.completed(), "{atol} {rtol}");
     }
 }
@@ -98,5 +122,86 @@ fn velocity_noise_needs_a_measured_velocity() {
         m.contains("`sensor.velocity_noise`") && m.contains("sensor.velocity = true"),
         "{m}"
     );
-    Scenario::from_toml_str("duration = 0.5\n[sensor]\nvelocity = true\nvelocity_noise = 0.01\n", "ok.toml").unwrap();
+    Scenario::from_toml_str(
+        "duration = 0.5\n[sensor]\nvelocity = true\nvelocity_noise = 0.01\n",
+        "ok.toml",
+    )
+    .unwrap();
+}
+
+#[test]
+fn long_values_names_and_paths_are_echoed_shortened() {
+    let long = "y".repeat(50_000);
+    let urdf = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../robots/two-link/two-link.urdf"
+    );
+    let deep_path = format!("{}/x.urdf", "d".repeat(3000));
+    for text in [
+        // A type error quoted the whole string after the key's echo.
+        format!("[plant]\nq0 = \"{long}\"\n"),
+        format!("[plant]\ntip_link = \"{long}\"\n"),
+        format!("[plant]\nurdf = \"{urdf}\"\ntip_link = \"{long}\"\n[controller]\nkind = \"pd\"\n"),
+        format!("[plant]\nurdf = \"{deep_path}\"\n[controller]\nkind = \"pd\"\n"),
+        format!("[output]\ncolumns = [\"{long}\"]\n"),
+        format!("description = \"{long}\"\nduration = \"{long}\"\n"),
+    ] {
+        let m = refused(&text);
+        assert!(m.len() < 1000, "{} bytes: {}", m.len(), &m[..300]);
+        assert!(m.contains('…'), "{m}");
+    }
+}
+
+#[test]
+fn devices_directories_and_huge_files_are_refused_before_reading() {
+    use armctl::input::{read_bounded, MAX_FILE_BYTES};
+    let dir = std::env::temp_dir().join(format!("armctl-bad-input-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let e = Scenario::from_path(&dir).unwrap_err();
+    assert!(
+        e.is_bad_input() && e.to_string().contains("a directory"),
+        "{e}"
+    );
+    for path in ["/dev/zero", "/dev/null"] {
+        if std::path::Path::new(path).exists() {
+            let e = Scenario::from_path(std::path::Path::new(path)).unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+            let e = armctl::plant::SerialChain::from_urdf_file(std::path::Path::new(path), None)
+                .unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+        }
+    }
+    let big = dir.join("big.toml");
+    std::fs::write(&big, vec![b'#'; MAX_FILE_BYTES as usize + 1]).unwrap();
+    assert!(read_bounded(&big).unwrap_err().contains("16 MiB"));
+    let e = Scenario::from_path(&big).unwrap_err().to_string();
+    assert!(e.contains("16 MiB") && e.contains("big.toml"), "{e}");
+    std::fs::write(&big, vec![b'#'; MAX_FILE_BYTES as usize]).unwrap();
+    assert_eq!(read_bounded(&big).unwrap().len(), MAX_FILE_BYTES as usize);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_sweep_file_is_told_apart_even_where_a_value_does_not_parse() {
+    use armctl::scenario::sweep_key;
+    for text in [
+        "base = \"base.toml\"\nseed = 18446744073709551616\n[[axis]]\nkey = \"controller.kp\"\nvalues = [1.0]\n",
+        "base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [1e400]\n",
+        "seed = 18446744073709551616\n[[ axis ]]\nkey = \"controller.kp\"\n",
+    ] {
+        assert!(sweep_key(text).is_some(), "{text}");
+        let m = refused(text);
+        assert!(m.contains("this is a sweep file") && m.contains("armctl sweep"), "{m}");
+    }
+    assert_eq!(sweep_key("duration = 1.0\n[plant]\nq0 = 0.1\n"), None);
+    assert_eq!(
+        sweep_key("seed = 18446744073709551616\n[plant]\nbase = 1\n"),
+        None
+    );
+    // A seed past 2^64 - 1 says the range allowed.
+    let m = refused("seed = 18446744073709551616\n");
+    assert!(
+        m.contains("18446744073709551615") && !m.contains("i128"),
+        "{m}"
+    );
 }
