@@ -499,6 +499,71 @@ fn the_wrong_kind_of_file_or_argument_says_what_it_is_and_exits_2() {
 }
 
 #[test]
+fn devices_and_sweeps_whose_values_do_not_parse_exit_2_saying_what_they_are() {
+    let dir = tmp("devices");
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.2\n[controller]\nkind = \"pd\"\n",
+    );
+    let sweep = write(
+        &dir,
+        "seed.toml",
+        b"base = \"base.toml\"\nseed = 18446744073709551616\n[[axis]]\nkey = \"controller.kp\"\nvalues = [1.0]\n",
+    );
+    let urdf = write(
+        &dir,
+        "zero.toml",
+        b"[plant]\nurdf = \"/dev/zero\"\n[controller]\nkind = \"pd\"\n",
+    );
+    let out = dir.join("out");
+    let cases: Vec<(Vec<&std::ffi::OsStr>, &str)> = vec![
+        (
+            vec!["check".as_ref(), "/dev/zero".as_ref()],
+            "not a regular file",
+        ),
+        (
+            vec![
+                "run".as_ref(),
+                "/dev/zero".as_ref(),
+                "--out".as_ref(),
+                out.as_os_str(),
+            ],
+            "not a regular file",
+        ),
+        (
+            vec!["dynamics".as_ref(), "/dev/zero".as_ref()],
+            "not a regular file",
+        ),
+        (
+            vec!["check".as_ref(), urdf.as_os_str()],
+            "not a regular file",
+        ),
+        (vec!["check".as_ref(), dir.as_os_str()], "a directory"),
+        // Read as the sweep it is, whatever its seed says.
+        (vec!["check".as_ref(), sweep.as_os_str()], "seed.toml"),
+        (
+            vec![
+                "run".as_ref(),
+                sweep.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+            ],
+            "this is a sweep file",
+        ),
+    ];
+    for (args, needle) in cases {
+        let err = exits(2, armctl().args(&args));
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(
+            !err.contains("unknown field `axis`") && err.len() < 2000,
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!out.exists(), "nothing written");
+}
+
+#[test]
 fn malformed_scenarios_exit_2_naming_the_field() {
     let dir = tmp("bad");
     let cases: &[(&str, &[u8], &str)] = &[

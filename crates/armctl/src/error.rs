@@ -70,15 +70,21 @@ pub enum Error {
 impl Error {
     /// Shorthand for [`Error::InvalidParameter`]; the value is echoed as
     /// [`crate::input::echo`] shortens it (80 characters at most, then its
-    /// length), so no message grows with the input.
+    /// length), so no message grows with the input. A number is written
+    /// whole (its shortest round-trip decimal, bounded by f64's range).
     pub fn invalid(
         field: impl Into<String>,
         value: impl ToString,
         allowed: impl Into<String>,
     ) -> Self {
+        let value = value.to_string();
         Error::InvalidParameter {
             field: field.into(),
-            value: crate::input::echo(&value.to_string()),
+            value: if value.parse::<f64>().is_ok() {
+                value
+            } else {
+                crate::input::echo(&value)
+            },
             allowed: allowed.into(),
         }
     }

@@ -67,6 +67,162 @@ fn inertia_of(link: &urdf_rs::Link) -> BodyInertia {
     .transformed(&pose_of(&link.inertial.origin))
 }
 
+/// Largest mass of a link accepted (kg).
+pub const MAX_LINK_MASS: f64 = 1e6;
+
+/// Largest magnitude of an inertia tensor's entry accepted (kg m^2).
+pub const MAX_LINK_INERTIA: f64 = 1e6;
+
+/// Largest magnitude of an origin's coordinate accepted (m), of a joint's
+/// or an inertial frame's.
+pub const MAX_ORIGIN: f64 = 1e3;
+
+/// Largest magnitude of an origin's roll, pitch or yaw accepted (rad).
+pub const MAX_RPY: f64 = 100.0;
+
+/// Largest magnitude of an axis component accepted; the axis is
+/// normalised, so its length only has to be representable.
+pub const MAX_AXIS: f64 = 1e6;
+
+/// Smallest length of an axis accepted (below it the direction is noise).
+pub const MIN_AXIS_NORM: f64 = 1e-9;
+
+/// Relative slack of the triangle inequality on the principal moments, of
+/// their sum: URDF files print inertias to 6 or so digits, and a thin rod's
+/// (I1 + I2 = I3 exactly) may come out a rounding below.
+const TRIANGLE_SLACK: f64 = 1e-6;
+
+/// A number of the file as a message writes it: shortest round-trip form,
+/// in exponent form when it is very large or small (1e200, not 201 digits).
+fn written(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A link's mass and inertia: mass finite in [0, MAX_LINK_MASS]; a link of
+/// mass 0 (a frame) has no inertia; else the tensor's entries are finite,
+/// at most MAX_LINK_INERTIA in magnitude, it is positive definite and its
+/// principal moments satisfy the triangle inequality (I1 + I2 >= I3), as a
+/// rigid body's do.
+fn check_link(link: &urdf_rs::Link) -> std::result::Result<(), String> {
+    let name = echo(&link.name);
+    let m = link.inertial.mass.value;
+    if !(m.is_finite() && (0.0..=MAX_LINK_MASS).contains(&m)) {
+        return Err(format!(
+            "link `{name}`: <mass value=\"{}\">: must be a finite mass in [0, {MAX_LINK_MASS:e}] kg",
+            written(m)
+        ));
+    }
+    check_origin(&format!("link `{name}`: <inertial>"), &link.inertial.origin)?;
+    let i = &link.inertial.inertia;
+    let entries = [
+        ("ixx", i.ixx),
+        ("iyy", i.iyy),
+        ("izz", i.izz),
+        ("ixy", i.ixy),
+        ("ixz", i.ixz),
+        ("iyz", i.iyz),
+    ];
+    for (attr, x) in entries {
+        if !(x.is_finite() && x.abs() <= MAX_LINK_INERTIA) {
+            return Err(format!(
+                "link `{name}`: <inertia {attr}=\"{}\">: must be finite with abs <= {MAX_LINK_INERTIA:e} kg m^2",
+                written(x)
+            ));
+        }
+    }
+    let tensor = entries
+        .iter()
+        .map(|(a, x)| format!("{a}=\"{}\"", written(*x)))
+        .collect::<Vec<_>>()
+        .join(" ");
+    if m == 0.0 {
+        if entries.iter().any(|(_, x)| *x != 0.0) {
+            return Err(format!(
+                "link `{name}`: <mass value=\"0\"> with <inertia {tensor}>: a link of mass 0 (a frame) has no inertia; give its mass (> 0) or zero inertia"
+            ));
+        }
+        return Ok(());
+    }
+    for (attr, x) in &entries[..3] {
+        if *x <= 0.0 {
+            return Err(format!(
+                "link `{name}`: <inertia {attr}=\"{}\">: a moment of inertia of a link of mass {} kg must be > 0 kg m^2",
+                written(*x),
+                written(m)
+            ));
+        }
+    }
+    let matrix = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, //
+        i.ixy, i.iyy, i.iyz, //
+        i.ixz, i.iyz, i.izz,
+    );
+    let mut moments: Vec<f64> = matrix.symmetric_eigenvalues().iter().copied().collect();
+    moments.sort_by(f64::total_cmp);
+    let listed = moments
+        .iter()
+        .map(|x| written(*x))
+        .collect::<Vec<_>>()
+        .join(", ");
+    if matrix.cholesky().is_none() || moments[0] <= 0.0 {
+        return Err(format!(
+            "link `{name}`: <inertia {tensor}>: the tensor must be positive definite (its principal moments are {listed} kg m^2)"
+        ));
+    }
+    let sum: f64 = moments.iter().sum();
+    if moments[0] + moments[1] < moments[2] - TRIANGLE_SLACK * sum {
+        return Err(format!(
+            "link `{name}`: <inertia {tensor}>: the principal moments {listed} kg m^2 break the triangle inequality (each at most the sum of the other two), which every rigid body's satisfy"
+        ));
+    }
+    Ok(())
+}
+
+/// An `<origin xyz rpy>`: finite, |xyz| <= MAX_ORIGIN m, |rpy| <= MAX_RPY rad.
+fn check_origin(what: &str, origin: &urdf_rs::Pose) -> std::result::Result<(), String> {
+    for (attr, values, bound, unit) in [
+        ("xyz", origin.xyz.0, MAX_ORIGIN, "m"),
+        ("rpy", origin.rpy.0, MAX_RPY, "rad"),
+    ] {
+        if !values.iter().all(|x| x.is_finite() && x.abs() <= bound) {
+            return Err(format!(
+                "{what} <origin {attr}=\"{}\">: every value must be finite with abs <= {bound} {unit}",
+                values.map(written).join(" ")
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A movable joint's `<axis xyz>`: finite components of magnitude at most
+/// MAX_AXIS, of length at least MIN_AXIS_NORM; and its `<dynamics>`.
+fn check_joint(j: &urdf_rs::Joint) -> std::result::Result<(), String> {
+    let name = echo(&j.name);
+    let axis = j.axis.xyz.0;
+    let norm = Vector3::from(axis).norm();
+    if !(axis.iter().all(|x| x.is_finite() && x.abs() <= MAX_AXIS) && norm >= MIN_AXIS_NORM) {
+        return Err(format!(
+            "joint `{name}`: <axis xyz=\"{}\">: the components must be finite with abs <= {MAX_AXIS:e} and the axis of length >= {MIN_AXIS_NORM:e}",
+            axis.map(written).join(" ")
+        ));
+    }
+    if let Some(d) = &j.dynamics {
+        for (attr, x) in [("damping", d.damping), ("friction", d.friction)] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(format!(
+                    "joint `{name}`: <dynamics {attr}=\"{}\">: must be finite and >= 0",
+                    written(x)
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn movable(j: &urdf_rs::Joint) -> bool {
     matches!(
         j.joint_type,
@@ -104,6 +260,15 @@ fn build(
             ));
         }
         children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    for link in &robot.links {
+        check_link(link)?;
+    }
+    for j in &robot.joints {
+        check_origin(&format!("joint `{}`:", echo(&j.name)), &j.origin)?;
+        if movable(j) {
+            check_joint(j)?;
+        }
     }
     let roots: Vec<&str> = robot
         .links
@@ -201,11 +366,9 @@ fn build(
             if let Some(last) = joints.last_mut() {
                 last.body = body;
             }
+            // check_joint has bounded the axis: its norm is finite and > 0.
             let axis = Vector3::from(j.axis.xyz.0);
             let norm = axis.norm();
-            if !(norm.is_finite() && norm > 0.0) {
-                return Err(format!("joint `{}` has a zero axis", j.name));
-            }
             let limit = &j.limit;
             for (what, x) in [("effort", limit.effort), ("velocity", limit.velocity)] {
                 if x.is_nan() || x < 0.0 {
@@ -265,7 +428,35 @@ fn build(
             ))
         }
     }
-    SerialChain::new(robot.name.clone(), joints).map_err(|e| e.to_string())
+    let chain = SerialChain::new(robot.name.clone(), joints).map_err(|e| e.to_string())?;
+    check_mass_matrix(&chain)?;
+    Ok(chain)
+}
+
+/// The chain's mass matrix at q = 0 is finite and positive definite: every
+/// joint moves some mass, with inertia about its axis. The first joint
+/// whose leading block is not names the problem (a chain whose links are
+/// all frames of mass 0, a point mass on a revolute joint's axis).
+fn check_mass_matrix(chain: &SerialChain) -> std::result::Result<(), String> {
+    use super::{JointSpace, Plant};
+    let n = chain.joint_count();
+    let m = chain.mass_matrix(&nalgebra::DVector::zeros(n));
+    for k in 1..=n {
+        let block = m.view((0, 0), (k, k)).into_owned();
+        let finite = block.iter().all(|x| x.is_finite());
+        if !finite || block.cholesky().is_none() {
+            let j = &chain.joints[k - 1];
+            return Err(format!(
+                "joint `{}`: the links it moves have no mass or inertia along it (the mass matrix at q = 0 is not {}: M[{}][{}] = {}); give them <mass> and <inertia>",
+                echo(&j.name),
+                if finite { "positive definite" } else { "finite" },
+                k - 1,
+                k - 1,
+                written(m[(k - 1, k - 1)])
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Whether a joint or anything below it can move.

@@ -205,3 +205,155 @@ fn a_sweep_file_is_told_apart_even_where_a_value_does_not_parse() {
         "{m}"
     );
 }
+
+/// The committed two-link URDF with `from` replaced by `to` (each once).
+fn two_link_urdf(changes: &[(&str, &str)]) -> String {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../robots/two-link/two-link.urdf"
+    );
+    let mut text = std::fs::read_to_string(path).unwrap();
+    for (from, to) in changes {
+        assert_eq!(text.matches(from).count(), 1, "{from}");
+        text = text.replacen(from, to, 1);
+    }
+    text
+}
+
+#[test]
+fn bad_urdf_masses_inertias_origins_and_axes_are_refused_at_load() {
+    use armctl::plant::SerialChain;
+    let link2 = r#"<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.4" iyz="0" izz="0.4"/>"#;
+    let link1 = r#"<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.08333333333333333" iyz="0" izz="0.08333333333333333"/>"#;
+    let zero = r#"<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>"#;
+    let negative = link2.replace("iyy=\"0.4\"", "iyy=\"-0.4\"");
+    let coupled = link2.replace("ixy=\"0\"", "ixy=\"5\"");
+    let unphysical = link2.replace("izz=\"0.4\"", "izz=\"0.5\"");
+    let cases: Vec<(Vec<(&str, &str)>, &[&str])> = vec![
+        (
+            vec![(link2, negative.as_str())],
+            &["link `link2`", "iyy=\"-0.4\"", "> 0"],
+        ),
+        (
+            vec![
+                (link1, zero),
+                (link2, zero),
+                (r#"<mass value="1.0"/>"#, r#"<mass value="0"/>"#),
+                (r#"<mass value="3.0"/>"#, r#"<mass value="0"/>"#),
+            ],
+            &["joint `joint1`", "no mass or inertia"],
+        ),
+        (
+            vec![(link2, coupled.as_str())],
+            &["link `link2`", "ixy=\"5\"", "positive definite"],
+        ),
+        (
+            vec![(link2, unphysical.as_str())],
+            &["link `link2`", "izz=\"0.5\"", "triangle inequality"],
+        ),
+        (
+            vec![(
+                r#"<origin xyz="1.0 0 0" rpy="0 0 0"/>
+    <parent link="link1"/>"#,
+                r#"<origin xyz="1e200 0 0" rpy="0 0 0"/>
+    <parent link="link1"/>"#,
+            )],
+            &["joint `joint2`", "xyz=\"1e200 0 0\"", "abs <= 1000 m"],
+        ),
+        (
+            vec![(r#"<mass value="3.0"/>"#, r#"<mass value="1e308"/>"#)],
+            &["link `link2`", "<mass value=\"1e308\">", "1e6"],
+        ),
+        (
+            vec![(
+                r#"<axis xyz="0 -1 0"/>
+    <limit lower="-3.14159" upper="3.14159" effort="75""#,
+                r#"<axis xyz="nan 0 0"/>
+    <limit lower="-3.14159" upper="3.14159" effort="75""#,
+            )],
+            &["joint `joint2`", "<axis xyz=\"NaN 0 0\">", "finite"],
+        ),
+        (
+            vec![(
+                r#"<axis xyz="0 -1 0"/>
+    <limit lower="-3.14159" upper="3.14159" effort="75""#,
+                r#"<axis xyz="0 -1e300 0"/>
+    <limit lower="-3.14159" upper="3.14159" effort="75""#,
+            )],
+            &["joint `joint2`", "<axis xyz=\"0 -1e300 0\">"],
+        ),
+    ];
+    for (changes, expected) in cases {
+        let text = two_link_urdf(&changes);
+        let e = SerialChain::from_urdf_str(&text, None, "arm.urdf").unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        let m = e.to_string();
+        assert!(m.starts_with("arm.urdf: "), "{m}");
+        for part in expected {
+            assert!(m.contains(part), "{part} not in {m}");
+        }
+    }
+    // Unchanged, it loads.
+    SerialChain::from_urdf_str(&two_link_urdf(&[]), None, "arm.urdf").unwrap();
+}
+
+#[test]
+fn a_bad_urdf_is_reported_with_its_file_through_the_scenario() {
+    let dir = std::env::temp_dir().join(format!("armctl-bad-urdf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let link2 = r#"<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.4" iyz="0" izz="0.4"/>"#;
+    std::fs::write(
+        dir.join("arm.urdf"),
+        two_link_urdf(&[(link2, &link2.replace("iyy=\"0.4\"", "iyy=\"-0.4\""))]),
+    )
+    .unwrap();
+    let scenario = dir.join("s.toml");
+    std::fs::write(
+        &scenario,
+        "duration = 0.5\n[plant]\nurdf = \"arm.urdf\"\n[controller]\nkind = \"pd\"\n",
+    )
+    .unwrap();
+    let e = Scenario::from_path(&scenario).unwrap_err();
+    assert!(e.is_bad_input(), "{e}");
+    let m = e.to_string();
+    assert!(
+        m.contains("arm.urdf") && m.contains("link `link2`") && m.contains("iyy"),
+        "{m}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn scenarios_md_lists_every_key_of_every_controller_and_the_sensor() {
+    let doc = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/SCENARIOS.md"
+    ))
+    .unwrap();
+    for kind in ["faftpc", "pd", "pid", "ctc", "smc", "afsmc"] {
+        let s = Scenario::from_toml_str(
+            &format!("duration = 0.5\n[controller]\nkind = \"{kind}\"\n"),
+            "k.toml",
+        )
+        .unwrap();
+        let tree: toml::Table = s.to_toml().parse().unwrap();
+        for section in ["controller", "sensor"] {
+            for key in tree[section].as_table().unwrap().keys() {
+                if key == "kind" || key == "preset" {
+                    continue;
+                }
+                let listed = doc.contains(&format!("`{key}`"))
+                    || doc.contains(&format!("`[{section}.{key}]`"));
+                assert!(listed, "{kind}: `{section}.{key}` is not in SCENARIOS.md");
+            }
+        }
+    }
+    for limit in [
+        "`boundary` > 0",
+        "`discount` in (0, 1)",
+        "`gain_small`, `gain_large` finite and > 0",
+        "0 unless `velocity = true`",
+    ] {
+        assert!(doc.contains(limit), "{limit}");
+    }
+}
