@@ -3,12 +3,14 @@
      rotated mount; rotated inertial frames on every link; a continuous joint
      with an unnormalised axis; a prismatic joint mid-chain with an oblique
      axis; a link without inertia; fixed joints with mass and rotation; and a
-     revolute branch with a fixed child off the main chain. -->
+     revolute branch with a fixed child off the main chain. The base link's
+     inertia (fixed to the world: it does not enter the dynamics) has izz = 0.25
+     so that its principal moments keep the triangle inequality. -->
 <robot name="edge">
   <link name="world"/>
   <link name="base">
     <inertial><origin xyz="0.1 0.2 0.3" rpy="0.3 -0.2 0.5"/><mass value="2.0"/>
-      <inertia ixx="0.1" ixy="0.01" ixz="0.02" iyy="0.2" iyz="0.03" izz="0.3"/></inertial>
+      <inertia ixx="0.1" ixy="0.01" ixz="0.02" iyy="0.2" iyz="0.03" izz="0.25"/></inertial>
   </link>
   <joint name="mount" type="fixed">
     <parent link="world"/><child link="base"/><origin xyz="0.1 0 0.2" rpy="0.2 0.4 -0.3"/>

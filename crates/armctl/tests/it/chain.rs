@@ -332,7 +332,7 @@ fn bad_urdf_files_are_errors_naming_what_is_wrong() {
         (
             "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"0 0 0\"/><limit effort=\"1\" velocity=\"1\" lower=\"-1\" upper=\"1\"/></joint></robot>",
             None,
-            "zero axis",
+            "joint `j`: <axis xyz=\"0 0 0\">",
         ),
         (
             "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><joint name=\"j\" type=\"floating\"><parent link=\"a\"/><child link=\"b\"/></joint></robot>",
@@ -358,7 +358,7 @@ fn bad_urdf_files_are_errors_naming_what_is_wrong() {
         (
             "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"><inertial><origin xyz=\"nan 0 0\"/><mass value=\"1\"/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"0 0 1\"/><limit effort=\"1\" velocity=\"1\" lower=\"-1\" upper=\"1\"/></joint></robot>",
             None,
-            "centre_of_mass",
+            "link `b`: <inertial> <origin xyz=\"NaN 0 0\">",
         ),
     ] {
         let err = SerialChain::from_urdf_str(text, tip, "bad.urdf").unwrap_err();
