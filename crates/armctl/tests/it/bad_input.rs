@@ -229,7 +229,9 @@ fn bad_urdf_masses_inertias_origins_and_axes_are_refused_at_load() {
     let negative = link2.replace("iyy=\"0.4\"", "iyy=\"-0.4\"");
     let coupled = link2.replace("ixy=\"0\"", "ixy=\"5\"");
     let unphysical = link2.replace("izz=\"0.4\"", "izz=\"0.5\"");
-    let cases: Vec<(Vec<(&str, &str)>, &[&str])> = vec![
+    // (the replacements in the file, the parts of the message expected)
+    type Case<'a> = (Vec<(&'a str, &'a str)>, &'a [&'a str]);
+    let cases: Vec<Case> = vec![
         (
             vec![(link2, negative.as_str())],
             &["link `link2`", "iyy=\"-0.4\"", "> 0"],
