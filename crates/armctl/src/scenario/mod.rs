@@ -38,6 +38,7 @@ use crate::control::{
 use crate::error::{Error, Result};
 #[cfg(test)]
 use crate::friction::LuGreParameters;
+use crate::input::echo;
 use crate::integrate::IntegrationMethod;
 use crate::joints::PerJoint;
 use crate::plant::{ArmParameters, JointSpace, PhysicalParameters, Plant, SerialChain, TwoLinkArm};
@@ -53,6 +54,16 @@ use std::sync::Arc;
 
 /// Longest simulated time accepted (s).
 pub const MAX_DURATION: f64 = 3600.0;
+
+/// Smallest `sim.atol` accepted: the smallest state scale (the bristle
+/// deflection, LuGre's vs: 1e-3) times the machine epsilon (2.2e-16),
+/// rounded up; a smaller tolerance asks for less than the state's rounding.
+pub const MIN_ATOL: f64 = 1e-18;
+
+/// Smallest `sim.atol / sim.rtol` accepted: below it the integrator's first
+/// step from rest (about 0.01 (atol / rtol) / |acceleration|) is under the
+/// 1e-14 s that counts as collapsed (the paper arm fails at <= 1e-14).
+pub const MIN_ATOL_PER_RTOL: f64 = 1e-12;
 
 /// Most control samples (trace rows) accepted in one run.
 pub const MAX_SAMPLES: f64 = 2.0e6;
@@ -149,7 +160,7 @@ impl OutputSection {
         let mut indices = Vec::with_capacity(columns.len());
         for (i, name) in columns.iter().enumerate() {
             let key = format!("output.columns[{i}]");
-            let value = format!("\"{}\"", name.chars().take(80).collect::<String>());
+            let value = format!("\"{name}\"");
             let Some(index) = all.iter().position(|c| c == name) else {
                 return Err(Error::invalid(
                     key,
@@ -464,12 +475,50 @@ pub struct Scenario {
     chain: Option<Arc<SerialChain>>,
 }
 
+/// The key that makes `text` a sweep file (`base` or `axis`, at the top
+/// level), if one does: decided from the top-level keys and table headers
+/// alone, so that a file whose values do not parse (a seed past 2^64 - 1,
+/// 1e400) is still told apart. The whole TOML tree where it parses; else
+/// a scan of the lines before the first table header (`key = ...`) and of
+/// every table header (`[[axis]]`, `[axis]`, `[base.x]`).
+pub fn sweep_key(text: &str) -> Option<&'static str> {
+    const SWEEP_KEYS: [&str; 2] = ["base", "axis"];
+    if let Ok(tree) = text.parse::<toml::Table>() {
+        return SWEEP_KEYS.into_iter().find(|k| tree.contains_key(*k));
+    }
+    let first_segment = |key: &str| -> String {
+        let key = key.trim();
+        let head = key.split('.').next().unwrap_or("").trim();
+        head.trim_matches(|c| c == '"' || c == '\'').to_string()
+    };
+    let mut top_level = true;
+    for line in text.lines() {
+        let line = line.trim_start();
+        let key = if let Some(rest) = line.strip_prefix('[') {
+            top_level = false;
+            let rest = rest.strip_prefix('[').unwrap_or(rest);
+            rest.split(']').next().map(first_segment)
+        } else if top_level && !line.starts_with('#') {
+            line.split_once('=').map(|(k, _)| first_segment(k))
+        } else {
+            None
+        };
+        if let Some(key) = key {
+            if let Some(k) = SWEEP_KEYS.into_iter().find(|k| *k == key) {
+                return Some(k);
+            }
+        }
+    }
+    None
+}
+
 /// The bytes of a file the scenario code reads (a scenario, sweep or
-/// tuning file); an error names the file.
+/// tuning file): a regular file of at most [`crate::input::MAX_FILE_BYTES`]
+/// (`/dev/zero` would fill the memory); an error names the file.
 pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|e| Error::Scenario {
-        file: path.display().to_string(),
-        message: format!("cannot read the file: {e}"),
+    crate::input::read_bounded(path).map_err(|message| Error::Scenario {
+        file: echo(&path.display().to_string()),
+        message,
     })
 }
 
@@ -516,14 +565,34 @@ impl Scenario {
                 "the file is empty: a scenario needs at least one key (for example `duration = 20.0`)".into(),
             ));
         }
-        if let Ok(tree) = text.parse::<toml::Table>() {
-            if let Some(key) = ["base", "axis"].into_iter().find(|k| tree.contains_key(*k)) {
-                return Err(err(format!(
-                    "this is a sweep file (it has `{key}`), not a scenario: run it with `armctl sweep {label}` (`armctl check` checks a sweep file with its base scenario)"
-                )));
-            }
+        if let Some(key) = sweep_key(text) {
+            return Err(err(format!(
+                "this is a sweep file (it has `{key}`), not a scenario: run it with `armctl sweep {label}` (`armctl check` checks a sweep file with its base scenario)"
+            )));
         }
         let mut spec: ScenarioFile = locate::from_toml(text).map_err(err)?;
+        // `preset` defaults to "paper", so the struct cannot tell a preset
+        // written beside `urdf` from none: the file's tree can.
+        if let Some(plant) = text
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|t| t.get("plant").and_then(|p| p.as_table()).cloned())
+        {
+            if let (Some(preset), true) = (plant.get("preset"), plant.contains_key("urdf")) {
+                if preset.as_str() != Some("urdf") {
+                    let cause = Error::invalid(
+                        "plant.preset",
+                        echo(&preset.to_string()),
+                        "a URDF arm takes no preset (leave it out, or write \"urdf\"): `plant.urdf` is the arm, and the presets describe the two-link arm",
+                    );
+                    return Err(Error::ScenarioValidation {
+                        file: label.into(),
+                        message: cause.scenario_message(),
+                        cause: Box::new(cause),
+                    });
+                }
+            }
+        }
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
         }
@@ -616,7 +685,7 @@ impl Scenario {
             Error::invalid(
                 "plant.urdf",
                 format!("{urdf:?}"),
-                format!("cannot read {}: {e}", path.display()),
+                format!("cannot read {}: {e}", echo(&path.display().to_string())),
             )
         })?;
         let chain = match chains.get(&path, p.tip_link.as_deref()) {
@@ -853,8 +922,24 @@ impl Scenario {
                 "must be in [1e-13, 0.1]",
             ));
         }
-        if !(s.sim.atol.is_finite() && s.sim.atol > 0.0 && s.sim.atol <= 1.0) {
-            return Err(Error::invalid("sim.atol", s.sim.atol, "must be in (0, 1]"));
+        // Below `MIN_ATOL` the tolerance is under the rounding of the
+        // smallest state scale (the bristle deflection and LuGre's vs,
+        // 1e-3, times eps = 2.2e-16); below `MIN_ATOL_PER_RTOL` times rtol
+        // the integrator's starting step from rest, about 0.01 (atol /
+        // rtol) / |acceleration|, falls under the 1e-14 s that counts as a
+        // collapsed step, and the run fails at t = 0 as a divergence
+        // (measured on the paper arm at atol / rtol <= 1e-14; 1e-12 keeps a
+        // factor 100).
+        let min_atol = MIN_ATOL.max(MIN_ATOL_PER_RTOL * s.sim.rtol);
+        if !(s.sim.atol.is_finite() && s.sim.atol >= min_atol && s.sim.atol <= 1.0) {
+            return Err(Error::invalid(
+                "sim.atol",
+                s.sim.atol,
+                format!(
+                    "must be in [max({MIN_ATOL:e}, {MIN_ATOL_PER_RTOL:e} sim.rtol), 1] = [{min_atol:e}, 1] at sim.rtol = {}: a smaller one is below the rounding of the state or makes the integrator's first step collapse",
+                    s.sim.rtol
+                ),
+            ));
         }
         if !(s.sim.max_speed.is_finite() && s.sim.max_speed > 0.0) {
             return Err(Error::invalid(
@@ -913,6 +998,17 @@ impl Scenario {
             ReferenceSection::Quintic(m) => Reference::Quintic(m.clone()),
         };
         reference.validate(n).map_err(|e| e.within("reference"))?;
+        // A move shorter than a control period is a step the controller
+        // sees as one sample of velocity d / T (1e109 rad/s for T = 1e-110 s).
+        if let Reference::Quintic(m) = &reference {
+            if m.duration < ts {
+                return Err(Error::invalid(
+                    "reference.duration",
+                    m.duration,
+                    format!("must be at least one control period (sim.control_period = {ts} s)"),
+                ));
+            }
+        }
         let parts = Parts {
             friction,
             q0,
@@ -948,6 +1044,25 @@ impl Scenario {
         } = parts;
         let q0v = JointVector::<P::Dof>::from_iterator_generic(dof, U1, q0.iter().copied());
         let in_section = |e: Error| e.within("controller");
+        // A baseline told to take the sensor's velocity would otherwise run
+        // the observer when the sensor measures none (silently another
+        // controller); refused as the FAFTPC's `velocity = "measured"` is.
+        let baseline_velocity = match &s.controller {
+            ControllerSection::Pd(g) => Some(g.velocity),
+            ControllerSection::Pid(g) => Some(g.velocity),
+            ControllerSection::Ctc(g) => Some(g.velocity),
+            ControllerSection::Smc(g) => Some(g.velocity),
+            ControllerSection::Afsmc(g) => Some(g.velocity),
+            ControllerSection::None {} | ControllerSection::Faftpc(_) => None,
+        };
+        if baseline_velocity == Some(crate::control::VelocityChoice::Measured) && !s.sensor.velocity
+        {
+            return Err(Error::invalid(
+                "controller.velocity",
+                "\"measured\"",
+                "needs sensor.velocity = true (the sensor must measure velocity); without it use \"auto\", \"difference\" or \"observer\"",
+            ));
+        }
         let controller: Box<dyn Controller<P::Dof>> = match &s.controller {
             ControllerSection::None {} => Box::new(ZeroTorque::new(ts).map_err(in_section)?),
             ControllerSection::Pd(g) => {
@@ -1302,7 +1417,7 @@ mod tests {
         ] {
             let err = load(&text).unwrap_err().to_string();
             assert!(
-                err.len() < 1000 && err.contains("WWW..."),
+                err.len() < 1000 && err.contains("WWW…(5000 characters)"),
                 "{} bytes: {}",
                 err.len(),
                 &err[..200]
