@@ -19,7 +19,7 @@ use serde::de::DeserializeOwned;
 pub const MAX_CHILDREN: usize = 64;
 
 /// Longest echo of a value or a line of the file, in characters.
-const ECHO: usize = 80;
+pub const ECHO: usize = 80;
 
 #[derive(Debug, Clone, PartialEq)]
 enum Seg {
@@ -62,7 +62,7 @@ fn parse_dotted(key: &str) -> Vec<Seg> {
 }
 
 /// `text` cut to at most `max` characters, with "..." where it was cut.
-pub(crate) fn shorten(text: &str, max: usize) -> String {
+pub fn shorten(text: &str, max: usize) -> String {
     if text.chars().count() <= max {
         text.to_string()
     } else {

@@ -11,6 +11,7 @@ pub mod sweep;
 pub mod tuning;
 
 pub use friction::{FrictionSection, JointFriction};
+pub use locate::{shorten, ECHO};
 pub use preset::{FaftpcPreset, FaftpcSection};
 
 /// Reads a `T` from a section's TOML tree; an error is (the dotted key under

@@ -279,20 +279,15 @@ impl Sweep {
         }
         // Two axes on one value (the same key, or an array and one of its
         // elements) would have the second silently win.
-        let within = |outer: &str, inner: &str| {
-            inner.len() > outer.len()
-                && inner.starts_with(outer)
-                && matches!(inner.as_bytes()[outer.len()], b'.' | b'[')
-        };
         for (j, b) in s.axes.iter().enumerate() {
             for (i, a) in s.axes[..j].iter().enumerate() {
-                if a.key == b.key || within(&a.key, &b.key) || within(&b.key, &a.key) {
+                if keys_overlap(&a.key, &b.key) {
                     return Err(Error::invalid(
                         format!("axis[{j}].key"),
                         &b.key,
                         format!(
                             "axis[{i}] already sets `{}`; give each value one axis",
-                            a.key
+                            crate::scenario::shorten(&a.key, crate::scenario::ECHO)
                         ),
                     ));
                 }
@@ -471,20 +466,54 @@ fn draw(a: &AxisSpec, rng: &mut ChaCha8Rng) -> f64 {
     }
 }
 
+/// An index as written in a dotted key: a plain decimal (`0`, `1`, `12`),
+/// without sign, spaces or leading zeros, so that one element has one
+/// spelling and two keys on one value are seen to overlap.
+fn parse_index(text: &str) -> Option<usize> {
+    let plain = !text.is_empty()
+        && text.bytes().all(|b| b.is_ascii_digit())
+        && (text == "0" || !text.starts_with('0'));
+    plain.then(|| text.parse().ok()).flatten()
+}
+
 /// Splits `a.b[1].c` into (name, optional index) parts.
 fn parts(key: &str) -> std::result::Result<Vec<(String, Option<usize>)>, String> {
     key.split('.')
         .map(|p| match p.split_once('[') {
             Some((name, idx)) => {
-                let i = idx
-                    .strip_suffix(']')
-                    .and_then(|x| x.parse().ok())
-                    .ok_or_else(|| format!("bad index in `{p}`"))?;
+                let i = idx.strip_suffix(']').and_then(parse_index).ok_or_else(|| {
+                    format!(
+                        "bad index in `{}`: an index is a plain decimal (0, 1, 2, ...) without sign or leading zeros, as in `plant.q0[1]`",
+                        crate::scenario::shorten(p, crate::scenario::ECHO)
+                    )
+                })?;
                 Ok((name.to_string(), Some(i)))
             }
             None => Ok((p.to_string(), None)),
         })
         .collect()
+}
+
+/// Whether dotted keys `a` and `b` name one value or one inside the other
+/// (`plant.q0` and `plant.q0[1]`, `controller` and `controller.kp`): setting
+/// both would have the second silently win. Keys that do not parse
+/// ([`lookup`] refuses them) compare as written.
+pub fn keys_overlap(a: &str, b: &str) -> bool {
+    let canonical = |k: &str| parts(k).map_err(|_| k.to_string());
+    match (canonical(a), canonical(b)) {
+        (Ok(x), Ok(y)) => {
+            // Element by element: a name, then its index if it has one.
+            let flat = |v: Vec<(String, Option<usize>)>| {
+                v.into_iter()
+                    .flat_map(|(n, i)| [Some(n), i.map(|i| format!("[{i}]"))])
+                    .flatten()
+                    .collect::<Vec<_>>()
+            };
+            let (x, y) = (flat(x), flat(y));
+            x.starts_with(&y) || y.starts_with(&x)
+        }
+        (x, y) => x == y,
+    }
 }
 
 /// The number (or list of numbers) at dotted `key` (`a.b[1].c`) of a
@@ -651,6 +680,37 @@ mod tests {
             .unwrap();
         assert!(!Arc::ptr_eq(&fresh, &base));
         assert_eq!(format!("{fresh:?}"), format!("{base:?}"));
+    }
+
+    #[test]
+    fn an_index_has_one_spelling_and_overlapping_axes_are_refused() {
+        let s = Scenario::from_toml_str("duration = 1.0\n[plant]\nq0 = [0.1, 0.2]\n", "t").unwrap();
+        let v = toml::Value::try_from(&s.spec).unwrap();
+        assert!(lookup(&v, "plant.q0[1]").is_ok());
+        assert!(lookup(&v, "plant.q0[0]").is_ok());
+        for bad in [
+            "plant.q0[01]",
+            "plant.q0[+1]",
+            "plant.q0[0001]",
+            "plant.q0[ 1]",
+            "plant.q0[]",
+        ] {
+            let e = lookup(&v, bad).unwrap_err();
+            assert!(e.contains("plain decimal"), "{bad}: {e}");
+        }
+        assert!(keys_overlap("plant.q0", "plant.q0[1]"));
+        assert!(keys_overlap("plant.q0[1]", "plant.q0[1]"));
+        assert!(!keys_overlap("plant.q0[0]", "plant.q0[1]"));
+        assert!(!keys_overlap("plant.q", "plant.q0"));
+        assert!(keys_overlap("controller", "controller.kp[0]"));
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        for (first, second) in [("plant.q0[01]", "plant.q0[1]"), ("plant.q0", "plant.q0[1]")] {
+            let sweep = format!("base = \"open-loop.toml\"\n[[axis]]\nkey = \"{first}\"\nvalues = [0.1, 0.2]\n[[axis]]\nkey = \"{second}\"\nvalues = [0.1]\n");
+            let e = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("sweep.toml") && e.contains("axis["), "{e}");
+        }
     }
 
     #[test]

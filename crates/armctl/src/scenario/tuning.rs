@@ -4,8 +4,9 @@
 //! cost of a run from its [`Metrics`]. Running the tuning is the report
 //! crate's.
 
-use super::sweep::{lookup, set};
+use super::sweep::{keys_overlap, lookup, set};
 use super::Scenario;
+use super::{shorten, ECHO};
 use crate::error::{Error, Result};
 use crate::metrics::Metrics;
 use crate::optimize::{Bound, Scale};
@@ -486,11 +487,14 @@ impl Tuning {
             for (k, p) in params.iter().enumerate() {
                 let field = format!("parameters.{name}[{k}]");
                 p.bound(&field).map_err(|e| e.in_file(label))?;
-                if params[..k].iter().any(|q| q.key == p.key) {
+                if let Some(q) = params[..k].iter().find(|q| keys_overlap(&q.key, &p.key)) {
                     return Err(invalid(
                         &format!("{field}.key"),
-                        &format!("{:?}", p.key),
-                        "each key once",
+                        &format!("{:?}", shorten(&p.key, ECHO)),
+                        &format!(
+                            "each value once: an earlier parameter sets {:?} (the same value, or one holding or inside it)",
+                            shorten(&q.key, ECHO)
+                        ),
                     ));
                 }
             }
@@ -511,6 +515,26 @@ impl Tuning {
                 })?;
                 let mut tree = toml::Value::try_from(&base.spec)
                     .map_err(|e| err(format!("{}: {e}", field("scenario"))))?;
+                // Two keys on one value (`plant.q0` and `plant.q0[0]`)
+                // would have the later silently win.
+                let set_keys: Vec<(&String, String)> =
+                    cs.set.iter().map(|(k, v)| (k, v.to_string())).collect();
+                let scale_keys: Vec<(&String, String)> =
+                    cs.scale.iter().map(|(k, f)| (k, f.to_string())).collect();
+                for (table, keys) in [("set", set_keys), ("scale", scale_keys)] {
+                    for (j, (b, value)) in keys.iter().enumerate() {
+                        if let Some((a, _)) = keys[..j].iter().find(|(a, _)| keys_overlap(a, b)) {
+                            return Err(invalid(
+                                &format!("{}.\"{}\"", field(table), shorten(b, ECHO)),
+                                &shorten(value, ECHO),
+                                &format!(
+                                    "`{table}` also names \"{}\", the same value or one holding or inside it; give each value one key",
+                                    shorten(a, ECHO)
+                                ),
+                            ));
+                        }
+                    }
+                }
                 for (key, v) in &cs.set {
                     set_value(&mut tree, key, v)
                         .map_err(|m| invalid(&format!("{}.\"{key}\"", field("set")), v, &m))?;
@@ -649,6 +673,37 @@ high = 10.0
             }
             .is_bad_input());
         }
+    }
+
+    #[test]
+    fn one_value_named_twice_is_refused_in_parameters_and_set() {
+        let twice_param = GOOD.replace(
+            "high = 10.0\n",
+            "high = 10.0\n[[parameters.pd]]\nkey = \"controller.kp\"\nlow = 1.0\nhigh = 10.0\n",
+        );
+        let twice_set = GOOD.replace(
+            "\"friction.fs\" = 2.0",
+            "\"plant.q0[0]\" = 0.2, \"friction.fs\" = 2.0",
+        );
+        for (text, says) in [
+            (twice_param, "parameters.pd[1].key"),
+            (twice_set, "train[0].set.\"plant.q0[0]\""),
+        ] {
+            let e = Tuning::from_bytes(text.as_bytes(), "t.toml", &load)
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("t.toml") && e.contains(says), "{says}: {e}");
+        }
+        // An index has one spelling.
+        let e = Tuning::from_bytes(
+            GOOD.replace("\"friction.fs\"", "\"plant.q0[+1]\"")
+                .as_bytes(),
+            "t.toml",
+            &load,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("plain decimal"), "{e}");
     }
 
     #[test]
