@@ -1,7 +1,7 @@
 //! Sweep files: a base scenario, axes over any scenario value, a grid or
 //! random samples, a seed. `docs/SWEEPS.md` documents the format.
 
-use super::{ChainCache, Scenario};
+use super::{read_file, ChainCache, Scenario};
 use crate::error::{Error, Result};
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -116,8 +116,9 @@ pub struct Sweep {
     pub base: Scenario,
     /// The base scenario's path.
     pub base_path: PathBuf,
-    /// An identifier of the sweep's content (file and base), so that merged
-    /// shards are known to belong together.
+    /// An identifier of the sweep's content (the bytes of the sweep file, its
+    /// base scenario and the base's URDF), so that merged shards and resumed
+    /// sweeps are known to be of the same content.
     pub fingerprint: u64,
     /// The base's URDF chain, read once for every run.
     chains: ChainCache,
@@ -142,7 +143,7 @@ pub fn run_seed(seed: u64, index: usize) -> u64 {
 impl Sweep {
     /// Reads and validates a sweep file and its base scenario.
     pub fn from_path(path: &Path) -> Result<Self> {
-        Self::from_bytes(&super::read_file(path)?, path)
+        Self::from_bytes(&read_file(path)?, path)
     }
 
     /// Validates the content of a sweep file (which may be anything) as if
@@ -183,8 +184,18 @@ impl Sweep {
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
         let base = Scenario::from_path(&base_path)
             .map_err(|e| err(format!("base = {:?}: {e}", spec.base)))?;
-        let base_text = std::fs::read(&base_path).unwrap_or_default();
-        let fingerprint = fnv1a(&base_text, fnv1a(bytes, 0xcbf29ce484222325));
+        // Every file the runs depend on: the sweep file, the base scenario
+        // and the URDF it names (the only other file a scenario reads; its
+        // canonical path once loaded). A sweep without a URDF keeps the
+        // fingerprint it had before the URDF was covered.
+        let mut fingerprint = fnv1a(&read_file(&base_path)?, fnv1a(bytes, 0xcbf29ce484222325));
+        if let Some(urdf) = &base.spec.plant.urdf {
+            let urdf = read_file(Path::new(urdf))?;
+            fingerprint = fnv1a(
+                &urdf,
+                fnv1a(&(urdf.len() as u64).to_le_bytes(), fingerprint),
+            );
+        }
         let sweep = Sweep {
             spec,
             source: label.clone(),
@@ -711,6 +722,37 @@ mod tests {
                 .to_string();
             assert!(e.contains("sweep.toml") && e.contains("axis["), "{e}");
         }
+    }
+
+    #[test]
+    fn the_fingerprint_covers_the_urdf() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let dir = std::env::temp_dir().join(format!("armctl-fp-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let urdf = std::fs::read_to_string(root.join("robots/panda/panda.urdf")).unwrap();
+        std::fs::write(dir.join("arm.urdf"), &urdf).unwrap();
+        let base = std::fs::read_to_string(root.join("scenarios/panda/open-loop.toml"))
+            .unwrap()
+            .replace("../../robots/panda/panda.urdf", "arm.urdf");
+        std::fs::write(dir.join("base.toml"), base).unwrap();
+        let sweep = "base = \"base.toml\"\n[[axis]]\nkey = \"plant.q0[1]\"\nvalues = [0.1, 0.2]\n";
+        std::fs::write(dir.join("sweep.toml"), sweep).unwrap();
+        let before = Sweep::from_path(&dir.join("sweep.toml"))
+            .unwrap()
+            .fingerprint;
+        let again = Sweep::from_path(&dir.join("sweep.toml"))
+            .unwrap()
+            .fingerprint;
+        assert_eq!(before, again);
+        // One mass changed: another arm, another sweep.
+        let at = urdf.find("<mass value=\"").unwrap() + "<mass value=\"".len();
+        let heavier = format!("{}9{}", &urdf[..at], &urdf[at..]);
+        std::fs::write(dir.join("arm.urdf"), heavier).unwrap();
+        let after = Sweep::from_path(&dir.join("sweep.toml"))
+            .unwrap()
+            .fingerprint;
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_ne!(before, after);
     }
 
     #[test]
