@@ -241,7 +241,10 @@ pub fn run_entries(
             return Err(Error::invalid(
                 "--controllers",
                 names.join(","),
-                format!("lists `{n}` twice; name each controller once"),
+                format!(
+                    "lists `{}` twice; name each controller once",
+                    armctl::scenario::shorten(n, armctl::scenario::ECHO)
+                ),
             ));
         }
     }

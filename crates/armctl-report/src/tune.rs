@@ -162,8 +162,9 @@ impl Problem {
             let bound = p.bound(&field)?;
             let rule = get_value(&train[0], &p.key).map_err(|m| {
                 bad(format!(
-                    "invalid value for `{field}.key`: {:?} ({m}; the key is read in {name}'s scenario, `armctl run` writes one in full)",
-                    p.key
+                    "invalid value for `{field}.key`: {:?} ({m}; the key is read in {}'s scenario, `armctl run` writes one in full)",
+                    armctl::scenario::shorten(&p.key, armctl::scenario::ECHO),
+                    armctl::scenario::shorten(name, armctl::scenario::ECHO)
                 ))
             })?;
             parameters.push(Parameter {

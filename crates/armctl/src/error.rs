@@ -68,15 +68,18 @@ pub enum Error {
 }
 
 impl Error {
-    /// Shorthand for [`Error::InvalidParameter`].
+    /// Shorthand for [`Error::InvalidParameter`]; the field and the value
+    /// are echoed shortened to [`crate::scenario::ECHO`] characters (a
+    /// message never repeats a huge input whole).
     pub fn invalid(
         field: impl Into<String>,
         value: impl ToString,
         allowed: impl Into<String>,
     ) -> Self {
+        use crate::scenario::{shorten, ECHO};
         Error::InvalidParameter {
-            field: field.into(),
-            value: value.to_string(),
+            field: shorten(&field.into(), ECHO),
+            value: shorten(&value.to_string(), ECHO),
             allowed: allowed.into(),
         }
     }

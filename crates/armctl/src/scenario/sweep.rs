@@ -532,11 +532,12 @@ pub fn keys_overlap(a: &str, b: &str) -> bool {
 pub fn lookup<'a>(v: &'a toml::Value, key: &str) -> std::result::Result<&'a toml::Value, String> {
     let mut cur = v;
     for (name, idx) in parts(key)? {
-        cur = cur.get(&name).ok_or_else(|| format!("the scenario has no key `{name}` here (a typo, or a table that its preset does not have)"))?;
+        let shown = crate::scenario::shorten(&name, crate::scenario::ECHO);
+        cur = cur.get(&name).ok_or_else(|| format!("the scenario has no key `{shown}` here (a typo, or a table that its preset does not have)"))?;
         if let Some(i) = idx {
             cur = cur
                 .get(i)
-                .ok_or_else(|| format!("`{name}` has no element {i}"))?;
+                .ok_or_else(|| format!("`{shown}` has no element {i}"))?;
         }
     }
     match cur {
@@ -556,9 +557,12 @@ pub fn set(
 ) -> std::result::Result<(), String> {
     let mut cur = v;
     for (name, idx) in parts(key)? {
-        cur = cur
-            .get_mut(&name)
-            .ok_or_else(|| format!("no key `{name}`"))?;
+        cur = cur.get_mut(&name).ok_or_else(|| {
+            format!(
+                "no key `{}`",
+                crate::scenario::shorten(&name, crate::scenario::ECHO)
+            )
+        })?;
         if let Some(i) = idx {
             cur = cur.get_mut(i).ok_or_else(|| format!("no element {i}"))?;
         }
@@ -721,6 +725,28 @@ mod tests {
                 .unwrap_err()
                 .to_string();
             assert!(e.contains("sweep.toml") && e.contains("axis["), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_huge_key_is_echoed_shortened() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        let huge = "z".repeat(100_000);
+        for key in [
+            huge.clone(),
+            format!("controller.kp[{}]", "9".repeat(100_000)),
+        ] {
+            let sweep =
+                format!("base = \"open-loop.toml\"\n[[axis]]\nkey = \"{key}\"\nvalues = [0.1]\n");
+            let e = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("axis[0].key") && e.contains("zzz") || e.contains("999"),
+                "{}",
+                &e[..200.min(e.len())]
+            );
+            assert!(e.len() < 600, "{} bytes: {}", e.len(), &e[..300]);
         }
     }
 

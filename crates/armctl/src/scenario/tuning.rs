@@ -403,8 +403,14 @@ impl Tuning {
             file: label.to_string(),
             message,
         };
+        // The field (it may hold a key as written) and the value echoed
+        // shortened, as everywhere.
         let invalid = |field: &str, value: &dyn std::fmt::Display, allowed: &str| {
-            err(format!("invalid value for `{field}`: {value} ({allowed})"))
+            err(format!(
+                "invalid value for `{}`: {} ({allowed})",
+                shorten(field, ECHO),
+                shorten(&value.to_string(), ECHO)
+            ))
         };
         let text = std::str::from_utf8(bytes).map_err(|e| {
             err(format!(
@@ -704,6 +710,25 @@ high = 10.0
         .unwrap_err()
         .to_string();
         assert!(e.contains("plain decimal"), "{e}");
+    }
+
+    #[test]
+    fn huge_keys_and_metrics_are_echoed_shortened() {
+        let huge = "z".repeat(100_000);
+        for text in [
+            GOOD.replace("\"friction.fs\"", &format!("\"{huge}\"")),
+            GOOD.replace("\"rms\"", &format!("\"{huge}\"")),
+        ] {
+            let e = Tuning::from_bytes(text.as_bytes(), "t.toml", &load)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("t.toml") && e.contains("zzz"),
+                "{}",
+                &e[..200]
+            );
+            assert!(e.len() < 600, "{} bytes: {}", e.len(), &e[..300]);
+        }
     }
 
     #[test]
