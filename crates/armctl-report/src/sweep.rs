@@ -303,8 +303,11 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
 }
 
 /// Checks one row of a shard's runs.csv against the header's column count
-/// (as `run_row_with` writes it: the index, numbers, the status at column
-/// `status_at`, the quoted reason, numbers) and returns its index.
+/// as `run_row_with` writes it, and returns its index: the index in plain
+/// decimal; the axis values finite, the metrics any number, each exactly as
+/// armctl formats it (shortest round trip, `NaN`, `inf`; so no `+0.43`,
+/// `1e999`, `Infinity` or `nan`); the status `ok` with an empty reason,
+/// `diverged` with one, or `invalid` with one and every metric `NaN`.
 fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Result<usize, String> {
     let mut fields = Vec::with_capacity(columns);
     let mut rest = line;
@@ -341,16 +344,57 @@ fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Resul
     }
     let index: usize = fields[0]
         .parse()
-        .map_err(|_| format!("the index `{}` is not a run number", fields[0]))?;
+        .ok()
+        .filter(|i: &usize| i.to_string() == fields[0])
+        .ok_or_else(|| {
+            format!(
+                "the index `{}` is not a run number (plain decimal, no sign or leading zeros)",
+                armctl::scenario::shorten(fields[0], armctl::scenario::ECHO)
+            )
+        })?;
     let status = fields[status_at];
-    if !matches!(status, "ok" | "diverged" | "invalid") {
-        return Err(format!(
-            "the status `{status}` is not ok, diverged or invalid"
-        ));
+    let reason = fields[status_at + 1];
+    let metrics = &fields[status_at + 2..];
+    match status {
+        "ok" if !reason.is_empty() => {
+            return Err("status `ok` with a reason (armctl writes an empty one)".into())
+        }
+        "diverged" | "invalid" if reason.is_empty() => {
+            return Err(format!(
+                "status `{status}` without a reason (armctl writes why)"
+            ))
+        }
+        "invalid" if metrics.iter().any(|m| *m != "NaN") => {
+            return Err(
+                "status `invalid` with metrics (an invalid run has none: armctl writes NaN in every metric column)"
+                    .into(),
+            )
+        }
+        "ok" | "diverged" | "invalid" => {}
+        _ => {
+            return Err(format!(
+                "the status `{}` is not ok, diverged or invalid",
+                armctl::scenario::shorten(status, armctl::scenario::ECHO)
+            ))
+        }
     }
     for (i, field) in fields.iter().enumerate().skip(1) {
-        if i != status_at && i != status_at + 1 && field.parse::<f64>().is_err() {
-            return Err(format!("`{field}` in column {} is not a number", i + 1));
+        if i == status_at || i == status_at + 1 {
+            continue;
+        }
+        let axis = i < status_at;
+        let written = field.parse::<f64>().ok().filter(|x| fmt(*x) == *field);
+        if !written.is_some_and(|x| !axis || x.is_finite()) {
+            return Err(format!(
+                "`{}` in column {} is not a number as armctl writes it ({})",
+                armctl::scenario::shorten(field, armctl::scenario::ECHO),
+                i + 1,
+                if axis {
+                    "an axis value: a finite number in shortest form, such as 0.25 or 1e-7"
+                } else {
+                    "a metric: a number in shortest form, such as 0.25 or 1e-7, NaN, inf or -inf"
+                }
+            ));
         }
     }
     Ok(index)
@@ -475,9 +519,34 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
                 d.display()
             )));
         }
+        // A shard's sweep.json says which runs it holds: runs k-1, k-1+n, ...
+        if let Some((k, n)) = info.shard {
+            if n == 0 || k == 0 || k > n {
+                return Err(bad(format!(
+                    "{}: sweep.json says shard = [{k}, {n}]; a shard is [K, N] with 1 <= K <= N",
+                    d.display()
+                )));
+            }
+        }
+        let mut held = 0usize;
         for line in lines {
-            let idx = check_row(line, columns, status_at)
-                .map_err(|why| bad(format!("{}: runs.csv: {why} in row `{line}`", d.display())))?;
+            let idx = check_row(line, columns, status_at).map_err(|why| {
+                bad(format!(
+                    "{}: runs.csv: {why} in row `{}`",
+                    d.display(),
+                    armctl::scenario::shorten(line, armctl::scenario::ECHO)
+                ))
+            })?;
+            if let Some((k, n)) = info.shard {
+                if idx % n != k - 1 {
+                    return Err(bad(format!(
+                        "{}: runs.csv has run {idx}, which is not in shard {k}/{n} (its sweep.json's shard; that shard holds the runs i with i mod {n} = {})",
+                        d.display(),
+                        k - 1
+                    )));
+                }
+            }
+            held += 1;
             if idx >= rows.len() {
                 return Err(bad(format!(
                     "{}: run {idx} is beyond the sweep's {} runs",
@@ -492,6 +561,15 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
                 )));
             }
             rows[idx] = Some(line.to_string());
+        }
+        if let Some((k, n)) = info.shard {
+            let expected = (0..rows.len()).filter(|i| i % n == k - 1).count();
+            if held != expected {
+                return Err(bad(format!(
+                    "{}: shard {k}/{n} says it is complete but its runs.csv has {held} of its {expected} runs",
+                    d.display()
+                )));
+            }
         }
         infos.push(info);
     }

@@ -303,9 +303,57 @@ fn merge_refuses_damaged_rows_incomplete_shards_and_an_input_as_output() {
             last.replacen(",ok,", ",maybe,", 1),
             "status `maybe`",
         ),
+        // Numbers armctl does not write, and an index of another spelling.
+        (
+            "infinity",
+            format!("{},Infinity", last.rsplit_once(',').unwrap().0),
+            "not a number as armctl writes it",
+        ),
+        (
+            "1e999",
+            format!("{},1e999", last.rsplit_once(',').unwrap().0),
+            "not a number as armctl writes it",
+        ),
+        (
+            "nan",
+            format!("{},nan", last.rsplit_once(',').unwrap().0),
+            "not a number as armctl writes it",
+        ),
+        (
+            "plus",
+            format!("{},+0.43", last.rsplit_once(',').unwrap().0),
+            "not a number as armctl writes it",
+        ),
+        ("index01", format!("0{last}"), "is not a run number"),
+        // An invalid run has no metrics.
+        (
+            "invalid",
+            last.replacen(",ok,\"\",", ",invalid,\"bad\",", 1),
+            "status `invalid` with metrics",
+        ),
     ] {
         let err = damaged(name, row);
         assert!(err.contains(needle), "{name}: {err}");
+    }
+    // A shard's sweep.json naming another shard than its rows are.
+    for (name, shard) in [("other-k", "[1, 2]"), ("k-past-n", "[3, 2]")] {
+        let copy = d.join(name);
+        std::fs::create_dir_all(&copy).unwrap();
+        for f in ["runs.csv", "manifest.json"] {
+            std::fs::copy(b.join(f), copy.join(f)).unwrap();
+        }
+        let info = std::fs::read_to_string(b.join("sweep.json")).unwrap();
+        let mut doc: serde_json::Value = serde_json::from_str(&info).unwrap();
+        doc["shard"] = serde_json::from_str(shard).unwrap();
+        std::fs::write(copy.join("sweep.json"), doc.to_string()).unwrap();
+        reseal(&copy);
+        let err = merge(
+            &[a.as_path(), copy.as_path()],
+            &d.join(format!("out-{name}")),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("shard"), "{name}: {err}");
     }
     // A shard whose sweep.json says it is incomplete.
     let info = std::fs::read_to_string(b.join("sweep.json")).unwrap();
@@ -488,3 +536,4 @@ fn merge_names_every_missing_or_incomplete_shard() {
         "{err}"
     );
 }
+
