@@ -578,9 +578,12 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
     let ns: Vec<usize> = seen.iter().flatten().map(|&(_, n)| n).collect();
     if let Some(&n) = ns.first() {
         if ns.len() == seen.len() && ns.iter().all(|&m| m == n) {
-            for k in 1..=n {
-                if !seen.contains(&Some((k, n))) {
-                    let runs = (0..rows.len()).filter(|i| i % n == k - 1).count();
+            // Only shards K <= the sweep's runs hold any (N may be huge).
+            for k in 1..=n.min(rows.len()) {
+                let runs = (0..rows.len()).filter(|i| i % n == k - 1).count();
+                // A shard past the last run (K > the sweep's runs) holds
+                // nothing: the merge does not need it (docs/SWEEPS.md).
+                if runs > 0 && !seen.contains(&Some((k, n))) {
                     absent.push(format!(
                         "shard {k}/{n} is missing (no directory given has its {runs} runs)"
                     ));

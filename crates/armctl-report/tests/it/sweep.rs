@@ -537,3 +537,27 @@ fn merge_names_every_missing_or_incomplete_shard() {
     );
 }
 
+#[test]
+fn merge_needs_no_shard_that_holds_no_run() {
+    let d = dir("merge-empty");
+    let s = files(
+        &d,
+        "base = \"base.toml\"\n[[axis]]\nkey = \"friction.fs\"\nvalues = [1.0, 1.1, 1.2, 1.3, 1.4, 1.5]\n",
+    );
+    assert_eq!(s.total_runs(), 6);
+    run(&s, &d.join("whole"), 1, None);
+    for k in 1..=6 {
+        run(&s, &d.join(format!("s{k}")), 1, Some((k, 10)));
+    }
+    let dirs: Vec<PathBuf> = (1..=6).map(|k| d.join(format!("s{k}"))).collect();
+    let refs: Vec<&Path> = dirs.iter().map(|p| p.as_path()).collect();
+    merge(&refs, &d.join("m")).unwrap();
+    assert_eq!(
+        std::fs::read(d.join("whole/runs.csv")).unwrap(),
+        std::fs::read(d.join("m/runs.csv")).unwrap()
+    );
+    // A shard with runs is still needed.
+    let err = merge(&refs[..5], &d.join("m5")).unwrap_err().to_string();
+    assert!(err.contains("shard 6/10 is missing"), "{err}");
+    assert!(!err.contains("shard 7/10"), "{err}");
+}
