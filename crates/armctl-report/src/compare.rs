@@ -235,6 +235,17 @@ pub fn run_entries(
             "needs at least one controller",
         ));
     }
+    // `pd,` and `pd,,ctc` hold an empty name: a typo, not a controller.
+    if names.iter().any(|n| n.trim().is_empty()) {
+        return Err(Error::invalid(
+            "--controllers",
+            format!("{:?}", names.join(",")),
+            format!(
+                "an empty name in the list; give comma-separated names without empty ones (known controllers: {})",
+                ALL_CONTROLLERS.join(", ")
+            ),
+        ));
+    }
     // A name given twice would be two identical rows.
     for (i, n) in names.iter().enumerate() {
         if names[..i].contains(n) {
@@ -1212,6 +1223,9 @@ mod tests {
             (vec![], "needs at least one controller"),
             (vec!["pd".to_string(), "pd".to_string()], "lists `pd` twice"),
             (vec!["lqr".to_string()], "known controllers: pd, pid"),
+            (vec!["pd".to_string(), String::new()], "an empty name"),
+            (vec![String::new(), String::new()], "\",\""),
+            (vec!["z".repeat(100_000)], "zzz..."),
         ] {
             let e = run_entries(&base, &bad, None).unwrap_err();
             assert!(e.is_bad_input(), "{e}");

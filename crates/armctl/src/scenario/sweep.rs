@@ -241,7 +241,10 @@ impl Sweep {
                 if !(r.start.is_finite() && r.stop.is_finite()) || r.steps == 0 {
                     return Err(Error::invalid(
                         f("range"),
-                        format!("{r:?}"),
+                        format!(
+                            "{{ start = {}, stop = {}, steps = {} }}",
+                            r.start, r.stop, r.steps
+                        ),
                         "finite start and stop, steps >= 1",
                     ));
                 }
@@ -411,12 +414,51 @@ impl Sweep {
             file: self.source.clone(),
             message: e.to_string(),
         })?;
-        Scenario::from_toml_str_cached(
-            &text,
-            &format!("{} [run {index}]", self.source),
-            &self.chains,
-        )
+        let label = format!("{} [run {index}]", self.source);
+        Scenario::from_toml_str_cached(&text, &label, &self.chains).map_err(|e| {
+            // The text is generated: its line numbers point into no file
+            // the user has. The run is named by its index and axis values.
+            let axes: Vec<String> = self
+                .spec
+                .axes
+                .iter()
+                .zip(self.values(index))
+                .map(|(a, v)| format!("{} = {v}", super::shorten(&a.key, super::ECHO)))
+                .collect();
+            let run = format!("{} [run {index}: {}]", self.source, axes.join(", "));
+            match e {
+                Error::Scenario { message, .. } => Error::Scenario {
+                    file: run,
+                    message: without_line_numbers(&message),
+                },
+                Error::ScenarioValidation { message, cause, .. } => Error::ScenarioValidation {
+                    file: run,
+                    message: without_line_numbers(&message),
+                    cause,
+                },
+                other => other,
+            }
+        })
     }
+}
+
+/// `message` without the ` (line N)` a located error adds.
+fn without_line_numbers(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(at) = rest.find(" (line ") {
+        let after = &rest[at + " (line ".len()..];
+        let digits = after.bytes().take_while(u8::is_ascii_digit).count();
+        out.push_str(&rest[..at]);
+        if digits > 0 && after[digits..].starts_with(')') {
+            rest = &after[digits + 1..];
+        } else {
+            out.push_str(" (line ");
+            rest = after;
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// `base` with values set by dotted keys, as a sweep's axes set them
@@ -748,6 +790,29 @@ mod tests {
             );
             assert!(e.len() < 600, "{} bytes: {}", e.len(), &e[..300]);
         }
+    }
+
+    #[test]
+    fn an_invalid_run_is_named_by_index_and_values_and_a_range_as_written() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        let sweep =
+            "base = \"open-loop.toml\"\n[[axis]]\nkey = \"duration\"\nvalues = [1.0, -1.0]\n";
+        let s = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml")).unwrap();
+        let e = s.scenario(1).unwrap_err().to_string();
+        assert!(e.contains("[run 1: duration = -1]"), "{e}");
+        assert!(!e.contains("(line "), "{e}");
+        assert_eq!(
+            without_line_numbers("a (line 3): b (line x) (line 12)"),
+            "a: b (line x)"
+        );
+        let sweep = "base = \"open-loop.toml\"\n[[axis]]\nkey = \"duration\"\nrange = { start = 1.0, stop = 2.0, steps = 0 }\n";
+        let e = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("{ start = 1, stop = 2, steps = 0 }") && !e.contains("RangeSpec"),
+            "{e}"
+        );
     }
 
     #[test]
