@@ -79,7 +79,15 @@ impl Error {
         use crate::scenario::{shorten, ECHO};
         Error::InvalidParameter {
             field: shorten(&field.into(), ECHO),
-            value: shorten(&value.to_string(), ECHO),
+            value: {
+                // A long number (1e300 written out in full) in exponent
+                // form: cut, it would read as another number.
+                let text = value.to_string();
+                match text.parse::<f64>() {
+                    Ok(x) if text.chars().count() > ECHO => format!("{x:e}"),
+                    _ => shorten(&text, ECHO),
+                }
+            },
             allowed: allowed.into(),
         }
     }

@@ -1350,7 +1350,8 @@ mod tests {
             let err = load(&physical(change)).unwrap_err();
             assert_eq!(named_field(&err).as_deref(), Some(key), "{change}: {err}");
             assert!(
-                err.to_string().contains(&format!("{key}`: {value}")),
+                err.to_string().contains(&format!("{key}`: {value}"))
+                    || err.to_string().contains(&format!("{key}`: {value:e}")),
                 "{change}: {err}"
             );
         }
