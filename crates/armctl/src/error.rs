@@ -68,22 +68,25 @@ pub enum Error {
 }
 
 impl Error {
-    /// Shorthand for [`Error::InvalidParameter`]; the value is echoed as
-    /// [`crate::input::echo`] shortens it (80 characters at most, then its
-    /// length), so no message grows with the input. A number is written
-    /// whole (its shortest round-trip decimal, bounded by f64's range).
+    /// Shorthand for [`Error::InvalidParameter`]; the field and the value
+    /// are echoed as [`crate::input::echo`] shortens them (80 characters
+    /// at most, then the length), so no message grows with the input; a
+    /// number longer than that (1e300 written out) is given in exponent
+    /// form instead, as cut it would read as another number.
     pub fn invalid(
         field: impl Into<String>,
         value: impl ToString,
         allowed: impl Into<String>,
     ) -> Self {
-        let value = value.to_string();
+        use crate::input::{echo, ECHO_CHARS};
         Error::InvalidParameter {
-            field: field.into(),
-            value: if value.parse::<f64>().is_ok() {
-                value
-            } else {
-                crate::input::echo(&value)
+            field: echo(&field.into()),
+            value: {
+                let text = value.to_string();
+                match text.parse::<f64>() {
+                    Ok(x) if text.chars().count() > ECHO_CHARS => format!("{x:e}"),
+                    _ => echo(&text),
+                }
             },
             allowed: allowed.into(),
         }

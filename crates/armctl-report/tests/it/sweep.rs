@@ -303,9 +303,57 @@ fn merge_refuses_damaged_rows_incomplete_shards_and_an_input_as_output() {
             last.replacen(",ok,", ",maybe,", 1),
             "status `maybe`",
         ),
+        // Numbers armctl does not write, and an index of another spelling.
+        (
+            "infinity",
+            format!("{},Infinity", last.rsplit_once(',').unwrap().0),
+            "not a number as armctl writes it",
+        ),
+        (
+            "1e999",
+            format!("{},1e999", last.rsplit_once(',').unwrap().0),
+            "not a number as armctl writes it",
+        ),
+        (
+            "nan",
+            format!("{},nan", last.rsplit_once(',').unwrap().0),
+            "not a number as armctl writes it",
+        ),
+        (
+            "plus",
+            format!("{},+0.43", last.rsplit_once(',').unwrap().0),
+            "not a number as armctl writes it",
+        ),
+        ("index01", format!("0{last}"), "is not a run number"),
+        // An invalid run has no metrics.
+        (
+            "invalid",
+            last.replacen(",ok,\"\",", ",invalid,\"bad\",", 1),
+            "status `invalid` with metrics",
+        ),
     ] {
         let err = damaged(name, row);
         assert!(err.contains(needle), "{name}: {err}");
+    }
+    // A shard's sweep.json naming another shard than its rows are.
+    for (name, shard) in [("other-k", "[1, 2]"), ("k-past-n", "[3, 2]")] {
+        let copy = d.join(name);
+        std::fs::create_dir_all(&copy).unwrap();
+        for f in ["runs.csv", "manifest.json"] {
+            std::fs::copy(b.join(f), copy.join(f)).unwrap();
+        }
+        let info = std::fs::read_to_string(b.join("sweep.json")).unwrap();
+        let mut doc: serde_json::Value = serde_json::from_str(&info).unwrap();
+        doc["shard"] = serde_json::from_str(shard).unwrap();
+        std::fs::write(copy.join("sweep.json"), doc.to_string()).unwrap();
+        reseal(&copy);
+        let err = merge(
+            &[a.as_path(), copy.as_path()],
+            &d.join(format!("out-{name}")),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("shard"), "{name}: {err}");
     }
     // A shard whose sweep.json says it is incomplete.
     let info = std::fs::read_to_string(b.join("sweep.json")).unwrap();
@@ -487,4 +535,29 @@ fn merge_names_every_missing_or_incomplete_shard() {
         err.contains("shard 2/4 is missing") && err.contains("shard 4/4 is missing"),
         "{err}"
     );
+}
+
+#[test]
+fn merge_needs_no_shard_that_holds_no_run() {
+    let d = dir("merge-empty");
+    let s = files(
+        &d,
+        "base = \"base.toml\"\n[[axis]]\nkey = \"friction.fs\"\nvalues = [1.0, 1.1, 1.2, 1.3, 1.4, 1.5]\n",
+    );
+    assert_eq!(s.total_runs(), 6);
+    run(&s, &d.join("whole"), 1, None);
+    for k in 1..=6 {
+        run(&s, &d.join(format!("s{k}")), 1, Some((k, 10)));
+    }
+    let dirs: Vec<PathBuf> = (1..=6).map(|k| d.join(format!("s{k}"))).collect();
+    let refs: Vec<&Path> = dirs.iter().map(|p| p.as_path()).collect();
+    merge(&refs, &d.join("m")).unwrap();
+    assert_eq!(
+        std::fs::read(d.join("whole/runs.csv")).unwrap(),
+        std::fs::read(d.join("m/runs.csv")).unwrap()
+    );
+    // A shard with runs is still needed.
+    let err = merge(&refs[..5], &d.join("m5")).unwrap_err().to_string();
+    assert!(err.contains("shard 6/10 is missing"), "{err}");
+    assert!(!err.contains("shard 7/10"), "{err}");
 }

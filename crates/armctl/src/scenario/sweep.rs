@@ -1,7 +1,7 @@
 //! Sweep files: a base scenario, axes over any scenario value, a grid or
 //! random samples, a seed. `docs/SWEEPS.md` documents the format.
 
-use super::{ChainCache, Scenario};
+use super::{read_file, ChainCache, Scenario};
 use crate::error::{Error, Result};
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -116,8 +116,9 @@ pub struct Sweep {
     pub base: Scenario,
     /// The base scenario's path.
     pub base_path: PathBuf,
-    /// An identifier of the sweep's content (file and base), so that merged
-    /// shards are known to belong together.
+    /// An identifier of the sweep's content (the bytes of the sweep file, its
+    /// base scenario and the base's URDF), so that merged shards and resumed
+    /// sweeps are known to be of the same content.
     pub fingerprint: u64,
     /// The base's URDF chain, read once for every run.
     chains: ChainCache,
@@ -142,7 +143,7 @@ pub fn run_seed(seed: u64, index: usize) -> u64 {
 impl Sweep {
     /// Reads and validates a sweep file and its base scenario.
     pub fn from_path(path: &Path) -> Result<Self> {
-        Self::from_bytes(&super::read_file(path)?, path)
+        Self::from_bytes(&read_file(path)?, path)
     }
 
     /// Validates the content of a sweep file (which may be anything) as if
@@ -183,8 +184,18 @@ impl Sweep {
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
         let base = Scenario::from_path(&base_path)
             .map_err(|e| err(format!("base = {:?}: {e}", spec.base)))?;
-        let base_text = std::fs::read(&base_path).unwrap_or_default();
-        let fingerprint = fnv1a(&base_text, fnv1a(bytes, 0xcbf29ce484222325));
+        // Every file the runs depend on: the sweep file, the base scenario
+        // and the URDF it names (the only other file a scenario reads; its
+        // canonical path once loaded). A sweep without a URDF keeps the
+        // fingerprint it had before the URDF was covered.
+        let mut fingerprint = fnv1a(&read_file(&base_path)?, fnv1a(bytes, 0xcbf29ce484222325));
+        if let Some(urdf) = &base.spec.plant.urdf {
+            let urdf = read_file(Path::new(urdf))?;
+            fingerprint = fnv1a(
+                &urdf,
+                fnv1a(&(urdf.len() as u64).to_le_bytes(), fingerprint),
+            );
+        }
         let sweep = Sweep {
             spec,
             source: label.clone(),
@@ -230,7 +241,10 @@ impl Sweep {
                 if !(r.start.is_finite() && r.stop.is_finite()) || r.steps == 0 {
                     return Err(Error::invalid(
                         f("range"),
-                        format!("{r:?}"),
+                        format!(
+                            "{{ start = {}, stop = {}, steps = {} }}",
+                            r.start, r.stop, r.steps
+                        ),
                         "finite start and stop, steps >= 1",
                     ));
                 }
@@ -279,20 +293,15 @@ impl Sweep {
         }
         // Two axes on one value (the same key, or an array and one of its
         // elements) would have the second silently win.
-        let within = |outer: &str, inner: &str| {
-            inner.len() > outer.len()
-                && inner.starts_with(outer)
-                && matches!(inner.as_bytes()[outer.len()], b'.' | b'[')
-        };
         for (j, b) in s.axes.iter().enumerate() {
             for (i, a) in s.axes[..j].iter().enumerate() {
-                if a.key == b.key || within(&a.key, &b.key) || within(&b.key, &a.key) {
+                if keys_overlap(&a.key, &b.key) {
                     return Err(Error::invalid(
                         format!("axis[{j}].key"),
                         &b.key,
                         format!(
                             "axis[{i}] already sets `{}`; give each value one axis",
-                            a.key
+                            crate::input::echo(&a.key)
                         ),
                     ));
                 }
@@ -405,12 +414,51 @@ impl Sweep {
             file: self.source.clone(),
             message: e.to_string(),
         })?;
-        Scenario::from_toml_str_cached(
-            &text,
-            &format!("{} [run {index}]", self.source),
-            &self.chains,
-        )
+        let label = format!("{} [run {index}]", self.source);
+        Scenario::from_toml_str_cached(&text, &label, &self.chains).map_err(|e| {
+            // The text is generated: its line numbers point into no file
+            // the user has. The run is named by its index and axis values.
+            let axes: Vec<String> = self
+                .spec
+                .axes
+                .iter()
+                .zip(self.values(index))
+                .map(|(a, v)| format!("{} = {v}", crate::input::echo(&a.key)))
+                .collect();
+            let run = format!("{} [run {index}: {}]", self.source, axes.join(", "));
+            match e {
+                Error::Scenario { message, .. } => Error::Scenario {
+                    file: run,
+                    message: without_line_numbers(&message),
+                },
+                Error::ScenarioValidation { message, cause, .. } => Error::ScenarioValidation {
+                    file: run,
+                    message: without_line_numbers(&message),
+                    cause,
+                },
+                other => other,
+            }
+        })
     }
+}
+
+/// `message` without the ` (line N)` a located error adds.
+fn without_line_numbers(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(at) = rest.find(" (line ") {
+        let after = &rest[at + " (line ".len()..];
+        let digits = after.bytes().take_while(u8::is_ascii_digit).count();
+        out.push_str(&rest[..at]);
+        if digits > 0 && after[digits..].starts_with(')') {
+            rest = &after[digits + 1..];
+        } else {
+            out.push_str(" (line ");
+            rest = after;
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// `base` with values set by dotted keys, as a sweep's axes set them
@@ -471,15 +519,27 @@ fn draw(a: &AxisSpec, rng: &mut ChaCha8Rng) -> f64 {
     }
 }
 
+/// An index as written in a dotted key: a plain decimal (`0`, `1`, `12`),
+/// without sign, spaces or leading zeros, so that one element has one
+/// spelling and two keys on one value are seen to overlap.
+fn parse_index(text: &str) -> Option<usize> {
+    let plain = !text.is_empty()
+        && text.bytes().all(|b| b.is_ascii_digit())
+        && (text == "0" || !text.starts_with('0'));
+    plain.then(|| text.parse().ok()).flatten()
+}
+
 /// Splits `a.b[1].c` into (name, optional index) parts.
 fn parts(key: &str) -> std::result::Result<Vec<(String, Option<usize>)>, String> {
     key.split('.')
         .map(|p| match p.split_once('[') {
             Some((name, idx)) => {
-                let i = idx
-                    .strip_suffix(']')
-                    .and_then(|x| x.parse().ok())
-                    .ok_or_else(|| format!("bad index in `{p}`"))?;
+                let i = idx.strip_suffix(']').and_then(parse_index).ok_or_else(|| {
+                    format!(
+                        "bad index in `{}`: an index is a plain decimal (0, 1, 2, ...) without sign or leading zeros, as in `plant.q0[1]`",
+                        crate::input::echo(p)
+                    )
+                })?;
                 Ok((name.to_string(), Some(i)))
             }
             None => Ok((p.to_string(), None)),
@@ -487,16 +547,39 @@ fn parts(key: &str) -> std::result::Result<Vec<(String, Option<usize>)>, String>
         .collect()
 }
 
+/// Whether dotted keys `a` and `b` name one value or one inside the other
+/// (`plant.q0` and `plant.q0[1]`, `controller` and `controller.kp`): setting
+/// both would have the second silently win. Keys that do not parse
+/// ([`lookup`] refuses them) compare as written.
+pub fn keys_overlap(a: &str, b: &str) -> bool {
+    let canonical = |k: &str| parts(k).map_err(|_| k.to_string());
+    match (canonical(a), canonical(b)) {
+        (Ok(x), Ok(y)) => {
+            // Element by element: a name, then its index if it has one.
+            let flat = |v: Vec<(String, Option<usize>)>| {
+                v.into_iter()
+                    .flat_map(|(n, i)| [Some(n), i.map(|i| format!("[{i}]"))])
+                    .flatten()
+                    .collect::<Vec<_>>()
+            };
+            let (x, y) = (flat(x), flat(y));
+            x.starts_with(&y) || y.starts_with(&x)
+        }
+        (x, y) => x == y,
+    }
+}
+
 /// The number (or list of numbers) at dotted `key` (`a.b[1].c`) of a
 /// scenario as a TOML value, or why there is none.
 pub fn lookup<'a>(v: &'a toml::Value, key: &str) -> std::result::Result<&'a toml::Value, String> {
     let mut cur = v;
     for (name, idx) in parts(key)? {
-        cur = cur.get(&name).ok_or_else(|| format!("the scenario has no key `{name}` here (a typo, or a table that its preset does not have)"))?;
+        let shown = crate::input::echo(&name);
+        cur = cur.get(&name).ok_or_else(|| format!("the scenario has no key `{shown}` here (a typo, or a table that its preset does not have)"))?;
         if let Some(i) = idx {
             cur = cur
                 .get(i)
-                .ok_or_else(|| format!("`{name}` has no element {i}"))?;
+                .ok_or_else(|| format!("`{shown}` has no element {i}"))?;
         }
     }
     match cur {
@@ -518,7 +601,7 @@ pub fn set(
     for (name, idx) in parts(key)? {
         cur = cur
             .get_mut(&name)
-            .ok_or_else(|| format!("no key `{name}`"))?;
+            .ok_or_else(|| format!("no key `{}`", crate::input::echo(&name)))?;
         if let Some(i) = idx {
             cur = cur.get_mut(i).ok_or_else(|| format!("no element {i}"))?;
         }
@@ -651,6 +734,113 @@ mod tests {
             .unwrap();
         assert!(!Arc::ptr_eq(&fresh, &base));
         assert_eq!(format!("{fresh:?}"), format!("{base:?}"));
+    }
+
+    #[test]
+    fn an_index_has_one_spelling_and_overlapping_axes_are_refused() {
+        let s = Scenario::from_toml_str("duration = 1.0\n[plant]\nq0 = [0.1, 0.2]\n", "t").unwrap();
+        let v = toml::Value::try_from(&s.spec).unwrap();
+        assert!(lookup(&v, "plant.q0[1]").is_ok());
+        assert!(lookup(&v, "plant.q0[0]").is_ok());
+        for bad in [
+            "plant.q0[01]",
+            "plant.q0[+1]",
+            "plant.q0[0001]",
+            "plant.q0[ 1]",
+            "plant.q0[]",
+        ] {
+            let e = lookup(&v, bad).unwrap_err();
+            assert!(e.contains("plain decimal"), "{bad}: {e}");
+        }
+        assert!(keys_overlap("plant.q0", "plant.q0[1]"));
+        assert!(keys_overlap("plant.q0[1]", "plant.q0[1]"));
+        assert!(!keys_overlap("plant.q0[0]", "plant.q0[1]"));
+        assert!(!keys_overlap("plant.q", "plant.q0"));
+        assert!(keys_overlap("controller", "controller.kp[0]"));
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        for (first, second) in [("plant.q0[01]", "plant.q0[1]"), ("plant.q0", "plant.q0[1]")] {
+            let sweep = format!("base = \"open-loop.toml\"\n[[axis]]\nkey = \"{first}\"\nvalues = [0.1, 0.2]\n[[axis]]\nkey = \"{second}\"\nvalues = [0.1]\n");
+            let e = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("sweep.toml") && e.contains("axis["), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_huge_key_is_echoed_shortened() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        let huge = "z".repeat(100_000);
+        for key in [
+            huge.clone(),
+            format!("controller.kp[{}]", "9".repeat(100_000)),
+        ] {
+            let sweep =
+                format!("base = \"open-loop.toml\"\n[[axis]]\nkey = \"{key}\"\nvalues = [0.1]\n");
+            let e = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("axis[0].key") && e.contains("zzz") || e.contains("999"),
+                "{}",
+                &e[..200.min(e.len())]
+            );
+            assert!(e.len() < 600, "{} bytes: {}", e.len(), &e[..300]);
+        }
+    }
+
+    #[test]
+    fn an_invalid_run_is_named_by_index_and_values_and_a_range_as_written() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        let sweep =
+            "base = \"open-loop.toml\"\n[[axis]]\nkey = \"duration\"\nvalues = [1.0, -1.0]\n";
+        let s = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml")).unwrap();
+        let e = s.scenario(1).unwrap_err().to_string();
+        assert!(e.contains("[run 1: duration = -1]"), "{e}");
+        assert!(!e.contains("(line "), "{e}");
+        assert_eq!(
+            without_line_numbers("a (line 3): b (line x) (line 12)"),
+            "a: b (line x)"
+        );
+        let sweep = "base = \"open-loop.toml\"\n[[axis]]\nkey = \"duration\"\nrange = { start = 1.0, stop = 2.0, steps = 0 }\n";
+        let e = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("{ start = 1, stop = 2, steps = 0 }") && !e.contains("RangeSpec"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_fingerprint_covers_the_urdf() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let dir = std::env::temp_dir().join(format!("armctl-fp-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let urdf = std::fs::read_to_string(root.join("robots/panda/panda.urdf")).unwrap();
+        std::fs::write(dir.join("arm.urdf"), &urdf).unwrap();
+        let base = std::fs::read_to_string(root.join("scenarios/panda/open-loop.toml"))
+            .unwrap()
+            .replace("../../robots/panda/panda.urdf", "arm.urdf");
+        std::fs::write(dir.join("base.toml"), base).unwrap();
+        let sweep = "base = \"base.toml\"\n[[axis]]\nkey = \"plant.q0[1]\"\nvalues = [0.1, 0.2]\n";
+        std::fs::write(dir.join("sweep.toml"), sweep).unwrap();
+        let before = Sweep::from_path(&dir.join("sweep.toml"))
+            .unwrap()
+            .fingerprint;
+        let again = Sweep::from_path(&dir.join("sweep.toml"))
+            .unwrap()
+            .fingerprint;
+        assert_eq!(before, again);
+        // One mass changed: another arm, another sweep.
+        let at = urdf.find("<mass value=\"").unwrap() + "<mass value=\"".len();
+        let heavier = format!("{}9{}", &urdf[..at], &urdf[at..]);
+        std::fs::write(dir.join("arm.urdf"), heavier).unwrap();
+        let after = Sweep::from_path(&dir.join("sweep.toml"))
+            .unwrap()
+            .fingerprint;
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_ne!(before, after);
     }
 
     #[test]
