@@ -1225,7 +1225,7 @@ mod tests {
             (vec!["lqr".to_string()], "known controllers: pd, pid"),
             (vec!["pd".to_string(), String::new()], "an empty name"),
             (vec![String::new(), String::new()], "\",\""),
-            (vec!["z".repeat(100_000)], "zzz..."),
+            (vec!["z".repeat(100_000)], "zzz…(100000 characters)"),
         ] {
             let e = run_entries(&base, &bad, None).unwrap_err();
             assert!(e.is_bad_input(), "{e}");
