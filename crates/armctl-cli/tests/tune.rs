@@ -215,3 +215,42 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
         assert!(err.contains(key), "{key}: {err}");
     }
 }
+
+#[test]
+fn a_budget_past_the_limit_exits_2_naming_it_and_the_range() {
+    // Was an abort (an allocation of 4.8 TB in the optimiser, exit 134) for
+    // the file's budget and a capacity-overflow panic (exit 101) for the flag.
+    let d = tmp("budget");
+    let file = setup(&d);
+    std::fs::write(&file, TUNING.replace("budget = 6", "budget = 100000000000")).unwrap();
+    let o = armctl()
+        .args(["tune", file.to_str().unwrap(), "--out"])
+        .arg(d.join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("tune.toml")
+            && err.contains("`budget`")
+            && err.contains("100000000000")
+            && err.contains("1 to 100000 evaluations"),
+        "{err}"
+    );
+    assert!(!d.join("out").exists());
+    std::fs::write(&file, TUNING).unwrap();
+    for budget in ["100001", "18446744073709551615"] {
+        let o = armctl()
+            .args(["tune", file.to_str().unwrap(), "--budget", budget, "--out"])
+            .arg(d.join("out"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{budget}: {err}");
+        assert!(
+            err.contains("`--budget`") && err.contains(budget) && err.contains("1 to 100000"),
+            "{budget}: {err}"
+        );
+        assert!(!d.join("out").exists(), "{budget}");
+    }
+}

@@ -258,11 +258,15 @@ fn check_options(opts: &TuneOptions) -> Result<()> {
             ));
         }
     }
-    if opts.budget == 0 {
+    // Every evaluation is kept and written (armctl::optimize::MAX_BUDGET).
+    if !(1..=optimize::MAX_BUDGET).contains(&opts.budget) {
         return Err(Error::invalid(
             "--budget",
-            0,
-            "at least 1 evaluation per controller",
+            opts.budget,
+            format!(
+                "1 to {} evaluations per controller (docs/TUNING.md; the tuning file's `budget` has the same range)",
+                optimize::MAX_BUDGET
+            ),
         ));
     }
     if let Some(t) = opts.threads {
@@ -298,6 +302,7 @@ pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
         sigma0: tuning.spec.sigma0,
         population: tuning.spec.population,
     };
+    // At most MAX_BUDGET x ALL_CONTROLLERS.len() (checked above).
     let total = opts.budget * problems.len();
     let mut done = 0usize;
     let mut out = Vec::new();

@@ -2,6 +2,7 @@
 //! [0, 1]^n, after N. Hansen, "The CMA Evolution Strategy: A Tutorial"
 //! (2016), with positive weights only (no active update).
 
+use super::{MAX_BUDGET, MAX_DIMENSION, MAX_POPULATION};
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, DVector};
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -16,8 +17,8 @@ pub struct CmaSettings {
     /// Initial step size in unit-box coordinates (0 < sigma0 <= 1; 0.3
     /// covers most of the box in the first generations).
     pub sigma0: f64,
-    /// Points per generation (lambda); `None` takes the default
-    /// 4 + floor(3 ln n).
+    /// Points per generation (lambda), 2 to [`MAX_POPULATION`]; `None`
+    /// takes the default 4 + floor(3 ln n).
     pub population: Option<usize>,
 }
 
@@ -92,7 +93,7 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
 
 impl CmaEs {
     /// A run starting at `x0` (each coordinate in [0, 1]; values outside are
-    /// clamped).
+    /// clamped), 1 to [`MAX_DIMENSION`] coordinates.
     pub fn new(x0: &[f64], settings: &CmaSettings) -> Result<Self> {
         let n = x0.len();
         if n == 0 {
@@ -100,6 +101,14 @@ impl CmaEs {
                 "parameters",
                 "none",
                 "at least one parameter to tune",
+            ));
+        }
+        // The covariance is n x n: no allocation from an unchecked size.
+        if n > MAX_DIMENSION {
+            return Err(Error::invalid(
+                "parameters",
+                n,
+                format!("at most {MAX_DIMENSION} parameters to tune"),
             ));
         }
         if !(settings.sigma0 > 0.0 && settings.sigma0 <= 1.0) {
@@ -113,11 +122,12 @@ impl CmaEs {
         let lambda = settings
             .population
             .unwrap_or(4 + (3.0 * nf.ln()).floor() as usize);
-        if lambda < 2 {
+        // A generation's points are held at once.
+        if !(2..=MAX_POPULATION).contains(&lambda) {
             return Err(Error::invalid(
                 "population",
                 lambda,
-                "at least 2 points per generation",
+                format!("2 to {MAX_POPULATION} points per generation"),
             ));
         }
         let mu = lambda / 2;
@@ -271,7 +281,8 @@ pub struct Evaluation {
     pub cost: f64,
 }
 
-/// Minimises a cost over the unit box with exactly `budget` evaluations:
+/// Minimises a cost over the unit box with exactly `budget` evaluations (1
+/// to [`MAX_BUDGET`]):
 /// first `x0` itself (generation 0), then CMA-ES generations; the last
 /// generation is cut to the budget (its points are evaluated, not told).
 /// `evaluate` gets a batch of points and returns their costs in order (it
@@ -284,8 +295,13 @@ pub fn minimize(
     mut evaluate: impl FnMut(&[DVector<f64>]) -> Vec<f64>,
 ) -> Result<Vec<Evaluation>> {
     let mut es = CmaEs::new(x0, settings)?;
-    if budget == 0 {
-        return Err(Error::invalid("budget", 0, "at least 1 evaluation"));
+    // Every evaluation is kept: the budget sizes the result.
+    if !(1..=MAX_BUDGET).contains(&budget) {
+        return Err(Error::invalid(
+            "budget",
+            budget,
+            format!("1 to {MAX_BUDGET} evaluations"),
+        ));
     }
     let mut out = Vec::with_capacity(budget);
     let start = vec![es.mean().clone()];
@@ -429,6 +445,35 @@ mod tests {
         assert_eq!(evals[0].generation, 0);
         assert_eq!(evals[0].point[0], 0.25);
         assert!(minimize(&[0.5], &CmaSettings::default(), 0, |p| vec![0.0; p.len()]).is_err());
+    }
+
+    #[test]
+    fn sizes_past_the_limits_are_refused_before_anything_is_allocated() {
+        // Without the checks these abort (a capacity overflow, or an
+        // allocation of terabytes) instead of returning an error.
+        let never = |_: &[DVector<f64>]| -> Vec<f64> { unreachable!("nothing is evaluated") };
+        let s = CmaSettings::default();
+        for budget in [MAX_BUDGET + 1, 100_000_000_000, usize::MAX] {
+            let e = minimize(&[0.5], &s, budget, never).unwrap_err().to_string();
+            assert!(e.contains("budget") && e.contains("100000"), "{e}");
+        }
+        assert_eq!(
+            minimize(&[0.5], &s, MAX_BUDGET, |p| vec![0.0; p.len()])
+                .unwrap()
+                .len(),
+            MAX_BUDGET
+        );
+        for population in [MAX_POPULATION + 1, usize::MAX] {
+            let big = CmaSettings {
+                population: Some(population),
+                ..Default::default()
+            };
+            let e = CmaEs::new(&[0.5], &big).unwrap_err().to_string();
+            assert!(e.contains("population") && e.contains("10000"), "{e}");
+        }
+        let wide: Vec<f64> = (0..=MAX_DIMENSION).map(|_| 0.5).collect();
+        let e = CmaEs::new(&wide, &s).unwrap_err().to_string();
+        assert!(e.contains("parameters") && e.contains("1000"), "{e}");
     }
 
     #[test]

@@ -15,6 +15,29 @@ mod cmaes;
 
 pub use cmaes::{best, minimize, CmaEs, CmaSettings, Evaluation, Generation};
 
+/// The largest budget [`minimize`] takes: evaluations per run (and per
+/// controller in `armctl tune`). Every evaluation is kept (its point, values
+/// and cost's parts: 366 bytes of peak memory with 4 parameters in `armctl
+/// tune`, and a 137-byte row of `tuning.csv`; docs/PERFORMANCE.md), so the budget sizes
+/// memory and output; 100 000 is 500 times the documented tuning workload
+/// (200), about 20 minutes of one core per controller and training case at
+/// the 12 ms of a 20 s run of the paper's scenario (docs/PERFORMANCE.md),
+/// and far past where the search stops improving (the sphere and Rosenbrock
+/// tests converge in 1500 and 6000).
+pub const MAX_BUDGET: usize = 100_000;
+
+/// The largest population (points per generation) a [`CmaEs`] takes: a
+/// generation's points are drawn and held at once. 10 000 is 1000 times the
+/// default for 18 parameters (pid on a 6-joint arm) and above the largest
+/// populations of restart strategies (IPOP-CMA-ES doubles from the default
+/// up to about 2^9 times it).
+pub const MAX_POPULATION: usize = 10_000;
+
+/// The most parameters a [`CmaEs`] takes: it holds and eigendecomposes an
+/// n x n covariance every generation (8 MB and about 10^9 operations at
+/// n = 1000). The defaults tune at most 18 (pid on a 6-joint arm).
+pub const MAX_DIMENSION: usize = 1_000;
+
 use crate::error::{Error, Result};
 
 /// How a parameter maps to the unit interval.

@@ -8,7 +8,7 @@ use super::sweep::{lookup, set};
 use super::Scenario;
 use crate::error::{Error, Result};
 use crate::metrics::Metrics;
-use crate::optimize::{Bound, Scale};
+use crate::optimize::{Bound, Scale, MAX_BUDGET, MAX_DIMENSION, MAX_POPULATION};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -419,13 +419,25 @@ impl Tuning {
             return Err(invalid("sigma0", &spec.sigma0, "0 < sigma0 <= 1"));
         }
         if let Some(p) = spec.population {
-            if p < 2 {
-                return Err(invalid("population", &p, "at least 2"));
+            if !(2..=MAX_POPULATION).contains(&p) {
+                return Err(invalid(
+                    "population",
+                    &p,
+                    &format!("2 to {MAX_POPULATION} points per generation"),
+                ));
             }
         }
+        // Every evaluation is kept and written: the budget sizes memory and
+        // output (crate::optimize::MAX_BUDGET says why this cap).
         if let Some(b) = spec.budget {
-            if b == 0 {
-                return Err(invalid("budget", &b, "at least 1 evaluation"));
+            if !(1..=MAX_BUDGET).contains(&b) {
+                return Err(invalid(
+                    "budget",
+                    &b,
+                    &format!(
+                        "1 to {MAX_BUDGET} evaluations per controller (docs/TUNING.md; --budget has the same range)"
+                    ),
+                ));
             }
         }
         let o = &spec.objective;
@@ -481,6 +493,13 @@ impl Tuning {
                     &format!("parameters.{name}"),
                     &"[]",
                     "at least one parameter, or leave the controller out for its defaults",
+                ));
+            }
+            if params.len() > MAX_DIMENSION {
+                return Err(invalid(
+                    &format!("parameters.{name}"),
+                    &format!("{} parameters", params.len()),
+                    &format!("at most {MAX_DIMENSION} parameters per controller"),
                 ));
             }
             for (k, p) in params.iter().enumerate() {
