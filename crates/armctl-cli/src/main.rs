@@ -301,7 +301,13 @@ fn compare(
         .map(report::tune::TunedGains::read)
         .transpose()
         .map_err(bad_input)?;
-    report::output::check_inputs(out, "compare", &report::compare::compare_files(), &[file])
+    // The --tuned directory's files are inputs too: an --out into it would
+    // remove the tuning it reads.
+    let mut inputs: Vec<&Path> = vec![file];
+    if let Some(t) = &tuned {
+        inputs.extend(t.inputs());
+    }
+    report::output::check_inputs(out, "compare", &report::compare::compare_files(), &inputs)
         .map_err(bad_input)?;
     let names: Vec<String> = controllers
         .unwrap_or_else(|| {
@@ -314,7 +320,7 @@ fn compare(
         .map(|s| s.trim().to_string())
         .filter(|s| !s.is_empty())
         .collect();
-    let c = armctl_report::compare::compare_with(&scenario, &names, out, &[file], tuned.as_ref())
+    let c = armctl_report::compare::compare_with(&scenario, &names, out, &inputs, tuned.as_ref())
         .map_err(bad_input)?;
     for e in &c.entries {
         println!(

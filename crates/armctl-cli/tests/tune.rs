@@ -254,3 +254,73 @@ fn a_budget_past_the_limit_exits_2_naming_it_and_the_range() {
         assert!(!d.join("out").exists(), "{budget}");
     }
 }
+
+/// Every file under `dir` with its bytes, sorted by path.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let bytes = std::fs::read(&p).unwrap();
+                out.push((p, bytes));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn compare_refuses_to_write_into_the_tuned_directory_it_reads() {
+    // Was exit 0, with tuned.json, tuned/, tuning.csv and report.md removed.
+    let d = tmp("tuned-out");
+    let file = setup(&d);
+    let out = d.join("out");
+    let o = armctl()
+        .args(["tune", file.to_str().unwrap(), "--budget", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let before = snapshot(&out);
+    assert!(before.len() >= 8, "{before:?}");
+    let o = armctl()
+        .args([
+            "compare",
+            d.join("base.toml").to_str().unwrap(),
+            "--controllers",
+            "ctc",
+            "--tuned",
+        ])
+        .arg(&out)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("would overwrite this input file") && err.contains(out.to_str().unwrap()),
+        "{err}"
+    );
+    assert!(snapshot(&out) == before, "the tuned directory changed");
+    // Another directory is fine.
+    let o = armctl()
+        .args([
+            "compare",
+            d.join("base.toml").to_str().unwrap(),
+            "--controllers",
+            "ctc",
+            "--tuned",
+        ])
+        .arg(&out)
+        .arg("--out")
+        .arg(out.join("cmp"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

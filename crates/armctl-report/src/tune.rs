@@ -478,6 +478,9 @@ pub struct TunedGains {
     pub tuning_file: String,
     /// Per controller, its (key, value) pairs.
     pub controllers: Vec<(String, Vec<(String, f64)>)>,
+    /// The directory's files (its manifest and every file it lists): the
+    /// inputs a comparison must not overwrite.
+    pub files: Vec<std::path::PathBuf>,
 }
 
 impl TunedGains {
@@ -490,11 +493,12 @@ impl TunedGains {
             message,
         };
         // Only a finished tuning: its manifest complete and listing tuned.json.
-        crate::output::check_whole(dir, &["tune"], &["tuned.json"]).map_err(|m| {
-            bad(format!(
-                "--tuned takes a directory written by `armctl tune` (its tuned.json): {m}"
-            ))
-        })?;
+        let manifest =
+            crate::output::check_whole(dir, &["tune"], &["tuned.json"]).map_err(|m| {
+                bad(format!(
+                    "--tuned takes a directory written by `armctl tune` (its tuned.json): {m}"
+                ))
+            })?;
         let text = std::fs::read_to_string(&path).map_err(|e| {
             bad(format!(
                 "cannot read it ({e}): --tuned takes a directory written by `armctl tune`"
@@ -523,11 +527,20 @@ impl TunedGains {
             }
             controllers.push((name.clone(), kv));
         }
+        let files = std::iter::once(dir.join(crate::output::MANIFEST))
+            .chain(manifest.files.iter().map(|f| dir.join(&f.path)))
+            .collect();
         Ok(Self {
             dir: dir.display().to_string(),
             tuning_file: v["tuning_file"].as_str().unwrap_or("").to_string(),
             controllers,
+            files,
         })
+    }
+
+    /// The directory's files as inputs (for [`crate::output::OutputDir::begin`]).
+    pub fn inputs(&self) -> Vec<&Path> {
+        self.files.iter().map(|p| p.as_path()).collect()
     }
 
     /// The controllers with tuned values.
