@@ -179,6 +179,27 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
             ),
             "parameters.smc[0].key",
         ),
+        // Was accepted and ignored: a controller name that is none.
+        (
+            format!("{TUNING}[[parameters.zz]]\nkey = \"controller.kp\"\nlow = 1.0\nhigh = 5.0\n"),
+            "parameters.zz",
+        ),
+        // Was checked, then discarded: the case's [controller] is replaced
+        // by each tuned controller's.
+        (
+            TUNING.replace(
+                "scenario = \"base.toml\"\n[[test]]",
+                "scenario = \"base.toml\"\nset = { \"controller.k1\" = 1e5 }\n[[test]]",
+            ),
+            "train[0].set.\"controller.k1\"",
+        ),
+        (
+            TUNING.replace(
+                "set = { \"sensor.position_noise\" = 1e-4 }",
+                "scale = { \"controller.kp\" = 2.0 }",
+            ),
+            "test[0].scale.\"controller.kp\"",
+        ),
     ];
     for (text, key) in cases {
         std::fs::write(&file, text).unwrap();
@@ -193,6 +214,12 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
             err.contains(key) && err.contains("tune.toml"),
             "{key}: {err}"
         );
+        if key == "parameters.zz" {
+            assert!(err.contains("pd, pid, ctc"), "{err}");
+        }
+        if key.contains("controller.") {
+            assert!(err.contains("[[parameters.<controller>]]"), "{err}");
+        }
         assert!(!d.join("out").exists(), "{key}");
     }
     // Command-line errors too.
@@ -323,4 +350,100 @@ fn compare_refuses_to_write_into_the_tuned_directory_it_reads() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// The parameter columns of a `tuning.csv` (those named `controller.*`).
+fn parameter_columns(csv: &str) -> Vec<String> {
+    csv.lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .filter(|c| c.starts_with("controller."))
+        .map(|c| c.to_string())
+        .collect()
+}
+
+#[test]
+fn the_default_pd_and_pid_parameters_follow_the_arms_joint_count() {
+    // Were kp[0], kp[1], kd[0], kd[1] (and ki[0], ki[1]) on every arm: two
+    // of the UR5's six joints tuned, a 1-joint arm refused.
+    let d = tmp("joints");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let one_link = r#"<?xml version="1.0"?>
+<robot name="one_link">
+  <link name="base"/>
+  <link name="link1">
+    <inertial>
+      <origin xyz="0.5 0 0" rpy="0 0 0"/>
+      <mass value="1.0"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0833" iyz="0" izz="0.0833"/>
+    </inertial>
+  </link>
+  <joint name="joint1" type="revolute">
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <parent link="base"/>
+    <child link="link1"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="-3.14159" upper="3.14159" effort="150" velocity="10"/>
+  </joint>
+</robot>
+"#;
+    std::fs::write(d.join("one.urdf"), one_link).unwrap();
+    std::fs::write(
+        d.join("one.toml"),
+        "duration = 0.05\n[plant]\nurdf = \"one.urdf\"\nq0 = [0.2]\n[controller]\nkind = \"pd\"\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("ur5.toml"),
+        format!(
+            "duration = 0.05\n[plant]\nurdf = \"{root}/robots/ur5/ur5.urdf\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n[controller]\nkind = \"pd\"\n"
+        ),
+    )
+    .unwrap();
+    for (arm, joints) in [("one", 1), ("ur5", 6)] {
+        let file = d.join(format!("tune-{arm}.toml"));
+        std::fs::write(
+            &file,
+            format!(
+                "seed = 1\nbudget = 1\ncontrollers = [\"pd\", \"pid\"]\n[[train]]\nname = \"a\"\nscenario = \"{arm}.toml\"\n[objective]\nterms = [{{ metric = \"rms\", weight = 1.0 }}]\n"
+            ),
+        )
+        .unwrap();
+        let out = d.join(format!("out-{arm}"));
+        let o = armctl()
+            .arg("tune")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{arm}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let mut want: Vec<String> = Vec::new();
+        for gain in ["kp", "kd", "ki"] {
+            want.extend((0..joints).map(|i| format!("controller.{gain}[{i}]")));
+        }
+        let csv = std::fs::read_to_string(out.join("tuning.csv")).unwrap();
+        let mut got = parameter_columns(&csv);
+        got.sort();
+        want.sort();
+        assert_eq!(got, want, "{arm}");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("tuned.json")).unwrap())
+                .unwrap();
+        assert_eq!(
+            json["controllers"]["pd"].as_array().unwrap().len(),
+            2 * joints,
+            "{arm}"
+        );
+        assert_eq!(
+            json["controllers"]["pid"].as_array().unwrap().len(),
+            3 * joints,
+            "{arm}"
+        );
+    }
 }

@@ -152,7 +152,7 @@ impl Problem {
         let (specs, origin): (Vec<ParameterSpec>, String) = match tuning.spec.parameters.get(name) {
             Some(p) => (p.clone(), format!("parameters.{name}")),
             None => (
-                default_parameters(name),
+                default_parameters(name, tuning.train[0].scenario.joints()),
                 format!("the default parameters of {name} (docs/TUNING.md)"),
             ),
         };
@@ -281,9 +281,40 @@ fn check_options(opts: &TuneOptions) -> Result<()> {
     Ok(())
 }
 
+/// `text` cut to at most 80 characters, with "..." where it was cut (the
+/// echo of a value in a message).
+fn echo(text: &str) -> String {
+    if text.chars().count() <= 80 {
+        text.to_string()
+    } else {
+        format!("{}...", text.chars().take(77).collect::<String>())
+    }
+}
+
+/// Checks that every `[parameters.<name>]` of the tuning file names a
+/// controller (one not tuned in this run is allowed: `--controllers` may
+/// leave it out).
+fn check_parameters(tuning: &Tuning) -> Result<()> {
+    for name in tuning.spec.parameters.keys() {
+        if !ALL_CONTROLLERS.contains(&name.as_str()) {
+            return Err(Error::Input {
+                file: tuning.source.clone(),
+                message: format!(
+                    "invalid value for `parameters.{}`: {:?} (not a controller; [[parameters.<controller>]] takes one of {})",
+                    echo(name),
+                    echo(name),
+                    ALL_CONTROLLERS.join(", ")
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Tunes the controllers (nothing written).
 pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
     check_options(opts)?;
+    check_parameters(tuning)?;
     // Every problem is built (and every key checked) before any run.
     let problems: Vec<Problem> = opts
         .controllers
@@ -411,6 +442,7 @@ pub fn tune(
     inputs: &[&Path],
 ) -> Result<TuneOutcome> {
     check_options(opts)?;
+    check_parameters(tuning)?;
     crate::output::check_inputs(out, "tune", &tune_files(), inputs)?;
     let tuned = tune_only(tuning, opts)?;
     let dir = OutputDir::begin(out, "tune", &tune_files(), inputs)?;

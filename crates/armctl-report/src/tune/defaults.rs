@@ -13,16 +13,21 @@ fn p(key: &str, low: f64, high: f64, scale: ScaleName) -> ParameterSpec {
 }
 
 /// The default parameters of controller `name` (`armctl compare`'s
-/// names), with their bounds and scales; empty for an unknown name.
-pub fn default_parameters(name: &str) -> Vec<ParameterSpec> {
+/// names) on an arm of `joints` joints, with their bounds and scales; empty
+/// for an unknown name. pd's and pid's gains are one per joint
+/// (`controller.kp[0]` to `controller.kp[joints - 1]`, the same for kd and
+/// ki); the others' are scalars.
+pub fn default_parameters(name: &str, joints: usize) -> Vec<ParameterSpec> {
     use ScaleName::{Linear, Log};
+    let per_joint = |gain: &str, low: f64, high: f64| -> Vec<ParameterSpec> {
+        (0..joints)
+            .map(|i| p(&format!("controller.{gain}[{i}]"), low, high, Log))
+            .collect()
+    };
     let pd = || {
-        vec![
-            p("controller.kp[0]", 10.0, 1.0e4, Log),
-            p("controller.kp[1]", 10.0, 1.0e4, Log),
-            p("controller.kd[0]", 0.5, 500.0, Log),
-            p("controller.kd[1]", 0.5, 500.0, Log),
-        ]
+        let mut v = per_joint("kp", 10.0, 1.0e4);
+        v.extend(per_joint("kd", 0.5, 500.0));
+        v
     };
     let surface = || {
         vec![
@@ -35,8 +40,7 @@ pub fn default_parameters(name: &str) -> Vec<ParameterSpec> {
         "pd" => pd(),
         "pid" => {
             let mut v = pd();
-            v.push(p("controller.ki[0]", 1.0, 1.0e4, Log));
-            v.push(p("controller.ki[1]", 1.0, 1.0e4, Log));
+            v.extend(per_joint("ki", 1.0, 1.0e4));
             v
         }
         "ctc" => vec![
@@ -81,4 +85,29 @@ pub fn default_parameters(name: &str) -> Vec<ParameterSpec> {
 /// repaired design without its friction estimate): the funnel penalty applies.
 pub fn has_funnel(name: &str) -> bool {
     name == "ftsm" || name.starts_with("faftpc")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pd_and_pid_tune_every_joint_of_the_arm() {
+        // Were kp[0], kp[1], kd[0], kd[1] (and ki[0], ki[1]) whatever the arm.
+        for joints in [1, 2, 6] {
+            let keys = |name| -> Vec<String> {
+                default_parameters(name, joints)
+                    .into_iter()
+                    .map(|p| p.key)
+                    .collect()
+            };
+            let mut want: Vec<String> = Vec::new();
+            for gain in ["kp", "kd", "ki"] {
+                want.extend((0..joints).map(|i| format!("controller.{gain}[{i}]")));
+            }
+            assert_eq!(keys("pid"), want);
+            assert_eq!(keys("pd"), want[..2 * joints]);
+            assert_eq!(keys("smc").len(), 4);
+        }
+    }
 }

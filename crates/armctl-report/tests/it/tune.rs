@@ -195,8 +195,9 @@ fn every_controllers_default_parameters_exist_and_start_within_their_bounds() {
         progress: &|_, _| {},
     };
     let tuned = armctl_report::tune::tune_only(&t, &opts).unwrap();
+    let joints = t.train[0].scenario.joints();
     for (name, t) in all.iter().zip(&tuned) {
-        let defaults = armctl_report::tune::default_parameters(name);
+        let defaults = armctl_report::tune::default_parameters(name, joints);
         assert!(!defaults.is_empty(), "{name}");
         assert_eq!(t.parameters.len(), defaults.len(), "{name}");
         for p in &t.parameters {

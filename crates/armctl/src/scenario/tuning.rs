@@ -530,6 +530,23 @@ impl Tuning {
                 })?;
                 let mut tree = toml::Value::try_from(&base.spec)
                     .map_err(|e| err(format!("{}: {e}", field("scenario"))))?;
+                // Each controller's scenario on the case replaces its
+                // [controller] (docs/TUNING.md): a change there would be
+                // checked, then discarded.
+                for key in cs.set.keys().chain(cs.scale.keys()) {
+                    if key.split(['.', '[']).next() == Some("controller") {
+                        let kind = if cs.set.contains_key(key) {
+                            "set"
+                        } else {
+                            "scale"
+                        };
+                        return Err(invalid(
+                            &format!("{}.\"{}\"", field(kind), super::locate::shorten(key, 80)),
+                            &format!("{:?}", super::locate::shorten(key, 80)),
+                            "not a key under `controller`: each tuned controller's scenario on the case replaces the case's [controller] with its own, so the change would have no effect; tune a controller's values with [[parameters.<controller>]] (docs/TUNING.md)",
+                        ));
+                    }
+                }
                 for (key, v) in &cs.set {
                     set_value(&mut tree, key, v)
                         .map_err(|m| invalid(&format!("{}.\"{key}\"", field("set")), v, &m))?;
@@ -654,6 +671,15 @@ high = 10.0
             (
                 GOOD.replace("[0.3, 0.4]", "[0.3]"),
                 "train[0].set.\"plant.q0\"",
+            ),
+            // The case's [controller] is replaced by each tuned one's.
+            (
+                GOOD.replace("\"friction.fs\" = 2.0", "\"controller.k1\" = 1e5"),
+                "train[0].set.\"controller.k1\"",
+            ),
+            (
+                GOOD.replace("\"friction.mu2\"", "\"controller.kp[0]\""),
+                "train[0].scale.\"controller.kp[0]\"",
             ),
         ];
         for (text, key) in cases {
