@@ -301,6 +301,9 @@ fn compare(
         .map(report::tune::TunedGains::read)
         .transpose()
         .map_err(bad_input)?;
+    if let Some(t) = &tuned {
+        t.check_arm(&scenario).map_err(bad_input)?;
+    }
     // The --tuned directory's files are inputs too: an --out into it would
     // remove the tuning it reads.
     let mut inputs: Vec<&Path> = vec![file];

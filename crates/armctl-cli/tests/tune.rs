@@ -447,3 +447,67 @@ fn the_default_pd_and_pid_parameters_follow_the_arms_joint_count() {
         );
     }
 }
+
+#[test]
+fn compare_refuses_gains_tuned_on_an_arm_of_another_joint_count() {
+    // Was exit 0, a 2-joint tuning's gains landing on the UR5's joints 1-2.
+    let d = tmp("arm");
+    setup(&d);
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    std::fs::write(
+        d.join("ur5.toml"),
+        format!(
+            "duration = 0.05\n[plant]\nurdf = \"{root}/robots/ur5/ur5.urdf\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n[controller]\nkind = \"pd\"\n"
+        ),
+    )
+    .unwrap();
+    for (tuned_on, compared, want) in [
+        ("base.toml", "ur5.toml", "an arm of 2 joints"),
+        ("ur5.toml", "base.toml", "an arm of 6 joints"),
+    ] {
+        let file = d.join(format!("tune-{tuned_on}"));
+        std::fs::write(
+            &file,
+            format!(
+                "budget = 1\ncontrollers = [\"pd\"]\n[[train]]\nname = \"a\"\nscenario = \"{tuned_on}\"\n[objective]\nterms = [{{ metric = \"rms\", weight = 1.0 }}]\n"
+            ),
+        )
+        .unwrap();
+        let out = d.join(format!("out-{tuned_on}"));
+        let o = armctl()
+            .arg("tune")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("tuned.json")).unwrap())
+                .unwrap();
+        let joints = if tuned_on == "ur5.toml" { 6 } else { 2 };
+        assert_eq!(json["joints"], joints);
+        let cmp = d.join(format!("cmp-{tuned_on}"));
+        let o = armctl()
+            .args([
+                "compare",
+                d.join(compared).to_str().unwrap(),
+                "--controllers",
+                "pd",
+                "--tuned",
+            ])
+            .arg(&out)
+            .arg("--out")
+            .arg(&cmp)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{tuned_on} on {compared}: {err}");
+        let has = if compared == "ur5.toml" { 6 } else { 2 };
+        assert!(
+            err.contains("tuned.json") && err.contains(want) && err.contains(&format!("has {has}")),
+            "{err}"
+        );
+        assert!(!cmp.exists());
+    }
+}

@@ -256,6 +256,10 @@ pub fn run_entries(
             format!("known controllers: {}", ALL_CONTROLLERS.join(", ")),
         ));
     }
+    // Tuned gains of another arm are an input error, not rejected rows.
+    if let Some(t) = tuned {
+        t.check_arm(base)?;
+    }
     let settings = MetricSettings::default();
     let entries: Vec<Entry> = names
         .par_iter()

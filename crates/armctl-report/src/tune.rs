@@ -484,6 +484,8 @@ pub fn tune(
         "tuning_file": tuning.source,
         "budget": opts.budget,
         "seed": tuning.spec.seed,
+        // The arm's: `armctl compare --tuned` refuses another arm's scenario.
+        "joints": tuning.train[0].scenario.joints(),
         "controllers": json,
     });
     let mut text = serde_json::to_string_pretty(&doc).expect("json");
@@ -508,6 +510,8 @@ pub struct TunedGains {
     pub dir: String,
     /// The tuning file it came from.
     pub tuning_file: String,
+    /// The tuned arm's number of joints.
+    pub joints: usize,
     /// Per controller, its (key, value) pairs.
     pub controllers: Vec<(String, Vec<(String, f64)>)>,
     /// The directory's files (its manifest and every file it lists): the
@@ -538,6 +542,17 @@ impl TunedGains {
         })?;
         let v: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+        // Gains by joint index only fit the arm they were tuned on.
+        let joints = v["joints"]
+            .as_u64()
+            .and_then(|j| usize::try_from(j).ok())
+            .filter(|j| *j >= 1)
+            .ok_or_else(|| {
+                bad(format!(
+                    "`joints` = {}: the tuned arm's number of joints (1 or more) is needed, to check the compared scenario's; a tuned.json without it was written by an older armctl tune: tune again",
+                    echo(&v["joints"].to_string())
+                ))
+            })?;
         let mut controllers = Vec::new();
         let map = v["controllers"]
             .as_object()
@@ -565,6 +580,7 @@ impl TunedGains {
         Ok(Self {
             dir: dir.display().to_string(),
             tuning_file: v["tuning_file"].as_str().unwrap_or("").to_string(),
+            joints,
             controllers,
             files,
         })
@@ -573,6 +589,24 @@ impl TunedGains {
     /// The directory's files as inputs (for [`crate::output::OutputDir::begin`]).
     pub fn inputs(&self) -> Vec<&Path> {
         self.files.iter().map(|p| p.as_path()).collect()
+    }
+
+    /// Refuses (a bad-input error) a scenario whose arm has another number
+    /// of joints than the tuned one: the gains are set by joint index
+    /// (`controller.kp[1]`), so they would land on the wrong joints or
+    /// fail.
+    pub fn check_arm(&self, scenario: &Scenario) -> Result<()> {
+        let n = scenario.joints();
+        if n == self.joints {
+            return Ok(());
+        }
+        Err(Error::Input {
+            file: format!("{}/tuned.json", self.dir),
+            message: format!(
+                "`joints` = {}: the gains were tuned on an arm of {} joints (on `{}`), and the compared scenario {} has {n}; --tuned takes a tuning of the compared arm",
+                self.joints, self.joints, self.tuning_file, scenario.source
+            ),
+        })
     }
 
     /// The controllers with tuned values.
