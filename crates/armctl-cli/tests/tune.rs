@@ -179,6 +179,27 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
             ),
             "parameters.smc[0].key",
         ),
+        // Was accepted and ignored: a controller name that is none.
+        (
+            format!("{TUNING}[[parameters.zz]]\nkey = \"controller.kp\"\nlow = 1.0\nhigh = 5.0\n"),
+            "parameters.zz",
+        ),
+        // Was checked, then discarded: the case's [controller] is replaced
+        // by each tuned controller's.
+        (
+            TUNING.replace(
+                "scenario = \"base.toml\"\n[[test]]",
+                "scenario = \"base.toml\"\nset = { \"controller.k1\" = 1e5 }\n[[test]]",
+            ),
+            "train[0].set.\"controller.k1\"",
+        ),
+        (
+            TUNING.replace(
+                "set = { \"sensor.position_noise\" = 1e-4 }",
+                "scale = { \"controller.kp\" = 2.0 }",
+            ),
+            "test[0].scale.\"controller.kp\"",
+        ),
     ];
     for (text, key) in cases {
         std::fs::write(&file, text).unwrap();
@@ -193,6 +214,12 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
             err.contains(key) && err.contains("tune.toml"),
             "{key}: {err}"
         );
+        if key == "parameters.zz" {
+            assert!(err.contains("pd, pid, ctc"), "{err}");
+        }
+        if key.contains("controller.") {
+            assert!(err.contains("[[parameters.<controller>]]"), "{err}");
+        }
         assert!(!d.join("out").exists(), "{key}");
     }
     // Command-line errors too.
@@ -213,5 +240,274 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{key}: {err}");
         assert!(err.contains(key), "{key}: {err}");
+    }
+}
+
+#[test]
+fn a_budget_past_the_limit_exits_2_naming_it_and_the_range() {
+    // Was an abort (an allocation of 4.8 TB in the optimiser, exit 134) for
+    // the file's budget and a capacity-overflow panic (exit 101) for the flag.
+    let d = tmp("budget");
+    let file = setup(&d);
+    std::fs::write(&file, TUNING.replace("budget = 6", "budget = 100000000000")).unwrap();
+    let o = armctl()
+        .args(["tune", file.to_str().unwrap(), "--out"])
+        .arg(d.join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("tune.toml")
+            && err.contains("`budget`")
+            && err.contains("100000000000")
+            && err.contains("1 to 100000 evaluations"),
+        "{err}"
+    );
+    assert!(!d.join("out").exists());
+    std::fs::write(&file, TUNING).unwrap();
+    for budget in ["100001", "18446744073709551615"] {
+        let o = armctl()
+            .args(["tune", file.to_str().unwrap(), "--budget", budget, "--out"])
+            .arg(d.join("out"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{budget}: {err}");
+        assert!(
+            err.contains("`--budget`") && err.contains(budget) && err.contains("1 to 100000"),
+            "{budget}: {err}"
+        );
+        assert!(!d.join("out").exists(), "{budget}");
+    }
+}
+
+/// Every file under `dir` with its bytes, sorted by path.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let bytes = std::fs::read(&p).unwrap();
+                out.push((p, bytes));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn compare_refuses_to_write_into_the_tuned_directory_it_reads() {
+    // Was exit 0, with tuned.json, tuned/, tuning.csv and report.md removed.
+    let d = tmp("tuned-out");
+    let file = setup(&d);
+    let out = d.join("out");
+    let o = armctl()
+        .args(["tune", file.to_str().unwrap(), "--budget", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let before = snapshot(&out);
+    assert!(before.len() >= 8, "{before:?}");
+    let o = armctl()
+        .args([
+            "compare",
+            d.join("base.toml").to_str().unwrap(),
+            "--controllers",
+            "ctc",
+            "--tuned",
+        ])
+        .arg(&out)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("would overwrite this input file") && err.contains(out.to_str().unwrap()),
+        "{err}"
+    );
+    assert!(snapshot(&out) == before, "the tuned directory changed");
+    // Another directory is fine.
+    let o = armctl()
+        .args([
+            "compare",
+            d.join("base.toml").to_str().unwrap(),
+            "--controllers",
+            "ctc",
+            "--tuned",
+        ])
+        .arg(&out)
+        .arg("--out")
+        .arg(out.join("cmp"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// The parameter columns of a `tuning.csv` (those named `controller.*`).
+fn parameter_columns(csv: &str) -> Vec<String> {
+    csv.lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .filter(|c| c.starts_with("controller."))
+        .map(|c| c.to_string())
+        .collect()
+}
+
+#[test]
+fn the_default_pd_and_pid_parameters_follow_the_arms_joint_count() {
+    // Were kp[0], kp[1], kd[0], kd[1] (and ki[0], ki[1]) on every arm: two
+    // of the UR5's six joints tuned, a 1-joint arm refused.
+    let d = tmp("joints");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let one_link = r#"<?xml version="1.0"?>
+<robot name="one_link">
+  <link name="base"/>
+  <link name="link1">
+    <inertial>
+      <origin xyz="0.5 0 0" rpy="0 0 0"/>
+      <mass value="1.0"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0833" iyz="0" izz="0.0833"/>
+    </inertial>
+  </link>
+  <joint name="joint1" type="revolute">
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <parent link="base"/>
+    <child link="link1"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="-3.14159" upper="3.14159" effort="150" velocity="10"/>
+  </joint>
+</robot>
+"#;
+    std::fs::write(d.join("one.urdf"), one_link).unwrap();
+    std::fs::write(
+        d.join("one.toml"),
+        "duration = 0.05\n[plant]\nurdf = \"one.urdf\"\nq0 = [0.2]\n[controller]\nkind = \"pd\"\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("ur5.toml"),
+        format!(
+            "duration = 0.05\n[plant]\nurdf = \"{root}/robots/ur5/ur5.urdf\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n[controller]\nkind = \"pd\"\n"
+        ),
+    )
+    .unwrap();
+    for (arm, joints) in [("one", 1), ("ur5", 6)] {
+        let file = d.join(format!("tune-{arm}.toml"));
+        std::fs::write(
+            &file,
+            format!(
+                "seed = 1\nbudget = 1\ncontrollers = [\"pd\", \"pid\"]\n[[train]]\nname = \"a\"\nscenario = \"{arm}.toml\"\n[objective]\nterms = [{{ metric = \"rms\", weight = 1.0 }}]\n"
+            ),
+        )
+        .unwrap();
+        let out = d.join(format!("out-{arm}"));
+        let o = armctl()
+            .arg("tune")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{arm}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let mut want: Vec<String> = Vec::new();
+        for gain in ["kp", "kd", "ki"] {
+            want.extend((0..joints).map(|i| format!("controller.{gain}[{i}]")));
+        }
+        let csv = std::fs::read_to_string(out.join("tuning.csv")).unwrap();
+        let mut got = parameter_columns(&csv);
+        got.sort();
+        want.sort();
+        assert_eq!(got, want, "{arm}");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("tuned.json")).unwrap())
+                .unwrap();
+        assert_eq!(
+            json["controllers"]["pd"].as_array().unwrap().len(),
+            2 * joints,
+            "{arm}"
+        );
+        assert_eq!(
+            json["controllers"]["pid"].as_array().unwrap().len(),
+            3 * joints,
+            "{arm}"
+        );
+    }
+}
+
+#[test]
+fn compare_refuses_gains_tuned_on_an_arm_of_another_joint_count() {
+    // Was exit 0, a 2-joint tuning's gains landing on the UR5's joints 1-2.
+    let d = tmp("arm");
+    setup(&d);
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    std::fs::write(
+        d.join("ur5.toml"),
+        format!(
+            "duration = 0.05\n[plant]\nurdf = \"{root}/robots/ur5/ur5.urdf\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n[controller]\nkind = \"pd\"\n"
+        ),
+    )
+    .unwrap();
+    for (tuned_on, compared, want) in [
+        ("base.toml", "ur5.toml", "an arm of 2 joints"),
+        ("ur5.toml", "base.toml", "an arm of 6 joints"),
+    ] {
+        let file = d.join(format!("tune-{tuned_on}"));
+        std::fs::write(
+            &file,
+            format!(
+                "budget = 1\ncontrollers = [\"pd\"]\n[[train]]\nname = \"a\"\nscenario = \"{tuned_on}\"\n[objective]\nterms = [{{ metric = \"rms\", weight = 1.0 }}]\n"
+            ),
+        )
+        .unwrap();
+        let out = d.join(format!("out-{tuned_on}"));
+        let o = armctl()
+            .arg("tune")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("tuned.json")).unwrap())
+                .unwrap();
+        let joints = if tuned_on == "ur5.toml" { 6 } else { 2 };
+        assert_eq!(json["joints"], joints);
+        let cmp = d.join(format!("cmp-{tuned_on}"));
+        let o = armctl()
+            .args([
+                "compare",
+                d.join(compared).to_str().unwrap(),
+                "--controllers",
+                "pd",
+                "--tuned",
+            ])
+            .arg(&out)
+            .arg("--out")
+            .arg(&cmp)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{tuned_on} on {compared}: {err}");
+        let has = if compared == "ur5.toml" { 6 } else { 2 };
+        assert!(
+            err.contains("tuned.json") && err.contains(want) && err.contains(&format!("has {has}")),
+            "{err}"
+        );
+        assert!(!cmp.exists());
     }
 }

@@ -152,7 +152,7 @@ impl Problem {
         let (specs, origin): (Vec<ParameterSpec>, String) = match tuning.spec.parameters.get(name) {
             Some(p) => (p.clone(), format!("parameters.{name}")),
             None => (
-                default_parameters(name),
+                default_parameters(name, tuning.train[0].scenario.joints()),
                 format!("the default parameters of {name} (docs/TUNING.md)"),
             ),
         };
@@ -259,11 +259,15 @@ fn check_options(opts: &TuneOptions) -> Result<()> {
             ));
         }
     }
-    if opts.budget == 0 {
+    // Every evaluation is kept and written (armctl::optimize::MAX_BUDGET).
+    if !(1..=optimize::MAX_BUDGET).contains(&opts.budget) {
         return Err(Error::invalid(
             "--budget",
-            0,
-            "at least 1 evaluation per controller",
+            opts.budget,
+            format!(
+                "1 to {} evaluations per controller (docs/TUNING.md; the tuning file's `budget` has the same range)",
+                optimize::MAX_BUDGET
+            ),
         ));
     }
     if let Some(t) = opts.threads {
@@ -278,9 +282,40 @@ fn check_options(opts: &TuneOptions) -> Result<()> {
     Ok(())
 }
 
+/// `text` cut to at most 80 characters, with "..." where it was cut (the
+/// echo of a value in a message).
+fn echo(text: &str) -> String {
+    if text.chars().count() <= 80 {
+        text.to_string()
+    } else {
+        format!("{}...", text.chars().take(77).collect::<String>())
+    }
+}
+
+/// Checks that every `[parameters.<name>]` of the tuning file names a
+/// controller (one not tuned in this run is allowed: `--controllers` may
+/// leave it out).
+fn check_parameters(tuning: &Tuning) -> Result<()> {
+    for name in tuning.spec.parameters.keys() {
+        if !ALL_CONTROLLERS.contains(&name.as_str()) {
+            return Err(Error::Input {
+                file: tuning.source.clone(),
+                message: format!(
+                    "invalid value for `parameters.{}`: {:?} (not a controller; [[parameters.<controller>]] takes one of {})",
+                    echo(name),
+                    echo(name),
+                    ALL_CONTROLLERS.join(", ")
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Tunes the controllers (nothing written).
 pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
     check_options(opts)?;
+    check_parameters(tuning)?;
     // Every problem is built (and every key checked) before any run.
     let problems: Vec<Problem> = opts
         .controllers
@@ -299,6 +334,7 @@ pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
         sigma0: tuning.spec.sigma0,
         population: tuning.spec.population,
     };
+    // At most MAX_BUDGET x ALL_CONTROLLERS.len() (checked above).
     let total = opts.budget * problems.len();
     let mut done = 0usize;
     let mut out = Vec::new();
@@ -407,6 +443,7 @@ pub fn tune(
     inputs: &[&Path],
 ) -> Result<TuneOutcome> {
     check_options(opts)?;
+    check_parameters(tuning)?;
     crate::output::check_inputs(out, "tune", &tune_files(), inputs)?;
     let tuned = tune_only(tuning, opts)?;
     let dir = OutputDir::begin(out, "tune", &tune_files(), inputs)?;
@@ -448,6 +485,8 @@ pub fn tune(
         "tuning_file": tuning.source,
         "budget": opts.budget,
         "seed": tuning.spec.seed,
+        // The arm's: `armctl compare --tuned` refuses another arm's scenario.
+        "joints": tuning.train[0].scenario.joints(),
         "controllers": json,
     });
     let mut text = serde_json::to_string_pretty(&doc).expect("json");
@@ -472,8 +511,13 @@ pub struct TunedGains {
     pub dir: String,
     /// The tuning file it came from.
     pub tuning_file: String,
+    /// The tuned arm's number of joints.
+    pub joints: usize,
     /// Per controller, its (key, value) pairs.
     pub controllers: Vec<(String, Vec<(String, f64)>)>,
+    /// The directory's files (its manifest and every file it lists): the
+    /// inputs a comparison must not overwrite.
+    pub files: Vec<std::path::PathBuf>,
 }
 
 impl TunedGains {
@@ -486,11 +530,12 @@ impl TunedGains {
             message,
         };
         // Only a finished tuning: its manifest complete and listing tuned.json.
-        crate::output::check_whole(dir, &["tune"], &["tuned.json"]).map_err(|m| {
-            bad(format!(
-                "--tuned takes a directory written by `armctl tune` (its tuned.json): {m}"
-            ))
-        })?;
+        let manifest =
+            crate::output::check_whole(dir, &["tune"], &["tuned.json"]).map_err(|m| {
+                bad(format!(
+                    "--tuned takes a directory written by `armctl tune` (its tuned.json): {m}"
+                ))
+            })?;
         let text = std::fs::read_to_string(&path).map_err(|e| {
             bad(format!(
                 "cannot read it ({e}): --tuned takes a directory written by `armctl tune`"
@@ -498,6 +543,17 @@ impl TunedGains {
         })?;
         let v: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+        // Gains by joint index only fit the arm they were tuned on.
+        let joints = v["joints"]
+            .as_u64()
+            .and_then(|j| usize::try_from(j).ok())
+            .filter(|j| *j >= 1)
+            .ok_or_else(|| {
+                bad(format!(
+                    "`joints` = {}: the tuned arm's number of joints (1 or more) is needed, to check the compared scenario's; a tuned.json without it was written by an older armctl tune: tune again",
+                    echo(&v["joints"].to_string())
+                ))
+            })?;
         let mut controllers = Vec::new();
         let map = v["controllers"]
             .as_object()
@@ -519,10 +575,38 @@ impl TunedGains {
             }
             controllers.push((name.clone(), kv));
         }
+        let files = std::iter::once(dir.join(crate::output::MANIFEST))
+            .chain(manifest.files.iter().map(|f| dir.join(&f.path)))
+            .collect();
         Ok(Self {
             dir: dir.display().to_string(),
             tuning_file: v["tuning_file"].as_str().unwrap_or("").to_string(),
+            joints,
             controllers,
+            files,
+        })
+    }
+
+    /// The directory's files as inputs (for [`crate::output::OutputDir::begin`]).
+    pub fn inputs(&self) -> Vec<&Path> {
+        self.files.iter().map(|p| p.as_path()).collect()
+    }
+
+    /// Refuses (a bad-input error) a scenario whose arm has another number
+    /// of joints than the tuned one: the gains are set by joint index
+    /// (`controller.kp[1]`), so they would land on the wrong joints or
+    /// fail.
+    pub fn check_arm(&self, scenario: &Scenario) -> Result<()> {
+        let n = scenario.joints();
+        if n == self.joints {
+            return Ok(());
+        }
+        Err(Error::Input {
+            file: format!("{}/tuned.json", self.dir),
+            message: format!(
+                "`joints` = {}: the gains were tuned on an arm of {} joints (on `{}`), and the compared scenario {} has {n}; --tuned takes a tuning of the compared arm",
+                self.joints, self.joints, self.tuning_file, scenario.source
+            ),
         })
     }
 

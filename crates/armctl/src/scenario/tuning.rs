@@ -8,7 +8,7 @@ use super::sweep::{keys_overlap, lookup, set};
 use super::Scenario;
 use crate::error::{Error, Result};
 use crate::metrics::Metrics;
-use crate::optimize::{Bound, Scale};
+use crate::optimize::{Bound, Scale, MAX_BUDGET, MAX_DIMENSION, MAX_POPULATION};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -425,13 +425,25 @@ impl Tuning {
             return Err(invalid("sigma0", &spec.sigma0, "0 < sigma0 <= 1"));
         }
         if let Some(p) = spec.population {
-            if p < 2 {
-                return Err(invalid("population", &p, "at least 2"));
+            if !(2..=MAX_POPULATION).contains(&p) {
+                return Err(invalid(
+                    "population",
+                    &p,
+                    &format!("2 to {MAX_POPULATION} points per generation"),
+                ));
             }
         }
+        // Every evaluation is kept and written: the budget sizes memory and
+        // output (crate::optimize::MAX_BUDGET says why this cap).
         if let Some(b) = spec.budget {
-            if b == 0 {
-                return Err(invalid("budget", &b, "at least 1 evaluation"));
+            if !(1..=MAX_BUDGET).contains(&b) {
+                return Err(invalid(
+                    "budget",
+                    &b,
+                    &format!(
+                        "1 to {MAX_BUDGET} evaluations per controller (docs/TUNING.md; --budget has the same range)"
+                    ),
+                ));
             }
         }
         let o = &spec.objective;
@@ -489,6 +501,13 @@ impl Tuning {
                     "at least one parameter, or leave the controller out for its defaults",
                 ));
             }
+            if params.len() > MAX_DIMENSION {
+                return Err(invalid(
+                    &format!("parameters.{name}"),
+                    &format!("{} parameters", params.len()),
+                    &format!("at most {MAX_DIMENSION} parameters per controller"),
+                ));
+            }
             for (k, p) in params.iter().enumerate() {
                 let field = format!("parameters.{name}[{k}]");
                 p.bound(&field).map_err(|e| e.in_file(label))?;
@@ -538,6 +557,23 @@ impl Tuning {
                                 ),
                             ));
                         }
+                    }
+                }
+                // Each controller's scenario on the case replaces its
+                // [controller] (docs/TUNING.md): a change there would be
+                // checked, then discarded.
+                for key in cs.set.keys().chain(cs.scale.keys()) {
+                    if key.split(['.', '[']).next() == Some("controller") {
+                        let kind = if cs.set.contains_key(key) {
+                            "set"
+                        } else {
+                            "scale"
+                        };
+                        return Err(invalid(
+                            &format!("{}.\"{}\"", field(kind), crate::input::echo(key)),
+                            &format!("{:?}", crate::input::echo(key)),
+                            "not a key under `controller`: each tuned controller's scenario on the case replaces the case's [controller] with its own, so the change would have no effect; tune a controller's values with [[parameters.<controller>]] (docs/TUNING.md)",
+                        ));
                     }
                 }
                 for (key, v) in &cs.set {
@@ -664,6 +700,15 @@ high = 10.0
             (
                 GOOD.replace("[0.3, 0.4]", "[0.3]"),
                 "train[0].set.\"plant.q0\"",
+            ),
+            // The case's [controller] is replaced by each tuned one's.
+            (
+                GOOD.replace("\"friction.fs\" = 2.0", "\"controller.k1\" = 1e5"),
+                "train[0].set.\"controller.k1\"",
+            ),
+            (
+                GOOD.replace("\"friction.mu2\"", "\"controller.kp[0]\""),
+                "train[0].scale.\"controller.kp[0]\"",
             ),
         ];
         for (text, key) in cases {
