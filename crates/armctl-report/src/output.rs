@@ -326,7 +326,7 @@ impl OutputDir {
     /// among the files that would be removed or replaced, nothing is touched
     /// and the error (a bad-input error) says so.
     ///
-    /// The directory's lock ([`lock_dir`]) is taken before anything in it is
+    /// The directory's lock (`lock_dir`) is taken before anything in it is
     /// touched and held until [`Self::finish`] has written the manifest (or
     /// the output is dropped): a second process writing into the same
     /// directory is refused (a bad-input error) and touches nothing.

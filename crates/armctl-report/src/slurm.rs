@@ -511,9 +511,13 @@ impl SlurmJob {
             || info.total != self.total
             || info.shard != Some((k, self.tasks))
         {
+            let shard = match info.shard {
+                Some((k, n)) => format!("shard {k}/{n}"),
+                None => "the whole sweep".to_string(),
+            };
             return ShardState::Incomplete(format!(
-                "holds another sweep or shard (sweep.json: fingerprint {}, shard {:?})",
-                info.fingerprint, info.shard
+                "holds another sweep or shard (sweep.json: fingerprint {}, {shard}, {} runs; this sweep: fingerprint {}, shard {k}/{}, {} runs)",
+                info.fingerprint, info.total, self.fingerprint, self.tasks, self.total
             ));
         }
         if !info.complete {
