@@ -346,11 +346,19 @@ fn compare(
 fn check(file: &Path) -> anyhow::Result<()> {
     // Read bounded (`check /dev/zero` grew without limit); the loaders
     // below read it again and say what is wrong with it.
-    let is_sweep = armctl::input::read_bounded(file)
+    let text = armctl::input::read_bounded(file)
         .ok()
-        .and_then(|b| String::from_utf8(b).ok())
-        .is_some_and(|t| armctl::scenario::sweep_key(&t).is_some());
-    if is_sweep {
+        .and_then(|b| String::from_utf8(b).ok());
+    let is = |key: fn(&str) -> Option<&'static str>| text.as_deref().and_then(key).is_some();
+    if is(armctl::scenario::tuning_key) {
+        let t = armctl::scenario::tuning::Tuning::from_path(file).map_err(bad_input)?;
+        println!(
+            "{}: ok (tuning file: {} training and {} held-out cases)",
+            file.display(),
+            t.train.len(),
+            t.test.len()
+        );
+    } else if is(armctl::scenario::sweep_key) {
         let s = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;
         println!(
             "{}: ok (sweep of {} runs over {})",

@@ -1689,3 +1689,43 @@ fn slurm_submit_runs_sbatch_for_the_array_then_the_merge_and_resume_resubmits_th
     // The scripts are written all the same, for submission by hand.
     assert!(dir.join("job3/slurm/sweep.sbatch").is_file());
 }
+
+#[test]
+fn check_takes_a_tuning_file_and_run_names_it() {
+    // `check` read a tuning file as a scenario ("unknown field `budget`").
+    let file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/tune/exp1.toml");
+    let out = armctl().arg("check").arg(&file).output().unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        said.contains("ok (tuning file: 1 training and 5 held-out cases)"),
+        "{said}"
+    );
+    let dir = tmp("tuning-file-run");
+    let err = exits(
+        2,
+        armctl()
+            .arg("run")
+            .arg(&file)
+            .arg("--out")
+            .arg(dir.join("o")),
+    );
+    assert!(
+        err.contains("this is a tuning file") && err.contains("armctl tune"),
+        "{err}"
+    );
+    // A tuning file whose case is bad is refused by `check`, naming it.
+    let bad = write(
+        &dir,
+        "t.toml",
+        b"budget = 10\ncontrollers = [\"pd\"]\n[[train]]\nname = \"a\"\nscenario = \"missing.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n",
+    );
+    let err = exits(2, armctl().arg("check").arg(&bad));
+    assert!(err.contains("missing.toml"), "{err}");
+}

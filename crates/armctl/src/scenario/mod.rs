@@ -482,9 +482,21 @@ pub struct Scenario {
 /// a scan of the lines before the first table header (`key = ...`) and of
 /// every table header (`[[axis]]`, `[axis]`, `[base.x]`).
 pub fn sweep_key(text: &str) -> Option<&'static str> {
-    const SWEEP_KEYS: [&str; 2] = ["base", "axis"];
+    top_level_key(text, &["base", "axis"])
+}
+
+/// The key that makes `text` a tuning file (`train` or `objective`, at the
+/// top level, which a tuning file must have and a scenario or sweep cannot),
+/// if one does; told apart as [`sweep_key`] tells a sweep file.
+pub fn tuning_key(text: &str) -> Option<&'static str> {
+    top_level_key(text, &["train", "objective"])
+}
+
+/// The first of `keys` that `text` has at its top level (a key or a table
+/// header), from the TOML tree where it parses, else from its lines.
+fn top_level_key(text: &str, keys: &[&'static str]) -> Option<&'static str> {
     if let Ok(tree) = text.parse::<toml::Table>() {
-        return SWEEP_KEYS.into_iter().find(|k| tree.contains_key(*k));
+        return keys.iter().copied().find(|k| tree.contains_key(*k));
     }
     let first_segment = |key: &str| -> String {
         let key = key.trim();
@@ -504,7 +516,7 @@ pub fn sweep_key(text: &str) -> Option<&'static str> {
             None
         };
         if let Some(key) = key {
-            if let Some(k) = SWEEP_KEYS.into_iter().find(|k| *k == key) {
+            if let Some(k) = keys.iter().copied().find(|k| *k == key) {
                 return Some(k);
             }
         }
@@ -568,6 +580,11 @@ impl Scenario {
         if let Some(key) = sweep_key(text) {
             return Err(err(format!(
                 "this is a sweep file (it has `{key}`), not a scenario: run it with `armctl sweep {label}` (`armctl check` checks a sweep file with its base scenario)"
+            )));
+        }
+        if let Some(key) = tuning_key(text) {
+            return Err(err(format!(
+                "this is a tuning file (it has `{key}`), not a scenario: run it with `armctl tune {label}` (`armctl check` checks a tuning file with its cases' scenarios)"
             )));
         }
         let mut spec: ScenarioFile = locate::from_toml(text).map_err(err)?;

@@ -182,6 +182,28 @@ fn devices_directories_and_huge_files_are_refused_before_reading() {
 }
 
 #[test]
+fn a_tuning_file_is_told_apart_from_a_scenario() {
+    use armctl::scenario::{sweep_key, tuning_key};
+    let top = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/tune");
+    for name in ["exp1.toml", "exp1-noise.toml"] {
+        let text = std::fs::read_to_string(top.join(name)).unwrap();
+        assert!(tuning_key(&text).is_some(), "{name}");
+        assert_eq!(sweep_key(&text), None, "{name}");
+        let m = refused(&text);
+        assert!(
+            m.contains("this is a tuning file") && m.contains("armctl tune"),
+            "{m}"
+        );
+    }
+    // A value that does not parse does not hide it.
+    let text = "seed = 18446744073709551616\n[[train]]\nname = \"a\"\n";
+    assert_eq!(tuning_key(text), Some("train"));
+    // A scenario (its own scenario file among the tuning cases) is not one.
+    let text = std::fs::read_to_string(top.join("exp1-payload.toml")).unwrap();
+    assert_eq!(tuning_key(&text), None);
+}
+
+#[test]
 fn a_sweep_file_is_told_apart_even_where_a_value_does_not_parse() {
     use armctl::scenario::sweep_key;
     for text in [
