@@ -612,7 +612,25 @@ where
     Ok(())
 }
 
+/// The longest argument taken (bytes): the system's PATH_MAX, above any
+/// path armctl could open and any value it takes, so that a message never
+/// echoes an argument longer than that (issue 15: a 50 KB `--out` was
+/// printed whole in "File name too long").
+const MAX_ARG_BYTES: usize = 4096;
+
 fn main() -> ExitCode {
+    if let Some((i, arg)) = std::env::args_os()
+        .enumerate()
+        .skip(1)
+        .find(|(_, a)| a.len() > MAX_ARG_BYTES)
+    {
+        eprintln!(
+            "error: argument {i} is {} bytes long, more than any path or value armctl takes (at most {MAX_ARG_BYTES} bytes, the system's PATH_MAX): {}",
+            arg.len(),
+            armctl::input::echo(&arg.to_string_lossy())
+        );
+        return ExitCode::from(2);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run {

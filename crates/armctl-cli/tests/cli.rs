@@ -1729,3 +1729,37 @@ fn check_takes_a_tuning_file_and_run_names_it() {
     let err = exits(2, armctl().arg("check").arg(&bad));
     assert!(err.contains("missing.toml"), "{err}");
 }
+
+#[test]
+fn an_argument_longer_than_any_path_is_refused_without_echoing_it() {
+    let dir = tmp("long-argument");
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/basic/open-loop.toml");
+    let long = dir.join("z".repeat(50_000));
+    for args in [
+        vec![
+            "run".as_ref(),
+            file.as_os_str(),
+            "--out".as_ref(),
+            long.as_os_str(),
+        ],
+        vec![
+            "merge".as_ref(),
+            long.as_os_str(),
+            "--out".as_ref(),
+            dir.as_os_str(),
+        ],
+    ] {
+        let err = exits(2, armctl().args(&args));
+        assert!(err.len() < 400, "{} bytes: {}", err.len(), &err[..200]);
+        assert!(
+            err.contains("bytes long") && err.contains("characters)"),
+            "{err}"
+        );
+    }
+    // At the limit, the system's own error, not this one.
+    let at_limit = "y".repeat(4096);
+    let out = armctl().args(["check", &at_limit]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("bytes long"));
+}
