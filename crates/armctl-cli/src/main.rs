@@ -1,7 +1,8 @@
 //! `armctl`: run, check and reproduce manipulator control scenarios.
 //!
-//! Exit codes: 0 success; 1 other failure (I/O); 2 bad input (scenario or
-//! command line); 3 a run diverged (its data up to that point is written).
+//! Exit codes: 0 success; 1 other failure (I/O, standard output that cannot
+//! be written included); 2 bad input (scenario or command line); 3 a run
+//! diverged (its data up to that point is written).
 
 use anyhow::Context;
 use armctl::plant::Plant;
@@ -13,6 +14,28 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// `println!` whose failure (a closed pipe, a full disk behind standard
+/// output) is the command's error, exit code 1 ("writing to standard
+/// output: ..."), instead of `println!`'s panic. Use as `outln!(...)?`:
+/// it is a `Result`.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+            .map_err(|e| anyhow::Error::new(e).context("writing to standard output"))
+    }};
+}
+
+/// `eprintln!` that never panics: a message standard error cannot take is
+/// dropped (standard error is where failures are told; there is nowhere
+/// else to tell this one).
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
 
 mod slurm;
 mod tune;
@@ -272,7 +295,9 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
             .with_context(|| format!("writing results to {}", out.display()))?;
     let m = &summary.metrics;
     let joints = |v: &[f64], f: fn(&f64) -> String| v.iter().map(f).collect::<Vec<_>>().join(", ");
-    println!(
+    // A summary line that cannot be printed does not hide a divergence
+    // (exit 3, the more important news): it is told after it.
+    let printed = outln!(
         "{}: {} samples, t_end = {} s, RMS error = ({}) rad, peak |tau| = ({}) N m -> {}",
         file.display(),
         summary.samples,
@@ -292,7 +317,7 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
             out.display()
         ))));
     }
-    Ok(())
+    printed
 }
 
 fn compare(
@@ -331,13 +356,13 @@ fn compare(
     let c = armctl_report::compare::compare_with(&scenario, &names, out, &inputs, tuned.as_ref())
         .map_err(bad_input)?;
     for e in &c.entries {
-        println!(
+        outln!(
             "{:16} {}",
             e.name,
             e.status.split(": ").next().unwrap_or("")
-        );
+        )?;
     }
-    println!("comparison: {}", out.join("comparison.md").display());
+    outln!("comparison: {}", out.join("comparison.md").display())?;
     Ok(())
 }
 
@@ -352,28 +377,28 @@ fn check(file: &Path) -> anyhow::Result<()> {
     let is = |key: fn(&str) -> Option<&'static str>| text.as_deref().and_then(key).is_some();
     if is(armctl::scenario::tuning_key) {
         let t = armctl::scenario::tuning::Tuning::from_path(file).map_err(bad_input)?;
-        println!(
+        outln!(
             "{}: ok (tuning file: {} training and {} held-out cases)",
             file.display(),
             t.train.len(),
             t.test.len()
-        );
+        )?;
     } else if is(armctl::scenario::sweep_key) {
         let s = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;
-        println!(
+        outln!(
             "{}: ok (sweep of {} runs over {})",
             file.display(),
             s.total_runs(),
             s.keys().join(", ")
-        );
+        )?;
     } else {
         let s = load(file)?;
-        println!(
+        outln!(
             "{}: ok ({} s at {} s control period)",
             file.display(),
             s.spec.duration,
             s.spec.sim.control_period
-        );
+        )?;
     }
     Ok(())
 }
@@ -437,23 +462,23 @@ fn sweep(
         Some((k, n)) => (0..info.total).filter(|i| i % n == k - 1).count(),
         None => info.total,
     };
-    println!(
+    outln!(
         "{n} runs in {:.1} s -> {}",
         start.elapsed().as_secs_f64(),
         out.join("runs.csv").display()
-    );
+    )?;
     Ok(())
 }
 
 fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
     let refs: Vec<&Path> = dirs.iter().map(|d| d.as_path()).collect();
     let info = armctl_report::sweep::merge(&refs, out).map_err(bad_input)?;
-    println!(
+    outln!(
         "merged {} runs from {} directories -> {}",
         info.total,
         dirs.len(),
         out.join("runs.csv").display()
-    );
+    )?;
     Ok(())
 }
 
@@ -479,12 +504,12 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    println!(
+    outln!(
         "{} runs in {:.1} s; report: {}",
         rep.runs.len(),
         rep.elapsed.as_secs_f64(),
         out.join("report.md").display()
-    );
+    )?;
     Ok(())
 }
 
@@ -585,7 +610,7 @@ where
             "gravity": list(&gravity),
             "acceleration": list(&acceleration),
         });
-        println!("{doc}");
+        outln!("{doc}")?;
         return Ok(());
     }
     let fmt = |x: &[f64]| {
@@ -594,21 +619,21 @@ where
             .collect::<Vec<_>>()
             .join(" ")
     };
-    println!("{name} ({n} joints, root to tip)");
-    println!("{:<24} {:>12} {:>12} {:>12}", "joint", "q", "v", "tau");
+    outln!("{name} ({n} joints, root to tip)")?;
+    outln!("{:<24} {:>12} {:>12} {:>12}", "joint", "q", "v", "tau")?;
     for (i, joint) in joint_names.iter().enumerate() {
-        println!("{joint:<24} {:>12.6} {:>12.6} {:>12.6}", q[i], v[i], tau[i]);
+        outln!("{joint:<24} {:>12.6} {:>12.6} {:>12.6}", q[i], v[i], tau[i])?;
     }
-    println!("\nmass matrix M(q):");
+    outln!("\nmass matrix M(q):")?;
     for row in &rows {
-        println!("  {}", fmt(row));
+        outln!("  {}", fmt(row))?;
     }
-    println!("coriolis C(q, v) v:  {}", fmt(&list(&coriolis)));
-    println!("gravity G(q):        {}", fmt(&list(&gravity)));
-    println!(
+    outln!("coriolis C(q, v) v:  {}", fmt(&list(&coriolis)))?;
+    outln!("gravity G(q):        {}", fmt(&list(&gravity)))?;
+    outln!(
         "acceleration:        {}  (M^-1 (tau - C v - G), friction left out)",
         fmt(&list(&acceleration))
-    );
+    )?;
     Ok(())
 }
 
@@ -624,7 +649,7 @@ fn main() -> ExitCode {
         .skip(1)
         .find(|(_, a)| a.len() > MAX_ARG_BYTES)
     {
-        eprintln!(
+        note!(
             "error: argument {i} is {} bytes long, more than any path or value armctl takes (at most {MAX_ARG_BYTES} bytes, the system's PATH_MAX): {}",
             arg.len(),
             armctl::input::echo(&arg.to_string_lossy())
@@ -704,7 +729,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            note!("error: {e:#}");
             if e.downcast_ref::<BadInput>().is_some() {
                 ExitCode::from(2)
             } else if e.downcast_ref::<Diverged>().is_some() {

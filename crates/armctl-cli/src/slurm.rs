@@ -35,7 +35,7 @@ pub fn slurm(file: &Path, out: &Path, args: SlurmArgs) -> anyhow::Result<()> {
     validate_tasks(args.tasks, sweep.total_runs()).map_err(bad_input)?;
     args.opts.validate().map_err(bad_input)?;
     if args.tasks > DEFAULT_MAX_ARRAY_SIZE {
-        eprintln!(
+        note!(
             "note: {} tasks: Slurm's default MaxArraySize is {DEFAULT_MAX_ARRAY_SIZE} \
              (see `scontrol show config | grep MaxArraySize` on your cluster)",
             args.tasks
@@ -84,7 +84,7 @@ fn fresh(sweep: &Sweep, sweep_file: &Path, out: &Path, args: &SlurmArgs) -> anyh
     // released before any job is submitted.
     drop(output);
     let per_task = job.total.div_ceil(job.tasks);
-    println!(
+    outln!(
         "wrote {}: an array of {} tasks, one shard each ({}{per_task} runs), {} CPU(s) per task",
         job.array_script_path().display(),
         job.tasks,
@@ -94,24 +94,24 @@ fn fresh(sweep: &Sweep, sweep_file: &Path, out: &Path, args: &SlurmArgs) -> anyh
             "up to "
         },
         args.opts.cpus_per_task.unwrap_or(1)
-    );
-    println!(
+    )?;
+    outln!(
         "wrote {}: the merge into {} after every task has succeeded",
         job.merge_script_path().display(),
         out.join("runs.csv").display()
-    );
+    )?;
     if args.submit {
         let ks: Vec<usize> = (1..=job.tasks).collect();
         return submit(&job, &ks, &[], &[], args.hold);
     }
     // Quoted as in the scripts: a path may hold a space, `;` or `$(...)`.
-    println!(
+    outln!(
         "submit both (after editing the scripts, if need be) with:\n  {} sweep {} --slurm {} --resume {} --submit",
         sh_path(&exe),
         sh_path(sweep_file),
         job.tasks,
         sh_path(&out)
-    );
+    )?;
     Ok(())
 }
 
@@ -176,21 +176,21 @@ fn resume(sweep: &Sweep, sweep_file: &Path, dir: &Path, args: &SlurmArgs) -> any
     }
     let todo = job.shards_to_run();
     let merged = job.merged();
-    println!(
+    outln!(
         "{}: {} of {} shards complete{}",
         dir.display(),
         job.tasks - todo.len(),
         job.tasks,
         if merged { ", merged" } else { "" }
-    );
+    )?;
     for (k, state) in &todo {
-        println!("  shard {k}/{}: {state}", job.tasks);
+        outln!("  shard {k}/{}: {state}", job.tasks)?;
     }
     if todo.is_empty() && merged {
-        println!(
+        outln!(
             "nothing to resubmit: the results are in {}",
             job.out.join("runs.csv").display()
-        );
+        )?;
         return Ok(());
     }
     let ks: Vec<usize> = todo.iter().map(|(k, _)| *k).collect();
@@ -198,16 +198,16 @@ fn resume(sweep: &Sweep, sweep_file: &Path, dir: &Path, args: &SlurmArgs) -> any
     let merge_args = args.opts.merge_args();
     if !args.submit {
         let show = |extra: &[String]| extra.iter().map(|a| format!("{a} ")).collect::<String>();
-        println!("to submit (add --submit to do it):");
+        outln!("to submit (add --submit to do it):")?;
         if !ks.is_empty() {
-            println!(
+            outln!(
                 "  sbatch --parsable --array={} {}{}",
                 array_spec(&ks),
                 show(&array_args),
                 sh_path(&job.array_script_path())
-            );
+            )?;
         }
-        println!(
+        outln!(
             "  sbatch --parsable {}{}{}",
             if ks.is_empty() {
                 ""
@@ -216,7 +216,7 @@ fn resume(sweep: &Sweep, sweep_file: &Path, dir: &Path, args: &SlurmArgs) -> any
             },
             show(&merge_args),
             sh_path(&job.merge_script_path())
-        );
+        )?;
         return Ok(());
     }
     check_queue(&job)?;
@@ -254,7 +254,7 @@ fn squeue(args: &[&str]) -> Option<String> {
         Ok(_) => None,
         Err(e) => {
             if e.kind() == ErrorKind::NotFound {
-                eprintln!("note: squeue not found: not checking whether earlier jobs still run");
+                note!("note: squeue not found: not checking whether earlier jobs still run");
             }
             None
         }
@@ -293,12 +293,12 @@ fn check_queue(job: &SlurmJob) -> anyhow::Result<()> {
                 .status()
                 .is_ok_and(|s| s.success());
             if cancelled {
-                println!(
+                outln!(
                     "cancelled merge job {id}: it waited on a task that failed or was cancelled \
                      (DependencyNeverSatisfied)"
-                );
+                )?;
             } else {
-                eprintln!("note: could not cancel merge job {id} ({state}); cancel it with `scancel {id}`");
+                note!("note: could not cancel merge job {id} ({state}); cancel it with `scancel {id}`");
             }
         } else {
             anyhow::bail!(
@@ -385,7 +385,7 @@ fn submit(
                 job.tasks
             )
         };
-        println!("array job {id}: tasks {spec} ({shards})");
+        outln!("array job {id}: tasks {spec} ({shards})")?;
         dependency.push(format!("--dependency=afterok:{id}"));
         array_id = Some(id);
     }
@@ -411,27 +411,27 @@ fn submit(
     match &array_id {
         Some(a) => {
             record(job, &format!("merge {merge_id} afterok:{a}"))?;
-            println!(
+            outln!(
                 "merge job {merge_id}: after every task of {a} has succeeded, writes {}",
                 job.out.join("runs.csv").display()
-            );
+            )?;
         }
         None => {
             record(job, &format!("merge {merge_id}"))?;
-            println!(
+            outln!(
                 "merge job {merge_id}: writes {}",
                 job.out.join("runs.csv").display()
-            );
+            )?;
         }
     }
     if hold {
         if let Some(a) = &array_id {
-            println!("the array is held: release it with `scontrol release {a}`");
+            outln!("the array is held: release it with `scontrol release {a}`")?;
         }
     }
-    println!(
+    outln!(
         "logs in {}; follow with `squeue --me`",
         job.slurm_dir().join("logs").display()
-    );
+    )?;
     Ok(())
 }

@@ -56,18 +56,18 @@ pub fn tune(
                 t.test.iter().map(|r| r.cost.total).sum::<f64>() / t.test.len() as f64
             )
         };
-        println!(
+        outln!(
             "{:16} cost: rule {:.4}, tuned {:.4}{test}",
             t.name,
             t.records[0].cost.total,
             report::tune::train_cost(t)
-        );
+        )?;
     }
-    println!(
+    outln!(
         "{} evaluations in {:.1} s -> {}",
         budget * outcome.tuned.len(),
         start.elapsed().as_secs_f64(),
         out.join("report.md").display()
-    );
+    )?;
     Ok(())
 }

@@ -1763,3 +1763,60 @@ fn an_argument_longer_than_any_path_is_refused_without_echoing_it() {
     assert_eq!(out.status.code(), Some(2));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("bytes long"));
 }
+
+/// Standard output or error that cannot be written (a full disk behind
+/// it, a pipe whose reader has gone) is the command's I/O error, exit code
+/// 1 with a message, never `println!`'s panic (exit 101); a run's output
+/// directory is whole all the same.
+#[test]
+fn an_unwritable_standard_output_or_error_is_an_error_not_a_panic() {
+    let scenario = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/basic/open-loop.toml");
+    let full = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
+    // `check` prints its summary: onto a full device.
+    let err = exits(1, armctl().arg("check").arg(&scenario).stdout(full()));
+    assert!(err.contains("writing to standard output"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    // Into a pipe nobody reads.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let err = exits(1, armctl().arg("check").arg(&scenario).stdout(writer));
+    assert!(err.contains("writing to standard output"), "{err}");
+    assert!(
+        err.contains("Broken pipe") || err.contains("os error 32"),
+        "{err}"
+    );
+    // Bad input with standard error full: still exit 2.
+    let dir = tmp("unwritable-stdio");
+    let bad = write(dir.path(), "bad.toml", b"duration = -1.0\n");
+    let out = armctl()
+        .arg("check")
+        .arg(&bad)
+        .stderr(full())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    // A run whose summary line cannot be printed: exit 1, its directory whole.
+    let out_dir = dir.path().join("run");
+    let mut thin = std::fs::read_to_string(&scenario).unwrap();
+    thin = thin.replace("duration = 5.0", "duration = 0.01");
+    let short = write(dir.path(), "short.toml", thin.as_bytes());
+    let err = exits(
+        1,
+        armctl()
+            .arg("run")
+            .arg(&short)
+            .arg("--out")
+            .arg(&out_dir)
+            .arg("--no-plots")
+            .stdout(full()),
+    );
+    assert!(err.contains("writing to standard output"), "{err}");
+    let manifest = std::fs::read_to_string(out_dir.join("manifest.json")).unwrap();
+    assert!(manifest.contains("\"complete\": true"), "{manifest}");
+}
