@@ -4,6 +4,9 @@
 //! be written included); 2 bad input (scenario or command line); 3 a run
 //! diverged (its data up to that point is written).
 
+// Every line goes through `outln!`/`note!` (below), never `println!`'s panic.
+#![deny(clippy::print_stdout, clippy::print_stderr)]
+
 use anyhow::Context;
 use armctl::plant::Plant;
 use armctl::scenario::Scenario;
