@@ -235,7 +235,10 @@ fn progress_bar(total: f64) -> Option<ProgressBar> {
 fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     let scenario = load(file)?;
     let owned: Vec<String> = report::RUN_FILES.iter().map(|s| s.to_string()).collect();
-    report::output::check_inputs(out, "run", &owned, &[file]).map_err(bad_input)?;
+    // The scenario and the URDF it reads are inputs: an --out holding
+    // either under a name the output replaces is refused.
+    let inputs = report::output::scenario_inputs(file, &scenario);
+    report::output::check_inputs(out, "run", &owned, &inputs).map_err(bad_input)?;
     let mut sim = scenario.assemble().map_err(anyhow::Error::new)?;
     let pb = progress_bar(scenario.spec.duration);
     let settings = *sim.settings();
@@ -246,7 +249,7 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     let layout = report::record::TrajectoryLayout::of(&scenario).map_err(bad_input)?;
     let csv = report::record::CsvTarget::Run {
         dir: out,
-        inputs: &[file],
+        inputs: &inputs,
         layout: &layout,
     };
     let (ran, recording) =
@@ -267,7 +270,7 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
         pb.finish_and_clear();
     }
     let summary =
-        report::write_recorded_run(out, &scenario, (&status, &solver), recording, &[file])
+        report::write_recorded_run(out, &scenario, (&status, &solver), recording, &inputs)
             .map_err(bad_input)
             .with_context(|| format!("writing results to {}", out.display()))?;
     let m = &summary.metrics;
@@ -311,7 +314,7 @@ fn compare(
     }
     // The --tuned directory's files are inputs too: an --out into it would
     // remove the tuning it reads.
-    let mut inputs: Vec<&Path> = vec![file];
+    let mut inputs: Vec<&Path> = report::output::scenario_inputs(file, &scenario);
     if let Some(t) = &tuned {
         inputs.extend(t.inputs());
     }
@@ -449,12 +452,17 @@ fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
     let refs: Vec<&Path> = dirs.iter().map(|d| d.as_path()).collect();
     let info = armctl_report::sweep::merge(&refs, out).map_err(bad_input)?;
     println!(
-        "merged {} runs from {} directories -> {}",
-        info.total,
-        dirs.len(),
+        "merged {} from {} -> {}",
+        counted(info.total, "run", "runs"),
+        counted(dirs.len(), "directory", "directories"),
         out.join("runs.csv").display()
     );
     Ok(())
+}
+
+/// `n` and the noun, singular for 1 ("1 directory", "2 directories").
+fn counted(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 fn reproduce(out: &Path) -> anyhow::Result<()> {

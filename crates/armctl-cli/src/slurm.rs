@@ -71,7 +71,8 @@ fn fresh(sweep: &Sweep, sweep_file: &Path, out: &Path, args: &SlurmArgs) -> anyh
     // incomplete until the merge job completes it.
     job.array_script(&args.opts).map_err(bad_input)?;
     job.merge_script(&args.opts).map_err(bad_input)?;
-    let inputs = [sweep_file, sweep.base_path.as_path()];
+    let mut inputs = vec![sweep_file];
+    inputs.extend(armctl_report::sweep::sweep_inputs(sweep));
     let output = armctl_report::OutputDir::begin(
         &out,
         "sweep",

@@ -31,6 +31,10 @@ pub fn tune(
     for c in tuning.spec.train.iter().chain(&tuning.spec.test) {
         inputs.push(dir.join(&c.scenario));
     }
+    // And the URDFs the cases' scenarios read.
+    for c in tuning.train.iter().chain(&tuning.test) {
+        inputs.extend(c.scenario.spec.plant.urdf.as_deref().map(PathBuf::from));
+    }
     let refs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
     report::output::check_inputs(out, "tune", &report::tune::tune_files(), &refs)
         .map_err(bad_input)?;

@@ -992,6 +992,24 @@ fn sweep_and_merge_from_the_command_line() {
             .arg(dir.join("m2")),
     );
     assert!(err.contains("missing"));
+    // One directory is "1 directory".
+    let out = armctl()
+        .arg("merge")
+        .arg(&whole)
+        .arg("--out")
+        .arg(dir.join("m1"))
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        said.starts_with("merged 3 runs from 1 directory -> "),
+        "{said}"
+    );
 }
 
 #[test]
@@ -1762,4 +1780,169 @@ fn an_argument_longer_than_any_path_is_refused_without_echoing_it() {
     let out = armctl().args(["check", &at_limit]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("bytes long"));
+}
+
+#[test]
+fn a_killed_command_leaves_nothing_beside_the_next_commands_output() {
+    let dir = tmp("killed-then-other");
+    let long = write(
+        &dir,
+        "long.toml",
+        b"duration = 5.0\n[controller]\nkind = \"pd\"\n",
+    );
+    let short = write(
+        &dir,
+        "short.toml",
+        b"duration = 0.05\n[controller]\nkind = \"pd\"\n",
+    );
+    let sweep = write(
+        &dir,
+        "sweep.toml",
+        b"base = \"short.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 200.0]\n",
+    );
+    let sweep_names = [
+        "manifest.json",
+        "report.md",
+        "runs.csv",
+        "sweep.json",
+        "sweep.png",
+        "sweep.svg",
+    ];
+    let out = dir.join("out");
+    // A run killed while it writes trajectory.csv (SIGXFSZ), then a sweep
+    // into the same directory: the killed run's trajectory.csv goes.
+    run_killed_past_1mb(&long, &out);
+    assert_eq!(names(&out), ["manifest.json", "trajectory.csv"]);
+    assert_eq!(manifest(&out)["complete"], false);
+    let swept = |out: &std::path::Path| {
+        let o = armctl()
+            .arg("sweep")
+            .arg(&sweep)
+            .arg("--out")
+            .arg(out)
+            .args(["--threads", "1"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    swept(&out);
+    assert_eq!(names(&out), sweep_names);
+    // As an armctl that did not list its files ahead left a killed run:
+    // the same.
+    let legacy = dir.join("legacy");
+    std::fs::create_dir_all(&legacy).unwrap();
+    write(
+        &legacy,
+        "manifest.json",
+        br#"{"command":"run","complete":false,"files":[]}"#,
+    );
+    write(&legacy, "trajectory.csv", b"t,q1\n0,0\n");
+    swept(&legacy);
+    assert_eq!(names(&legacy), sweep_names);
+    // A sweep killed while it runs (its runs.csv and sweep.json written,
+    // the manifest incomplete, as it leaves them), then a run: the sweep's
+    // files go.
+    let killed = dir.join("killed-sweep");
+    std::fs::create_dir_all(&killed).unwrap();
+    for m in [
+        r#"{"command":"sweep","complete":false,"files":[]}"#.to_string(),
+        serde_json::json!({
+            "command": "sweep",
+            "complete": false,
+            "files": sweep_names
+                .iter()
+                .filter(|n| **n != "manifest.json")
+                .map(|n| serde_json::json!({"path": n, "bytes": 0}))
+                .collect::<Vec<_>>(),
+        })
+        .to_string(),
+    ] {
+        write(&killed, "manifest.json", m.as_bytes());
+        write(&killed, "runs.csv", b"index,controller.kp\n0,100\n");
+        write(&killed, "sweep.json", b"{}");
+        let o = armctl()
+            .arg("run")
+            .arg(&short)
+            .arg("--out")
+            .arg(&killed)
+            .arg("--no-plots")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            names(&killed),
+            [
+                "manifest.json",
+                "scenario.toml",
+                "summary.json",
+                "trajectory.csv"
+            ],
+            "{m}"
+        );
+        assert_eq!(manifest(&killed)["complete"], true);
+    }
+}
+
+#[test]
+fn an_input_urdf_in_the_output_directory_is_refused_and_kept() {
+    // The URDF a scenario reads, inside --out and listed in the old
+    // manifest, is an input as the scenario is: run, sweep, compare and
+    // tune refuse, exit 2, and the URDF stays.
+    let dir = tmp("urdf-input");
+    let urdf_text = std::fs::read(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../robots/two-link/two-link.urdf"),
+    )
+    .unwrap();
+    let od = dir.join("od");
+    std::fs::create_dir_all(&od).unwrap();
+    let urdf = write(&od, "robot.urdf", &urdf_text);
+    write(
+        &dir,
+        "s.toml",
+        b"duration = 0.02\n[plant]\nurdf = \"od/robot.urdf\"\n[controller]\nkind = \"pd\"\n",
+    );
+    write(
+        &dir,
+        "sw.toml",
+        b"base = \"s.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 200.0]\n",
+    );
+    write(
+        &dir,
+        "t.toml",
+        b"budget = 2\ncontrollers = [\"pd\"]\n[[train]]\nname = \"a\"\nscenario = \"s.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n",
+    );
+    for (command, file) in [
+        ("run", "s.toml"),
+        ("sweep", "sw.toml"),
+        ("compare", "s.toml"),
+        ("tune", "t.toml"),
+    ] {
+        // The manifest of an earlier run there listing it (as a stale file
+        // to remove), and (for the names each command writes) none.
+        write(
+            &od,
+            "manifest.json",
+            br#"{"command":"run","complete":true,"files":[{"path":"robot.urdf","bytes":1}]}"#,
+        );
+        let mut cmd = armctl();
+        cmd.current_dir(&dir)
+            .arg(command)
+            .arg(file)
+            .arg("--out")
+            .arg("od");
+        match command {
+            "compare" => cmd.args(["--controllers", "pd"]),
+            "sweep" | "tune" => cmd.args(["--threads", "1"]),
+            _ => cmd.arg("--no-plots"),
+        };
+        let err = exits(2, &mut cmd);
+        assert!(
+            err.contains("would overwrite this input file")
+                && err.contains("robot.urdf is listed in its manifest.json as a file of the earlier `armctl run` output"),
+            "{command}: {err}"
+        );
+        assert_eq!(std::fs::read(&urdf).unwrap(), urdf_text, "{command}");
+        assert_eq!(names(&od), ["manifest.json", "robot.urdf"], "{command}");
+    }
 }

@@ -79,9 +79,13 @@ pub fn reproduce(out: &Path) -> Result<Reproduction> {
         .iter()
         .map(|s| s.to_string())
         .collect();
+    // Each part's manifest is listed in this one's before the part begins,
+    // so that a kill leaves its files known to the next reproduction here.
+    dir.part("compare")?;
     let comparison =
         armctl_report::compare::compare(&printed, &controllers, &out.join("compare"), &[])?;
     dir.adopt("compare", &comparison.manifest);
+    dir.part("compare-limited")?;
     let limited = armctl_report::compare::compare(
         &repaired,
         &controllers,

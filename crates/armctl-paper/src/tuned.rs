@@ -55,6 +55,7 @@ pub fn run(out: &Path, dir: &OutputDir) -> Result<TuneOutcome> {
         threads: None,
         progress: &|_, _| {},
     };
+    dir.part("tune")?;
     let outcome = tune(&t, &out.join("tune"), &opts, &[])?;
     dir.adopt("tune", &outcome.manifest);
     Ok(outcome)

@@ -8,16 +8,25 @@
 //!    writing (it takes an exclusive advisory lock on the directory, held
 //!    until the output is finished or dropped); then it marks the directory
 //!    incomplete (`manifest.json` with `"complete": false`, written before
-//!    anything else is touched) and removes every file of an earlier output
-//!    there: the files the old manifest lists and the names the command
-//!    writes. No old file is left beside new ones (an old `summary.json`
-//!    beside a new `trajectory.csv`, old plots after `--no-plots`, an old
-//!    `report.md` beside a new partial `runs.csv`). Other files in the
-//!    directory are left alone.
+//!    anything else is touched, listing every file to be removed) and
+//!    removes every file of an earlier output there: the names the command
+//!    writes, the files the old manifest lists (and those the manifests of
+//!    parts it lists list: `reproduce`'s `compare/`), and, where the old
+//!    manifest says incomplete or does not parse, every name any armctl
+//!    command writes ([`every_command_file`]: the unfinished output may be
+//!    another command's). No old file is left beside new ones (an old
+//!    `summary.json` beside a new `trajectory.csv`, old plots after
+//!    `--no-plots`, an old `report.md` beside a new partial `runs.csv`, a
+//!    killed run's `trajectory.csv` beside a sweep's `runs.csv`). Other
+//!    files in the directory are left alone. Last, the manifest (still
+//!    incomplete) lists the names the command writes.
 //! 2. Files are written in place through [`OutputDir::write`] (or
 //!    [`OutputDir::create`] for a file written as it grows): no temporary
 //!    files, so none can be left behind by a kill; a file whose writing
-//!    fails (a full disk) is removed.
+//!    fails (a full disk) is removed. A file of another name than those
+//!    listed is listed in the incomplete manifest before it is created, so
+//!    that the incomplete manifest always lists every file of the output
+//!    (a kill leaves none that the next output does not know of).
 //! 3. [`OutputDir::finish`] writes the manifest last, with `"complete":
 //!    true` and every file's path and size.
 //!
@@ -41,8 +50,10 @@ pub struct Manifest {
     /// `merge`, `reproduce`).
     pub command: String,
     /// Whether every file of the output was written. While false, the files
-    /// listed are those of an earlier output still to be removed, and the
-    /// directory's other files are an unfinished output. (A run that
+    /// listed (sizes 0 for those not written by an earlier output) are
+    /// every file that may be there of this unfinished output or of an
+    /// earlier one still to be removed: each is listed before it is
+    /// created. (A run that
     /// diverged writes a complete directory: whether the run completed is
     /// `summary.json`'s `completed`.)
     pub complete: bool,
@@ -64,10 +75,37 @@ pub struct ManifestFile {
 pub struct OutputDir {
     dir: PathBuf,
     command: String,
-    files: Mutex<Vec<String>>,
+    files: Mutex<Files>,
     /// The directory, opened to hold its lock ([`lock_dir`]) until the
     /// manifest is complete (or the output is dropped unfinished).
     _lock: Option<std::fs::File>,
+}
+
+/// The files of an [`OutputDir`] being written.
+#[derive(Debug)]
+struct Files {
+    /// Written (or adopted): the complete manifest's list.
+    written: Vec<String>,
+    /// Listed in the incomplete manifest: the names the command may write
+    /// and every file created since.
+    listed: Vec<String>,
+}
+
+/// An incomplete manifest listing `names` (sizes 0: not written yet, or
+/// files of an earlier output still to be removed).
+fn listing<'a>(command: &str, names: impl IntoIterator<Item = &'a String>) -> Manifest {
+    Manifest {
+        command: command.to_string(),
+        complete: false,
+        files: names
+            .into_iter()
+            .filter(|n| n.as_str() != MANIFEST)
+            .map(|n| ManifestFile {
+                path: n.clone(),
+                bytes: 0,
+            })
+            .collect(),
+    }
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
@@ -150,20 +188,149 @@ pub fn check_whole(
     Ok(manifest)
 }
 
-/// The files an output replaces: those the old manifest lists, the names
-/// the command writes, and the manifest.
-fn stale_files(old: Option<&Manifest>, owned: &[String]) -> Vec<String> {
-    let mut stale: Vec<String> = old
-        .iter()
-        .flat_map(|m| m.files.iter().map(|f| f.path.clone()))
-        .filter(|p| is_inside(p))
-        .collect();
+/// Every name an armctl command writes into its output directory (beside
+/// the manifest): `run`'s, `sweep`'s and `merge`'s, `compare`'s, `tune`'s
+/// and `reproduce`'s `report.md`. Removed where the old manifest says an
+/// output was not finished (or does not parse): the unfinished command may
+/// be another one, and a manifest written before manifests listed every
+/// file ahead of it (or cut by a kill) does not say which files it left.
+pub fn every_command_file() -> Vec<String> {
+    let mut names: Vec<String> = crate::RUN_FILES.iter().map(|s| s.to_string()).collect();
+    names.extend(crate::sweep::sweep_files());
+    names.extend(crate::compare::compare_files());
+    names.extend(crate::tune::tune_files());
+    names.push("report.md".to_string());
+    let mut seen = std::collections::HashSet::new();
+    names.retain(|n| seen.insert(n.clone()));
+    names
+}
+
+/// The old manifest of an output directory, as [`OutputDir::begin`] finds
+/// it.
+#[derive(Debug)]
+enum Old {
+    /// No `manifest.json` (or one that is a directory).
+    Absent,
+    /// A `manifest.json` that cannot be read or does not parse: cut short
+    /// by a kill while it was rewritten.
+    Unreadable,
+    /// The manifest.
+    Read(Manifest),
+}
+
+fn read_old(dir: &Path) -> Old {
+    let path = dir.join(MANIFEST);
+    match std::fs::symlink_metadata(&path) {
+        Err(_) => return Old::Absent,
+        Ok(m) if m.is_dir() => return Old::Absent,
+        Ok(_) => {}
+    }
+    match std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+    {
+        Some(m) => Old::Read(m),
+        None => Old::Unreadable,
+    }
+}
+
+/// Why a file is among those an output replaces (for the refusal of an
+/// input among them).
+#[derive(Debug, Clone, PartialEq)]
+enum Why {
+    /// One of the names the command writes.
+    Owned,
+    /// Listed in the old manifest (of `command`; `complete` as it says), or
+    /// in the manifest of a part of that output in a subdirectory.
+    Listed { command: String, complete: bool },
+    /// A name some armctl command writes, where the old manifest says
+    /// incomplete (of `command`) or does not parse (None).
+    Unfinished { command: Option<String> },
+}
+
+/// A file an output replaces.
+#[derive(Debug, Clone)]
+struct Stale {
+    /// Relative to the directory.
+    name: String,
+    why: Why,
+}
+
+/// The files listed in the manifest `rel` (relative to `dir`: a part's,
+/// `compare/manifest.json`), prefixed with its directory, and those of the
+/// parts it lists in turn (a few levels at most).
+fn part_files(dir: &Path, rel: &str, depth: usize, out: &mut Vec<String>) {
+    let Some(sub) = Path::new(rel)
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+    else {
+        return;
+    };
+    if depth == 0 {
+        return;
+    }
+    let Old::Read(m) = read_old(&dir.join(sub)) else {
+        return;
+    };
+    let sub = sub.to_string_lossy().replace('\\', "/");
+    for f in m.files.iter().filter(|f| is_inside(&f.path)) {
+        let name = format!("{sub}/{}", f.path);
+        if f.path.ends_with(MANIFEST) {
+            part_files(dir, &name, depth - 1, out);
+        }
+        out.push(name);
+    }
+}
+
+/// The files an output replaces: the names the command writes, those the
+/// old manifest lists (and the manifests of parts it lists: theirs), where
+/// the old manifest is not a complete one every name any armctl command
+/// writes, and the manifest.
+fn stale_files(dir: &Path, old: &Old, owned: &[String]) -> Vec<Stale> {
+    let mut stale: Vec<Stale> = Vec::new();
+    let mut add = |name: String, why: &Why| {
+        if is_inside(&name) && name != MANIFEST && !stale.iter().any(|s| s.name == name) {
+            stale.push(Stale {
+                name,
+                why: why.clone(),
+            });
+        }
+    };
     for name in owned {
-        if !stale.contains(name) {
-            stale.push(name.clone());
+        add(name.clone(), &Why::Owned);
+    }
+    let unfinished = match old {
+        Old::Absent => None,
+        Old::Unreadable => Some(Why::Unfinished { command: None }),
+        Old::Read(m) => {
+            let why = Why::Listed {
+                command: m.command.clone(),
+                complete: m.complete,
+            };
+            for f in m.files.iter().filter(|f| is_inside(&f.path)) {
+                let mut parts = Vec::new();
+                if f.path.ends_with(MANIFEST) {
+                    part_files(dir, &f.path, 4, &mut parts);
+                }
+                for name in parts {
+                    add(name, &why);
+                }
+                add(f.path.clone(), &why);
+            }
+            (!m.complete).then(|| Why::Unfinished {
+                command: Some(m.command.clone()),
+            })
+        }
+    };
+    if let Some(why) = unfinished {
+        for name in every_command_file() {
+            add(name, &why);
         }
     }
-    stale.push(MANIFEST.to_string());
+    stale.push(Stale {
+        name: MANIFEST.to_string(),
+        why: Why::Owned,
+    });
     stale
 }
 
@@ -174,7 +341,7 @@ fn stale_files(old: Option<&Manifest>, owned: &[String]) -> Vec<String> {
 /// identity, device and inode number: a path misses the same file reached
 /// through a bind mount (`mount --bind SRC DIR`: `DIR/scenario.toml` is
 /// `SRC/scenario.toml` under another path) or a hard link.
-fn refuse_inputs(dir: &Path, command: &str, stale: &[String], inputs: &[&Path]) -> Result<()> {
+fn refuse_inputs(dir: &Path, command: &str, stale: &[Stale], inputs: &[&Path]) -> Result<()> {
     let inputs: Vec<(&Path, PathBuf, Option<FileId>)> = inputs
         .iter()
         .filter_map(|p| Some((*p, p.canonicalize().ok()?, file_id(p))))
@@ -182,7 +349,7 @@ fn refuse_inputs(dir: &Path, command: &str, stale: &[String], inputs: &[&Path]) 
     if inputs.is_empty() {
         return Ok(());
     }
-    for name in stale {
+    for Stale { name, why } in stale {
         let path = dir.join(name);
         let Ok(target) = path.canonicalize() else {
             continue;
@@ -192,16 +359,42 @@ fn refuse_inputs(dir: &Path, command: &str, stale: &[String], inputs: &[&Path]) 
             .iter()
             .find(|(_, c, i)| *c == target || (i.is_some() && *i == id));
         if let Some((given, _, _)) = found {
+            let why = match why {
+                Why::Owned => format!("one of the files `armctl {command}` writes there"),
+                Why::Listed { command, complete } => format!(
+                    "listed in its {MANIFEST} as a file of {} `armctl {command}` output, which is removed first",
+                    if *complete { "the earlier" } else { "an unfinished" }
+                ),
+                Why::Unfinished { command } => format!(
+                    "a name armctl commands write, and its {MANIFEST} {}, so whatever of those names is there is removed first",
+                    match command {
+                        Some(c) => format!("says an `armctl {c}` output there was not finished"),
+                        None => "does not parse (a write cut short)".to_string(),
+                    }
+                ),
+            };
             return Err(Error::Input {
                 file: given.display().to_string(),
                 message: format!(
-                    "--out {} would overwrite this input file ({name} is one of the files `armctl {command}` writes there); give another output directory",
+                    "--out {} would overwrite this input file ({name} is {why}); give another output directory",
                     dir.display()
                 ),
             });
         }
     }
     Ok(())
+}
+
+/// A scenario's input files, for [`OutputDir::begin`]'s `inputs`: `file`
+/// (the scenario as given) and the URDF it reads (`plant.urdf`, its
+/// absolute path once the scenario is loaded), if any.
+pub fn scenario_inputs<'a>(
+    file: &'a Path,
+    scenario: &'a armctl::scenario::Scenario,
+) -> Vec<&'a Path> {
+    let mut inputs = vec![file];
+    inputs.extend(scenario.spec.plant.urdf.as_deref().map(Path::new));
+    inputs
 }
 
 /// Takes the exclusive advisory lock (`flock`) of the output directory
@@ -283,8 +476,8 @@ fn refuse_non_directory(dir: &Path) -> Result<()> {
 /// takes it). For commands that compute for a while before they write.
 pub fn check_inputs(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<()> {
     refuse_non_directory(dir)?;
-    let old = read_manifest(dir);
-    refuse_inputs(dir, command, &stale_files(old.as_ref(), owned), inputs)?;
+    let old = read_old(dir);
+    refuse_inputs(dir, command, &stale_files(dir, &old, owned), inputs)?;
     // Released at once: a probe, so that a second writer is refused before
     // it computes rather than when it would begin writing.
     lock_dir(dir).map(drop)
@@ -333,27 +526,24 @@ impl OutputDir {
     pub fn begin(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<Self> {
         // Refused inputs touch nothing, not even a directory created.
         refuse_non_directory(dir)?;
-        let before = read_manifest(dir);
-        refuse_inputs(dir, command, &stale_files(before.as_ref(), owned), inputs)?;
+        let before = read_old(dir);
+        refuse_inputs(dir, command, &stale_files(dir, &before, owned), inputs)?;
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let lock = lock_dir(dir)?;
         // Again under the lock: a writer that held it may have changed the
         // manifest since.
-        let old = read_manifest(dir);
-        let stale = stale_files(old.as_ref(), owned);
+        let old = read_old(dir);
+        let stale = stale_files(dir, &old, owned);
         refuse_inputs(dir, command, &stale, inputs)?;
         // Incomplete from here on, before any old file goes: the manifest
-        // lists the old files still to be removed.
-        write_manifest(
-            dir,
-            &Manifest {
-                command: command.to_string(),
-                complete: false,
-                files: old.map(|m| m.files).unwrap_or_default(),
-            },
-        )?;
+        // lists every file still to be removed.
+        write_manifest(dir, &listing(command, stale.iter().map(|s| &s.name)))?;
         let mut parents = Vec::new();
-        for name in stale.iter().filter(|n| n.as_str() != MANIFEST) {
+        for name in stale
+            .iter()
+            .map(|s| &s.name)
+            .filter(|n| n.as_str() != MANIFEST)
+        {
             let path = dir.join(name);
             match std::fs::symlink_metadata(&path) {
                 Ok(m) if m.is_dir() => {
@@ -385,18 +575,16 @@ impl OutputDir {
                 p = d.parent();
             }
         }
-        write_manifest(
-            dir,
-            &Manifest {
-                command: command.to_string(),
-                complete: false,
-                files: Vec::new(),
-            },
-        )?;
+        // Still incomplete: it lists the names this output may write, each
+        // file listed before it is created ([`Self::create`]).
+        write_manifest(dir, &listing(command, owned))?;
         Ok(Self {
             dir: dir.to_path_buf(),
             command: command.to_string(),
-            files: Mutex::new(Vec::new()),
+            files: Mutex::new(Files {
+                written: Vec::new(),
+                listed: owned.to_vec(),
+            }),
             _lock: lock,
         })
     }
@@ -408,20 +596,46 @@ impl OutputDir {
 
     fn record(&self, rel: &str) {
         let mut files = self.files.lock().unwrap_or_else(|e| e.into_inner());
-        if !files.iter().any(|f| f == rel) {
-            files.push(rel.to_string());
+        if !files.written.iter().any(|f| f == rel) {
+            files.written.push(rel.to_string());
         }
     }
 
+    /// Lists `rel` in the incomplete manifest (rewritten if it did not list
+    /// it yet) before the file is created, so that whatever a kill leaves
+    /// is listed there and goes when the next output begins.
+    fn list(&self, rel: &str) -> Result<()> {
+        let mut files = self.files.lock().unwrap_or_else(|e| e.into_inner());
+        if files.listed.iter().any(|f| f == rel) {
+            return Ok(());
+        }
+        files.listed.push(rel.to_string());
+        // Under the lock: the manifests of two threads' files are not
+        // written at once.
+        write_manifest(&self.dir, &listing(&self.command, &files.listed))
+    }
+
+    /// Lists in the incomplete manifest the manifest of a part of this
+    /// output to be written into the subdirectory `sub` by an output of
+    /// its own (such as `reproduce`'s comparisons), before that output
+    /// begins: a kill while it is written leaves its files listed in its
+    /// manifest, which the next output here reads. [`Self::adopt`] lists
+    /// them in this manifest once the part is finished.
+    pub fn part(&self, sub: &str) -> Result<()> {
+        self.list(&format!("{sub}/{MANIFEST}"))
+    }
+
     /// Creates `rel` (a new file in place of any old one) for writing as it
-    /// grows, and lists it in the manifest. The caller removes it (or lets [`Self::finish`] not be
-    /// reached) if writing fails.
+    /// grows, and lists it in the manifest (in the incomplete one first,
+    /// before the file is created). The caller removes it (or lets
+    /// [`Self::finish`] not be reached) if writing fails.
     pub fn create(&self, rel: &str) -> Result<std::fs::File> {
         debug_assert!(is_inside(rel), "{rel}");
         let path = self.dir.join(rel);
         if let Some(p) = path.parent() {
             std::fs::create_dir_all(p).map_err(io(p))?;
         }
+        self.list(rel)?;
         let file = create_fresh(&path).map_err(io(&path))?;
         self.record(rel);
         Ok(file)
@@ -455,7 +669,11 @@ impl OutputDir {
     /// command is the same bytes whatever order its files were written in).
     pub fn finish(self) -> Result<Manifest> {
         let mut files = Vec::new();
-        let mut written = self.files.into_inner().unwrap_or_else(|e| e.into_inner());
+        let mut written = self
+            .files
+            .into_inner()
+            .unwrap_or_else(|e| e.into_inner())
+            .written;
         written.sort();
         written.dedup();
         for rel in written {
@@ -626,6 +844,178 @@ mod tests {
         }
         assert_eq!(std::fs::read_to_string(&f).unwrap(), "keep");
         let _ = std::fs::remove_file(&f);
+    }
+
+    /// The names under `dir` (files, `/`-separated, sorted).
+    fn files_under(dir: &Path) -> Vec<String> {
+        fn walk(root: &Path, dir: &Path, out: &mut Vec<String>) {
+            for e in std::fs::read_dir(dir).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    walk(root, &p, out);
+                } else {
+                    let rel = p.strip_prefix(root).unwrap();
+                    out.push(rel.to_string_lossy().replace('\\', "/"));
+                }
+            }
+        }
+        let mut out = Vec::new();
+        walk(dir, dir, &mut out);
+        out.sort();
+        out
+    }
+
+    fn owned(names: &[&str]) -> Vec<String> {
+        names.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn an_unfinished_output_lists_every_file_before_it_is_created() {
+        let d = tmp("listed-first");
+        let out = OutputDir::begin(&d, "run", &owned(&crate::RUN_FILES), &[]).unwrap();
+        let m = read_manifest(&d).unwrap();
+        assert!(!m.complete);
+        let listed: Vec<&str> = m.files.iter().map(|f| f.path.as_str()).collect();
+        assert_eq!(
+            listed,
+            crate::RUN_FILES,
+            "the names it writes, before any file"
+        );
+        out.write("trajectory.csv", b"t\n0\n").unwrap();
+        // A name the command did not give is listed before it is created.
+        out.write("extra/late.txt", b"x").unwrap();
+        let m = read_manifest(&d).unwrap();
+        assert!(!m.complete);
+        assert!(m.files.iter().any(|f| f.path == "extra/late.txt"), "{m:?}");
+        // A kill here (dropped unfinished): the next output, of another
+        // command, removes every file the unfinished one left.
+        drop(out);
+        std::fs::write(d.join("notes.txt"), "the user's").unwrap();
+        let next = OutputDir::begin(&d, "sweep", &crate::sweep::sweep_files(), &[]).unwrap();
+        next.write("runs.csv", b"index\n").unwrap();
+        next.finish().unwrap();
+        assert_eq!(files_under(&d), ["manifest.json", "notes.txt", "runs.csv"]);
+        // The complete manifest lists what was written, no more.
+        let m = check_whole(&d, &["sweep"], &["runs.csv"]).unwrap();
+        assert_eq!(m.files.len(), 1);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn an_unfinished_manifest_listing_nothing_or_cut_short_leaves_no_armctl_file() {
+        // As an armctl that did not list files ahead left a killed run (and
+        // a killed sweep), and as a kill while the manifest was rewritten
+        // leaves it (cut short): every name an armctl command writes goes,
+        // the user's files stay.
+        let killed_run = ["trajectory.csv", "scenario.toml"];
+        let killed_sweep = ["runs.csv", "sweep.json", "report.md"];
+        let cases: [(&str, &[&str], &str, Vec<String>); 4] = [
+            (
+                r#"{"command":"run","complete":false,"files":[]}"#,
+                &killed_run,
+                "sweep",
+                crate::sweep::sweep_files(),
+            ),
+            (
+                r#"{"command":"sweep","complete":false,"files":[]}"#,
+                &killed_sweep,
+                "run",
+                owned(&crate::RUN_FILES),
+            ),
+            (
+                r#"{"command":"run","comp"#,
+                &killed_run,
+                "compare",
+                crate::compare::compare_files(),
+            ),
+            ("", &killed_sweep, "tune", crate::tune::tune_files()),
+        ];
+        for (k, (manifest, left, command, names)) in cases.into_iter().enumerate() {
+            let d = tmp(&format!("unfinished-{k}"));
+            std::fs::create_dir_all(&d).unwrap();
+            std::fs::write(d.join(MANIFEST), manifest).unwrap();
+            for f in left {
+                std::fs::write(d.join(f), "left by a kill").unwrap();
+            }
+            std::fs::write(d.join("notes.txt"), "the user's").unwrap();
+            OutputDir::begin(&d, command, &names, &[])
+                .unwrap()
+                .finish()
+                .unwrap();
+            assert_eq!(
+                files_under(&d),
+                ["manifest.json", "notes.txt"],
+                "{manifest}"
+            );
+            // A complete manifest listing nothing: its other files are not
+            // armctl's, and stay.
+            std::fs::write(d.join("runs.csv"), "mine").unwrap();
+            OutputDir::begin(&d, "run", &owned(&crate::RUN_FILES), &[])
+                .unwrap()
+                .finish()
+                .unwrap();
+            assert_eq!(files_under(&d), ["manifest.json", "notes.txt", "runs.csv"]);
+            let _ = std::fs::remove_dir_all(&d);
+        }
+    }
+
+    #[test]
+    fn a_part_killed_while_it_is_written_leaves_its_files_known() {
+        // `reproduce`: a comparison written into `compare/` as its own
+        // output, killed half way, and the whole output with it.
+        let d = tmp("part");
+        let whole = OutputDir::begin(&d, "reproduce", &owned(&["report.md"]), &[]).unwrap();
+        whole.write("runs/a/trajectory.csv", b"t\n").unwrap();
+        whole.part("compare").unwrap();
+        let part = OutputDir::begin(
+            &d.join("compare"),
+            "compare",
+            &crate::compare::compare_files(),
+            &[],
+        )
+        .unwrap();
+        part.write("comparison.csv", b"x").unwrap();
+        part.write("runs/pd/trajectory.csv", b"x").unwrap();
+        drop(part);
+        drop(whole);
+        let again = OutputDir::begin(&d, "reproduce", &owned(&["report.md"]), &[]).unwrap();
+        again.write("report.md", b"#").unwrap();
+        again.finish().unwrap();
+        assert_eq!(files_under(&d), ["manifest.json", "report.md"]);
+        assert!(!d.join("compare").exists() && !d.join("runs").exists());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn an_input_listed_in_the_old_manifest_is_refused_saying_so() {
+        let d = tmp("listed-input");
+        let tune = OutputDir::begin(&d, "tune", &[], &[]).unwrap();
+        tune.write("tuned/pd.toml", b"duration = 1.0").unwrap();
+        tune.finish().unwrap();
+        let input = d.join("tuned/pd.toml");
+        let e = OutputDir::begin(&d, "run", &owned(&crate::RUN_FILES), &[input.as_path()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("tuned/pd.toml is listed in its manifest.json as a file of the earlier `armctl tune` output"),
+            "{e}"
+        );
+        assert!(!e.contains("`armctl run` writes"), "{e}");
+        // Unfinished: said so.
+        std::fs::write(
+            d.join(MANIFEST),
+            r#"{"command":"tune","complete":false,"files":[]}"#,
+        )
+        .unwrap();
+        let e = check_inputs(&d, "run", &owned(&crate::RUN_FILES), &[input.as_path()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("manifest.json says an `armctl tune` output there was not finished"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(&input).unwrap(), b"duration = 1.0");
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]

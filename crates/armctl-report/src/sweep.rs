@@ -54,6 +54,17 @@ pub fn sweep_files() -> Vec<String> {
     files
 }
 
+/// A sweep's input files, for [`OutputDir::begin`]'s `inputs`: the sweep
+/// file, its base scenario and the base's URDF (`plant.urdf`), if any.
+pub fn sweep_inputs(sweep: &Sweep) -> Vec<&Path> {
+    let mut inputs = vec![Path::new(&sweep.source)];
+    inputs.extend(crate::output::scenario_inputs(
+        &sweep.base_path,
+        &sweep.base,
+    ));
+    inputs
+}
+
 /// The runs.csv header for a sweep.
 pub fn header(sweep: &Sweep) -> String {
     let mut h = String::from("index");
@@ -189,8 +200,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
     };
     // Before anything is written: old runs.csv, report.md and plots go, and
     // the manifest says incomplete until the end.
-    let inputs = [Path::new(&sweep.source), sweep.base_path.as_path()];
-    let dir = OutputDir::begin(out, "sweep", &sweep_files(), &inputs)?;
+    let dir = OutputDir::begin(out, "sweep", &sweep_files(), &sweep_inputs(sweep))?;
     let head = header(sweep);
     let mut info = SweepInfo {
         sweep: sweep.source.clone(),
