@@ -1196,6 +1196,26 @@ fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
 
+/// `armctl sweep FILE --slurm TASKS --out JOB ARGS...`, which must succeed:
+/// the Slurm sweep prepared in `JOB`. Returns its stdout.
+fn prepare_slurm(
+    f: &std::path::Path,
+    tasks: usize,
+    job: &std::path::Path,
+    args: &[&str],
+) -> String {
+    let o = armctl()
+        .arg("sweep")
+        .arg(f)
+        .args(["--slurm", &tasks.to_string(), "--out"])
+        .arg(job)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    text(&o.stdout)
+}
+
 /// Runs a job script as Slurm would run array task `task` (None: the merge job).
 fn run_job(script: &std::path::Path, task: Option<usize>) -> std::process::Output {
     let mut c = Command::new("bash");
@@ -1235,24 +1255,23 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
         .unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(manifest(&job)["complete"], true);
-    let out = armctl()
-        .arg("sweep")
-        .arg(&f)
-        .args(["--slurm", "3", "--out"])
-        .arg(&job)
-        .args([
+    let stdout = prepare_slurm(
+        &f,
+        3,
+        &job,
+        &[
             "--threads",
             "2",
             "--partition",
             "short",
             "--time",
             "1:00:00",
-        ])
-        .args(["--mem", "2G", "--account", "proj"])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let stdout = text(&out.stdout);
+            "--mem",
+            "2G",
+            "--account",
+            "proj",
+        ],
+    );
     assert!(stdout.contains("an array of 3 tasks"), "{stdout}");
     assert_eq!(names(&job), ["manifest.json", "shards", "slurm"]);
     assert_eq!(manifest(&job)["complete"], false);
@@ -1377,15 +1396,7 @@ fn slurm_job_scripts_run_one_shard_per_task_and_merge_to_the_sweep() {
 fn slurm_commands_printed_for_the_user_are_shell_quoted() {
     let (dir, f) = slurm_sweep("slurm-quote");
     let job = dir.join("a;$(id) b");
-    let o = armctl()
-        .arg("sweep")
-        .arg(&f)
-        .args(["--slurm", "2", "--out"])
-        .arg(&job)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let stdout = text(&o.stdout);
+    let stdout = prepare_slurm(&f, 2, &job, &[]);
     let j = job.to_str().unwrap();
     assert!(
         stdout.contains(&format!(" --slurm 2 --resume '{j}' --submit\n")),
@@ -1442,14 +1453,7 @@ fn an_out_that_is_a_file_exits_2_naming_it() {
 fn slurm_options_out_of_range_exit_2_naming_the_option_and_value() {
     let (dir, f) = slurm_sweep("slurm-bad");
     let job = dir.join("job");
-    let o = armctl()
-        .arg("sweep")
-        .arg(&f)
-        .args(["--slurm", "2", "--out"])
-        .arg(&job)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o.stderr));
+    prepare_slurm(&f, 2, &job, &[]);
     let other = write(
         &dir,
         "other.toml",
