@@ -447,10 +447,22 @@ fn sweep(
 
 fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {
     let refs: Vec<&Path> = dirs.iter().map(|d| d.as_path()).collect();
-    let info = armctl_report::sweep::merge(&refs, out).map_err(bad_input)?;
+    let merged = armctl_report::sweep::merge_checked(&refs, out).map_err(bad_input)?;
+    let checked = match &merged.axes {
+        armctl_report::sweep::AxisCheck::Checked { sweep } => {
+            format!(", every row's axis values those {sweep} draws")
+        }
+        armctl_report::sweep::AxisCheck::NotChecked { why } => {
+            eprintln!(
+                "note: the axis values were not checked against the sweep's draws: the shards \
+                 record their sweep file's path and fingerprint, not its definition, and {why}"
+            );
+            String::new()
+        }
+    };
     println!(
-        "merged {} runs from {} directories -> {}",
-        info.total,
+        "merged {} runs from {} directories{checked} -> {}",
+        merged.info.total,
         dirs.len(),
         out.join("runs.csv").display()
     );

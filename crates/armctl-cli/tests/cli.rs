@@ -1767,3 +1767,172 @@ fn an_argument_longer_than_any_path_is_refused_without_echoing_it() {
     assert_eq!(out.status.code(), Some(2));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("bytes long"));
 }
+
+#[test]
+fn a_prepared_slurm_directory_is_refused_by_every_other_writer_and_its_jobs_still_write() {
+    use std::ffi::OsStr;
+    let (dir, f) = slurm_sweep("slurm-refused");
+    let base = dir.join("base.toml");
+    let whole = dir.join("whole");
+    let o = armctl()
+        .arg("sweep")
+        .arg(&f)
+        .arg("--out")
+        .arg(&whole)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let tuning = write(
+        &dir,
+        "tune.toml",
+        b"seed = 1\nbudget = 1\ncontrollers = [\"ctc\"]\n[[train]]\nname = \"t\"\nscenario = \"base.toml\"\n\
+          [objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n",
+    );
+    let job = dir.join("job");
+    prepare_slurm(&f, 2, &job, &[]);
+    let before = contents(&job);
+    let writers: [&[&OsStr]; 7] = [
+        &["run".as_ref(), base.as_os_str(), "--no-plots".as_ref()],
+        &["sweep".as_ref(), f.as_os_str()],
+        &[
+            "sweep".as_ref(),
+            f.as_os_str(),
+            "--shard".as_ref(),
+            "1/2".as_ref(),
+        ],
+        &[
+            "compare".as_ref(),
+            base.as_os_str(),
+            "--controllers".as_ref(),
+            "ctc".as_ref(),
+        ],
+        &["tune".as_ref(), tuning.as_os_str()],
+        &["reproduce".as_ref()],
+        &["merge".as_ref(), whole.as_os_str()],
+    ];
+    for args in writers {
+        let err = exits(2, armctl().args(args).arg("--out").arg(&job));
+        let needles = if args[0] == "merge" {
+            vec![format!(
+                "{}: not one of the shards of the Slurm sweep in {}",
+                whole.display(),
+                job.display()
+            )]
+        } else {
+            vec![
+                format!("{}: a Slurm sweep's directory", job.display()),
+                format!("--slurm 2 --resume {} --submit", job.display()),
+                format!(
+                    "`armctl {}` does not write into it",
+                    args[0].to_string_lossy()
+                ),
+                format!("rm -r {}", job.display()),
+            ]
+        };
+        for needle in needles {
+            assert!(err.contains(&needle), "{args:?}: {needle:?} not in {err}");
+        }
+        assert_eq!(contents(&job), before, "{args:?} touched nothing");
+    }
+    assert_eq!(manifest(&job)["complete"], false);
+    // The array's tasks and the merge job write as before.
+    let (array, merge) = (
+        job.join("slurm/sweep.sbatch"),
+        job.join("slurm/merge.sbatch"),
+    );
+    for t in [0, 1] {
+        let o = run_job(&array, Some(t));
+        assert!(o.status.success(), "task {t}: {}", text(&o.stderr));
+    }
+    let o = run_job(&merge, None);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(
+        std::fs::read(whole.join("runs.csv")).unwrap(),
+        std::fs::read(job.join("runs.csv")).unwrap()
+    );
+    assert_eq!(manifest(&job)["complete"], true);
+    // Merged, it is still the Slurm sweep's directory.
+    let err = exits(
+        2,
+        armctl()
+            .arg("run")
+            .arg(&base)
+            .arg("--no-plots")
+            .arg("--out")
+            .arg(&job),
+    );
+    assert!(err.contains("a Slurm sweep's directory"), "{err}");
+    // The merge checks each row's axis values against the sweep's draws:
+    // run 1 (shard 2) edited to another value of the same length (its
+    // manifest still agrees) is refused, naming the shard, row and column.
+    let shard2 = job.join("shards/2/runs.csv");
+    let rows = std::fs::read_to_string(&shard2).unwrap();
+    assert!(rows.contains("\n1,200.0,"), "{rows}");
+    std::fs::write(&shard2, rows.replace("\n1,200.0,", "\n1,250.0,")).unwrap();
+    let o = run_job(&merge, None);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    for needle in [
+        format!("{}/shards/2: runs.csv: row `1,250.0,", job.display()),
+        "(run 1): column 2 (`controller.kp`) is 250.0".to_string(),
+        "gives run 1 200.0".to_string(),
+    ] {
+        assert!(err.contains(&needle), "{needle:?} not in {err}");
+    }
+    std::fs::write(&shard2, &rows).unwrap();
+    let shards = [job.join("shards/1"), job.join("shards/2")];
+    let o = armctl()
+        .arg("merge")
+        .args(&shards)
+        .arg("--out")
+        .arg(&job)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains("every row's axis values those"),
+        "{}",
+        text(&o.stdout)
+    );
+    // Without the sweep file there is nothing to check against: said so.
+    let moved = dir.join("moved.toml");
+    std::fs::rename(&f, &moved).unwrap();
+    let o = armctl()
+        .arg("merge")
+        .args(&shards)
+        .arg("--out")
+        .arg(dir.join("elsewhere"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("note: the axis values were not checked"),
+        "{}",
+        text(&o.stderr)
+    );
+    std::fs::rename(&moved, &f).unwrap();
+    // A shard of another sweep in its place is not merged into it.
+    let other = write(
+        &dir,
+        "other.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]\n",
+    );
+    let o = armctl()
+        .arg("sweep")
+        .arg(&other)
+        .args(["--shard", "2/2", "--out"])
+        .arg(&shards[1])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = run_job(&merge, None);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains(&format!(
+            "{}/shards/2: holds another sweep or shard than the Slurm sweep in",
+            job.display()
+        )),
+        "{}",
+        text(&o.stderr)
+    );
+}

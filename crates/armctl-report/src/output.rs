@@ -4,8 +4,9 @@
 //! `merge`, `reproduce`) writes it through an [`OutputDir`]:
 //!
 //! 1. [`OutputDir::begin`] refuses a directory where the output would
-//!    replace one of the command's input files, or that another process is
-//!    writing (it takes an exclusive advisory lock on the directory, held
+//!    replace one of the command's input files, a prepared Slurm sweep's
+//!    directory (which only the merge of its own shards writes), or one
+//!    that another process is writing (it takes an exclusive advisory lock on the directory, held
 //!    until the output is finished or dropped); then it marks the directory
 //!    incomplete (`manifest.json` with `"complete": false`, written before
 //!    anything else is touched) and removes every file of an earlier output
@@ -278,11 +279,13 @@ fn refuse_non_directory(dir: &Path) -> Result<()> {
 }
 
 /// What [`OutputDir::begin`] checks first, without touching anything: that
-/// writing `command`'s output into `dir` would not replace one of `inputs`,
-/// and that no other process is writing there (its lock is free now; begin
-/// takes it). For commands that compute for a while before they write.
+/// `dir` is not a prepared Slurm sweep's directory, that writing
+/// `command`'s output into it would not replace one of `inputs`, and that
+/// no other process is writing there (its lock is free now; begin takes
+/// it). For commands that compute for a while before they write.
 pub fn check_inputs(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<()> {
     refuse_non_directory(dir)?;
+    crate::slurm::refuse_prepared(dir, command)?;
     let old = read_manifest(dir);
     refuse_inputs(dir, command, &stale_files(old.as_ref(), owned), inputs)?;
     // Released at once: a probe, so that a second writer is refused before
@@ -330,15 +333,49 @@ impl OutputDir {
     /// touched and held until [`Self::finish`] has written the manifest (or
     /// the output is dropped): a second process writing into the same
     /// directory is refused (a bad-input error) and touches nothing.
+    ///
+    /// A prepared Slurm sweep's directory (`crate::slurm::is_prepared`) is
+    /// refused (a bad-input error, nothing touched): only the merge of its
+    /// own shards writes there ([`Self::begin_slurm_merge`]).
     pub fn begin(dir: &Path, command: &str, owned: &[String], inputs: &[&Path]) -> Result<Self> {
+        Self::begin_in(dir, command, owned, inputs, None)
+    }
+
+    /// [`Self::begin`] for `armctl merge` of the shards of the Slurm sweep
+    /// `job` into its own directory `dir` (its merge job): the one output
+    /// a prepared Slurm sweep's directory takes. Refused unless `dir`'s
+    /// `slurm/job.json` is `job`; the caller has checked that the inputs
+    /// are `job`'s shards.
+    pub fn begin_slurm_merge(
+        dir: &Path,
+        owned: &[String],
+        inputs: &[&Path],
+        job: &crate::slurm::SlurmJob,
+    ) -> Result<Self> {
+        Self::begin_in(dir, "merge", owned, inputs, Some(job))
+    }
+
+    fn begin_in(
+        dir: &Path,
+        command: &str,
+        owned: &[String],
+        inputs: &[&Path],
+        slurm: Option<&crate::slurm::SlurmJob>,
+    ) -> Result<Self> {
+        let refuse_slurm = || match slurm {
+            Some(job) if crate::slurm::SlurmJob::read(dir).is_ok_and(|j| j == *job) => Ok(()),
+            _ => crate::slurm::refuse_prepared(dir, command),
+        };
         // Refused inputs touch nothing, not even a directory created.
         refuse_non_directory(dir)?;
+        refuse_slurm()?;
         let before = read_manifest(dir);
         refuse_inputs(dir, command, &stale_files(before.as_ref(), owned), inputs)?;
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let lock = lock_dir(dir)?;
         // Again under the lock: a writer that held it may have changed the
-        // manifest since.
+        // manifest since, or prepared a Slurm sweep there.
+        refuse_slurm()?;
         let old = read_manifest(dir);
         let stale = stale_files(old.as_ref(), owned);
         refuse_inputs(dir, command, &stale, inputs)?;

@@ -564,6 +564,50 @@ impl SlurmJob {
     }
 }
 
+/// Whether `dir` holds a prepared Slurm sweep (`armctl sweep FILE --slurm N
+/// --out DIR`): its `slurm/job.json` or `slurm/sweep.sbatch` is there.
+pub fn is_prepared(dir: &Path) -> bool {
+    ["job.json", "sweep.sbatch"]
+        .iter()
+        .any(|f| std::fs::symlink_metadata(dir.join("slurm").join(f)).is_ok())
+}
+
+/// Refuses (a bad-input error, touching nothing) `armctl COMMAND`'s output
+/// into a prepared Slurm sweep's directory `dir`: its array's tasks write
+/// its `shards/`, its merge job its results, and another output there
+/// would stand beside them (or be replaced by the merge job). The message
+/// says what the directory is and how to finish or reuse it.
+pub fn refuse_prepared(dir: &Path, command: &str) -> Result<()> {
+    if !is_prepared(dir) {
+        return Ok(());
+    }
+    let d = sh_path(dir);
+    let finish = match SlurmJob::read(dir) {
+        Ok(job) => format!(
+            "; `armctl sweep {} --slurm {} --resume {d} --submit` submits what is not done \
+             there, and its merge job (`armctl merge {}/shards/1 .. {}/shards/{} --out {d}`) \
+             writes its results",
+            sh_path(&job.sweep),
+            job.tasks,
+            dir.display(),
+            dir.display(),
+            job.tasks
+        ),
+        Err(_) => {
+            " (its slurm/job.json is missing or unreadable: an unfinished preparation)".to_string()
+        }
+    };
+    Err(Error::Input {
+        file: dir.display().to_string(),
+        message: format!(
+            "a Slurm sweep's directory (prepared by `armctl sweep FILE --slurm N --out DIR`; \
+             it holds slurm/ and shards/){finish}. `armctl {command}` does not write into it: \
+             give another output directory, or remove this one (`rm -r {d}`, once its jobs \
+             have ended) to reuse the path"
+        ),
+    })
+}
+
 /// Whether a shard's results are there.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ShardState {
@@ -915,6 +959,50 @@ mod tests {
         );
         let ks: Vec<usize> = j.shards_to_run().iter().map(|(k, _)| *k).collect();
         assert_eq!(ks, [1]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_prepared_directory_is_refused_by_every_writer_but_the_merge_of_its_shards() {
+        let d = crate::test_dir::TestDir::absent("slurm-unit", "prepared");
+        let j = job(d.to_str().unwrap());
+        j.write(&SbatchOptions::default()).unwrap();
+        let before = std::fs::read_dir(&*d).unwrap().count();
+        let owned = crate::sweep::sweep_files();
+        for command in ["run", "sweep", "compare", "tune", "reproduce", "merge"] {
+            let e = crate::output::check_inputs(&d, command, &owned, &[]).unwrap_err();
+            assert!(e.is_bad_input(), "{e}");
+            let e = crate::OutputDir::begin(&d, command, &owned, &[]).unwrap_err();
+            assert!(e.is_bad_input(), "{e}");
+            let e = e.to_string();
+            for needle in [
+                "a Slurm sweep's directory",
+                "--slurm 4 --resume",
+                &format!("`armctl {command}` does not write into it"),
+                "rm -r",
+            ] {
+                assert!(e.contains(needle), "{needle:?} not in {e}");
+            }
+            assert!(!d.join(crate::output::MANIFEST).exists(), "{command}");
+        }
+        assert_eq!(std::fs::read_dir(&*d).unwrap().count(), before);
+        // The merge job's own: allowed for this job's record only.
+        let mut other = j.clone();
+        other.tasks = 3;
+        let e = crate::OutputDir::begin_slurm_merge(&d, &owned, &[], &other).unwrap_err();
+        assert!(e.to_string().contains("a Slurm sweep's directory"), "{e}");
+        crate::OutputDir::begin_slurm_merge(&d, &owned, &[], &j)
+            .unwrap()
+            .finish()
+            .unwrap();
+        // Half prepared (the scripts without their record) is refused too.
+        std::fs::remove_file(d.join("slurm/job.json")).unwrap();
+        let e = crate::OutputDir::begin(&d, "run", &owned, &[]).unwrap_err();
+        assert!(e.to_string().contains("unfinished preparation"), "{e}");
+        let e = crate::OutputDir::begin_slurm_merge(&d, &owned, &[], &j).unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        std::fs::remove_dir_all(d.join("slurm")).unwrap();
+        crate::OutputDir::begin(&d, "run", &owned, &[]).unwrap();
         let _ = std::fs::remove_dir_all(&d);
     }
 }

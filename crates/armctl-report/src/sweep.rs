@@ -403,9 +403,77 @@ fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Resul
 /// Most worker threads a sweep accepts.
 pub const MAX_THREADS: usize = 256;
 
+/// Whether [`merge_checked`] compared each row's axis values with the
+/// sweep's own draws.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum AxisCheck {
+    /// Every row's values are those the sweep file (named by the shards'
+    /// `sweep.json`, of their fingerprint) draws for its index.
+    Checked {
+        /// The sweep file read.
+        sweep: String,
+    },
+    /// Not checked: why (the sweep file the shards name is gone, unreadable
+    /// from here or changed since; the shards do not hold the sweep's
+    /// definition themselves).
+    NotChecked {
+        /// Why, in words.
+        why: String,
+    },
+}
+
+/// What [`merge_checked`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Merged {
+    /// The merged directory's `sweep.json`.
+    pub info: SweepInfo,
+    /// Whether the axis values were checked against the sweep's draws.
+    pub axes: AxisCheck,
+}
+
 /// Joins shard directories into `out`: exactly the runs.csv the whole sweep
 /// writes. Rejects shards of different sweeps, overlapping and missing runs.
+/// [`merge_checked`], without saying whether the axis values were checked.
 pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
+    merge_checked(dirs, out).map(|m| m.info)
+}
+
+/// The sweep the shards of `infos` were run from, if its file (each
+/// distinct `sweep` path of theirs, relative ones to the current
+/// directory) is there with their fingerprint; else why not.
+fn sweep_of(infos: &[SweepInfo]) -> std::result::Result<Sweep, String> {
+    let fingerprint = &infos[0].fingerprint;
+    let mut why = Vec::new();
+    let mut tried: Vec<&str> = Vec::new();
+    for info in infos {
+        if tried.contains(&info.sweep.as_str()) {
+            continue;
+        }
+        tried.push(&info.sweep);
+        let shown = armctl::input::echo(&info.sweep);
+        match Sweep::from_path(Path::new(&info.sweep)) {
+            Ok(s) if format!("{:016x}", s.fingerprint) == *fingerprint => return Ok(s),
+            Ok(s) => why.push(format!(
+                "{shown} has changed since the shards ran (its fingerprint is {:016x}, theirs {fingerprint})",
+                s.fingerprint
+            )),
+            Err(e) => why.push(format!(
+                "{shown} cannot be read here ({})",
+                armctl::input::echo(&e.to_string())
+            )),
+        }
+    }
+    Err(why.join("; "))
+}
+
+/// Joins shard directories into `out` as [`merge`] does, and checks every
+/// row's axis values against the sweep's own draws when the sweep file the
+/// shards name is there with their fingerprint (a shard records its sweep
+/// file's path and fingerprint, not its definition): a row whose values
+/// are not those of its index is refused, naming the shard, the row and
+/// the column. Into a prepared Slurm sweep's directory it merges only that
+/// sweep's own shards (`DIR/shards/1` .. `DIR/shards/N`).
+pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
     let bad = |m: String| Error::Input {
         file: "merge".into(),
         message: m,
@@ -424,15 +492,60 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
             )));
         }
     }
+    // Into a prepared Slurm sweep's directory, only the merge of its own
+    // shards (its merge job's `armctl merge DIR/shards/1 .. DIR/shards/N
+    // --out DIR`): each directory given is one of them, its number kept.
+    let slurm = if crate::slurm::is_prepared(out) {
+        let Ok(job) = crate::slurm::SlurmJob::read(out) else {
+            return Err(crate::slurm::refuse_prepared(out, "merge")
+                .err()
+                .unwrap_or_else(|| bad(format!("{}: not a Slurm sweep", out.display()))));
+        };
+        let shards = out
+            .canonicalize()
+            .map_err(|e| bad(format!("{}: {e}", out.display())))?
+            .join("shards");
+        let mut ks = Vec::with_capacity(dirs.len());
+        for d in dirs {
+            // A shard that never ran may have no directory: its parent's
+            // canonical path and its name.
+            let resolved = d
+                .canonicalize()
+                .ok()
+                .or_else(|| Some(d.parent()?.canonicalize().ok()?.join(d.file_name()?)));
+            let k = resolved
+                .as_deref()
+                .and_then(|r| r.strip_prefix(&shards).ok())
+                .and_then(|rest| rest.to_str())
+                .and_then(|rest| rest.parse::<usize>().ok().filter(|k| k.to_string() == rest))
+                .filter(|k| (1..=job.tasks).contains(k));
+            let Some(k) = k else {
+                return Err(bad(format!(
+                    "{}: not one of the shards of the Slurm sweep in {} ({}/shards/1 .. {}/shards/{}), \
+                     the only directories merged into it; give another --out",
+                    d.display(),
+                    out.display(),
+                    out.display(),
+                    out.display(),
+                    job.tasks
+                )));
+            };
+            ks.push(k);
+        }
+        Some((job, ks))
+    } else {
+        None
+    };
     let mut infos: Vec<SweepInfo> = Vec::new();
-    let mut rows: Vec<Option<String>> = Vec::new();
+    // Each run's row, with the index in `dirs` of the shard that holds it.
+    let mut rows: Vec<Option<(usize, String)>> = Vec::new();
     // Shards that are absent or unfinished: every one is named, together,
     // after the others are checked.
     let mut unfinished: Vec<String> = Vec::new();
     // The shard (k, n) of every directory with a sweep.json, finished or not.
     let mut seen: Vec<Option<(usize, usize)>> = Vec::new();
     let mut first_dir = Path::new("");
-    for d in dirs {
+    for (at, d) in dirs.iter().enumerate() {
         let text = match std::fs::read_to_string(d.join("sweep.json")) {
             Ok(t) => t,
             Err(e) => {
@@ -445,6 +558,28 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
         };
         let info: SweepInfo = serde_json::from_str(&text)
             .map_err(|e| bad(format!("{}: sweep.json: {e}", d.display())))?;
+        if let Some((job, ks)) = &slurm {
+            let k = ks[at];
+            if info.fingerprint != job.fingerprint
+                || info.total != job.total
+                || info.shard != Some((k, job.tasks))
+            {
+                let shard = match info.shard {
+                    Some((k, n)) => format!("shard {k}/{n}"),
+                    None => "the whole sweep".to_string(),
+                };
+                return Err(bad(format!(
+                    "{}: holds another sweep or shard than the Slurm sweep in {} (sweep.json: fingerprint {}, {shard}, {} runs; that sweep: fingerprint {}, shard {k}/{}, {} runs)",
+                    d.display(),
+                    out.display(),
+                    armctl::input::echo(&info.fingerprint),
+                    info.total,
+                    job.fingerprint,
+                    job.tasks,
+                    job.total
+                )));
+            }
+        }
         if let Some(first) = infos.first() {
             if first.fingerprint != info.fingerprint
                 || first.header != info.header
@@ -560,7 +695,7 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
                     d.display()
                 )));
             }
-            rows[idx] = Some(line.to_string());
+            rows[idx] = Some((at, line.to_string()));
         }
         if let Some((k, n)) = info.shard {
             let expected = (0..rows.len()).filter(|i| i % n == k - 1).count();
@@ -623,9 +758,64 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
             &missing[..missing.len().min(5)]
         )));
     }
+    // The rows' axis values against the sweep's own draws, if its file is
+    // there with the shards' fingerprint (a shard records its sweep file's
+    // path and fingerprint, not its definition).
+    let axes = match sweep_of(&infos) {
+        Err(why) => AxisCheck::NotChecked { why },
+        Ok(sweep) => {
+            let of = |d: &Path| {
+                format!(
+                    "{}: sweep.json carries the fingerprint of {}, but",
+                    d.display(),
+                    armctl::input::echo(&sweep.source)
+                )
+            };
+            if sweep.total_runs() != first.total {
+                return Err(bad(format!(
+                    "{} says total = {} where that sweep has {} runs",
+                    of(first_dir),
+                    first.total,
+                    sweep.total_runs()
+                )));
+            }
+            if header(&sweep) != first.header {
+                return Err(bad(format!(
+                    "{} its header `{}` is not that sweep's `{}`",
+                    of(first_dir),
+                    armctl::input::echo(&first.header),
+                    armctl::input::echo(&header(&sweep))
+                )));
+            }
+            let keys = sweep.keys();
+            for (index, row) in rows.iter().enumerate() {
+                let Some((at, line)) = row else {
+                    continue;
+                };
+                // The axis values follow the index, unquoted (check_row).
+                let fields = line.split(',').skip(1);
+                for (j, (field, value)) in fields.zip(sweep.values(index)).enumerate() {
+                    let drawn = fmt(value);
+                    if field != drawn {
+                        let (column, key) = (j + 2, &keys[j]);
+                        return Err(bad(format!(
+                            "{}: runs.csv: row `{}` (run {index}): column {column} (`{key}`) is {}, where the sweep {} gives run {index} {drawn}: the row is not of this sweep's draws (edited, or from another sweep's shard)",
+                            dirs[*at].display(),
+                            armctl::input::echo(line),
+                            armctl::input::echo(field),
+                            armctl::input::echo(&sweep.source)
+                        )));
+                    }
+                }
+            }
+            AxisCheck::Checked {
+                sweep: sweep.source.clone(),
+            }
+        }
+    };
     let mut csv = first.header.clone();
     csv.push('\n');
-    for r in rows.into_iter().flatten() {
+    for (_, r) in rows.into_iter().flatten() {
         csv.push_str(&r);
         csv.push('\n');
     }
@@ -638,7 +828,10 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
         })
         .collect();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    let dir = OutputDir::begin(out, "merge", &sweep_files(), &inputs)?;
+    let dir = match &slurm {
+        Some((job, _)) => OutputDir::begin_slurm_merge(out, &sweep_files(), &inputs, job)?,
+        None => OutputDir::begin(out, "merge", &sweep_files(), &inputs)?,
+    };
     dir.write("runs.csv", csv.as_bytes())?;
     let info = SweepInfo {
         shard: None,
@@ -648,7 +841,7 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<SweepInfo> {
     write_info(&dir, &info)?;
     write_report(&dir, false)?;
     dir.finish()?;
-    Ok(info)
+    Ok(Merged { info, axes })
 }
 
 /// Parsed runs.csv.

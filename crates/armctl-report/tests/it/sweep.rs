@@ -561,3 +561,84 @@ fn merge_needs_no_shard_that_holds_no_run() {
     assert!(err.contains("shard 6/10 is missing"), "{err}");
     assert!(!err.contains("shard 7/10"), "{err}");
 }
+
+#[test]
+fn merge_checks_every_rows_axis_values_against_the_sweeps_draws() {
+    use armctl_report::sweep::{merge_checked, AxisCheck};
+    let d = dir("merge-draws");
+    let s = files(&d, MC);
+    run(&s, &d.join("a"), 1, Some((1, 2)));
+    run(&s, &d.join("b"), 1, Some((2, 2)));
+    let (a, b) = (d.join("a"), d.join("b"));
+    let m = merge_checked(&[a.as_path(), b.as_path()], &d.join("ok")).unwrap();
+    assert_eq!(
+        m.axes,
+        AxisCheck::Checked {
+            sweep: d.join("sweep.toml").display().to_string()
+        }
+    );
+    // A row of the same index from another sweep's shard (another seed):
+    // well formed, of the right shard, but not this sweep's draws.
+    let other = dir("merge-draws-other");
+    let s2 = files(&other, &MC.replace("seed = 9", "seed = 10"));
+    run(&s2, &other.join("b"), 1, Some((2, 2)));
+    let original = std::fs::read_to_string(b.join("runs.csv")).unwrap();
+    let foreign = std::fs::read_to_string(other.join("b/runs.csv")).unwrap();
+    let (mine, theirs) = (
+        original.lines().nth(2).unwrap(),
+        foreign.lines().nth(2).unwrap(),
+    );
+    assert_eq!(mine.split(',').next(), theirs.split(',').next());
+    let mixed = d.join("mixed");
+    std::fs::create_dir_all(&mixed).unwrap();
+    for f in ["sweep.json", "manifest.json"] {
+        std::fs::copy(b.join(f), mixed.join(f)).unwrap();
+    }
+    std::fs::write(mixed.join("runs.csv"), original.replace(mine, theirs)).unwrap();
+    reseal(&mixed);
+    let out = d.join("out-mixed");
+    let err = merge_checked(&[a.as_path(), mixed.as_path()], &out).unwrap_err();
+    assert!(err.is_bad_input(), "{err}");
+    let err = err.to_string();
+    let index = mine.split(',').next().unwrap();
+    let drawn = mine.split(',').nth(1).unwrap();
+    // The row as messages echo it: its first 80 characters.
+    let theirs_value = theirs.split(',').nth(1).unwrap();
+    for needle in [
+        format!("{}: runs.csv: row `{}", mixed.display(), &theirs[..60]),
+        format!("(run {index}): column 2 (`friction.mu2`) is {theirs_value}, "),
+        format!("gives run {index} {drawn}"),
+    ] {
+        assert!(err.contains(&needle), "{needle:?} not in {err}");
+    }
+    assert!(!out.exists());
+    // One value edited, in the second axis's column.
+    let fields: Vec<&str> = mine.split(',').collect();
+    let edited = mine.replacen(
+        &format!(",{},", fields[2]),
+        &format!(",{},", fields[2].parse::<f64>().unwrap() + 0.5),
+        1,
+    );
+    std::fs::write(mixed.join("runs.csv"), original.replace(mine, &edited)).unwrap();
+    reseal(&mixed);
+    let err = merge_checked(&[a.as_path(), mixed.as_path()], &out)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("column 3 (`plant.q0`)"), "{err}");
+    // The sweep file changed or gone: nothing to check against, said so;
+    // the shards merge as before.
+    std::fs::write(d.join("sweep.toml"), MC.replace("seed = 9", "seed = 11")).unwrap();
+    let m = merge_checked(&[a.as_path(), b.as_path()], &d.join("changed")).unwrap();
+    assert!(
+        matches!(&m.axes, AxisCheck::NotChecked { why } if why.contains("has changed since the shards ran")),
+        "{:?}",
+        m.axes
+    );
+    std::fs::remove_file(d.join("sweep.toml")).unwrap();
+    let m = merge_checked(&[a.as_path(), mixed.as_path()], &d.join("gone")).unwrap();
+    assert!(
+        matches!(&m.axes, AxisCheck::NotChecked { why } if why.contains("cannot be read here")),
+        "{:?}",
+        m.axes
+    );
+}
