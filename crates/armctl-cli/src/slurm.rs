@@ -148,10 +148,23 @@ fn resume(sweep: &Sweep, sweep_file: &Path, dir: &Path, args: &SlurmArgs) -> any
     }
     let fingerprint = format!("{:016x}", sweep.fingerprint);
     if job.fingerprint != fingerprint {
+        // The fingerprint covers the bytes of every file the runs read.
+        let files = match &sweep.base.spec.plant.urdf {
+            Some(urdf) => format!(
+                "the sweep file, its base scenario {} and the base's URDF {urdf}",
+                sweep.base_path.display()
+            ),
+            None => format!(
+                "the sweep file and its base scenario {} (which names no URDF; a URDF's bytes \
+                 count when the base names one)",
+                sweep.base_path.display()
+            ),
+        };
         return Err(bad_message(format!(
-            "{}: the sweep file or its base scenario changed since {} was written \
-             (fingerprint {fingerprint}, was {}); its shards are of the old content: \
-             write a new sweep directory with --out",
+            "{}: the sweep's content has changed since {} was written: its fingerprint, over \
+             the bytes of {files}, is {fingerprint}, was {}; the shards there are of the old \
+             content: write a new sweep directory with --out (another one, or this one once \
+             it is removed)",
             sweep_file.display(),
             dir.display(),
             job.fingerprint

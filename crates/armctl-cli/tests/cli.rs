@@ -1936,3 +1936,44 @@ fn a_prepared_slurm_directory_is_refused_by_every_other_writer_and_its_jobs_stil
         text(&o.stderr)
     );
 }
+
+#[test]
+fn resume_says_the_urdfs_bytes_are_part_of_the_sweeps_content() {
+    let dir = tmp("slurm-urdf");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let urdf = dir.join("arm.urdf");
+    std::fs::copy(format!("{root}/robots/panda/panda.urdf"), &urdf).unwrap();
+    let open_loop = std::fs::read_to_string(format!("{root}/scenarios/panda/open-loop.toml"))
+        .unwrap()
+        .replace("../../robots/panda/panda.urdf", "arm.urdf");
+    write(&dir, "base.toml", open_loop.as_bytes());
+    let f = write(
+        &dir,
+        "s.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"plant.q0[0]\"\nvalues = [0.0, 0.1]\n",
+    );
+    let job = dir.join("job");
+    prepare_slurm(&f, 2, &job, &[]);
+    let resume = || {
+        let mut c = armctl();
+        c.arg("sweep")
+            .arg(&f)
+            .args(["--slurm", "2", "--resume"])
+            .arg(&job);
+        c
+    };
+    assert!(resume().output().unwrap().status.success());
+    // Only the URDF changes (a comment): the content has changed, and the
+    // message says that the URDF's bytes are part of it.
+    let mut bytes = std::fs::read(&urdf).unwrap();
+    bytes.extend_from_slice(b"<!-- edited -->\n");
+    std::fs::write(&urdf, bytes).unwrap();
+    let err = exits(2, &mut resume());
+    for needle in [
+        "the sweep's content has changed since",
+        "the base's URDF",
+        "arm.urdf",
+    ] {
+        assert!(err.contains(needle), "{needle:?} not in {err}");
+    }
+}
