@@ -182,6 +182,18 @@ impl LuGreJointState {
     }
 }
 
+/// `x.clamp(low, high)` for `low <= high` (not checked): the same result,
+/// NaN passed through, without `clamp`'s assertion.
+#[inline]
+fn project(x: f64, low: f64, high: f64) -> f64 {
+    let x = if x < low { low } else { x };
+    if x > high {
+        high
+    } else {
+        x
+    }
+}
+
 /// The LuGre-structured friction observer for every joint of an arm: `D`
 /// joints ([`U2`](type@crate::U2) for the two-link arm,
 /// [`Dyn`](crate::Dyn) for a chain), the same observer on each.
@@ -280,8 +292,11 @@ where
         }
         let p = self.params.nominal;
         let h = self.period / BRISTLE_SUBSTEPS as f64;
-        for (j, &vk) in self.joints.iter_mut().zip(v.iter()) {
-            if self.started {
+        // Over slices: nalgebra's matrix iterators cost about 50
+        // instructions an update here in index bookkeeping (session 11).
+        let started = self.started;
+        for (j, &vk) in self.joints.as_mut_slice().iter_mut().zip(v.as_slice()) {
+            if started {
                 let v0 = j.velocity;
                 for s in 0..BRISTLE_SUBSTEPS {
                     let u = (s as f64 + 0.5) / BRISTLE_SUBSTEPS as f64;
@@ -307,8 +322,11 @@ where
     pub fn adapt(&mut self, e: &JointVector<D>) {
         let gamma = self.params.adaptation_rate;
         let bound = self.params.scale_bound;
-        for (j, &ek) in self.joints.iter_mut().zip(e.iter()) {
-            let (gain, period) = (&self.gain, self.period);
+        let (gain, period) = (&self.gain, self.period);
+        // Over slices (as `advance_to`), and the projection written out:
+        // `f64::clamp` asserts low <= bound at every call, which
+        // `LuGreObserverParameters::validate` has made sure of (b >= 1).
+        for (j, &ek) in self.joints.as_mut_slice().iter_mut().zip(e.as_slice()) {
             let held = j.held_regressor;
             let pf: [f64; ADAPTED] =
                 std::array::from_fn(|c| j.filtered[c].step(held[c], gain, period));
@@ -317,9 +335,9 @@ where
             }
             let norm = 1.0 + pf.iter().map(|x| x * x).sum::<f64>();
             for (c, (scale, phi)) in j.scale.iter_mut().zip(pf).enumerate() {
-                let step = self.period * gamma * phi * ek / norm;
+                let step = period * gamma * phi * ek / norm;
                 let low = if c == 3 { 1.0 / bound } else { 0.0 };
-                *scale = (*scale + step).clamp(low, bound);
+                *scale = project(*scale + step, low, bound);
             }
         }
     }
@@ -594,6 +612,148 @@ mod tests {
         let (_, fixed) = adapt_run(truth, nominal, 0.0);
         let (_, adapted) = adapt_run(truth, nominal, RATE);
         assert!(adapted < 0.5 * fixed, "{fixed} -> {adapted}");
+    }
+
+    /// The update and the adaptation as they were before session 11 (over
+    /// nalgebra's iterators, `f64::clamp`): the oracle of the slice forms.
+    fn advance_to_former<D: JointDim>(o: &mut LuGreObserver<D>, v: &JointVector<D>)
+    where
+        DefaultAllocator: JointStorage<D>,
+    {
+        if !v.iter().all(|x| x.is_finite()) {
+            return;
+        }
+        let p = o.params.nominal;
+        let h = o.period / BRISTLE_SUBSTEPS as f64;
+        for (j, &vk) in o.joints.iter_mut().zip(v.iter()) {
+            if o.started {
+                let v0 = j.velocity;
+                for s in 0..BRISTLE_SUBSTEPS {
+                    let u = (s as f64 + 0.5) / BRISTLE_SUBSTEPS as f64;
+                    j.advance(&p, v0 + u * (vk - v0), h);
+                }
+            }
+            j.velocity = vk;
+            j.held_regressor = j.regressor;
+            j.evaluate(&p, vk);
+        }
+        if !o.started {
+            for j in o.joints.iter_mut() {
+                j.held_regressor = j.regressor;
+            }
+        }
+        o.started = true;
+    }
+
+    fn adapt_former<D: JointDim>(o: &mut LuGreObserver<D>, e: &JointVector<D>)
+    where
+        DefaultAllocator: JointStorage<D>,
+    {
+        let gamma = o.params.adaptation_rate;
+        let bound = o.params.scale_bound;
+        for (j, &ek) in o.joints.iter_mut().zip(e.iter()) {
+            let (gain, period) = (&o.gain, o.period);
+            let held = j.held_regressor;
+            let pf: [f64; ADAPTED] =
+                std::array::from_fn(|c| j.filtered[c].step(held[c], gain, period));
+            if !ek.is_finite() || gamma == 0.0 {
+                continue;
+            }
+            let norm = 1.0 + pf.iter().map(|x| x * x).sum::<f64>();
+            for (c, (scale, phi)) in j.scale.iter_mut().zip(pf).enumerate() {
+                let step = o.period * gamma * phi * ek / norm;
+                let low = if c == 3 { 1.0 / bound } else { 0.0 };
+                *scale = (*scale + step).clamp(low, bound);
+            }
+        }
+    }
+
+    /// Every number of the state, as bits.
+    fn state_bits<D: JointDim>(o: &LuGreObserver<D>) -> Vec<u64>
+    where
+        DefaultAllocator: JointStorage<D>,
+    {
+        let mut out = vec![o.started as u64];
+        for j in o.states() {
+            out.extend([j.bristle, j.sensitivity, j.velocity, j.estimate].map(f64::to_bits));
+            out.extend(j.scale.map(f64::to_bits));
+            out.extend(j.regressor.map(f64::to_bits));
+            out.extend(j.held_regressor.map(f64::to_bits));
+            for f in &j.filtered {
+                out.extend([f.position_error, f.velocity_error, f.estimate].map(f64::to_bits));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_slice_loops_are_the_former_iterators_bit_for_bit() {
+        // Reversals, rests (a = 0), speeds far beyond the Stribeck region,
+        // residuals that drive the scales into both projection bounds, a
+        // non-finite velocity and residual, a huge finite speed; two and
+        // three joints; with and without adaptation.
+        for rate in [0.0, 10.0, 1e4] {
+            let p = params(LuGreParameters::default(), rate);
+            let mut new = LuGreObserver::new(Dyn(3), p, 300.0, T).unwrap();
+            let mut old = new.clone();
+            let mut new2 = LuGreObserver::new(U2, p, 300.0, T).unwrap();
+            let mut old2 = new2.clone();
+            for k in 0..6000 {
+                let t = k as f64 * T;
+                let mut v = JointVector::<Dyn>::from_fn(3, |i, _| {
+                    0.6 * ((i + 1) as f64 * 2.1 * t).sin() + 1e-3 * (37.0 * t).cos()
+                });
+                let mut e = JointVector::<Dyn>::from_fn(3, |i, _| {
+                    (if k % 1000 < 500 { 50.0 } else { -50.0 }) * (i as f64 + t).cos()
+                });
+                match k % 997 {
+                    0 => v[1] = 0.0,
+                    1 => v[0] = -0.0,
+                    2 => v[2] = f64::NAN,
+                    3 => e[1] = f64::INFINITY,
+                    4 => e[0] = f64::NAN,
+                    5 => v[1] = 1e200,
+                    6 => v[2] = 3.0,
+                    _ => {}
+                }
+                new.advance_to(&v);
+                advance_to_former(&mut old, &v);
+                new.adapt(&e);
+                adapt_former(&mut old, &e);
+                assert_eq!(state_bits(&new), state_bits(&old), "{rate} {k}");
+                let (v2, e2) = (Vector2::new(v[0], v[1]), Vector2::new(e[0], e[1]));
+                new2.advance_to(&v2);
+                advance_to_former(&mut old2, &v2);
+                new2.adapt(&e2);
+                adapt_former(&mut old2, &e2);
+                assert_eq!(state_bits(&new2), state_bits(&old2), "{rate} {k}");
+            }
+            if rate > 0.0 {
+                let hit = |o: &LuGreObserver<Dyn>| {
+                    o.scales()
+                        .iter()
+                        .flatten()
+                        .any(|&x| x == 5.0 || x == 0.0 || x == 0.2)
+                };
+                assert!(hit(&new), "no projection bound was reached at rate {rate}");
+            }
+        }
+        for (x, low, high) in [
+            (-0.0, 0.0, 5.0),
+            (0.0, 0.0, 5.0),
+            (f64::NAN, 0.2, 5.0),
+            (f64::INFINITY, 0.0, 5.0),
+            (f64::NEG_INFINITY, 0.2, 5.0),
+            (5.0, 0.2, 5.0),
+            (0.1, 0.2, 5.0),
+            (3.0, 0.2, 5.0),
+        ] {
+            assert_eq!(
+                project(x, low, high).to_bits(),
+                x.clamp(low, high).to_bits(),
+                "{x}"
+            );
+        }
     }
 
     #[test]
