@@ -609,6 +609,11 @@ where
     bound_in_force: Option<f64>,
     /// The update's vectors and matrices, sized at construction.
     work: Workspace<P::Dof>,
+    /// The tests' switch back to forming P a_d, M - P, (M - P) acc and C v
+    /// again after the fuzzy and LuGre parts (the form before session 11),
+    /// to compare with.
+    #[cfg(test)]
+    recompute_box_terms: bool,
 }
 
 /// The vectors and matrices of one update (sized for the arm's joints at
@@ -774,6 +779,8 @@ where
             started: false,
             bound_in_force: None,
             work: Workspace::new(n),
+            #[cfg(test)]
+            recompute_box_terms: false,
         })
     }
 
@@ -930,6 +937,8 @@ where
             started,
             lugre,
             work,
+            #[cfg(test)]
+            recompute_box_terms,
             ..
         } = self;
         let period = *period;
@@ -1031,12 +1040,17 @@ where
         // sample's friction estimate (this sample's is computed after the
         // surface); the torque limit's own mode catches the difference. The
         // buffers used here are all written in full again below.
+        // P a_d, M - P, (M - P) acc and C v are formed once, here, for the
+        // box and for Z_hat and the feedforward below (before session 11
+        // the box formed them a second time: the same products of the same
+        // numbers; none of M, P, acc, v, a_d nor the four buffers changes
+        // in between).
+        pm.mul_to(&r.a, feedforward);
+        m.sub_to(pm, m_minus_p);
+        m_minus_p.mul_to(acc, z_hat);
+        terms.c.mul_to(v, c_v);
         let boxed = *limited && !matches!(p.braking, Braking::None {});
         if boxed {
-            pm.mul_to(&r.a, feedforward);
-            m.sub_to(pm, m_minus_p);
-            m_minus_p.mul_to(acc, z_hat);
-            terms.c.mul_to(v, c_v);
             for i in 0..joints {
                 let known = feedforward[i] + z_hat[i] + c_v[i] + terms.g[i] + last_fhat[i];
                 box_margin[i] = (limit[i] - known.abs()).max(0.0);
@@ -1117,15 +1131,22 @@ where
             }
             _ => fhat.copy_from(fls),
         }
-        // Z_hat = (M - P) acc + C v + G + F_hat.
-        m.sub_to(pm, m_minus_p);
-        m_minus_p.mul_to(acc, z_hat);
-        terms.c.mul_to(v, c_v);
+        // Z_hat = (M - P) acc + C v + G + F_hat (the products formed above).
+        #[cfg(test)]
+        if *recompute_box_terms {
+            // The former order, for the tests to compare with.
+            m.sub_to(pm, m_minus_p);
+            m_minus_p.mul_to(acc, z_hat);
+            terms.c.mul_to(v, c_v);
+        }
         for i in 0..joints {
             z_hat[i] = z_hat[i] + c_v[i] + terms.g[i] + fhat[i];
         }
         // Feedforward P a_d + Z_hat, feedback P (u - a_d).
-        pm.mul_to(&r.a, feedforward);
+        #[cfg(test)]
+        if *recompute_box_terms {
+            pm.mul_to(&r.a, feedforward);
+        }
         for i in 0..joints {
             feedforward[i] += z_hat[i];
             scratch[i] = u[i] - r.a[i];
@@ -1314,6 +1335,39 @@ mod tests {
             p.fuzzy.initial_weight = weight;
             let c = Faftpc::new(p, TwoLinkArm::paper(), 1e-3).unwrap();
             assert!(!c.fuzzy_idle, "{rate} {weight}");
+        }
+    }
+
+    #[test]
+    fn the_feedforward_products_formed_once_are_the_former_bit_for_bit() {
+        // The repaired preset (braking surface, finite limits: the box),
+        // with limits low enough that the box and the scaling both act;
+        // without a limit (no box); and the printed preset.
+        let mut cases = Vec::new();
+        for limit in [[150.0, 75.0], [20.0, 8.0], [3.0, 1.0]] {
+            let mut params = FaftpcParameters::repaired();
+            params.torque_limit = TorqueLimit::ScaleFeedback {
+                limit: PerJoint::each(limit),
+            };
+            cases.push((params, limit[0]));
+        }
+        let mut unlimited = FaftpcParameters::repaired();
+        unlimited.torque_limit = TorqueLimit::None {};
+        cases.push((unlimited, f64::INFINITY));
+        cases.push((FaftpcParameters::paper(), f64::INFINITY));
+        for (params, limit) in cases {
+            let mut once = Faftpc::new(params, TwoLinkArm::paper(), 1e-3).unwrap();
+            assert!(!once.recompute_box_terms);
+            let mut twice = once.clone();
+            twice.recompute_box_terms = true;
+            let (a, b) = (outputs(&mut once), outputs(&mut twice));
+            assert_same_bits(&a, &b);
+            if limit < 10.0 {
+                assert!(
+                    a.iter().any(|(tau, _)| tau[0].abs() >= 0.999 * limit),
+                    "the limit was never reached: {limit}"
+                );
+            }
         }
     }
 
