@@ -534,8 +534,15 @@ impl Tuning {
                         &format!("a non-empty name, unique within [[{section}]]"),
                     ));
                 }
+                // The case's name and path echoed shortened, as everywhere:
+                // no message grows with the input.
+                let name = crate::input::echo(&cs.name);
                 let base = load(&cs.scenario).map_err(|e| {
-                    err(format!("`{}` = {:?}: {e}", field("scenario"), cs.scenario))
+                    err(format!(
+                        "`{}` = {:?}: {e}",
+                        field("scenario"),
+                        crate::input::echo(&cs.scenario)
+                    ))
                 })?;
                 let mut tree = toml::Value::try_from(&base.spec)
                     .map_err(|e| err(format!("{}: {e}", field("scenario"))))?;
@@ -592,8 +599,8 @@ impl Tuning {
                 }
                 let text = toml::to_string(&tree).map_err(|e| err(e.to_string()))?;
                 let scenario =
-                    Scenario::from_toml_str(&text, &format!("{label} [{section} {}]", cs.name))
-                        .map_err(|e| err(format!("{section} case {:?}: {e}", cs.name)))?;
+                    Scenario::from_toml_str(&text, &format!("{label} [{section} {name}]"))
+                        .map_err(|e| err(format!("{section} case {name:?}: {e}")))?;
                 out.push(Case {
                     name: cs.name.clone(),
                     file: cs.scenario.clone(),
@@ -621,7 +628,7 @@ impl Tuning {
         {
             return Err(err(format!(
                 "case {:?} has {} joints, the first training case {joints}: every case needs the same arm's joint count",
-                c.name,
+                crate::input::echo(&c.name),
                 c.scenario.joints()
             )));
         }
@@ -772,6 +779,38 @@ high = 10.0
                 &e[..200]
             );
             assert!(e.len() < 600, "{} bytes: {}", e.len(), &e[..300]);
+        }
+    }
+
+    #[test]
+    fn a_huge_case_name_or_scenario_path_is_echoed_shortened() {
+        let huge = "z".repeat(100_000);
+        // A case whose changed scenario is refused names the case (twice:
+        // the case and the scenario's label).
+        let bad_case = GOOD
+            .replace("name = \"a\"", &format!("name = \"{huge}\""))
+            .replace("\"friction.fs\" = 2.0", "duration = -1.0");
+        // A scenario that cannot be read is named as written.
+        let unreadable = |rel: &str| -> Result<Scenario> {
+            Err(Error::Scenario {
+                file: crate::input::echo(rel),
+                message: "cannot read the file".into(),
+            })
+        };
+        let path = GOOD.replace("\"base.toml\"", &format!("\"{huge}\""));
+        for (text, load) in [
+            (bad_case, &load as &dyn Fn(&str) -> Result<Scenario>),
+            (path, &unreadable),
+        ] {
+            let e = Tuning::from_bytes(text.as_bytes(), "t.toml", load)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("t.toml") && e.contains("zzz"),
+                "{}",
+                &e[..200]
+            );
+            assert!(e.len() < 1000, "{} bytes: {}", e.len(), &e[..300]);
         }
     }
 
