@@ -75,6 +75,68 @@ pub fn sweep(data: &[u8]) {
     }
 }
 
+/// The tuning file: any bytes (with [`BASE`] as `base.toml` beside them,
+/// and its cases' scenarios read from the file system relative to it, as
+/// `armctl check` and `armctl tune` read them) load or are refused; a
+/// loaded tuning has a training case and the same joint count in every
+/// case.
+pub fn tuning(data: &[u8]) {
+    use armctl::scenario::tuning::Tuning;
+    let d = scratch("tuning");
+    let base = d.join("base.toml");
+    if !base.exists() {
+        std::fs::write(&base, BASE).expect("base");
+    }
+    let path = d.join("tuning.toml");
+    let label = path.display().to_string();
+    let load = |rel: &str| Scenario::from_path(&d.join(rel));
+    match Tuning::from_bytes(data, &label, &load) {
+        Ok(t) => {
+            assert!(!t.train.is_empty());
+            let n = t.train[0].scenario.joints();
+            assert!(t
+                .train
+                .iter()
+                .chain(&t.test)
+                .all(|c| c.scenario.joints() == n));
+        }
+        Err(e) => rejected(&e, e.is_bad_input(), &label),
+    }
+}
+
+/// A scenario of the URDF arm `arm.urdf` beside it (every joint held by PD
+/// at its default gains, a few control periods).
+pub const URDF_SCENARIO: &str = "duration = 0.01\n[plant]\nurdf = \"arm.urdf\"\n[controller]\nkind = \"pd\"\n[sim]\ncontrol_period = 0.005\n";
+
+/// The URDF reader: any bytes as the URDF file of [`URDF_SCENARIO`] give a
+/// scenario that loads, reloads from its resolved file to the same text
+/// and simulates without a panic, or an input error naming the scenario
+/// with a message of at most [`MAX_MESSAGE`] bytes.
+pub fn urdf(data: &[u8]) {
+    let d = scratch("urdf");
+    let path = d.join("arm.toml");
+    if !path.exists() {
+        std::fs::write(&path, URDF_SCENARIO).expect("scenario");
+    }
+    std::fs::write(d.join("arm.urdf"), data).expect("urdf");
+    let label = path.display().to_string();
+    match Scenario::from_path(&path) {
+        Ok(s) => {
+            let text = s.to_toml();
+            let again = Scenario::from_toml_str(&text, &label)
+                .unwrap_or_else(|e| panic!("the resolved file does not load: {e}\n{text}"));
+            assert_eq!(
+                again.to_toml(),
+                text,
+                "the resolved file is not a fixed point"
+            );
+            // A run may diverge or fail to integrate; it must not panic.
+            let _ = s.simulate();
+        }
+        Err(e) => rejected(&e, e.is_bad_input(), &label),
+    }
+}
+
 /// Splits `data` at `\0\0` into at most three parts.
 fn parts(data: &[u8]) -> Vec<&[u8]> {
     let mut out = Vec::new();

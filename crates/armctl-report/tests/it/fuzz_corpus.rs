@@ -27,3 +27,15 @@ fn the_merge_corpus_merges_whole_or_is_refused_writing_nothing() {
     let _scratch = TestDir::absent("fuzz", "merge");
     assert!(checks::replay(&corpus("merge"), checks::merge) >= 100);
 }
+
+#[test]
+fn the_tuning_corpus_loads_or_is_refused_with_a_message() {
+    let _scratch = TestDir::absent("fuzz", "tuning");
+    assert!(checks::replay(&corpus("tuning"), checks::tuning) >= 4);
+}
+
+#[test]
+fn the_urdf_corpus_loads_or_is_refused_with_a_message() {
+    let _scratch = TestDir::absent("fuzz", "urdf");
+    assert!(checks::replay(&corpus("urdf"), checks::urdf) >= 4);
+}
