@@ -341,25 +341,34 @@ fn compare(
     Ok(())
 }
 
-/// Validates a scenario file, or a sweep file (one with `base` or
-/// `[[axis]]`) together with its base scenario.
+/// Validates a scenario file, a sweep file (one with `base` or `[[axis]]`)
+/// together with its base scenario, or a tuning file (one with `train` or
+/// `objective`) with its cases' scenarios. The file is read once (bounded:
+/// `check /dev/zero` is refused) and parsed once: the parse that tells its
+/// kind is the one its loader reads.
 fn check(file: &Path) -> anyhow::Result<()> {
-    // Read bounded (`check /dev/zero` grew without limit); the loaders
-    // below read it again and say what is wrong with it.
-    let text = armctl::input::read_bounded(file)
-        .ok()
-        .and_then(|b| String::from_utf8(b).ok());
-    let is = |key: fn(&str) -> Option<&'static str>| text.as_deref().and_then(key).is_some();
-    if is(armctl::scenario::tuning_key) {
-        let t = armctl::scenario::tuning::Tuning::from_path(file).map_err(bad_input)?;
+    use armctl::scenario::{sweep::Sweep, tuning::Tuning, TomlDoc};
+    let bytes = armctl::scenario::read_file(file).map_err(bad_input)?;
+    let label = file.display().to_string();
+    let Ok(text) = std::str::from_utf8(&bytes) else {
+        // Not text: the scenario loader says so (the invalid byte's offset).
+        return match Scenario::from_bytes(&bytes, &label) {
+            Err(e) => Err(bad_input(e)),
+            Ok(_) => Err(bad_message(format!("{label}: not a UTF-8 text file"))),
+        };
+    };
+    let doc = TomlDoc::parse(text);
+    let keys = doc.keys();
+    if keys.tuning.is_some() {
+        let t = Tuning::from_doc_at(doc, file).map_err(bad_input)?;
         println!(
             "{}: ok (tuning file: {} training and {} held-out cases)",
             file.display(),
             t.train.len(),
             t.test.len()
         );
-    } else if is(armctl::scenario::sweep_key) {
-        let s = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;
+    } else if keys.sweep.is_some() {
+        let s = Sweep::from_doc(doc, file).map_err(bad_input)?;
         println!(
             "{}: ok (sweep of {} runs over {})",
             file.display(),
@@ -367,7 +376,7 @@ fn check(file: &Path) -> anyhow::Result<()> {
             s.keys().join(", ")
         );
     } else {
-        let s = load(file)?;
+        let s = Scenario::from_doc(doc, &label).map_err(bad_input)?;
         println!(
             "{}: ok ({} s at {} s control period)",
             file.display(),

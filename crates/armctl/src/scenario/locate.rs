@@ -4,7 +4,7 @@
 //! table chosen by `kind` or `model`): it buffers the table and reads it
 //! again without the path, so toml points at the table's header and names
 //! no key (`[controller] ... invalid type: string "20", expected f64`).
-//! [`from_toml`] reads the file; on a data error it finds the key in the
+//! [`from_doc`] reads the file; on a data error it finds the key in the
 //! file's tree: it follows serde's path as far as it goes, then, inside a
 //! table or an array, takes out one entry at a time and sees which one the
 //! error goes with (taking out any other leaves the same error; it tries at
@@ -337,11 +337,17 @@ fn syntax(text: &str, e: &toml::de::Error) -> String {
     )
 }
 
-/// Reads `T` from TOML text. An error names the dotted key, the value as
-/// written, its line, what is wrong and (for a mode) what is allowed; a
-/// syntax error quotes one shortened line.
-pub(crate) fn from_toml<T: DeserializeOwned>(text: &str) -> Result<T, String> {
-    let first = match toml::from_str::<T>(text) {
+/// Reads `T` from TOML `text`, parsed into `doc` by its caller (toml's
+/// `from_str` is that parse, then this read, so the file is parsed once
+/// where it reads without error; the search for an error's key parses it
+/// again). An error names the dotted key, the value as written, its line,
+/// what is wrong and (for a mode) what is allowed; a syntax error quotes
+/// one shortened line.
+pub(crate) fn from_doc<'a, T: DeserializeOwned>(
+    text: &'a str,
+    doc: Result<toml::Spanned<toml::de::DeTable<'a>>, toml::de::Error>,
+) -> Result<T, String> {
+    let first = match doc.and_then(|d| T::deserialize(toml::de::Deserializer::from(d))) {
         Ok(v) => return Ok(v),
         Err(e) => e,
     };

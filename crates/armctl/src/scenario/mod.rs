@@ -475,59 +475,148 @@ pub struct Scenario {
     chain: Option<Arc<SerialChain>>,
 }
 
+/// A file's TOML text parsed once, for everything a load asks of it: its
+/// kind ([`TomlDoc::keys`]), the checks on its tree and the struct read
+/// from it. The tree is toml's own (values kept as written), so a file
+/// whose values do not fit a number (a seed past 2^64 - 1, 1e400) still
+/// has one.
+pub struct TomlDoc<'a> {
+    text: &'a str,
+    doc: std::result::Result<toml::Spanned<toml::de::DeTable<'a>>, toml::de::Error>,
+}
+
+/// The keys that tell a file's kind, found in one pass over its top level:
+/// `base` or `axis` make a sweep file, `train` or `objective` a tuning file.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FileKeys {
+    /// The first of `base`, `axis` the file has at its top level.
+    pub sweep: Option<&'static str>,
+    /// The first of `train`, `objective` the file has at its top level.
+    pub tuning: Option<&'static str>,
+}
+
+const SWEEP_KEYS: [&str; 2] = ["base", "axis"];
+const TUNING_KEYS: [&str; 2] = ["train", "objective"];
+
+impl<'a> TomlDoc<'a> {
+    /// Parses `text` (once; a syntax error is kept for the reader to report).
+    pub fn parse(text: &'a str) -> Self {
+        Self {
+            text,
+            doc: toml::de::DeTable::parse(text),
+        }
+    }
+
+    /// The text.
+    pub fn text(&self) -> &'a str {
+        self.text
+    }
+
+    /// The top-level table, where the text parses.
+    fn table(&self) -> Option<&toml::de::DeTable<'a>> {
+        self.doc.as_ref().ok().map(|d| d.get_ref())
+    }
+
+    /// Whether the text parses as TOML.
+    pub(crate) fn parses(&self) -> bool {
+        self.doc.is_ok()
+    }
+
+    /// Whether the text parses and has `key` at its top level.
+    pub(crate) fn has(&self, key: &str) -> bool {
+        self.table()
+            .is_some_and(|t| t.iter().any(|(k, _)| k.get_ref() == key))
+    }
+
+    /// The keys that make the text a sweep or a tuning file, decided from
+    /// the top-level keys and table headers alone: from the tree where the
+    /// text parses; else from a scan of the lines before the first table
+    /// header (`key = ...`) and of every table header (`[[axis]]`, `[axis]`,
+    /// `[base.x]`), so that a file with a syntax error is still told apart.
+    pub fn keys(&self) -> FileKeys {
+        if self.table().is_some() {
+            let first = |keys: &[&'static str]| keys.iter().copied().find(|k| self.has(k));
+            return FileKeys {
+                sweep: first(&SWEEP_KEYS),
+                tuning: first(&TUNING_KEYS),
+            };
+        }
+        let first_segment = |key: &str| -> String {
+            let key = key.trim();
+            let head = key.split('.').next().unwrap_or("").trim();
+            head.trim_matches(|c| c == '"' || c == '\'').to_string()
+        };
+        let mut found = FileKeys::default();
+        let mut top_level = true;
+        for line in self.text.lines() {
+            let line = line.trim_start();
+            let key = if let Some(rest) = line.strip_prefix('[') {
+                top_level = false;
+                let rest = rest.strip_prefix('[').unwrap_or(rest);
+                rest.split(']').next().map(first_segment)
+            } else if top_level && !line.starts_with('#') {
+                line.split_once('=').map(|(k, _)| first_segment(k))
+            } else {
+                None
+            };
+            if let Some(key) = key {
+                let hit = |keys: &[&'static str]| keys.iter().copied().find(|k| *k == key);
+                found.sweep = found.sweep.or_else(|| hit(&SWEEP_KEYS));
+                found.tuning = found.tuning.or_else(|| hit(&TUNING_KEYS));
+            }
+            if found.sweep.is_some() && found.tuning.is_some() {
+                break;
+            }
+        }
+        found
+    }
+
+    /// The value of `plant.preset`, echoed, where `[plant]` has both
+    /// `preset` and `urdf` and the preset is not "urdf"; None otherwise.
+    /// `preset` defaults to "paper", so the struct read cannot tell a preset
+    /// written beside `urdf` from none: the file's tree can.
+    fn preset_beside_urdf(&self) -> Option<String> {
+        let (_, plant) = self.table()?.iter().find(|(k, _)| k.get_ref() == "plant")?;
+        let plant = plant.get_ref();
+        let preset = plant.get("preset")?;
+        plant.get("urdf")?;
+        if preset.get_ref().as_str() == Some("urdf") {
+            return None;
+        }
+        use serde::de::IntoDeserializer as _;
+        let written = toml::Value::deserialize(preset.clone().into_deserializer())
+            .map(|v| v.to_string())
+            .unwrap_or_else(|_| {
+                let span = preset.span();
+                self.text.get(span).unwrap_or("").to_string()
+            });
+        Some(echo(&written))
+    }
+
+    /// Reads `T` from the tree (the messages of `locate::from_doc`).
+    pub(crate) fn read<T: serde::de::DeserializeOwned>(self) -> std::result::Result<T, String> {
+        locate::from_doc(self.text, self.doc)
+    }
+}
+
 /// The key that makes `text` a sweep file (`base` or `axis`, at the top
-/// level), if one does: decided from the top-level keys and table headers
-/// alone, so that a file whose values do not parse (a seed past 2^64 - 1,
-/// 1e400) is still told apart. The whole TOML tree where it parses; else
-/// a scan of the lines before the first table header (`key = ...`) and of
-/// every table header (`[[axis]]`, `[axis]`, `[base.x]`).
+/// level), if one does ([`TomlDoc::keys`], which tells both kinds in one
+/// parse).
 pub fn sweep_key(text: &str) -> Option<&'static str> {
-    top_level_key(text, &["base", "axis"])
+    TomlDoc::parse(text).keys().sweep
 }
 
 /// The key that makes `text` a tuning file (`train` or `objective`, at the
 /// top level, which a tuning file must have and a scenario or sweep cannot),
 /// if one does; told apart as [`sweep_key`] tells a sweep file.
 pub fn tuning_key(text: &str) -> Option<&'static str> {
-    top_level_key(text, &["train", "objective"])
-}
-
-/// The first of `keys` that `text` has at its top level (a key or a table
-/// header), from the TOML tree where it parses, else from its lines.
-fn top_level_key(text: &str, keys: &[&'static str]) -> Option<&'static str> {
-    if let Ok(tree) = text.parse::<toml::Table>() {
-        return keys.iter().copied().find(|k| tree.contains_key(*k));
-    }
-    let first_segment = |key: &str| -> String {
-        let key = key.trim();
-        let head = key.split('.').next().unwrap_or("").trim();
-        head.trim_matches(|c| c == '"' || c == '\'').to_string()
-    };
-    let mut top_level = true;
-    for line in text.lines() {
-        let line = line.trim_start();
-        let key = if let Some(rest) = line.strip_prefix('[') {
-            top_level = false;
-            let rest = rest.strip_prefix('[').unwrap_or(rest);
-            rest.split(']').next().map(first_segment)
-        } else if top_level && !line.starts_with('#') {
-            line.split_once('=').map(|(k, _)| first_segment(k))
-        } else {
-            None
-        };
-        if let Some(key) = key {
-            if let Some(k) = keys.iter().copied().find(|k| *k == key) {
-                return Some(k);
-            }
-        }
-    }
-    None
+    TomlDoc::parse(text).keys().tuning
 }
 
 /// The bytes of a file the scenario code reads (a scenario, sweep or
 /// tuning file): a regular file of at most [`crate::input::MAX_FILE_BYTES`]
 /// (`/dev/zero` would fill the memory); an error names the file.
-pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {
+pub fn read_file(path: &Path) -> Result<Vec<u8>> {
     crate::input::read_bounded(path).map_err(|message| Error::Scenario {
         file: echo(&path.display().to_string()),
         message,
@@ -564,6 +653,17 @@ impl Scenario {
         label: &str,
         chains: &ChainCache,
     ) -> Result<Self> {
+        Self::from_doc_cached(TomlDoc::parse(text), label, chains)
+    }
+
+    /// [`Self::from_toml_str`] of text already parsed (`armctl check`, which
+    /// parsed it to tell its kind).
+    pub fn from_doc(doc: TomlDoc<'_>, label: &str) -> Result<Self> {
+        Self::from_doc_cached(doc, label, &ChainCache::default())
+    }
+
+    fn from_doc_cached(doc: TomlDoc<'_>, label: &str, chains: &ChainCache) -> Result<Self> {
+        let text = doc.text();
         let err = |message: String| Error::Scenario {
             file: label.into(),
             message,
@@ -577,38 +677,32 @@ impl Scenario {
                 "the file is empty: a scenario needs at least one key (for example `duration = 20.0`)".into(),
             ));
         }
-        if let Some(key) = sweep_key(text) {
+        let keys = doc.keys();
+        if let Some(key) = keys.sweep {
             return Err(err(format!(
                 "this is a sweep file (it has `{key}`), not a scenario: run it with `armctl sweep {label}` (`armctl check` checks a sweep file with its base scenario)"
             )));
         }
-        if let Some(key) = tuning_key(text) {
+        if let Some(key) = keys.tuning {
             return Err(err(format!(
                 "this is a tuning file (it has `{key}`), not a scenario: run it with `armctl tune {label}` (`armctl check` checks a tuning file with its cases' scenarios)"
             )));
         }
-        let mut spec: ScenarioFile = locate::from_toml(text).map_err(err)?;
-        // `preset` defaults to "paper", so the struct cannot tell a preset
-        // written beside `urdf` from none: the file's tree can.
-        if let Some(plant) = text
-            .parse::<toml::Table>()
-            .ok()
-            .and_then(|t| t.get("plant").and_then(|p| p.as_table()).cloned())
-        {
-            if let (Some(preset), true) = (plant.get("preset"), plant.contains_key("urdf")) {
-                if preset.as_str() != Some("urdf") {
-                    let cause = Error::invalid(
-                        "plant.preset",
-                        echo(&preset.to_string()),
-                        "a URDF arm takes no preset (leave it out, or write \"urdf\"): `plant.urdf` is the arm, and the presets describe the two-link arm",
-                    );
-                    return Err(Error::ScenarioValidation {
-                        file: label.into(),
-                        message: cause.scenario_message(),
-                        cause: Box::new(cause),
-                    });
-                }
-            }
+        // Taken from the tree before reading the struct takes it, reported
+        // after (an error of the struct comes first, as it always has).
+        let preset_beside_urdf = doc.preset_beside_urdf();
+        let mut spec: ScenarioFile = doc.read().map_err(err)?;
+        if let Some(preset) = preset_beside_urdf {
+            let cause = Error::invalid(
+                "plant.preset",
+                preset,
+                "a URDF arm takes no preset (leave it out, or write \"urdf\"): `plant.urdf` is the arm, and the presets describe the two-link arm",
+            );
+            return Err(Error::ScenarioValidation {
+                file: label.into(),
+                message: cause.scenario_message(),
+                cause: Box::new(cause),
+            });
         }
         if spec.plant.preset == PlantPreset::Physical && spec.plant.physical.is_none() {
             spec.plant.physical = Some(PhysicalParameters::default());
@@ -1134,6 +1228,44 @@ mod tests {
 
     fn load(text: &str) -> Result<Scenario> {
         Scenario::from_toml_str(text, "test.toml")
+    }
+
+    #[test]
+    fn a_preset_beside_urdf_is_refused_whatever_the_files_numbers() {
+        // Was accepted when another value did not fit toml's own tree (a
+        // seed past 2^63 - 1, which `seed`, a u64, takes): the check read
+        // that tree, which then did not parse. It reads the one parse now.
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5/ur5.urdf");
+        for seed in ["1", "9223372036854775808", "18446744073709551615"] {
+            let text = format!(
+                "seed = {seed}\nduration = 0.01\n[plant]\nurdf = {urdf:?}\npreset = \"paper\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n"
+            );
+            let e = load(&text).unwrap_err().to_string();
+            assert!(
+                e.contains("plant.preset")
+                    && e.contains("\"paper\"")
+                    && e.contains("takes no preset"),
+                "{seed}: {e}"
+            );
+            let ok = text.replace("preset = \"paper\"", "preset = \"urdf\"");
+            assert_eq!(load(&ok).unwrap().spec.seed.to_string(), seed);
+        }
+    }
+
+    #[test]
+    fn one_parse_tells_both_kinds_from_the_tree_or_the_lines() {
+        let keys = |text: &str| TomlDoc::parse(text).keys();
+        let k = keys("base = \"b.toml\"\n[[axis]]\nkey = \"duration\"\n");
+        assert_eq!((k.sweep, k.tuning), (Some("base"), None));
+        let k = keys("[objective]\nterms = []\n[[train]]\nname = \"a\"\n");
+        assert_eq!((k.sweep, k.tuning), (None, Some("train")));
+        // A syntax error: the lines, each kind's first key in the file.
+        let k = keys("x = = 1\n[[axis]]\n[objective]\n[base.y]\n");
+        assert_eq!((k.sweep, k.tuning), (Some("axis"), Some("objective")));
+        // A value past every number toml holds still parses as a tree.
+        let k = keys("seed = 99999999999999999999999\nbase = \"b.toml\"\n");
+        assert_eq!(k.sweep, Some("base"));
+        assert_eq!(keys("duration = 1.0\n"), FileKeys::default());
     }
 
     #[test]

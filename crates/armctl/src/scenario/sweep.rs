@@ -1,7 +1,7 @@
 //! Sweep files: a base scenario, axes over any scenario value, a grid or
 //! random samples, a seed. `docs/SWEEPS.md` documents the format.
 
-use super::{read_file, ChainCache, Scenario};
+use super::{read_file, ChainCache, Scenario, TomlDoc};
 use crate::error::{Error, Result};
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -160,7 +160,19 @@ impl Sweep {
                 e.valid_up_to()
             ))
         })?;
-        if let Ok(tree) = text.parse::<toml::Table>() {
+        Self::from_doc(TomlDoc::parse(text), path)
+    }
+
+    /// [`Self::from_bytes`] of text already parsed (`armctl check`, which
+    /// parsed it to tell its kind).
+    pub fn from_doc(doc: TomlDoc<'_>, path: &Path) -> Result<Self> {
+        let label = path.display().to_string();
+        let err = |message: String| Error::Scenario {
+            file: label.clone(),
+            message,
+        };
+        let bytes = doc.text().as_bytes();
+        if doc.parses() {
             let scenario_keys = [
                 "duration",
                 "plant",
@@ -171,8 +183,8 @@ impl Sweep {
                 "actuator",
                 "reference",
             ];
-            let is_sweep = tree.contains_key("base") || tree.contains_key("axis");
-            if let Some(key) = scenario_keys.iter().find(|k| tree.contains_key(**k)) {
+            let is_sweep = doc.keys().sweep.is_some();
+            if let Some(key) = scenario_keys.iter().find(|k| doc.has(k)) {
                 if !is_sweep {
                     return Err(err(format!(
                         "this is a scenario file (it has `{key}`), not a sweep: run it with `armctl run {label}`, or sweep it from a sweep file whose `base` names it (docs/SWEEPS.md)"
@@ -180,7 +192,7 @@ impl Sweep {
                 }
             }
         }
-        let spec: SweepFile = super::locate::from_toml(text).map_err(err)?;
+        let spec: SweepFile = doc.read().map_err(err)?;
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
         let base = Scenario::from_path(&base_path)
             .map_err(|e| err(format!("base = {:?}: {e}", spec.base)))?;

@@ -5,7 +5,7 @@
 //! crate's.
 
 use super::sweep::{keys_overlap, lookup, set};
-use super::Scenario;
+use super::{Scenario, TomlDoc};
 use crate::error::{Error, Result};
 use crate::metrics::Metrics;
 use crate::optimize::{Bound, Scale, MAX_BUDGET, MAX_DIMENSION, MAX_POPULATION};
@@ -391,10 +391,39 @@ impl Tuning {
         })
     }
 
+    /// [`Self::from_path`] of a file read and parsed already (`armctl
+    /// check`, which parsed it to tell its kind).
+    pub fn from_doc_at(doc: TomlDoc<'_>, path: &Path) -> Result<Self> {
+        let label = path.display().to_string();
+        let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        Self::from_doc(doc, &label, &|rel: &str| {
+            Scenario::from_path(&dir.join(rel))
+        })
+    }
+
     /// Checks a tuning file's content (labelled `label` in messages);
     /// `load` reads a case's scenario from its path as written.
     pub fn from_bytes(
         bytes: &[u8],
+        label: &str,
+        load: &dyn Fn(&str) -> Result<Scenario>,
+    ) -> Result<Self> {
+        let err = |message: String| Error::Scenario {
+            file: label.to_string(),
+            message,
+        };
+        let text = std::str::from_utf8(bytes).map_err(|e| {
+            err(format!(
+                "not a UTF-8 text file (invalid byte at offset {})",
+                e.valid_up_to()
+            ))
+        })?;
+        Self::from_doc(TomlDoc::parse(text), label, load)
+    }
+
+    /// [`Self::from_bytes`] of text already parsed.
+    pub fn from_doc(
+        doc: TomlDoc<'_>,
         label: &str,
         load: &dyn Fn(&str) -> Result<Scenario>,
     ) -> Result<Self> {
@@ -411,13 +440,7 @@ impl Tuning {
                 crate::input::echo(&value.to_string())
             ))
         };
-        let text = std::str::from_utf8(bytes).map_err(|e| {
-            err(format!(
-                "not a UTF-8 text file (invalid byte at offset {})",
-                e.valid_up_to()
-            ))
-        })?;
-        let spec: TuningFile = super::locate::from_toml(text).map_err(err)?;
+        let spec: TuningFile = doc.read().map_err(err)?;
         if spec.train.is_empty() {
             return Err(invalid("train", &"none", "at least one [[train]] case"));
         }
