@@ -1,7 +1,9 @@
 //! `armctl`: run, check and reproduce manipulator control scenarios.
 //!
-//! Exit codes: 0 success; 1 other failure (I/O); 2 bad input (scenario or
-//! command line); 3 a run diverged (its data up to that point is written).
+//! Exit codes: 0 success; 1 other failure (I/O while writing: a full disk);
+//! 2 bad input (scenario, command line, or a path the system refuses: too
+//! long, not a directory, a symbolic-link loop, not permitted); 3 a run
+//! diverged (its data up to that point is written).
 
 use anyhow::Context;
 use armctl::plant::Plant;
@@ -627,6 +629,43 @@ where
 /// printed whole in "File name too long").
 const MAX_ARG_BYTES: usize = 4096;
 
+/// `message` with every command-line argument longer than
+/// [`armctl::input::ECHO_CHARS`] characters, and every directory above one
+/// that is, echoed shortened ([`armctl::input::echo`]) wherever it appears:
+/// the last guard, where every message reaches the user, that no message
+/// quotes a path given (or a file inside it: `DIR/tuned.json` reads
+/// `DIR…(N characters)/tuned.json`) at its full length of up to
+/// [`MAX_ARG_BYTES`] bytes.
+fn shorten_args(message: &str) -> String {
+    let limit = armctl::input::ECHO_CHARS;
+    let mut long: Vec<String> = Vec::new();
+    for arg in std::env::args_os().skip(1) {
+        let arg = arg.to_string_lossy().into_owned();
+        // `--out=DIR` quotes DIR.
+        let value = match arg.split_once('=') {
+            Some((flag, value)) if flag.starts_with("--") => value.to_string(),
+            _ => arg.clone(),
+        };
+        for text in [arg, value] {
+            for a in Path::new(&text).ancestors() {
+                let a = a.to_string_lossy().into_owned();
+                if a.chars().count() > limit && !long.contains(&a) {
+                    long.push(a);
+                }
+            }
+        }
+    }
+    // The longest first: a directory is part of the paths below it.
+    long.sort_by_key(|a| std::cmp::Reverse(a.len()));
+    let mut message = message.to_string();
+    for a in long {
+        if message.contains(&a) {
+            message = message.replace(&a, &armctl::input::echo(&a));
+        }
+    }
+    message
+}
+
 fn main() -> ExitCode {
     if let Some((i, arg)) = std::env::args_os()
         .enumerate()
@@ -640,7 +679,20 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap's own messages (an invalid value, an unknown argument)
+            // echo the argument: shortened like every other message.
+            let text = shorten_args(&e.render().to_string());
+            if e.use_stderr() {
+                eprint!("{text}");
+            } else {
+                print!("{text}");
+            }
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
+        }
+    };
     let result = match cli.command {
         Command::Run {
             file,
@@ -713,7 +765,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", shorten_args(&format!("{e:#}")));
             if e.downcast_ref::<BadInput>().is_some() {
                 ExitCode::from(2)
             } else if e.downcast_ref::<Diverged>().is_some() {

@@ -1763,3 +1763,122 @@ fn an_argument_longer_than_any_path_is_refused_without_echoing_it() {
     assert_eq!(out.status.code(), Some(2));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("bytes long"));
 }
+
+#[test]
+fn a_path_the_system_refuses_exits_2_shortened_with_the_reason() {
+    // Was exit 1 and the path whole (up to 4 KB) in "File name too long"
+    // for --out, and the path whole for --tuned, merge's shards and
+    // --resume: a 300-byte component is under PATH_MAX, so it got past the
+    // argument check.
+    let d = tmp("path-errors");
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/basic/open-loop.toml");
+    let sweep = write(
+        &d,
+        "sweep.toml",
+        format!(
+            "base = {:?}\n[[axis]]\nkey = \"duration\"\nvalues = [0.01, 0.02]\n",
+            file.to_str().unwrap()
+        )
+        .as_bytes(),
+    );
+    let long = d.join("a".repeat(300));
+    let nested = long.join("b");
+    let below_file = file.join("out");
+    let loop_dir = d.join("loop");
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(&loop_dir, &loop_dir).unwrap();
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let f = s(&file);
+    let too_long = "File name too long";
+    let mut cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["run".into(), f.clone(), "--out".into(), s(&long)],
+            too_long,
+        ),
+        (
+            vec!["run".into(), f.clone(), "--out".into(), s(&nested)],
+            too_long,
+        ),
+        (vec!["run".into(), s(&long.join("x.toml"))], too_long),
+        (vec!["check".into(), s(&long)], too_long),
+        (
+            vec![
+                "compare".into(),
+                f.clone(),
+                "--tuned".into(),
+                s(&long),
+                "--out".into(),
+                s(&d.join("c")),
+            ],
+            too_long,
+        ),
+        (
+            vec![
+                "compare".into(),
+                f.clone(),
+                "--controllers".into(),
+                "pd".into(),
+                "--out".into(),
+                s(&long),
+            ],
+            too_long,
+        ),
+        (
+            vec!["sweep".into(), s(&sweep), "--out".into(), s(&nested)],
+            too_long,
+        ),
+        (
+            vec![
+                "sweep".into(),
+                s(&sweep),
+                "--slurm".into(),
+                "2".into(),
+                "--resume".into(),
+                s(&long),
+            ],
+            too_long,
+        ),
+        (
+            vec!["merge".into(), s(&long), "--out".into(), s(&d.join("m"))],
+            too_long,
+        ),
+        (
+            vec!["reproduce".into(), "--out".into(), s(&nested)],
+            too_long,
+        ),
+        (vec!["dynamics".into(), s(&long.join("arm.urdf"))], too_long),
+        (vec!["run".into(), s(&below_file)], "Not a directory"),
+    ];
+    #[cfg(unix)]
+    cases.extend([
+        (
+            vec![
+                "run".into(),
+                f.clone(),
+                "--out".into(),
+                s(&loop_dir.join("out")),
+            ],
+            "symbolic links",
+        ),
+        (vec!["run".into(), s(&loop_dir)], "symbolic links"),
+    ]);
+    for (args, reason) in cases {
+        let err = exits(2, armctl().args(&args));
+        let what = args[..args.len().min(3)].join(" ");
+        assert!(err.len() < 600, "{what}: {} bytes: {err}", err.len());
+        assert!(err.contains(reason), "{what}: {err}");
+        if args.iter().any(|a| a.contains(&"a".repeat(300))) {
+            assert!(
+                !err.contains(&"a".repeat(300)) && err.contains("characters)"),
+                "{what}: {err}"
+            );
+        }
+    }
+    // Nothing was made, nor anything below the loop.
+    assert!(!d.join("c").exists() && !d.join("m").exists());
+    // Not even the directories above a name too long.
+    let fresh = d.join("new").join("a".repeat(300));
+    exits(2, armctl().arg("run").arg(&file).arg("--out").arg(&fresh));
+    assert!(!d.join("new").exists());
+}

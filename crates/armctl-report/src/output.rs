@@ -26,6 +26,7 @@
 //! `merge` applies it to every shard.
 
 use crate::{Error, Result};
+use armctl::input::echo;
 use serde::{Deserialize, Serialize};
 use std::io::Write as _;
 use std::path::{Component, Path, PathBuf};
@@ -253,13 +254,66 @@ fn file_id(path: &Path) -> Option<FileId> {
     }
 }
 
+/// The bad-input error of an output directory `dir` the system refuses as
+/// a path ([`armctl::input::is_path_error`]: too long, a loop of symbolic
+/// links, permission denied, read-only), the path shortened; any other
+/// error (a full disk, an I/O error) as it is.
+fn out_path(dir: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |e| {
+        if armctl::input::is_path_error(&e) {
+            Error::Input {
+                file: echo(&dir.display().to_string()),
+                message: format!(
+                    "cannot be used as the output directory: {e}; give another output directory"
+                ),
+            }
+        } else {
+            io(dir)(e)
+        }
+    }
+}
+
+/// The longest file name (bytes) of Linux's file systems (NAME_MAX).
+const NAME_MAX: usize = 255;
+
 /// Refuses (a bad-input error) an output directory `dir` that exists as
-/// something else than a directory (a regular file), or below one.
+/// something else than a directory (a regular file), or below one, or whose
+/// path the system refuses ([`out_path`]), before anything is touched.
 fn refuse_non_directory(dir: &Path) -> Result<()> {
-    let existing = dir
-        .ancestors()
-        .filter(|a| !a.as_os_str().is_empty())
-        .find_map(|a| Some((a, std::fs::metadata(a).ok()?)));
+    // A name longer than NAME_MAX (255 bytes on Linux's file systems)
+    // below a directory still to be made: the system says so only once the
+    // directories above it are made, after the command has computed.
+    if let Some(c) = dir.components().find(|c| c.as_os_str().len() > NAME_MAX) {
+        return Err(Error::Input {
+            file: echo(&dir.display().to_string()),
+            message: format!(
+                "cannot be used as the output directory: File name too long (its component {} is {} bytes, more than the {NAME_MAX} a file name can have); give another output directory",
+                echo(&c.as_os_str().to_string_lossy()),
+                c.as_os_str().len()
+            ),
+        });
+    }
+    let mut existing = None;
+    for a in dir.ancestors().filter(|a| !a.as_os_str().is_empty()) {
+        match std::fs::metadata(a) {
+            Ok(m) => {
+                existing = Some((a, m));
+                break;
+            }
+            // Made by the command (and its parents); or below a file,
+            // which an ancestor's turn names.
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory
+                ) =>
+            {
+                continue
+            }
+            Err(e) if armctl::input::is_path_error(&e) => return Err(out_path(dir)(e)),
+            Err(_) => continue,
+        }
+    }
     match existing {
         Some((a, m)) if !m.is_dir() => Err(Error::Input {
             file: a.display().to_string(),
@@ -335,7 +389,7 @@ impl OutputDir {
         refuse_non_directory(dir)?;
         let before = read_manifest(dir);
         refuse_inputs(dir, command, &stale_files(before.as_ref(), owned), inputs)?;
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        std::fs::create_dir_all(dir).map_err(out_path(dir))?;
         let lock = lock_dir(dir)?;
         // Again under the lock: a writer that held it may have changed the
         // manifest since.
@@ -343,7 +397,9 @@ impl OutputDir {
         let stale = stale_files(old.as_ref(), owned);
         refuse_inputs(dir, command, &stale, inputs)?;
         // Incomplete from here on, before any old file goes: the manifest
-        // lists the old files still to be removed.
+        // lists the old files still to be removed. The first file written
+        // there: a directory the user cannot write into (or whose path
+        // with a file's name is too long) is refused as the output's path.
         write_manifest(
             dir,
             &Manifest {
@@ -351,7 +407,13 @@ impl OutputDir {
                 complete: false,
                 files: old.map(|m| m.files).unwrap_or_default(),
             },
-        )?;
+        )
+        .map_err(|e| match e {
+            Error::Io { source, .. } if armctl::input::is_path_error(&source) => {
+                out_path(dir)(source)
+            }
+            e => e,
+        })?;
         let mut parents = Vec::new();
         for name in stale.iter().filter(|n| n.as_str() != MANIFEST) {
             let path = dir.join(name);

@@ -27,6 +27,27 @@ pub fn echo(text: &str) -> String {
     }
 }
 
+/// Whether `e`, met opening, reading or creating a path the user gave (an
+/// input file, `--out`, `--tuned`, `--resume`), is that path's fault rather
+/// than the system's: the name is too long (a component past 255 bytes, or
+/// the whole past PATH_MAX), a component is not a directory, there is a
+/// loop of symbolic links, permission is denied, or the file system is
+/// read-only. These are bad input (exit code 2); a disk full, an I/O error
+/// or a quota are not. A missing input is bad input too, but a missing file
+/// where armctl writes is not the user's path, so it is left to the caller.
+pub fn is_path_error(e: &std::io::Error) -> bool {
+    use std::io::ErrorKind as K;
+    // ELOOP (40 on Linux, 62 on the BSDs and macOS): its ErrorKind
+    // (`FilesystemLoop`) is not stable.
+    let is_loop =
+        cfg!(unix) && e.raw_os_error() == Some(if cfg!(target_os = "linux") { 40 } else { 62 });
+    is_loop
+        || matches!(
+            e.kind(),
+            K::InvalidFilename | K::NotADirectory | K::PermissionDenied | K::ReadOnlyFilesystem
+        )
+}
+
 /// The bytes of a regular file of at most [`MAX_FILE_BYTES`]; an error
 /// says what is wrong (a directory, a device, a FIFO, a file too large, a
 /// read error), for the caller to name the file. Reads at most the cap plus
@@ -54,4 +75,48 @@ pub fn read_bounded(path: &Path) -> std::result::Result<Vec<u8>, String> {
         ));
     }
     Ok(bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_path_error_is_the_paths_fault_and_a_full_disk_is_not() {
+        let dir = std::env::temp_dir().join(format!("armctl-input-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("file");
+        std::fs::write(&file, "x").unwrap();
+        let long = dir.join("a".repeat(300));
+        let loop1 = dir.join("loop1");
+        let _ = std::fs::remove_file(&loop1);
+        #[cfg(unix)]
+        std::os::unix::fs::symlink(&loop1, &loop1).unwrap();
+        for (path, what) in [
+            (long.clone(), "a 300-byte name"),
+            (file.join("below"), "a path below a file"),
+            #[cfg(unix)]
+            (loop1.join("x"), "a symbolic link loop"),
+        ] {
+            let e = std::fs::create_dir_all(&path).unwrap_err();
+            assert!(is_path_error(&e), "{what}: {e:?}");
+            let e = std::fs::metadata(&path).unwrap_err();
+            assert!(is_path_error(&e), "{what}: {e:?}");
+        }
+        let missing = std::fs::metadata(dir.join("missing")).unwrap_err();
+        assert!(!is_path_error(&missing));
+        for kind in [
+            std::io::ErrorKind::StorageFull,
+            std::io::ErrorKind::QuotaExceeded,
+            std::io::ErrorKind::Other,
+        ] {
+            assert!(!is_path_error(&std::io::Error::from(kind)), "{kind:?}");
+        }
+        // EIO.
+        assert!(!is_path_error(&std::io::Error::from_raw_os_error(5)));
+        assert!(is_path_error(&std::io::Error::from(
+            std::io::ErrorKind::PermissionDenied
+        )));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
