@@ -42,22 +42,56 @@ fn setup(d: &Path) -> PathBuf {
     f
 }
 
+/// `armctl tune FILE EXTRA... --out OUT`.
+fn run_tune(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    armctl()
+        .arg("tune")
+        .arg(file)
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+/// [`run_tune`], which must succeed; its stdout.
+fn tune_ok(file: &Path, out: &Path, extra: &[&str]) -> String {
+    let o = run_tune(file, out, extra);
+    assert!(
+        o.status.success(),
+        "{}: {}",
+        file.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A tuning file of one training case on `scenario`, after `head`
+/// (`budget = 1\ncontrollers = ...`).
+fn one_case_tuning(head: &str, scenario: &str) -> String {
+    format!(
+        "{head}[[train]]\nname = \"a\"\nscenario = \"{scenario}\"\n[objective]\nterms = [{{ metric = \"rms\", weight = 1.0 }}]\n"
+    )
+}
+
+/// `d/ur5.toml`: 0.05 s of PD on the UR5 (robots/ur5).
+fn write_ur5(d: &Path) {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    std::fs::write(
+        d.join("ur5.toml"),
+        format!(
+            "duration = 0.05\n[plant]\nurdf = \"{root}/robots/ur5/ur5.urdf\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n[controller]\nkind = \"pd\"\n"
+        ),
+    )
+    .unwrap();
+}
+
 #[test]
 fn tune_writes_its_files_and_compare_takes_the_tuned_gains() {
     let d = tmp("e2e");
     let file = setup(&d);
     let out = d.join("out");
-    let o = armctl()
-        .args(["tune", file.to_str().unwrap(), "--threads", "2", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{stdout} {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let stdout = tune_ok(&file, &out, &["--threads", "2"]);
     assert!(stdout.contains("12 evaluations"), "{stdout}");
     for f in [
         "report.md",
@@ -203,11 +237,7 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
     ];
     for (text, key) in cases {
         std::fs::write(&file, text).unwrap();
-        let o = armctl()
-            .args(["tune", file.to_str().unwrap(), "--out"])
-            .arg(d.join("out"))
-            .output()
-            .unwrap();
+        let o = run_tune(&file, &d.join("out"), &[]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{key}: {err}");
         assert!(
@@ -229,14 +259,7 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
         (vec!["--budget", "0"], "--budget"),
         (vec!["--threads", "0"], "--threads"),
     ] {
-        let o = armctl()
-            .arg("tune")
-            .arg(&file)
-            .args(&args)
-            .arg("--out")
-            .arg(d.join("out"))
-            .output()
-            .unwrap();
+        let o = run_tune(&file, &d.join("out"), &args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{key}: {err}");
         assert!(err.contains(key), "{key}: {err}");
@@ -250,11 +273,7 @@ fn a_budget_past_the_limit_exits_2_naming_it_and_the_range() {
     let d = tmp("budget");
     let file = setup(&d);
     std::fs::write(&file, TUNING.replace("budget = 6", "budget = 100000000000")).unwrap();
-    let o = armctl()
-        .args(["tune", file.to_str().unwrap(), "--out"])
-        .arg(d.join("out"))
-        .output()
-        .unwrap();
+    let o = run_tune(&file, &d.join("out"), &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
@@ -267,11 +286,7 @@ fn a_budget_past_the_limit_exits_2_naming_it_and_the_range() {
     assert!(!d.join("out").exists());
     std::fs::write(&file, TUNING).unwrap();
     for budget in ["100001", "18446744073709551615"] {
-        let o = armctl()
-            .args(["tune", file.to_str().unwrap(), "--budget", budget, "--out"])
-            .arg(d.join("out"))
-            .output()
-            .unwrap();
+        let o = run_tune(&file, &d.join("out"), &["--budget", budget]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{budget}: {err}");
         assert!(
@@ -307,12 +322,7 @@ fn compare_refuses_to_write_into_the_tuned_directory_it_reads() {
     let d = tmp("tuned-out");
     let file = setup(&d);
     let out = d.join("out");
-    let o = armctl()
-        .args(["tune", file.to_str().unwrap(), "--budget", "2", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    tune_ok(&file, &out, &["--budget", "2"]);
     let before = snapshot(&out);
     assert!(before.len() >= 8, "{before:?}");
     let o = armctl()
@@ -368,7 +378,6 @@ fn the_default_pd_and_pid_parameters_follow_the_arms_joint_count() {
     // Were kp[0], kp[1], kd[0], kd[1] (and ki[0], ki[1]) on every arm: two
     // of the UR5's six joints tuned, a 1-joint arm refused.
     let d = tmp("joints");
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     let one_link = r#"<?xml version="1.0"?>
 <robot name="one_link">
   <link name="base"/>
@@ -394,35 +403,19 @@ fn the_default_pd_and_pid_parameters_follow_the_arms_joint_count() {
         "duration = 0.05\n[plant]\nurdf = \"one.urdf\"\nq0 = [0.2]\n[controller]\nkind = \"pd\"\n",
     )
     .unwrap();
-    std::fs::write(
-        d.join("ur5.toml"),
-        format!(
-            "duration = 0.05\n[plant]\nurdf = \"{root}/robots/ur5/ur5.urdf\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n[controller]\nkind = \"pd\"\n"
-        ),
-    )
-    .unwrap();
+    write_ur5(&d);
     for (arm, joints) in [("one", 1), ("ur5", 6)] {
         let file = d.join(format!("tune-{arm}.toml"));
         std::fs::write(
             &file,
-            format!(
-                "seed = 1\nbudget = 1\ncontrollers = [\"pd\", \"pid\"]\n[[train]]\nname = \"a\"\nscenario = \"{arm}.toml\"\n[objective]\nterms = [{{ metric = \"rms\", weight = 1.0 }}]\n"
+            one_case_tuning(
+                "seed = 1\nbudget = 1\ncontrollers = [\"pd\", \"pid\"]\n",
+                &format!("{arm}.toml"),
             ),
         )
         .unwrap();
         let out = d.join(format!("out-{arm}"));
-        let o = armctl()
-            .arg("tune")
-            .arg(&file)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            o.status.success(),
-            "{arm}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        tune_ok(&file, &out, &[]);
         let mut want: Vec<String> = Vec::new();
         for gain in ["kp", "kd", "ki"] {
             want.extend((0..joints).map(|i| format!("controller.{gain}[{i}]")));
@@ -453,14 +446,7 @@ fn compare_refuses_gains_tuned_on_an_arm_of_another_joint_count() {
     // Was exit 0, a 2-joint tuning's gains landing on the UR5's joints 1-2.
     let d = tmp("arm");
     setup(&d);
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    std::fs::write(
-        d.join("ur5.toml"),
-        format!(
-            "duration = 0.05\n[plant]\nurdf = \"{root}/robots/ur5/ur5.urdf\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n[controller]\nkind = \"pd\"\n"
-        ),
-    )
-    .unwrap();
+    write_ur5(&d);
     for (tuned_on, compared, want) in [
         ("base.toml", "ur5.toml", "an arm of 2 joints"),
         ("ur5.toml", "base.toml", "an arm of 6 joints"),
@@ -468,20 +454,11 @@ fn compare_refuses_gains_tuned_on_an_arm_of_another_joint_count() {
         let file = d.join(format!("tune-{tuned_on}"));
         std::fs::write(
             &file,
-            format!(
-                "budget = 1\ncontrollers = [\"pd\"]\n[[train]]\nname = \"a\"\nscenario = \"{tuned_on}\"\n[objective]\nterms = [{{ metric = \"rms\", weight = 1.0 }}]\n"
-            ),
+            one_case_tuning("budget = 1\ncontrollers = [\"pd\"]\n", tuned_on),
         )
         .unwrap();
         let out = d.join(format!("out-{tuned_on}"));
-        let o = armctl()
-            .arg("tune")
-            .arg(&file)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        tune_ok(&file, &out, &[]);
         let json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("tuned.json")).unwrap())
                 .unwrap();

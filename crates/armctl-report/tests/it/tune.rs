@@ -11,15 +11,31 @@ fn dir(name: &str) -> crate::tmp::TestDir {
     crate::tmp::TestDir::new("tune", name)
 }
 
+/// `d/base.toml` and `d/tune.toml` written, the tuning file read.
+fn write_tuning(d: &Path, base: &str, tune: &str) -> Tuning {
+    std::fs::write(d.join("base.toml"), base).unwrap();
+    std::fs::write(d.join("tune.toml"), tune).unwrap();
+    Tuning::from_path(&d.join("tune.toml")).unwrap()
+}
+
+fn no_progress(_: usize, _: usize) {}
+
+/// The options of a tuning run of `controllers` with `budget` evaluations
+/// each on `threads` threads (None: all cores), no progress shown.
+fn options(controllers: &[&str], budget: usize, threads: Option<usize>) -> TuneOptions<'static> {
+    TuneOptions {
+        controllers: controllers.iter().map(|c| c.to_string()).collect(),
+        budget,
+        threads,
+        progress: &no_progress,
+    }
+}
+
 /// A small tuning file (3 s runs) with a training and a held-out case.
 fn tuning(d: &Path) -> Tuning {
-    std::fs::write(
-        d.join("base.toml"),
+    write_tuning(
+        d,
         "duration = 3.0\n[plant]\nq0 = [0.2, 0.2]\n[sim]\ncontrol_period = 0.002\n",
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("tune.toml"),
         r#"
 seed = 5
 [[train]]
@@ -43,8 +59,6 @@ high = 200.0
 scale = "linear"
 "#,
     )
-    .unwrap();
-    Tuning::from_path(&d.join("tune.toml")).unwrap()
 }
 
 fn files(out: &Path) -> Vec<(String, Vec<u8>)> {
@@ -67,13 +81,7 @@ fn the_outputs_are_the_same_bytes_for_any_thread_count() {
     let t = tuning(&d);
     let run = |threads: usize| {
         let out = d.join(format!("out{threads}"));
-        let opts = TuneOptions {
-            controllers: vec!["ctc".into(), "pd".into()],
-            budget: 13,
-            threads: Some(threads),
-            progress: &|_, _| {},
-        };
-        let o = tune(&t, &out, &opts, &[]).unwrap();
+        let o = tune(&t, &out, &options(&["ctc", "pd"], 13, Some(threads)), &[]).unwrap();
         (o, files(&out))
     };
     let (one, a) = run(1);
@@ -111,13 +119,7 @@ fn parameters_stay_within_their_bounds_and_the_tuned_file_runs() {
     let d = dir("bounds");
     let t = tuning(&d);
     let out = d.join("out");
-    let opts = TuneOptions {
-        controllers: vec!["ctc".into()],
-        budget: 30,
-        threads: None,
-        progress: &|_, _| {},
-    };
-    let o = tune(&t, &out, &opts, &[]).unwrap();
+    let o = tune(&t, &out, &options(&["ctc"], 30, None), &[]).unwrap();
     let ctc = &o.tuned[0];
     assert_eq!(ctc.parameters[0].rule, 1000.0);
     assert_eq!(ctc.parameters[1].rule, 70.0);
@@ -146,12 +148,7 @@ fn a_key_the_controller_does_not_have_is_refused_before_any_run() {
     let d = dir("badkey");
     let mut t = tuning(&d);
     t.spec.parameters.get_mut("ctc").unwrap()[0].key = "controller.kpp".into();
-    let opts = TuneOptions {
-        controllers: vec!["ctc".into()],
-        budget: 5,
-        threads: Some(1),
-        progress: &|_, _| {},
-    };
+    let opts = options(&["ctc"], 5, Some(1));
     let e = tune(&t, &d.join("out"), &opts, &[])
         .unwrap_err()
         .to_string();
@@ -173,28 +170,13 @@ fn a_key_the_controller_does_not_have_is_refused_before_any_run() {
 #[test]
 fn every_controllers_default_parameters_exist_and_start_within_their_bounds() {
     let d = dir("defaults");
-    std::fs::write(
-        d.join("base.toml"),
+    let t = write_tuning(
+        &d,
         "duration = 0.3\n[plant]\nq0 = [0.2, 0.2]\n",
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("tune.toml"),
         "[[train]]\nname = \"a\"\nscenario = \"base.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n",
-    )
-    .unwrap();
-    let t = Tuning::from_path(&d.join("tune.toml")).unwrap();
-    let all: Vec<String> = armctl_report::compare::ALL_CONTROLLERS
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let opts = TuneOptions {
-        controllers: all.clone(),
-        budget: 1,
-        threads: None,
-        progress: &|_, _| {},
-    };
-    let tuned = armctl_report::tune::tune_only(&t, &opts).unwrap();
+    );
+    let all = armctl_report::compare::ALL_CONTROLLERS;
+    let tuned = armctl_report::tune::tune_only(&t, &options(&all, 1, None)).unwrap();
     let joints = t.train[0].scenario.joints();
     for (name, t) in all.iter().zip(&tuned) {
         let defaults = armctl_report::tune::default_parameters(name, joints);
