@@ -1238,7 +1238,7 @@ mod tests {
         let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/ur5/ur5.urdf");
         for seed in ["1", "9223372036854775808", "18446744073709551615"] {
             let text = format!(
-                "seed = {seed}\nduration = 0.01\n[plant]\nurdf = {urdf:?}\npreset = \"paper\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n"
+                "seed = {seed}\nduration = 0.01\n[plant]\nurdf = {urdf:?}\npreset = \"paper\"\nq0 = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]\n[controller]\nkind = \"pd\"\n"
             );
             let e = load(&text).unwrap_err().to_string();
             assert!(
