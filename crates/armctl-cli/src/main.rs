@@ -1,8 +1,10 @@
 //! `armctl`: run, check and reproduce manipulator control scenarios.
 //!
-//! Exit codes: 0 success; 1 other failure (I/O, standard output that cannot
-//! be written included); 2 bad input (scenario or command line); 3 a run
-//! diverged (its data up to that point is written).
+//! Exit codes: 0 success; 1 other failure (I/O while writing: a full disk;
+//! standard output that cannot be written); 2 bad input (scenario, command
+//! line, or a path the system refuses: too long, not a directory, a
+//! symbolic-link loop, not permitted); 3 a run diverged (its data up to that
+//! point is written).
 
 // Every line goes through `outln!`/`note!` (below), never `println!`'s panic.
 #![deny(clippy::print_stdout, clippy::print_stderr)]
@@ -372,25 +374,34 @@ fn compare(
     Ok(())
 }
 
-/// Validates a scenario file, or a sweep file (one with `base` or
-/// `[[axis]]`) together with its base scenario.
+/// Validates a scenario file, a sweep file (one with `base` or `[[axis]]`)
+/// together with its base scenario, or a tuning file (one with `train` or
+/// `objective`) with its cases' scenarios. The file is read once (bounded:
+/// `check /dev/zero` is refused) and parsed once: the parse that tells its
+/// kind is the one its loader reads.
 fn check(file: &Path) -> anyhow::Result<()> {
-    // Read bounded (`check /dev/zero` grew without limit); the loaders
-    // below read it again and say what is wrong with it.
-    let text = armctl::input::read_bounded(file)
-        .ok()
-        .and_then(|b| String::from_utf8(b).ok());
-    let is = |key: fn(&str) -> Option<&'static str>| text.as_deref().and_then(key).is_some();
-    if is(armctl::scenario::tuning_key) {
-        let t = armctl::scenario::tuning::Tuning::from_path(file).map_err(bad_input)?;
+    use armctl::scenario::{sweep::Sweep, tuning::Tuning, TomlDoc};
+    let bytes = armctl::scenario::read_file(file).map_err(bad_input)?;
+    let label = file.display().to_string();
+    let Ok(text) = std::str::from_utf8(&bytes) else {
+        // Not text: the scenario loader says so (the invalid byte's offset).
+        return match Scenario::from_bytes(&bytes, &label) {
+            Err(e) => Err(bad_input(e)),
+            Ok(_) => Err(bad_message(format!("{label}: not a UTF-8 text file"))),
+        };
+    };
+    let doc = TomlDoc::parse(text);
+    let keys = doc.keys();
+    if keys.tuning.is_some() {
+        let t = Tuning::from_doc_at(doc, file).map_err(bad_input)?;
         outln!(
             "{}: ok (tuning file: {} training and {} held-out cases)",
             file.display(),
             t.train.len(),
             t.test.len()
         )?;
-    } else if is(armctl::scenario::sweep_key) {
-        let s = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;
+    } else if keys.sweep.is_some() {
+        let s = Sweep::from_doc(doc, file).map_err(bad_input)?;
         outln!(
             "{}: ok (sweep of {} runs over {})",
             file.display(),
@@ -398,7 +409,7 @@ fn check(file: &Path) -> anyhow::Result<()> {
             s.keys().join(", ")
         )?;
     } else {
-        let s = load(file)?;
+        let s = Scenario::from_doc(doc, &label).map_err(bad_input)?;
         outln!(
             "{}: ok ({} s at {} s control period)",
             file.display(),
@@ -666,6 +677,43 @@ where
 /// printed whole in "File name too long").
 const MAX_ARG_BYTES: usize = 4096;
 
+/// `message` with every command-line argument longer than
+/// [`armctl::input::ECHO_CHARS`] characters, and every directory above one
+/// that is, echoed shortened ([`armctl::input::echo`]) wherever it appears:
+/// the last guard, where every message reaches the user, that no message
+/// quotes a path given (or a file inside it: `DIR/tuned.json` reads
+/// `DIR…(N characters)/tuned.json`) at its full length of up to
+/// [`MAX_ARG_BYTES`] bytes.
+fn shorten_args(message: &str) -> String {
+    let limit = armctl::input::ECHO_CHARS;
+    let mut long: Vec<String> = Vec::new();
+    for arg in std::env::args_os().skip(1) {
+        let arg = arg.to_string_lossy().into_owned();
+        // `--out=DIR` quotes DIR.
+        let value = match arg.split_once('=') {
+            Some((flag, value)) if flag.starts_with("--") => value.to_string(),
+            _ => arg.clone(),
+        };
+        for text in [arg, value] {
+            for a in Path::new(&text).ancestors() {
+                let a = a.to_string_lossy().into_owned();
+                if a.chars().count() > limit && !long.contains(&a) {
+                    long.push(a);
+                }
+            }
+        }
+    }
+    // The longest first: a directory is part of the paths below it.
+    long.sort_by_key(|a| std::cmp::Reverse(a.len()));
+    let mut message = message.to_string();
+    for a in long {
+        if message.contains(&a) {
+            message = message.replace(&a, &armctl::input::echo(&a));
+        }
+    }
+    message
+}
+
 fn main() -> ExitCode {
     if let Some((i, arg)) = std::env::args_os()
         .enumerate()
@@ -679,7 +727,20 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap's own messages (an invalid value, an unknown argument)
+            // echo the argument: shortened like every other message.
+            let text = shorten_args(&e.render().to_string());
+            if e.use_stderr() {
+                eprint!("{text}");
+            } else {
+                print!("{text}");
+            }
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
+        }
+    };
     let result = match cli.command {
         Command::Run {
             file,
@@ -752,7 +813,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            note!("error: {e:#}");
+            note!("error: {}", shorten_args(&format!("{e:#}")));
             if e.downcast_ref::<BadInput>().is_some() {
                 ExitCode::from(2)
             } else if e.downcast_ref::<Diverged>().is_some() {
