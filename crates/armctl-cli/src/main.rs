@@ -733,11 +733,14 @@ fn main() -> ExitCode {
             // clap's own messages (an invalid value, an unknown argument)
             // echo the argument: shortened like every other message.
             let text = shorten_args(&e.render().to_string());
-            if e.use_stderr() {
-                eprint!("{text}");
+            // (`--help` and `--version` on standard output, as clap does;
+            // one that cannot be written is dropped, as clap drops it.)
+            use std::io::Write as _;
+            let _ = if e.use_stderr() {
+                std::io::stderr().lock().write_all(text.as_bytes())
             } else {
-                print!("{text}");
-            }
+                std::io::stdout().lock().write_all(text.as_bytes())
+            };
             return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
         }
     };
