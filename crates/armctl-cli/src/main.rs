@@ -139,13 +139,13 @@ enum Command {
         /// The chain's last link (needed where the arm branches, e.g. panda_hand).
         #[arg(long)]
         tip_link: Option<String>,
-        /// Joint positions, comma-separated, one per joint (rad or m; default zeros).
+        /// Joint positions, comma-separated, one per joint (rad or m; default zeros): finite, abs <= 100, as plant.q0 (the URDF's position limits are not applied here).
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true, action = clap::ArgAction::Set)]
         q: Option<Vec<f64>>,
-        /// Joint velocities, comma-separated (rad/s or m/s; default zeros).
+        /// Joint velocities, comma-separated (rad/s or m/s; default zeros): finite, abs <= sim.max_speed (the scenario's, else its default 1000), as plant.v0.
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true, action = clap::ArgAction::Set)]
         v: Option<Vec<f64>>,
-        /// Joint torques for the forward dynamics, comma-separated (N m or N; default zeros).
+        /// Joint torques for the forward dynamics, comma-separated (N m or N; default zeros): finite.
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true, action = clap::ArgAction::Set)]
         tau: Option<Vec<f64>>,
         /// Write one JSON object to stdout instead of text.
@@ -505,18 +505,34 @@ fn dynamics(
             )));
         }
         let scenario = load(robot)?;
+        let max_speed = scenario.spec.sim.max_speed;
         return match scenario.arm().map_err(bad_input)? {
             ScenarioArm::TwoLink(arm) => {
                 let name = format!("two-link arm of {}", robot.display());
-                dynamics_of(&arm, &name, &["joint1", "joint2"], state, json)
+                dynamics_of(&arm, &name, &["joint1", "joint2"], state, max_speed, json)
             }
-            ScenarioArm::Chain(chain) => {
-                dynamics_of(&*chain, &chain.name, &chain.joint_names(), state, json)
-            }
+            ScenarioArm::Chain(chain) => dynamics_of(
+                &*chain,
+                &chain.name,
+                &chain.joint_names(),
+                state,
+                max_speed,
+                json,
+            ),
         };
     }
+    // The URDF reader refuses what `plant.urdf` refuses (more than 64
+    // joints among the rest).
     let chain = armctl::plant::SerialChain::from_urdf_file(robot, tip_link).map_err(bad_input)?;
-    dynamics_of(&chain, &chain.name, &chain.joint_names(), state, json)
+    let max_speed = armctl::scenario::SimSection::default().max_speed;
+    dynamics_of(
+        &chain,
+        &chain.name,
+        &chain.joint_names(),
+        state,
+        max_speed,
+        json,
+    )
 }
 
 /// [`dynamics`] of one arm.
@@ -525,15 +541,16 @@ fn dynamics_of<P: Plant>(
     name: &str,
     joint_names: &[&str],
     state: [Option<Vec<f64>>; 3],
+    max_speed: f64,
     json: bool,
 ) -> anyhow::Result<()>
 where
     nalgebra::DefaultAllocator: armctl::JointStorage<P::Dof>,
 {
     let n = arm.joint_count();
-    let mut vectors = Vec::new();
-    for (flag, given) in ["--q", "--v", "--tau"].iter().zip(state) {
-        let values = given.unwrap_or_else(|| vec![0.0; n]);
+    let mut given = Vec::new();
+    for (flag, values) in ["--q", "--v", "--tau"].iter().zip(state) {
+        let values = values.unwrap_or_else(|| vec![0.0; n]);
         if values.len() != n {
             return Err(bad_message(format!(
                 "{flag}: {} values given, the arm has {n} joints ({})",
@@ -541,15 +558,23 @@ where
                 joint_names.join(", ")
             )));
         }
-        if let Some(x) = values.iter().find(|x| !x.is_finite()) {
-            return Err(bad_message(format!("{flag}: {x} is not a finite number")));
-        }
-        vectors.push(armctl::JointVector::<P::Dof>::from_iterator_generic(
-            arm.dof(),
-            nalgebra::U1,
-            values,
-        ));
+        given.push(values);
     }
+    // q and v as plant.q0 and plant.v0 take them (the same checks), tau
+    // finite.
+    armctl::scenario::check_state(&given[0], &given[1], max_speed, ["--q", "--v"])
+        .map_err(bad_input)?;
+    if let Some((i, x)) = given[2].iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(bad_message(format!(
+            "--tau[{i}] = {x}: must be a finite number (N m, or N for a prismatic joint)"
+        )));
+    }
+    let vectors: Vec<armctl::JointVector<P::Dof>> = given
+        .into_iter()
+        .map(|values| {
+            armctl::JointVector::<P::Dof>::from_iterator_generic(arm.dof(), nalgebra::U1, values)
+        })
+        .collect();
     let (q, v, tau) = (&vectors[0], &vectors[1], &vectors[2]);
     let m = arm.mass_matrix(q);
     let coriolis = arm.coriolis(q, v) * v;
@@ -560,15 +585,18 @@ where
         )));
     }
     let acceleration = arm.forward_dynamics(q, v, tau);
-    if !(m
-        .iter()
-        .chain(&coriolis)
-        .chain(&gravity)
-        .chain(&acceleration))
-    .all(|x| x.is_finite())
-    {
+    if !(m.iter().chain(&coriolis).chain(&gravity)).all(|x| x.is_finite()) {
+        // q and v are bounded as a scenario's start is: not seen.
         return Err(bad_message(format!(
-            "{name}: the dynamics at this state are not finite (values too large?)"
+            "{name}: M(q), C(q, v) v or G(q) is not finite at --q {} --v {}",
+            list_values(q.as_slice()),
+            list_values(v.as_slice())
+        )));
+    }
+    if !acceleration.iter().all(|x| x.is_finite()) {
+        return Err(bad_message(format!(
+            "--tau {}: the acceleration M^-1 (tau - C v - G) is not finite at this state (torques too large for the arm's inertia); give smaller torques",
+            list_values(tau.as_slice())
         )));
     }
     let rows: Vec<Vec<f64>> = (0..n).map(|i| m.row(i).iter().copied().collect()).collect();
@@ -610,6 +638,21 @@ where
         fmt(&list(&acceleration))
     );
     Ok(())
+}
+
+/// Values of a flag as a message writes them (each in exponent form when
+/// very large or small, so that 1e300 is not 301 digits).
+fn list_values(x: &[f64]) -> String {
+    x.iter()
+        .map(|v| {
+            if *v == 0.0 || (1e-5..1e16).contains(&v.abs()) {
+                format!("{v}")
+            } else {
+                format!("{v:e}")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 /// The longest argument taken (bytes): the system's PATH_MAX, above any

@@ -1089,9 +1089,12 @@ fn dynamics_prints_the_arm_at_a_state_and_rejects_wrong_lengths() {
     // tip_link, a missing file: exit 2 with what is wrong.
     for (args, needle) in [
         (vec!["--q", "1,2,3"], "3 values given, the arm has 2 joints"),
-        (vec!["--tau", "1,nan"], "not a finite number"),
+        (
+            vec!["--tau", "1,nan"],
+            "--tau[1] = NaN: must be a finite number",
+        ),
         (vec!["--q", "1,2", "--q", "3,4"], "--q"),
-        (vec!["--q", "1e200,0", "--v", "1e200,0"], "not finite"),
+        (vec!["--q", "1e200,0", "--v", "1e200,0"], "`--q[0]` = 1e200"),
     ] {
         let err = exits(2, armctl().arg("dynamics").arg(&urdf).args(&args));
         assert!(err.contains(needle), "{args:?}: {err}");
@@ -1108,6 +1111,91 @@ fn dynamics_prints_the_arm_at_a_state_and_rejects_wrong_lengths() {
     assert_eq!(doc["joint_names"].as_array().unwrap().len(), 7);
     let err = exits(2, armctl().args(["dynamics", "/nonexistent.urdf"]));
     assert!(err.contains("/nonexistent.urdf"));
+}
+
+#[test]
+fn dynamics_refuses_what_a_scenario_refuses() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let urdf = format!("{root}/robots/two-link/two-link.urdf");
+    // q and v as plant.q0 and plant.v0 (abs <= 100, abs <= sim.max_speed),
+    // each message naming the flag, the index, the value and the limit;
+    // torques too large for the arm name --tau (was: "the dynamics at
+    // this state are not finite (values too large?)").
+    for (args, needles) in [
+        (
+            vec!["--q", "1,1e308"],
+            vec!["--q[1]", "1e308", "abs <= 100"],
+        ),
+        (
+            vec!["--v", "1e300,0"],
+            vec!["--v[0]", "1e300", "sim.max_speed = 1000"],
+        ),
+        (vec!["--v", "0,-1000.5"], vec!["--v[1]", "-1000.5"]),
+        (
+            vec!["--tau", "1e308,1e308"],
+            vec!["--tau 1e308,1e308", "not finite"],
+        ),
+    ] {
+        let err = exits(2, armctl().arg("dynamics").arg(&urdf).args(&args));
+        for needle in needles {
+            assert!(err.contains(needle), "{args:?}: {needle} not in {err}");
+        }
+    }
+    // At the bounds it prints.
+    let out = armctl()
+        .args(["dynamics", &urdf, "--q", "100,-100", "--v", "1000,-1000"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A scenario's own sim.max_speed bounds --v.
+    let dir = tmp("dynamics-max-speed");
+    let scenario = write(
+        &dir,
+        "s.toml",
+        format!(
+            "[plant]\nurdf = \"{urdf}\"\n[sim]\nmax_speed = 5.0\n[controller]\nkind = \"pd\"\n"
+        )
+        .as_bytes(),
+    );
+    let err = exits(
+        2,
+        armctl().arg("dynamics").arg(&scenario).args(["--v", "0,6"]),
+    );
+    assert!(
+        err.contains("--v[1]") && err.contains("sim.max_speed = 5"),
+        "{err}"
+    );
+    // A URDF of more than 64 joints, as plant.urdf refuses it.
+    let mut text = String::from("<robot name=\"many\"><link name=\"base\"/>");
+    for i in 0..70 {
+        let parent = if i == 0 {
+            "base".to_string()
+        } else {
+            format!("l{}", i - 1)
+        };
+        text += &format!("<link name=\"l{i}\"><inertial><mass value=\"1\"/><inertia ixx=\"0.1\" iyy=\"0.1\" izz=\"0.1\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/></inertial></link><joint name=\"j{i}\" type=\"revolute\"><parent link=\"{parent}\"/><child link=\"l{i}\"/><axis xyz=\"0 0 1\"/></joint>");
+    }
+    text += "</robot>";
+    let many = write(&dir, "many.urdf", text.as_bytes());
+    let err = exits(2, armctl().arg("dynamics").arg(&many));
+    assert!(
+        err.contains("many.urdf") && err.contains("70 revolute") && err.contains("at most 64"),
+        "{err}"
+    );
+    let scenario = write(
+        &dir,
+        "many.toml",
+        b"[plant]\nurdf = \"many.urdf\"\n[controller]\nkind = \"pd\"\n",
+    );
+    let err = exits(2, armctl().arg("check").arg(&scenario));
+    assert!(
+        err.contains("70 revolute") && err.contains("at most 64"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -20,6 +20,7 @@ mod urdf;
 
 pub(crate) use chain::STACK_JOINTS;
 pub use chain::{BodyInertia, ChainJoint, JointKind, Pose, SerialChain, STANDARD_GRAVITY};
+pub(crate) use urdf::written;
 
 use crate::elementary::sin_cos;
 use crate::error::{require_finite, require_positive, Error, Result};

@@ -94,7 +94,7 @@ const TRIANGLE_SLACK: f64 = 1e-6;
 
 /// A number of the file as a message writes it: shortest round-trip form,
 /// in exponent form when it is very large or small (1e200, not 201 digits).
-fn written(x: f64) -> String {
+pub(crate) fn written(x: f64) -> String {
     if x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&x.abs()) {
         format!("{x}")
     } else {
@@ -223,6 +223,127 @@ fn check_joint(j: &urdf_rs::Joint) -> std::result::Result<(), String> {
     Ok(())
 }
 
+/// A movable joint's `<limit lower upper>`: each a number (not NaN),
+/// lower finite or -inf and upper finite or inf (URDF 1.2 writes an absent
+/// one as -inf or inf), and lower <= upper but on a continuous joint
+/// (whose position limits URDF ignores).
+fn check_position_limits(j: &urdf_rs::Joint, continuous: bool) -> std::result::Result<(), String> {
+    let (lower, upper) = (j.limit.lower, j.limit.upper);
+    let attrs = format!(
+        "joint `{}`: <limit lower=\"{}\" upper=\"{}\">",
+        echo(&j.name),
+        written(lower),
+        written(upper)
+    );
+    if lower.is_nan() || upper.is_nan() || lower == f64::INFINITY || upper == f64::NEG_INFINITY {
+        return Err(format!(
+            "{attrs}: lower must be a finite number or -inf, upper a finite number or inf (rad or m)"
+        ));
+    }
+    if !continuous && lower > upper {
+        return Err(format!("{attrs}: lower is above upper"));
+    }
+    Ok(())
+}
+
+/// Every link's parent joints lead up to a root: a joint whose parent link
+/// is its own child, or joints that close a cycle, are refused (their links
+/// hang from no root, and would be left out of the arm without a word).
+fn check_no_cycle(
+    robot: &urdf_rs::Robot,
+    parent_joint: &HashMap<&str, &urdf_rs::Joint>,
+) -> std::result::Result<(), String> {
+    if let Some(j) = robot.joints.iter().find(|j| j.parent.link == j.child.link) {
+        let link = echo(&j.child.link);
+        return Err(format!(
+            "joint `{}`: <parent link=\"{link}\"> is its <child link=\"{link}\">: a cycle of one joint (a link cannot be its own parent); a URDF's joints form a tree from one root link",
+            echo(&j.name)
+        ));
+    }
+    // Links whose parent joints are known to lead to a root.
+    let mut rooted: std::collections::HashSet<&str> = std::collections::HashSet::new();
+    for start in &robot.links {
+        // The links of this walk up, and the joint above each.
+        let mut walk: HashMap<&str, usize> = HashMap::new();
+        let mut above: Vec<&urdf_rs::Joint> = Vec::new();
+        let mut link = start.name.as_str();
+        loop {
+            if rooted.contains(link) {
+                break;
+            }
+            if let Some(&at) = walk.get(link) {
+                // above[at..] is the cycle, child to parent.
+                let cycle: Vec<&urdf_rs::Joint> = above[at..].iter().rev().copied().collect();
+                let mut listed: Vec<String> = cycle
+                    .iter()
+                    .take(20)
+                    .map(|j| {
+                        format!(
+                            "`{}` (`{}` -> `{}`)",
+                            echo(&j.name),
+                            echo(&j.parent.link),
+                            echo(&j.child.link)
+                        )
+                    })
+                    .collect();
+                if cycle.len() > 20 {
+                    listed.push(format!("and {} more", cycle.len() - 20));
+                }
+                return Err(format!(
+                    "the joints {} form a cycle (parent link -> child link; each one's child is the next one's parent, the last one's child the first one's parent): a URDF's joints form a tree from one root link",
+                    listed.join(", ")
+                ));
+            }
+            walk.insert(link, above.len());
+            match parent_joint.get(link) {
+                Some(j) => {
+                    above.push(j);
+                    link = j.parent.link.as_str();
+                }
+                None => break,
+            }
+        }
+        rooted.extend(walk.into_keys());
+    }
+    Ok(())
+}
+
+/// `<mimic>`: armctl moves every joint of the chain on its own, so a
+/// movable joint of the chain with a `<mimic>` (coupled to another joint)
+/// is refused; off the chain every joint is locked at zero, whatever its
+/// `<mimic>` (the Panda's right finger, to `panda_leftfinger`). A `<mimic>`
+/// must name a joint of the file.
+fn check_mimic(
+    robot: &urdf_rs::Robot,
+    path: &[&urdf_rs::Joint],
+    on_path: &std::collections::HashSet<&str>,
+) -> std::result::Result<(), String> {
+    for j in &robot.joints {
+        let Some(mimic) = &j.mimic else { continue };
+        if !robot.joints.iter().any(|k| k.name == mimic.joint) {
+            return Err(format!(
+                "joint `{}`: <mimic joint=\"{}\">: the file has no joint of that name",
+                echo(&j.name),
+                echo(&mimic.joint)
+            ));
+        }
+    }
+    if let Some(j) = path.iter().find(|j| movable(j) && j.mimic.is_some()) {
+        let leader = j.mimic.as_ref().map_or("", |m| m.joint.as_str());
+        let on = if on_path.contains(leader) {
+            "on the chain too"
+        } else {
+            "off the chain, locked at zero"
+        };
+        return Err(format!(
+            "joint `{}`: <mimic joint=\"{}\"> (that joint is {on}): armctl does not simulate coupled (mimic) joints; every joint of the chain moves on its own. Remove the <mimic> to simulate the joint on its own, or end the chain before it with `tip_link`",
+            echo(&j.name),
+            echo(leader)
+        ));
+    }
+    Ok(())
+}
+
 fn movable(j: &urdf_rs::Joint) -> bool {
     matches!(
         j.joint_type,
@@ -261,6 +382,7 @@ fn build(
         }
         children.entry(j.parent.link.as_str()).or_default().push(j);
     }
+    check_no_cycle(robot, &parent_joint)?;
     for link in &robot.links {
         check_link(link)?;
     }
@@ -278,7 +400,8 @@ fn build(
         .collect();
     let root = match roots.as_slice() {
         [one] => *one,
-        [] => return Err("every link is some joint's child: the joints form a loop".into()),
+        // check_no_cycle found none, so some link is no joint's child.
+        [] => unreachable!("a tree without cycles has a root"),
         many => {
             return Err(format!(
                 "the links do not form one tree: {} roots ({})",
@@ -344,6 +467,7 @@ fn build(
         }
     };
     let on_path: std::collections::HashSet<&str> = path.iter().map(|j| j.name.as_str()).collect();
+    check_mimic(robot, &path, &on_path)?;
     let mut joints: Vec<ChainJoint> = Vec::new();
     // The body being built and the pose of the current link in its frame;
     // before the first actuated joint the body is the fixed base (dropped).
@@ -379,12 +503,7 @@ fn build(
                 }
             }
             let continuous = j.joint_type == urdf_rs::JointType::Continuous;
-            if !continuous && limit.lower > limit.upper {
-                return Err(format!(
-                    "joint `{}`: <limit lower=\"{}\" upper=\"{}\">: lower is above upper",
-                    j.name, limit.lower, limit.upper
-                ));
-            }
+            check_position_limits(j, continuous)?;
             let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
             joints.push(ChainJoint {
                 name: j.name.clone(),
@@ -398,8 +517,7 @@ fn build(
                 body: BodyInertia::zero(),
                 effort_limit: positive_or_inf(limit.effort),
                 velocity_limit: positive_or_inf(limit.velocity),
-                position_limits: if continuous || limit.lower >= limit.upper || limit.lower.is_nan()
-                {
+                position_limits: if continuous || limit.lower >= limit.upper {
                     (f64::NEG_INFINITY, f64::INFINITY)
                 } else {
                     (limit.lower, limit.upper)
@@ -418,6 +536,17 @@ fn build(
             ));
         }
         link = j.child.link.as_str();
+    }
+    if joints.len() > crate::joints::MAX_JOINTS {
+        return Err(format!(
+            "the chain from `{}` to `{}` has {} revolute, continuous or prismatic joints (`{}` to `{}`); armctl simulates at most {}",
+            echo(root),
+            echo(link),
+            joints.len(),
+            echo(&joints[0].name),
+            echo(&joints[joints.len() - 1].name),
+            crate::joints::MAX_JOINTS
+        ));
     }
     match joints.last_mut() {
         Some(last) => last.body = body,
@@ -480,4 +609,183 @@ fn subtree_inertia(
         body = body.combined(&subtree_inertia(k, links, children).transformed(&pose_of(&k.origin)));
     }
     body
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TWO_LINK: &str = include_str!("../../../../robots/two-link/two-link.urdf");
+
+    /// The two-link URDF with each `from` replaced by `to` (each found once).
+    fn two_link(changes: &[(&str, &str)]) -> String {
+        let mut text = TWO_LINK.to_string();
+        for (from, to) in changes {
+            assert_eq!(text.matches(from).count(), 1, "{from}");
+            text = text.replacen(from, to, 1);
+        }
+        text
+    }
+
+    /// The message of a URDF text that must be refused as bad input.
+    fn refused(text: &str, tip: Option<&str>) -> String {
+        let e = SerialChain::from_urdf_str(text, tip, "arm.urdf").unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        let m = e.to_string();
+        assert!(m.starts_with("arm.urdf: "), "{m}");
+        m
+    }
+
+    const JOINT2_PARENT: &str = "<parent link=\"link1\"/>\n    <child link=\"link2\"/>";
+
+    #[test]
+    fn a_joint_whose_parent_is_its_child_is_a_cycle_not_a_dropped_link() {
+        // Was: joint2 and link2's 3 kg silently left out (a 1-joint arm).
+        let text = two_link(&[(
+            JOINT2_PARENT,
+            "<parent link=\"link2\"/>\n    <child link=\"link2\"/>",
+        )]);
+        for tip in [None, Some("link2"), Some("tip")] {
+            let m = refused(&text, tip);
+            assert!(
+                m.contains("joint `joint2`") && m.contains("cycle") && m.contains("its own parent"),
+                "{m}"
+            );
+        }
+    }
+
+    #[test]
+    fn joints_that_close_a_cycle_are_named_as_a_cycle() {
+        // joint1 hangs link1 from `tip`: tip -> link1 -> link2 -> tip. Was:
+        // "no revolute, continuous or prismatic joint from `base` to `base`".
+        let text = two_link(&[("<parent link=\"base\"/>", "<parent link=\"tip\"/>")]);
+        for tip in [None, Some("link2")] {
+            let m = refused(&text, tip);
+            assert!(m.contains("form a cycle"), "{m}");
+            for part in [
+                "`joint1` (`tip` -> `link1`)",
+                "`joint2` (`link1` -> `link2`)",
+                "`tip_joint` (`link2` -> `tip`)",
+            ] {
+                assert!(m.contains(part), "{part} not in {m}");
+            }
+        }
+        // Every link some joint's child: a cycle too.
+        let text = two_link(&[
+            ("<parent link=\"base\"/>", "<parent link=\"tip\"/>"),
+            ("<link name=\"base\"/>", ""),
+        ]);
+        assert!(refused(&text, None).contains("form a cycle"));
+    }
+
+    #[test]
+    fn a_mimic_joint_on_the_chain_is_refused_and_off_it_locked() {
+        let mimic =
+            "<axis xyz=\"0 -1 0\"/>\n    <limit lower=\"-3.14159\" upper=\"3.14159\" effort=\"75\"";
+        let text = two_link(&[(
+            mimic,
+            &mimic.replace(
+                "<axis xyz=\"0 -1 0\"/>",
+                "<axis xyz=\"0 -1 0\"/><mimic joint=\"joint1\" multiplier=\"2\"/>",
+            ),
+        )]);
+        let m = refused(&text, None);
+        assert!(
+            m.contains("joint `joint2`")
+                && m.contains("<mimic joint=\"joint1\">")
+                && m.contains("coupled"),
+            "{m}"
+        );
+        // Off the chain (past tip_link link1) it is locked at zero, as any
+        // joint there is: the arm is joint1 alone.
+        let chain = SerialChain::from_urdf_str(&text, Some("link1"), "arm.urdf").unwrap();
+        assert_eq!(chain.joint_names(), ["joint1"]);
+        // A mimic must name a joint of the file.
+        let text = two_link(&[(
+            mimic,
+            &mimic.replace(
+                "<axis xyz=\"0 -1 0\"/>",
+                "<axis xyz=\"0 -1 0\"/><mimic joint=\"nope\"/>",
+            ),
+        )]);
+        let m = refused(&text, Some("link1"));
+        assert!(
+            m.contains("<mimic joint=\"nope\">") && m.contains("no joint"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn position_limits_must_be_numbers_in_order() {
+        let limit = "<limit lower=\"-3.14159\" upper=\"3.14159\" effort=\"75\"";
+        for (lower, upper, needle) in [
+            ("NaN", "0.1", "lower=\"NaN\" upper=\"0.1\""),
+            ("-0.1", "nan", "upper=\"NaN\""),
+            ("inf", "inf", "lower=\"inf\""),
+            ("-inf", "-inf", "upper=\"-inf\""),
+            ("0.2", "0.1", "lower is above upper"),
+        ] {
+            let text = two_link(&[(
+                limit,
+                &format!("<limit lower=\"{lower}\" upper=\"{upper}\" effort=\"75\""),
+            )]);
+            let m = refused(&text, None);
+            assert!(m.contains("joint `joint2`") && m.contains(needle), "{m}");
+        }
+        // Infinite bounds of the right sign (URDF 1.2's absent limits), a
+        // one-sided limit and lower = upper (none) load.
+        for (lower, upper, limits) in [
+            ("-inf", "inf", (f64::NEG_INFINITY, f64::INFINITY)),
+            ("-inf", "0.5", (f64::NEG_INFINITY, 0.5)),
+            ("0.3", "0.3", (f64::NEG_INFINITY, f64::INFINITY)),
+            ("-0.1", "0.1", (-0.1, 0.1)),
+        ] {
+            let text = two_link(&[(
+                limit,
+                &format!("<limit lower=\"{lower}\" upper=\"{upper}\" effort=\"75\""),
+            )]);
+            let chain = SerialChain::from_urdf_str(&text, None, "arm.urdf").unwrap();
+            assert_eq!(chain.joints[1].position_limits, limits, "{lower} {upper}");
+        }
+        let v12 = TWO_LINK.replace(
+            "<robot name=\"two_link\">",
+            "<robot name=\"two_link\" version=\"1.2\">",
+        );
+        let v12 = v12.replacen(limit, "<limit effort=\"75\"", 1);
+        let chain = SerialChain::from_urdf_str(&v12, None, "arm.urdf").unwrap();
+        assert_eq!(
+            chain.joints[1].position_limits,
+            (f64::NEG_INFINITY, f64::INFINITY)
+        );
+    }
+
+    /// A chain of `n` revolute joints.
+    fn chain_of(n: usize) -> String {
+        let mut text = String::from("<robot name=\"many\"><link name=\"base\"/>");
+        for i in 0..n {
+            let parent = if i == 0 {
+                "base".to_string()
+            } else {
+                format!("l{}", i - 1)
+            };
+            text += &format!(
+                "<link name=\"l{i}\"><inertial><mass value=\"1\"/><inertia ixx=\"0.1\" iyy=\"0.1\" izz=\"0.1\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/></inertial></link><joint name=\"j{i}\" type=\"revolute\"><parent link=\"{parent}\"/><child link=\"l{i}\"/><axis xyz=\"0 0 1\"/><origin xyz=\"0 0 0.1\"/></joint>"
+            );
+        }
+        text + "</robot>"
+    }
+
+    #[test]
+    fn a_chain_of_more_than_64_joints_is_refused_when_read() {
+        let max = crate::joints::MAX_JOINTS;
+        let chain = SerialChain::from_urdf_str(&chain_of(max), None, "arm.urdf").unwrap();
+        assert_eq!(chain.joints.len(), max);
+        let m = refused(&chain_of(70), None);
+        assert!(
+            m.contains("70 revolute, continuous or prismatic joints")
+                && m.contains("`j0` to `j69`")
+                && m.contains("at most 64"),
+            "{m}"
+        );
+    }
 }

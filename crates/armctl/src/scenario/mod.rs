@@ -475,6 +475,65 @@ pub struct Scenario {
     chain: Option<Arc<SerialChain>>,
 }
 
+/// Largest magnitude of a joint position accepted, in `plant.q0` and
+/// `armctl dynamics --q` (rad, or m for a prismatic joint).
+pub const MAX_POSITION: f64 = 100.0;
+
+/// The checks of an arm's state that `plant.q0` and `plant.v0` pass, and
+/// `armctl dynamics --q --v` too: every position finite with abs <=
+/// [`MAX_POSITION`], every velocity finite with abs <= `max_speed`
+/// (`sim.max_speed`). `keys` name q and v in the message, each entry by
+/// its index (`plant.q0[2]`, `--v[2]`).
+pub fn check_state(q: &[f64], v: &[f64], max_speed: f64, keys: [&str; 2]) -> Result<()> {
+    if let Some((i, x)) = q
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !(x.is_finite() && x.abs() <= MAX_POSITION))
+    {
+        return Err(Error::invalid(
+            format!("{}[{i}]", keys[0]),
+            x,
+            format!("must be a finite position with abs <= {MAX_POSITION} rad (m for a prismatic joint)"),
+        ));
+    }
+    if let Some((i, x)) = v
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !(x.is_finite() && x.abs() <= max_speed))
+    {
+        return Err(Error::invalid(
+            format!("{}[{i}]", keys[1]),
+            x,
+            format!("must be a finite velocity with abs <= sim.max_speed = {max_speed} (rad/s, or m/s for a prismatic joint)"),
+        ));
+    }
+    Ok(())
+}
+
+/// The start `q` (`key`, `plant.q0`) of a URDF arm within each joint's
+/// `<limit lower upper>` where the file gives them (lower < upper; lower =
+/// upper and a continuous joint read as none): armctl does not enforce
+/// position limits (no joint-limit contact in the model), so a start
+/// outside them would simulate an arm the file says cannot be there.
+pub fn check_within_position_limits(chain: &SerialChain, q: &[f64], key: &str) -> Result<()> {
+    for (i, (j, &x)) in chain.joints.iter().zip(q).enumerate() {
+        let (lower, upper) = j.position_limits;
+        if !(lower..=upper).contains(&x) {
+            return Err(Error::invalid(
+                format!("{key}[{i}]"),
+                x,
+                format!(
+                    "outside joint `{}`'s position limits [{}, {}] (its URDF <limit lower upper>): armctl does not enforce position limits (there is no joint-limit contact in the model), so the start must be within them",
+                    echo(&j.name),
+                    crate::plant::written(lower),
+                    crate::plant::written(upper)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The key that makes `text` a sweep file (`base` or `axis`, at the top
 /// level), if one does: decided from the top-level keys and table headers
 /// alone, so that a file whose values do not parse (a seed past 2^64 - 1,
@@ -692,6 +751,15 @@ impl Scenario {
                 "the paper's model is a two-link arm; a URDF arm's controllers use its own model (\"exact\")",
             ));
         }
+        let allowed = "must be the path of a URDF file (relative to the scenario file's directory)";
+        if urdf.is_empty() {
+            // Joined to the scenario's directory, "" would name the directory.
+            return Err(Error::invalid(
+                "plant.urdf",
+                "\"\"",
+                format!("{allowed}, not empty"),
+            ));
+        }
         let mut path = PathBuf::from(&urdf);
         if path.is_relative() {
             if let Some(dir) = Path::new(&self.source).parent() {
@@ -705,6 +773,21 @@ impl Scenario {
                 format!("cannot read {}: {e}", echo(&path.display().to_string())),
             )
         })?;
+        if !path.is_file() {
+            return Err(Error::invalid(
+                "plant.urdf",
+                format!("{urdf:?}"),
+                format!(
+                    "{allowed}; {} is {}",
+                    echo(&path.display().to_string()),
+                    if path.is_dir() {
+                        "a directory"
+                    } else {
+                        "not a regular file (a device, FIFO or socket)"
+                    }
+                ),
+            ));
+        }
         let chain = match chains.get(&path, p.tip_link.as_deref()) {
             Some(chain) => chain,
             None => Arc::new(
@@ -712,17 +795,7 @@ impl Scenario {
                     .map_err(|e| e.within("plant.urdf"))?,
             ),
         };
-        if chain.joint_count() > crate::joints::MAX_JOINTS {
-            return Err(Error::invalid(
-                "plant.urdf",
-                format!("{urdf:?}"),
-                format!(
-                    "the chain has {} joints; at most {} are supported",
-                    chain.joint_count(),
-                    crate::joints::MAX_JOINTS
-                ),
-            ));
-        }
+        // (The URDF reader refuses a chain of more than MAX_JOINTS joints.)
         self.spec.plant.urdf = Some(path.display().to_string());
         self.spec.plant.preset = PlantPreset::Urdf;
         self.chain = Some(chain);
@@ -968,26 +1041,9 @@ impl Scenario {
         let n = self.joints();
         let q0 = s.plant.q0.resolve_vec(n, "plant.q0")?;
         let v0 = s.plant.v0.resolve_vec(n, "plant.v0")?;
-        for i in 0..n {
-            let q = q0[i];
-            if !(q.is_finite() && q.abs() <= 100.0) {
-                return Err(Error::invalid(
-                    format!("plant.q0[{i}]"),
-                    q,
-                    "must be a finite angle with |q0| <= 100 rad",
-                ));
-            }
-            let v = v0[i];
-            if !(v.is_finite() && v.abs() <= s.sim.max_speed) {
-                return Err(Error::invalid(
-                    format!("plant.v0[{i}]"),
-                    v,
-                    format!(
-                        "must be finite with |v0| <= sim.max_speed = {}",
-                        s.sim.max_speed
-                    ),
-                ));
-            }
+        check_state(&q0, &v0, s.sim.max_speed, ["plant.q0", "plant.v0"])?;
+        if let Some(chain) = &self.chain {
+            check_within_position_limits(chain, &q0, "plant.q0")?;
         }
         let friction = s.friction.models(n)?;
         s.sensor.validate().map_err(|e| e.within("sensor"))?;

@@ -381,3 +381,84 @@ fn scenarios_md_lists_every_key_of_every_controller_and_the_sensor() {
         assert!(doc.contains(limit), "{limit}");
     }
 }
+
+/// `s.toml` with `plant` (its `[plant]` lines) beside the two-link URDF
+/// `arm.urdf` (with `changes`), in a directory of its own; its result.
+fn two_link_scenario(
+    name: &str,
+    changes: &[(&str, &str)],
+    plant: &str,
+) -> armctl::Result<Scenario> {
+    let dir = std::env::temp_dir().join(format!("armctl-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("arm.urdf"), two_link_urdf(changes)).unwrap();
+    let scenario = dir.join("s.toml");
+    std::fs::write(
+        &scenario,
+        format!("duration = 0.5\n[plant]\n{plant}\n[controller]\nkind = \"pd\"\n"),
+    )
+    .unwrap();
+    let result = Scenario::from_path(&scenario);
+    std::fs::remove_dir_all(&dir).unwrap();
+    result
+}
+
+#[test]
+fn q0_outside_a_joints_urdf_position_limits_is_refused() {
+    // armctl does not enforce position limits: a start outside them is
+    // refused, naming plant.q0[i], the value and the limits (was: run from
+    // q2 = 2 with limits +-0.1).
+    let limit = r#"<limit lower="-3.14159" upper="3.14159" effort="75""#;
+    let narrow = r#"<limit lower="-0.1" upper="0.1" effort="75""#;
+    let e = two_link_scenario(
+        "q0-limits",
+        &[(limit, narrow)],
+        "urdf = \"arm.urdf\"\nq0 = [1.0, 2.0]",
+    )
+    .unwrap_err();
+    assert!(e.is_bad_input(), "{e}");
+    let m = e.to_string();
+    assert!(
+        m.contains("plant.q0[1]")
+            && m.contains("`: 2 ")
+            && m.contains("[-0.1, 0.1]")
+            && m.contains("joint `joint2`")
+            && m.contains("does not enforce"),
+        "{m}"
+    );
+    // At a limit it starts; lower = upper reads as no limit.
+    two_link_scenario(
+        "q0-at-limit",
+        &[(limit, narrow)],
+        "urdf = \"arm.urdf\"\nq0 = [1.0, 0.1]",
+    )
+    .unwrap()
+    .assemble()
+    .unwrap();
+    let none = r#"<limit lower="0.5" upper="0.5" effort="75""#;
+    two_link_scenario(
+        "q0-no-limit",
+        &[(limit, none)],
+        "urdf = \"arm.urdf\"\nq0 = [1.0, 2.0]",
+    )
+    .unwrap()
+    .assemble()
+    .unwrap();
+}
+
+#[test]
+fn an_empty_or_directory_plant_urdf_names_the_key() {
+    // Was: "DIR: cannot read the file: it is a directory", no key.
+    for (value, needle) in [("\"\"", "not empty"), ("\".\"", "is a directory")] {
+        let e = two_link_scenario("urdf-empty", &[], &format!("urdf = {value}")).unwrap_err();
+        assert!(e.is_bad_input(), "{e}");
+        let m = e.to_string();
+        assert!(
+            m.contains("plant.urdf")
+                && m.contains(value)
+                && m.contains("URDF file")
+                && m.contains(needle),
+            "{m}"
+        );
+    }
+}
