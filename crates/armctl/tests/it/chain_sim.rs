@@ -151,7 +151,7 @@ fn per_joint_values_must_match_the_arm() {
             "actuator.torque_limit",
         ),
         (
-            format!("{PANDA}[controller]\nkind = \"pd\"\nkp = [1.0, 2.0]\n"),
+            format!("{PANDA}q0 = {HOME}\n[controller]\nkind = \"pd\"\nkp = [1.0, 2.0]\n"),
             "controller.kp",
         ),
         (format!("{PANDA}[reference]\nkind = \"paper\"\n"), "two joints"),
@@ -164,7 +164,7 @@ fn per_joint_values_must_match_the_arm() {
             "only v_reg may be given",
         ),
         (format!("{PANDA}nominal = \"paper\"\n"), "plant.nominal"),
-        (PANDA.to_string(), "needs a [controller]"),
+        (format!("{PANDA}q0 = {HOME}\n"), "needs a [controller]"),
         (
             "[plant]\nurdf = \"../../robots/panda/panda.urdf\"\n".to_string(),
             "tip_link",
@@ -174,6 +174,17 @@ fn per_joint_values_must_match_the_arm() {
             "a URDF arm takes no preset",
         ),
     ] {
+        // Every case starts within the Panda's position limits (q = 0 is
+        // outside joint 4's, tested below) but those on q0 itself.
+        let text = if text.contains("q0") {
+            text
+        } else {
+            text.replacen(
+                "tip_link = \"panda_hand\"\n",
+                &format!("tip_link = \"panda_hand\"\nq0 = {HOME}\n"),
+                1,
+            )
+        };
         // Every case but the controller's own has a valid controller.
         let text = if text.contains("[controller]") || needle.contains("controller") {
             text
@@ -183,12 +194,22 @@ fn per_joint_values_must_match_the_arm() {
         let e = scenario(&text).unwrap_err().to_string();
         assert!(e.contains(needle), "{text}\n{e}");
     }
+    // The default q0 = 0 is outside joint 4's limits [-3.0718, -0.0698].
+    let e = scenario(&format!("{PANDA}[controller]\nkind = \"pd\"\n"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains(
+            "`plant.q0[3]`: 0 (outside joint `panda_joint4`'s position limits [-3.0718, -0.0698]"
+        ),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_urdf_arm_takes_its_limits_and_joint_friction_from_the_file() {
     let s = scenario(&format!(
-        "{PANDA}[friction]\nmodel = \"urdf\"\n[controller]\nkind = \"none\"\n"
+        "{PANDA}q0 = {HOME}\n[friction]\nmodel = \"urdf\"\n[controller]\nkind = \"none\"\n"
     ))
     .unwrap();
     let text = s.to_toml();
@@ -209,12 +230,12 @@ fn a_urdf_arm_takes_its_limits_and_joint_friction_from_the_file() {
     let again = Scenario::from_toml_str(&text, "elsewhere/resolved.toml").unwrap();
     assert_eq!(again.spec, s.spec);
     let all = scenario(&format!(
-        "{PANDA}q0 = 0.1\n[actuator]\ntorque_limit = 50.0\n[controller]\nkind = \"pd\"\n"
+        "{PANDA}q0 = {HOME}\nv0 = 0.1\n[actuator]\ntorque_limit = 50.0\n[controller]\nkind = \"pd\"\n"
     ))
     .unwrap();
     assert!(all
         .to_toml()
-        .contains("q0 = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]"));
+        .contains("v0 = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]"));
     assert!(all.to_toml().contains("torque_limit = [50.0, 50.0"));
 }
 
