@@ -400,8 +400,15 @@ fn build(
         .collect();
     let root = match roots.as_slice() {
         [one] => *one,
-        // check_no_cycle found none, so some link is no joint's child.
-        [] => unreachable!("a tree without cycles has a root"),
+        // No cycle, yet every link is some joint's child: no links at
+        // all, or a joint's parent is not among them.
+        [] => {
+            return Err(if robot.links.is_empty() {
+                "the file has no <link>: an arm needs a root link and one per joint".to_string()
+            } else {
+                "no root link: every <link> is some joint's child (a joint's parent link is missing from the file?)".to_string()
+            })
+        }
         many => {
             return Err(format!(
                 "the links do not form one tree: {} roots ({})",
@@ -652,6 +659,20 @@ mod tests {
                 "{m}"
             );
         }
+    }
+
+    #[test]
+    fn no_root_link_without_a_cycle_is_refused_not_a_panic() {
+        // Found by the urdf fuzz target: was `unreachable!` ("a tree
+        // without cycles has a root").
+        let m = refused(r#"<robot name="r"></robot>"#, None);
+        assert!(m.contains("no <link>"), "{m}");
+        let ghost = r#"<robot name="r">
+  <link name="a"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j" type="revolute"><parent link="ghost"/><child link="a"/><axis xyz="0 0 1"/><limit effort="1" velocity="1" lower="-1" upper="1"/></joint>
+</robot>"#;
+        let m = refused(ghost, None);
+        assert!(m.contains("no root link") || m.contains("ghost"), "{m}");
     }
 
     #[test]
