@@ -325,8 +325,8 @@ fn compare(
                 .collect()
         })
         .into_iter()
+        // An empty name (`pd,,smc`, `smc,`) is refused by the library, not skipped.
         .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
         .collect();
     let c = armctl_report::compare::compare_with(&scenario, &names, out, &inputs, tuned.as_ref())
         .map_err(bad_input)?;
@@ -404,17 +404,12 @@ fn sweep(
     let shard = match shard {
         None => None,
         Some(s) => {
-            let parsed = s.split_once('/').and_then(|(k, n)| {
-                Some((
-                    k.trim().parse::<usize>().ok()?,
-                    n.trim().parse::<usize>().ok()?,
-                ))
-            });
-            match parsed {
+            match parse_shard(s) {
                 Some((k, n)) if k >= 1 && k <= n => Some((k, n)),
                 _ => {
                     return Err(bad_message(format!(
-                        "--shard: `{s}` is not K/N with 1 <= K <= N"
+                        "--shard: `{}` is not K/N with 1 <= K <= N, both plain decimals (no sign, spaces or leading zeros), e.g. 3/10",
+                        armctl::input::echo(s)
                     )))
                 }
             }
@@ -443,6 +438,20 @@ fn sweep(
         out.join("runs.csv").display()
     );
     Ok(())
+}
+
+/// `K/N` with K and N plain decimals (`3/10`: no sign, spaces or leading
+/// zeros), one spelling per shard, as the Slurm scripts write it.
+fn parse_shard(s: &str) -> Option<(usize, usize)> {
+    let plain = |t: &str| {
+        (!t.is_empty()
+            && t.bytes().all(|b| b.is_ascii_digit())
+            && (t == "0" || !t.starts_with('0')))
+        .then(|| t.parse::<usize>().ok())
+        .flatten()
+    };
+    let (k, n) = s.split_once('/')?;
+    Some((plain(k)?, plain(n)?))
 }
 
 fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {

@@ -16,8 +16,8 @@ pub fn tune(
     let names: Vec<String> = controllers
         .unwrap_or_else(|| tuning.spec.controllers.clone())
         .into_iter()
+        // An empty name (`smc,`) is refused by check_options, not skipped.
         .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
         .collect();
     let Some(budget) = budget.or(tuning.spec.budget) else {
         return Err(bad_message(format!(
@@ -52,15 +52,18 @@ pub fn tune(
             String::new()
         } else {
             format!(
-                ", held-out {:.4}",
-                t.test.iter().map(|r| r.cost.total).sum::<f64>() / t.test.len() as f64
+                ", held-out {}",
+                armctl::input::fixed(
+                    t.test.iter().map(|r| r.cost.total).sum::<f64>() / t.test.len() as f64,
+                    4
+                )
             )
         };
         println!(
-            "{:16} cost: rule {:.4}, tuned {:.4}{test}",
+            "{:16} cost: rule {}, tuned {}{test}",
             t.name,
-            t.records[0].cost.total,
-            report::tune::train_cost(t)
+            armctl::input::fixed(t.records[0].cost.total, 4),
+            armctl::input::fixed(report::tune::train_cost(t), 4)
         );
     }
     println!(

@@ -921,6 +921,21 @@ fn compare_writes_the_table_and_rejects_unknown_controllers() {
             .args(["--controllers", "pd,lqr"]),
     );
     assert!(err.contains("lqr"));
+    // An empty name is refused, not skipped (the CLI dropped it before the
+    // library's check saw it).
+    for list in ["pd,,smc", "smc,", ",pd", "pd,"] {
+        let err = exits(
+            2,
+            armctl()
+                .args(["compare"])
+                .arg(&f)
+                .arg("--out")
+                .arg(dir.join("bad"))
+                .args(["--controllers", list]),
+        );
+        assert!(err.contains("an empty name"), "{list}: {err}");
+    }
+    assert!(!dir.join("bad").exists());
 }
 
 #[test]
@@ -983,6 +998,25 @@ fn sweep_and_merge_from_the_command_line() {
             .arg(dir.join("bad"))
             .args(["--shard", "3/2"]),
     );
+    // One spelling per shard: plain decimals, no sign, spaces or leading zeros.
+    for shard in [
+        "+1/3", "01/3", "1/3 ", " 1/3", "1/+3", "1/03", "1 /3", "1/", "/3", "1/3/3",
+    ] {
+        let err = exits(
+            2,
+            armctl()
+                .arg("sweep")
+                .arg(&f)
+                .arg("--out")
+                .arg(dir.join("bad"))
+                .args(["--shard", shard]),
+        );
+        assert!(
+            err.contains("plain decimals") && err.contains("e.g. 3/10"),
+            "{shard}: {err}"
+        );
+    }
+    assert!(!dir.join("bad").exists());
     let err = exits(
         2,
         armctl()

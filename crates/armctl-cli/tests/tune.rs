@@ -511,3 +511,94 @@ fn compare_refuses_gains_tuned_on_an_arm_of_another_joint_count() {
         assert!(!cmp.exists());
     }
 }
+
+#[test]
+fn the_start_is_the_rule_clamped_and_every_parameters_table_is_checked() {
+    let d = tmp("clamp");
+    setup(&d);
+    // smc's rule gives lambda = 20, above the box [1, 10].
+    let base = "seed = 1\nbudget = 3\ncontrollers = [\"smc\"]\n[[train]]\nname = \"a\"\nscenario = \"base.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n[[parameters.smc]]\nkey = \"controller.lambda\"\nlow = 1\nhigh = 10\n";
+    let file = d.join("clamp.toml");
+    std::fs::write(&file, base).unwrap();
+    let out = d.join("out");
+    let o = armctl()
+        .args(["tune", file.to_str().unwrap(), "--threads", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("tuning.csv")).unwrap();
+    let lambda: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
+        .collect();
+    // Evaluation 0 was the rule's 20.0, outside the box, and could win.
+    assert_eq!(lambda[0], 10.0, "{csv}");
+    assert!(lambda.iter().all(|x| (1.0..=10.0).contains(x)), "{csv}");
+    let json = std::fs::read_to_string(out.join("tuned.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let tuned = v["controllers"]["smc"][0]["value"].as_f64().unwrap();
+    assert!((1.0..=10.0).contains(&tuned), "{json}");
+    // A [[parameters.pd]] with a bad key, pd not tuned: refused all the same.
+    let file = d.join("unchecked.toml");
+    std::fs::write(
+        &file,
+        format!("{base}[[parameters.pd]]\nkey = \"controller.nokey\"\nlow = 1\nhigh = 10\n"),
+    )
+    .unwrap();
+    let o = armctl()
+        .args(["tune", file.to_str().unwrap(), "--threads", "1", "--out"])
+        .arg(d.join("out2"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("parameters.pd[0].key") && err.contains("nokey"),
+        "{err}"
+    );
+    // An empty controller name is refused, not skipped.
+    let o = armctl()
+        .args([
+            "tune",
+            d.join("clamp.toml").to_str().unwrap(),
+            "--controllers",
+            "smc,",
+            "--out",
+        ])
+        .arg(d.join("out3"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("an empty name"), "{err}");
+    assert!(!d.join("out3").exists());
+}
+
+#[test]
+fn a_box_the_scenario_refuses_everywhere_exits_2_before_writing() {
+    let d = tmp("invalid-box");
+    setup(&d);
+    let file = d.join("inv.toml");
+    std::fs::write(&file, "seed = 1\nbudget = 3\ncontrollers = [\"smc\"]\n[[train]]\nname = \"a\"\nscenario = \"base.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n[[parameters.smc]]\nkey = \"controller.lambda\"\nlow = -5\nhigh = -1\nscale = \"linear\"\n").unwrap();
+    let o = armctl()
+        .args(["tune", file.to_str().unwrap(), "--threads", "1", "--out"])
+        .arg(d.join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    // Was a "tuned" lambda of 20 (the rule's, outside the box), exit 0.
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("inv.toml")
+            && err.contains("controller.lambda in [-5, -1]")
+            && err.contains("smc"),
+        "{err}"
+    );
+    assert!(
+        err.contains("controller.lambda") && err.contains("-1"),
+        "{err}"
+    );
+    assert!(!d.join("out").exists());
+}

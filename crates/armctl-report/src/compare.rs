@@ -11,6 +11,7 @@ use armctl::control::faftpc::{
     ControlLaw, FaftpcParameters, FrictionLearning, InertiaGain, TorqueLimit, VelocitySource,
 };
 use armctl::control::{AfsmcGains, CtcGains, PdGains, PidGains, SmcGains};
+use armctl::input::fixed;
 use armctl::joints::PerJoint;
 use armctl::metrics::{MetricSettings, Metrics};
 use armctl::performance::ErrorMode;
@@ -918,9 +919,9 @@ fn reading(entries: &[Entry], summary: &[Column], unlimited: bool, joints: usize
     }
     if let Some(best) = done.iter().min_by(|a, b| chatter(a).total_cmp(&chatter(b))) {
         out.push(format!(
-            "Least chattering (total variation of the torques per second, summed over the joints): {} ({:.0} N m/s).",
+            "Least chattering (total variation of the torques per second, summed over the joints): {} ({} N m/s).",
             best.name,
-            chatter(best)
+            fixed(chatter(best), 0)
         ));
     }
     let find = |n: &str| done.iter().find(|e| e.name == n);
@@ -934,20 +935,20 @@ fn reading(entries: &[Entry], summary: &[Column], unlimited: bool, joints: usize
     }
     if let (Some(ctc), Some(smc)) = (find("ctc"), find("smc")) {
         out.push(format!(
-            "Adding a switching term (smc against ctc, same linear gains): chattering {:.0} against {:.0} N m/s, RMS {:.2e} against {:.2e} rad.",
-            chatter(smc),
-            chatter(ctc),
+            "Adding a switching term (smc against ctc, same linear gains): chattering {} against {} N m/s, RMS {:.2e} against {:.2e} rad.",
+            fixed(chatter(smc), 0),
+            fixed(chatter(ctc), 0),
             mean_rms(smc),
             mean_rms(ctc)
         ));
     }
     if let (Some(ftsm), Some(rep)) = (find("ftsm"), find("faftpc-repaired")) {
         out.push(format!(
-            "What the friction estimate buys in the repaired design (faftpc-repaired against ftsm): RMS {:.2e} against {:.2e} rad, chattering {:.0} against {:.0} N m/s.",
+            "What the friction estimate buys in the repaired design (faftpc-repaired against ftsm): RMS {:.2e} against {:.2e} rad, chattering {} against {} N m/s.",
             mean_rms(rep),
             mean_rms(ftsm),
-            chatter(rep),
-            chatter(ftsm)
+            fixed(chatter(rep), 0),
+            fixed(chatter(ftsm), 0)
         ));
     }
     if let Some(rep) = entries.iter().position(|e| {
@@ -963,7 +964,7 @@ fn reading(entries: &[Entry], summary: &[Column], unlimited: bool, joints: usize
                 "{} ({})",
                 e.name,
                 (1..=joints)
-                    .map(|i| format!("{:.0}", value(e, &format!("peak_torque{i}"))))
+                    .map(|i| fixed(value(e, &format!("peak_torque{i}")), 0))
                     .collect::<Vec<_>>()
                     .join(", ")
             )

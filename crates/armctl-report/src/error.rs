@@ -38,7 +38,7 @@ impl Error {
     /// Shorthand for a bad-input error ([`armctl::Error::InvalidParameter`]).
     pub fn invalid(
         field: impl Into<String>,
-        value: impl ToString,
+        value: impl armctl::input::Shown,
         allowed: impl Into<String>,
     ) -> Self {
         Error::Core(armctl::Error::invalid(field, value, allowed))

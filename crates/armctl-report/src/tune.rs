@@ -243,6 +243,17 @@ fn check_options(opts: &TuneOptions) -> Result<()> {
             "at least one controller (or `controllers = [...]` in the tuning file)",
         ));
     }
+    // `smc,` and `pd,,smc` hold an empty name: a typo, not a controller.
+    if opts.controllers.iter().any(|n| n.trim().is_empty()) {
+        return Err(Error::invalid(
+            "--controllers",
+            format!("{:?}", opts.controllers.join(",")),
+            format!(
+                "an empty name in the list; give comma-separated names without empty ones (known controllers: {})",
+                ALL_CONTROLLERS.join(", ")
+            ),
+        ));
+    }
     for (i, n) in opts.controllers.iter().enumerate() {
         if !ALL_CONTROLLERS.contains(&n.as_str()) {
             return Err(Error::invalid(
@@ -322,6 +333,13 @@ pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
         .iter()
         .map(|n| Problem::new(tuning, n))
         .collect::<Result<_>>()?;
+    // The file's parameters of a controller not tuned in this run are
+    // checked the same (they are the user's, and another run may tune it).
+    for name in tuning.spec.parameters.keys() {
+        if !opts.controllers.contains(name) {
+            Problem::new(tuning, name)?;
+        }
+    }
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(t) = opts.threads {
         pool = pool.num_threads(t);
@@ -344,14 +362,20 @@ pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
             .iter()
             .map(|q| q.bound.to_unit(q.rule))
             .collect();
+        // The start: the rule's values clamped into the bounds (docs/TUNING.md).
+        let start: Vec<f64> = p
+            .parameters
+            .iter()
+            .map(|q| q.rule.clamp(q.bound.low, q.bound.high))
+            .collect();
         let rule: Vec<f64> = p.parameters.iter().map(|q| q.rule).collect();
         let mut costs: Vec<(Vec<f64>, Cost)> = Vec::new();
-        // The first batch is the start alone: the rule's values exactly
-        // (not through the unit box and back).
+        // The first batch is the start alone: the clamped rule's values
+        // exactly (not through the unit box and back).
         let mut first = true;
         let evals = optimize::minimize(&x0, &settings, opts.budget, |points| {
             let values: Vec<Vec<f64>> = if std::mem::take(&mut first) {
-                vec![rule.clone()]
+                vec![start.clone()]
             } else {
                 points.iter().map(|pt| p.values(pt)).collect()
             };
@@ -446,6 +470,36 @@ pub fn tune(
     check_parameters(tuning)?;
     crate::output::check_inputs(out, "tune", &tune_files(), inputs)?;
     let tuned = tune_only(tuning, opts)?;
+    // A box of which every evaluated value was refused ([-5, -1] for a gain
+    // that must be > 0) has no tuned scenario to write: refused, naming the
+    // controller, its box and the validation's message, before any output.
+    for t in &tuned {
+        if let Some(first) = t.train.first().filter(|r| r.metrics.is_none()) {
+            let boxes: Vec<String> = t
+                .parameters
+                .iter()
+                .map(|p| {
+                    format!(
+                        "{} in [{}, {}]",
+                        p.key,
+                        armctl::input::number(p.bound.low),
+                        armctl::input::number(p.bound.high)
+                    )
+                })
+                .collect();
+            return Err(Error::Input {
+                file: tuning.source.clone(),
+                message: format!(
+                    "the best of the {} evaluations of {} is refused by the scenario's validation (every one was, or all the others cost more), so there is no tuned scenario: give bounds the scenario accepts for {} (the best values, {}: {})",
+                    t.records.len(),
+                    t.name,
+                    boxes.join(", "),
+                    t.values.iter().map(|v| armctl::input::number(*v)).collect::<Vec<_>>().join(", "),
+                    first.status
+                ),
+            });
+        }
+    }
     let dir = OutputDir::begin(out, "tune", &tune_files(), inputs)?;
     let mut json = serde_json::Map::new();
     for t in &tuned {

@@ -58,7 +58,7 @@ pub enum Error {
         sigma0: f64,
     },
     /// The integrator could not continue (step size collapsed, non-finite state).
-    #[error("integration failed at t = {t} s: {reason}")]
+    #[error("integration failed at t = {} s: {reason}", crate::input::number(*t))]
     Integration {
         /// Time at which integration stopped (s).
         t: f64,
@@ -68,26 +68,19 @@ pub enum Error {
 }
 
 impl Error {
-    /// Shorthand for [`Error::InvalidParameter`]; the field and the value
-    /// are echoed as [`crate::input::echo`] shortens them (80 characters
-    /// at most, then the length), so no message grows with the input; a
-    /// number longer than that (1e300 written out) is given in exponent
-    /// form instead, as cut it would read as another number.
+    /// Shorthand for [`Error::InvalidParameter`]; the field is echoed as
+    /// [`crate::input::echo`] shortens it (80 characters at most, then the
+    /// length) and the value as [`crate::input::Shown`] writes it (a number
+    /// in [`crate::input::number`]'s shortest round-trip form, 1e300 not
+    /// 301 digits; text shortened), so no message grows with the input.
     pub fn invalid(
         field: impl Into<String>,
-        value: impl ToString,
+        value: impl crate::input::Shown,
         allowed: impl Into<String>,
     ) -> Self {
-        use crate::input::{echo, ECHO_CHARS};
         Error::InvalidParameter {
-            field: echo(&field.into()),
-            value: {
-                let text = value.to_string();
-                match text.parse::<f64>() {
-                    Ok(x) if text.chars().count() > ECHO_CHARS => format!("{x:e}"),
-                    _ => echo(&text),
-                }
-            },
+            field: crate::input::echo(&field.into()),
+            value: value.shown(),
             allowed: allowed.into(),
         }
     }
@@ -178,13 +171,18 @@ impl Error {
 
 /// The value [`Error::OutsideFunnel`] reports for `plant.q0[i]`.
 fn outside_funnel_value(position: f64, initial_error: f64) -> String {
-    format!("{position} (initial error q_d(0) - q0 = {initial_error:.4} rad)")
+    format!(
+        "{} (initial error q_d(0) - q0 = {} rad)",
+        crate::input::number(position),
+        crate::input::fixed(initial_error, 4)
+    )
 }
 
 /// What [`Error::OutsideFunnel`] says is allowed, and what to do instead.
 fn outside_funnel_allowed(sigma0: f64) -> String {
     format!(
-        "controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = {sigma0:.4} rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0"
+        "controller.error_mode = \"barrier\" needs |q_d(0) - q0| < sigma(0) = {} rad on every joint; use error_mode = \"scaled\" or a larger performance.sigma0",
+        crate::input::fixed(sigma0, 4)
     )
 }
 

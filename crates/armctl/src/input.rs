@@ -27,6 +27,84 @@ pub fn echo(text: &str) -> String {
     }
 }
 
+/// A number as every message and report writes it: the shortest decimal
+/// that reads back as the same `f64` (Rust's `{}`), in exponent form
+/// (`1e300`, `-1.5e-9`) where its magnitude is at least 1e16 or below 1e-4,
+/// as `{:?}` writes runs.csv and tuning.csv (there with `.0` on whole
+/// numbers); `0`, `NaN`, `inf` and `-inf` as written. Never longer than 24
+/// characters, so no message grows with a value (1e308 is not 309 digits).
+pub fn number(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e16).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A number with `decimals` digits after the point, as reports round them
+/// (`{:.4}`), in exponent form with as many digits where its magnitude is
+/// at least 1e16 (`1.5355e300`, not 301 digits).
+pub fn fixed(x: f64, decimals: usize) -> String {
+    if x.is_finite() && x.abs() >= 1e16 {
+        format!("{x:.decimals$e}")
+    } else {
+        format!("{x:.decimals$}")
+    }
+}
+
+/// A value echoed in a message ([`crate::Error::invalid`]): a number as
+/// [`number`] writes it, text as [`echo`] shortens it, an integer whole.
+pub trait Shown {
+    /// The value as a message writes it.
+    fn shown(&self) -> String;
+}
+
+impl Shown for f64 {
+    fn shown(&self) -> String {
+        number(*self)
+    }
+}
+
+impl Shown for f32 {
+    fn shown(&self) -> String {
+        number(*self as f64)
+    }
+}
+
+/// Text is echoed shortened; a number written out longer than that (1e300
+/// in 301 digits) in [`number`]'s form, as cut it would read as another.
+impl Shown for str {
+    fn shown(&self) -> String {
+        match self.parse::<f64>() {
+            Ok(x) if self.chars().count() > ECHO_CHARS => number(x),
+            _ => echo(self),
+        }
+    }
+}
+
+impl Shown for String {
+    fn shown(&self) -> String {
+        self.as_str().shown()
+    }
+}
+
+macro_rules! shown_integer {
+    ($($t:ty),*) => {
+        $(impl Shown for $t {
+            fn shown(&self) -> String {
+                self.to_string()
+            }
+        })*
+    };
+}
+shown_integer!(u8, u16, u32, u64, usize, i8, i16, i32, i64, isize);
+
+impl<T: Shown + ?Sized> Shown for &T {
+    fn shown(&self) -> String {
+        (**self).shown()
+    }
+}
+
 /// The bytes of a regular file of at most [`MAX_FILE_BYTES`]; an error
 /// says what is wrong (a directory, a device, a FIFO, a file too large, a
 /// read error), for the caller to name the file. Reads at most the cap plus
@@ -54,4 +132,42 @@ pub fn read_bounded(path: &Path) -> std::result::Result<Vec<u8>, String> {
         ));
     }
     Ok(bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_short_and_round_trip() {
+        for (x, want) in [
+            (1.5, "1.5"),
+            (1000.0, "1000"),
+            (0.05, "0.05"),
+            (0.0001, "0.0001"),
+            (0.0, "0"),
+            (-2.5e-5, "-2.5e-5"),
+            (1e16, "1e16"),
+            (1e308, "1e308"),
+            (-f64::MAX, "-1.7976931348623157e308"),
+            (f64::MIN_POSITIVE, "2.2250738585072014e-308"),
+            (5e-324, "5e-324"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+        ] {
+            let s = number(x);
+            assert_eq!(s, want);
+            assert!(s.len() <= 24, "{s}");
+            if x.is_finite() {
+                assert_eq!(s.parse::<f64>().unwrap(), x);
+            }
+        }
+        assert_eq!(fixed(0.18620090027687325, 4), "0.1862");
+        assert_eq!(fixed(1.5355413e300, 4), "1.5355e300");
+        assert_eq!(fixed(-1e20, 3), "-1.000e20");
+        assert_eq!(fixed(f64::INFINITY, 3), "inf");
+        assert_eq!(1e300.shown(), "1e300");
+        assert_eq!(u64::MAX.shown(), "18446744073709551615");
+        assert_eq!("x".repeat(100).shown().chars().count(), 80 + 1 + 16);
+    }
 }

@@ -109,7 +109,10 @@ impl PerformanceFunction {
             return Err(Error::invalid(
                 "sigma0",
                 sigma0,
-                format!("the exponential function needs sigma0 >= sigma_inf = {sigma_inf}"),
+                format!(
+                    "the exponential function needs sigma0 >= sigma_inf = {}",
+                    crate::input::number(sigma_inf)
+                ),
             ));
         }
         Ok(Self { p })

@@ -2,6 +2,7 @@
 
 use super::{has_funnel, CaseRun, Tuned};
 use crate::plot::{Figure, Panel, Series, PALETTE};
+use armctl::input::{fixed, number};
 use armctl::scenario::tuning::{metric_value, Tuning};
 use std::fmt::Write as _;
 
@@ -239,7 +240,7 @@ pub fn report(tuning: &Tuning, tuned: &[Tuned], budget: usize) -> String {
         r,
         "Every controller was tuned by the same CMA-ES (docs/TUNING.md) with the same budget of {budget} evaluations, the first of them its rule's values (`armctl compare`'s gains), the same seed ({}), sigma0 = {} in unit-box coordinates, on the same objective and the same {} training case(s): {}. Parameters per controller: {}.\n",
         tuning.spec.seed,
-        tuning.spec.sigma0,
+        number(tuning.spec.sigma0),
         tuning.train.len(),
         tuning.train.iter().map(|c| format!("`{}` ({})", c.name, c.file)).collect::<Vec<_>>().join(", "),
         dim.join(", ")
@@ -247,17 +248,17 @@ pub fn report(tuning: &Tuning, tuned: &[Tuned], budget: usize) -> String {
     let terms: Vec<String> = o
         .terms
         .iter()
-        .map(|t| format!("{} x {}", t.weight, t.metric))
+        .map(|t| format!("{} x {}", number(t.weight), t.metric))
         .collect();
     let _ = writeln!(
         r,
         "Cost of one run: {} (per-joint metrics averaged over the joints), plus {} x time_outside_bound (s) for the designs with a funnel{}, plus {} x sum_i max(0, peak_torque_i / limit_i - 1) with limit {}; a run that does not complete costs {} x (2 - t_end / duration) instead. The cost of an evaluation is the mean over the training cases.\n",
         terms.join(" + "),
-        c.funnel,
+        number(c.funnel),
         if c.funnel_for_all { " (here: every controller)" } else { " (ftsm and the FAFTPC variants)" },
-        c.torque,
+        number(c.torque),
         c.torque_limit.as_ref().map_or("none".to_string(), |l| format!("{l:?} N m")),
-        c.diverged
+        number(c.diverged)
     );
     let _ = writeln!(r, "## Tuned parameters\n");
     let _ = writeln!(
@@ -269,13 +270,13 @@ pub fn report(tuning: &Tuning, tuned: &[Tuned], budget: usize) -> String {
         for (p, v) in t.parameters.iter().zip(&t.values) {
             let _ = writeln!(
                 r,
-                "| {} | `{}` | {:.4} | {:.4} | {} | {} | {} |",
+                "| {} | `{}` | {} | {} | {} | {} | {} |",
                 t.name,
                 p.key,
-                p.rule,
-                v,
-                p.bound.low,
-                p.bound.high,
+                fixed(p.rule, 4),
+                fixed(*v, 4),
+                number(p.bound.low),
+                number(p.bound.high),
                 p.bound.scale.name()
             );
         }
@@ -355,7 +356,14 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
     let lowered: Vec<String> = train
         .iter()
         .filter(|x| x.cost < x.rule_cost)
-        .map(|x| format!("{} ({:.3} to {:.3})", x.name, x.rule_cost, x.cost))
+        .map(|x| {
+            format!(
+                "{} ({} to {})",
+                x.name,
+                fixed(x.rule_cost, 3),
+                fixed(x.cost, 3)
+            )
+        })
         .collect();
     let kept: Vec<String> = train
         .iter()
@@ -378,7 +386,7 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
         tuning.test.len(),
         ranked
             .iter()
-            .map(|x| format!("{} ({:.3})", x.name, x.cost))
+            .map(|x| format!("{} ({})", x.name, fixed(x.cost, 3)))
             .collect::<Vec<_>>()
             .join(", ")
     ));
@@ -387,8 +395,9 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
         .min_by(|a, b| a.rule_cost.total_cmp(&b.rule_cost))
     {
         out.push(format!(
-            "With their rule's values instead, the lowest mean held-out cost is {}'s ({:.3}).",
-            r.name, r.rule_cost
+            "With their rule's values instead, the lowest mean held-out cost is {}'s ({}).",
+            r.name,
+            fixed(r.rule_cost, 3)
         ));
     }
     let better: Vec<String> = test
@@ -491,13 +500,16 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
                     .fold((f64::INFINITY, ""), |a, x| if x.0 < a.0 { x } else { a });
                 out.push(if by == t.name {
                     format!(
-                        "Its highest held-out cost is on {} ({:.3}, still the lowest there).",
-                        tuning.test[c].name, t.test[c].cost.total
+                        "Its highest held-out cost is on {} ({}, still the lowest there).",
+                        tuning.test[c].name,
+                        fixed(t.test[c].cost.total, 3)
                     )
                 } else {
                     format!(
-                        "Its highest held-out cost is on {} ({:.3}; the lowest there: {by}, {lo:.3}).",
-                        tuning.test[c].name, t.test[c].cost.total
+                        "Its highest held-out cost is on {} ({}; the lowest there: {by}, {}).",
+                        tuning.test[c].name,
+                        fixed(t.test[c].cost.total, 3),
+                        fixed(lo, 3)
                     )
                 });
             }

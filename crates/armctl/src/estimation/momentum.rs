@@ -47,7 +47,10 @@ where
             return Err(crate::Error::invalid(
                 "momentum_gain",
                 gain,
-                format!("must be below 1 / control_period = {}", 1.0 / period),
+                format!(
+                    "must be below 1 / control_period = {}",
+                    crate::input::number(1.0 / period)
+                ),
             ));
         }
         Ok(Self {

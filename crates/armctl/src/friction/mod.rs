@@ -90,7 +90,7 @@ impl LuGreParameters {
             return Err(Error::invalid(
                 f("fs"),
                 self.fs,
-                format!("must be >= fc = {}", self.fc),
+                format!("must be >= fc = {}", crate::input::number(self.fc)),
             ));
         }
         Ok(())
@@ -262,7 +262,7 @@ impl FrictionModel {
                     return Err(Error::invalid(
                         f("fs"),
                         p.fs,
-                        format!("must be >= fc = {}", p.fc),
+                        format!("must be >= fc = {}", crate::input::number(p.fc)),
                     ));
                 }
                 Ok(())

@@ -39,6 +39,7 @@ pub const MAX_POPULATION: usize = 10_000;
 pub const MAX_DIMENSION: usize = 1_000;
 
 use crate::error::{Error, Result};
+use crate::input::number;
 
 /// How a parameter maps to the unit interval.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -77,14 +78,14 @@ impl Bound {
         if !(low.is_finite() && high.is_finite() && low < high) {
             return Err(Error::invalid(
                 field,
-                format!("[{low}, {high}]"),
+                format!("[{}, {}]", number(low), number(high)),
                 "finite bounds with low < high",
             ));
         }
         if scale == Scale::Log && low <= 0.0 {
             return Err(Error::invalid(
                 field,
-                format!("[{low}, {high}] on a log scale"),
+                format!("[{}, {}] on a log scale", number(low), number(high)),
                 "a log scale needs 0 < low",
             ));
         }

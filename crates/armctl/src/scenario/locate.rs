@@ -308,6 +308,69 @@ fn kinds<T: DeserializeOwned>(tree: &toml::Table, path: &[Seg], tag: &str) -> Op
     Some(m[at + expected..].to_string())
 }
 
+/// The dotted key and the text of the integer literal whose span holds
+/// byte `at` of `text`, where the text parses into toml's tree (which keeps
+/// an integer as written, so one past 2^63 - 1 is there).
+fn integer_at(text: &str, at: usize) -> Option<(Vec<Seg>, &str)> {
+    fn walk(
+        v: &toml::Spanned<toml::de::DeValue<'_>>,
+        at: usize,
+        path: &mut Vec<Seg>,
+    ) -> Option<std::ops::Range<usize>> {
+        match v.get_ref() {
+            toml::de::DeValue::Table(t) => t.iter().find_map(|(k, v)| {
+                path.push(Seg::Key(k.get_ref().to_string()));
+                let found = walk(v, at, path);
+                if found.is_none() {
+                    path.pop();
+                }
+                found
+            }),
+            toml::de::DeValue::Array(a) => a.iter().enumerate().find_map(|(i, v)| {
+                path.push(Seg::Index(i));
+                let found = walk(v, at, path);
+                if found.is_none() {
+                    path.pop();
+                }
+                found
+            }),
+            toml::de::DeValue::Integer(_) if v.span().contains(&at) => Some(v.span()),
+            _ => None,
+        }
+    }
+    let doc = toml::de::DeTable::parse(text).ok()?;
+    let mut path = Vec::new();
+    let root = toml::Spanned::new(0..text.len(), toml::de::DeValue::Table(doc.into_inner()));
+    let span = walk(&root, at, &mut path)?;
+    Some((path, text.get(span)?))
+}
+
+/// An integer literal the TOML reader cannot hold (past 2^63 - 1, toml's
+/// i64), named by its dotted key: toml reports it at its line and column
+/// only (`u64 value was too large`, `expected any valid TOML value`).
+fn too_large_integer(text: &str, at: usize, message: &str, line: usize) -> Option<String> {
+    let (path, written) = integer_at(text, at)?;
+    let key = echo(&dotted(&path));
+    let allowed = if message.contains("expected a whole number") {
+        // A whole-number key (`seed`): its own range.
+        message.to_string()
+    } else {
+        let as_float = match written.replace('_', "").parse::<f64>() {
+            Ok(x) if x.is_finite() => format!(" ({})", crate::input::number(x)),
+            Ok(_) => ", though this one is past the largest float too (1.7976931348623157e308)"
+                .to_string(),
+            Err(_) => String::new(),
+        };
+        format!(
+            "an integer literal past 9223372036854775807 (2^63 - 1) is taken only by a whole-number key that allows it (`seed`, up to 2^64 - 1); for a number, write it as a float{as_float}"
+        )
+    };
+    Some(format!(
+        "`{key}` = {} (line {line}): {allowed}",
+        echo(written)
+    ))
+}
+
 /// A syntax (or other unlocated) error: its message, line and column, and
 /// the line of the file, shortened around the column.
 fn syntax(text: &str, e: &toml::de::Error) -> String {
@@ -316,6 +379,10 @@ fn syntax(text: &str, e: &toml::de::Error) -> String {
     let Some(span) = e.span() else {
         return message.to_string();
     };
+    let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+    if let Some(m) = too_large_integer(text, span.start, message, line) {
+        return m;
+    }
     let start = span.start.min(text.len());
     let line_start = text[..start].rfind('\n').map(|i| i + 1).unwrap_or(0);
     let line_no = text[..start].matches('\n').count() + 1;
@@ -383,4 +450,55 @@ pub(crate) fn from_toml<T: DeserializeOwned>(text: &str) -> Result<T, String> {
         .map(|l| format!(" (line {l})"))
         .unwrap_or_default();
     Err(format!("`{key}` = {value}{line}: {message}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scenario::Scenario;
+
+    #[test]
+    fn an_integer_past_i64_names_its_key_value_and_what_is_allowed() {
+        let pd = "duration = 0.1\n[controller]\nkind = \"faftpc\"\nk1 = ";
+        for (text, key, value, allowed) in [
+            (
+                format!("{pd}18446744073709551615\n"),
+                "controller.k1",
+                "18446744073709551615",
+                "write it as a float (1.8446744073709552e19)",
+            ),
+            (
+                format!("{pd}18446744073709551616\n"),
+                "controller.k1",
+                "18446744073709551616",
+                "write it as a float (1.8446744073709552e19)",
+            ),
+            (
+                format!("{pd}{}\n", "9".repeat(400)),
+                "controller.k1",
+                "9999",
+                "past the largest float too",
+            ),
+            (
+                "duration = 0.1\n[plant]\nq0 = [0.1, 9223372036854775808]\n".to_string(),
+                "plant.q0[1]",
+                "9223372036854775808",
+                "write it as a float",
+            ),
+            (
+                "seed = 18446744073709551616\nduration = 0.1\n".to_string(),
+                "seed",
+                "18446744073709551616",
+                "at most 18446744073709551615 = 2^64 - 1",
+            ),
+        ] {
+            let e = Scenario::from_toml_str(&text, "t.toml")
+                .unwrap_err()
+                .to_string();
+            // Was "TOML error at line 4, column 6: u64 value was too large".
+            assert!(e.starts_with(&format!("t.toml: `{key}` = ")), "{e}");
+            assert!(e.contains(value) && e.contains(allowed), "{e}");
+            assert!(e.contains("(line "), "{e}");
+            assert!(e.len() < 500, "{e}");
+        }
+    }
 }

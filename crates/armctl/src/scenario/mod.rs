@@ -38,7 +38,7 @@ use crate::control::{
 use crate::error::{Error, Result};
 #[cfg(test)]
 use crate::friction::LuGreParameters;
-use crate::input::echo;
+use crate::input::{echo, number as echo_number};
 use crate::integrate::IntegrationMethod;
 use crate::joints::PerJoint;
 use crate::plant::{ArmParameters, JointSpace, PhysicalParameters, Plant, SerialChain, TwoLinkArm};
@@ -904,7 +904,10 @@ impl Scenario {
             return Err(Error::invalid(
                 "sim.control_period",
                 ts,
-                format!("duration / control_period = {:.0} samples exceeds the limit of {MAX_SAMPLES:.0}", d / ts),
+                format!(
+                    "duration / control_period = {} samples exceeds the limit of {MAX_SAMPLES:.0}",
+                    crate::input::fixed(d / ts, 0)
+                ),
             ));
         }
         if s.sim.log_every == 0 || s.sim.log_every > 1_000_000 {
@@ -919,7 +922,10 @@ impl Scenario {
             return Err(Error::invalid(
                 "duration",
                 d,
-                format!("must be at least one control period (sim.control_period = {ts} s)"),
+                format!(
+                    "must be at least one control period (sim.control_period = {} s)",
+                    echo_number(ts)
+                ),
             ));
         }
         // Relative rounding of d / ts is about 1e-16; 1e-9 rejects any
@@ -929,7 +935,10 @@ impl Scenario {
             return Err(Error::invalid(
                 "duration",
                 d,
-                format!("must be a whole number of control periods (sim.control_period = {ts} s)"),
+                format!(
+                    "must be a whole number of control periods (sim.control_period = {} s)",
+                    echo_number(ts)
+                ),
             ));
         }
         if !(s.sim.rtol.is_finite() && (1e-13..=0.1).contains(&s.sim.rtol)) {
@@ -1022,7 +1031,10 @@ impl Scenario {
                 return Err(Error::invalid(
                     "reference.duration",
                     m.duration,
-                    format!("must be at least one control period (sim.control_period = {ts} s)"),
+                    format!(
+                        "must be at least one control period (sim.control_period = {} s)",
+                        echo_number(ts)
+                    ),
                 ));
             }
         }

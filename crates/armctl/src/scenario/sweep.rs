@@ -3,6 +3,7 @@
 
 use super::{read_file, ChainCache, Scenario};
 use crate::error::{Error, Result};
+use crate::input::number;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -243,7 +244,9 @@ impl Sweep {
                         f("range"),
                         format!(
                             "{{ start = {}, stop = {}, steps = {} }}",
-                            r.start, r.stop, r.steps
+                            number(r.start),
+                            number(r.stop),
+                            r.steps
                         ),
                         "finite start and stop, steps >= 1",
                     ));
@@ -262,17 +265,20 @@ impl Sweep {
                 {
                     return Err(Error::invalid(
                         f("distribution"),
-                        format!("uniform {low}..{high}"),
+                        format!("uniform {}..{}", number(low), number(high)),
                         "finite low <= high",
                     ));
                 }
                 Some(Distribution::Normal { mean, std })
-                    if !(mean.is_finite() && std.is_finite() && std >= 0.0) =>
+                    if !(mean.is_finite()
+                        && std.is_finite()
+                        && std >= 0.0
+                        && (mean.abs() + NORMAL_MAX_Z * std).is_finite()) =>
                 {
                     return Err(Error::invalid(
                         f("distribution"),
-                        format!("normal {mean}, {std}"),
-                        "finite mean, std >= 0",
+                        format!("normal {}, {}", number(mean), number(std)),
+                        format!("finite mean, std >= 0, and |mean| + {NORMAL_MAX_Z} std finite (below 1.8e308: a draw is at most {NORMAL_MAX_Z} std from the mean)"),
                     ));
                 }
                 Some(Distribution::LogUniform { low, high })
@@ -280,7 +286,7 @@ impl Sweep {
                 {
                     return Err(Error::invalid(
                         f("distribution"),
-                        format!("log-uniform {low}..{high}"),
+                        format!("log-uniform {}..{}", number(low), number(high)),
                         "0 < low <= high",
                     ));
                 }
@@ -407,8 +413,23 @@ impl Sweep {
                 toml::Value::Integer((run_seed(self.spec.seed, index) >> 1) as i64),
             );
         }
-        for (a, v) in self.spec.axes.iter().zip(self.values(index)) {
-            set(&mut table, &a.key, v, a.relative).map_err(|m| Error::invalid(&a.key, v, m))?;
+        // The run is named by its index and axis values in every reason.
+        let values = self.values(index);
+        let run = || {
+            let axes: Vec<String> = self
+                .spec
+                .axes
+                .iter()
+                .zip(&values)
+                .map(|(a, v)| format!("{} = {}", crate::input::echo(&a.key), number(*v)))
+                .collect();
+            format!("{} [run {index}: {}]", self.source, axes.join(", "))
+        };
+        for (a, v) in self.spec.axes.iter().zip(&values) {
+            set(&mut table, &a.key, *v, a.relative).map_err(|m| Error::Scenario {
+                file: run(),
+                message: Error::invalid(&a.key, v, m).scenario_message(),
+            })?;
         }
         let text = toml::to_string(&table).map_err(|e| Error::Scenario {
             file: self.source.clone(),
@@ -417,22 +438,14 @@ impl Sweep {
         let label = format!("{} [run {index}]", self.source);
         Scenario::from_toml_str_cached(&text, &label, &self.chains).map_err(|e| {
             // The text is generated: its line numbers point into no file
-            // the user has. The run is named by its index and axis values.
-            let axes: Vec<String> = self
-                .spec
-                .axes
-                .iter()
-                .zip(self.values(index))
-                .map(|(a, v)| format!("{} = {v}", crate::input::echo(&a.key)))
-                .collect();
-            let run = format!("{} [run {index}: {}]", self.source, axes.join(", "));
+            // the user has.
             match e {
                 Error::Scenario { message, .. } => Error::Scenario {
-                    file: run,
+                    file: run(),
                     message: without_line_numbers(&message),
                 },
                 Error::ScenarioValidation { message, cause, .. } => Error::ScenarioValidation {
-                    file: run,
+                    file: run(),
                     message: without_line_numbers(&message),
                     cause,
                 },
@@ -488,12 +501,40 @@ fn grid_value(a: &AxisSpec, i: usize) -> f64 {
         return v[i];
     }
     let r = a.range.expect("validated");
-    if r.steps == 1 {
-        r.start
-    } else {
-        r.start + (r.stop - r.start) * i as f64 / (r.steps - 1) as f64
+    if r.steps == 1 || i == 0 {
+        return r.start;
     }
+    if i == r.steps - 1 {
+        return r.stop;
+    }
+    let (i, n) = (i as f64, (r.steps - 1) as f64);
+    let step = (r.stop - r.start) * i;
+    let x = if step.is_finite() {
+        r.start + step / n
+    } else {
+        // The bounds' difference overflows (-1e308 to 1e308): a weighted
+        // mean of the bounds, whose terms cannot.
+        let t = i / n;
+        r.start * (1.0 - t) + r.stop * t
+    };
+    x.clamp(r.start.min(r.stop), r.start.max(r.stop))
 }
+
+/// `low + (high - low) u` for u in [0, 1): finite for any finite bounds
+/// (where `high - low` overflows, `low (1 - u) + high u`), in [low, high].
+fn between(low: f64, high: f64, u: f64) -> f64 {
+    let width = high - low;
+    let x = if width.is_finite() {
+        low + width * u
+    } else {
+        low * (1.0 - u) + high * u
+    };
+    x.clamp(low.min(high), low.max(high))
+}
+
+/// The largest |z| of a standard normal draw: u1 >= 2^-53 in Box-Muller,
+/// sqrt(-2 ln 2^-53) = 8.57.
+const NORMAL_MAX_Z: f64 = 8.6;
 
 fn uniform01(rng: &mut ChaCha8Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
@@ -504,18 +545,20 @@ fn draw(a: &AxisSpec, rng: &mut ChaCha8Rng) -> f64 {
         return v[((uniform01(rng) * v.len() as f64) as usize).min(v.len() - 1)];
     }
     if let Some(r) = a.range {
-        return r.start + (r.stop - r.start) * uniform01(rng);
+        return between(r.start, r.stop, uniform01(rng));
     }
     match a.distribution.expect("validated") {
-        Distribution::Uniform { low, high } => low + (high - low) * uniform01(rng),
+        Distribution::Uniform { low, high } => between(low, high, uniform01(rng)),
         Distribution::Normal { mean, std } => {
             let u1 = 1.0 - uniform01(rng);
             let u2 = uniform01(rng);
             mean + std * (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
         }
-        Distribution::LogUniform { low, high } => {
-            (low.ln() + (high.ln() - low.ln()) * uniform01(rng)).exp()
-        }
+        // exp(ln high) may round past high (to inf at f64::MAX).
+        Distribution::LogUniform { low, high } => (low.ln()
+            + (high.ln() - low.ln()) * uniform01(rng))
+        .exp()
+        .clamp(low, high),
     }
 }
 
@@ -589,6 +632,11 @@ pub fn lookup<'a>(v: &'a toml::Value, key: &str) -> std::result::Result<&'a toml
     }
 }
 
+/// The largest magnitude a value set on an integer key may have: 2^53,
+/// below which every whole number is exact in the `f64` an axis value (a
+/// tuning case's `set` or `scale`) is.
+pub const MAX_EXACT_INTEGER: f64 = 9_007_199_254_740_992.0;
+
 /// Sets the number at dotted `key` of a scenario as a TOML value to `value`
 /// (times the value there if `relative`); a list takes it in every element.
 pub fn set(
@@ -614,8 +662,11 @@ pub fn set(
             }
             toml::Value::Integer(i) => {
                 let nv = if relative { *i as f64 * value } else { value };
-                if !nv.is_finite() || nv.abs() > 9.0e15 {
-                    return Err("out of the integer range".into());
+                if !(nv.is_finite() && nv.abs() <= MAX_EXACT_INTEGER) {
+                    return Err(format!(
+                        "an integer key takes whole values from -{MAX_EXACT_INTEGER:.0} to {MAX_EXACT_INTEGER:.0} (2^53) here{}: a value is a 64-bit float, every whole number exact up to there; it is rounded to the nearest",
+                        if relative { ", after the factor" } else { "" }
+                    ));
                 }
                 *i = nv.round() as i64;
                 Ok(())
@@ -711,6 +762,137 @@ mod tests {
             (m - 0.5 * (lo + hi)).abs() < 0.05 && (v - (hi - lo).powi(2) / 12.0).abs() < 0.1,
             "{m} {v}"
         );
+    }
+
+    #[test]
+    fn extreme_bounds_give_finite_values_and_exact_ends() {
+        let m = f64::MAX;
+        let range = |start: f64, stop: f64, steps: usize| AxisSpec {
+            key: "controller.k1".into(),
+            values: None,
+            range: Some(RangeSpec { start, stop, steps }),
+            distribution: None,
+            relative: false,
+        };
+        for (start, stop) in [
+            (-m, m),
+            (m, -m),
+            (0.0, m),
+            (-1e308, 1e308),
+            (-m, -m),
+            (0.1, 0.7),
+        ] {
+            for steps in [2, 3, 5, 1000] {
+                let a = range(start, stop, steps);
+                let v: Vec<f64> = (0..steps).map(|i| grid_value(&a, i)).collect();
+                assert_eq!(
+                    (v[0], v[steps - 1]),
+                    (start, stop),
+                    "{start} {stop} {steps}"
+                );
+                for w in v.windows(2) {
+                    assert!(
+                        w.iter().all(|x| x.is_finite()),
+                        "{start} {stop} {steps}: {w:?}"
+                    );
+                    // Monotone from start to stop.
+                    assert!((w[1] - w[0]) * (stop - start).signum() >= 0.0 || w[1] == w[0]);
+                }
+                let mut rng = ChaCha8Rng::seed_from_u64(1);
+                for _ in 0..200 {
+                    let x = draw(&a, &mut rng);
+                    assert!(x.is_finite() && x >= start.min(stop) && x <= start.max(stop));
+                }
+            }
+        }
+        // -1e308, 0, 1e308 (were NaN, inf, inf).
+        let a = range(-1e308, 1e308, 3);
+        assert_eq!(grid_value(&a, 1), 0.0);
+        // An ordinary range keeps its values (start + (stop - start) i / (n - 1)).
+        let a = range(0.5, 2.0, 4);
+        assert_eq!(grid_value(&a, 1), 0.5 + 1.5 * 1.0 / 3.0);
+        for dist in [
+            Distribution::Uniform { low: -m, high: m },
+            Distribution::Uniform { low: 0.0, high: m },
+            Distribution::LogUniform {
+                low: 1e-300,
+                high: m,
+            },
+            Distribution::LogUniform { low: m, high: m },
+            Distribution::Normal {
+                mean: 1e307,
+                std: 1e306,
+            },
+        ] {
+            let a = axis(dist);
+            let mut rng = ChaCha8Rng::seed_from_u64(2);
+            for _ in 0..2000 {
+                let x = draw(&a, &mut rng);
+                assert!(x.is_finite(), "{dist:?}: {x}");
+            }
+        }
+        // A normal whose draws can overflow is refused at validation.
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        for (dist, ok) in [
+            ("kind = \"normal\", mean = 1e307, std = 1e306", true),
+            ("kind = \"normal\", mean = 0.0, std = 1e308", false),
+            ("kind = \"normal\", mean = -1.7e308, std = 1e300", true),
+            (
+                "kind = \"uniform\", low = -1.7976931348623157e308, high = 1.7976931348623157e308",
+                true,
+            ),
+        ] {
+            let sweep = format!("base = \"open-loop.toml\"\nmode = \"random\"\nsamples = 2\n[[axis]]\nkey = \"plant.q0[1]\"\ndistribution = {{ {dist} }}\n");
+            let r = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml"));
+            assert_eq!(
+                r.is_ok(),
+                ok,
+                "{dist}: {:?}",
+                r.err().map(|e| e.to_string())
+            );
+            if let Err(e) = r {
+                let e = e.to_string();
+                assert!(
+                    e.contains("axis[0].distribution") && e.contains("normal 0, 1e308"),
+                    "{e}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn integer_keys_take_every_exact_whole_value_and_say_the_limit() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        let sweep = "base = \"open-loop.toml\"\n[[axis]]\nkey = \"seed\"\nvalues = [9007199254740992, 9007199254740994, 1e300]\n";
+        let s = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml")).unwrap();
+        // 2^53 was refused above 9e15 ("out of the integer range").
+        assert_eq!(s.scenario(0).unwrap().spec.seed, 9_007_199_254_740_992);
+        for (i, v) in [(1, "9007199254740994"), (2, "1e300")] {
+            let e = s.scenario(i).unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!(
+                    "{} [run {i}: seed = {v}]: invalid value for `seed`: {v} (",
+                    dir.join("sweep.toml").display()
+                )),
+                "{e}"
+            );
+            assert!(
+                e.contains("-9007199254740992 to 9007199254740992 (2^53)"),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn huge_numbers_in_messages_are_in_exponent_form() {
+        let e = Scenario::from_toml_str(
+            "duration = 0.1\n[friction]\nfc = 1e308\nfs = 1.5\n",
+            "t.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("1.5 (must be >= fc = 1e308)"), "{e}");
+        assert!(e.len() < 200, "{e}");
     }
 
     #[test]

@@ -591,9 +591,9 @@ impl Tuning {
                     r.map_err(|m| invalid(&format!("{}.\"{key}\"", field("scale")), f, &m))?;
                 }
                 let text = toml::to_string(&tree).map_err(|e| err(e.to_string()))?;
+                // Its errors name the file and the case once: `t.toml [test b]: ...`.
                 let scenario =
-                    Scenario::from_toml_str(&text, &format!("{label} [{section} {}]", cs.name))
-                        .map_err(|e| err(format!("{section} case {:?}: {e}", cs.name)))?;
+                    Scenario::from_toml_str(&text, &format!("{label} [{section} {}]", cs.name))?;
                 out.push(Case {
                     name: cs.name.clone(),
                     file: cs.scenario.clone(),
@@ -723,6 +723,18 @@ high = 10.0
             }
             .is_bad_input());
         }
+    }
+
+    #[test]
+    fn a_case_refused_by_the_scenario_is_named_once() {
+        let text = GOOD.replace("\"friction.fs\" = 2.0", "\"duration\" = -1.0");
+        let e = Tuning::from_bytes(text.as_bytes(), "t.toml", &load)
+            .unwrap_err()
+            .to_string();
+        // Was `t.toml: train case "a": t.toml [train a]: ...`.
+        assert!(e.starts_with("t.toml [train a]: "), "{e}");
+        assert_eq!(e.matches("t.toml").count(), 1, "{e}");
+        assert!(e.contains("`duration`: -1"), "{e}");
     }
 
     #[test]

@@ -784,7 +784,10 @@ where
             return Err(Error::invalid(
                 "sim.control_period",
                 ts,
-                format!("must equal the controller's period {period}"),
+                format!(
+                    "must equal the controller's period {}",
+                    crate::input::number(period)
+                ),
             ));
         }
         Ok(())
@@ -1165,7 +1168,8 @@ fn divergence(y: &[f64], joints: usize, max_speed: f64) -> Option<String> {
         .fold(0.0f64, |m, v| m.max(v.abs()));
     if speed > max_speed {
         return Some(format!(
-            "joint speed {speed:.3e} rad/s exceeds sim.max_speed = {max_speed}"
+            "joint speed {speed:.3e} rad/s exceeds sim.max_speed = {}",
+            crate::input::number(max_speed)
         ));
     }
     None
@@ -1227,7 +1231,10 @@ mod tests {
                 }
                 let speed = y[2..4].iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 (speed > max_speed).then(|| {
-                    format!("joint speed {speed:.3e} rad/s exceeds sim.max_speed = {max_speed}")
+                    format!(
+                        "joint speed {speed:.3e} rad/s exceeds sim.max_speed = {}",
+                        crate::input::number(max_speed)
+                    )
                 })
             };
             prop_assert_eq!(divergence(&y, 2, max_speed), by_all(&y));
