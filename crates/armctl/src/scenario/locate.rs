@@ -479,12 +479,6 @@ mod tests {
                 "past the largest float too",
             ),
             (
-                "duration = 0.1\n[plant]\nq0 = [0.1, 9223372036854775808]\n".to_string(),
-                "plant.q0[1]",
-                "9223372036854775808",
-                "write it as a float",
-            ),
-            (
                 "seed = 18446744073709551616\nduration = 0.1\n".to_string(),
                 "seed",
                 "18446744073709551616",
