@@ -508,6 +508,22 @@ fn refuse_non_directory(dir: &Path) -> Result<()> {
                 existing = Some((a, m));
                 break;
             }
+            // A symbolic link to nothing: creating the directory would fail
+            // ("File exists", after the command has computed).
+            Err(e)
+                if e.kind() == std::io::ErrorKind::NotFound
+                    && std::fs::symlink_metadata(a).is_ok_and(|m| m.file_type().is_symlink()) =>
+            {
+                let target = std::fs::read_link(a)
+                    .map(|t| echo(&t.display().to_string()))
+                    .unwrap_or_default();
+                return Err(Error::Input {
+                    file: echo(&a.display().to_string()),
+                    message: format!(
+                        "a symbolic link to {target}, which does not exist: armctl makes no directory through a dangling link; make {target} first or give another output directory"
+                    ),
+                });
+            }
             // Made by the command (and its parents); or below a file,
             // which an ancestor's turn names.
             Err(e)
@@ -1071,6 +1087,27 @@ mod tests {
             assert_eq!(files_under(&d), ["manifest.json", "notes.txt", "runs.csv"]);
             let _ = std::fs::remove_dir_all(&d);
         }
+    }
+
+    #[test]
+    #[cfg(unix)]
+    fn an_output_through_a_dangling_symbolic_link_is_refused_naming_it() {
+        // Was "File exists (os error 17)", exit 1, after the run.
+        let d = tmp("dangling");
+        std::fs::create_dir_all(&d).unwrap();
+        let link = d.join("out");
+        std::os::unix::fs::symlink(d.join("nowhere"), &link).unwrap();
+        for dir in [link.clone(), link.join("below")] {
+            let e = OutputDir::begin(&dir, "run", &owned(&crate::RUN_FILES), &[]).unwrap_err();
+            assert!(e.is_bad_input(), "{e}");
+            let m = e.to_string();
+            assert!(
+                m.contains("a symbolic link to") && m.contains("nowhere"),
+                "{m}"
+            );
+            assert!(!d.join("nowhere").exists());
+        }
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
