@@ -445,17 +445,16 @@ fn sweep(
     let sweep = armctl::scenario::sweep::Sweep::from_path(file).map_err(bad_input)?;
     let shard = match shard {
         None => None,
-        Some(s) => {
-            match parse_shard(s) {
-                Some((k, n)) if k >= 1 && k <= n => Some((k, n)),
-                _ => {
-                    return Err(bad_message(format!(
-                        "--shard: `{}` is not K/N with 1 <= K <= N, both plain decimals (no sign, spaces or leading zeros), e.g. 3/10",
-                        armctl::input::echo(s)
-                    )))
-                }
+        Some(s) => match parse_shard(s) {
+            Some((k, n)) if k >= 1 && k <= n => Some((k, n)),
+            _ => {
+                return Err(bad_message(format!(
+                    "--shard: `{}` {}",
+                    armctl::input::echo(s),
+                    armctl_report::sweep::SHARD_FORM
+                )))
             }
-        }
+        },
     };
     // --threads is checked by run_sweep (1 to 256), before it writes anything.
     let pb = counting_bar("runs");
@@ -729,15 +728,21 @@ fn list_values(x: &[f64]) -> String {
 /// printed whole in "File name too long").
 const MAX_ARG_BYTES: usize = 4096;
 
+/// Longest command-line argument (a path, mostly) a message quotes whole:
+/// NAME_MAX. A path is the user's own locator, so it is shown whole up to
+/// the length of one file name (as the library and the Python package show
+/// it); longer ones are shortened.
+const ARG_QUOTED_CHARS: usize = 255;
+
 /// `message` with every command-line argument longer than
-/// [`armctl::input::ECHO_CHARS`] characters, and every directory above one
+/// [`ARG_QUOTED_CHARS`] characters, and every directory above one
 /// that is, echoed shortened ([`armctl::input::echo`]) wherever it appears:
 /// the last guard, where every message reaches the user, that no message
 /// quotes a path given (or a file inside it: `DIR/tuned.json` reads
 /// `DIR…(N characters)/tuned.json`) at its full length of up to
 /// [`MAX_ARG_BYTES`] bytes.
 fn shorten_args(message: &str) -> String {
-    let limit = armctl::input::ECHO_CHARS;
+    let limit = ARG_QUOTED_CHARS;
     let mut long: Vec<String> = Vec::new();
     for arg in std::env::args_os().skip(1) {
         let arg = arg.to_string_lossy().into_owned();

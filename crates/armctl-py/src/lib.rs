@@ -692,7 +692,8 @@ fn sweep<'py>(
         Some((k, n)) if k >= 1 && k <= n => Some((k as usize, n as usize)),
         Some((k, n)) => {
             return Err(bad(format!(
-                "--shard: `{k}/{n}` is not K/N with 1 <= K <= N"
+                "--shard: `{k}/{n}` {}",
+                armctl_report::sweep::SHARD_FORM
             )))
         }
     };

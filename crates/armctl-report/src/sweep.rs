@@ -40,6 +40,10 @@ fn write_info(out: &OutputDir, info: &SweepInfo) -> Result<()> {
 
 /// The files `armctl sweep` and `armctl merge` write into their directory
 /// (beside the manifest).
+/// What a shard must be (`--shard K/N`, the CLI's and the Python package's
+/// message after the value given).
+pub const SHARD_FORM: &str = "is not K/N with 1 <= K <= N, both plain decimals (no sign, spaces or leading zeros), e.g. 3/10";
+
 pub fn sweep_files() -> Vec<String> {
     let mut files = vec![
         "runs.csv".to_string(),
