@@ -1935,12 +1935,22 @@ mod tests {
             let aba = chain.articulated_body_forward_dynamics(&q, &v, &tau);
             let d = relative(&aba, &cholesky);
             prop_assert!(d < 1e-12, "{}: {d:e}\n{aba}\n{cholesky}", ARM_NAMES[arm]);
-            // The stages' path: a configuration of the poses alone.
-            let base = chain.configuration(&DVector::zeros(n));
-            let stage = chain.configuration_near(&base, &q);
+            // The stages' path: a configuration of the poses alone. Its
+            // sines and cosines computed afresh give the same bits; carried
+            // from a step's start (a joint within NEAR_ANGLE of it) they are
+            // within about an ulp (tested in
+            // stage_poses_carried_from_the_step_start_are_the_fresh_ones_within_an_ulp),
+            // so the accelerations are only close.
+            let stage = chain.poses_configuration(q.as_slice(), None);
             prop_assert!(matches!(&stage, ChainConfiguration::Poses(_)));
             let at_stage = chain.forward_dynamics_at(&stage, &v, &tau);
             prop_assert!(same_bits(at_stage.as_slice(), aba.as_slice()));
+            let base = chain.configuration(&DVector::zeros(n));
+            let carried = chain.configuration_near(&base, &q);
+            prop_assert!(matches!(&carried, ChainConfiguration::Poses(_)));
+            let at_carried = chain.forward_dynamics_at(&carried, &v, &tau);
+            let d = relative(&at_carried, &aba);
+            prop_assert!(d < 1e-12, "{}: carried {d:e}", ARM_NAMES[arm]);
             // What needs M there still gets it.
             let x = chain.mass_solve_at(&stage, &tau);
             let full = chain.configuration(&q);
