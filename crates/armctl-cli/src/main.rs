@@ -383,13 +383,12 @@ fn check(file: &Path) -> anyhow::Result<()> {
     use armctl::scenario::{sweep::Sweep, tuning::Tuning, TomlDoc};
     let bytes = armctl::scenario::read_file(file).map_err(bad_input)?;
     let label = file.display().to_string();
-    let Ok(text) = std::str::from_utf8(&bytes) else {
-        // Not text: the scenario loader says so (the invalid byte's offset).
-        return match Scenario::from_bytes(&bytes, &label) {
-            Err(e) => Err(bad_input(e)),
-            Ok(_) => Err(bad_message(format!("{label}: not a UTF-8 text file"))),
-        };
-    };
+    let text = armctl::input::utf8_text(&bytes).map_err(|message| {
+        bad_input(armctl::Error::Scenario {
+            file: label.clone(),
+            message,
+        })
+    })?;
     let doc = TomlDoc::parse(text);
     let keys = doc.keys();
     if keys.tuning.is_some() {

@@ -89,6 +89,25 @@ fn fmt(v: f64) -> String {
     b.format(v).to_string()
 }
 
+/// The axis columns of run `index` as runs.csv writes them: each value as
+/// the run takes it ([`Sweep::run_values`]), an integer key's as a whole
+/// number without a decimal point (`9007199254740991`, not
+/// `9007199254740991.0`).
+fn axis_fields(sweep: &Sweep, index: usize) -> Vec<String> {
+    sweep
+        .run_values(index)
+        .into_iter()
+        .zip(sweep.integer_axes())
+        .map(|(v, &integer)| {
+            if integer && v.is_finite() && v.abs() <= armctl::scenario::sweep::MAX_EXACT_INTEGER {
+                (v as i64).to_string()
+            } else {
+                fmt(v)
+            }
+        })
+        .collect()
+}
+
 /// One run: its CSV row.
 pub fn run_row(sweep: &Sweep, index: usize) -> String {
     run_row_with(sweep, index, None)
@@ -104,11 +123,10 @@ pub fn reference_table(sweep: &Sweep) -> Option<SampledReference> {
 /// reference, duration and control period are the table's (else it is
 /// evaluated as usual): the same row, bit for bit, in less time.
 pub fn run_row_with(sweep: &Sweep, index: usize, table: Option<&SampledReference>) -> String {
-    let values = sweep.values(index);
     let mut row = index.to_string();
-    for v in &values {
+    for v in axis_fields(sweep, index) {
         row.push(',');
-        row.push_str(&fmt(*v));
+        row.push_str(&v);
     }
     let settings = MetricSettings::default();
     let joints = sweep.base.joints();
@@ -398,13 +416,19 @@ fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Resul
         }
         let axis = i < status_at;
         let written = field.parse::<f64>().ok().filter(|x| fmt(*x) == *field);
-        if !written.is_some_and(|x| !axis || x.is_finite()) {
+        // An axis on an integer key is written as a whole number.
+        let whole = axis
+            && field.parse::<i64>().is_ok_and(|x| {
+                x.to_string() == *field
+                    && x.unsigned_abs() <= armctl::scenario::sweep::MAX_EXACT_INTEGER as u64
+            });
+        if !whole && !written.is_some_and(|x| !axis || x.is_finite()) {
             return Err(format!(
                 "`{}` in column {} is not a number as armctl writes it ({})",
                 armctl::input::echo(field),
                 i + 1,
                 if axis {
-                    "an axis value: a finite number in shortest form, such as 0.25 or 1e-7"
+                    "an axis value: a finite number in shortest form, such as 0.25 or 1e-7, or on an integer key a whole number within +-2^53, such as 3"
                 } else {
                     "a metric: a number in shortest form, such as 0.25 or 1e-7, NaN, inf or -inf"
                 }
@@ -808,8 +832,7 @@ pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
                 };
                 // The axis values follow the index, unquoted (check_row).
                 let fields = line.split(',').skip(1);
-                for (j, (field, value)) in fields.zip(sweep.values(index)).enumerate() {
-                    let drawn = fmt(value);
+                for (j, (field, drawn)) in fields.zip(axis_fields(&sweep, index)).enumerate() {
                     if field != drawn {
                         let (column, key) = (j + 2, &keys[j]);
                         return Err(bad(format!(

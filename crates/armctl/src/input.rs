@@ -126,6 +126,18 @@ impl<T: Shown + ?Sized> Shown for &T {
     }
 }
 
+/// `bytes` as UTF-8 text, else the message every input file gives: "not a
+/// UTF-8 text file (invalid byte at offset N)", for the caller to name the
+/// file.
+pub fn utf8_text(bytes: &[u8]) -> std::result::Result<&str, String> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        format!(
+            "not a UTF-8 text file (invalid byte at offset {})",
+            e.valid_up_to()
+        )
+    })
+}
+
 /// The bytes of a regular file of at most [`MAX_FILE_BYTES`]; an error
 /// says what is wrong (a directory, a device, a FIFO, a file too large, a
 /// read error), for the caller to name the file. Reads at most the cap plus

@@ -642,3 +642,61 @@ fn merge_checks_every_rows_axis_values_against_the_sweeps_draws() {
         m.axes
     );
 }
+
+#[test]
+fn an_integer_axis_is_written_as_the_whole_number_the_run_takes() {
+    use armctl_report::sweep::merge_checked;
+    let d = dir("integer-axis");
+    // A value axis on the seed (an integer key): 2.6 runs as seed 3, the
+    // largest exact integer as itself, -4 is refused (the seed is unsigned)
+    // and written as given; a factor on an integer key is a factor and is
+    // written as drawn.
+    std::fs::write(
+        d.join("base.toml"),
+        "duration = 0.05\n[plant]\nq0 = [0.2, 0.2]\n[sensor]\ncounts_per_rev = 4096\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("sweep.toml"),
+        "base = \"base.toml\"\n[[axis]]\nkey = \"seed\"\nvalues = [2.6, 9007199254740991, -4]\n\
+         [[axis]]\nkey = \"sensor.counts_per_rev\"\nrelative = true\nvalues = [1.5]\n",
+    )
+    .unwrap();
+    let s = Sweep::from_path(&d.join("sweep.toml")).unwrap();
+    assert_eq!(s.integer_axes(), &[true, false]);
+    assert_eq!(s.values(0), vec![2.6, 1.5]);
+    assert_eq!(s.run_values(0), vec![3.0, 1.5]);
+    // The run takes the rounded value, which its row says.
+    let first = s.scenario(0).unwrap();
+    assert_eq!(
+        (first.spec.seed, first.spec.sensor.counts_per_rev),
+        (3, 6144)
+    );
+    assert_eq!(s.scenario(1).unwrap().spec.seed, 9007199254740991);
+    assert!(s.scenario(2).is_err());
+    run(&s, &d.join("whole"), 1, None);
+    let csv = std::fs::read_to_string(d.join("whole/runs.csv")).unwrap();
+    let axes: Vec<String> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').take(4).collect::<Vec<_>>().join(","))
+        .collect();
+    assert_eq!(
+        axes,
+        [
+            "0,3,1.5,ok",
+            "1,9007199254740991,1.5,ok",
+            "2,-4,1.5,invalid"
+        ],
+        "{csv}"
+    );
+    // Shards merge, their axis values checked against the sweep's.
+    run(&s, &d.join("a"), 2, Some((1, 2)));
+    run(&s, &d.join("b"), 1, Some((2, 2)));
+    merge_checked(
+        &[d.join("a").as_path(), d.join("b").as_path()],
+        &d.join("m"),
+    )
+    .unwrap();
+    assert_eq!(std::fs::read_to_string(d.join("m/runs.csv")).unwrap(), csv);
+}

@@ -27,13 +27,8 @@ impl SerialChain {
             message,
         };
         let bytes = crate::input::read_bounded(path).map_err(err)?;
-        let text = String::from_utf8(bytes).map_err(|e| {
-            err(format!(
-                "not a UTF-8 text file (invalid byte at offset {})",
-                e.utf8_error().valid_up_to()
-            ))
-        })?;
-        Self::from_urdf_str(&text, tip_link, &label)
+        let text = crate::input::utf8_text(&bytes).map_err(err)?;
+        Self::from_urdf_str(text, tip_link, &label)
     }
 
     /// Parses URDF text; `label` names it in errors.

@@ -690,12 +690,9 @@ impl Scenario {
 
     /// Parses and validates raw bytes (which may be anything).
     pub fn from_bytes(bytes: &[u8], label: &str) -> Result<Self> {
-        let text = std::str::from_utf8(bytes).map_err(|e| Error::Scenario {
+        let text = crate::input::utf8_text(bytes).map_err(|message| Error::Scenario {
             file: label.into(),
-            message: format!(
-                "not a UTF-8 text file (invalid byte at offset {})",
-                e.valid_up_to()
-            ),
+            message,
         })?;
         Self::from_toml_str(text, label)
     }

@@ -123,6 +123,10 @@ pub struct Sweep {
     pub fingerprint: u64,
     /// The base's URDF chain, read once for every run.
     chains: ChainCache,
+    /// Per axis: whether it sets an integer key (`seed`,
+    /// `sensor.counts_per_rev`) to its value, which the run takes rounded
+    /// to the nearest whole number ([`Sweep::run_values`]).
+    integer_axes: Vec<bool>,
 }
 
 fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
@@ -155,12 +159,7 @@ impl Sweep {
             file: label.clone(),
             message,
         };
-        let text = std::str::from_utf8(bytes).map_err(|e| {
-            err(format!(
-                "not a UTF-8 text file (invalid byte at offset {})",
-                e.valid_up_to()
-            ))
-        })?;
+        let text = crate::input::utf8_text(bytes).map_err(err)?;
         Self::from_doc(TomlDoc::parse(text), path)
     }
 
@@ -195,13 +194,16 @@ impl Sweep {
         }
         let spec: SweepFile = doc.read().map_err(err)?;
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
-        let base = Scenario::from_path(&base_path)
-            .map_err(|e| err(format!("base = {:?}: {e}", spec.base)))?;
+        // Read once: the scenario loaded is the one fingerprinted.
+        let in_base = |e: Error| err(format!("base = {:?}: {e}", spec.base));
+        let base_bytes = read_file(&base_path).map_err(in_base)?;
+        let base =
+            Scenario::from_bytes(&base_bytes, &base_path.display().to_string()).map_err(in_base)?;
         // Every file the runs depend on: the sweep file, the base scenario
         // and the URDF it names (the only other file a scenario reads; its
         // canonical path once loaded). A sweep without a URDF keeps the
         // fingerprint it had before the URDF was covered.
-        let mut fingerprint = fnv1a(&read_file(&base_path)?, fnv1a(bytes, 0xcbf29ce484222325));
+        let mut fingerprint = fnv1a(&base_bytes, fnv1a(bytes, 0xcbf29ce484222325));
         if let Some(urdf) = &base.spec.plant.urdf {
             let urdf = read_file(Path::new(urdf))?;
             fingerprint = fnv1a(
@@ -209,6 +211,14 @@ impl Sweep {
                 fnv1a(&(urdf.len() as u64).to_le_bytes(), fingerprint),
             );
         }
+        let integer_axes = match toml::Value::try_from(&base.spec) {
+            Ok(table) => spec
+                .axes
+                .iter()
+                .map(|a| !a.relative && is_integer_at(&table, &a.key))
+                .collect(),
+            Err(_) => vec![false; spec.axes.len()],
+        };
         let sweep = Sweep {
             spec,
             source: label.clone(),
@@ -216,6 +226,7 @@ impl Sweep {
             base,
             base_path,
             fingerprint,
+            integer_axes,
         };
         sweep.validate().map_err(|e| e.in_file(&label))?;
         Ok(sweep)
@@ -413,6 +424,27 @@ impl Sweep {
         }
     }
 
+    /// Per axis: whether it sets an integer key to its value (not as a
+    /// factor); its runs take the value rounded ([`Self::run_values`]).
+    pub fn integer_axes(&self) -> &[bool] {
+        &self.integer_axes
+    }
+
+    /// The axis values of run `index` as the run takes them: those of
+    /// [`Self::values`], where an axis sets an integer key (not as a
+    /// factor) rounded to the nearest whole number, as [`set`] rounds it,
+    /// if it is within +-[`MAX_EXACT_INTEGER`] (else as drawn: [`set`]
+    /// refuses it and the run is invalid).
+    pub fn run_values(&self, index: usize) -> Vec<f64> {
+        let mut values = self.values(index);
+        for (v, &integer) in values.iter_mut().zip(&self.integer_axes) {
+            if integer && v.is_finite() && v.abs() <= MAX_EXACT_INTEGER {
+                *v = v.round();
+            }
+        }
+        values
+    }
+
     /// The scenario of run `index`, or why it is invalid.
     pub fn scenario(&self, index: usize) -> Result<Scenario> {
         let mut table = toml::Value::try_from(&self.base.spec).map_err(|e| Error::Scenario {
@@ -426,7 +458,7 @@ impl Sweep {
             );
         }
         // The run is named by its index and axis values in every reason.
-        let values = self.values(index);
+        let values = self.run_values(index);
         let run = || {
             let axes: Vec<String> = self
                 .spec
@@ -648,6 +680,32 @@ pub fn lookup<'a>(v: &'a toml::Value, key: &str) -> std::result::Result<&'a toml
 /// below which every whole number is exact in the `f64` an axis value (a
 /// tuning case's `set` or `scale`) is.
 pub const MAX_EXACT_INTEGER: f64 = 9_007_199_254_740_992.0;
+
+/// Whether the value at dotted `key` of a scenario as a TOML value is an
+/// integer or a list of integers (false where there is no such key).
+fn is_integer_at(v: &toml::Value, key: &str) -> bool {
+    let Ok(parts) = parts(key) else {
+        return false;
+    };
+    let mut cur = v;
+    for (name, idx) in parts {
+        let Some(next) = cur.get(&name) else {
+            return false;
+        };
+        cur = next;
+        if let Some(i) = idx {
+            let Some(next) = cur.get(i) else {
+                return false;
+            };
+            cur = next;
+        }
+    }
+    match cur {
+        toml::Value::Integer(_) => true,
+        toml::Value::Array(a) => !a.is_empty() && a.iter().all(toml::Value::is_integer),
+        _ => false,
+    }
+}
 
 /// Sets the number at dotted `key` of a scenario as a TOML value to `value`
 /// (times the value there if `relative`); a list takes it in every element.

@@ -412,12 +412,7 @@ impl Tuning {
             file: label.to_string(),
             message,
         };
-        let text = std::str::from_utf8(bytes).map_err(|e| {
-            err(format!(
-                "not a UTF-8 text file (invalid byte at offset {})",
-                e.valid_up_to()
-            ))
-        })?;
+        let text = crate::input::utf8_text(bytes).map_err(err)?;
         Self::from_doc(TomlDoc::parse(text), label, load)
     }
 
