@@ -575,7 +575,15 @@ fn dynamics(
         return match scenario.arm().map_err(bad_input)? {
             ScenarioArm::TwoLink(arm) => {
                 let name = format!("two-link arm of {}", robot.display());
-                dynamics_of(&arm, &name, &["joint1", "joint2"], state, max_speed, json)
+                dynamics_of(
+                    &arm,
+                    &name,
+                    &["joint1", "joint2"],
+                    state,
+                    max_speed,
+                    json,
+                    None,
+                )
             }
             ScenarioArm::Chain(chain) => dynamics_of(
                 &*chain,
@@ -584,6 +592,7 @@ fn dynamics(
                 state,
                 max_speed,
                 json,
+                Some(&*chain),
             ),
         };
     }
@@ -598,10 +607,11 @@ fn dynamics(
         state,
         max_speed,
         json,
+        Some(&chain),
     )
 }
 
-/// [`dynamics`] of one arm.
+/// [`dynamics`] of one arm; `chain`, a URDF arm's, for its position limits.
 fn dynamics_of<P: Plant>(
     arm: &P,
     name: &str,
@@ -609,6 +619,7 @@ fn dynamics_of<P: Plant>(
     state: [Option<Vec<f64>>; 3],
     max_speed: f64,
     json: bool,
+    chain: Option<&armctl::plant::SerialChain>,
 ) -> anyhow::Result<()>
 where
     nalgebra::DefaultAllocator: armctl::JointStorage<P::Dof>,
@@ -634,6 +645,24 @@ where
         return Err(bad_message(format!(
             "--tau[{i}] = {x}: must be a finite number (N m, or N for a prismatic joint)"
         )));
+    }
+    // The terms are defined at any q, so a q outside the URDF's position
+    // limits is computed (the default zeros are outside some arms'), with
+    // a note: `run` refuses such a start.
+    let outside = chain
+        .into_iter()
+        .flat_map(|c| c.joints.iter().zip(&given[0]).enumerate());
+    for (i, (joint, &x)) in outside {
+        let (lower, upper) = joint.position_limits;
+        if !(lower..=upper).contains(&x) {
+            note!(
+                "note: --q[{i}] = {} is outside joint `{}`'s position limits [{}, {}] (its URDF <limit lower upper>): the terms are computed there all the same, but `armctl run` refuses such a start (plant.q0)",
+                armctl::input::number(x),
+                armctl::input::echo(&joint.name),
+                armctl::input::number(lower),
+                armctl::input::number(upper)
+            );
+        }
     }
     let vectors: Vec<armctl::JointVector<P::Dof>> = given
         .into_iter()

@@ -1161,6 +1161,27 @@ fn dynamics_prints_the_arm_at_a_state_and_rejects_wrong_lengths() {
     assert!(out.status.success());
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["joint_names"].as_array().unwrap().len(), 7);
+    // Its default q = 0 is outside joint 4's limits: computed, with a note
+    // on stderr (stdout stays JSON); within every limit, no note.
+    let note = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        note.contains(
+            "note: --q[3] = 0 is outside joint `panda_joint4`'s position limits [-3.0718, -0.0698]"
+        ) && note.contains("`armctl run` refuses such a start"),
+        "{note}"
+    );
+    assert_eq!(note.lines().count(), 1, "{note}");
+    let out = armctl()
+        .args(["dynamics", &panda, "--tip-link", "panda_hand"])
+        .args(["--q", "0,0,0,-1.5,0,1.5,0"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let err = exits(2, armctl().args(["dynamics", "/nonexistent.urdf"]));
     assert!(err.contains("/nonexistent.urdf"));
 }
