@@ -306,12 +306,13 @@ fn run(file: &Path, out: &Path, no_plots: bool) -> anyhow::Result<()> {
     // A summary line that cannot be printed does not hide a divergence
     // (exit 3, the more important news): it is told after it.
     let printed = outln!(
-        "{}: {} samples, t_end = {} s, RMS error = ({}) rad, peak |tau| = ({}) N m -> {}",
+        "{}: {} sample{}, t_end = {} s, RMS error = ({}) rad, peak |tau| = ({}) N m -> {}",
         file.display(),
         summary.samples,
+        if summary.samples == 1 { "" } else { "s" },
         summary.t_end,
         joints(&m.rms, |x| format!("{x:.3e}")),
-        joints(&m.peak_torque, |x| format!("{x:.3}")),
+        joints(&m.peak_torque, |x| armctl::input::fixed(*x, 3)),
         out.display()
     );
     if let (Some(reason), RunStatus::Diverged { t, .. }) = (summary.reason, &status) {

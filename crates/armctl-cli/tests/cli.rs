@@ -2479,3 +2479,33 @@ fn a_path_the_system_refuses_exits_2_shortened_with_the_reason() {
     exits(2, armctl().arg("run").arg(&file).arg("--out").arg(&fresh));
     assert!(!d.join("new").exists());
 }
+
+#[test]
+fn the_run_line_writes_huge_torques_short_and_one_sample_singular() {
+    // Was: peak |tau| = (370342194848297823479...912.000, ...) in 300 digits,
+    // and "1 samples".
+    let d = tmp("huge-torque");
+    let file = d.join("s.toml");
+    std::fs::write(
+        &file,
+        "duration = 0.01\n[sensor]\nvelocity = true\nvelocity_noise = 1e300\n[controller]\nkind = \"pd\"\nvelocity = \"measured\"\n",
+    )
+    .unwrap();
+    let out = armctl()
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(d.join("o"))
+        .arg("--no-plots")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let line = String::from_utf8(out.stdout).unwrap();
+    assert!(line.contains(": 1 sample, t_end = 0 s"), "{line}");
+    let peak = line.split("peak |tau| = (").nth(1).unwrap();
+    let peak = peak.split(')').next().unwrap();
+    for x in peak.split(", ") {
+        assert!(x.len() <= 12 && x.contains('e'), "{line}");
+        assert!(x.parse::<f64>().unwrap() > 1e290, "{line}");
+    }
+}

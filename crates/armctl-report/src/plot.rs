@@ -892,17 +892,7 @@ where
         .y_label_area_size(60)
         .build_cartesian_2d(-0.5..xs.len() as f64 - 0.5, -0.5..ys.len() as f64 - 0.5)
         .map_err(|e| e.to_string())?;
-    // Ticks at the cell centres (integers), labelled with the axis values.
-    let label = |vals: &[f64], c: f64| {
-        let i = c.round();
-        if (c - i).abs() < 1e-6 && i >= 0.0 {
-            vals.get(i as usize)
-                .map(|v| format!("{v}"))
-                .unwrap_or_default()
-        } else {
-            String::new()
-        }
-    };
+    let label = cell_label;
     chart
         .configure_mesh()
         .x_desc(x_label)
@@ -994,6 +984,20 @@ pub fn write_figure(fig: &Figure, out: &OutputDir, stem: &str) -> Result<()> {
     out.write(&format!("{stem}.png"), &render_png(fig)?)
 }
 
+/// A heat map's tick at `c` on an axis of `vals`: at a cell centre (an
+/// integer) its axis value as messages write numbers (1e300, not 301
+/// digits), elsewhere nothing.
+fn cell_label(vals: &[f64], c: f64) -> String {
+    let i = c.round();
+    if (c - i).abs() < 1e-6 && i >= 0.0 {
+        vals.get(i as usize)
+            .map(|v| armctl::input::number(*v))
+            .unwrap_or_default()
+    } else {
+        String::new()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1006,6 +1010,17 @@ mod tests {
         let d = decimate(&pts, 100);
         assert!(d.len() <= 201);
         assert!(d.iter().any(|p| p.1 == 9.0));
+    }
+
+    #[test]
+    fn heat_map_cells_are_labelled_in_short_form() {
+        // Was `{v}`: 1e300 in 301 digits under its cell.
+        let vals = [0.5, 1e300, 1e-5, -2.0];
+        let labels: Vec<String> = [0.0, 1.0, 2.0, 3.0, 1.5, 4.0, -1.0]
+            .iter()
+            .map(|c| cell_label(&vals, *c))
+            .collect();
+        assert_eq!(labels, ["0.5", "1e300", "1e-5", "-2", "", "", ""]);
     }
 
     #[test]

@@ -339,6 +339,17 @@ fn check_mimic(
     Ok(())
 }
 
+/// At most the first 20 of `count` names, each shortened as every name of
+/// the file a message echoes ([`echo`]), then "and N more": a message
+/// stays short whatever the file holds.
+fn first_names<'a>(names: impl Iterator<Item = &'a str>, count: usize) -> String {
+    let mut listed: Vec<String> = names.take(20).map(echo).collect();
+    if count > 20 {
+        listed.push(format!("and {} more", count - 20));
+    }
+    listed.join(", ")
+}
+
 fn movable(j: &urdf_rs::Joint) -> bool {
     matches!(
         j.joint_type,
@@ -352,27 +363,39 @@ fn build(
     robot: &urdf_rs::Robot,
     tip_link: Option<&str>,
 ) -> std::result::Result<SerialChain, String> {
-    let links: HashMap<&str, &urdf_rs::Link> =
-        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let mut links: HashMap<&str, &urdf_rs::Link> = HashMap::new();
+    for l in &robot.links {
+        // The later of two would silently take the other's place.
+        if links.insert(l.name.as_str(), l).is_some() {
+            return Err(format!(
+                "two <link>s are named `{}`: a link's name must be unique",
+                echo(&l.name)
+            ));
+        }
+    }
     let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
     let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
     let mut joint_names = std::collections::HashSet::new();
     for j in &robot.joints {
         if !joint_names.insert(j.name.as_str()) {
-            return Err(format!("two joints are named `{}`", j.name));
+            return Err(format!(
+                "two joints are named `{}`: a joint's name must be unique",
+                echo(&j.name)
+            ));
         }
         for end in [&j.parent.link, &j.child.link] {
             if !links.contains_key(end.as_str()) {
                 return Err(format!(
-                    "joint `{}` names link `{end}`, which the file does not define",
-                    j.name
+                    "joint `{}` names link `{}`, which the file does not define",
+                    echo(&j.name),
+                    echo(end)
                 ));
             }
         }
         if parent_joint.insert(j.child.link.as_str(), j).is_some() {
             return Err(format!(
                 "link `{}` is the child of two joints",
-                j.child.link
+                echo(&j.child.link)
             ));
         }
         children.entry(j.parent.link.as_str()).or_default().push(j);
@@ -406,9 +429,9 @@ fn build(
         }
         many => {
             return Err(format!(
-                "the links do not form one tree: {} roots ({})",
+                "the links do not form one tree: {} roots, links that are no joint's child ({}); a URDF's joints form a tree from one root link",
                 many.len(),
-                many.join(", ")
+                first_names(many.iter().copied(), many.len())
             ))
         }
     };
@@ -419,14 +442,10 @@ fn build(
                 let mut names: Vec<&str> = links.keys().copied().collect();
                 names.sort_unstable();
                 // The file's names are input too: each echoed, at most 20.
-                let mut listed: Vec<String> = names.iter().take(20).map(|n| echo(n)).collect();
-                if names.len() > 20 {
-                    listed.push(format!("and {} more", names.len() - 20));
-                }
                 return Err(format!(
                     "tip_link `{}` is not a link of the file (links: {})",
                     echo(tip),
-                    listed.join(", ")
+                    first_names(names.iter().copied(), names.len())
                 ));
             }
             let mut path = Vec::new();
@@ -668,6 +687,33 @@ mod tests {
 </robot>"#;
         let m = refused(ghost, None);
         assert!(m.contains("no root link") || m.contains("ghost"), "{m}");
+    }
+
+    #[test]
+    fn two_links_of_one_name_are_refused() {
+        // Was: the later one silently took the other's place (its mass in
+        // the arm), while two joints of one name were refused.
+        let text = TWO_LINK.replacen("<link name=\"link2\"", "<link name=\"link1\"", 1);
+        let m = refused(&text, None);
+        assert!(m.contains("two <link>s are named `link1`"), "{m}");
+        let m = refused(
+            &TWO_LINK.replacen("name=\"joint2\"", "name=\"joint1\"", 1),
+            None,
+        );
+        assert!(m.contains("two joints are named `joint1`"), "{m}");
+    }
+
+    #[test]
+    fn many_roots_are_counted_and_the_first_twenty_named() {
+        // Was: every root listed, 225 KB for 3001 of them.
+        let orphans: String = (0..3000)
+            .map(|i| format!("<link name=\"orphan_{i:05}_{}\"/>\n", "x".repeat(60)))
+            .collect();
+        let text = TWO_LINK.replacen("</robot>", &format!("{orphans}</robot>"), 1);
+        let m = refused(&text, None);
+        assert!(m.contains("3001 roots"), "{m}");
+        assert!(m.contains("and 2981 more"), "{m}");
+        assert!(m.len() < 2500, "{} bytes", m.len());
     }
 
     #[test]
