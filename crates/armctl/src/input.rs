@@ -50,9 +50,9 @@ pub fn is_path_error(e: &std::io::Error) -> bool {
 
 /// A number as every message and report writes it: the shortest decimal
 /// that reads back as the same `f64` (Rust's `{}`), in exponent form
-/// (`1e300`, `-1.5e-9`) where its magnitude is at least 1e16 or below 1e-4,
-/// as `{:?}` writes runs.csv and tuning.csv (there with `.0` on whole
-/// numbers); `0`, `NaN`, `inf` and `-inf` as written. Never longer than 24
+/// (`1e300`, `-1.5e-9`) where its magnitude is at least 1e16 or below 1e-4;
+/// `0`, `NaN`, `inf` and `-inf` as written. (The data files, runs.csv and
+/// trajectory.csv, have their own shortest round-trip form.) Never longer than 24
 /// characters, so no message grows with a value (1e308 is not 309 digits).
 pub fn number(x: f64) -> String {
     if x == 0.0 || !x.is_finite() || (1e-4..1e16).contains(&x.abs()) {

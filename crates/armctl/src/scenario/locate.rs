@@ -237,9 +237,44 @@ fn line_of(text: &str, path: &[Seg]) -> Option<usize> {
 }
 
 /// serde's words for types, in the words of the file format.
+/// A value of the file as a message echoes it: a float as
+/// [`crate::input::number`] writes it (1e-300, not 302 characters), an
+/// array element by element, the rest shortened ([`echo`]).
+fn shown_value(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(x) => crate::input::number(*x),
+        toml::Value::Array(a) => echo(&format!(
+            "[{}]",
+            a.iter().map(shown_value).collect::<Vec<_>>().join(", ")
+        )),
+        v => echo(&v.to_string()),
+    }
+}
+
+/// serde's "floating point `X`" with X as [`crate::input::number`] writes
+/// it (serde writes every digit: 1e300 in 301).
+fn short_floats(message: &str) -> String {
+    const AT: &str = "floating point `";
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(at) = rest.find(AT) {
+        let start = at + AT.len();
+        out.push_str(&rest[..start]);
+        rest = &rest[start..];
+        let end = rest.find('`').unwrap_or(rest.len());
+        match rest[..end].parse::<f64>() {
+            Ok(x) => out.push_str(&crate::input::number(x)),
+            Err(_) => out.push_str(&rest[..end]),
+        }
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    out
+}
+
 fn plain(message: &str) -> String {
     // toml reads an integer past i64 as i128 and says so.
-    let mut m = message.replace("` as i128, expected", "`, expected");
+    let mut m = short_floats(&message.replace("` as i128, expected", "`, expected"));
     for (from, to) in [
         ("expected f64", "expected a number"),
         (
@@ -449,7 +484,7 @@ pub(crate) fn from_doc<'a, T: DeserializeOwned>(
     let value = match value {
         Some(toml::Value::Table(_)) => "a table".to_string(),
         Some(toml::Value::Array(a)) if a.len() > 8 => format!("an array of {} values", a.len()),
-        Some(v) => echo(&v.to_string()),
+        Some(v) => shown_value(v),
         None => "missing".to_string(),
     };
     let line = line_of(text, &path)
@@ -461,6 +496,44 @@ pub(crate) fn from_doc<'a, T: DeserializeOwned>(
 #[cfg(test)]
 mod tests {
     use crate::scenario::Scenario;
+
+    #[test]
+    fn floats_are_echoed_in_short_form_in_type_and_key_errors() {
+        // Was: 0.000...(302 characters) for 1e-300, 1000...(303) for 1e300,
+        // in the echoed value and in serde's "floating point `...`".
+        for (text, needles) in [
+            (
+                "duration = 0.01\n[controller]\nkind = \"pd\"\nfoo = 1e-300\n",
+                vec!["`controller.foo` = 1e-300 (line 4): unknown field `foo`"],
+            ),
+            (
+                "duration = 0.01\n[sensor]\ncounts_per_rev = 1e-300\n",
+                vec![
+                    "`sensor.counts_per_rev` = 1e-300 (line 3)",
+                    "floating point `1e-300`",
+                ],
+            ),
+            (
+                "duration = 0.01\n[sensor]\ndelay_samples = 1e300\n",
+                vec![
+                    "`sensor.delay_samples` = 1e300 (line 3)",
+                    "floating point `1e300`",
+                ],
+            ),
+            (
+                "duration = 0.01\n[sensor]\ndelay_samples = [1e300, 2.5]\n",
+                vec!["`sensor.delay_samples` = [1e300, 2.5] (line 3)"],
+            ),
+        ] {
+            let e = Scenario::from_toml_str(text, "t.toml")
+                .unwrap_err()
+                .to_string();
+            for n in needles {
+                assert!(e.contains(n), "{n:?} not in {e}");
+            }
+            assert!(!e.contains("00000000"), "{e}");
+        }
+    }
 
     #[test]
     fn an_integer_past_i64_names_its_key_value_and_what_is_allowed() {

@@ -1127,7 +1127,7 @@ impl Scenario {
                 s.sim.atol,
                 format!(
                     "must be in [max({MIN_ATOL:e}, {MIN_ATOL_PER_RTOL:e} sim.rtol), 1] = [{min_atol:e}, 1] at sim.rtol = {}: a smaller one is below the rounding of the state or makes the integrator's first step collapse",
-                    s.sim.rtol
+                    crate::input::number(s.sim.rtol)
                 ),
             ));
         }
@@ -1363,6 +1363,21 @@ mod tests {
                 "{text}: {msg}"
             );
         }
+    }
+
+    #[test]
+    fn the_atol_bound_names_rtol_in_short_form() {
+        // Was "at sim.rtol = 0.0000000000001".
+        let e = Scenario::from_toml_str(
+            "duration = 0.01\n[sim]\nrtol = 1e-13\natol = 1e-25\n",
+            "t.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("`sim.atol`: 1e-25") && e.contains("at sim.rtol = 1e-13:"),
+            "{e}"
+        );
     }
 
     #[test]
