@@ -519,14 +519,16 @@ impl MetricsAccumulator {
         };
         let per = |f: &dyn Fn(usize) -> f64| (0..self.joints).map(f).collect::<Vec<_>>();
         // `integrate` over fewer than two rows is an empty sum (-0), which
-        // is what the accumulators hold then.
+        // is what the accumulators hold then: written as 0 (adding +0
+        // changes -0 alone), an integral over no time being 0, not -0.
+        let integral = |x: &[f64]| x.iter().map(|x| x + 0.0).collect::<Vec<_>>();
         Metrics {
             completed,
             t_end: self.last_t,
             rms: per(&|i| mean_sqrt(self.rms_sum[i], self.rows)),
-            iae: self.iae.clone(),
-            ise: self.ise.clone(),
-            itae: self.itae.clone(),
+            iae: integral(&self.iae),
+            ise: integral(&self.ise),
+            itae: integral(&self.itae),
             // No sample after the transient (a run that stopped before
             // it): no value, not 0.
             max_error_after_transient: per(&|i| {
@@ -543,13 +545,13 @@ impl MetricsAccumulator {
                     self.settle[i].unwrap_or(0.0)
                 }
             }),
-            time_outside_bound: self.outside,
+            time_outside_bound: self.outside + 0.0,
             worst_bound_ratio: if self.bound.is_some() {
                 self.worst
             } else {
                 f64::NAN
             },
-            control_energy: self.energy.clone(),
+            control_energy: integral(&self.energy),
             peak_torque: per(&|i| {
                 if self.peak_nan[i] {
                     f64::NAN
@@ -577,10 +579,13 @@ mod full_metric_tests {
     use crate::sim::trace::RowFields;
 
     /// Integral by the trapezoid rule over the rows' times.
+    /// Over fewer than two rows, 0 (an empty sum is -0 in Rust; + 0 makes
+    /// it +0 and changes nothing else).
     fn integrate(rows: &[TraceRow], f: impl Fn(&TraceRow) -> f64) -> f64 {
         rows.windows(2)
             .map(|w| 0.5 * (f(&w[0]) + f(&w[1])) * (w[1].t() - w[0].t()))
-            .sum()
+            .sum::<f64>()
+            + 0.0
     }
 
     /// The definitions, one pass per metric (the implementation before the
@@ -707,6 +712,21 @@ mod full_metric_tests {
                     assert!(same_bits(&a, &b), "n = {n}: {a:?}\nvs {b:?}");
                 }
             }
+        }
+        // A run of one sample (diverged at t = 0) integrated over no time:
+        // 0, not the -0 of an empty sum (was -0.0 in summary.json).
+        for tr in [rows(0), Trace::with_capacity(2, 0)] {
+            let one = Metrics::of(&tr, false, &settings[0]);
+            for x in one
+                .iae
+                .iter()
+                .chain(&one.ise)
+                .chain(&one.itae)
+                .chain(&one.control_energy)
+            {
+                assert_eq!(x.to_bits(), 0.0f64.to_bits(), "{one:?}");
+            }
+            assert_eq!(one.time_outside_bound.to_bits(), 0.0f64.to_bits());
         }
         // A run that stopped before the transient has no error after it
         // (NaN, not the 0 of an empty maximum); one that reached it has.
