@@ -37,9 +37,132 @@ impl SerialChain {
             file: label.into(),
             message,
         };
-        let robot = urdf_rs::read_from_string(text)
-            .map_err(|e| err(format!("not a valid URDF file: {e}")))?;
+        let robot = urdf_rs::read_from_string(text).map_err(|e| {
+            err(match locate_bad_attribute(text) {
+                Some(at) => format!("not a valid URDF file: {at}"),
+                None => format!("not a valid URDF file: {e}"),
+            })
+        })?;
         build(&robot, tip_link).map_err(err)
+    }
+}
+
+/// The numeric attributes of URDF elements armctl reads, with how many
+/// numbers each holds, and whether the element needs it.
+const NUMERIC_ATTRIBUTES: &[(&str, &[(&str, usize, bool)])] = &[
+    ("origin", &[("xyz", 3, false), ("rpy", 3, false)]),
+    ("axis", &[("xyz", 3, true)]),
+    ("mass", &[("value", 1, true)]),
+    (
+        "inertia",
+        &[
+            ("ixx", 1, true),
+            ("ixy", 1, true),
+            ("ixz", 1, true),
+            ("iyy", 1, true),
+            ("iyz", 1, true),
+            ("izz", 1, true),
+        ],
+    ),
+    (
+        "limit",
+        &[
+            ("lower", 1, false),
+            ("upper", 1, false),
+            ("effort", 1, false),
+            ("velocity", 1, false),
+        ],
+    ),
+    ("dynamics", &[("damping", 1, false), ("friction", 1, false)]),
+    ("mimic", &[("multiplier", 1, false), ("offset", 1, false)]),
+];
+
+/// Where a URDF text that urdf-rs refuses with a bare serde message
+/// ("invalid float literal", "missing field `value`") is wrong, if it is a
+/// numeric attribute: the link or joint, the element, the attribute, its
+/// value and line, and what it must be. None where the fault is elsewhere
+/// (the XML itself, a structure urdf-rs expects), for urdf-rs's message.
+fn locate_bad_attribute(text: &str) -> Option<String> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(text);
+    // The innermost <link> or <joint> and its name.
+    let mut owner: Vec<(String, String)> = Vec::new();
+    let line_at = |pos: u64| {
+        text.as_bytes()[..(pos as usize).min(text.len())]
+            .iter()
+            .filter(|b| **b == b'\n')
+            .count()
+            + 1
+    };
+    loop {
+        let start = reader.buffer_position();
+        let (element, empty) = match reader.read_event().ok()? {
+            Event::Start(e) => (e, false),
+            Event::Empty(e) => (e, true),
+            Event::End(e) => {
+                if matches!(e.name().as_ref(), b"link" | b"joint") {
+                    owner.pop();
+                }
+                continue;
+            }
+            Event::Eof => return None,
+            _ => continue,
+        };
+        let tag = String::from_utf8_lossy(element.name().as_ref()).into_owned();
+        let attributes: Vec<(String, String)> = element
+            .attributes()
+            .filter_map(|a| a.ok())
+            .map(|a| {
+                let value = a
+                    .unescape_value()
+                    .map(|v| v.into_owned())
+                    .unwrap_or_default();
+                (String::from_utf8_lossy(a.key.as_ref()).into_owned(), value)
+            })
+            .collect();
+        if (tag == "link" || tag == "joint") && !empty {
+            let name = attributes
+                .iter()
+                .find(|(k, _)| k == "name")
+                .map(|(_, v)| v.clone())
+                .unwrap_or_default();
+            owner.push((tag.clone(), name));
+        }
+        let Some((_, wanted)) = NUMERIC_ATTRIBUTES.iter().find(|(t, _)| *t == tag) else {
+            continue;
+        };
+        // A <limit> or <axis> outside a joint, an <origin> of a <visual>:
+        // all the same form.
+        let whose = match owner.last() {
+            Some((kind, name)) => format!("{kind} `{}`: ", echo(name)),
+            None => String::new(),
+        };
+        let line = line_at(start);
+        for (name, count, required) in *wanted {
+            let numbers = if *count == 1 {
+                "a number".to_string()
+            } else {
+                format!("{count} numbers separated by spaces")
+            };
+            match attributes.iter().find(|(k, _)| k == name) {
+                None if *required => {
+                    return Some(format!(
+                        "{whose}<{tag}> (line {line}) has no `{name}`: it needs {numbers}"
+                    ))
+                }
+                None => {}
+                Some((_, value)) => {
+                    let parts: Vec<&str> = value.split_whitespace().collect();
+                    if parts.len() != *count || parts.iter().any(|p| p.parse::<f64>().is_err()) {
+                        return Some(format!(
+                            "{whose}<{tag} {name}=\"{}\"> (line {line}): `{name}` must be {numbers} (such as {})",
+                            echo(value),
+                            if *count == 1 { "0.25 or 1e-3" } else { "\"0 0 0.1\"" }
+                        ));
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -687,6 +810,51 @@ mod tests {
 </robot>"#;
         let m = refused(ghost, None);
         assert!(m.contains("no root link") || m.contains("ghost"), "{m}");
+    }
+
+    #[test]
+    fn a_number_urdf_rs_cannot_read_is_named_with_its_link_element_and_line() {
+        // Was: "not a valid URDF file: custom: invalid float literal".
+        let mass = TWO_LINK
+            .lines()
+            .find(|l| l.contains("<mass"))
+            .unwrap()
+            .trim()
+            .to_string();
+        let line = TWO_LINK.lines().position(|l| l.contains("<mass")).unwrap() + 1;
+        for (to, needle) in [
+            (
+                "<mass value=\"1,5\"/>".to_string(),
+                format!(
+                    "link `link1`: <mass value=\"1,5\"> (line {line}): `value` must be a number"
+                ),
+            ),
+            (
+                "<mass value=\"\"/>".to_string(),
+                format!("link `link1`: <mass value=\"\"> (line {line}): `value` must be a number"),
+            ),
+            (
+                "<mass/>".to_string(),
+                format!("link `link1`: <mass> (line {line}) has no `value`: it needs a number"),
+            ),
+        ] {
+            let m = refused(&TWO_LINK.replacen(&mass, &to, 1), None);
+            assert!(m.contains(&needle), "{needle:?} not in {m}");
+        }
+        let axis = TWO_LINK
+            .lines()
+            .find(|l| l.contains("<axis"))
+            .unwrap()
+            .trim();
+        let m = refused(&TWO_LINK.replacen(axis, "<axis xyz=\"0 1\"/>", 1), None);
+        assert!(
+            m.contains("joint `joint1`: <axis xyz=\"0 1\">")
+                && m.contains("3 numbers separated by spaces"),
+            "{m}"
+        );
+        // Not a number's fault: urdf-rs's own message.
+        let m = refused(&TWO_LINK.replacen("</robot>", "<link", 1), None);
+        assert!(m.contains("not a valid URDF file: "), "{m}");
     }
 
     #[test]
