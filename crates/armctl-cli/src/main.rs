@@ -402,9 +402,9 @@ fn check(file: &Path) -> anyhow::Result<()> {
     } else if keys.sweep.is_some() {
         let s = Sweep::from_doc(doc, file).map_err(bad_input)?;
         outln!(
-            "{}: ok (sweep of {} runs over {})",
+            "{}: ok (sweep of {} over {})",
             file.display(),
-            s.total_runs(),
+            armctl_report::sweep::runs(s.total_runs()),
             s.keys().join(", ")
         )?;
     } else {

@@ -84,6 +84,8 @@ pub fn header(sweep: &Sweep) -> String {
     h
 }
 
+use armctl::scenario::sweep::MAX_EXACT_INTEGER;
+
 fn fmt(v: f64) -> String {
     let mut b = zmij::Buffer::new();
     b.format(v).to_string()
@@ -99,7 +101,7 @@ fn axis_fields(sweep: &Sweep, index: usize) -> Vec<String> {
         .into_iter()
         .zip(sweep.integer_axes())
         .map(|(v, &integer)| {
-            if integer && v.is_finite() && v.abs() <= armctl::scenario::sweep::MAX_EXACT_INTEGER {
+            if integer && v.is_finite() && v.abs() <= MAX_EXACT_INTEGER {
                 (v as i64).to_string()
             } else {
                 fmt(v)
@@ -334,17 +336,32 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
     Ok(info)
 }
 
-/// Checks one row of a shard's runs.csv against the header's column count
-/// as `run_row_with` writes it, and returns its index: the index in plain
+/// Checks one row of a shard's runs.csv against the header (its columns
+/// `header`, `status` at `status_at`) as `run_row_with` writes it, and
+/// returns its index: every field unquoted but the reason, which is always
+/// in double quotes (`""` when empty) and holds none; the index in plain
 /// decimal; the axis values finite, the metrics any number, each exactly as
 /// armctl formats it (shortest round trip, `NaN`, `inf`; so no `+0.43`,
-/// `1e999`, `Infinity` or `nan`); the status `ok` with an empty reason,
-/// `diverged` with one, or `invalid` with one and every metric `NaN`.
-fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Result<usize, String> {
+/// `1e999`, `Infinity` or `nan`); a `seed` axis a whole number within
+/// ±(2^53 - 1) (or, past that, the value given, in an invalid run); the
+/// status `ok` with an empty reason, `diverged` with one, or `invalid` with
+/// one and every metric `NaN`.
+fn check_row(line: &str, header: &[&str], status_at: usize) -> std::result::Result<usize, String> {
+    let columns = header.len();
+    let reason_at = status_at + 1;
+    const QUOTING: &str = "armctl writes every field unquoted but the reason, which it always writes in double quotes (`\"\"` when empty)";
     let mut fields = Vec::with_capacity(columns);
     let mut rest = line;
     loop {
+        let at = fields.len();
         if let Some(quoted) = rest.strip_prefix('"') {
+            if at != reason_at {
+                return Err(format!(
+                    "column {} (`{}`) is quoted: {QUOTING}",
+                    at + 1,
+                    armctl::input::echo(header.get(at).copied().unwrap_or("past the header"))
+                ));
+            }
             let end = quoted
                 .find('"')
                 .ok_or("an unclosed quote (a row cut short?)")?;
@@ -356,15 +373,27 @@ fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Resul
                 None => return Err("text after a quoted field".into()),
             }
         } else {
-            match rest.split_once(',') {
-                Some((field, r)) => {
-                    fields.push(field);
-                    rest = r;
-                }
-                None => {
-                    fields.push(rest);
-                    break;
-                }
+            let (field, more) = match rest.split_once(',') {
+                Some((field, r)) => (field, Some(r)),
+                None => (rest, None),
+            };
+            if at == reason_at {
+                return Err(format!(
+                    "the reason (column {}) is not quoted: {QUOTING}",
+                    at + 1
+                ));
+            }
+            if field.contains('"') {
+                return Err(format!(
+                    "column {} (`{}`) holds a quote: {QUOTING}",
+                    at + 1,
+                    armctl::input::echo(header.get(at).copied().unwrap_or("past the header"))
+                ));
+            }
+            fields.push(field);
+            match more {
+                Some(r) => rest = r,
+                None => break,
             }
         }
     }
@@ -419,8 +448,7 @@ fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Resul
         // An axis on an integer key is written as a whole number.
         let whole = axis
             && field.parse::<i64>().is_ok_and(|x| {
-                x.to_string() == *field
-                    && x.unsigned_abs() <= armctl::scenario::sweep::MAX_EXACT_INTEGER as u64
+                x.to_string() == *field && x.unsigned_abs() <= MAX_EXACT_INTEGER as u64
             });
         if !whole && !written.is_some_and(|x| !axis || x.is_finite()) {
             return Err(format!(
@@ -428,14 +456,106 @@ fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Resul
                 armctl::input::echo(field),
                 i + 1,
                 if axis {
-                    "an axis value: a finite number in shortest form, such as 0.25 or 1e-7, or on an integer key a whole number within +-2^53, such as 3"
+                    "an axis value: a finite number in shortest form, such as 0.25 or 1e-7, or on an integer key a whole number within ±(2^53 - 1), such as 3"
                 } else {
                     "a metric: a number in shortest form, such as 0.25 or 1e-7, NaN, inf or -inf"
                 }
             ));
         }
+        // The seed takes no factor (Sweep refuses `relative` on it): its
+        // axis is the whole seed a run takes, or past ±(2^53 - 1) the
+        // value given, which the run refuses. Other integer keys may be
+        // scaled (a factor is written as drawn, 1.5), so only the sweep
+        // file tells their form.
+        if axis
+            && !whole
+            && armctl::scenario::sweep::is_seed(header[i])
+            && !(status == "invalid" && written.is_some_and(|x| x.abs() > MAX_EXACT_INTEGER))
+        {
+            return Err(format!(
+                "`{}` in column {} (`seed`) is not a seed as armctl writes it (the whole number a run takes, within ±(2^53 - 1), such as 3; a value past that only in an `invalid` run)",
+                armctl::input::echo(field),
+                i + 1
+            ));
+        }
     }
     Ok(index)
+}
+
+/// Checks a runs.csv header as [`header`] writes it, whatever the sweep:
+/// `index`, the axes' keys, `status`, `reason`, then the metric columns of
+/// [`Metrics::column_names`] for some number of joints, named and ordered
+/// as armctl names them. Returns the position of `status`.
+fn check_header(header: &[&str]) -> std::result::Result<usize, String> {
+    if header.first() != Some(&"index") {
+        return Err("does not start with `index`, as armctl's do".into());
+    }
+    let status_at = header
+        .iter()
+        .position(|c| *c == "status")
+        .filter(|&i| i >= 1 && i + 2 <= header.len())
+        .ok_or("has no `status` column followed by `reason` after the axes")?;
+    if header[status_at + 1] != "reason" {
+        return Err(format!(
+            "has `{}` after `status`, where armctl writes `reason`",
+            armctl::input::echo(header[status_at + 1])
+        ));
+    }
+    // The metric columns: `fixed` names plus `per` per joint.
+    let metrics = &header[status_at + 2..];
+    let (one, two) = (
+        Metrics::column_names(1).len(),
+        Metrics::column_names(2).len(),
+    );
+    let per = two - one;
+    let fixed = one - per;
+    let joints = metrics
+        .len()
+        .checked_sub(fixed)
+        .filter(|n| n % per == 0 && *n > 0)
+        .map(|n| n / per);
+    let expected = joints.map(Metrics::column_names);
+    if expected
+        .as_deref()
+        .is_some_and(|e| e.iter().eq(metrics.iter()))
+    {
+        return Ok(status_at);
+    }
+    let shown = |names: &[String]| armctl::input::echo(&names.join(","));
+    let first_difference = |e: &[String]| {
+        metrics
+            .iter()
+            .zip(e)
+            .enumerate()
+            .find(|(_, (g, w))| **g != w.as_str())
+            .map(|(at, (g, w))| (at, g.to_string(), w.clone()))
+    };
+    Err(match (joints, expected) {
+        (Some(n), Some(e)) if first_difference(&e).is_some() => {
+            let (at, got, want) = first_difference(&e).unwrap_or_default();
+            format!(
+                "has `{}` in column {} where armctl writes the metric `{want}`: the metric columns of a sweep of {n} joint{} are `{}`",
+                armctl::input::echo(&got),
+                status_at + 3 + at,
+                if n == 1 { "" } else { "s" },
+                shown(&e)
+            )
+        }
+        _ => format!(
+            "has {} metric columns after `reason`, where armctl writes {fixed} + {per} per joint (`{}` for one joint)",
+            metrics.len(),
+            shown(&Metrics::column_names(1))
+        ),
+    })
+}
+
+/// `1 run`, `2 runs`.
+pub fn runs(n: usize) -> String {
+    if n == 1 {
+        "1 run".into()
+    } else {
+        format!("{n} runs")
+    }
 }
 
 /// Most worker threads a sweep accepts.
@@ -607,14 +727,14 @@ pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
                     None => "the whole sweep".to_string(),
                 };
                 return Err(bad(format!(
-                    "{}: holds another sweep or shard than the Slurm sweep in {} (sweep.json: fingerprint {}, {shard}, {} runs; that sweep: fingerprint {}, shard {k}/{}, {} runs)",
+                    "{}: holds another sweep or shard than the Slurm sweep in {} (sweep.json: fingerprint {}, {shard}, {}; that sweep: fingerprint {}, shard {k}/{}, {})",
                     d.display(),
                     out.display(),
                     armctl::input::echo(&info.fingerprint),
-                    info.total,
+                    runs(info.total),
                     job.fingerprint,
                     job.tasks,
-                    job.total
+                    runs(job.total)
                 )));
             }
         }
@@ -662,21 +782,14 @@ pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
         // grown since is refused.
         check_whole(d, &["sweep", "merge"], &["runs.csv", "sweep.json"])
             .map_err(|why| bad(format!("{}: {why}", d.display())))?;
-        let columns = info.header.split(',').count();
-        // status and reason are the two columns after the axes, before the
-        // metrics.
-        // status and reason follow the axes; the metrics come after them.
-        let status_at = info
-            .header
-            .split(',')
-            .position(|c| c == "status")
-            .filter(|&i| i >= 1 && i + 2 <= columns)
-            .ok_or_else(|| {
-                bad(format!(
-                    "{}: sweep.json's header has too few columns",
-                    d.display()
-                ))
-            })?;
+        let header: Vec<&str> = info.header.split(',').collect();
+        let status_at = check_header(&header).map_err(|why| {
+            bad(format!(
+                "{}: sweep.json's header `{}` {why}",
+                d.display(),
+                armctl::input::echo(&info.header)
+            ))
+        })?;
         let csv = std::fs::read_to_string(d.join("runs.csv"))
             .map_err(|e| bad(format!("{}: runs.csv: {e}", d.display())))?;
         if !csv.ends_with('\n') {
@@ -703,7 +816,7 @@ pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
         }
         let mut held = 0usize;
         for line in lines {
-            let idx = check_row(line, columns, status_at).map_err(|why| {
+            let idx = check_row(line, &header, status_at).map_err(|why| {
                 bad(format!(
                     "{}: runs.csv: {why} in row `{}`",
                     d.display(),
@@ -722,9 +835,9 @@ pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
             held += 1;
             if idx >= rows.len() {
                 return Err(bad(format!(
-                    "{}: run {idx} is beyond the sweep's {} runs",
+                    "{}: run {idx} is beyond the sweep's {}",
                     d.display(),
-                    rows.len()
+                    runs(rows.len())
                 )));
             }
             if rows[idx].is_some() {
@@ -739,8 +852,9 @@ pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
             let expected = (0..rows.len()).filter(|i| i % n == k - 1).count();
             if held != expected {
                 return Err(bad(format!(
-                    "{}: shard {k}/{n} says it is complete but its runs.csv has {held} of its {expected} runs",
-                    d.display()
+                    "{}: shard {k}/{n} says it is complete but its runs.csv has {held} of its {}",
+                    d.display(),
+                    runs(expected)
                 )));
             }
         }
@@ -753,12 +867,13 @@ pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
         if ns.len() == seen.len() && ns.iter().all(|&m| m == n) {
             // Only shards K <= the sweep's runs hold any (N may be huge).
             for k in 1..=n.min(rows.len()) {
-                let runs = (0..rows.len()).filter(|i| i % n == k - 1).count();
+                let held = (0..rows.len()).filter(|i| i % n == k - 1).count();
                 // A shard past the last run (K > the sweep's runs) holds
                 // nothing: the merge does not need it (docs/SWEEPS.md).
-                if runs > 0 && !seen.contains(&Some((k, n))) {
+                if held > 0 && !seen.contains(&Some((k, n))) {
                     absent.push(format!(
-                        "shard {k}/{n} is missing (no directory given has its {runs} runs)"
+                        "shard {k}/{n} is missing (no directory given has its {})",
+                        runs(held)
                     ));
                 }
             }
@@ -791,8 +906,11 @@ pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
         .collect();
     if !missing.is_empty() {
         return Err(bad(format!(
-            "{} runs are missing (first: {:?}); a shard is absent or was interrupted",
-            missing.len(),
+            "{} missing (first: {:?}); a shard is absent or was interrupted",
+            match missing.len() {
+                1 => "1 run is".to_string(),
+                m => format!("{m} runs are"),
+            },
             &missing[..missing.len().min(5)]
         )));
     }
@@ -811,10 +929,10 @@ pub fn merge_checked(dirs: &[&Path], out: &Path) -> Result<Merged> {
             };
             if sweep.total_runs() != first.total {
                 return Err(bad(format!(
-                    "{} says total = {} where that sweep has {} runs",
+                    "{} says total = {} where that sweep has {}",
                     of(first_dir),
                     first.total,
-                    sweep.total_runs()
+                    runs(sweep.total_runs())
                 )));
             }
             if header(&sweep) != first.header {
@@ -958,7 +1076,7 @@ pub fn write_report(out: &OutputDir, grid: bool) -> Result<()> {
     };
     let mut r = String::new();
     let _ = writeln!(r, "# Sweep report\n");
-    let _ = writeln!(r, "{n} runs: {ok} completed ({:.1} %), {diverged} diverged ({:.1} %), {invalid} invalid ({:.1} %).\n", pct(ok), pct(diverged), pct(invalid));
+    let _ = writeln!(r, "{}: {ok} completed ({:.1} %), {diverged} diverged ({:.1} %), {invalid} invalid ({:.1} %).\n", runs(n), pct(ok), pct(diverged), pct(invalid));
     let _ = writeln!(r, "Prescribed bound held (completed and abs(e) <= sigma(t) of the paper's FTPF at every sample): {held} of {n} ({:.1} %).\n", pct(held));
     let _ = writeln!(r, "## Metric distributions (completed runs)\n");
     let _ = writeln!(r, "| metric | min | p10 | median | p90 | max |");

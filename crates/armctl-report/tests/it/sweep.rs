@@ -331,10 +331,45 @@ fn merge_refuses_damaged_rows_incomplete_shards_and_an_input_as_output() {
             last.replacen(",ok,\"\",", ",invalid,\"bad\",", 1),
             "status `invalid` with metrics",
         ),
+        // Only the reason is quoted, always (armctl's form, byte for byte).
+        (
+            "quoted-index",
+            {
+                let (i, rest) = last.split_once(',').unwrap();
+                format!("\"{i}\",{rest}")
+            },
+            "column 1 (`index`) is quoted: armctl writes every field unquoted but the reason",
+        ),
+        (
+            "quoted-status",
+            last.replacen(",ok,", ",\"ok\",", 1),
+            "column 4 (`status`) is quoted",
+        ),
+        (
+            "unquoted-reason",
+            last.replacen(",ok,\"\",", ",ok,,", 1),
+            "the reason (column 5) is not quoted",
+        ),
+        (
+            "quoted-metric",
+            {
+                let (a, b) = last.rsplit_once(',').unwrap();
+                format!("{a},\"{b}\"")
+            },
+            "is quoted: armctl writes every field unquoted but the reason, which it always writes in double quotes",
+        ),
+        (
+            "quote-inside",
+            format!("{},1\"5", last.rsplit_once(',').unwrap().0),
+            "holds a quote",
+        ),
     ] {
         let err = damaged(name, row);
         assert!(err.contains(needle), "{name}: {err}");
     }
+    // The reason quoted as armctl writes it merges: the quoted row case
+    // above differs from it only in its quotes.
+    assert!(last.contains(",ok,\"\","), "{last}");
     // A shard's sweep.json naming another shard than its rows are.
     for (name, shard) in [("other-k", "[1, 2]"), ("k-past-n", "[3, 2]")] {
         let copy = d.join(name);
@@ -699,4 +734,101 @@ fn an_integer_axis_is_written_as_the_whole_number_the_run_takes() {
     )
     .unwrap();
     assert_eq!(std::fs::read_to_string(d.join("m/runs.csv")).unwrap(), csv);
+}
+
+/// Copies shard `from` to `to` with `edit` applied to its runs.csv (and to
+/// the header in its sweep.json), its manifest resealed.
+fn edited_shard(from: &Path, to: &Path, edit: &dyn Fn(&str) -> String) {
+    std::fs::create_dir_all(to).unwrap();
+    std::fs::copy(from.join("manifest.json"), to.join("manifest.json")).unwrap();
+    let csv = std::fs::read_to_string(from.join("runs.csv")).unwrap();
+    std::fs::write(to.join("runs.csv"), edit(&csv)).unwrap();
+    let info = std::fs::read_to_string(from.join("sweep.json")).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&info).unwrap();
+    let header = doc["header"].as_str().unwrap().to_string();
+    doc["header"] = serde_json::json!(edit(&header));
+    std::fs::write(to.join("sweep.json"), doc.to_string()).unwrap();
+    reseal(to);
+}
+
+#[test]
+fn merge_checks_the_metric_columns_and_a_seed_axis_without_the_sweep_file() {
+    use armctl_report::sweep::{merge_checked, AxisCheck};
+    let d = dir("merge-columns");
+    std::fs::write(
+        d.join("base.toml"),
+        "duration = 0.05\n[plant]\nq0 = [0.2, 0.2]\n[sensor]\ncounts_per_rev = 4096\n",
+    )
+    .unwrap();
+    // A seed past 2^53 - 1 is an invalid run written as given (1e+16).
+    std::fs::write(
+        d.join("sweep.toml"),
+        "base = \"base.toml\"\n[[axis]]\nkey = \"seed\"\nvalues = [2.6, 1e16, 5]\n\
+         [[axis]]\nkey = \"sensor.counts_per_rev\"\nrelative = true\nvalues = [1.5, 1.0]\n",
+    )
+    .unwrap();
+    let s = Sweep::from_path(&d.join("sweep.toml")).unwrap();
+    let (a, b) = (d.join("a"), d.join("b"));
+    run(&s, &a, 1, Some((1, 2)));
+    run(&s, &b, 1, Some((2, 2)));
+    run(&s, &d.join("whole"), 1, None);
+    let whole = std::fs::read_to_string(d.join("whole/runs.csv")).unwrap();
+    assert!(whole.contains("\n2,1e+16,1.5,invalid,"), "{whole}");
+    // Without the sweep file: nothing to check the axis values against.
+    std::fs::remove_file(d.join("sweep.toml")).unwrap();
+    let m = merge_checked(&[a.as_path(), b.as_path()], &d.join("m")).unwrap();
+    assert!(
+        matches!(m.axes, AxisCheck::NotChecked { .. }),
+        "{:?}",
+        m.axes
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("m/runs.csv")).unwrap(),
+        whole
+    );
+    let merge_edited = |name: &str, edit: &dyn Fn(&str) -> String| {
+        let (ea, eb) = (d.join(format!("{name}-a")), d.join(format!("{name}-b")));
+        edited_shard(&a, &ea, edit);
+        edited_shard(&b, &eb, edit);
+        merge_checked(&[ea.as_path(), eb.as_path()], &d.join(format!("{name}-m")))
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    };
+    // Metric columns renamed in both shards alike, or one left out.
+    let e = merge_edited("banana", &|t| t.replace(",rms1,", ",banana,")).unwrap_err();
+    assert!(
+        e.contains("has `banana` in column 6 where armctl writes the metric `rms1`")
+            && e.contains("of 2 joints are `rms1,rms2,"),
+        "{e}"
+    );
+    let e = merge_edited("short", &|t| {
+        t.lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+            .collect()
+    })
+    .unwrap_err();
+    assert!(
+        e.contains("metric columns after `reason`, where armctl writes"),
+        "{e}"
+    );
+    let e = merge_edited("noreason", &|t| t.replace(",reason,", ",why,")).unwrap_err();
+    assert!(e.contains("has `why` after `status`"), "{e}");
+    // A seed axis is whole: the seed takes no factor.
+    let e = merge_edited("seed", &|t| t.replace("\n0,3,", "\n0,3.5,")).unwrap_err();
+    assert!(
+        e.contains("`3.5` in column 2 (`seed`) is not a seed"),
+        "{e}"
+    );
+    // Past 2^53 - 1 only in an invalid run (the run refuses it).
+    let e = merge_edited("seed-big", &|t| {
+        t.replace("\n2,1e+16,1.5,invalid,", "\n2,1e+16,1.5,diverged,")
+    })
+    .unwrap_err();
+    assert!(
+        e.contains("`1e+16` in column 2 (`seed`) is not a seed"),
+        "{e}"
+    );
+    // Another integer key may be a factor's column (1.5 above), written as
+    // drawn: without the sweep file its form cannot be told.
+    merge_edited("cpr", &|t| t.replace("\n0,3,1.5,", "\n0,3,2.5,")).unwrap();
 }

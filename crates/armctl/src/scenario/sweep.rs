@@ -31,7 +31,8 @@ pub struct RangeSpec {
     pub start: f64,
     /// Last value.
     pub stop: f64,
-    /// Number of values (>= 1; 1 gives `start`).
+    /// Number of values (>= 1; 1 only with `stop` equal to `start` in a
+    /// grid, where both ends are values).
     pub steps: usize,
 }
 
@@ -124,8 +125,9 @@ pub struct Sweep {
     /// The base's URDF chain, read once for every run.
     chains: ChainCache,
     /// Per axis: whether it sets an integer key (`seed`,
-    /// `sensor.counts_per_rev`) to its value, which the run takes rounded
-    /// to the nearest whole number ([`Sweep::run_values`]).
+    /// `sensor.counts_per_rev`, `sensor.delay_samples`, `sim.log_every`) to
+    /// its value, which the run takes rounded to the nearest whole number
+    /// ([`Sweep::run_values`]).
     integer_axes: Vec<bool>,
 }
 
@@ -262,18 +264,38 @@ impl Sweep {
                 }
             }
             if let Some(r) = &a.range {
+                let shown = format!(
+                    "{{ start = {}, stop = {}, steps = {} }}",
+                    number(r.start),
+                    number(r.stop),
+                    r.steps
+                );
                 if !(r.start.is_finite() && r.stop.is_finite()) || r.steps == 0 {
                     return Err(Error::invalid(
                         f("range"),
-                        format!(
-                            "{{ start = {}, stop = {}, steps = {} }}",
-                            number(r.start),
-                            number(r.stop),
-                            r.steps
-                        ),
+                        shown,
                         "finite start and stop, steps >= 1",
                     ));
                 }
+                // A grid's range has both ends among its values: one step
+                // holds both only if they are one.
+                if s.mode == SweepMode::Grid && r.steps == 1 && r.start != r.stop {
+                    return Err(Error::invalid(
+                        f("range"),
+                        shown,
+                        format!(
+                            "a range's values include both start and stop, so one step cannot hold two different ends: give `values = [{}]` for one value, or steps >= 2",
+                            number(r.start)
+                        ),
+                    ));
+                }
+            }
+            if a.relative && is_seed(&a.key) {
+                return Err(Error::invalid(
+                    f("relative"),
+                    "true",
+                    "a sweep sets each run's seed from its own `seed` (SplitMix64 of it and the run's index), so a factor would multiply that per-run seed, not the base scenario's: give the seeds themselves (`values = [1, 2, 3]` without `relative`), or change the sweep's `seed`",
+                ));
             }
             match a.distribution {
                 Some(_) if s.mode == SweepMode::Grid => {
@@ -676,10 +698,17 @@ pub fn lookup<'a>(v: &'a toml::Value, key: &str) -> std::result::Result<&'a toml
     }
 }
 
-/// The largest magnitude a value set on an integer key may have: 2^53,
-/// below which every whole number is exact in the `f64` an axis value (a
-/// tuning case's `set` or `scale`) is.
-pub const MAX_EXACT_INTEGER: f64 = 9_007_199_254_740_992.0;
+/// The largest magnitude a value set on an integer key may have: 2^53 - 1.
+/// An axis value (a tuning case's `set` or `scale`) is an `f64`, in which
+/// every whole number up to there is exact and no two literals share a
+/// value; 2^53 is also the `f64` of 2^53 + 1, which would run as 2^53.
+pub const MAX_EXACT_INTEGER: f64 = 9_007_199_254_740_991.0;
+
+/// Whether dotted `key` names the scenario's `seed`, which a sweep sets
+/// for every run from its own seed (so no axis may scale it).
+pub fn is_seed(key: &str) -> bool {
+    matches!(parts(key).as_deref(), Ok([(name, None)]) if name == "seed")
+}
 
 /// Whether the value at dotted `key` of a scenario as a TOML value is an
 /// integer or a list of integers (false where there is no such key).
@@ -733,9 +762,17 @@ pub fn set(
             toml::Value::Integer(i) => {
                 let nv = if relative { *i as f64 * value } else { value };
                 if !(nv.is_finite() && nv.abs() <= MAX_EXACT_INTEGER) {
+                    let after = if relative {
+                        format!(
+                            "a factor: {} x the base's {i} gives {}, and ",
+                            number(value),
+                            number(nv)
+                        )
+                    } else {
+                        String::new()
+                    };
                     return Err(format!(
-                        "an integer key takes whole values from -{MAX_EXACT_INTEGER:.0} to {MAX_EXACT_INTEGER:.0} (2^53) here{}: a value is a 64-bit float, every whole number exact up to there; it is rounded to the nearest",
-                        if relative { ", after the factor" } else { "" }
+                        "{after}an integer key takes whole values from -{MAX_EXACT_INTEGER:.0} to {MAX_EXACT_INTEGER:.0} (2^53 - 1) here: a value is a 64-bit float, every whole number exact up to there (2^53 + 1 would read as 2^53); it is rounded to the nearest"
                     ));
                 }
                 *i = nv.round() as i64;
@@ -933,11 +970,17 @@ mod tests {
     #[test]
     fn integer_keys_take_every_exact_whole_value_and_say_the_limit() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
-        let sweep = "base = \"open-loop.toml\"\n[[axis]]\nkey = \"seed\"\nvalues = [9007199254740992, 9007199254740994, 1e300]\n";
+        // 2^53 - 1, 2^53, 2^53 + 1 (whose f64 is 2^53: it ran as 2^53),
+        // 2^53 + 2 and 1e300.
+        let sweep = "base = \"open-loop.toml\"\n[[axis]]\nkey = \"seed\"\nvalues = [9007199254740991, 9007199254740992, 9007199254740993, 9007199254740994, 1e300, -9007199254740991]\n";
         let s = Sweep::from_bytes(sweep.as_bytes(), &dir.join("sweep.toml")).unwrap();
-        // 2^53 was refused above 9e15 ("out of the integer range").
-        assert_eq!(s.scenario(0).unwrap().spec.seed, 9_007_199_254_740_992);
-        for (i, v) in [(1, "9007199254740994"), (2, "1e300")] {
+        assert_eq!(s.scenario(0).unwrap().spec.seed, 9_007_199_254_740_991);
+        for (i, v) in [
+            (1, "9007199254740992"),
+            (2, "9007199254740992"),
+            (3, "9007199254740994"),
+            (4, "1e300"),
+        ] {
             let e = s.scenario(i).unwrap_err().to_string();
             assert!(
                 e.starts_with(&format!(
@@ -947,10 +990,76 @@ mod tests {
                 "{e}"
             );
             assert!(
-                e.contains("-9007199254740992 to 9007199254740992 (2^53)"),
+                e.contains("-9007199254740991 to 9007199254740991 (2^53 - 1)"),
                 "{e}"
             );
         }
+        // The seed is unsigned: -(2^53 - 1) is in the range set() takes
+        // and refused by the scenario.
+        assert!(s.scenario(5).is_err());
+        // set() itself, as a tuning case's `set` calls it.
+        let base = Scenario::from_toml_str("duration = 0.1\n", "t").unwrap();
+        let mut v = toml::Value::try_from(&base.spec).unwrap();
+        set(&mut v, "seed", 9_007_199_254_740_991.0, false).unwrap();
+        assert_eq!(v["seed"].as_integer(), Some(9_007_199_254_740_991));
+        let literal: f64 = "9007199254740993".parse().unwrap();
+        assert!(set(&mut v, "seed", literal, false).is_err());
+        assert_eq!(v["seed"].as_integer(), Some(9_007_199_254_740_991));
+    }
+
+    #[test]
+    fn a_relative_seed_and_a_one_step_range_of_two_ends_are_refused() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/panda");
+        let load = |body: &str| {
+            Sweep::from_bytes(
+                format!("base = \"open-loop.toml\"\n{body}").as_bytes(),
+                &dir.join("sweep.toml"),
+            )
+            .map_err(|e| e.to_string())
+        };
+        let e = load("[[axis]]\nkey = \"plant.q0[1]\"\nvalues = [0.1]\n[[axis]]\nkey = \"seed\"\nrelative = true\nvalues = [1.0, 2.0]\n")
+            .unwrap_err();
+        assert!(
+            e.contains("axis[1].relative")
+                && e.contains("per-run seed")
+                && e.contains("values = [1, 2, 3]"),
+            "{e}"
+        );
+        // A value axis on the seed, and a factor on another key, stay.
+        load("[[axis]]\nkey = \"seed\"\nvalues = [1.0, 2.0]\n").unwrap();
+        load("[[axis]]\nkey = \"friction.fs\"\nrelative = true\nvalues = [1.0, 2.0]\n").unwrap();
+        let e = load("[[axis]]\nkey = \"controller.kp[0]\"\nrange = { start = 100, stop = 200, steps = 1 }\n")
+            .unwrap_err();
+        assert!(
+            e.contains("axis[0].range")
+                && e.contains("{ start = 100, stop = 200, steps = 1 }")
+                && e.contains("`values = [100]`")
+                && e.contains("steps >= 2"),
+            "{e}"
+        );
+        // One step of one end is that value; random mode draws on [start, stop].
+        let s = load(
+            "[[axis]]\nkey = \"plant.q0[1]\"\nrange = { start = 0.25, stop = 0.25, steps = 1 }\n",
+        )
+        .unwrap();
+        assert_eq!((s.total_runs(), s.values(0)), (1, vec![0.25]));
+        load("mode = \"random\"\nsamples = 2\n[[axis]]\nkey = \"plant.q0[1]\"\nrange = { start = 0.1, stop = 0.2, steps = 1 }\n").unwrap();
+    }
+
+    #[test]
+    fn a_factor_on_an_integer_key_out_of_range_says_the_value_after_it() {
+        let base =
+            Scenario::from_toml_str("duration = 0.1\n[sensor]\ncounts_per_rev = 1000\n", "t")
+                .unwrap();
+        let mut v = toml::Value::try_from(&base.spec).unwrap();
+        let e = set(&mut v, "sensor.counts_per_rev", 1e20, true).unwrap_err();
+        assert!(
+            e.contains("1e20 x the base's 1000 gives 1e23, and an integer key")
+                && e.contains("(2^53 - 1)"),
+            "{e}"
+        );
+        set(&mut v, "sensor.counts_per_rev", 1.0015, true).unwrap();
+        assert_eq!(v["sensor"]["counts_per_rev"].as_integer(), Some(1002));
     }
 
     #[test]

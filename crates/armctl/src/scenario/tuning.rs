@@ -763,6 +763,24 @@ high = 10.0
     }
 
     #[test]
+    fn a_set_seed_is_exact_up_to_2_pow_53_minus_1() {
+        let with = |seed: &str| {
+            let text = GOOD.replace("\"friction.fs\" = 2.0", &format!("\"seed\" = {seed}"));
+            Tuning::from_bytes(text.as_bytes(), "t.toml", &load).map_err(|e| e.to_string())
+        };
+        let t = with("9007199254740991").unwrap();
+        assert_eq!(t.train[0].scenario.spec.seed, 9_007_199_254_740_991);
+        // 2^53 + 1 reads as the f64 2^53: refused, not run as 2^53.
+        for seed in ["9007199254740993", "9007199254740992"] {
+            let e = with(seed).unwrap_err();
+            assert!(
+                e.contains("train[0].set.\"seed\"") && e.contains("9007199254740991 (2^53 - 1)"),
+                "{seed}: {e}"
+            );
+        }
+    }
+
+    #[test]
     fn one_value_named_twice_is_refused_in_parameters_and_set() {
         let twice_param = GOOD.replace(
             "high = 10.0\n",
