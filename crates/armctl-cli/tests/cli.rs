@@ -938,6 +938,119 @@ fn compare_writes_the_table_and_rejects_unknown_controllers() {
     assert!(!dir.join("bad").exists());
 }
 
+/// Every file under `dir` (links not followed) with its bytes, sorted.
+#[cfg(unix)]
+fn tree(dir: &std::path::Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut todo = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let t = std::fs::symlink_metadata(&p).unwrap().file_type();
+            if t.is_dir() {
+                todo.push(p);
+            } else if t.is_file() {
+                let bytes = std::fs::read(&p).unwrap();
+                out.push((p.strip_prefix(dir).unwrap().to_path_buf(), bytes));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+#[cfg(unix)]
+fn a_symbolic_link_inside_the_output_directory_is_never_followed() {
+    // Was followed: compare overwrote elsewhere/pd/trajectory.csv and made
+    // elsewhere/ctc/; after an unfinished manifest, run removed
+    // elsewhere/*/trajectory.csv and their directories.
+    let dir = tmp("linked-runs");
+    let f = write(
+        &dir,
+        "s.toml",
+        b"duration = 0.2\n[plant]\nq0 = [0.2, 0.2]\n[sim]\ncontrol_period = 0.001\n",
+    );
+    let out = dir.join("out");
+    let elsewhere = dir.join("elsewhere");
+    std::fs::create_dir_all(elsewhere.join("pd")).unwrap();
+    std::fs::create_dir_all(elsewhere.join("ctc")).unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(elsewhere.join("pd/trajectory.csv"), "user data").unwrap();
+    std::fs::write(elsewhere.join("pd/notes.txt"), "keep").unwrap();
+    std::fs::write(elsewhere.join("ctc/trajectory.csv"), "more data").unwrap();
+    std::os::unix::fs::symlink("../elsewhere", out.join("runs")).unwrap();
+    let before = tree(&elsewhere);
+    let link = out.join("runs");
+    let refused = |err: &str| {
+        assert!(
+            err.contains(&format!(
+                "{}: a symbolic link to ../elsewhere inside the output directory",
+                link.display()
+            )) && err.contains("remove the link"),
+            "{err}"
+        );
+    };
+    let err = exits(
+        2,
+        armctl()
+            .arg("compare")
+            .arg(&f)
+            .arg("--out")
+            .arg(&out)
+            .args(["--controllers", "pd,ctc"]),
+    );
+    refused(&err);
+    assert_eq!(names(&out), ["runs"], "nothing written");
+    assert_eq!(tree(&elsewhere), before);
+    // An unfinished output's cleanup (every name any command writes, with
+    // compare's runs/*/trajectory.csv) removes nothing through the link.
+    let unfinished = r#"{"command": "compare", "complete": false, "files": []}"#;
+    write(&out, "manifest.json", unfinished.as_bytes());
+    let err = exits(
+        2,
+        armctl()
+            .arg("run")
+            .arg(&f)
+            .arg("--out")
+            .arg(&out)
+            .arg("--no-plots"),
+    );
+    refused(&err);
+    assert_eq!(
+        std::fs::read_to_string(out.join("manifest.json")).unwrap(),
+        unfinished
+    );
+    assert_eq!(names(&out), ["manifest.json", "runs"]);
+    assert_eq!(tree(&elsewhere), before);
+    // A complete run's output writes nothing below runs/: the link stays.
+    std::fs::remove_file(out.join("manifest.json")).unwrap();
+    exits(
+        0,
+        armctl()
+            .arg("run")
+            .arg(&f)
+            .arg("--out")
+            .arg(&out)
+            .arg("--no-plots"),
+    );
+    assert_eq!(tree(&elsewhere), before);
+    // The output directory itself may be a link to a directory.
+    let real = dir.join("real");
+    std::fs::create_dir_all(&real).unwrap();
+    std::os::unix::fs::symlink("real", dir.join("via")).unwrap();
+    exits(
+        0,
+        armctl()
+            .arg("compare")
+            .arg(&f)
+            .arg("--out")
+            .arg(dir.join("via"))
+            .args(["--controllers", "pd,ctc"]),
+    );
+    assert!(real.join("runs/ctc/trajectory.csv").is_file());
+}
+
 #[test]
 fn sweep_and_merge_from_the_command_line() {
     let dir = tmp("sweep");

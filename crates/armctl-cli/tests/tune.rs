@@ -579,3 +579,46 @@ fn a_box_the_scenario_refuses_everywhere_exits_2_before_writing() {
     );
     assert!(!d.join("out").exists());
 }
+
+#[test]
+#[cfg(unix)]
+fn tune_through_a_linked_tuned_directory_is_refused_and_touches_nothing() {
+    // Was followed: tune overwrote els/pd.toml, the user's notes.
+    let d = tmp("linked-tuned");
+    setup(&d);
+    let file = d.join("one.toml");
+    std::fs::write(
+        &file,
+        one_case_tuning("budget = 1\ncontrollers = [\"pd\"]\n", "base.toml"),
+    )
+    .unwrap();
+    let out = d.join("out");
+    let els = d.join("els");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::create_dir_all(&els).unwrap();
+    std::fs::write(els.join("pd.toml"), "my notes").unwrap();
+    std::os::unix::fs::symlink("../els", out.join("tuned")).unwrap();
+    let o = run_tune(&file, &out, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!(
+            "{}: a symbolic link to ../els",
+            out.join("tuned").display()
+        )) && err.contains("remove the link"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(els.join("pd.toml")).unwrap(), b"my notes");
+    assert_eq!(std::fs::read_dir(&els).unwrap().count(), 1);
+    let mut names: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["tuned"], "nothing written");
+    // With the link gone, the same command writes a real tuned/.
+    std::fs::remove_file(out.join("tuned")).unwrap();
+    tune_ok(&file, &out, &[]);
+    assert!(out.join("tuned/pd.toml").is_file());
+    assert_eq!(std::fs::read(els.join("pd.toml")).unwrap(), b"my notes");
+}

@@ -7,7 +7,10 @@
 //!    replace one of the command's input files, a prepared Slurm sweep's
 //!    directory (which only the merge of its own shards writes), or one
 //!    that another process is writing (it takes an exclusive advisory lock on the directory, held
-//!    until the output is finished or dropped); then it marks the directory
+//!    until the output is finished or dropped), or where a file to be
+//!    written or removed is below a symbolic link inside the directory
+//!    (`runs -> ../elsewhere`: never followed; [`OutputDir::create`]
+//!    refuses a name listed later the same way); then it marks the directory
 //!    incomplete (`manifest.json` with `"complete": false`, written before
 //!    anything else is touched, listing every file to be removed) and
 //!    removes every file of an earlier output there: the names the command
@@ -401,6 +404,46 @@ fn refuse_inputs(dir: &Path, command: &str, stale: &[Stale], inputs: &[&Path]) -
     Ok(())
 }
 
+/// Refuses (a bad-input error) writing or removing `rel` inside `dir` where
+/// a directory between the two (`runs` of `runs/pd/trajectory.csv`) is a
+/// symbolic link: following it would write (or remove) files outside the
+/// output directory. The file's own name may be a link (it is replaced:
+/// the link goes, not what it points to), and so may `dir` itself (the
+/// user's path to the output directory).
+fn refuse_linked(dir: &Path, rel: &str) -> Result<()> {
+    let components: Vec<Component> = Path::new(rel).components().collect();
+    let mut path = dir.to_path_buf();
+    for c in &components[..components.len().saturating_sub(1)] {
+        path.push(c);
+        match std::fs::symlink_metadata(&path) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = match std::fs::read_link(&path) {
+                    Ok(t) => format!(" to {}", echo(&t.display().to_string())),
+                    Err(_) => String::new(),
+                };
+                return Err(Error::Input {
+                    file: echo(&path.display().to_string()),
+                    message: format!(
+                        "a symbolic link{target} inside the output directory {}, where armctl writes (or removes) {}: armctl never writes, makes directories or removes files through a link inside its output directory (it would touch files outside it); remove the link (what it points to stays) or give another output directory",
+                        echo(&dir.display().to_string()),
+                        echo(rel)
+                    ),
+                });
+            }
+            Ok(_) => {}
+            // Absent (made by armctl, as a directory, with all below it),
+            // or not a directory (creating the file fails, naming it).
+            Err(_) => break,
+        }
+    }
+    Ok(())
+}
+
+/// [`refuse_linked`] for every file an output replaces.
+fn refuse_links(dir: &Path, stale: &[Stale]) -> Result<()> {
+    stale.iter().try_for_each(|s| refuse_linked(dir, &s.name))
+}
+
 /// A scenario's input files, for [`OutputDir::begin`]'s `inputs`: `file`
 /// (the scenario as given) and the URDF it reads (`plant.urdf`, its
 /// absolute path once the scenario is loaded), if any.
@@ -564,7 +607,9 @@ pub fn check_inputs(dir: &Path, command: &str, owned: &[String], inputs: &[&Path
     refuse_non_directory(dir)?;
     crate::slurm::refuse_prepared(dir, command)?;
     let old = read_old(dir);
-    refuse_inputs(dir, command, &stale_files(dir, &old, owned), inputs)?;
+    let stale = stale_files(dir, &old, owned);
+    refuse_links(dir, &stale)?;
+    refuse_inputs(dir, command, &stale, inputs)?;
     // Released at once: a probe, so that a second writer is refused before
     // it computes rather than when it would begin writing.
     lock_dir(dir).map(drop)
@@ -647,7 +692,9 @@ impl OutputDir {
         refuse_non_directory(dir)?;
         refuse_slurm()?;
         let before = read_old(dir);
-        refuse_inputs(dir, command, &stale_files(dir, &before, owned), inputs)?;
+        let stale = stale_files(dir, &before, owned);
+        refuse_links(dir, &stale)?;
+        refuse_inputs(dir, command, &stale, inputs)?;
         std::fs::create_dir_all(dir).map_err(out_path(dir))?;
         let lock = lock_dir(dir)?;
         // Again under the lock: a writer that held it may have changed the
@@ -655,6 +702,7 @@ impl OutputDir {
         refuse_slurm()?;
         let old = read_old(dir);
         let stale = stale_files(dir, &old, owned);
+        refuse_links(dir, &stale)?;
         refuse_inputs(dir, command, &stale, inputs)?;
         // Incomplete from here on, before any old file goes: the manifest
         // lists every file still to be removed. The first file written
@@ -752,7 +800,9 @@ impl OutputDir {
     /// manifest, which the next output here reads. [`Self::adopt`] lists
     /// them in this manifest once the part is finished.
     pub fn part(&self, sub: &str) -> Result<()> {
-        self.list(&format!("{sub}/{MANIFEST}"))
+        let rel = format!("{sub}/{MANIFEST}");
+        refuse_linked(&self.dir, &rel)?;
+        self.list(&rel)
     }
 
     /// Creates `rel` (a new file in place of any old one) for writing as it
@@ -761,6 +811,9 @@ impl OutputDir {
     /// [`Self::finish`] not be reached) if writing fails.
     pub fn create(&self, rel: &str) -> Result<std::fs::File> {
         debug_assert!(is_inside(rel), "{rel}");
+        // Before anything is made: a name not known at begin (a file listed
+        // since) below a link inside the directory is refused.
+        refuse_linked(&self.dir, rel)?;
         let path = self.dir.join(rel);
         if let Some(p) = path.parent() {
             std::fs::create_dir_all(p).map_err(io(p))?;
@@ -775,9 +828,10 @@ impl OutputDir {
     /// manifest. If writing fails, the partial file is removed.
     pub fn write(&self, rel: &str, bytes: &[u8]) -> Result<()> {
         let path = self.dir.join(rel);
-        let written = self
-            .create(rel)
-            .and_then(|mut f| f.write_all(bytes).map_err(io(&path)));
+        // Removed only if it was created: a name refused by `create` (below
+        // a link) is not removed through the link either.
+        let mut file = self.create(rel)?;
+        let written = file.write_all(bytes).map_err(io(&path));
         if written.is_err() {
             let _ = std::fs::remove_file(&path);
         }
@@ -1107,6 +1161,157 @@ mod tests {
             );
             assert!(!d.join("nowhere").exists());
         }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// `elsewhere/pd/trajectory.csv` and `elsewhere/pd/notes.txt`: the
+    /// user's files outside an output directory `d/out`, whose `runs` is a
+    /// symbolic link to `elsewhere`.
+    #[cfg(unix)]
+    fn linked_runs(d: &Path) -> (PathBuf, PathBuf) {
+        let out = d.join("out");
+        let elsewhere = d.join("elsewhere");
+        std::fs::create_dir_all(elsewhere.join("pd")).unwrap();
+        std::fs::create_dir_all(&out).unwrap();
+        std::fs::write(elsewhere.join("pd/trajectory.csv"), "user data").unwrap();
+        std::fs::write(elsewhere.join("pd/notes.txt"), "keep").unwrap();
+        std::os::unix::fs::symlink("../elsewhere", out.join("runs")).unwrap();
+        (out, elsewhere)
+    }
+
+    #[cfg(unix)]
+    fn untouched(elsewhere: &Path) {
+        assert_eq!(
+            files_under(elsewhere),
+            ["pd/notes.txt", "pd/trajectory.csv"]
+        );
+        assert_eq!(
+            std::fs::read(elsewhere.join("pd/trajectory.csv")).unwrap(),
+            b"user data"
+        );
+        assert_eq!(
+            std::fs::read(elsewhere.join("pd/notes.txt")).unwrap(),
+            b"keep"
+        );
+    }
+
+    #[cfg(unix)]
+    fn is_link_refusal(e: &Error, link: &Path) {
+        assert!(e.is_bad_input(), "{e}");
+        let m = e.to_string();
+        assert!(
+            m.starts_with(&format!(
+                "{}: a symbolic link to ../elsewhere inside the output directory",
+                link.display()
+            )),
+            "{m}"
+        );
+        assert!(m.contains("remove the link"), "{m}");
+    }
+
+    #[test]
+    #[cfg(unix)]
+    fn a_link_below_the_output_directory_is_refused_before_anything_is_touched() {
+        // Was followed: compare overwrote elsewhere/pd/trajectory.csv and
+        // made elsewhere/ctc.
+        let d = tmp("linked-owned");
+        let (out, elsewhere) = linked_runs(&d);
+        let names = crate::compare::compare_files();
+        let e = check_inputs(&out, "compare", &names, &[]).unwrap_err();
+        is_link_refusal(&e, &out.join("runs"));
+        let e = OutputDir::begin(&out, "compare", &names, &[]).unwrap_err();
+        is_link_refusal(&e, &out.join("runs"));
+        assert!(!out.join(MANIFEST).exists());
+        untouched(&elsewhere);
+        // A command that writes nothing below it is not refused.
+        OutputDir::begin(&out, "run", &owned(&crate::RUN_FILES), &[])
+            .unwrap()
+            .finish()
+            .unwrap();
+        untouched(&elsewhere);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    #[cfg(unix)]
+    fn the_cleanup_of_an_earlier_output_removes_nothing_through_a_link() {
+        // An unfinished output (every name any command writes goes, with
+        // compare's runs/*/trajectory.csv) and a complete one listing
+        // runs/pd/trajectory.csv: both refused, the files outside stay.
+        let manifests = [
+            r#"{"command": "compare", "complete": false, "files": []}"#,
+            r#"{"command": "compare", "complete": true, "files": [{"path": "runs/pd/trajectory.csv", "bytes": 9}]}"#,
+            r#"{"command": "run", "comp"#,
+        ];
+        for (k, manifest) in manifests.into_iter().enumerate() {
+            let d = tmp(&format!("linked-stale-{k}"));
+            let (out, elsewhere) = linked_runs(&d);
+            std::fs::write(out.join(MANIFEST), manifest).unwrap();
+            let names = owned(&crate::RUN_FILES);
+            let e = check_inputs(&out, "run", &names, &[]).unwrap_err();
+            is_link_refusal(&e, &out.join("runs"));
+            let e = OutputDir::begin(&out, "run", &names, &[]).unwrap_err();
+            is_link_refusal(&e, &out.join("runs"));
+            assert_eq!(
+                std::fs::read_to_string(out.join(MANIFEST)).unwrap(),
+                manifest
+            );
+            untouched(&elsewhere);
+            let _ = std::fs::remove_dir_all(&d);
+        }
+    }
+
+    #[test]
+    #[cfg(unix)]
+    fn a_file_listed_later_below_a_link_is_refused_and_nothing_made_there() {
+        let d = tmp("linked-later");
+        let (out, elsewhere) = linked_runs(&d);
+        let dir = OutputDir::begin(&out, "reproduce", &owned(&["report.md"]), &[]).unwrap();
+        for rel in ["runs/pd/trajectory.csv", "runs/ctc/trajectory.csv"] {
+            let e = dir.write(rel, b"x").unwrap_err();
+            is_link_refusal(&e, &out.join("runs"));
+            let e = dir.create(rel).unwrap_err();
+            is_link_refusal(&e, &out.join("runs"));
+        }
+        let e = dir.part("runs/pd").unwrap_err();
+        is_link_refusal(&e, &out.join("runs"));
+        untouched(&elsewhere);
+        let m = read_manifest(&out).unwrap();
+        assert!(
+            !m.files.iter().any(|f| f.path.starts_with("runs/")),
+            "{m:?}"
+        );
+        // The rest of the output is written.
+        dir.write("report.md", b"#").unwrap();
+        dir.finish().unwrap();
+        untouched(&elsewhere);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    #[cfg(unix)]
+    fn the_output_directory_may_be_a_link_and_a_linked_file_is_replaced_not_followed() {
+        let d = tmp("linked-top");
+        let real = d.join("real");
+        std::fs::create_dir_all(&real).unwrap();
+        let top = d.join("top");
+        std::os::unix::fs::symlink("real", &top).unwrap();
+        let victim = d.join("victim.txt");
+        std::fs::write(&victim, "keep").unwrap();
+        std::fs::create_dir_all(real.join("sub")).unwrap();
+        std::os::unix::fs::symlink(&victim, real.join("a.txt")).unwrap();
+        std::os::unix::fs::symlink(&victim, real.join("sub/b.txt")).unwrap();
+        let dir = OutputDir::begin(&top, "run", &owned(&["a.txt", "sub/b.txt"]), &[]).unwrap();
+        dir.write("a.txt", b"new").unwrap();
+        dir.write("sub/b.txt", b"new").unwrap();
+        dir.finish().unwrap();
+        check_whole(&top, &["run"], &["a.txt", "sub/b.txt"]).unwrap();
+        assert!(!std::fs::symlink_metadata(real.join("a.txt"))
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(std::fs::read(real.join("sub/b.txt")).unwrap(), b"new");
+        assert_eq!(std::fs::read(&victim).unwrap(), b"keep");
         let _ = std::fs::remove_dir_all(&d);
     }
 
