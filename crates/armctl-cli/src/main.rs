@@ -435,6 +435,14 @@ fn bad_input(e: impl Into<armctl_report::Error>) -> anyhow::Error {
     }
 }
 
+/// rayon's global pool (`compare`'s and `reproduce`'s) set to every core
+/// (at most 256) or a valid RAYON_NUM_THREADS; a bad one is exit code 2.
+fn global_threads() -> anyhow::Result<()> {
+    report::sweep::set_global_threads()
+        .map(drop)
+        .map_err(bad_input)
+}
+
 fn sweep(
     file: &Path,
     out: &Path,
@@ -835,7 +843,7 @@ fn main() -> ExitCode {
             out,
             no_plots,
         } => run(&file, &out, no_plots),
-        Command::Reproduce { out } => reproduce(&out),
+        Command::Reproduce { out } => global_threads().and_then(|()| reproduce(&out)),
         Command::Sweep {
             file,
             out,
@@ -880,7 +888,7 @@ fn main() -> ExitCode {
             out,
             controllers,
             tuned,
-        } => compare(&file, &out, controllers, tuned.as_deref()),
+        } => global_threads().and_then(|()| compare(&file, &out, controllers, tuned.as_deref())),
         Command::Tune {
             file,
             controllers,

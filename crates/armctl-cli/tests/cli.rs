@@ -1052,6 +1052,73 @@ fn a_symbolic_link_inside_the_output_directory_is_never_followed() {
 }
 
 #[test]
+fn rayon_num_threads_is_checked_like_threads_and_never_past_256() {
+    // Was taken unchecked: RAYON_NUM_THREADS=3000 ran a sweep of 6 runs on
+    // 3000 threads (63 s instead of 0.1 s).
+    let dir = tmp("rayon-threads");
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.1\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"pd\"\n",
+    );
+    let sweep = write(
+        &dir,
+        "s.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 400.0]\n",
+    );
+    let tuning = write(
+        &dir,
+        "t.toml",
+        b"budget = 1\ncontrollers = [\"pd\"]\n[[train]]\nname = \"a\"\nscenario = \"base.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n",
+    );
+    let base = dir.join("base.toml");
+    let commands: [(&str, &std::path::Path, &[&str]); 3] = [
+        ("sweep", &sweep, &[]),
+        ("tune", &tuning, &[]),
+        ("compare", &base, &["--controllers", "pd"]),
+    ];
+    for bad in ["3000", "257", "0", "-1", "+2", " 2", "02", "two", ""] {
+        for (command, file, extra) in commands {
+            let out = dir.join(format!("out-{command}"));
+            let err = exits(
+                2,
+                armctl()
+                    .env("RAYON_NUM_THREADS", bad)
+                    .arg(command)
+                    .arg(file)
+                    .args(extra)
+                    .arg("--out")
+                    .arg(&out),
+            );
+            assert!(
+                err.contains(&format!("the environment variable RAYON_NUM_THREADS: is `{bad}`, which is not a whole number in [1, 256]")),
+                "{command} {bad:?}: {err}"
+            );
+            assert!(!out.exists(), "{command} {bad:?}: nothing written");
+        }
+    }
+    // A valid value is taken; --threads wins over the variable.
+    for (env, extra) in [("1", &[][..]), ("3000", &["--threads", "2"][..])] {
+        for (command, file, more) in commands {
+            if command == "compare" && !extra.is_empty() {
+                continue;
+            }
+            exits(
+                0,
+                armctl()
+                    .env("RAYON_NUM_THREADS", env)
+                    .arg(command)
+                    .arg(file)
+                    .args(more)
+                    .args(extra)
+                    .arg("--out")
+                    .arg(dir.join(format!("ok-{command}-{env}"))),
+            );
+        }
+    }
+}
+
+#[test]
 fn sweep_and_merge_from_the_command_line() {
     let dir = tmp("sweep");
     write(

@@ -202,6 +202,7 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
             ));
         }
     }
+    let threads = worker_threads(opts.threads)?;
     let total = sweep.total_runs();
     if let Some((k, n)) = opts.shard {
         if n == 0 || k == 0 || k > n {
@@ -242,14 +243,10 @@ pub fn run_sweep(sweep: &Sweep, out: &Path, opts: &SweepOptions) -> Result<Sweep
         return Err(io(&csv_path, e));
     }
     let header_len = line.len() as u64;
-    let pool = {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(t) = opts.threads {
-            b = b.num_threads(t.max(1));
-        }
-        b.build()
-            .map_err(|e| Error::invalid("--threads", opts.threads.unwrap_or(0), e.to_string()))?
-    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::invalid("--threads", threads, e.to_string()))?;
     // Workers take the runs in index order from a shared counter (no
     // barrier between batches, so no core waits for the slowest run of a
     // batch) and hand each finished row to an in-order writer: the rows
@@ -440,6 +437,52 @@ fn check_row(line: &str, columns: usize, status_at: usize) -> std::result::Resul
 
 /// Most worker threads a sweep accepts.
 pub const MAX_THREADS: usize = 256;
+
+/// The environment variable rayon reads for its thread count.
+pub const THREADS_VAR: &str = "RAYON_NUM_THREADS";
+
+/// The worker threads of a parallel command: `given` (`--threads`, checked
+/// by the caller), else [`THREADS_VAR`] where it is set (a plain decimal
+/// in [1, MAX_THREADS]; anything else is a bad-input error naming the
+/// variable), else the cores (`available_parallelism`), at most
+/// MAX_THREADS. Given to rayon explicitly: left to itself, rayon takes the
+/// variable unchecked (3000 threads for a sweep of 6 runs), ignores a
+/// value it cannot parse, and takes every core past 256.
+pub fn worker_threads(given: Option<usize>) -> Result<usize> {
+    if let Some(t) = given {
+        return Ok(t);
+    }
+    if let Some(v) = std::env::var_os(THREADS_VAR) {
+        let text = v.to_string_lossy();
+        let plain = !text.is_empty()
+            && text.bytes().all(|b| b.is_ascii_digit())
+            && (text.len() == 1 || !text.starts_with('0'));
+        return match text.parse::<usize>() {
+            Ok(n) if plain && (1..=MAX_THREADS).contains(&n) => Ok(n),
+            _ => Err(Error::Input {
+                file: format!("the environment variable {THREADS_VAR}"),
+                message: format!(
+                    "is `{}`, which is not a whole number in [1, {MAX_THREADS}] (a plain decimal: no sign, spaces or leading zeros); set it to one, or unset it to use every core (at most {MAX_THREADS})",
+                    armctl::input::echo(&text)
+                ),
+            }),
+        };
+    }
+    Ok(std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(MAX_THREADS))
+}
+
+/// Sets rayon's global pool (the one `compare` and `reproduce` run on) to
+/// [`worker_threads`]`(None)` threads; a bad-input error for a bad
+/// [`THREADS_VAR`]. Once per process (a pool already set stays).
+pub fn set_global_threads() -> Result<usize> {
+    let n = worker_threads(None)?;
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global();
+    Ok(n)
+}
 
 /// Whether [`merge_checked`] compared each row's axis values with the
 /// sweep's own draws.

@@ -290,6 +290,8 @@ fn check_options(opts: &TuneOptions) -> Result<()> {
             ));
         }
     }
+    // A bad RAYON_NUM_THREADS, before anything is computed.
+    crate::sweep::worker_threads(opts.threads)?;
     Ok(())
 }
 
@@ -340,13 +342,11 @@ pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
             Problem::new(tuning, name)?;
         }
     }
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = opts.threads {
-        pool = pool.num_threads(t);
-    }
-    let pool = pool
+    let threads = crate::sweep::worker_threads(opts.threads)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
         .build()
-        .map_err(|e| Error::invalid("--threads", opts.threads.unwrap_or(0), e.to_string()))?;
+        .map_err(|e| Error::invalid("--threads", threads, e.to_string()))?;
     let settings = CmaSettings {
         seed: tuning.spec.seed,
         sigma0: tuning.spec.sigma0,
