@@ -79,7 +79,7 @@ enum Command {
         #[arg(long, default_value = "out/compare")]
         out: PathBuf,
         /// Comma-separated controllers (default: all).
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
         controllers: Option<Vec<String>>,
         /// A directory written by `armctl tune`: its controllers take their tuned gains.
         #[arg(long, value_name = "DIR")]
@@ -91,10 +91,10 @@ enum Command {
         /// Tuning file (TOML).
         file: PathBuf,
         /// Comma-separated controllers (default: the file's `controllers`).
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
         controllers: Option<Vec<String>>,
         /// Evaluations per controller (default: the file's `budget`).
-        #[arg(long)]
+        #[arg(long, value_parser = parse_budget)]
         budget: Option<usize>,
         /// Worker threads, 1 to 256 (default: all cores); the results do not depend on it.
         #[arg(long, allow_hyphen_values = true, value_parser = parse_threads)]
@@ -120,7 +120,7 @@ enum Command {
         shard: Option<String>,
         /// Instead of running, write Slurm job scripts to OUT/slurm: an array of
         /// N tasks, one shard each, and a merge job after it.
-        #[arg(long, value_name = "N")]
+        #[arg(long, value_name = "N", value_parser = parse_tasks)]
         slurm: Option<usize>,
         /// Submit both jobs with sbatch and print their ids.
         #[arg(long, requires = "slurm")]
@@ -187,15 +187,68 @@ enum Command {
     },
 }
 
-/// `--threads N`: a whole number in [1, 256] (clap reports anything else
-/// with this message, exit code 2).
+/// The form of every count on the command line (`--threads`, `--budget`,
+/// `--slurm`, `--shard`'s K and N).
+const PLAIN: &str = "a plain decimal (digits only: no sign, spaces or leading zeros)";
+
+/// `s` as a plain decimal ([`PLAIN`]): Err(true) for one too large for a
+/// count, Err(false) for any other form (`+2`, ` 2`, `02`, `2.0`).
+fn plain_decimal(s: &str) -> Result<usize, bool> {
+    let plain =
+        !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()) && (s == "0" || !s.starts_with('0'));
+    if !plain {
+        return Err(false);
+    }
+    s.parse::<usize>().map_err(|_| true)
+}
+
+/// `--threads N`: a whole number in [1, 256], a plain decimal (clap
+/// reports anything else with this message, exit code 2).
 fn parse_threads(s: &str) -> Result<usize, String> {
     let max = report::sweep::MAX_THREADS;
-    match s.trim().parse::<i128>() {
-        Ok(n) if (1..=max as i128).contains(&n) => Ok(n as usize),
-        Ok(_) => Err(format!("must be in [1, {max}]")),
-        Err(_) => Err(format!("must be a whole number in [1, {max}]")),
+    match plain_decimal(s) {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
+        Ok(_) | Err(true) => Err(format!("must be in [1, {max}]")),
+        Err(false) => Err(format!("must be a whole number in [1, {max}], {PLAIN}")),
     }
+}
+
+/// `--budget N`: a plain decimal; its range (1 to 100 000) is checked with
+/// the tuning file's `budget`.
+fn parse_budget(s: &str) -> Result<usize, String> {
+    let max = armctl::optimize::MAX_BUDGET;
+    plain_decimal(s).map_err(|large| {
+        if large {
+            format!("must be 1 to {max} evaluations per controller")
+        } else {
+            format!("must be a whole number of evaluations per controller (1 to {max}), {PLAIN}")
+        }
+    })
+}
+
+/// `--slurm N`: a plain decimal; its range (1 to the sweep's runs, at most
+/// 10 000) is checked against the sweep.
+fn parse_tasks(s: &str) -> Result<usize, String> {
+    let max = report::slurm::MAX_TASKS;
+    plain_decimal(s).map_err(|large| {
+        if large {
+            format!("must be 1 to {max} array tasks")
+        } else {
+            format!("must be a whole number of array tasks (1 to {max}), {PLAIN}")
+        }
+    })
+}
+
+/// One name of `--controllers a,b`: as written, without spaces around it
+/// (an empty one is refused by the library, naming it).
+fn parse_controller(s: &str) -> Result<String, String> {
+    if s.trim() != s {
+        return Err(
+            "a controller name has no spaces around it: `pd,ctc`, not `pd, ctc` or ` pd`"
+                .to_string(),
+        );
+    }
+    Ok(s.to_string())
 }
 
 /// Errors that map to exit code 2.
@@ -350,17 +403,14 @@ fn compare(
     }
     report::output::check_inputs(out, "compare", &report::compare::compare_files(), &inputs)
         .map_err(bad_input)?;
-    let names: Vec<String> = controllers
-        .unwrap_or_else(|| {
-            armctl_report::compare::ALL_CONTROLLERS
-                .iter()
-                .map(|s| s.to_string())
-                .collect()
-        })
-        .into_iter()
-        // An empty name (`pd,,smc`, `smc,`) is refused by the library, not skipped.
-        .map(|s| s.trim().to_string())
-        .collect();
+    // An empty name (`pd,,smc`, `smc,`) is refused by the library, not
+    // skipped; one with spaces around it by clap (parse_controller).
+    let names: Vec<String> = controllers.unwrap_or_else(|| {
+        armctl_report::compare::ALL_CONTROLLERS
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    });
     let c = armctl_report::compare::compare_with(&scenario, &names, out, &inputs, tuned.as_ref())
         .map_err(bad_input)?;
     for e in &c.entries {
@@ -491,15 +541,8 @@ fn sweep(
 /// `K/N` with K and N plain decimals (`3/10`: no sign, spaces or leading
 /// zeros), one spelling per shard, as the Slurm scripts write it.
 fn parse_shard(s: &str) -> Option<(usize, usize)> {
-    let plain = |t: &str| {
-        (!t.is_empty()
-            && t.bytes().all(|b| b.is_ascii_digit())
-            && (t == "0" || !t.starts_with('0')))
-        .then(|| t.parse::<usize>().ok())
-        .flatten()
-    };
     let (k, n) = s.split_once('/')?;
-    Some((plain(k)?, plain(n)?))
+    Some((plain_decimal(k).ok()?, plain_decimal(n).ok()?))
 }
 
 fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<()> {

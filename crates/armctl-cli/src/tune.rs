@@ -13,12 +13,9 @@ pub fn tune(
     threads: Option<usize>,
 ) -> anyhow::Result<()> {
     let tuning = armctl::scenario::tuning::Tuning::from_path(file).map_err(bad_input)?;
-    let names: Vec<String> = controllers
-        .unwrap_or_else(|| tuning.spec.controllers.clone())
-        .into_iter()
-        // An empty name (`smc,`) is refused by check_options, not skipped.
-        .map(|s| s.trim().to_string())
-        .collect();
+    // An empty name (`smc,`) is refused by check_options, not skipped; one
+    // with spaces around it by clap (parse_controller).
+    let names: Vec<String> = controllers.unwrap_or_else(|| tuning.spec.controllers.clone());
     let Some(budget) = budget.or(tuning.spec.budget) else {
         return Err(bad_message(format!(
             "--budget: not given, and {} has no `budget`",

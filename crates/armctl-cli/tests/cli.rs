@@ -1119,6 +1119,138 @@ fn rayon_num_threads_is_checked_like_threads_and_never_past_256() {
 }
 
 #[test]
+fn counts_on_the_command_line_are_plain_decimals_and_names_have_no_spaces() {
+    // Were accepted: --threads " 2", "+2", "02"; --budget +5; --slurm +2;
+    // --controllers " pd" (--shard refused such forms).
+    let dir = tmp("plain-counts");
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.1\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"pd\"\n",
+    );
+    let sweep = write(
+        &dir,
+        "s.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 400.0]\n",
+    );
+    let tuning = write(
+        &dir,
+        "t.toml",
+        b"budget = 1\ncontrollers = [\"pd\"]\n[[train]]\nname = \"a\"\nscenario = \"base.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n",
+    );
+    let base = dir.join("base.toml");
+    let plain = "a plain decimal (digits only: no sign, spaces or leading zeros)";
+    let out = dir.join("out");
+    for bad in [" 2", "2 ", "+2", "02", "2.0", "0x2", "２"] {
+        let cases: [(&str, &std::path::Path, &str, &str); 4] = [
+            (
+                "sweep",
+                &sweep,
+                "--threads",
+                "must be a whole number in [1, 256], ",
+            ),
+            (
+                "tune",
+                &tuning,
+                "--threads",
+                "must be a whole number in [1, 256], ",
+            ),
+            (
+                "tune",
+                &tuning,
+                "--budget",
+                "must be a whole number of evaluations per controller (1 to 100000), ",
+            ),
+            (
+                "sweep",
+                &sweep,
+                "--slurm",
+                "must be a whole number of array tasks (1 to 10000), ",
+            ),
+        ];
+        for (command, file, option, want) in cases {
+            let err = exits(
+                2,
+                armctl()
+                    .arg(command)
+                    .arg(file)
+                    .arg(option)
+                    .arg(bad)
+                    .arg("--out")
+                    .arg(&out),
+            );
+            assert!(
+                err.contains(&format!("invalid value '{bad}' for '{option}"))
+                    && err.contains(&format!("{want}{plain}")),
+                "{command} {option} {bad:?}: {err}"
+            );
+            assert!(!out.exists(), "{command} {option} {bad:?}");
+        }
+    }
+    // Past any count: the range, as for a value just past it.
+    let err = exits(
+        2,
+        armctl()
+            .arg("tune")
+            .arg(&tuning)
+            .args(["--budget", "99999999999999999999999"])
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(
+        err.contains("must be 1 to 100000 evaluations per controller"),
+        "{err}"
+    );
+    let err = exits(
+        2,
+        armctl()
+            .arg("sweep")
+            .arg(&sweep)
+            .args(["--threads", "99999999999999999999999"])
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(err.contains("must be in [1, 256]"), "{err}");
+    for bad in [" pd", "pd ", "pd, ctc"] {
+        for (command, file) in [("compare", &base), ("tune", &tuning)] {
+            let err = exits(
+                2,
+                armctl()
+                    .arg(command)
+                    .arg(file)
+                    .args(["--controllers", bad])
+                    .arg("--out")
+                    .arg(&out),
+            );
+            assert!(
+                err.contains("a controller name has no spaces around it"),
+                "{command} {bad:?}: {err}"
+            );
+            assert!(!out.exists(), "{command} {bad:?}");
+        }
+    }
+    // The plain forms are taken.
+    exits(
+        0,
+        armctl()
+            .arg("tune")
+            .arg(&tuning)
+            .args(["--budget", "1", "--threads", "2", "--controllers", "pd"])
+            .arg("--out")
+            .arg(dir.join("t")),
+    );
+    exits(
+        0,
+        armctl()
+            .arg("sweep")
+            .arg(&sweep)
+            .args(["--threads", "10"])
+            .arg("--out")
+            .arg(dir.join("s")),
+    );
+}
+
+#[test]
 fn sweep_and_merge_from_the_command_line() {
     let dir = tmp("sweep");
     write(
