@@ -870,13 +870,22 @@ fn main() -> ExitCode {
             // echo the argument: shortened like every other message.
             let text = shorten_args(&e.render().to_string());
             // (`--help` and `--version` on standard output, as clap does;
-            // one that cannot be written is dropped, as clap drops it.)
+            // one that cannot be written is the I/O error of any command's
+            // output, exit code 1; an error standard error cannot take is
+            // dropped: there is nowhere else to tell it.)
             use std::io::Write as _;
-            let _ = if e.use_stderr() {
-                std::io::stderr().lock().write_all(text.as_bytes())
+            if e.use_stderr() {
+                let _ = std::io::stderr().lock().write_all(text.as_bytes());
             } else {
-                std::io::stdout().lock().write_all(text.as_bytes())
-            };
+                let mut stdout = std::io::stdout().lock();
+                if let Err(w) = stdout
+                    .write_all(text.as_bytes())
+                    .and_then(|()| stdout.flush())
+                {
+                    note!("error: writing to standard output: {w}");
+                    return ExitCode::from(1);
+                }
+            }
             return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
         }
     };

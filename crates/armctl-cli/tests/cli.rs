@@ -2259,6 +2259,30 @@ fn an_unwritable_standard_output_or_error_is_an_error_not_a_panic() {
     let err = exits(1, armctl().arg("check").arg(&scenario).stdout(full()));
     assert!(err.contains("writing to standard output"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
+    // So do --help and --version (were exit 0, the text dropped).
+    for args in [
+        &["--help"][..],
+        &["--version"],
+        &["run", "--help"],
+        &["help"],
+    ] {
+        let err = exits(1, armctl().args(args).stdout(full()));
+        assert!(
+            err.starts_with("error: writing to standard output: No space left on device"),
+            "{args:?}: {err}"
+        );
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let err = exits(1, armctl().args(args).stdout(writer));
+        assert!(
+            err.contains("writing to standard output"),
+            "{args:?}: {err}"
+        );
+        assert!(
+            armctl().args(args).output().unwrap().status.success(),
+            "{args:?}"
+        );
+    }
     // Into a pipe nobody reads.
     let (reader, writer) = std::io::pipe().unwrap();
     drop(reader);
