@@ -854,6 +854,21 @@ impl Scenario {
         let mut path = PathBuf::from(&urdf);
         if path.is_relative() {
             if let Some(dir) = Path::new(&self.source).parent() {
+                // The scenario's path is known here as text (its label): a
+                // directory whose path is not UTF-8 is shown with U+FFFD,
+                // a path that does not exist. Refused saying so (not "No
+                // such file" for a file that is there); a directory whose
+                // name holds U+FFFD itself exists and is taken.
+                if self.source.contains(char::REPLACEMENT_CHARACTER) && !dir.is_dir() {
+                    return Err(Error::invalid(
+                        "plant.urdf",
+                        format!("{urdf:?}"),
+                        format!(
+                            "is relative to the scenario file's directory, whose path is not valid UTF-8 ({}, U+FFFD shown for the bytes that are not): armctl resolves plant.urdf and records its absolute path as text (scenario.toml is UTF-8), so it cannot be used from there; move the files to a directory whose path is UTF-8, or give plant.urdf as an absolute path",
+                            echo(&dir.display().to_string())
+                        ),
+                    ));
+                }
                 path = dir.join(path);
             }
         }
@@ -887,7 +902,17 @@ impl Scenario {
             ),
         };
         // (The URDF reader refuses a chain of more than MAX_JOINTS joints.)
-        self.spec.plant.urdf = Some(path.display().to_string());
+        let Some(absolute) = path.to_str() else {
+            return Err(Error::invalid(
+                "plant.urdf",
+                format!("{urdf:?}"),
+                format!(
+                    "resolves to {}, whose path is not valid UTF-8 (U+FFFD shown for the bytes that are not): armctl records the URDF's absolute path as text (scenario.toml is UTF-8); move it to (or link it from) a path that is UTF-8",
+                    echo(&path.display().to_string())
+                ),
+            ));
+        };
+        self.spec.plant.urdf = Some(absolute.to_string());
         self.spec.plant.preset = PlantPreset::Urdf;
         self.chain = Some(chain);
         Ok(())

@@ -462,3 +462,50 @@ fn an_empty_or_directory_plant_urdf_names_the_key() {
         );
     }
 }
+
+#[test]
+#[cfg(unix)]
+fn a_urdf_beside_a_scenario_in_a_directory_whose_path_is_not_utf8_is_refused_saying_so() {
+    // Was "cannot read nonutf\u{fffd}/arm.urdf: No such file or directory"
+    // for a file that is there.
+    use std::os::unix::ffi::OsStrExt as _;
+    let root = std::env::temp_dir().join(format!("armctl-nonutf8-{}", std::process::id()));
+    let odd = root.join(std::ffi::OsStr::from_bytes(b"nonutf\xff"));
+    std::fs::create_dir_all(&odd).unwrap();
+    let urdf = two_link_urdf(&[]);
+    let body = "duration = 0.5\n[plant]\nurdf = \"arm.urdf\"\n[controller]\nkind = \"pd\"\n";
+    std::fs::write(odd.join("arm.urdf"), &urdf).unwrap();
+    std::fs::write(odd.join("s.toml"), body).unwrap();
+    let e = Scenario::from_path(&odd.join("s.toml")).unwrap_err();
+    assert!(e.is_bad_input(), "{e}");
+    let m = e.to_string();
+    assert!(
+        m.contains("plant.urdf")
+            && m.contains("whose path is not valid UTF-8 (")
+            && m.contains("nonutf\u{fffd}")
+            && m.contains("move the files to a directory whose path is UTF-8"),
+        "{m}"
+    );
+    assert!(!m.contains("No such file"), "{m}");
+    // A URDF reached through a link into that directory: refused too (its
+    // absolute path is recorded as text).
+    let plain = root.join("plain");
+    std::fs::create_dir_all(&plain).unwrap();
+    std::os::unix::fs::symlink(odd.join("arm.urdf"), plain.join("arm.urdf")).unwrap();
+    std::fs::write(plain.join("s.toml"), body).unwrap();
+    let m = Scenario::from_path(&plain.join("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.contains("plant.urdf") && m.contains("whose path is not valid UTF-8"),
+        "{m}"
+    );
+    // A directory whose name holds U+FFFD itself (valid UTF-8) is taken.
+    let fffd = root.join("with\u{fffd}");
+    std::fs::create_dir_all(&fffd).unwrap();
+    std::fs::write(fffd.join("arm.urdf"), &urdf).unwrap();
+    std::fs::write(fffd.join("s.toml"), body).unwrap();
+    let s = Scenario::from_path(&fffd.join("s.toml")).unwrap();
+    assert_eq!(s.joints(), 2);
+    std::fs::remove_dir_all(&root).unwrap();
+}
