@@ -209,6 +209,13 @@ fn parse_threads(s: &str) -> Result<usize, String> {
     match plain_decimal(s) {
         Ok(n) if (1..=max).contains(&n) => Ok(n),
         Ok(_) | Err(true) => Err(format!("must be in [1, {max}]")),
+        // A negative count is out of range (`-1`), said as for 0.
+        Err(false)
+            if s.strip_prefix('-')
+                .is_some_and(|d| plain_decimal(d).is_ok()) =>
+        {
+            Err(format!("must be in [1, {max}]"))
+        }
         Err(false) => Err(format!("must be a whole number in [1, {max}], {PLAIN}")),
     }
 }
