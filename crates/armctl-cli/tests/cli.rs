@@ -938,6 +938,318 @@ fn compare_writes_the_table_and_rejects_unknown_controllers() {
     assert!(!dir.join("bad").exists());
 }
 
+/// Every file under `dir` (links not followed) with its bytes, sorted.
+#[cfg(unix)]
+fn tree(dir: &std::path::Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut todo = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let t = std::fs::symlink_metadata(&p).unwrap().file_type();
+            if t.is_dir() {
+                todo.push(p);
+            } else if t.is_file() {
+                let bytes = std::fs::read(&p).unwrap();
+                out.push((p.strip_prefix(dir).unwrap().to_path_buf(), bytes));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+#[cfg(unix)]
+fn a_symbolic_link_inside_the_output_directory_is_never_followed() {
+    // Was followed: compare overwrote elsewhere/pd/trajectory.csv and made
+    // elsewhere/ctc/; after an unfinished manifest, run removed
+    // elsewhere/*/trajectory.csv and their directories.
+    let dir = tmp("linked-runs");
+    let f = write(
+        &dir,
+        "s.toml",
+        b"duration = 0.2\n[plant]\nq0 = [0.2, 0.2]\n[sim]\ncontrol_period = 0.001\n",
+    );
+    let out = dir.join("out");
+    let elsewhere = dir.join("elsewhere");
+    std::fs::create_dir_all(elsewhere.join("pd")).unwrap();
+    std::fs::create_dir_all(elsewhere.join("ctc")).unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(elsewhere.join("pd/trajectory.csv"), "user data").unwrap();
+    std::fs::write(elsewhere.join("pd/notes.txt"), "keep").unwrap();
+    std::fs::write(elsewhere.join("ctc/trajectory.csv"), "more data").unwrap();
+    std::os::unix::fs::symlink("../elsewhere", out.join("runs")).unwrap();
+    let before = tree(&elsewhere);
+    let link = out.join("runs");
+    let refused = |err: &str| {
+        assert!(
+            err.contains(&format!(
+                "{}: a symbolic link to ../elsewhere inside the output directory",
+                link.display()
+            )) && err.contains("remove the link"),
+            "{err}"
+        );
+    };
+    let err = exits(
+        2,
+        armctl()
+            .arg("compare")
+            .arg(&f)
+            .arg("--out")
+            .arg(&out)
+            .args(["--controllers", "pd,ctc"]),
+    );
+    refused(&err);
+    assert_eq!(names(&out), ["runs"], "nothing written");
+    assert_eq!(tree(&elsewhere), before);
+    // An unfinished output's cleanup (every name any command writes, with
+    // compare's runs/*/trajectory.csv) removes nothing through the link.
+    let unfinished = r#"{"command": "compare", "complete": false, "files": []}"#;
+    write(&out, "manifest.json", unfinished.as_bytes());
+    let err = exits(
+        2,
+        armctl()
+            .arg("run")
+            .arg(&f)
+            .arg("--out")
+            .arg(&out)
+            .arg("--no-plots"),
+    );
+    refused(&err);
+    assert_eq!(
+        std::fs::read_to_string(out.join("manifest.json")).unwrap(),
+        unfinished
+    );
+    assert_eq!(names(&out), ["manifest.json", "runs"]);
+    assert_eq!(tree(&elsewhere), before);
+    // A complete run's output writes nothing below runs/: the link stays.
+    std::fs::remove_file(out.join("manifest.json")).unwrap();
+    exits(
+        0,
+        armctl()
+            .arg("run")
+            .arg(&f)
+            .arg("--out")
+            .arg(&out)
+            .arg("--no-plots"),
+    );
+    assert_eq!(tree(&elsewhere), before);
+    // The output directory itself may be a link to a directory.
+    let real = dir.join("real");
+    std::fs::create_dir_all(&real).unwrap();
+    std::os::unix::fs::symlink("real", dir.join("via")).unwrap();
+    exits(
+        0,
+        armctl()
+            .arg("compare")
+            .arg(&f)
+            .arg("--out")
+            .arg(dir.join("via"))
+            .args(["--controllers", "pd,ctc"]),
+    );
+    assert!(real.join("runs/ctc/trajectory.csv").is_file());
+}
+
+#[test]
+fn rayon_num_threads_is_checked_like_threads_and_never_past_256() {
+    // Was taken unchecked: RAYON_NUM_THREADS=3000 ran a sweep of 6 runs on
+    // 3000 threads (63 s instead of 0.1 s).
+    let dir = tmp("rayon-threads");
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.1\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"pd\"\n",
+    );
+    let sweep = write(
+        &dir,
+        "s.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 400.0]\n",
+    );
+    let tuning = write(
+        &dir,
+        "t.toml",
+        b"budget = 1\ncontrollers = [\"pd\"]\n[[train]]\nname = \"a\"\nscenario = \"base.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n",
+    );
+    let base = dir.join("base.toml");
+    let commands: [(&str, &std::path::Path, &[&str]); 3] = [
+        ("sweep", &sweep, &[]),
+        ("tune", &tuning, &[]),
+        ("compare", &base, &["--controllers", "pd"]),
+    ];
+    for bad in ["3000", "257", "0", "-1", "+2", " 2", "02", "two", ""] {
+        for (command, file, extra) in commands {
+            let out = dir.join(format!("out-{command}"));
+            let err = exits(
+                2,
+                armctl()
+                    .env("RAYON_NUM_THREADS", bad)
+                    .arg(command)
+                    .arg(file)
+                    .args(extra)
+                    .arg("--out")
+                    .arg(&out),
+            );
+            assert!(
+                err.contains(&format!("the environment variable RAYON_NUM_THREADS: is `{bad}`, which is not a whole number in [1, 256]")),
+                "{command} {bad:?}: {err}"
+            );
+            assert!(!out.exists(), "{command} {bad:?}: nothing written");
+        }
+    }
+    // A valid value is taken; --threads wins over the variable.
+    for (env, extra) in [("1", &[][..]), ("3000", &["--threads", "2"][..])] {
+        for (command, file, more) in commands {
+            if command == "compare" && !extra.is_empty() {
+                continue;
+            }
+            exits(
+                0,
+                armctl()
+                    .env("RAYON_NUM_THREADS", env)
+                    .arg(command)
+                    .arg(file)
+                    .args(more)
+                    .args(extra)
+                    .arg("--out")
+                    .arg(dir.join(format!("ok-{command}-{env}"))),
+            );
+        }
+    }
+}
+
+#[test]
+fn counts_on_the_command_line_are_plain_decimals_and_names_have_no_spaces() {
+    // Were accepted: --threads " 2", "+2", "02"; --budget +5; --slurm +2;
+    // --controllers " pd" (--shard refused such forms).
+    let dir = tmp("plain-counts");
+    write(
+        &dir,
+        "base.toml",
+        b"duration = 0.1\n[plant]\nq0 = [0.2, 0.2]\n[controller]\nkind = \"pd\"\n",
+    );
+    let sweep = write(
+        &dir,
+        "s.toml",
+        b"base = \"base.toml\"\n[[axis]]\nkey = \"controller.kp\"\nvalues = [100.0, 400.0]\n",
+    );
+    let tuning = write(
+        &dir,
+        "t.toml",
+        b"budget = 1\ncontrollers = [\"pd\"]\n[[train]]\nname = \"a\"\nscenario = \"base.toml\"\n[objective]\nterms = [{ metric = \"rms\", weight = 1.0 }]\n",
+    );
+    let base = dir.join("base.toml");
+    let plain = "a plain decimal (digits only: no sign, spaces or leading zeros)";
+    let out = dir.join("out");
+    for bad in [" 2", "2 ", "+2", "02", "2.0", "0x2", "２"] {
+        let cases: [(&str, &std::path::Path, &str, &str); 4] = [
+            (
+                "sweep",
+                &sweep,
+                "--threads",
+                "must be a whole number in [1, 256], ",
+            ),
+            (
+                "tune",
+                &tuning,
+                "--threads",
+                "must be a whole number in [1, 256], ",
+            ),
+            (
+                "tune",
+                &tuning,
+                "--budget",
+                "must be a whole number of evaluations per controller (1 to 100000), ",
+            ),
+            (
+                "sweep",
+                &sweep,
+                "--slurm",
+                "must be a whole number of array tasks (1 to 10000), ",
+            ),
+        ];
+        for (command, file, option, want) in cases {
+            let err = exits(
+                2,
+                armctl()
+                    .arg(command)
+                    .arg(file)
+                    .arg(option)
+                    .arg(bad)
+                    .arg("--out")
+                    .arg(&out),
+            );
+            assert!(
+                err.contains(&format!("invalid value '{bad}' for '{option}"))
+                    && err.contains(&format!("{want}{plain}")),
+                "{command} {option} {bad:?}: {err}"
+            );
+            assert!(!out.exists(), "{command} {option} {bad:?}");
+        }
+    }
+    // Past any count: the range, as for a value just past it.
+    let err = exits(
+        2,
+        armctl()
+            .arg("tune")
+            .arg(&tuning)
+            .args(["--budget", "99999999999999999999999"])
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(
+        err.contains("must be 1 to 100000 evaluations per controller"),
+        "{err}"
+    );
+    let err = exits(
+        2,
+        armctl()
+            .arg("sweep")
+            .arg(&sweep)
+            .args(["--threads", "99999999999999999999999"])
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(err.contains("must be in [1, 256]"), "{err}");
+    for bad in [" pd", "pd ", "pd, ctc"] {
+        for (command, file) in [("compare", &base), ("tune", &tuning)] {
+            let err = exits(
+                2,
+                armctl()
+                    .arg(command)
+                    .arg(file)
+                    .args(["--controllers", bad])
+                    .arg("--out")
+                    .arg(&out),
+            );
+            assert!(
+                err.contains("a controller name has no spaces around it"),
+                "{command} {bad:?}: {err}"
+            );
+            assert!(!out.exists(), "{command} {bad:?}");
+        }
+    }
+    // The plain forms are taken.
+    exits(
+        0,
+        armctl()
+            .arg("tune")
+            .arg(&tuning)
+            .args(["--budget", "1", "--threads", "2", "--controllers", "pd"])
+            .arg("--out")
+            .arg(dir.join("t")),
+    );
+    exits(
+        0,
+        armctl()
+            .arg("sweep")
+            .arg(&sweep)
+            .args(["--threads", "10"])
+            .arg("--out")
+            .arg(dir.join("s")),
+    );
+}
+
 #[test]
 fn sweep_and_merge_from_the_command_line() {
     let dir = tmp("sweep");
@@ -1947,6 +2259,30 @@ fn an_unwritable_standard_output_or_error_is_an_error_not_a_panic() {
     let err = exits(1, armctl().arg("check").arg(&scenario).stdout(full()));
     assert!(err.contains("writing to standard output"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
+    // So do --help and --version (were exit 0, the text dropped).
+    for args in [
+        &["--help"][..],
+        &["--version"],
+        &["run", "--help"],
+        &["help"],
+    ] {
+        let err = exits(1, armctl().args(args).stdout(full()));
+        assert!(
+            err.starts_with("error: writing to standard output: No space left on device"),
+            "{args:?}: {err}"
+        );
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let err = exits(1, armctl().args(args).stdout(writer));
+        assert!(
+            err.contains("writing to standard output"),
+            "{args:?}: {err}"
+        );
+        assert!(
+            armctl().args(args).output().unwrap().status.success(),
+            "{args:?}"
+        );
+    }
     // Into a pipe nobody reads.
     let (reader, writer) = std::io::pipe().unwrap();
     drop(reader);
