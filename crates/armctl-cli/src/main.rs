@@ -393,6 +393,9 @@ fn check(file: &Path) -> anyhow::Result<()> {
     let keys = doc.keys();
     if keys.tuning.is_some() {
         let t = Tuning::from_doc_at(doc, file).map_err(bad_input)?;
+        // The checks `armctl tune` makes before any run (parameter keys
+        // read in each controller's scenario): one check for both.
+        report::tune::check(&t).map_err(bad_input)?;
         outln!(
             "{}: ok (tuning file: {} training and {} held-out cases)",
             file.display(),

@@ -57,7 +57,7 @@ pub fn tune(
         } else {
             format!(
                 ", held-out {}",
-                armctl::input::fixed(
+                armctl::input::rounded(
                     t.test.iter().map(|r| r.cost.total).sum::<f64>() / t.test.len() as f64,
                     4
                 )
@@ -66,8 +66,8 @@ pub fn tune(
         outln!(
             "{:16} cost: rule {}, tuned {}{test}",
             t.name,
-            armctl::input::fixed(t.records[0].cost.total, 4),
-            armctl::input::fixed(report::tune::train_cost(t), 4)
+            armctl::input::rounded(t.records[0].cost.total, 4),
+            armctl::input::rounded(report::tune::train_cost(t), 4)
         )?;
     }
     outln!(

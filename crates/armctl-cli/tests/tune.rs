@@ -234,6 +234,31 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
             ),
             "test[0].scale.\"controller.kp\"",
         ),
+        // Was tuned: a parameter outside the controller's section moved
+        // pd's start (and compare --tuned then ran the controllers on
+        // different scenarios).
+        (
+            format!("{TUNING}[[parameters.pd]]\nkey = \"plant.q0[0]\"\nlow = 0.1\nhigh = 0.3\n"),
+            "parameters.pd[0].key",
+        ),
+        (
+            format!("{TUNING}[[parameters.ctc]]\nkey = \"seed\"\nlow = 1.0\nhigh = 100.0\n"),
+            "parameters.ctc[0].key",
+        ),
+        // Was "one number, or one per joint" for a list of three.
+        (
+            TUNING.replace("[150.0, 75.0]", "[150.0, 75.0, 3.0]"),
+            "objective.constraints.torque_limit",
+        ),
+        // A seed past 2^53 in a case's `set`: the range `set` takes, not
+        // a scenario file's 2^64 - 1.
+        (
+            TUNING.replace(
+                "\"sensor.position_noise\" = 1e-4",
+                "\"seed\" = 18446744073709551615",
+            ),
+            "test[0].set.seed",
+        ),
     ];
     for (text, key) in cases {
         std::fs::write(&file, text).unwrap();
@@ -244,6 +269,26 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
             err.contains(key) && err.contains("tune.toml"),
             "{key}: {err}"
         );
+        // `armctl check` refuses what tune refuses, with the same message
+        // (it said ok on a bad parameter key and an unknown controller).
+        let c = armctl().arg("check").arg(&file).output().unwrap();
+        assert_eq!(c.status.code(), Some(2), "check, {key}");
+        assert_eq!(String::from_utf8_lossy(&c.stderr), err, "check, {key}");
+        if key.ends_with("[0].key") && !key.contains("smc") {
+            assert!(
+                err.contains("[controller] section, `controller.<name>`"),
+                "{err}"
+            );
+        }
+        if key == "objective.constraints.torque_limit" {
+            assert!(err.contains("one per joint (2)"), "{err}");
+        }
+        if key == "test[0].set.seed" {
+            assert!(
+                err.contains("9007199254740992 (2^53)") && !err.contains("taken only by"),
+                "{err}"
+            );
+        }
         if key == "parameters.zz" {
             assert!(err.contains("pd, pid, ctc"), "{err}");
         }
@@ -578,4 +623,146 @@ fn a_box_the_scenario_refuses_everywhere_exits_2_before_writing() {
         "{err}"
     );
     assert!(!d.join("out").exists());
+}
+
+#[test]
+fn a_single_torque_limit_holds_for_every_joint_and_tiny_costs_are_not_zero() {
+    // Was refused "expected an array" though the message for a wrong
+    // length said "one number, or one per joint".
+    let d = tmp("tl1");
+    let file = setup(&d);
+    let text = TUNING
+        .replace("torque_limit = [150.0, 75.0]", "torque_limit = 100000")
+        .replace("weight = 100.0", "weight = 1e-6")
+        .replace("budget = 6", "budget = 3");
+    std::fs::write(&file, text).unwrap();
+    let c = armctl().arg("check").arg(&file).output().unwrap();
+    assert!(c.status.success(), "{}", String::from_utf8_lossy(&c.stderr));
+    let out = d.join("out");
+    let stdout = tune_ok(&file, &out, &["--controllers", "ctc"]);
+    // A cost of about 1e-7 was "0.0000" on stdout and "0.000" in report.md.
+    let line = stdout.lines().find(|l| l.starts_with("ctc")).unwrap();
+    assert!(line.contains("e-"), "{line}");
+    assert!(!line.contains(" 0.0000"), "{line}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(!report.contains("(0.000"), "{report}");
+}
+
+/// `dir/tuned.json` replaced by `f(text)`, its manifest's size fixed as a
+/// hand edit would.
+fn edit_tuned(dir: &Path, f: impl Fn(&str) -> String) {
+    let p = dir.join("tuned.json");
+    let old = std::fs::read_to_string(&p).unwrap();
+    let new = f(&old);
+    assert_ne!(old, new);
+    std::fs::write(&p, &new).unwrap();
+    let m = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&m).unwrap();
+    for file in v["files"].as_array_mut().unwrap() {
+        if file["path"] == "tuned.json" {
+            file["bytes"] = serde_json::json!(new.len());
+        }
+    }
+    std::fs::write(
+        dir.join("manifest.json"),
+        serde_json::to_string_pretty(&v).unwrap(),
+    )
+    .unwrap();
+}
+
+#[test]
+fn compare_tuned_labels_tuned_controllers_and_refuses_a_bad_tuned_json() {
+    let d = tmp("labels");
+    let file = setup(&d);
+    let out = d.join("out");
+    tune_ok(&file, &out, &["--budget", "3"]);
+    let compare = |tuned: &Path, cmp: &str| {
+        armctl()
+            .args([
+                "compare",
+                d.join("base.toml").to_str().unwrap(),
+                "--controllers",
+                "pd,ctc,smc",
+                "--tuned",
+            ])
+            .arg(tuned)
+            .arg("--out")
+            .arg(d.join(cmp))
+            .output()
+            .unwrap()
+    };
+    let o = compare(&out, "cmp");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(d.join("cmp/comparison.md")).unwrap();
+    let tuned: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("tuned.json")).unwrap()).unwrap();
+    let smc_row = md.lines().find(|l| l.starts_with("| smc |")).unwrap();
+    // Was "boundary layer 0.05 rad/s, K = 2 N m", the rule's.
+    assert!(!smc_row.contains("0.05 rad/s"), "{smc_row}");
+    for p in tuned["controllers"]["smc"].as_array().unwrap() {
+        let shown = format!(
+            "{} = {}",
+            p["key"].as_str().unwrap(),
+            p["value"].as_f64().unwrap()
+        );
+        assert!(smc_row.contains(&shown), "{shown}: {smc_row}");
+    }
+    assert!(smc_row.contains("tuned values"), "{smc_row}");
+    // pd was not tuned: its rule's gains, as labelled.
+    let pd_row = md.lines().find(|l| l.starts_with("| pd |")).unwrap();
+    assert!(pd_row.contains("fair gains"), "{pd_row}");
+    assert!(!md.contains("same linear gains"), "{md}");
+
+    // A directory that does not exist is named as such (was "the output
+    // was not finished").
+    let o = compare(&d.join("nowhere"), "cmp2");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("nowhere") && err.contains("does not exist"),
+        "{err}"
+    );
+
+    // Hand-edited tuned.json files, each refused with exit code 2 before
+    // anything is written: an unknown controller (was ignored), a key
+    // outside the controller's section, a value the scenario refuses (was
+    // a "rejected" row, exit 0).
+    let pristine = std::fs::read_to_string(out.join("tuned.json")).unwrap();
+    let manifest = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    let first_ctc_key = tuned["controllers"]["ctc"][0]["key"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let first_ctc_value = tuned["controllers"]["ctc"][0]["value"].as_f64().unwrap();
+    type Edit = Box<dyn Fn(&str) -> String>;
+    let edits: Vec<(Edit, &str)> = vec![
+        (
+            Box::new(|t: &str| t.replace("\"smc\": [", "\"smcc\": [")),
+            "controllers.smcc",
+        ),
+        (
+            Box::new(move |t: &str| {
+                t.replacen(&format!("\"{first_ctc_key}\""), "\"plant.q0[0]\"", 1)
+            }),
+            "plant.q0[0]",
+        ),
+        (
+            Box::new(move |t: &str| t.replacen(&format!("{first_ctc_value:?}"), "-5.0", 1)),
+            "controllers.ctc",
+        ),
+    ];
+    for (k, (edit, says)) in edits.iter().enumerate() {
+        std::fs::write(out.join("tuned.json"), &pristine).unwrap();
+        std::fs::write(out.join("manifest.json"), &manifest).unwrap();
+        edit_tuned(&out, edit);
+        let cmp = format!("bad{k}");
+        let o = compare(&out, &cmp);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{says}: {err}");
+        assert!(
+            err.contains("tuned.json") && err.contains(says),
+            "{says}: {err}"
+        );
+        assert!(!d.join(&cmp).exists(), "{says}");
+    }
 }

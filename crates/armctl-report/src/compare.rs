@@ -276,14 +276,22 @@ pub fn run_entries(
         t.check_arm(base)?;
     }
     let settings = MetricSettings::default();
+    // A tuned value the scenario refuses is an input error of the tuned
+    // directory (armctl tune writes only values its runs accepted), not a
+    // rejected row; a controller the compared scenario does not fit is one.
+    let scenarios: Vec<Result<Scenario>> = names
+        .iter()
+        .map(|name| match scenario_for(base, name) {
+            Ok(s) => crate::tune::with_tuned(tuned, name, s).map(Ok),
+            Err(e) => Ok(Err(e)),
+        })
+        .collect::<Result<_>>()?;
     let entries: Vec<Entry> = names
         .par_iter()
-        .map(|name| {
+        .zip(scenarios)
+        .map(|(name, scenario)| {
             let velocity = velocity_label(name, base.spec.sensor.velocity);
-            match scenario_for(base, name)
-                .and_then(|s| crate::tune::with_tuned(tuned, name, s))
-                .and_then(|s| Ok(s.simulate()?))
-            {
+            match scenario.and_then(|s| Ok(s.simulate()?)) {
                 Ok(r) => {
                     let status = match &r.status {
                         RunStatus::Completed => "completed".to_string(),
@@ -378,7 +386,7 @@ pub fn compare_with(
             dir.write(&format!("runs/{}/trajectory.csv", e.name), &buf)?;
         }
     }
-    let markdown = crate::tune::note_tuned(render(base, &entries, &columns), tuned);
+    let markdown = crate::tune::note_tuned(render(base, &entries, &columns, tuned), tuned);
     dir.write("comparison.md", markdown.as_bytes())?;
     write_overlays(&entries, &dir)?;
     let manifest = dir.finish()?;
@@ -627,7 +635,33 @@ fn table(r: &mut String, entries: &[Entry], cols: &[Column]) {
     }
 }
 
-fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
+/// The "what" of a controller in a comparison: [`describe`], or for one
+/// with tuned values its design and those values (the rule's gains that
+/// [`describe`] names are not the ones it runs).
+fn what(name: &str, tuned: Option<&crate::tune::TunedGains>) -> String {
+    let Some(kv) = tuned.and_then(|t| t.values(name)) else {
+        return describe(name).to_string();
+    };
+    let design = match name {
+        "pd" => "PD + gravity",
+        "smc" => "classical sliding mode",
+        other => describe(other),
+    };
+    format!(
+        "{design}; tuned values (armctl tune): {}",
+        kv.iter()
+            .map(|(k, v)| format!("{} = {}", armctl::input::echo(k), armctl::input::number(*v)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
+fn render(
+    base: &Scenario,
+    entries: &[Entry],
+    _columns: &[String],
+    tuned: Option<&crate::tune::TunedGains>,
+) -> String {
     let joints = base.joints();
     let mut r = String::new();
     let _ = writeln!(r, "# Comparison on `{}`\n", base.source);
@@ -666,7 +700,7 @@ fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
             r,
             "| {} | {} | {} | {short} | {at_limit} |",
             e.name,
-            describe(&e.name),
+            what(&e.name, tuned),
             e.velocity
         );
     }
@@ -723,7 +757,12 @@ fn render(base: &Scenario, entries: &[Entry], _columns: &[String]) -> String {
         .torque_limit
         .as_ref()
         .is_none_or(|l| l.values().iter().all(|l| l.is_infinite()));
-    let _ = writeln!(r, "{}", reading(entries, &summary, unlimited, joints));
+    let tuned_names: Vec<&str> = tuned.map(|t| t.names()).unwrap_or_default();
+    let _ = writeln!(
+        r,
+        "{}",
+        reading(entries, &summary, unlimited, joints, &tuned_names)
+    );
     if let Some(l) = &limit {
         let bang: Vec<String> = entries
             .iter()
@@ -859,7 +898,14 @@ fn value(e: &Entry, col: &str) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-fn reading(entries: &[Entry], summary: &[Column], unlimited: bool, joints: usize) -> String {
+/// `tuned`: the controllers running tuned values (`--tuned`), not their rule's.
+fn reading(
+    entries: &[Entry],
+    summary: &[Column],
+    unlimited: bool,
+    joints: usize,
+    tuned: &[&str],
+) -> String {
     let done: Vec<&Entry> = entries
         .iter()
         .filter(|e| e.metrics.as_ref().map(|m| m.completed).unwrap_or(false))
@@ -935,7 +981,12 @@ fn reading(entries: &[Entry], summary: &[Column], unlimited: bool, joints: usize
     }
     if let (Some(ctc), Some(smc)) = (find("ctc"), find("smc")) {
         out.push(format!(
-            "Adding a switching term (smc against ctc, same linear gains): chattering {} against {} N m/s, RMS {:.2e} against {:.2e} rad.",
+            "Adding a switching term (smc against ctc, {}): chattering {} against {} N m/s, RMS {:.2e} against {:.2e} rad.",
+            if tuned.contains(&"ctc") || tuned.contains(&"smc") {
+                "their gains tuned apart (--tuned), so the linear gains are not the same"
+            } else {
+                "same linear gains"
+            },
             fixed(chatter(smc), 0),
             fixed(chatter(ctc), 0),
             mean_rms(smc),

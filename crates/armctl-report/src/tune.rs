@@ -23,7 +23,9 @@ use crate::sweep::MAX_THREADS;
 use crate::{Error, Result};
 use armctl::metrics::{MetricSettings, Metrics};
 use armctl::optimize::{self, Bound, CmaSettings, Evaluation};
-use armctl::scenario::tuning::{get_value, set_value, Cost, ParameterSpec, Tuning};
+use armctl::scenario::tuning::{
+    get_value, is_controller_key, set_value, Cost, ParameterSpec, Tuning,
+};
 use armctl::scenario::Scenario;
 use rayon::prelude::*;
 use std::path::Path;
@@ -323,6 +325,36 @@ fn check_parameters(tuning: &Tuning) -> Result<()> {
     Ok(())
 }
 
+/// The checks of a tuning file that need the controllers' scenarios (`armctl
+/// check` and `armctl tune` run the same ones): every `[parameters.<name>]`
+/// names a controller, every parameter's key is read in that controller's
+/// scenario on the first training case (whether or not this run tunes it),
+/// and the file's `controllers` are known names with their keys (defaults
+/// included) read the same way.
+pub fn check(tuning: &Tuning) -> Result<()> {
+    check_parameters(tuning)?;
+    for (i, n) in tuning.spec.controllers.iter().enumerate() {
+        if !ALL_CONTROLLERS.contains(&n.as_str()) {
+            return Err(Error::Input {
+                file: tuning.source.clone(),
+                message: format!(
+                    "invalid value for `controllers[{i}]`: {:?} (known controllers: {})",
+                    echo(n),
+                    ALL_CONTROLLERS.join(", ")
+                ),
+            });
+        }
+    }
+    let mut names: Vec<&str> = tuning.spec.controllers.iter().map(|s| s.as_str()).collect();
+    names.extend(tuning.spec.parameters.keys().map(|s| s.as_str()));
+    for (i, n) in names.iter().enumerate() {
+        if !names[..i].contains(n) {
+            Problem::new(tuning, n)?;
+        }
+    }
+    Ok(())
+}
+
 /// Tunes the controllers (nothing written).
 pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
     check_options(opts)?;
@@ -334,12 +366,9 @@ pub fn tune_only(tuning: &Tuning, opts: &TuneOptions) -> Result<Vec<Tuned>> {
         .map(|n| Problem::new(tuning, n))
         .collect::<Result<_>>()?;
     // The file's parameters of a controller not tuned in this run are
-    // checked the same (they are the user's, and another run may tune it).
-    for name in tuning.spec.parameters.keys() {
-        if !opts.controllers.contains(name) {
-            Problem::new(tuning, name)?;
-        }
-    }
+    // checked the same (they are the user's, and another run may tune it):
+    // the checks of `armctl check`.
+    check(tuning)?;
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(t) = opts.threads {
         pool = pool.num_threads(t);
@@ -583,6 +612,19 @@ impl TunedGains {
             file: label.clone(),
             message,
         };
+        if let Err(e) = std::fs::metadata(dir) {
+            return Err(Error::Input {
+                file: dir.display().to_string(),
+                message: format!(
+                    "--tuned takes a directory written by `armctl tune`: {}",
+                    if e.kind() == std::io::ErrorKind::NotFound {
+                        "it does not exist".to_string()
+                    } else {
+                        format!("cannot read it ({e})")
+                    }
+                ),
+            });
+        }
         // Only a finished tuning: its manifest complete and listing tuned.json.
         let manifest =
             crate::output::check_whole(dir, &["tune"], &["tuned.json"]).map_err(|m| {
@@ -613,12 +655,28 @@ impl TunedGains {
             .as_object()
             .ok_or_else(|| bad("no `controllers` object".into()))?;
         for (name, params) in map {
+            // A name compare does not know would be silently left out.
+            if !ALL_CONTROLLERS.contains(&name.as_str()) {
+                return Err(bad(format!(
+                    "invalid value for `controllers.{}`: not a controller (known controllers: {})",
+                    echo(name),
+                    ALL_CONTROLLERS.join(", ")
+                )));
+            }
             let list = params
                 .as_array()
                 .ok_or_else(|| bad(format!("controllers.{name}: not a list")))?;
             let mut kv = Vec::new();
             for p in list {
                 match (p["key"].as_str(), p["value"].as_f64()) {
+                    // As the tuning file: only the controller's own values,
+                    // so that every controller runs the compared scenario.
+                    (Some(k), Some(_)) if !is_controller_key(k) => {
+                        return Err(bad(format!(
+                            "invalid value for `controllers.{name}`: the key {:?} (a tuned value sets a key of the controller's section, `controller.<name>`, so that every controller runs the compared scenario; this tuned.json was not written by armctl tune as it is)",
+                            echo(k)
+                        )))
+                    }
                     (Some(k), Some(x)) => kv.push((k.to_string(), x)),
                     _ => {
                         return Err(bad(format!(
@@ -675,21 +733,41 @@ impl TunedGains {
         let Some((_, kv)) = self.controllers.iter().find(|(n, _)| n == name) else {
             return Ok(scenario);
         };
+        let file = format!("{}/tuned.json", self.dir);
         let mut t = tree_of(&scenario)?;
         for (k, v) in kv {
             set_value(&mut t, k, &toml::Value::Float(*v)).map_err(|m| Error::Input {
-                file: format!("{}/tuned.json", self.dir),
-                message: format!("controllers.{name}: `{k}` = {v}: {m}"),
+                file: file.clone(),
+                message: format!(
+                    "controllers.{name}: `{}` = {}: {m}",
+                    echo(k),
+                    armctl::input::number(*v)
+                ),
             })?;
         }
         let text = toml::to_string(&t).map_err(|e| Error::Input {
             file: scenario.source.clone(),
             message: e.to_string(),
         })?;
-        Ok(Scenario::from_toml_str(
-            &text,
-            &format!("{} (tuned)", scenario.source),
-        )?)
+        // A value the scenario refuses is the tuned.json's fault (armctl
+        // tune writes only values its runs accepted): an input error, not a
+        // rejected row.
+        Scenario::from_toml_str(&text, &format!("{} (tuned)", scenario.source)).map_err(|e| {
+            Error::Input {
+                file,
+                message: format!(
+                    "controllers.{name}: the tuned values make {name}'s scenario invalid ({e}); tune again"
+                ),
+            }
+        })
+    }
+
+    /// The tuned (key, value) pairs of controller `name`, if it was tuned.
+    pub fn values(&self, name: &str) -> Option<&[(String, f64)]> {
+        self.controllers
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, kv)| kv.as_slice())
     }
 
     /// A line for the comparison saying which gains are tuned.

@@ -73,6 +73,19 @@ pub fn fixed(x: f64, decimals: usize) -> String {
     }
 }
 
+/// [`fixed`], but a magnitude other than 0 below 1e-4, or below
+/// 10^-`decimals` where that is larger, in exponent form with as many
+/// digits (`1.383e-7` for 1.383e-7 at 3 decimals, not `0.000`): a number
+/// that is not zero never shows as zero. Costs in `armctl tune`'s outputs.
+pub fn rounded(x: f64, decimals: usize) -> String {
+    let small = 1e-4_f64.max(10f64.powi(-(decimals.min(300) as i32)));
+    if x != 0.0 && x.abs() < small {
+        format!("{x:.decimals$e}")
+    } else {
+        fixed(x, decimals)
+    }
+}
+
 /// A value echoed in a message ([`crate::Error::invalid`]): a number as
 /// [`number`] writes it, text as [`echo`] shortens it, an integer whole.
 pub trait Shown {
@@ -170,6 +183,19 @@ pub fn read_bounded(path: &Path) -> std::result::Result<Vec<u8>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rounded_never_shows_a_number_other_than_zero_as_zero() {
+        assert_eq!(rounded(1.383e-7, 3), "1.383e-7");
+        assert_eq!(rounded(1.0280e-7, 4), "1.0280e-7");
+        assert_eq!(rounded(0.0004, 3), "4.000e-4");
+        assert_eq!(rounded(0.00012, 4), "0.0001");
+        assert_eq!(rounded(0.0, 3), "0.000");
+        assert_eq!(rounded(13.83349, 4), "13.8335");
+        assert_eq!(rounded(-2.5e-9, 2), "-2.50e-9");
+        assert_eq!(rounded(1e300, 3), "1.000e300");
+        assert_eq!(rounded(f64::NAN, 3), "NaN");
+    }
 
     #[test]
     fn a_path_error_is_the_paths_fault_and_a_full_disk_is_not() {

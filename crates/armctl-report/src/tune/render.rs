@@ -2,7 +2,7 @@
 
 use super::{has_funnel, CaseRun, Tuned};
 use crate::plot::{Figure, Panel, Series, PALETTE};
-use armctl::input::{fixed, number};
+use armctl::input::{number, rounded};
 use armctl::scenario::tuning::{metric_value, Tuning};
 use std::fmt::Write as _;
 
@@ -273,8 +273,8 @@ pub fn report(tuning: &Tuning, tuned: &[Tuned], budget: usize) -> String {
                 "| {} | `{}` | {} | {} | {} | {} | {} |",
                 t.name,
                 p.key,
-                fixed(p.rule, 4),
-                fixed(*v, 4),
+                rounded(p.rule, 4),
+                rounded(*v, 4),
                 number(p.bound.low),
                 number(p.bound.high),
                 p.bound.scale.name()
@@ -360,8 +360,8 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
             format!(
                 "{} ({} to {})",
                 x.name,
-                fixed(x.rule_cost, 3),
-                fixed(x.cost, 3)
+                rounded(x.rule_cost, 3),
+                rounded(x.cost, 3)
             )
         })
         .collect();
@@ -386,7 +386,7 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
         tuning.test.len(),
         ranked
             .iter()
-            .map(|x| format!("{} ({})", x.name, fixed(x.cost, 3)))
+            .map(|x| format!("{} ({})", x.name, rounded(x.cost, 3)))
             .collect::<Vec<_>>()
             .join(", ")
     ));
@@ -397,7 +397,7 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
         out.push(format!(
             "With their rule's values instead, the lowest mean held-out cost is {}'s ({}).",
             r.name,
-            fixed(r.rule_cost, 3)
+            rounded(r.rule_cost, 3)
         ));
     }
     let better: Vec<String> = test
@@ -502,14 +502,14 @@ fn reading(tuning: &Tuning, tuned: &[Tuned], train: &[Row], test: &[Row]) -> Str
                     format!(
                         "Its highest held-out cost is on {} ({}, still the lowest there).",
                         tuning.test[c].name,
-                        fixed(t.test[c].cost.total, 3)
+                        rounded(t.test[c].cost.total, 3)
                     )
                 } else {
                     format!(
                         "Its highest held-out cost is on {} ({}; the lowest there: {by}, {}).",
                         tuning.test[c].name,
-                        fixed(t.test[c].cost.total, 3),
-                        fixed(lo, 3)
+                        rounded(t.test[c].cost.total, 3),
+                        rounded(lo, 3)
                     )
                 });
             }

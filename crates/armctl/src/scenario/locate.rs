@@ -351,7 +351,24 @@ fn integer_at(text: &str, at: usize) -> Option<(Vec<Seg>, &str)> {
 fn too_large_integer(text: &str, at: usize, message: &str, line: usize) -> Option<String> {
     let (path, written) = integer_at(text, at)?;
     let key = echo(&dotted(&path));
-    let allowed = if message.contains("expected a whole number") {
+    // A tuning case's `set` value is a 64-bit float (docs/SWEEPS.md),
+    // whatever key it sets: `seed`'s 2^64 - 1 is a scenario file's.
+    let in_case_set = matches!(
+        path.as_slice(),
+        [Seg::Key(t), Seg::Index(_), Seg::Key(s), ..] if (t == "train" || t == "test") && s == "set"
+    );
+    let allowed = if in_case_set {
+        let as_float = match written.replace('_', "").parse::<f64>() {
+            Ok(x) if x.is_finite() => format!(
+                "; for a float key, write it as a float ({})",
+                crate::input::number(x)
+            ),
+            _ => String::new(),
+        };
+        format!(
+            "a tuning case's `set` takes 64-bit floats: an integer key (`seed`, `sensor.counts_per_rev`) takes whole values from -9007199254740992 to 9007199254740992 (2^53) there, every whole number exact up to there (docs/SWEEPS.md; a larger seed, up to 2^64 - 1, goes in the scenario file itself){as_float}"
+        )
+    } else if message.contains("expected a whole number") {
         // A whole-number key (`seed`): its own range.
         message.to_string()
     } else {

@@ -97,10 +97,47 @@ pub struct Constraints {
     /// Apply the funnel penalty to every controller, not only to the
     /// designs that have one.
     pub funnel_for_all: bool,
-    /// The torque limit per joint (N m); none: no torque penalty.
+    /// The torque limit per joint (N m): one number (every joint's) or one
+    /// per joint; none: no torque penalty. A single number is read as a
+    /// list of one.
+    #[serde(deserialize_with = "one_or_per_joint")]
     pub torque_limit: Option<Vec<f64>>,
     /// Per unit of relative excess: `torque sum_i max(0, peak_i / limit_i - 1)`.
     pub torque: f64,
+}
+
+/// `torque_limit`: one number or a list of numbers (a number read as a
+/// list of one).
+fn one_or_per_joint<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<Vec<f64>>, D::Error> {
+    struct V;
+    impl<'de> serde::de::Visitor<'de> for V {
+        type Value = Vec<f64>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("one number (every joint's limit) or a list of numbers, one per joint")
+        }
+        fn visit_f64<E: serde::de::Error>(self, x: f64) -> std::result::Result<Vec<f64>, E> {
+            Ok(vec![x])
+        }
+        fn visit_i64<E: serde::de::Error>(self, x: i64) -> std::result::Result<Vec<f64>, E> {
+            Ok(vec![x as f64])
+        }
+        fn visit_u64<E: serde::de::Error>(self, x: u64) -> std::result::Result<Vec<f64>, E> {
+            Ok(vec![x as f64])
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(
+            self,
+            mut seq: A,
+        ) -> std::result::Result<Vec<f64>, A::Error> {
+            let mut v = Vec::new();
+            while let Some(x) = seq.next_element::<f64>()? {
+                v.push(x);
+            }
+            Ok(v)
+        }
+    }
+    d.deserialize_any(V).map(Some)
 }
 
 impl Default for Constraints {
@@ -329,6 +366,14 @@ pub struct Tuning {
     pub test: Vec<Case>,
 }
 
+/// Whether dotted `key` names a value of the `[controller]` section
+/// (`controller.kp[0]`, `controller.eso.bandwidth`): the only keys a tuning
+/// may tune (docs/TUNING.md).
+pub fn is_controller_key(key: &str) -> bool {
+    key.strip_prefix("controller.")
+        .is_some_and(|rest| !rest.is_empty())
+}
+
 /// Sets dotted `key` of a scenario tree to a number, or element by element
 /// to a list of numbers.
 pub fn set_value(
@@ -507,7 +552,7 @@ impl Tuning {
                 return Err(invalid(
                     "objective.constraints.torque_limit",
                     &format!("{l:?}"),
-                    "one positive finite number per joint",
+                    "positive finite numbers: one (every joint's limit), or one per joint",
                 ));
             }
         }
@@ -528,6 +573,20 @@ impl Tuning {
             }
             for (k, p) in params.iter().enumerate() {
                 let field = format!("parameters.{name}[{k}]");
+                // Only the controller's own values: a tuned plant, sensor
+                // or seed would run each controller on another case, and
+                // `armctl compare --tuned` would compare them on different
+                // scenarios.
+                if !is_controller_key(&p.key) {
+                    return Err(invalid(
+                        &format!("{field}.key"),
+                        &format!("{:?}", crate::input::echo(&p.key)),
+                        &format!(
+                            "a key of {}'s [controller] section, `controller.<name>` (e.g. `controller.kp[0]`, `controller.eso.bandwidth`): tuning changes only the controller, so that every controller runs the same cases; change a case's plant, sensor or seed with `set` or `scale` in its [[train]] or [[test]] (docs/TUNING.md)",
+                            crate::input::echo(name)
+                        ),
+                    ));
+                }
                 p.bound(&field).map_err(|e| e.in_file(label))?;
                 if let Some(q) = params[..k].iter().find(|q| keys_overlap(&q.key, &p.key)) {
                     return Err(invalid(
@@ -602,8 +661,14 @@ impl Tuning {
                     }
                 }
                 for (key, v) in &cs.set {
+                    // A number echoed as messages write numbers (1e16, not
+                    // 10000000000000000.0).
+                    let shown = match v {
+                        toml::Value::Float(x) => crate::input::number(*x),
+                        other => other.to_string(),
+                    };
                     set_value(&mut tree, key, v)
-                        .map_err(|m| invalid(&format!("{}.\"{key}\"", field("set")), v, &m))?;
+                        .map_err(|m| invalid(&format!("{}.\"{key}\"", field("set")), &shown, &m))?;
                 }
                 for (key, f) in &cs.scale {
                     let r = if f.is_finite() {
@@ -613,7 +678,13 @@ impl Tuning {
                     } else {
                         Err("a finite factor".into())
                     };
-                    r.map_err(|m| invalid(&format!("{}.\"{key}\"", field("scale")), f, &m))?;
+                    r.map_err(|m| {
+                        invalid(
+                            &format!("{}.\"{key}\"", field("scale")),
+                            &crate::input::number(*f),
+                            &m,
+                        )
+                    })?;
                 }
                 let text = toml::to_string(&tree).map_err(|e| err(e.to_string()))?;
                 // Its errors name the file and the case once: `t.toml [test b]: ...`.
@@ -748,6 +819,83 @@ high = 10.0
             }
             .is_bad_input());
         }
+    }
+
+    #[test]
+    fn a_parameter_outside_the_controllers_section_is_refused() {
+        // Was tuned: `plant.q0[0]` moved the start of pd's runs only.
+        for key in [
+            "plant.q0[0]",
+            "seed",
+            "controller",
+            "controllerx.kp",
+            "sensor.delay_samples",
+        ] {
+            let text = GOOD.replace("\"controller.kp[0]\"", &format!("{key:?}"));
+            let e = Tuning::from_bytes(text.as_bytes(), "t.toml", &load)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("t.toml: invalid value for `parameters.pd[0].key`")
+                    && e.contains(key)
+                    && e.contains("[controller] section, `controller.<name>`"),
+                "{key}: {e}"
+            );
+        }
+        assert!(is_controller_key("controller.eso.bandwidth"));
+        assert!(!is_controller_key("controller."));
+    }
+
+    #[test]
+    fn a_torque_limit_is_one_number_or_one_per_joint() {
+        for (written, read) in [
+            ("100.0", vec![100.0]),
+            ("100", vec![100.0]),
+            ("[100.0, 50]", vec![100.0, 50.0]),
+        ] {
+            let text = GOOD.replace("[150.0, 75.0]", written);
+            let t = Tuning::from_bytes(text.as_bytes(), "t.toml", &load).unwrap();
+            assert_eq!(t.spec.objective.constraints.torque_limit, Some(read));
+        }
+        for (written, says) in [
+            (
+                "\"x\"",
+                "one number (every joint's limit) or a list of numbers",
+            ),
+            ("[1.0, 2.0, 3.0]", "one number, or one per joint (2)"),
+            ("0.0", "positive finite numbers: one"),
+        ] {
+            let text = GOOD.replace("[150.0, 75.0]", written);
+            let e = Tuning::from_bytes(text.as_bytes(), "t.toml", &load)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("objective.constraints.torque_limit") && e.contains(says),
+                "{written}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn set_values_are_echoed_as_numbers_and_big_seeds_name_sets_range() {
+        let text = GOOD.replace("\"friction.fs\" = 2.0", "\"seed\" = 1e16");
+        let e = Tuning::from_bytes(text.as_bytes(), "t.toml", &load)
+            .unwrap_err()
+            .to_string();
+        // Was "10000000000000000.0".
+        assert!(e.contains("`train[0].set.\"seed\"`: 1e16 ("), "{e}");
+        let text = GOOD.replace("\"friction.fs\" = 2.0", "\"seed\" = 18446744073709551615");
+        let e = Tuning::from_bytes(text.as_bytes(), "t.toml", &load)
+            .unwrap_err()
+            .to_string();
+        // Was "taken only by a whole-number key that allows it (`seed`, up
+        // to 2^64 - 1)", though the key was seed.
+        assert!(
+            e.contains("train[0].set.seed")
+                && e.contains("9007199254740992 (2^53)")
+                && !e.contains("taken only by"),
+            "{e}"
+        );
     }
 
     #[test]
