@@ -542,7 +542,8 @@ fn sweep(
         None => info.total,
     };
     outln!(
-        "{n} runs in {:.1} s -> {}",
+        "{} in {:.1} s -> {}",
+        armctl_report::sweep::runs(n),
         start.elapsed().as_secs_f64(),
         out.join("runs.csv").display()
     )?;
@@ -608,8 +609,8 @@ fn reproduce(out: &Path) -> anyhow::Result<()> {
         pb.finish_and_clear();
     }
     outln!(
-        "{} runs in {:.1} s; report: {}",
-        rep.runs.len(),
+        "{} in {:.1} s; report: {}",
+        armctl_report::sweep::runs(rep.runs.len()),
         rep.elapsed.as_secs_f64(),
         out.join("report.md").display()
     )?;
