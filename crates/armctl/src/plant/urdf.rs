@@ -47,9 +47,12 @@ impl SerialChain {
     }
 }
 
-/// The numeric attributes of URDF elements armctl reads, with how many
-/// numbers each holds, and whether the element needs it.
-const NUMERIC_ATTRIBUTES: &[(&str, &[(&str, usize, bool)])] = &[
+/// A numeric attribute: its name, how many numbers it holds, and whether
+/// its element needs it.
+type NumericAttribute = (&'static str, usize, bool);
+
+/// The numeric attributes of URDF elements armctl reads.
+const NUMERIC_ATTRIBUTES: &[(&str, &[NumericAttribute])] = &[
     ("origin", &[("xyz", 3, false), ("rpy", 3, false)]),
     ("axis", &[("xyz", 3, true)]),
     ("mass", &[("value", 1, true)]),
