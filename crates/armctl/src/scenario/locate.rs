@@ -242,12 +242,23 @@ fn line_of(text: &str, path: &[Seg]) -> Option<usize> {
 /// array element by element, the rest shortened ([`echo`]).
 fn shown_value(v: &toml::Value) -> String {
     match v {
-        toml::Value::Float(x) => crate::input::number(*x),
+        // As written where that is short (`1.0`), else 1e300, not 301 digits.
+        toml::Value::Float(x) => short_or_number(&v.to_string(), *x),
         toml::Value::Array(a) => echo(&format!(
             "[{}]",
             a.iter().map(shown_value).collect::<Vec<_>>().join(", ")
         )),
         v => echo(&v.to_string()),
+    }
+}
+
+/// `written` (a float as toml or serde writes it) where it is at most 24
+/// characters, else `x` as [`crate::input::number`] writes it.
+fn short_or_number(written: &str, x: f64) -> String {
+    if written.len() <= 24 {
+        written.to_string()
+    } else {
+        crate::input::number(x)
     }
 }
 
@@ -263,7 +274,7 @@ fn short_floats(message: &str) -> String {
         rest = &rest[start..];
         let end = rest.find('`').unwrap_or(rest.len());
         match rest[..end].parse::<f64>() {
-            Ok(x) => out.push_str(&crate::input::number(x)),
+            Ok(x) => out.push_str(&short_or_number(&rest[..end], x)),
             Err(_) => out.push_str(&rest[..end]),
         }
         rest = &rest[end..];
