@@ -141,6 +141,17 @@ fn parameters_stay_within_their_bounds_and_the_tuned_file_runs() {
     assert_eq!(ctc.test.len(), 1);
     assert_eq!(ctc.test[0].case, "friction");
     assert!(o.report.contains("## Held-out cases"));
+    // `compare --tuned` reads the same bits back from tuned.json (was one
+    // ulp off at times: serde_json without `float_roundtrip`).
+    let gains = armctl_report::tune::TunedGains::read(&out).unwrap();
+    let (_, read) = gains.controllers.iter().find(|(n, _)| n == "ctc").unwrap();
+    assert_eq!(read.len(), ctc.values.len());
+    for ((key, x), y) in read.iter().zip(&ctc.values) {
+        assert_eq!(x.to_bits(), y.to_bits(), "{key}: {x:?} read, {y:?} tuned");
+    }
+    // The case of the note: 97.73052880219721 read as 97.7305288021972.
+    let x: f64 = serde_json::from_str("97.73052880219721").unwrap();
+    assert_eq!(x, 97.73052880219721);
 }
 
 #[test]
