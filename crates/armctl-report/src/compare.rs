@@ -953,6 +953,21 @@ fn reading(
             .map(|i| value(e, &format!("torque_variation{i}")))
             .sum::<f64>()
     };
+    // NaN where a run ends before the transient window (no samples after
+    // it): said so, not written as "NaN N m/s".
+    let transient = MetricSettings::default().transient;
+    let unmeasured = format!("not measured (the runs end within the {transient} s transient)");
+    let chatter_pair = |a: &Entry, b: &Entry| {
+        if chatter(a).is_finite() && chatter(b).is_finite() {
+            format!(
+                "{} against {} N m/s",
+                fixed(chatter(a), 0),
+                fixed(chatter(b), 0)
+            )
+        } else {
+            unmeasured.clone()
+        }
+    };
     if let Some(best) = done
         .iter()
         .min_by(|a, b| mean_rms(a).total_cmp(&mean_rms(b)))
@@ -963,7 +978,11 @@ fn reading(
             mean_rms(best)
         ));
     }
-    if let Some(best) = done.iter().min_by(|a, b| chatter(a).total_cmp(&chatter(b))) {
+    if let Some(best) = done
+        .iter()
+        .filter(|e| chatter(e).is_finite())
+        .min_by(|a, b| chatter(a).total_cmp(&chatter(b)))
+    {
         out.push(format!(
             "Least chattering (total variation of the torques per second, summed over the joints): {} ({} N m/s).",
             best.name,
@@ -981,25 +1000,23 @@ fn reading(
     }
     if let (Some(ctc), Some(smc)) = (find("ctc"), find("smc")) {
         out.push(format!(
-            "Adding a switching term (smc against ctc, {}): chattering {} against {} N m/s, RMS {:.2e} against {:.2e} rad.",
+            "Adding a switching term (smc against ctc, {}): chattering {}, RMS {:.2e} against {:.2e} rad.",
             if tuned.contains(&"ctc") || tuned.contains(&"smc") {
                 "their gains tuned apart (--tuned), so the linear gains are not the same"
             } else {
                 "same linear gains"
             },
-            fixed(chatter(smc), 0),
-            fixed(chatter(ctc), 0),
+            chatter_pair(smc, ctc),
             mean_rms(smc),
             mean_rms(ctc)
         ));
     }
     if let (Some(ftsm), Some(rep)) = (find("ftsm"), find("faftpc-repaired")) {
         out.push(format!(
-            "What the friction estimate buys in the repaired design (faftpc-repaired against ftsm): RMS {:.2e} against {:.2e} rad, chattering {} against {} N m/s.",
+            "What the friction estimate buys in the repaired design (faftpc-repaired against ftsm): RMS {:.2e} against {:.2e} rad, chattering {}.",
             mean_rms(rep),
             mean_rms(ftsm),
-            fixed(chatter(rep), 0),
-            fixed(chatter(ftsm), 0)
+            chatter_pair(rep, ftsm)
         ));
     }
     if let Some(rep) = entries.iter().position(|e| {

@@ -178,3 +178,26 @@ fn a_controller_whose_signals_blow_up_is_diverged_and_ties_are_no_wins() {
     assert!(!cells[12].contains("**"), "{summary_row}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn runs_within_the_transient_say_their_chattering_is_not_measured() {
+    // Was "chattering NaN against NaN N m/s": a run that ends within the
+    // 2 s transient has no samples for the torque variation.
+    let dir = crate::tmp::TestDir::absent("compare", "short");
+    let b = base("duration = 0.5\n[plant]\nq0 = [0.2, 0.2]\n");
+    let names: Vec<String> = ["ctc", "smc", "ftsm", "faftpc-repaired"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    compare(&b, &names, &dir, &[]).unwrap();
+    let md = std::fs::read_to_string(dir.join("comparison.md")).unwrap();
+    assert!(
+        !md.contains("NaN N m/s") && !md.contains("NaN against"),
+        "{md}"
+    );
+    assert!(
+        md.contains("smc against ctc, same linear gains): chattering not measured (the runs end within the 2 s transient), RMS"),
+        "{md}"
+    );
+    assert!(!md.contains("Least chattering"), "{md}");
+}
