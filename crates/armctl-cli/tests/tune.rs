@@ -285,7 +285,8 @@ fn a_bad_tuning_file_exits_2_naming_the_file_and_the_key() {
         }
         if key == "test[0].set.seed" {
             assert!(
-                err.contains("9007199254740992 (2^53)") && !err.contains("taken only by"),
+                err.contains("-9007199254740991 to 9007199254740991 (2^53 - 1)")
+                    && !err.contains("taken only by"),
                 "{err}"
             );
         }

@@ -412,7 +412,8 @@ fn too_large_integer(text: &str, at: usize, message: &str, line: usize) -> Optio
             _ => String::new(),
         };
         format!(
-            "a tuning case's `set` takes 64-bit floats: an integer key (`seed`, `sensor.counts_per_rev`) takes whole values from -9007199254740992 to 9007199254740992 (2^53) there, every whole number exact up to there (docs/SWEEPS.md; a larger seed, up to 2^64 - 1, goes in the scenario file itself){as_float}"
+            "a tuning case's `set` takes 64-bit floats: an integer key (`seed`, `sensor.counts_per_rev`) takes whole values from -{max:.0} to {max:.0} (2^53 - 1) there, every whole number exact up to there (docs/SWEEPS.md; a larger seed, up to 2^64 - 1, goes in the scenario file itself){as_float}",
+            max = super::sweep::MAX_EXACT_INTEGER
         )
     } else if message.contains("expected a whole number") {
         // A whole-number key (`seed`): its own range.

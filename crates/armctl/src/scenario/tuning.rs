@@ -892,7 +892,7 @@ high = 10.0
         // to 2^64 - 1)", though the key was seed.
         assert!(
             e.contains("train[0].set.seed")
-                && e.contains("9007199254740992 (2^53)")
+                && e.contains("-9007199254740991 to 9007199254740991 (2^53 - 1)")
                 && !e.contains("taken only by"),
             "{e}"
         );
