@@ -194,9 +194,7 @@ const PLAIN: &str = "a plain decimal (digits only: no sign, spaces or leading ze
 /// `s` as a plain decimal ([`PLAIN`]): Err(true) for one too large for a
 /// count, Err(false) for any other form (`+2`, ` 2`, `02`, `2.0`).
 fn plain_decimal(s: &str) -> Result<usize, bool> {
-    let plain =
-        !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()) && (s == "0" || !s.starts_with('0'));
-    if !plain {
+    if !armctl::input::is_plain_decimal(s) {
         return Err(false);
     }
     s.parse::<usize>().map_err(|_| true)
@@ -220,30 +218,33 @@ fn parse_threads(s: &str) -> Result<usize, String> {
     }
 }
 
+/// A count of `what` from 1 to `max` on the command line, a plain decimal;
+/// its range is checked where it is used (clap reports an error with this
+/// message, exit code 2).
+fn parse_count(s: &str, max: usize, what: &str) -> Result<usize, String> {
+    plain_decimal(s).map_err(|large| {
+        if large {
+            format!("must be 1 to {max} {what}")
+        } else {
+            format!("must be a whole number of {what} (1 to {max}), {PLAIN}")
+        }
+    })
+}
+
 /// `--budget N`: a plain decimal; its range (1 to 100 000) is checked with
 /// the tuning file's `budget`.
 fn parse_budget(s: &str) -> Result<usize, String> {
-    let max = armctl::optimize::MAX_BUDGET;
-    plain_decimal(s).map_err(|large| {
-        if large {
-            format!("must be 1 to {max} evaluations per controller")
-        } else {
-            format!("must be a whole number of evaluations per controller (1 to {max}), {PLAIN}")
-        }
-    })
+    parse_count(
+        s,
+        armctl::optimize::MAX_BUDGET,
+        "evaluations per controller",
+    )
 }
 
 /// `--slurm N`: a plain decimal; its range (1 to the sweep's runs, at most
 /// 10 000) is checked against the sweep.
 fn parse_tasks(s: &str) -> Result<usize, String> {
-    let max = report::slurm::MAX_TASKS;
-    plain_decimal(s).map_err(|large| {
-        if large {
-            format!("must be 1 to {max} array tasks")
-        } else {
-            format!("must be a whole number of array tasks (1 to {max}), {PLAIN}")
-        }
-    })
+    parse_count(s, report::slurm::MAX_TASKS, "array tasks")
 }
 
 /// One name of `--controllers a,b`: as written, without spaces around it

@@ -574,9 +574,7 @@ pub fn worker_threads(given: Option<usize>) -> Result<usize> {
     }
     if let Some(v) = std::env::var_os(THREADS_VAR) {
         let text = v.to_string_lossy();
-        let plain = !text.is_empty()
-            && text.bytes().all(|b| b.is_ascii_digit())
-            && (text.len() == 1 || !text.starts_with('0'));
+        let plain = armctl::input::is_plain_decimal(&text);
         return match text.parse::<usize>() {
             Ok(n) if plain && (1..=MAX_THREADS).contains(&n) => Ok(n),
             _ => Err(Error::Input {

@@ -139,6 +139,16 @@ impl<T: Shown + ?Sized> Shown for &T {
     }
 }
 
+/// Whether `text` is a plain decimal: digits only, without sign, spaces or
+/// leading zeros (`0` itself is one), so that a number has one spelling:
+/// an index in a dotted key, a count on the command line or in
+/// `RAYON_NUM_THREADS`.
+pub fn is_plain_decimal(text: &str) -> bool {
+    !text.is_empty()
+        && text.bytes().all(|b| b.is_ascii_digit())
+        && (text == "0" || !text.starts_with('0'))
+}
+
 /// `bytes` as UTF-8 text, else the message every input file gives: "not a
 /// UTF-8 text file (invalid byte at offset N)", for the caller to name the
 /// file.

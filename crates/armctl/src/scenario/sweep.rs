@@ -632,10 +632,9 @@ fn draw(a: &AxisSpec, rng: &mut ChaCha8Rng) -> f64 {
 /// without sign, spaces or leading zeros, so that one element has one
 /// spelling and two keys on one value are seen to overlap.
 fn parse_index(text: &str) -> Option<usize> {
-    let plain = !text.is_empty()
-        && text.bytes().all(|b| b.is_ascii_digit())
-        && (text == "0" || !text.starts_with('0'));
-    plain.then(|| text.parse().ok()).flatten()
+    crate::input::is_plain_decimal(text)
+        .then(|| text.parse().ok())
+        .flatten()
 }
 
 /// Splits `a.b[1].c` into (name, optional index) parts.
